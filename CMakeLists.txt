@@ -1,0 +1,87 @@
+# hybridreg: a static C++ core (Eigen + Ceres), the Python module hybridreg._core and the
+# hybridreg-bench binary. Built by scikit-build-core (pyproject.toml); the core and the bench
+# also build with plain CMake:
+#   cmake -S . -B build/cpp -DHYBRIDREG_PYTHON=OFF && cmake --build build/cpp
+cmake_minimum_required(VERSION 3.18)
+project(hybridreg VERSION 0.1.0 LANGUAGES CXX)
+
+set(HYBRIDREG_CORE_SOURCES
+  cpp/src/se3.cpp
+  cpp/src/residuals.cpp
+  cpp/src/ax_yb.cpp
+  cpp/src/dk.cpp
+  cpp/src/pn.cpp
+  cpp/src/pn_cost.cpp
+  cpp/src/validate.cpp
+  cpp/src/simulate.cpp
+)
+
+option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)
+option(HYBRIDREG_SANITIZE "Build every target with AddressSanitizer and UBSan" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# CMake's Release default is -O3; the project builds with -O2. Only CMake's own default is
+# replaced, so an explicit -DCMAKE_CXX_FLAGS_RELEASE=... of another value still wins.
+if(CMAKE_CXX_FLAGS_RELEASE STREQUAL "-O3 -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING
+      "Flags used by the CXX compiler during RELEASE builds." FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+# No -march=native anywhere: it changes Eigen's alignment against Debian's prebuilt Ceres.
+
+if(HYBRIDREG_SANITIZE)
+  # Directory-wide, so the core, the module and the bench all get it. Loading the module into
+  # an uninstrumented python needs LD_PRELOAD of libasan (see `make sanitize`).
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# Debian's config exports Ceres::ceres as the static libceres.a (glog, SuiteSparse and LAPACK
+# stay shared); "Could NOT find METIS" / "no TBB" messages from it are harmless.
+find_package(Ceres REQUIRED)
+
+# Warnings for our own code only; Eigen, Ceres and pybind11 come in as imported targets, so
+# their headers are system headers and stay quiet.
+set(HYBRIDREG_WARNINGS -Wall -Wextra)
+
+# ---- core: everything but Python ------------------------------------------------------------
+add_library(hybridreg_core STATIC ${HYBRIDREG_CORE_SOURCES})
+target_include_directories(hybridreg_core PUBLIC "${PROJECT_SOURCE_DIR}/cpp/include")
+target_link_libraries(hybridreg_core PUBLIC Ceres::ceres Eigen3::Eigen)
+target_compile_options(hybridreg_core PRIVATE ${HYBRIDREG_WARNINGS})
+# Linked into the shared Python module, so it must be PIC.
+set_target_properties(hybridreg_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# ---- Python module hybridreg._core ---------------------------------------------------------
+if(HYBRIDREG_PYTHON)
+  # Python first, so pybind11 uses CMake's FindPython (the interpreter scikit-build-core runs).
+  find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+
+  pybind11_add_module(_core MODULE cpp/bindings/module.cpp)
+  target_link_libraries(_core PRIVATE hybridreg_core)
+  target_compile_options(_core PRIVATE ${HYBRIDREG_WARNINGS})
+  # Keep the symbols of the static libraries (Ceres above all) out of the module's dynamic
+  # symbol table; without this it exports ~140 Ceres symbols.
+  target_link_options(_core PRIVATE "LINKER:--exclude-libs,ALL")
+  install(TARGETS _core DESTINATION hybridreg)
+endif()
+
+# ---- benchmark binary ----------------------------------------------------------------------
+add_executable(hybridreg-bench bench/bench.cpp)
+target_link_libraries(hybridreg-bench PRIVATE hybridreg_core)
+target_compile_options(hybridreg-bench PRIVATE ${HYBRIDREG_WARNINGS})
+if(DEFINED SKBUILD_SCRIPTS_DIR)
+  # Inside a wheel: next to the console scripts (the venv's bin/).
+  set(HYBRIDREG_BENCH_DESTINATION "${SKBUILD_SCRIPTS_DIR}")
+else()
+  include(GNUInstallDirs)
+  set(HYBRIDREG_BENCH_DESTINATION "${CMAKE_INSTALL_BINDIR}")
+endif()
+install(TARGETS hybridreg-bench DESTINATION "${HYBRIDREG_BENCH_DESTINATION}")

@@ -1,0 +1,93 @@
+# Quickstart: `make demo` and `make test`. Each first installs what is missing (system
+# packages via tools/bootstrap.sh, then a .venv with the build tools and hybridreg in editable
+# mode) and then runs. On a set-up machine the setup part costs well under a second: the
+# package is rebuilt only when something under cpp/ or bench/, CMakeLists.txt or
+# pyproject.toml is newer than the install stamp. Python changes are live (editable install).
+#
+#   make test        pytest (PYTEST_ARGS="-k foo" to narrow it)
+#   make demo        the `hybridreg demo` console script
+#   make bench       the C++ benchmark binary (BENCH_ARGS=... passed through)
+#   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
+#   make clean       remove build/ and the virtual environments
+#   V=1              show the CMake/compiler output of the package build
+
+PYTHON ?= python3
+VENV := .venv
+SAN_VENV := .venv-sanitize
+
+# Must match [build-system].requires in pyproject.toml: the dev install uses no isolation.
+BUILD_TOOLS := "scikit-build-core>=0.10" "pybind11>=2.12" ninja
+# cmake from PyPI only when no cmake >= 3.18 is on PATH (Debian 11+ and Ubuntu 22.04 have one).
+# Recursively expanded, so it runs only when a venv is being set up.
+PIP_CMAKE = $(shell v=$$(cmake --version 2>/dev/null | sed -n 's/^cmake version //p'); \
+	[ -n "$$v" ] && [ "$$(printf '3.18\n%s\n' "$$v" | sort -V | head -n1)" = 3.18 ] || echo cmake)
+
+# What the compiled part is made from. Directories are listed too (as dir/.), so that adding
+# or removing a file, which changes its directory's mtime, also triggers a rebuild. The /.
+# matters: a plain "bench" would name the phony target bench, not the directory.
+BUILD_INPUTS := $(shell find cpp bench -type d -printf '%p/.\n' -o -print 2>/dev/null) \
+	CMakeLists.txt pyproject.toml
+
+PIP_INSTALL = pip install --no-build-isolation -Ceditable.verbose=false $(if $(V),-v,-q) -e ".[test]"
+
+.DEFAULT_GOAL := help
+.PHONY: help setup system test demo bench sanitize clean
+
+help:
+	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
+
+setup: system $(VENV)/.hybridreg-installed
+
+# Always runs (it is the cheap check); the stamps below only wait for it (order-only).
+system:
+	@PYTHON="$(PYTHON)" tools/bootstrap.sh $(VENV)
+
+# A fresh venv with an up-to-date pip (older pips mishandle -C config settings for editable
+# installs) and the build tools.
+%/.build-tools: | system
+	$(PYTHON) -m venv $*
+	$*/bin/python -m pip install -q --upgrade pip
+	$*/bin/python -m pip install -q $(BUILD_TOOLS) $(PIP_CMAKE)
+	touch $@
+
+# The stamp is taken *before* the build and moved in place after it, so a source edited while
+# the build runs is newer than the stamp and triggers the next rebuild.
+$(VENV)/.hybridreg-installed: $(BUILD_INPUTS) $(VENV)/.build-tools
+	@echo "Building hybridreg into $(VENV) (incremental in build/; the first build takes about a minute)"
+	touch $@.tmp
+	$(VENV)/bin/python -m $(PIP_INSTALL) -Cbuild-dir=build/{wheel_tag}
+	mv $@.tmp $@
+
+test: setup
+	$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
+
+demo: setup
+	$(VENV)/bin/hybridreg demo
+
+# Installed into the venv's bin/ by the package install, so always as fresh as the module.
+bench: setup
+	$(VENV)/bin/hybridreg-bench $(BENCH_ARGS)
+
+# ASan+UBSan build in its own venv and build dir. RelWithDebInfo and no stripping give
+# readable stack traces. python itself is not instrumented, so the ASan runtime must be
+# preloaded; leak detection is off because CPython "leaks" by design at exit.
+# libstdc++ is preloaded right after libasan because python does not link it: without it,
+# ASan finds no real __cxa_throw at start-up and the first C++ exception thrown by any
+# extension (ours: std::invalid_argument -> ValueError) dies in "CHECK failed ... __cxa_throw".
+# --capture=sys: pytest's default fd capture would swallow the sanitizer report when the
+# process aborts, leaving only a bare failure.
+$(SAN_VENV)/.hybridreg-installed: $(BUILD_INPUTS) $(SAN_VENV)/.build-tools
+	@echo "Building hybridreg with sanitizers into $(SAN_VENV)"
+	touch $@.tmp
+	$(SAN_VENV)/bin/python -m $(PIP_INSTALL) -Cbuild-dir=build/sanitize \
+		-Ccmake.define.HYBRIDREG_SANITIZE=ON -Ccmake.build-type=RelWithDebInfo -Cinstall.strip=false
+	mv $@.tmp $@
+
+sanitize: system $(SAN_VENV)/.hybridreg-installed
+	LD_PRELOAD="$$(gcc -print-file-name=libasan.so) $$(gcc -print-file-name=libstdc++.so)" \
+		ASAN_OPTIONS=detect_leaks=0 \
+		UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+		$(SAN_VENV)/bin/python -m pytest -q --capture=sys $(PYTEST_ARGS)
+
+clean:
+	rm -rf build $(VENV) $(SAN_VENV)
