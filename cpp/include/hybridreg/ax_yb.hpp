@@ -1,0 +1,45 @@
+#pragma once
+// A_i X = Y B_i: the robot-world / hand-eye sub-problem that each lock group
+// of the hybrid problem reduces to.
+
+#include "hybridreg/se3.hpp"
+
+namespace hybridreg {
+
+enum class AxYbMethod { kAuto, kLi, kShah };
+enum class TranslationMode {
+  kResolve,  // re-solve the translations after projecting the rotations
+  kPaper,    // keep Li's least-squares translations (the paper's D-K)
+};
+
+struct AxYbOptions {
+  AxYbMethod method = AxYbMethod::kAuto;
+  TranslationMode translation = TranslationMode::kResolve;
+};
+
+struct AxYbResult {
+  Pose X = Pose::Identity();
+  Pose Y = Pose::Identity();
+  AxYbMethod method = AxYbMethod::kLi;  // the method that produced X, Y
+  // Singular values of Li's raw R_X block (0-2) and R_Y block (3-5), descending.
+  Eigen::Matrix<double, 6, 1> li_singular_values = Eigen::Matrix<double, 6, 1>::Zero();
+  double shah_gap = 0.0;    // (s1 - s2) / s1 of Shah's Kronecker sum
+  int rank_deficiency = 0;  // directions dropped from the translation solve
+  double cost = 0.0;        // SubproblemCost of X, Y
+  bool li_reliable = false;
+  bool shah_reliable = false;
+};
+
+// Thresholds, documented in the README (Conventions).
+inline constexpr double kRankTolerance = 1e-4;
+inline constexpr double kLiMinSingularRatio = 0.5;
+inline constexpr double kShahMinGap = 1e-4;
+
+// Throws std::invalid_argument when kAuto finds neither method reliable.
+AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options = {});
+
+// sum_i ||R_A R_X - R_Y R_B||_F^2 + ||R_A t_X + t_A - R_Y t_B - t_Y||^2 / L^2,
+// L = LengthScale({A, B}).
+double SubproblemCost(const Poses& A, const Poses& B, const Pose& X, const Pose& Y);
+
+}  // namespace hybridreg

@@ -1,0 +1,35 @@
+#pragma once
+// Rigid transforms as 4x4 matrices and the few operations every solver needs.
+//
+// A transform named `a_from_b` maps coordinates in frame b to frame a. The
+// paper's letters (A X = Y B Z C) are kept where its equations are written.
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace hybridreg {
+
+using Pose = Eigen::Matrix4d;
+// C++17 aligned new makes std::vector safe for fixed-size Eigen types.
+using Poses = std::vector<Pose>;
+
+// Which known transform was held constant while a measurement was taken.
+enum class Lock : char { kNone = ' ', kA = 'A', kB = 'B', kC = 'C' };
+
+Pose MakePose(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation);
+Pose Invert(const Pose& pose);
+
+// Closest rotation in the Frobenius norm, det = +1 (SVD).
+Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m);
+
+// Geodesic angle between two rotations, radians; accurate near zero.
+double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);
+
+// Mean pose of a set: projected mean rotation (chordal L2 mean) and the
+// arithmetic mean translation.
+Pose ChordalMean(const Poses& poses);
+
+// RMS translation norm over all given streams; 1 when every translation is 0.
+double LengthScale(std::initializer_list<const Poses*> streams);
+
+}  // namespace hybridreg
