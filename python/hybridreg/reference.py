@@ -17,13 +17,15 @@ import numpy as np
 
 # Relative eigenvalue below which a direction of a Jacobi-scaled normal matrix
 # counts as undetermined; it is dropped (minimum-norm solution) and reported.
-RANK_TOLERANCE = 1e-4
+RANK_TOLERANCE = 1e-5
 # Li's raw rotation blocks are trusted when their smallest singular value is at
 # least this fraction of the largest (1 for a perfect rotation).
 LI_MIN_SINGULAR_RATIO = 0.5
 # Shah's Kronecker sum determines the rotation when its two leading singular
 # values differ by at least this fraction of the largest.
 SHAH_MIN_GAP = 1e-4
+# Costs closer than COST_TIE_TOLERANCE * (cost + n) tie; the first candidate wins.
+COST_TIE_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -87,8 +89,21 @@ def solve_min_norm(N: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
     Ns = N / np.outer(d, d)
     w, V = np.linalg.eigh(Ns)
     keep = w > RANK_TOLERANCE * w[-1]
-    y = V[:, keep] @ ((V[:, keep].T @ (b / d)) / w[keep])
+    bs = b / d
+    y = V[:, keep] @ ((V[:, keep].T @ bs) / w[keep])
+    # One step of iterative refinement: eigh's rounding would otherwise show
+    # at the 1e-9 level in millimetre-sized unknowns.
+    y += V[:, keep] @ ((V[:, keep].T @ (bs - Ns @ y)) / w[keep])
     return y / d, int(np.count_nonzero(~keep))
+
+
+def first_minimum(costs, n: int) -> int:
+    """Index of the first cost not clearly beaten by a later one; NaN never wins."""
+    best = 0
+    for k, cost in enumerate(costs):
+        if np.isnan(costs[best]) or cost < costs[best] - COST_TIE_TOLERANCE * (costs[best] + n):
+            best = k
+    return best
 
 
 def subproblem_cost(A, B, X, Y) -> float:
@@ -159,7 +174,8 @@ def solve_ax_yb(A, B, method: str = "auto", translation: str = "resolve") -> AxY
     """
     RXl_raw, RYl_raw, tXl, tYl, li_sv, li_def = _li_rotations(A, B)
     RXs, RYs, gap = _shah_rotations(A, B)
-    li_ok = bool(li_sv[:3].min() >= LI_MIN_SINGULAR_RATIO * li_sv[:3].max()
+    li_ok = bool(li_sv[:3].max() > 0.0 and li_sv[3:].max() > 0.0
+                 and li_sv[:3].min() >= LI_MIN_SINGULAR_RATIO * li_sv[:3].max()
                  and li_sv[3:].min() >= LI_MIN_SINGULAR_RATIO * li_sv[3:].max())
     shah_ok = bool(gap >= SHAH_MIN_GAP)
 
@@ -179,8 +195,8 @@ def solve_ax_yb(A, B, method: str = "auto", translation: str = "resolve") -> AxY
         usable = [m for m in candidates if reliable[m]]
         if not usable:
             raise ValueError("neither Li's nor Shah's method determines the rotation")
-        costs = {m: subproblem_cost(A, B, *candidates[m][:2]) for m in usable}
-        method = min(usable, key=lambda m: (costs[m], m))
+        costs = [subproblem_cost(A, B, *candidates[m][:2]) for m in usable]
+        method = usable[first_minimum(costs, A.shape[0])]
     X, Y, deficiency = candidates[method]
     return AxYbSolution(X, Y, method, li_sv, gap, deficiency,
                         subproblem_cost(A, B, X, Y), li_ok, shah_ok)
@@ -243,7 +259,7 @@ def solve_dk(A, B, C, fixed, method: str = "auto", translation: str = "resolve")
     if not cands:
         raise ValueError("D-K needs two lock groups of different kinds")
     costs = [hybrid_cost(A, B, C, *c[1:]) for c in cands]
-    best = int(np.argmin(costs))
+    best = first_minimum(costs, A.shape[0])
     name, X, Y, Z = cands[best]
     return X, Y, Z, {"choice": name, "cost": costs[best], "subproblems": subs}
 
@@ -296,15 +312,28 @@ def _right_jacobian_so3(phi: np.ndarray) -> np.ndarray:
 
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix."""
-    w = np.sqrt(max(0.0, 1.0 + np.trace(R))) / 2.0
-    x = np.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2.0
-    y = np.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2.0
-    z = np.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2.0
-    x = np.copysign(x, R[2, 1] - R[1, 2])
-    y = np.copysign(y, R[0, 2] - R[2, 0])
-    z = np.copysign(z, R[1, 0] - R[0, 1])
-    q = np.array([w, x, y, z])
+    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix.
+
+    Shepperd's method: the largest of 4w^2, 4x^2, 4y^2, 4z^2 is taken from the
+    diagonal and the rest from off-diagonal sums, so that rotations near pi
+    keep their axis signs.
+    """
+    t = np.trace(R)
+    squares = [1.0 + t, 1.0 + R[0, 0] - R[1, 1] - R[2, 2],
+               1.0 - R[0, 0] + R[1, 1] - R[2, 2], 1.0 - R[0, 0] - R[1, 1] + R[2, 2]]
+    k = int(np.argmax(squares))
+    s = 2.0 * np.sqrt(squares[k])  # 4 times the chosen component
+    if k == 0:
+        q = [s / 4.0, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif k == 1:
+        q = [(R[2, 1] - R[1, 2]) / s, s / 4.0, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif k == 2:
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, s / 4.0, (R[1, 2] + R[2, 1]) / s]
+    else:
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4.0]
+    q = np.array(q)
+    if q[0] < 0.0:
+        q = -q
     return q / np.linalg.norm(q)
 
 
@@ -363,7 +392,7 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
         return np.concatenate([w_rot * rot.reshape(n, 9), w_trans * tr], axis=1).ravel()
 
     def jacobian(x, bases):
-        (RX, RY, RZ), (tX, tY, tZ), (JX, JY, JZ) = unpack(x, bases)
+        (RX, RY, RZ), (_, _, tZ), (JX, JY, JZ) = unpack(x, bases)
         J = np.zeros((n, 12, 18))
         RBZC = RB @ RZ @ RC
         lever = _matvec(RB, _matvec(RZ, tC) + tZ) + tB

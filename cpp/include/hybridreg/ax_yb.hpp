@@ -2,6 +2,8 @@
 // A_i X = Y B_i: the robot-world / hand-eye sub-problem that each lock group
 // of the hybrid problem reduces to.
 
+#include <cstddef>
+
 #include "hybridreg/se3.hpp"
 
 namespace hybridreg {
@@ -31,9 +33,17 @@ struct AxYbResult {
 };
 
 // Thresholds, documented in the README (Conventions).
-inline constexpr double kRankTolerance = 1e-4;
+inline constexpr double kRankTolerance = 1e-5;
 inline constexpr double kLiMinSingularRatio = 0.5;
 inline constexpr double kShahMinGap = 1e-4;
+// Candidate costs closer than kCostTieTolerance * (cost + n) are a tie, which
+// the first candidate wins: noise-free costs differ only by rounding.
+inline constexpr double kCostTieTolerance = 1e-12;
+
+// Whether `cost` beats `best` by more than the tie tolerance (n measurements).
+inline bool ClearlyBetter(double cost, double best, std::size_t n) {
+  return cost < best - kCostTieTolerance * (best + static_cast<double>(n));
+}
 
 // Throws std::invalid_argument when kAuto finds neither method reliable.
 AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options = {});

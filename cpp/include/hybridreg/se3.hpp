@@ -21,6 +21,8 @@ Pose Invert(const Pose& pose);
 
 // Closest rotation in the Frobenius norm, det = +1 (SVD).
 Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m);
+// The same, also storing the singular values of m (descending) from that SVD.
+Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m, Eigen::Vector3d* singular_values);
 
 // Geodesic angle between two rotations, radians; accurate near zero.
 double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);

@@ -1,0 +1,384 @@
+// Reference:
+//   "Registration of a hybrid robot using the Degradation-Kronecker method and
+//   a purely nonlinear method", section 3, eq. (6): each lock group reduces to
+//   A_i X = Y B_i, solved with the Kronecker product.
+//   A. Li, L. Wang, D. Wu, "Simultaneous robot-world and hand-eye calibration
+//   using dual-quaternions and Kronecker product", Int. J. Phys. Sci. 5(10),
+//   2010: rotations and translations in one linear least-squares system (the
+//   paper's eq. (6)).
+//   M. Shah, "Solving the robot-world/hand-eye calibration problem using the
+//   Kronecker product", J. Mechanisms Robotics 5(3), 2013: rotations first,
+//   from the leading singular pair of sum_i R_A (x) R_B.
+//
+// The specification is python/hybridreg/reference.py; this file follows it
+// step by step so the two agree to rounding. vec is row-major (the paper's
+// Vec(R) = [r1 ... r9]), so vec(M N P) = (M (x) P^T) vec(N).
+
+#include "hybridreg/ax_yb.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+namespace hybridreg {
+namespace {
+
+using Matrix9d = Eigen::Matrix<double, 9, 9>;
+using Vector9d = Eigen::Matrix<double, 9, 1>;
+using Matrix24d = Eigen::Matrix<double, 24, 24>;
+using Vector24d = Eigen::Matrix<double, 24, 1>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+std::string FormatNumber(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.3g", value);
+  return buffer;
+}
+
+// Row-major vec and its inverse, as the paper writes Vec(R).
+Eigen::Matrix3d Unvec(const double* entries) {
+  Eigen::Matrix3d m;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m(r, c) = entries[3 * r + c];
+  return m;
+}
+
+// Minimum-norm solution of the normal equations N x = b. Jacobi scaling (unit
+// diagonal) makes the rank test independent of the units of the unknowns
+// (rotation entries next to millimetres); eigen-directions with a relative
+// eigenvalue below kRankTolerance are dropped rather than inverted, so a gauge
+// freedom (e.g. a translational parallel manipulator) yields the smallest
+// solution instead of noise-amplified garbage. Returns the number of dropped
+// directions.
+//
+// The eigen-decomposition costs ~40 us at N = 24, a Cholesky ~1.5 us. When a
+// Cholesky of Ns - 1.5 tau I succeeds, with tau = kRankTolerance times the
+// Gershgorin bound on the largest eigenvalue, every eigenvalue exceeds
+// kRankTolerance * lambda_max: nothing would be dropped and the minimum-norm
+// solution is the ordinary one. Otherwise the eigen-decomposition decides.
+template <int N>
+int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal,
+                 const Eigen::Matrix<double, N, 1>& rhs,
+                 Eigen::Matrix<double, N, 1>* solution) {
+  using Matrix = Eigen::Matrix<double, N, N>;
+  using Vector = Eigen::Matrix<double, N, 1>;
+  Vector scale = normal.diagonal().cwiseSqrt();
+  for (int i = 0; i < N; ++i)
+    if (scale(i) == 0.0) scale(i) = 1.0;
+  const Matrix scaled = normal.cwiseQuotient(scale * scale.transpose());
+  const Vector scaled_rhs = rhs.cwiseQuotient(scale);
+
+  const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
+  const Matrix shifted =
+      scaled - (1.5 * kRankTolerance * gershgorin) * Matrix::Identity();
+  if (Eigen::LLT<Matrix>(shifted).info() == Eigen::Success) {
+    const Eigen::LLT<Matrix> cholesky(scaled);
+    if (cholesky.info() == Eigen::Success) {
+      *solution = cholesky.solve(scaled_rhs).cwiseQuotient(scale);
+      return 0;
+    }
+  }
+
+  const Eigen::SelfAdjointEigenSolver<Matrix> eigen(scaled);
+  const auto& values = eigen.eigenvalues();  // ascending
+  const auto& vectors = eigen.eigenvectors();
+  const double threshold = kRankTolerance * values(N - 1);
+  Vector y = Vector::Zero();
+  int dropped = 0;
+  for (int k = 0; k < N; ++k) {
+    if (values(k) > threshold) {
+      y += vectors.col(k) * (vectors.col(k).dot(scaled_rhs) / values(k));
+    } else {
+      ++dropped;
+    }
+  }
+  *solution = y.cwiseQuotient(scale);
+  return dropped;
+}
+
+// Sums over the measurements from which both Li's normal matrix and Shah's
+// Kronecker sum are assembled; one pass, no per-measurement 12 x 24 Jacobian.
+struct KroneckerSums {
+  int count = 0;
+  Matrix9d kron_ab = Matrix9d::Zero();                        // sum R_A (x) R_B
+  Eigen::Matrix3d rat_ra = Eigen::Matrix3d::Zero();           // sum R_A^T R_A
+  Eigen::Matrix3d b_gram = Eigen::Matrix3d::Zero();           // sum R_B R_B^T + t_B t_B^T
+  Eigen::Matrix<double, 9, 3> tb_ra = Eigen::Matrix<double, 9, 3>::Zero();  // [3r+c, j]: t_B[c] R_A(r, j)
+  Eigen::Vector3d tb = Eigen::Vector3d::Zero();               // sum t_B
+  Eigen::Matrix3d ra = Eigen::Matrix3d::Zero();               // sum R_A
+  Eigen::Matrix3d ta_tb = Eigen::Matrix3d::Zero();            // sum t_A t_B^T
+  Eigen::Vector3d rat_ta = Eigen::Vector3d::Zero();           // sum R_A^T t_A
+  Eigen::Vector3d ta = Eigen::Vector3d::Zero();               // sum t_A
+};
+
+KroneckerSums AccumulateSums(const Poses& A, const Poses& B) {
+  KroneckerSums sums;
+  sums.count = static_cast<int>(A.size());
+  for (std::size_t i = 0; i < A.size(); ++i) {
+    const Eigen::Matrix3d ra = A[i].topLeftCorner<3, 3>();
+    const Eigen::Vector3d ta = A[i].topRightCorner<3, 1>();
+    const Eigen::Matrix3d rb = B[i].topLeftCorner<3, 3>();
+    const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c)
+        sums.kron_ab.block<3, 3>(3 * r, 3 * c) += ra(r, c) * rb;
+    sums.rat_ra.noalias() += ra.transpose() * ra;
+    sums.b_gram.noalias() += rb * rb.transpose() + tb * tb.transpose();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) sums.tb_ra.row(3 * r + c) += tb(c) * ra.row(r);
+    sums.tb += tb;
+    sums.ra += ra;
+    sums.ta_tb.noalias() += ta * tb.transpose();
+    sums.rat_ta.noalias() += ra.transpose() * ta;
+    sums.ta += ta;
+  }
+  return sums;
+}
+
+struct LiRaw {
+  Eigen::Matrix3d rx, ry;  // the raw blocks projected to rotations
+  Eigen::Vector3d tx, ty;
+  Eigen::Matrix<double, 6, 1> singular_values;
+  int rank_deficiency = 0;
+};
+
+// eq. (6): per measurement the 12 x 24 system
+//   [R_A (x) I   -I (x) R_B^T   0     0] [vec R_X]   [ 0 ]
+//   [0            I (x) t_B^T  -R_A   I] [vec R_Y] = [t_A]
+//                                         [t_X; t_Y]
+// whose normal matrix J^T J is assembled here block by block from the sums.
+LiRaw LiRotations(const KroneckerSums& s) {
+  Matrix24d normal = Matrix24d::Zero();
+  Vector24d rhs = Vector24d::Zero();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      // (R_A^T R_A) (x) I for vec R_X.
+      for (int k = 0; k < 3; ++k) normal(3 * r + k, 3 * c + k) = s.rat_ra(r, c);
+      // I (x) (R_B R_B^T + t_B t_B^T) for vec R_Y.
+      normal.block<3, 3>(9 + 3 * r, 9 + 3 * r) = s.b_gram;
+    }
+  }
+  // -(R_A^T (x) R_B^T) couples vec R_X and vec R_Y.
+  normal.block<9, 9>(0, 9) = -s.kron_ab.transpose();
+  normal.block<9, 9>(9, 0) = -s.kron_ab;
+  // -(I (x) t_B) R_A couples vec R_Y and t_X; I (x) t_B couples vec R_Y and t_Y.
+  normal.block<9, 3>(9, 18) = -s.tb_ra;
+  normal.block<3, 9>(18, 9) = -s.tb_ra.transpose();
+  for (int r = 0; r < 3; ++r) {
+    normal.block<3, 1>(9 + 3 * r, 21 + r) = s.tb;
+    normal.block<1, 3>(21 + r, 9 + 3 * r) = s.tb.transpose();
+  }
+  normal.block<3, 3>(18, 18) = s.rat_ra;
+  normal.block<3, 3>(18, 21) = -s.ra.transpose();
+  normal.block<3, 3>(21, 18) = -s.ra;
+  normal.block<3, 3>(21, 21) = static_cast<double>(s.count) * Eigen::Matrix3d::Identity();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) rhs(9 + 3 * r + c) = s.ta_tb(r, c);
+  rhs.segment<3>(18) = -s.rat_ta;
+  rhs.segment<3>(21) = s.ta;
+
+  Vector24d x;
+  LiRaw raw;
+  raw.rank_deficiency = SolveMinNorm<24>(normal, rhs, &x);
+  // eq. (6) does not keep the blocks orthogonal; their singular values say how
+  // far from a (scaled) rotation they came out.
+  Eigen::Vector3d sv_x, sv_y;
+  raw.rx = ProjectToRotation(Unvec(x.data()), &sv_x);
+  raw.ry = ProjectToRotation(Unvec(x.data() + 9), &sv_y);
+  raw.singular_values << sv_x, sv_y;
+  raw.tx = x.segment<3>(18);
+  raw.ty = x.segment<3>(21);
+  return raw;
+}
+
+struct ShahRotations {
+  Eigen::Matrix3d rx, ry;
+  double gap = 0.0;
+};
+
+// Shah: R_A R_X = R_Y R_B gives (R_A (x) R_B) vec R_X = vec R_Y, so the sum K
+// has vec R_X, vec R_Y (scaled) as its leading right/left singular pair.
+// The pair comes from the eigen-decomposition of K^T K (~6 us against ~20 us
+// for a 9 x 9 JacobiSVD): its leading eigenvector is the right singular
+// vector, at least as accurately as the SVD gives it (the eigenvalue gap is
+// about twice the singular value gap), and u_1 = K v_1 / s_1.
+ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
+  const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(kron_ab.transpose() * kron_ab);
+  const auto& values = eigen.eigenvalues();  // ascending: squared singular values
+  const double s1 = std::sqrt(std::max(values(8), 0.0));
+  const double s2 = std::sqrt(std::max(values(7), 0.0));
+  Vector9d vx = eigen.eigenvectors().col(8);
+  Vector9d vy = kron_ab * vx;
+  const double vy_norm = vy.norm();
+  if (vy_norm > 0.0) vy /= vy_norm;
+  // The singular pair is defined up to a joint sign; a rotation has det +1.
+  if (Unvec(vx.data()).determinant() < 0.0) {
+    vx = -vx;
+    vy = -vy;
+  }
+  ShahRotations shah;
+  shah.rx = ProjectToRotation(Unvec(vx.data()));
+  shah.ry = ProjectToRotation(Unvec(vy.data()));
+  shah.gap = s1 > 0.0 ? (s1 - s2) / s1 : 0.0;
+  return shah;
+}
+
+struct Translations {
+  Eigen::Vector3d tx, ty;
+  int rank_deficiency = 0;
+};
+
+// R_A t_X - t_Y = R_Y t_B - t_A in least squares, for fixed R_Y. R_A^T R_A is
+// taken as I (as in the reference): inputs are validated as rotations.
+Translations SolveTranslations(const Poses& A, const Poses& B, const Eigen::Matrix3d& ry,
+                               const Eigen::Matrix3d& sum_ra) {
+  const double count = static_cast<double>(A.size());
+  Matrix6d normal;
+  normal.topLeftCorner<3, 3>() = count * Eigen::Matrix3d::Identity();
+  normal.bottomRightCorner<3, 3>() = count * Eigen::Matrix3d::Identity();
+  normal.topRightCorner<3, 3>() = -sum_ra.transpose();
+  normal.bottomLeftCorner<3, 3>() = -sum_ra;
+  Vector6d rhs = Vector6d::Zero();
+  for (std::size_t i = 0; i < A.size(); ++i) {
+    const Eigen::Vector3d residual =
+        ry * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
+    rhs.head<3>().noalias() += A[i].topLeftCorner<3, 3>().transpose() * residual;
+    rhs.tail<3>() -= residual;
+  }
+  Vector6d x;
+  Translations translations;
+  translations.rank_deficiency = SolveMinNorm<6>(normal, rhs, &x);
+  translations.tx = x.head<3>();
+  translations.ty = x.tail<3>();
+  return translations;
+}
+
+struct Candidate {
+  Pose X, Y;
+  int rank_deficiency = 0;
+};
+
+bool LiReliable(const Eigen::Matrix<double, 6, 1>& sv) {
+  return sv.head<3>().maxCoeff() > 0.0 && sv.tail<3>().maxCoeff() > 0.0 &&
+         sv.head<3>().minCoeff() >= kLiMinSingularRatio * sv.head<3>().maxCoeff() &&
+         sv.tail<3>().minCoeff() >= kLiMinSingularRatio * sv.tail<3>().maxCoeff();
+}
+
+double SingularRatio(const Eigen::Vector3d& sv) {
+  return sv.maxCoeff() > 0.0 ? sv.minCoeff() / sv.maxCoeff() : 0.0;
+}
+
+std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap) {
+  return "neither Li's nor Shah's method determines the rotation: Li's raw rotation blocks "
+         "have singular value ratios " +
+         FormatNumber(SingularRatio(sv.head<3>())) + " (R_X) and " +
+         FormatNumber(SingularRatio(sv.tail<3>())) + " (R_Y), both must be >= " +
+         FormatNumber(kLiMinSingularRatio) + "; Shah's Kronecker sum has a singular value gap of " +
+         FormatNumber(gap) + ", must be >= " + FormatNumber(kShahMinGap) +
+         " (are the rotations of the group too similar?)";
+}
+
+}  // namespace
+
+double SubproblemCost(const Poses& A, const Poses& B, const Pose& X, const Pose& Y) {
+  const double scale = LengthScale({&A, &B});
+  double rotation_sq = 0.0;
+  double translation_sq = 0.0;
+  for (std::size_t i = 0; i < A.size(); ++i) {
+    const Pose error = A[i] * X - Y * B[i];
+    rotation_sq += error.topLeftCorner<3, 3>().squaredNorm();
+    translation_sq += error.topRightCorner<3, 1>().squaredNorm();
+  }
+  return rotation_sq + translation_sq / (scale * scale);
+}
+
+AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options) {
+  if (A.size() != B.size()) {
+    throw std::invalid_argument("A and B must have the same number of measurements, got " +
+                                std::to_string(A.size()) + ", " + std::to_string(B.size()));
+  }
+  if (A.size() < 3) {
+    throw std::invalid_argument("AX=YB needs at least 3 measurements, got " +
+                                std::to_string(A.size()));
+  }
+  const AxYbMethod method = options.method;
+  if (method != AxYbMethod::kAuto && method != AxYbMethod::kLi && method != AxYbMethod::kShah) {
+    throw std::invalid_argument("unknown AX=YB method (enum value " +
+                                std::to_string(static_cast<int>(method)) + ")");
+  }
+  if (options.translation != TranslationMode::kResolve &&
+      options.translation != TranslationMode::kPaper) {
+    throw std::invalid_argument("unknown translation mode (enum value " +
+                                std::to_string(static_cast<int>(options.translation)) + ")");
+  }
+
+  // Both methods always run: their reliability figures are part of the result.
+  const KroneckerSums sums = AccumulateSums(A, B);
+  const LiRaw li = LiRotations(sums);
+  const ShahRotations shah = ShahFromKronecker(sums.kron_ab);
+
+  AxYbResult result;
+  result.li_singular_values = li.singular_values;
+  result.shah_gap = shah.gap;
+  result.li_reliable = LiReliable(li.singular_values);
+  result.shah_reliable = shah.gap >= kShahMinGap;
+
+  Candidate li_candidate, shah_candidate;
+  const bool want_li = method == AxYbMethod::kLi || method == AxYbMethod::kAuto;
+  const bool want_shah = method == AxYbMethod::kShah || method == AxYbMethod::kAuto;
+  if (want_li) {
+    if (options.translation == TranslationMode::kPaper) {
+      // The paper keeps eq. (6)'s translations, solved jointly with the
+      // unprojected rotations.
+      li_candidate = {MakePose(li.rx, li.tx), MakePose(li.ry, li.ty), li.rank_deficiency};
+    } else {
+      // Re-solving against the projected R_Y removes the error the
+      // orthogonalisation introduced into the joint solution.
+      const Translations t = SolveTranslations(A, B, li.ry, sums.ra);
+      li_candidate = {MakePose(li.rx, t.tx), MakePose(li.ry, t.ty), t.rank_deficiency};
+    }
+  }
+  if (want_shah) {
+    const Translations t = SolveTranslations(A, B, shah.ry, sums.ra);
+    shah_candidate = {MakePose(shah.rx, t.tx), MakePose(shah.ry, t.ty), t.rank_deficiency};
+  }
+
+  AxYbMethod chosen = method;
+  double cost = 0.0;
+  if (method == AxYbMethod::kAuto) {
+    if (!result.li_reliable && !result.shah_reliable) {
+      throw std::invalid_argument(UnreliableMessage(li.singular_values, shah.gap));
+    }
+    // The reliable method with the clearly smaller cost wins; a tie goes to "li".
+    const double li_cost = result.li_reliable
+                               ? SubproblemCost(A, B, li_candidate.X, li_candidate.Y)
+                               : 0.0;
+    const double shah_cost = result.shah_reliable
+                                 ? SubproblemCost(A, B, shah_candidate.X, shah_candidate.Y)
+                                 : 0.0;
+    if (!result.shah_reliable ||
+        (result.li_reliable && !ClearlyBetter(shah_cost, li_cost, A.size()))) {
+      chosen = AxYbMethod::kLi;
+      cost = li_cost;
+    } else {
+      chosen = AxYbMethod::kShah;
+      cost = shah_cost;
+    }
+  }
+  const Candidate& winner = chosen == AxYbMethod::kLi ? li_candidate : shah_candidate;
+  if (method != AxYbMethod::kAuto) cost = SubproblemCost(A, B, winner.X, winner.Y);
+  result.X = winner.X;
+  result.Y = winner.Y;
+  result.method = chosen;
+  result.rank_deficiency = winner.rank_deficiency;
+  result.cost = cost;
+  return result;
+}
+
+}  // namespace hybridreg
