@@ -1,0 +1,280 @@
+"""The PN method: all of X, Y, Z at once by Levenberg-Marquardt (Ceres)."""
+
+from __future__ import annotations
+
+import math
+import numbers
+import time
+import warnings
+from typing import Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from hybridreg import _core
+from hybridreg._validate import as_poses, check_groups_for_dk, validate_inputs
+from hybridreg.errors import GaugeWarning
+from hybridreg.registration import Registration, make_registration
+
+LOSSES = ("huber", "cauchy", "soft_l1")
+INITS = ("dk", "multistart")
+WEIGHTINGS = ("auto", "paper")
+# Default robust-loss scale in standardised units: sqrt of the 95 % quantile
+# of chi-square(6) (a measurement's 3 rotation + 3 translation dof).
+DEFAULT_LOSS_SCALE = float(_core.PN_DEFAULT_LOSS_SCALE)
+# Outliers: standardised squared residual above chi-square(6)'s 99.9 % quantile.
+OUTLIER_CHI_SQUARE = float(_core.PN_OUTLIER_CHI_SQUARE)
+DEFAULT_MULTISTART = 50
+
+Weighting = Union[str, float, Tuple[float, float]]
+
+
+def _positive(value) -> bool:
+    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(float(value)) and float(value) > 0.0)
+
+
+def _parse_weighting(weighting) -> Tuple[str, float, float]:
+    """("auto" | "fixed", w_rot, w_trans)."""
+    if isinstance(weighting, str):
+        if weighting == "auto":
+            return "auto", 1.0, 1.0
+        if weighting == "paper":
+            return "fixed", 1.0, 1.0
+        message = ("weighting must be 'auto', 'paper', a positive rotation weight or a "
+                   f"pair (w_rot, w_trans), got {weighting!r}")
+        raise ValueError(message)
+    if _positive(weighting):
+        return "fixed", float(weighting), 1.0
+    if isinstance(weighting, (tuple, list)) and len(weighting) == 2:
+        if all(_positive(w) for w in weighting):
+            return "fixed", float(weighting[0]), float(weighting[1])
+        message = f"weighting (w_rot, w_trans) must be two positive finite numbers, got {weighting!r}"
+        raise ValueError(message)
+    message = ("weighting must be 'auto', 'paper', a positive rotation weight or a pair "
+               f"(w_rot, w_trans), got {weighting!r}")
+    raise ValueError(message)
+
+
+def _parse_loss(loss, loss_scale) -> Tuple[str, float]:
+    if loss is None:
+        if loss_scale is not None:
+            raise ValueError(f"loss_scale={loss_scale!r} given but loss is None; "
+                             f"choose a loss from {', '.join(map(repr, LOSSES))}")
+        return "none", DEFAULT_LOSS_SCALE
+    if not isinstance(loss, str) or loss not in LOSSES:
+        options = ", ".join(repr(name) for name in LOSSES)
+        raise ValueError(f"loss must be None or one of {options}, got {loss!r}")
+    if loss_scale is None:
+        return loss, DEFAULT_LOSS_SCALE
+    if not _positive(loss_scale):
+        raise ValueError(f"loss_scale must be a positive finite number, got {loss_scale!r}")
+    return loss, float(loss_scale)
+
+
+def _parse_count(name: str, value) -> int:
+    if (not isinstance(value, numbers.Integral) or isinstance(value, bool)
+            or int(value) < 1):
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _parse_seed(seed) -> int:
+    if seed is None:
+        # Fresh entropy, reported in details["multistart"]["seed"] for reruns.
+        return int(np.random.SeedSequence().generate_state(1, dtype=np.uint64)[0])
+    if (not isinstance(seed, numbers.Integral) or isinstance(seed, bool)
+            or not 0 <= int(seed) < 2**64):
+        raise ValueError(f"seed must be None or an integer in [0, 2**64), got {seed!r}")
+    return int(seed)
+
+
+def _parse_init(init):
+    """"dk", "multistart" or a checked (X, Y, Z) of 4x4 arrays."""
+    if isinstance(init, str):
+        if init not in INITS:
+            message = ("init must be 'dk', 'multistart', a Registration or a tuple "
+                       f"(X, Y, Z), got {init!r}")
+            raise ValueError(message)
+        return init
+    if isinstance(init, Registration):
+        return (np.array(init.X, dtype=float), np.array(init.Y, dtype=float),
+                np.array(init.Z, dtype=float))
+    if isinstance(init, (tuple, list)) and len(init) == 3:
+        start = []
+        for name, value in zip(("X", "Y", "Z"), init):
+            try:
+                pose = np.array(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"init {name}: cannot convert to a float array") from None
+            if pose.shape != (4, 4):
+                message = f"expected init {name} to have shape (4, 4), got {pose.shape}"
+                raise ValueError(message)
+            start.append(as_poses(f"init {name}", pose[None])[0])
+        return tuple(start)
+    message = ("init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), "
+               f"got {type(init).__name__}")
+    raise ValueError(message)
+
+
+def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
+             weighting: Weighting = "auto", loss: Optional[str] = None,
+             loss_scale: Optional[float] = None, max_iterations: int = 100,
+             multistart: int = DEFAULT_MULTISTART, seed: Optional[int] = None
+             ) -> Registration:
+    """PN solve of ``A_i X = Y B_i Z C_i`` (paper, Section 4).
+
+    Minimises ``sum_i rho(||r_i||^2)`` over X, Y, Z, where ``r_i`` holds the 12
+    entries of the top 3x4 block of ``A_i X - Y B_i Z C_i``: the 9 rotation
+    entries times ``w_rot`` and the 3 translation entries times ``w_trans``
+    (paper eqs. 7-10; each rotation a unit quaternion, Levenberg-Marquardt).
+
+    Parameters
+    ----------
+    A, B, C : array_like, shape (n, 4, 4)
+        ``A_i``: marker -> tracker; ``B_i``: serial flange -> serial base;
+        ``C_i``: tool (platform) -> parallel-manipulator base. Translations in
+        any one length unit; the answer's translations are in the same unit.
+    fixed : sequence of str, optional
+        Per measurement 'C', 'B', 'A' or '': which transform was held
+        constant (detected when omitted); only used by ``init="dk"``.
+    init : "dk", "multistart", Registration or (X, Y, Z)
+        ``"dk"``: start from :func:`hybridreg.solve_dk` when the lock groups
+        allow it, otherwise from the multistart. ``"multistart"``: the paper's
+        random starts, rotations uniform on SO(3) and translations uniform in
+        ``[-s, s]`` per axis, ``s`` the RMS translation norm of A, B and C
+        (about 1000 for the paper's mm data), repeated until two starts reach
+        the best residual norm to 1e-6 relative, at most ``multistart``
+        starts. Or an explicit start: a Registration or X, Y, Z (4x4 each).
+    weighting : "auto", "paper", float or (float, float)
+        ``"paper"``: ``w_rot = w_trans = 1`` (the paper's eq. 10; it mixes
+        dimensionless rotation entries with lengths, so the rotations are
+        fitted poorly). A float: ``w_rot`` with ``w_trans = 1``; a pair:
+        ``(w_rot, w_trans)``. ``"auto"``: variance-component estimation: the
+        noise levels ``sigma_rot`` (per rotation entry) and ``sigma_trans``
+        (input unit) are estimated from the residuals with their degrees of
+        freedom (3 + 3 per measurement less the parameters' share, from the
+        hat matrix), ``w = 1 / sigma``, and PN is re-solved until the weights
+        change by less than 1e-3.
+    loss : None, "huber", "cauchy" or "soft_l1"
+        Robust loss on each measurement's standardised residual norm (Ceres'
+        loss functions). With a loss, the sigmas are estimated robustly (from
+        medians).
+    loss_scale : float, optional
+        Where the loss leaves the quadratic regime, in standardised units
+        (residuals divided by their estimated sigma). Default
+        ``DEFAULT_LOSS_SCALE`` = sqrt(chi-square(6) 95 % quantile) ~ 3.55.
+    max_iterations : int
+        Levenberg-Marquardt iterations per solve.
+    multistart : int
+        The cap on random starts.
+    seed : int, optional
+        Seed of the multistart (deterministic); None draws one, reported in
+        ``details["multistart"]["seed"]``.
+
+    Returns
+    -------
+    Registration
+        ``method="pn"``; ``cost``/``initial_cost`` are the paper's eq. (10)
+        at the solution and at the start of PN, ``weights`` the final
+        ``(w_rot, w_trans)``, ``standardized_residuals`` per measurement
+        ``sqrt(|r_rot|^2 / sigma_rot^2 + |r_trans|^2 / sigma_trans^2)`` and
+        ``outliers`` the measurements whose square of it exceeds
+        ``OUTLIER_CHI_SQUARE`` (chi-square(6), 99.9 %). ``details`` holds the
+        minimised objective at the start and the end, the sigmas, the
+        reweightings, the start used and the multistart record.
+
+    Raises
+    ------
+    ValueError
+        For invalid input or arguments.
+
+    Warns
+    -----
+    GaugeWarning
+        When the data leave parameters undetermined (a purely translational
+        parallel manipulator: X and Z translations only up to a common shift
+        in the tool frame); PN keeps the start's value of them.
+    """
+    mode, w_rot, w_trans = _parse_weighting(weighting)
+    loss_name, scale = _parse_loss(loss, loss_scale)
+    max_iterations = _parse_count("max_iterations", max_iterations)
+    max_starts = _parse_count("multistart", multistart)
+    start = _parse_init(init)
+    A, B, C, labels = validate_inputs(A, B, C, fixed)
+    if A.shape[0] < 3:
+        raise ValueError(f"PN needs at least 3 measurements, got {A.shape[0]}")
+
+    details = {"weighting": weighting if isinstance(weighting, str) else "fixed",
+               "loss": loss, "loss_scale": scale, "fixed": labels}
+    init_time = 0.0
+    if isinstance(start, str) and start == "dk":
+        from hybridreg.dk import solve_dk
+
+        began = time.perf_counter()
+        try:
+            check_groups_for_dk(labels, B, C)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                dk = solve_dk(A, B, C, fixed=labels)
+        except ValueError as exc:
+            start = "multistart"
+            details["init"] = "multistart"
+            details["init_reason"] = f"D-K not possible: {exc}"
+        else:
+            start = (dk.X, dk.Y, dk.Z)
+            details["init"] = "dk"
+            details["dk"] = dk
+            details["init_warnings"] = [str(w.message) for w in caught]
+        init_time = time.perf_counter() - began
+    elif isinstance(start, str):
+        details["init"] = "multistart"
+    else:
+        details["init"] = "given"
+    details["init_time_s"] = init_time
+
+    options = dict(weighting=mode, w_rot=w_rot, w_trans=w_trans, loss=loss_name,
+                   loss_scale=scale, max_iterations=max_iterations)
+    began = time.perf_counter()
+    if isinstance(start, str):
+        used_seed = _parse_seed(seed)
+        result = _core.register_pn_multistart(A, B, C, max_starts=max_starts, seed=used_seed,
+                                              **options)
+        details["multistart"] = {
+            "seed": used_seed, "starts": int(result.starts), "agreeing": int(result.agreeing),
+            "objectives": np.array(result.start_objectives),
+            "translation_range": float(result.translation_range),
+            "iterations": int(result.multistart_iterations)}
+    else:
+        _parse_seed(seed)
+        result = _core.register_pn(A, B, C, *start, **options)
+    elapsed = time.perf_counter() - began
+
+    details.update({
+        "objective": float(result.objective),
+        "initial_objective": float(result.initial_objective),
+        "solves": int(result.solves),
+        "reweightings": int(result.reweightings),
+        "weights_converged": bool(result.weights_converged),
+        "sigma_rot": float(result.sigma_rot),
+        "sigma_trans": float(result.sigma_trans),
+        "redundancy": (float(result.redundancy_rot), float(result.redundancy_trans)),
+        "rank_deficiency": int(result.rank_deficiency),
+        "loss_scale_weighted": float(result.loss_scale),
+        "standardized_rotation": np.array(result.standardized_rotation),
+        "standardized_translation": np.array(result.standardized_translation),
+        "outlier_chi_square": OUTLIER_CHI_SQUARE,
+    })
+    if result.rank_deficiency:
+        message = (f"PN: {result.rank_deficiency} parameter direction(s) are not determined "
+                   "by the data (e.g. a purely translational parallel manipulator fixes t_X "
+                   "and t_Z only up to a common shift in the tool frame); the start's values "
+                   "were kept")
+        warnings.warn(message, GaugeWarning, stacklevel=2)
+    X, Y, Z = np.array(result.X), np.array(result.Y), np.array(result.Z)
+    return make_registration(
+        A, B, C, X, Y, Z, method="pn", message=str(result.message), solve_time_s=elapsed,
+        converged=bool(result.converged), iterations=int(result.iterations),
+        initial_cost=float(result.initial_cost),
+        weights=(float(result.w_rot), float(result.w_trans)),
+        standardized_residuals=np.array(result.standardized),
+        outliers=tuple(int(i) for i in result.outliers), details=details)
