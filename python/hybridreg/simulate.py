@@ -3,18 +3,69 @@
 Frames (see README): A_i = tracker_from_marker, X = marker_from_tool,
 Y = tracker_from_base, B_i = base_from_flange, Z = flange_from_platform,
 C_i = platform_from_tool, so that A_i X = Y B_i Z C_i. Lengths in mm.
+
+Two noise models:
+
+- absolute (``noise_deg``, ``noise_mm``): a rotation vector with
+  ``N(0, noise_deg^2)`` per axis composed on the right of each rotation, and
+  ``N(0, noise_mm^2)`` added to each translation component;
+- relative, the paper's Section 5 protocol (``noise_percent``): each rotation
+  in angle-axis form ``(theta, k)``, ``theta += N(0, (p theta)^2)``,
+  ``k_j += N(0, (p |k_j|)^2)`` for each axis component, ``k`` renormalised;
+  ``t_j += N(0, (p |t_j|)^2)`` for each translation component, with
+  ``p = noise_percent / 100``.
+
+Noise never touches the ground truth X, Y, Z, and it is drawn after the
+noise-free data: ``simulate(seed=s)`` gives the nominal values of
+``simulate(seed=s, noise_percent=1)`` and of any other noise setting.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any, Dict, Optional
 
 import numpy as np
+
+# Gross errors of the outlier injector (simulator units: degrees, mm): the
+# reading of A is rotated by an angle uniform in OUTLIER_ROTATION_DEG about a
+# random axis and displaced by a length uniform in OUTLIER_TRANSLATION_MM in a
+# random direction.
+OUTLIER_ROTATION_DEG = (10.0, 30.0)
+OUTLIER_TRANSLATION_MM = (50.0, 200.0)
+# Below this angle (radians) a rotation has no defined axis; relative noise,
+# being proportional to the angle, leaves it as it is.
+_SMALL_ANGLE = 1e-12
+NOISE_ON = ("A", "ABC")
+PARALLEL_KINDS = ("general", "translational")
+
+
+def _empty_indices() -> np.ndarray:
+    return np.zeros(0, dtype=np.intp)
 
 
 @dataclass(frozen=True)
 class Simulation:
-    """Simulated measurements and the ground truth that generated them."""
+    """Simulated measurements and the ground truth that generated them.
+
+    Attributes
+    ----------
+    A, B, C : ndarray, shape (n, 4, 4)
+        Measurements (marker -> tracker, flange -> serial base, tool ->
+        parallel base), noisy when noise was asked for; lengths in mm.
+    fixed : ndarray of str, shape (n,)
+        'C', 'B' or 'A' per measurement: which transform was held constant.
+    X, Y, Z : ndarray, shape (4, 4)
+        The noise-free ground truth (tool -> marker, serial base -> tracker,
+        parallel base -> flange).
+    outliers : ndarray of int
+        Sorted indices of the measurements whose A is a gross error.
+    settings : dict
+        How the data were made (counts, parallel kind, noise model and
+        levels, outlier count, seed): what ``hybridreg.io.save_truth`` writes.
+    """
 
     A: np.ndarray
     B: np.ndarray
@@ -23,6 +74,8 @@ class Simulation:
     X: np.ndarray
     Y: np.ndarray
     Z: np.ndarray
+    outliers: np.ndarray = field(default_factory=_empty_indices)
+    settings: Dict[str, Any] = field(default_factory=dict)
 
 
 def rotvec_to_matrix(v: np.ndarray) -> np.ndarray:
@@ -36,6 +89,38 @@ def rotvec_to_matrix(v: np.ndarray) -> np.ndarray:
         a = np.where(theta > 1e-12, np.sin(theta) / theta, 1.0)
         b = np.where(theta > 1e-12, (1.0 - np.cos(theta)) / theta**2, 0.5)
     return np.eye(3) + a * K + b * (K @ K)
+
+
+def matrix_to_angle_axis(R: np.ndarray):
+    """Angle in [0, pi] (radians) and unit axis of a stack of rotations.
+
+    Accurate over the whole range: near pi the axis comes from the symmetric
+    part of R, elsewhere from the skew part. For angles below 1e-12 the axis
+    is undefined and returned as (1, 0, 0).
+    """
+    R = np.asarray(R, dtype=float)
+    skew = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                     R[..., 1, 0] - R[..., 0, 1]], axis=-1)  # 2 sin(theta) k
+    cos = (np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0
+    sin_norm = np.linalg.norm(skew, axis=-1)
+    angle = np.arctan2(sin_norm / 2.0, cos)
+    axis = np.zeros(R.shape[:-2] + (3,))
+    axis[..., 0] = 1.0
+    small = sin_norm > 1e-300
+    axis[small] = skew[small] / sin_norm[small, None]
+    # Near pi: (R + R^T) / 2 = cos I + (1 - cos) k k^T; take k from the
+    # column with the largest diagonal, signed like the skew part.
+    wide = angle > np.pi / 2.0
+    if wide.any():
+        S = (R[wide] + np.swapaxes(R[wide], -1, -2)) / 2.0
+        kk = (S - cos[wide][:, None, None] * np.eye(3)) / (1.0 - cos[wide])[:, None, None]
+        col = np.argmax(np.diagonal(kk, axis1=-2, axis2=-1), axis=-1)
+        k = kk[np.arange(kk.shape[0]), :, col]
+        k /= np.linalg.norm(k, axis=-1, keepdims=True)
+        sign = np.where(np.sum(k * skew[wide], axis=-1) < 0.0, -1.0, 1.0)
+        axis[wide] = k * sign[:, None]
+    axis[angle < _SMALL_ANGLE] = [1.0, 0.0, 0.0]
+    return angle, axis
 
 
 def _pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -67,16 +152,81 @@ def _perturb(rng, T, rot_deg, trans):
     return out
 
 
+def relative_angle_axis_noise(rng, angle, axis, fraction):
+    """The paper's rotation noise on angle-axis pairs, before renormalising.
+
+    Returns ``angle + N(0, (fraction angle)^2)`` and ``axis_j + N(0,
+    (fraction |axis_j|)^2)`` per component (the axis not yet renormalised).
+    """
+    angle = np.asarray(angle, dtype=float)
+    axis = np.asarray(axis, dtype=float)
+    noisy_angle = angle + rng.normal(size=angle.shape) * fraction * np.abs(angle)
+    noisy_axis = axis + rng.normal(size=axis.shape) * fraction * np.abs(axis)
+    return noisy_angle, noisy_axis
+
+
+def perturb_relative(rng, T: np.ndarray, fraction: float) -> np.ndarray:
+    """The paper's Section 5 noise on a stack of poses (std = fraction x nominal).
+
+    Rotation: angle-axis form, ``N(0, (fraction theta)^2)`` on the angle and
+    ``N(0, (fraction |k_j|)^2)`` on each axis component, axis renormalised.
+    Translation: ``N(0, (fraction |t_j|)^2)`` on each component. Rotations
+    below 1e-12 rad (no defined axis) keep their rotation.
+    """
+    if fraction == 0.0:
+        return T
+    out = T.copy()
+    angle, axis = matrix_to_angle_axis(T[:, :3, :3])
+    noisy_angle, noisy_axis = relative_angle_axis_noise(rng, angle, axis, fraction)
+    translation_noise = rng.normal(size=(T.shape[0], 3)) * fraction * np.abs(T[:, :3, 3])
+    rotate = angle >= _SMALL_ANGLE
+    norm = np.linalg.norm(noisy_axis[rotate], axis=1, keepdims=True)
+    unit = noisy_axis[rotate] / norm
+    out[rotate, :3, :3] = rotvec_to_matrix(unit * noisy_angle[rotate, None])
+    out[:, :3, 3] += translation_noise
+    return out
+
+
+def _gross_errors(rng, T: np.ndarray) -> np.ndarray:
+    """Each pose rotated 10-30 deg about a random axis and moved 50-200 mm."""
+    n = T.shape[0]
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    angle = np.deg2rad(rng.uniform(*OUTLIER_ROTATION_DEG, size=(n, 1)))
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    length = rng.uniform(*OUTLIER_TRANSLATION_MM, size=(n, 1))
+    out = T.copy()
+    out[:, :3, :3] = T[:, :3, :3] @ rotvec_to_matrix(axis * angle)
+    out[:, :3, 3] += direction * length
+    return out
+
+
+def _check_noise(name: str, value) -> float:
+    if (not isinstance(value, numbers.Real) or isinstance(value, bool)
+            or not math.isfinite(float(value)) or float(value) < 0.0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+def _check_count(name: str, value) -> int:
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or int(value) < 0:
+        raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+    return int(value)
+
+
 def simulate(
     n_parallel_locked: int = 10,
     n_serial_locked: int = 10,
     n_tracker_locked: int = 0,
     *,
     parallel: str = "general",
-    noise_deg: float = 0.0,
-    noise_mm: float = 0.0,
-    noise_on: str = "A",
-    seed: int | None = None,
+    noise_deg: Optional[float] = None,
+    noise_mm: Optional[float] = None,
+    noise_percent: Optional[float] = None,
+    noise_on: Optional[str] = None,
+    outliers: int = 0,
+    seed: Optional[int] = None,
 ) -> Simulation:
     """Simulate a hybrid robot seen by a tracker 1-2 m away.
 
@@ -86,15 +236,66 @@ def simulate(
     parallel manipulator moves, either in 6 DOF (``parallel="general"``) or in
     translation only like the paper's triglide (``"translational"``). The last
     ``n_tracker_locked`` hold the tool still in the tracker (``fixed == 'A'``):
-    the parallel manipulator moves and the serial robot compensates.
-    Noise is absolute and Gaussian, ``noise_deg`` per rotation axis and
-    ``noise_mm`` per translation axis, on A only (``noise_on="A"``) or on
-    A, B and C (``"ABC"``); the ground truth X, Y, Z is noise free.
+    the parallel manipulator moves and the serial robot compensates. Each
+    locked reading gets its own noise, as repeated readings of a locked
+    device would.
+
+    Parameters
+    ----------
+    n_parallel_locked, n_serial_locked, n_tracker_locked : int
+        Measurement counts of the three lock groups (the paper: 10, 10, 0).
+    parallel : {"general", "translational"}
+        Motion of the parallel manipulator.
+    noise_deg, noise_mm : float, optional
+        Absolute model: std of the rotation-vector noise per axis (degrees)
+        and of the translation noise per component (mm).
+    noise_percent : float, optional
+        The paper's relative model (Section 5): std = ``noise_percent`` % of
+        each nominal value (rotation angle, each axis component, each
+        translation component). Not combinable with noise_deg / noise_mm.
+    noise_on : {"A", "ABC"}, optional
+        Which measurements are perturbed. Default: ``"A"`` for the absolute
+        model (the tracker is the noisy device) and ``"ABC"`` for the relative
+        model, as the paper adds its noise to "the nominal values" of every
+        pose of the data set, not to the tracker's alone.
+    outliers : int
+        How many measurements of A (chosen at random) to replace by gross
+        errors: rotated by 10-30 deg and moved by 50-200 mm
+        (``OUTLIER_ROTATION_DEG``, ``OUTLIER_TRANSLATION_MM``).
+    seed : int, optional
+        Seed of ``numpy.random.default_rng``.
+
+    Returns
+    -------
+    Simulation
+        Measurements, lock labels, the noise-free ground truth, the outlier
+        indices and the settings.
     """
-    if parallel not in ("general", "translational"):
+    if parallel not in PARALLEL_KINDS:
         raise ValueError(f"parallel must be 'general' or 'translational', got {parallel!r}")
-    if noise_on not in ("A", "ABC"):
+    if noise_on is not None and noise_on not in NOISE_ON:
         raise ValueError(f"noise_on must be 'A' or 'ABC', got {noise_on!r}")
+    if noise_percent is not None and (noise_deg is not None or noise_mm is not None):
+        message = ("noise_percent (the paper's relative model) cannot be combined with "
+                   f"noise_deg/noise_mm (the absolute model); got noise_percent={noise_percent!r}, "
+                   f"noise_deg={noise_deg!r}, noise_mm={noise_mm!r}")
+        raise ValueError(message)
+    rot_deg = _check_noise("noise_deg", 0.0 if noise_deg is None else noise_deg)
+    trans_mm = _check_noise("noise_mm", 0.0 if noise_mm is None else noise_mm)
+    relative = noise_percent is not None
+    fraction = _check_noise("noise_percent", noise_percent) / 100.0 if relative else 0.0
+    if noise_on is None:
+        noise_on = "ABC" if relative else "A"
+    n_c = _check_count("n_parallel_locked", n_parallel_locked)
+    n_b = _check_count("n_serial_locked", n_serial_locked)
+    n_a = _check_count("n_tracker_locked", n_tracker_locked)
+    n = n_c + n_b + n_a
+    if n == 0:
+        raise ValueError("simulate needs at least one measurement")
+    n_out = _check_count("outliers", outliers)
+    if n_out > n:
+        raise ValueError(f"outliers must be at most the number of measurements ({n}), got {n_out}")
+
     rng = np.random.default_rng(seed)
     # Ground truth: tracker 1-2 m from the robot base, small tool and adapter.
     direction = rng.normal(size=3)
@@ -103,12 +304,6 @@ def simulate(
     X = _pose(_random_rotation(rng), rng.uniform(-100.0, 100.0, size=3))
     Z = _pose(_random_rotation(rng), rng.uniform(-150.0, 150.0, size=3))
 
-    n_c, n_b, n_a = n_parallel_locked, n_serial_locked, n_tracker_locked
-    if min(n_c, n_b, n_a) < 0:
-        raise ValueError("measurement counts must be >= 0")
-    n = n_c + n_b + n_a
-    if n == 0:
-        raise ValueError("simulate needs at least one measurement")
     # Serial flange: rotations up to 75 degrees about varied axes around a
     # home orientation, positions in a 600 mm workspace.
     home = _random_rotation(rng)
@@ -129,8 +324,30 @@ def simulate(
         A[n_c + n_b:] = A[n_c + n_b]
         locked = slice(n_c + n_b, n)
         B[locked] = np.linalg.inv(Y) @ A[locked] @ X @ np.linalg.inv(C[locked]) @ np.linalg.inv(Z)
-    A = _perturb(rng, A, noise_deg, noise_mm)
-    if noise_on == "ABC":
-        B = _perturb(rng, B, noise_deg, noise_mm)
-        C = _perturb(rng, C, noise_deg, noise_mm)
-    return Simulation(A, B, C, fixed, X, Y, Z)
+
+    if relative:
+        A = perturb_relative(rng, A, fraction)
+        if noise_on == "ABC":
+            B = perturb_relative(rng, B, fraction)
+            C = perturb_relative(rng, C, fraction)
+    else:
+        A = _perturb(rng, A, rot_deg, trans_mm)
+        if noise_on == "ABC":
+            B = _perturb(rng, B, rot_deg, trans_mm)
+            C = _perturb(rng, C, rot_deg, trans_mm)
+
+    outlier_idx = _empty_indices()
+    if n_out:
+        outlier_idx = np.sort(rng.choice(n, size=n_out, replace=False)).astype(np.intp)
+        A[outlier_idx] = _gross_errors(rng, A[outlier_idx])
+
+    if relative:
+        noise = {"model": "relative", "percent": fraction * 100.0, "on": noise_on}
+    elif rot_deg or trans_mm:
+        noise = {"model": "absolute", "deg": rot_deg, "mm": trans_mm, "on": noise_on}
+    else:
+        noise = {"model": "none"}
+    settings = {"n_parallel_locked": n_c, "n_serial_locked": n_b, "n_tracker_locked": n_a,
+                "parallel": parallel, "noise": noise, "outliers": n_out,
+                "seed": seed, "length_unit": "mm"}
+    return Simulation(A, B, C, fixed, X, Y, Z, outliers=outlier_idx, settings=settings)

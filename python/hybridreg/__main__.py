@@ -1,0 +1,5 @@
+"""``python -m hybridreg``: the same command as the ``hybridreg`` console script."""
+
+from hybridreg.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,513 @@
+"""Measurement files: CSV, NPZ and JSON, and the simulator's ground-truth file.
+
+Formats (the README, "File formats", has examples):
+
+- **CSV**: a header line, then one line per measurement::
+
+      fixed,A_x,A_y,A_z,A_qw,A_qx,A_qy,A_qz,B_x,...,B_qz,C_x,...,C_qz
+
+  position first, then the unit quaternion, scalar first (w, x, y, z);
+  ``fixed`` is ``A``, ``B``, ``C`` or empty (the column may be left out).
+  Columns may come in any order; blank lines and lines starting with ``#``
+  are skipped. A quaternion whose norm is off 1 by more than
+  ``QUATERNION_TOLERANCE`` is refused, others are normalised.
+- **NPZ**: arrays ``A``, ``B``, ``C`` of shape (n, 4, 4), optional ``fixed``
+  (n strings).
+- **JSON**: an object with the same keys: ``A``, ``B``, ``C`` lists of 4x4
+  matrices (lists of rows), optional ``fixed`` list of strings.
+
+A file whose labels are all empty has no labels (``Dataset.fixed is None``):
+the solvers detect the lock groups. Every fault raises ``ValueError`` with
+one line naming the file, the line/measurement and the column or key. Writes
+go to a temporary file in the target's folder, then ``os.replace``: a failed
+write leaves nothing behind and an existing file untouched.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from hybridreg._validate import as_labels, as_poses
+
+# Largest | ||q|| - 1 | accepted for a CSV quaternion (it is then normalised):
+# generous enough for hand-typed quaternions with 4 decimals.
+QUATERNION_TOLERANCE = 1e-3
+FORMATS = ("csv", "npz", "json")
+POSE_KEYS = ("A", "B", "C")
+_POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+CSV_COLUMNS = ("fixed",) + tuple(f"{k}_{f}" for k in POSE_KEYS for f in _POSE_FIELDS)
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """Measurements read from a file.
+
+    Attributes
+    ----------
+    A, B, C : ndarray, shape (n, 4, 4)
+        Marker -> tracker, serial flange -> serial base, tool -> parallel base.
+    fixed : ndarray of str, shape (n,), or None
+        Lock labels 'A', 'B', 'C' or ''; None when the file has none (or
+        only empty ones): the solvers then detect the groups.
+    path : str
+        The file read.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    fixed: Optional[np.ndarray]
+    path: str = ""
+
+    def __len__(self) -> int:
+        return int(self.A.shape[0])
+
+
+# --- quaternions --------------------------------------------------------------
+
+def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix or a stack."""
+    R = np.asarray(R, dtype=float)
+    flat = R.reshape(-1, 3, 3)
+    q = np.empty((flat.shape[0], 4))
+    for i, m in enumerate(flat):
+        trace = m[0, 0] + m[1, 1] + m[2, 2]
+        if trace > 0.0:  # Shepperd: divide by the largest of 4 candidates
+            s = 2.0 * math.sqrt(1.0 + trace)
+            q[i] = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s,
+                    (m[1, 0] - m[0, 1]) / s]
+        elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+            q[i] = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s,
+                    (m[0, 2] + m[2, 0]) / s]
+        elif m[1, 1] > m[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+            q[i] = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s,
+                    (m[1, 2] + m[2, 1]) / s]
+        else:
+            s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+            q[i] = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s,
+                    (m[1, 2] + m[2, 1]) / s, 0.25 * s]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 0] < 0.0] *= -1.0
+    return q.reshape(R.shape[:-2] + (4,))
+
+
+def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z) or a stack."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    R = np.stack([
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)
+    return R.reshape(q.shape[:-1] + (3, 3))
+
+
+def pose_to_translation_quaternion(T: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Translation and quaternion (w, x, y, z), w >= 0, of a 4x4 pose."""
+    T = np.asarray(T, dtype=float)
+    return T[..., :3, 3].copy(), matrix_to_quaternion(T[..., :3, :3])
+
+
+# --- atomic writes --------------------------------------------------------------
+
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path: str, write: Callable[[Any], None], binary: bool = False) -> None:
+    """Call ``write(file)`` on a temporary file next to ``path``, then rename.
+
+    The temporary file is fsynced and moved over ``path`` with
+    ``os.replace``; on any error it is removed and ``path`` is untouched.
+    """
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
+    try:
+        os.chmod(tmp, 0o666 & ~_current_umask())  # mkstemp creates 0600
+        mode = "wb" if binary else "w"
+        kwargs = {} if binary else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(fd, mode, **kwargs) as handle:
+            write(handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+# --- format detection -----------------------------------------------------------
+
+def file_format(path: str, format: Optional[str] = None) -> str:
+    """'csv', 'npz' or 'json', from ``format`` or the file name's extension."""
+    if format is not None:
+        if format not in FORMATS:
+            raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}")
+        return format
+    ext = os.path.splitext(os.fspath(path))[1].lower().lstrip(".")
+    if ext not in FORMATS:
+        shown = f"'.{ext}'" if ext else "no extension"
+        message = f"{path}: unknown file type ({shown}); use .csv, .npz or .json"
+        raise ValueError(message)
+    return ext
+
+
+def _checked(path: str, A, B, C, fixed) -> Tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                 Optional[np.ndarray]]:
+    """as_poses / as_labels with the file name in front of their messages."""
+    try:
+        A, B, C = as_poses("A", A), as_poses("B", B), as_poses("C", C)
+        if not (A.shape[0] == B.shape[0] == C.shape[0]):
+            message = ("A, B and C must have the same number of measurements, got "
+                       f"{A.shape[0]}, {B.shape[0]}, {C.shape[0]}")
+            raise ValueError(message)
+        labels = None if fixed is None else as_labels(fixed, A.shape[0])
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    if labels is not None and not labels.any():
+        labels = None
+    return A, B, C, labels
+
+
+# --- load ---------------------------------------------------------------------
+
+def load(path, format: Optional[str] = None) -> Dataset:
+    """Read measurements from a CSV, NPZ or JSON file (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, the line or measurement, the column or key
+        and the fault.
+    OSError
+        When the file cannot be read.
+    """
+    path = os.fspath(path)
+    kind = file_format(path, format)
+    reader = {"csv": _load_csv, "npz": _load_npz, "json": _load_json}[kind]
+    A, B, C, fixed = reader(path)
+    A, B, C, fixed = _checked(path, A, B, C, fixed)
+    return Dataset(A, B, C, fixed, path)
+
+
+def _read_text(path: str) -> str:
+    with open(path, "rb") as handle:
+        raw = handle.read()
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        message = f"{path}: not a UTF-8 text file (undecodable byte at offset {exc.start})"
+        raise ValueError(message) from None
+
+
+def _load_csv(path: str):
+    text = _read_text(path)
+    lines = [(number, line) for number, line in enumerate(text.splitlines(), start=1)
+             if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        header = ",".join(CSV_COLUMNS[:2]) + ",...," + CSV_COLUMNS[-1]
+        raise ValueError(f"{path}: file is empty (expected a header line {header})")
+    header_line, header_text = lines[0]
+    header = [name.strip() for name in next(csv.reader([header_text]))]
+    where = f"{path}: line {header_line} (header)"
+    if not any(name in CSV_COLUMNS for name in header):
+        shown = header_text if len(header_text) <= 40 else header_text[:37] + "..."
+        message = (f"{where}: no column names in {shown!r}; the first line must be the "
+                   f"header {','.join(CSV_COLUMNS)}")
+        raise ValueError(message)
+    seen: Dict[str, int] = {}
+    for j, name in enumerate(header):
+        if name in seen:
+            raise ValueError(f"{where}: column {name!r} appears twice")
+        if name not in CSV_COLUMNS:
+            message = (f"{where}: unknown column {name!r}; expected the columns "
+                       f"{','.join(CSV_COLUMNS)}")
+            raise ValueError(message)
+        seen[name] = j
+    missing = [name for name in CSV_COLUMNS[1:] if name not in seen]
+    if missing:
+        raise ValueError(f"{where}: missing column(s) {', '.join(missing)}")
+    if len(lines) == 1:
+        raise ValueError(f"{path}: no measurements after the header (line {header_line})")
+
+    n = len(lines) - 1
+    values = np.empty((n, len(CSV_COLUMNS) - 1))
+    labels: Optional[List[str]] = [] if "fixed" in seen else None
+    for i, (number, line) in enumerate(lines[1:]):
+        fields = [f.strip() for f in next(csv.reader([line]))]
+        where = f"{path}: line {number} (measurement {i})"
+        if len(fields) != len(header):
+            message = (f"{where}: expected {len(header)} fields like the header, "
+                       f"got {len(fields)}")
+            raise ValueError(message)
+        for k, name in enumerate(CSV_COLUMNS[1:]):
+            text = fields[seen[name]]
+            try:
+                value = float(text)
+            except ValueError:
+                shown = "an empty field" if not text else repr(text)
+                raise ValueError(f"{where}, column {name}: {shown} is not a number") from None
+            if not math.isfinite(value):
+                raise ValueError(f"{where}, column {name}: {text!r} is not a finite number")
+            values[i, k] = value
+        if labels is not None:
+            label = fields[seen["fixed"]].upper()
+            if label not in ("", "A", "B", "C"):
+                message = (f"{where}, column fixed: expected A, B, C or empty, "
+                           f"got {fields[seen['fixed']]!r}")
+                raise ValueError(message)
+            labels.append(label)
+        for p, key in enumerate(POSE_KEYS):
+            q = values[i, 7 * p + 3: 7 * p + 7]
+            norm = float(np.linalg.norm(q))
+            if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+                shown = ", ".join(f"{v:g}" for v in q)
+                message = (f"{where}, columns {key}_qw..{key}_qz: quaternion ({shown}) "
+                           f"has norm {norm:.6g}, not 1 within {QUATERNION_TOLERANCE:g}")
+                raise ValueError(message)
+    poses = []
+    for p in range(3):
+        block = values[:, 7 * p: 7 * p + 7]
+        q = block[:, 3:] / np.linalg.norm(block[:, 3:], axis=1, keepdims=True)
+        T = np.zeros((n, 4, 4))
+        T[:, :3, :3] = quaternion_to_matrix(q)
+        T[:, :3, 3] = block[:, :3]
+        T[:, 3, 3] = 1.0
+        poses.append(T)
+    return poses[0], poses[1], poses[2], labels
+
+
+def _check_keys(path: str, keys: Sequence[str], kind: str) -> None:
+    missing = [k for k in POSE_KEYS if k not in keys]
+    if missing:
+        present = ", ".join(repr(k) for k in keys) or "none"
+        raise ValueError(f"{path}: missing key(s) {', '.join(map(repr, missing))} "
+                         f"(the {kind} has {present})")
+    unknown = [k for k in keys if k not in POSE_KEYS + ("fixed",)]
+    if unknown:
+        raise ValueError(f"{path}: unknown key {unknown[0]!r}; expected 'A', 'B', 'C' "
+                         "and optionally 'fixed'")
+
+
+def _load_npz(path: str):
+    with open(path, "rb") as handle:
+        magic = handle.read(4)
+    if not magic:
+        raise ValueError(f"{path}: file is empty (expected an NPZ archive of A, B, C)")
+    if magic == b"\x93NUM":
+        raise ValueError(f"{path}: a single .npy array, not an NPZ archive of A, B, C")
+    if not magic.startswith(b"PK"):
+        raise ValueError(f"{path}: not an NPZ archive (no zip signature)")
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ValueError(f"{path}: not a readable NPZ archive ({exc})") from None
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise ValueError(f"{path}: a single .npy array, not an NPZ archive of A, B, C")
+    with archive:
+        _check_keys(path, list(archive.files), "archive")
+        arrays = {}
+        for key in archive.files:
+            try:
+                arrays[key] = archive[key]
+            except ValueError:
+                message = (f"{path}: key {key!r}: stored as Python objects, which are not "
+                           "loaded; save numbers (A, B, C) or strings (fixed)")
+                raise ValueError(message) from None
+    for key in POSE_KEYS:
+        value = arrays[key]
+        if not (np.issubdtype(value.dtype, np.floating) or np.issubdtype(value.dtype, np.integer)):
+            raise ValueError(f"{path}: key {key!r}: expected numbers, got dtype {value.dtype}")
+        if value.ndim != 3 or value.shape[1:] != (4, 4):
+            raise ValueError(f"{path}: key {key!r}: expected shape (n, 4, 4), got {value.shape}")
+    fixed = None
+    if "fixed" in arrays:
+        value = arrays["fixed"]
+        if value.dtype.kind not in "US":
+            message = f"{path}: key 'fixed': expected strings, got dtype {value.dtype}"
+            raise ValueError(message)
+        if value.ndim != 1:
+            message = f"{path}: key 'fixed': expected shape (n,), got {value.shape}"
+            raise ValueError(message)
+        fixed = [v.decode() if isinstance(v, bytes) else str(v) for v in value.tolist()]
+    return arrays["A"], arrays["B"], arrays["C"], fixed
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _load_json(path: str):
+    text = _read_text(path)
+    if not text.strip():
+        raise ValueError(f"{path}: file is empty (expected a JSON object with keys A, B, C)")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        message = f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON ({exc.msg})"
+        raise ValueError(message) from None
+    if not isinstance(data, dict):
+        message = f"{path}: expected a JSON object with keys A, B, C, got a {type(data).__name__}"
+        raise ValueError(message)
+    _check_keys(path, list(data), "object")
+    poses = []
+    for key in POSE_KEYS:
+        value = data[key]
+        if not isinstance(value, list):
+            message = (f"{path}: key {key!r}: expected a list of 4x4 matrices, "
+                       f"got a {type(value).__name__}")
+            raise ValueError(message)
+        if not value:
+            raise ValueError(f"{path}: key {key!r}: no measurements (empty list)")
+        for i, matrix in enumerate(value):
+            ok = (isinstance(matrix, list) and len(matrix) == 4
+                  and all(isinstance(row, list) and len(row) == 4
+                          and all(_is_number(v) for v in row) for row in matrix))
+            if not ok:
+                shown = json.dumps(matrix)
+                shown = shown if len(shown) <= 60 else shown[:57] + "..."
+                message = (f"{path}: key {key!r}, measurement {i}: expected a 4x4 matrix "
+                           f"(4 lists of 4 numbers), got {shown}")
+                raise ValueError(message)
+        poses.append(np.array(value, dtype=float))
+    fixed = None
+    if "fixed" in data:
+        value = data["fixed"]
+        if not isinstance(value, list):
+            message = (f"{path}: key 'fixed': expected a list of strings, "
+                       f"got a {type(value).__name__}")
+            raise ValueError(message)
+        for i, label in enumerate(value):
+            if not isinstance(label, str):
+                message = (f"{path}: key 'fixed', measurement {i}: expected 'A', 'B', 'C' "
+                           f"or '', got {json.dumps(label)}")
+                raise ValueError(message)
+        fixed = value
+    return poses[0], poses[1], poses[2], fixed
+
+
+# --- save ---------------------------------------------------------------------
+
+def save(path, A, B, C, fixed: Optional[Sequence[str]] = None,
+         format: Optional[str] = None) -> None:
+    """Write measurements to a CSV, NPZ or JSON file, atomically.
+
+    The poses are checked (``ValueError`` as for the solvers) before anything
+    is written. ``fixed`` None writes empty labels (CSV) or no ``fixed``
+    (NPZ, JSON).
+    """
+    path = os.fspath(path)
+    kind = file_format(path, format)
+    A, B, C = as_poses("A", A), as_poses("B", B), as_poses("C", C)
+    if not (A.shape[0] == B.shape[0] == C.shape[0]):
+        message = ("A, B and C must have the same number of measurements, got "
+                   f"{A.shape[0]}, {B.shape[0]}, {C.shape[0]}")
+        raise ValueError(message)
+    labels = None if fixed is None else as_labels(fixed, A.shape[0])
+    if kind == "csv":
+        atomic_write(path, lambda f: _write_csv(f, A, B, C, labels))
+    elif kind == "npz":
+        arrays = {"A": A, "B": B, "C": C}
+        if labels is not None:
+            arrays["fixed"] = labels
+        atomic_write(path, lambda f: np.savez(f, **arrays), binary=True)
+    else:
+        atomic_write(path, lambda f: _write_json(f, A, B, C, labels))
+
+
+def _write_csv(handle, A, B, C, labels) -> None:
+    writer = csv.writer(handle, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    parts = []
+    for T in (A, B, C):
+        t, q = pose_to_translation_quaternion(T)
+        parts.append(np.hstack([t, q]))
+    values = np.hstack(parts)
+    for i in range(A.shape[0]):
+        label = "" if labels is None else str(labels[i])
+        writer.writerow([label] + [repr(float(v)) for v in values[i]])
+
+
+def _write_json(handle, A, B, C, labels) -> None:
+    handle.write("{\n")
+    if labels is not None:
+        handle.write(f'  "fixed": {json.dumps([str(l) for l in labels])},\n')
+    for j, (key, T) in enumerate(zip(POSE_KEYS, (A, B, C))):
+        rows = ",\n".join("    " + json.dumps(M.tolist()) for M in T)
+        comma = "," if j < 2 else ""
+        handle.write(f'  "{key}": [\n{rows}\n  ]{comma}\n')
+    handle.write("}\n")
+
+
+# --- JSON -----------------------------------------------------------------------
+
+_JSON_SCALAR = r'"[^"\\\n]*"|-?[0-9.eE+-]+|null|true|false'
+_JSON_FLAT_LIST = re.compile(rf"\[\s*(?:{_JSON_SCALAR})(?:,\s*(?:{_JSON_SCALAR}))*\s*\]")
+
+
+def dumps_json(document: Any) -> str:
+    """Strict JSON (no NaN), indented, each list of plain values on one line."""
+    text = json.dumps(document, indent=2, allow_nan=False)
+    return _JSON_FLAT_LIST.sub(
+        lambda m: "[" + ", ".join(re.findall(_JSON_SCALAR, m.group(0))) + "]", text) + "\n"
+
+
+# --- ground truth -------------------------------------------------------------
+
+def truth_path(data_path: str) -> str:
+    """Default ground-truth file next to a data file: data.csv -> data.truth.json."""
+    root, _ = os.path.splitext(os.fspath(data_path))
+    return root + ".truth.json"
+
+
+def save_truth(path, simulation, data_path: Optional[str] = None) -> None:
+    """Write a Simulation's ground truth X, Y, Z, outliers and settings (JSON)."""
+    document = {
+        "X": simulation.X.tolist(), "Y": simulation.Y.tolist(), "Z": simulation.Z.tolist(),
+        "outliers": [int(i) for i in simulation.outliers],
+        "settings": simulation.settings,
+    }
+    if data_path is not None:
+        document["data"] = os.path.basename(os.fspath(data_path))
+    text = dumps_json(document)
+    atomic_write(os.fspath(path), lambda f: f.write(text))
+
+
+def load_truth(path) -> Dict[str, Any]:
+    """Read a ground-truth file: X, Y, Z as (4, 4) arrays, plus what else it holds."""
+    path = os.fspath(path)
+    text = _read_text(path)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        message = f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON ({exc.msg})"
+        raise ValueError(message) from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a JSON object with keys X, Y, Z")
+    for key in ("X", "Y", "Z"):
+        if key not in data:
+            raise ValueError(f"{path}: missing key {key!r}")
+        try:
+            pose = as_poses(key, [data[key]])[0]
+        except ValueError as exc:
+            raise ValueError(f"{path}: key {key!r}: {exc}") from None
+        data[key] = pose
+    return data
