@@ -26,9 +26,9 @@ def _check_choice(name: str, value: str, allowed: Sequence[str]) -> None:
 
 def _describe(sol, where: str) -> str:
     """One sentence on how an AX=YB sub-problem was solved."""
+    values = " ".join(f"{v:.3g}" for v in np.ravel(sol.li_singular_values))
     text = (f"{where}: {_METHOD_NAMES[sol.method]} "
-            f"(Li singular values {np.array2string(np.asarray(sol.li_singular_values), precision=3)}, "
-            f"Shah gap {sol.shah_gap:.3g})")
+            f"(Li singular values [{values}], Shah gap {sol.shah_gap:.3g})")
     reliable = sol.li_reliable if sol.method == "li" else sol.shah_reliable
     if not reliable:
         text += "; WARNING: this method's reliability test failed"
