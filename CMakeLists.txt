@@ -12,8 +12,11 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/dk.cpp
   cpp/src/pn.cpp
   cpp/src/pn_cost.cpp
+  cpp/src/pn_jacobian.cpp
+  cpp/src/batch.cpp
   cpp/src/validate.cpp
   cpp/src/simulate.cpp
+  cpp/src/uncertainty.cpp
 )
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)
@@ -45,6 +48,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Debian's config exports Ceres::ceres as the static libceres.a (glog, SuiteSparse and LAPACK
 # stay shared); "Could NOT find METIS" / "no TBB" messages from it are harmless.
 find_package(Ceres REQUIRED)
+# The batch solvers run on std::thread.
+find_package(Threads REQUIRED)
 
 # Warnings for our own code only; Eigen, Ceres and pybind11 come in as imported targets, so
 # their headers are system headers and stay quiet.
@@ -53,7 +58,7 @@ set(HYBRIDREG_WARNINGS -Wall -Wextra)
 # ---- core: everything but Python ------------------------------------------------------------
 add_library(hybridreg_core STATIC ${HYBRIDREG_CORE_SOURCES})
 target_include_directories(hybridreg_core PUBLIC "${PROJECT_SOURCE_DIR}/cpp/include")
-target_link_libraries(hybridreg_core PUBLIC Ceres::ceres Eigen3::Eigen)
+target_link_libraries(hybridreg_core PUBLIC Ceres::ceres Eigen3::Eigen Threads::Threads)
 target_compile_options(hybridreg_core PRIVATE ${HYBRIDREG_WARNINGS})
 # Linked into the shared Python module, so it must be PIC.
 set_target_properties(hybridreg_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,76 +1,128 @@
-// hybridreg-bench: time the closed-form D-K solver on seeded simulated data.
+// hybridreg-bench: time the D-K closed form and PN (from the D-K start) on seeded simulated
+// data or on a CSV data file. Links only the core library.
 //
-//   hybridreg-bench [--n N] [--noise-deg D] [--noise-mm M] [--noise-on A|ABC]
-//                   [--parallel general|translational] [--repeats R] [--seed S] [--csv]
+//   hybridreg-bench [--n N] [--noise SPEC] [--noise-on A|ABC] [--parallel general|translational]
+//                   [--input FILE.csv] [--repeats R] [--seed S] [--csv]
 //
-// Each method gets its own Time* function returning one BenchRow, so further
-// methods (e.g. PN) slot into main() beside TimeDk.
+// Each method gets its own Time* function returning one BenchRow.
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "hybridreg/dk.hpp"
+#include "hybridreg/pn.hpp"
+#include "hybridreg/residuals.hpp"
 #include "hybridreg/simulate.hpp"
 
 namespace {
 
 struct BenchConfig {
   int n_per_group = 10;
-  double noise_deg = 0.1;
-  double noise_mm = 0.5;
-  hybridreg::NoiseOn noise_on = hybridreg::NoiseOn::kA;
+  // The paper's relative protocol by default (1 % on A, B and C).
+  double noise_percent = 1.0;
+  double noise_deg = 0.0;
+  double noise_mm = 0.0;
+  hybridreg::NoiseOn noise_on = hybridreg::NoiseOn::kABC;
+  bool noise_on_given = false;
   hybridreg::ParallelKind parallel = hybridreg::ParallelKind::kGeneral;
-  int repeats = 1000;
+  std::string input;  // CSV file instead of simulated data
+  int repeats = 200;
   std::uint64_t seed = 1;
   bool csv = false;
+  std::string method = "all";  // dk, pn-paper, pn-auto or all
+};
+
+struct Data {
+  hybridreg::Poses A, B, C;
+  std::vector<hybridreg::Lock> fixed;
 };
 
 struct BenchRow {
   std::string method;
   double median_us = 0.0;
   double min_us = 0.0;
-  double cost = 0.0;  // HybridCost of the final answer
+  int iterations = 0;  // LM iterations (PN), 0 for D-K
+  double cost = 0.0;   // eq. (10) at the answer
 };
 
 constexpr const char* kUsage =
-    "usage: hybridreg-bench [--n N] [--noise-deg D] [--noise-mm M] [--noise-on A|ABC]\n"
-    "                       [--parallel general|translational] [--repeats R] [--seed S] [--csv]\n"
+    "usage: hybridreg-bench [--n N] [--noise SPEC] [--noise-on A|ABC]\n"
+    "                       [--parallel general|translational] [--input FILE.csv]\n"
+    "                       [--method dk|pn-paper|pn-auto|all] [--repeats R] [--seed S] [--csv]\n"
     "  --n N         measurements per lock group (C locked, then B locked), >= 3; default 10\n"
-    "  --noise-deg   rotation noise per axis, degrees; default 0.1\n"
-    "  --noise-mm    translation noise per axis, mm; default 0.5\n"
-    "  --noise-on    noise on A only or on A, B and C; default A\n"
+    "  --noise SPEC  P% (the paper's relative protocol), Ddeg,Mmm (absolute, per axis) or 0;\n"
+    "                default 1%\n"
+    "  --noise-on    noise on A only or on A, B and C; default ABC for P%, A for Ddeg,Mmm\n"
     "  --parallel    parallel manipulator kind; default general\n"
-    "  --repeats R   timed solves per method, >= 1; default 1000\n"
+    "  --input FILE  time on the measurements of a CSV file (hybridreg's format: header\n"
+    "                fixed,A_x,A_y,A_z,A_qw,A_qx,A_qy,A_qz,B_...,C_...; fixed labels needed)\n"
+    "  --method M    time only this method (the others still run once for PN's start);\n"
+    "                default all\n"
+    "  --repeats R   timed solves per method after a warm-up, >= 1; default 200\n"
     "  --seed S      simulation seed (unsigned 64-bit); default 1\n"
-    "  --csv         print CSV instead of a table\n";
+    "  --csv         print CSV instead of a table\n"
+    "Methods: dk (closed form), pn-paper (PN, eq. (10) unweighted) and pn-auto (PN, the\n"
+    "default variance-component weighting), both PN from the D-K answer (not timed).\n";
 
-// Thrown for a bad command line; main() prints it as one line and exits 2.
+// Thrown for a bad command line or input file; main() prints it as one line and exits 2.
 struct UsageError {
   std::string message;
 };
 
-double ParseDouble(const std::string& flag, const char* text) {
+double ParseDouble(const std::string& what, const std::string& text) {
   char* end = nullptr;
-  const double value = std::strtod(text, &end);
-  if (end == text || *end != '\0') {
-    throw UsageError{flag + " expects a number, got '" + text + "'"};
+  const double value = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(value)) {
+    throw UsageError{what + " expects a finite number, got '" + text + "'"};
   }
   return value;
 }
 
-long long ParseInteger(const std::string& flag, const char* text) {
+long long ParseInteger(const std::string& flag, const std::string& text) {
   char* end = nullptr;
-  const long long value = std::strtoll(text, &end, 10);
-  if (end == text || *end != '\0') {
+  const long long value = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || end != text.c_str() + text.size()) {
     throw UsageError{flag + " expects an integer, got '" + text + "'"};
   }
   return value;
+}
+
+bool EndsWith(const std::string& text, const std::string& suffix) {
+  return text.size() >= suffix.size() &&
+         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// "1%", "0.1deg,0.5mm" or "0".
+void ParseNoise(const std::string& text, BenchConfig* config) {
+  const std::string bad = "--noise expects P%, Ddeg,Mmm or 0, got '" + text + "'";
+  config->noise_percent = config->noise_deg = config->noise_mm = 0.0;
+  if (text == "0") return;
+  if (EndsWith(text, "%")) {
+    const double percent = ParseDouble("--noise", text.substr(0, text.size() - 1));
+    if (percent < 0.0) throw UsageError{bad};
+    config->noise_percent = percent;
+    return;
+  }
+  const std::size_t comma = text.find(',');
+  if (comma == std::string::npos) throw UsageError{bad};
+  const std::string deg = text.substr(0, comma), mm = text.substr(comma + 1);
+  if (!EndsWith(deg, "deg") || !EndsWith(mm, "mm")) throw UsageError{bad};
+  config->noise_deg = ParseDouble("--noise", deg.substr(0, deg.size() - 3));
+  config->noise_mm = ParseDouble("--noise", mm.substr(0, mm.size() - 2));
+  if (config->noise_deg < 0.0 || config->noise_mm < 0.0) throw UsageError{bad};
 }
 
 // Returns false when --help was given.
@@ -82,23 +134,18 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
       config->csv = true;
       continue;
     }
-    if (flag != "--n" && flag != "--noise-deg" && flag != "--noise-mm" && flag != "--noise-on" &&
-        flag != "--parallel" && flag != "--repeats" && flag != "--seed") {
+    if (flag != "--n" && flag != "--noise" && flag != "--noise-on" && flag != "--parallel" &&
+        flag != "--input" && flag != "--repeats" && flag != "--seed" && flag != "--method") {
       throw UsageError{"unknown flag '" + flag + "' (see --help)"};
     }
     if (i + 1 >= argc) throw UsageError{flag + " needs a value"};
-    const char* value = argv[++i];
-    const std::string text = value;
+    const std::string text = argv[++i];
     if (flag == "--n") {
-      const long long n = ParseInteger(flag, value);
+      const long long n = ParseInteger(flag, text);
       if (n < 3 || n > 1000000) throw UsageError{"--n must be in [3, 1000000], got " + text};
       config->n_per_group = static_cast<int>(n);
-    } else if (flag == "--noise-deg" || flag == "--noise-mm") {
-      const double noise = ParseDouble(flag, value);
-      if (!(noise >= 0.0) || noise > 1e300) {
-        throw UsageError{flag + " must be finite and >= 0, got " + text};
-      }
-      (flag == "--noise-deg" ? config->noise_deg : config->noise_mm) = noise;
+    } else if (flag == "--noise") {
+      ParseNoise(text, config);
     } else if (flag == "--noise-on") {
       if (text == "A") {
         config->noise_on = hybridreg::NoiseOn::kA;
@@ -107,6 +154,7 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
       } else {
         throw UsageError{"--noise-on must be A or ABC, got '" + text + "'"};
       }
+      config->noise_on_given = true;
     } else if (flag == "--parallel") {
       if (text == "general") {
         config->parallel = hybridreg::ParallelKind::kGeneral;
@@ -115,48 +163,140 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
       } else {
         throw UsageError{"--parallel must be general or translational, got '" + text + "'"};
       }
+    } else if (flag == "--input") {
+      if (!EndsWith(text, ".csv")) {
+        throw UsageError{"--input reads CSV files (.csv), got '" + text + "'"};
+      }
+      config->input = text;
+    } else if (flag == "--method") {
+      if (text != "dk" && text != "pn-paper" && text != "pn-auto" && text != "all") {
+        throw UsageError{"--method must be dk, pn-paper, pn-auto or all, got '" + text + "'"};
+      }
+      config->method = text;
     } else if (flag == "--repeats") {
-      const long long repeats = ParseInteger(flag, value);
+      const long long repeats = ParseInteger(flag, text);
       if (repeats < 1 || repeats > 100000000) {
         throw UsageError{"--repeats must be in [1, 100000000], got " + text};
       }
       config->repeats = static_cast<int>(repeats);
     } else {  // --seed
-      if (text.empty() || text[0] == '-') {
+      char* end = nullptr;
+      const unsigned long long seed = std::strtoull(text.c_str(), &end, 10);
+      if (text.empty() || text[0] == '-' || *end != '\0') {
         throw UsageError{"--seed expects an unsigned integer, got '" + text + "'"};
       }
-      char* end = nullptr;
-      const unsigned long long seed = std::strtoull(value, &end, 10);
-      if (*end != '\0') throw UsageError{"--seed expects an unsigned integer, got '" + text + "'"};
       config->seed = seed;
     }
+  }
+  if (!config->noise_on_given) {
+    config->noise_on =
+        config->noise_percent > 0.0 ? hybridreg::NoiseOn::kABC : hybridreg::NoiseOn::kA;
   }
   return true;
 }
 
-hybridreg::Simulation MakeData(const BenchConfig& config) {
+Data Simulated(const BenchConfig& config) {
   hybridreg::SimulationOptions options;
   options.n_parallel_locked = config.n_per_group;
   options.n_serial_locked = config.n_per_group;
   options.parallel = config.parallel;
+  options.noise_percent = config.noise_percent;
   options.noise_deg = config.noise_deg;
   options.noise_mm = config.noise_mm;
   options.noise_on = config.noise_on;
   options.seed = config.seed;
-  return hybridreg::Simulate(options);
+  hybridreg::Simulation sim = hybridreg::Simulate(options);
+  return {std::move(sim.A), std::move(sim.B), std::move(sim.C), std::move(sim.fixed)};
 }
 
-// Times `solve` (returning the final HybridCost) after a warm-up; per-solve
-// times in microseconds.
+std::vector<std::string> SplitFields(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream stream(line);
+  std::string field;
+  while (std::getline(stream, field, ',')) {
+    const auto first = field.find_first_not_of(" \t\r");
+    const auto last = field.find_last_not_of(" \t\r");
+    fields.push_back(first == std::string::npos ? "" : field.substr(first, last - first + 1));
+  }
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+// hybridreg's CSV format (README, "File formats"): a header naming the columns in any
+// order, one measurement per line, positions then unit quaternions scalar first.
+Data ReadCsv(const std::string& path) {
+  std::ifstream file(path);
+  if (!file) throw UsageError{path + ": cannot open"};
+  static const char* kParts[] = {"x", "y", "z", "qw", "qx", "qy", "qz"};
+  std::map<std::string, int> column;
+  Data data;
+  std::string line;
+  int line_number = 0;
+  std::size_t columns = 0;
+  while (std::getline(file, line)) {
+    ++line_number;
+    const std::string where = path + ": line " + std::to_string(line_number);
+    const auto start = line.find_first_not_of(" \t\r");
+    if (start == std::string::npos || line[start] == '#') continue;
+    const std::vector<std::string> fields = SplitFields(line);
+    if (column.empty()) {
+      for (std::size_t k = 0; k < fields.size(); ++k) {
+        if (!column.emplace(fields[k], static_cast<int>(k)).second) {
+          throw UsageError{where + ": duplicate column '" + fields[k] + "'"};
+        }
+      }
+      for (const char* pose : {"A", "B", "C"}) {
+        for (const char* part : kParts) {
+          const std::string name = std::string(pose) + "_" + part;
+          if (column.count(name) == 0) throw UsageError{where + ": missing column " + name};
+        }
+      }
+      columns = fields.size();
+      continue;
+    }
+    if (fields.size() != columns) {
+      throw UsageError{where + ": expected " + std::to_string(columns) + " fields, got " +
+                       std::to_string(fields.size())};
+    }
+    for (const char* pose : {"A", "B", "C"}) {
+      double v[7];
+      for (int k = 0; k < 7; ++k) {
+        const std::string name = std::string(pose) + "_" + kParts[k];
+        v[k] = ParseDouble(where + ", column " + name, fields[column[name]]);
+      }
+      Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
+      if (std::abs(q.norm() - 1.0) > 1e-3) {
+        throw UsageError{where + ", columns " + pose + "_qw.." + pose +
+                         "_qz: quaternion is not of unit norm"};
+      }
+      q.normalize();
+      hybridreg::Pose T = hybridreg::MakePose(q.toRotationMatrix(), {v[0], v[1], v[2]});
+      (*pose == 'A' ? data.A : *pose == 'B' ? data.B : data.C).push_back(T);
+    }
+    std::string label = column.count("fixed") ? fields[column["fixed"]] : "";
+    if (label.size() == 1) label[0] = static_cast<char>(std::toupper(label[0]));
+    if (label == "A" || label == "B" || label == "C") {
+      data.fixed.push_back(static_cast<hybridreg::Lock>(label[0]));
+    } else if (label.empty()) {
+      data.fixed.push_back(hybridreg::Lock::kNone);
+    } else {
+      throw UsageError{where + ": fixed must be A, B, C or empty, got '" + label + "'"};
+    }
+  }
+  if (data.A.empty()) throw UsageError{path + ": no measurements"};
+  return data;
+}
+
+// Times `solve` (returning iterations) after a warm-up; per-solve times in microseconds.
 template <typename Solve>
 BenchRow TimeSolves(const std::string& method, int repeats, Solve solve) {
-  const int warm_up = std::max(10, repeats / 10);
-  double cost = 0.0;
-  for (int i = 0; i < warm_up; ++i) cost = solve();
+  const int warm_up = std::max(3, std::min(repeats / 10, 100));
+  int iterations = 0;
+  for (int i = 0; i < warm_up; ++i) iterations = solve();
   std::vector<double> times_us(repeats);
   for (int i = 0; i < repeats; ++i) {
     const auto start = std::chrono::steady_clock::now();
-    cost = solve();
+    iterations = solve();
     const auto stop = std::chrono::steady_clock::now();
     times_us[i] = std::chrono::duration<double, std::micro>(stop - start).count();
   }
@@ -167,65 +307,105 @@ BenchRow TimeSolves(const std::string& method, int repeats, Solve solve) {
   row.median_us = times_us.size() % 2 == 1 ? times_us[mid]
                                            : 0.5 * (times_us[mid - 1] + times_us[mid]);
   row.min_us = times_us.front();
-  row.cost = cost;
+  row.iterations = iterations;
   return row;
 }
 
-BenchRow TimeDk(const hybridreg::Simulation& sim, const BenchConfig& config) {
-  return TimeSolves("dk", config.repeats, [&sim]() {
-    const hybridreg::DkResult result = hybridreg::SolveDk(sim.A, sim.B, sim.C, sim.fixed);
-    return result.selection_cost;
-  });
-}
-
-void PrintRows(const BenchConfig& config, const std::vector<BenchRow>& rows) {
+void PrintRows(const BenchConfig& config, const Data& data, const std::vector<BenchRow>& rows) {
   const char* parallel =
       config.parallel == hybridreg::ParallelKind::kGeneral ? "general" : "translational";
   const char* noise_on = config.noise_on == hybridreg::NoiseOn::kA ? "A" : "ABC";
+  char noise[64];
+  if (config.noise_percent > 0.0) {
+    std::snprintf(noise, sizeof(noise), "%g%%", config.noise_percent);
+  } else {
+    std::snprintf(noise, sizeof(noise), "%gdeg,%gmm", config.noise_deg, config.noise_mm);
+  }
+  const std::string source = config.input.empty() ? "simulated" : config.input;
   if (config.csv) {
-    std::printf(
-        "method,n_per_group,parallel,noise_deg,noise_mm,noise_on,seed,repeats,median_us,min_us,"
-        "cost\n");
+    std::printf("method,n,data,parallel,noise,noise_on,seed,repeats,median_us,min_us,iterations,"
+                "cost\n");
     for (const BenchRow& row : rows) {
-      std::printf("%s,%d,%s,%g,%g,%s,%llu,%d,%.3f,%.3f,%.17g\n", row.method.c_str(),
-                  config.n_per_group, parallel, config.noise_deg, config.noise_mm, noise_on,
+      std::printf("%s,%zu,%s,%s,%s,%s,%llu,%d,%.3f,%.3f,%d,%.17g\n", row.method.c_str(),
+                  data.A.size(), source.c_str(), parallel, noise, noise_on,
                   static_cast<unsigned long long>(config.seed), config.repeats, row.median_us,
-                  row.min_us, row.cost);
+                  row.min_us, row.iterations, row.cost);
     }
     return;
   }
-  std::printf("n = %d + %d, parallel %s, noise %g deg / %g mm on %s, seed %llu, %d repeats\n",
-              config.n_per_group, config.n_per_group, parallel, config.noise_deg,
-              config.noise_mm, noise_on, static_cast<unsigned long long>(config.seed),
-              config.repeats);
-  std::printf("%-8s %12s %12s %14s\n", "method", "median [us]", "min [us]", "cost");
-  for (const BenchRow& row : rows) {
-    std::printf("%-8s %12.2f %12.2f %14.6g\n", row.method.c_str(), row.median_us, row.min_us,
-                row.cost);
+  if (config.input.empty()) {
+    std::printf("n = %d + %d, parallel %s, noise %s on %s, seed %llu, %d repeats\n",
+                config.n_per_group, config.n_per_group, parallel, noise, noise_on,
+                static_cast<unsigned long long>(config.seed), config.repeats);
+  } else {
+    std::printf("%s: n = %zu, %d repeats\n", config.input.c_str(), data.A.size(),
+                config.repeats);
   }
+  std::printf("%-9s %12s %12s %6s %16s\n", "method", "median [us]", "min [us]", "iters",
+              "cost eq. (10)");
+  for (const BenchRow& row : rows) {
+    std::printf("%-9s %12.2f %12.2f %6d %16.8g\n", row.method.c_str(), row.median_us,
+                row.min_us, row.iterations, row.cost);
+  }
+}
+
+std::vector<BenchRow> Run(const BenchConfig& config, const Data& data) {
+  const auto timed = [&config](const char* method) {
+    return config.method == "all" || config.method == method;
+  };
+  std::vector<BenchRow> rows;
+  hybridreg::DkResult dk;
+  const auto solve_dk = [&]() {
+    dk = hybridreg::SolveDk(data.A, data.B, data.C, data.fixed);
+    return 0;
+  };
+  BenchRow row;
+  if (timed("dk")) {
+    row = TimeSolves("dk", config.repeats, solve_dk);
+    row.cost = hybridreg::ComputeResiduals(data.A, data.B, data.C, dk.X, dk.Y, dk.Z).cost;
+    rows.push_back(row);
+  } else {
+    solve_dk();
+  }
+  for (const bool paper : {true, false}) {
+    const char* method = paper ? "pn-paper" : "pn-auto";
+    if (!timed(method)) continue;
+    hybridreg::PnRegistrationOptions options;
+    options.weighting = paper ? hybridreg::PnWeighting::kFixed : hybridreg::PnWeighting::kAuto;
+    hybridreg::PnRegistration pn;
+    row = TimeSolves(method, config.repeats, [&]() {
+      pn = hybridreg::RegisterPn(data.A, data.B, data.C, dk.X, dk.Y, dk.Z, options);
+      return pn.iterations;
+    });
+    row.cost = pn.cost;
+    rows.push_back(row);
+  }
+  return rows;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   BenchConfig config;
+  Data data;
   try {
     if (!ParseArgs(argc, argv, &config)) {
       std::fputs(kUsage, stdout);
       return 0;
     }
+    data = config.input.empty() ? Simulated(config) : ReadCsv(config.input);
   } catch (const UsageError& error) {
-    std::fprintf(stderr, "hybridreg-bench: %s\n", error.message.c_str());
+    std::fprintf(stderr, "hybridreg-bench: error: %s\n", error.message.c_str());
+    return 2;
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "hybridreg-bench: error: %s\n", error.what());
     return 2;
   }
   try {
-    const hybridreg::Simulation sim = MakeData(config);
-    std::vector<BenchRow> rows;
-    rows.push_back(TimeDk(sim, config));
-    PrintRows(config, rows);
+    PrintRows(config, data, Run(config, data));
   } catch (const std::exception& error) {
-    std::fprintf(stderr, "hybridreg-bench: %s\n", error.what());
-    return 1;
+    std::fprintf(stderr, "hybridreg-bench: error: %s\n", error.what());
+    return 2;
   }
   return 0;
 }

@@ -18,9 +18,10 @@ from hybridreg.simulate import rotvec_to_matrix
 # Noise-free recovery (degrees, length units).
 RECOVERY_DEG = 1e-8
 RECOVERY_LENGTH = 1e-8
-# C++ (Ceres) and SciPy (MINPACK) reach the same minimum from the same start.
-PARITY_DEG = 1e-6
-PARITY_LENGTH = 1e-6
+# C++ (Ceres) and SciPy (MINPACK), each polished by Newton steps, reach the same
+# zero-gradient point from the same start.
+PARITY_DEG = 1e-8
+PARITY_LENGTH = 1e-8
 # "auto" from D-K and from multistart: the same minimum, up to the 1e-3
 # tolerance at which the reweighting stops.
 SAME_MINIMUM_DEG = 1e-3
@@ -156,7 +157,10 @@ def test_cpp_scipy_parity(weights, parallel, seed):
     sim = hybridreg.simulate(10, 10, parallel=parallel, noise_deg=0.1, noise_mm=0.5,
                              noise_on="ABC", seed=seed)
     X0, Y0, Z0, _ = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed)
-    reg, _ = solve_quietly(sim.A, sim.B, sim.C, init=(X0, Y0, Z0), weighting=weights)
+    # gauge="keep": the raw minimiser (the default shifts a triglide's t_X, t_Z
+    # onto the minimum-norm rule after the solve).
+    reg, _ = solve_quietly(sim.A, sim.B, sim.C, init=(X0, Y0, Z0), weighting=weights,
+                           gauge="keep")
     X, Y, Z, info = reference.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, *weights)
     rot, trans = max_errors(xyz(reg), X, Y, Z, parallel == "translational")
     assert rot < PARITY_DEG

@@ -25,6 +25,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "min_norm.hpp"
+
 namespace hybridreg {
 namespace {
 
@@ -47,59 +49,6 @@ Eigen::Matrix3d Unvec(const double* entries) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) m(r, c) = entries[3 * r + c];
   return m;
-}
-
-// Minimum-norm solution of the normal equations N x = b. Jacobi scaling (unit
-// diagonal) makes the rank test independent of the units of the unknowns
-// (rotation entries next to millimetres); eigen-directions with a relative
-// eigenvalue below kRankTolerance are dropped rather than inverted, so a gauge
-// freedom (e.g. a translational parallel manipulator) yields the smallest
-// solution instead of noise-amplified garbage. Returns the number of dropped
-// directions.
-//
-// The eigen-decomposition costs ~40 us at N = 24, a Cholesky ~1.5 us. When a
-// Cholesky of Ns - 1.5 tau I succeeds, with tau = kRankTolerance times the
-// Gershgorin bound on the largest eigenvalue, every eigenvalue exceeds
-// kRankTolerance * lambda_max: nothing would be dropped and the minimum-norm
-// solution is the ordinary one. Otherwise the eigen-decomposition decides.
-template <int N>
-int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal,
-                 const Eigen::Matrix<double, N, 1>& rhs,
-                 Eigen::Matrix<double, N, 1>* solution) {
-  using Matrix = Eigen::Matrix<double, N, N>;
-  using Vector = Eigen::Matrix<double, N, 1>;
-  Vector scale = normal.diagonal().cwiseSqrt();
-  for (int i = 0; i < N; ++i)
-    if (scale(i) == 0.0) scale(i) = 1.0;
-  const Matrix scaled = normal.cwiseQuotient(scale * scale.transpose());
-  const Vector scaled_rhs = rhs.cwiseQuotient(scale);
-
-  const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
-  const Matrix shifted =
-      scaled - (1.5 * kRankTolerance * gershgorin) * Matrix::Identity();
-  if (Eigen::LLT<Matrix>(shifted).info() == Eigen::Success) {
-    const Eigen::LLT<Matrix> cholesky(scaled);
-    if (cholesky.info() == Eigen::Success) {
-      *solution = cholesky.solve(scaled_rhs).cwiseQuotient(scale);
-      return 0;
-    }
-  }
-
-  const Eigen::SelfAdjointEigenSolver<Matrix> eigen(scaled);
-  const auto& values = eigen.eigenvalues();  // ascending
-  const auto& vectors = eigen.eigenvectors();
-  const double threshold = kRankTolerance * values(N - 1);
-  Vector y = Vector::Zero();
-  int dropped = 0;
-  for (int k = 0; k < N; ++k) {
-    if (values(k) > threshold) {
-      y += vectors.col(k) * (vectors.col(k).dot(scaled_rhs) / values(k));
-    } else {
-      ++dropped;
-    }
-  }
-  *solution = y.cwiseQuotient(scale);
-  return dropped;
 }
 
 // Sums over the measurements from which both Li's normal matrix and Shah's
@@ -185,7 +134,7 @@ LiRaw LiRotations(const KroneckerSums& s) {
 
   Vector24d x;
   LiRaw raw;
-  raw.rank_deficiency = SolveMinNorm<24>(normal, rhs, &x);
+  raw.rank_deficiency = SolveMinNorm<24>(normal, rhs, kRankTolerance, &x);
   // eq. (6) does not keep the blocks orthogonal; their singular values say how
   // far from a (scaled) rotation they came out.
   Eigen::Vector3d sv_x, sv_y;
@@ -253,7 +202,7 @@ Translations SolveTranslations(const Poses& A, const Poses& B, const Eigen::Matr
   }
   Vector6d x;
   Translations translations;
-  translations.rank_deficiency = SolveMinNorm<6>(normal, rhs, &x);
+  translations.rank_deficiency = SolveMinNorm<6>(normal, rhs, kRankTolerance, &x);
   translations.tx = x.head<3>();
   translations.ty = x.tail<3>();
   return translations;

@@ -21,7 +21,51 @@ Pose Invert(const Pose& pose) {
   return MakePose(rotation_t, -rotation_t * pose.topRightCorner<3, 1>());
 }
 
-Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m) { return ProjectToRotation(m, nullptr); }
+namespace {
+
+// Newton's iteration for the orthogonal polar factor, X <- (g X + X^-T / g) / 2
+// with the determinant scaling g = |det X|^(-1/3) (Higham, "Computing the
+// polar decomposition", 1986). It converges quadratically to U V^T of the SVD
+// M = U S V^T; when det M > 0 that is the closest rotation. Returns false
+// (the caller takes the SVD) for det M <= 0, a badly conditioned M, or no
+// convergence to rounding within kMaxPolarIterations.
+constexpr int kMaxPolarIterations = 12;
+constexpr double kPolarTolerance = 1e-15;
+constexpr double kPolarMinDeterminant = 1e-2;  // of M / ||M||_F^3 (a rotation: 3^-1.5)
+
+bool PolarRotation(const Eigen::Matrix3d& m, Eigen::Matrix3d* rotation) {
+  const double norm = m.norm();
+  if (!(norm > 0.0) || !std::isfinite(norm)) return false;
+  Eigen::Matrix3d x = m / norm;
+  double det = x.determinant();
+  if (!(det > kPolarMinDeterminant)) return false;
+  for (int iteration = 0; iteration < kMaxPolarIterations; ++iteration) {
+    // X^-T = cofactor(X) / det(X).
+    Eigen::Matrix3d cofactor;
+    cofactor.col(0) = x.col(1).cross(x.col(2));
+    cofactor.col(1) = x.col(2).cross(x.col(0));
+    cofactor.col(2) = x.col(0).cross(x.col(1));
+    const double gamma = std::cbrt(1.0 / det);
+    const Eigen::Matrix3d next = 0.5 * (gamma * x + cofactor / (gamma * det));
+    const double change = (next - x).cwiseAbs().maxCoeff();
+    x = next;
+    if (change <= kPolarTolerance) {
+      *rotation = x;
+      return true;
+    }
+    det = x.determinant();
+    if (!(det > 0.0)) return false;
+  }
+  return false;
+}
+
+}  // namespace
+
+Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m) {
+  Eigen::Matrix3d rotation;
+  if (PolarRotation(m, &rotation)) return rotation;
+  return ProjectToRotation(m, nullptr);
+}
 
 Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m, Eigen::Vector3d* singular_values) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);

@@ -77,6 +77,28 @@ void Perturb(Random& random, double rot_deg, double trans, Poses* poses) {
   for (Pose& pose : *poses) pose.topRightCorner<3, 1>() += random.Normal3() * trans;
 }
 
+// The paper's relative noise (see SimulationOptions::noise_percent).
+void PerturbRelative(Random& random, double fraction, Poses* poses) {
+  if (fraction == 0.0) return;
+  for (Pose& pose : *poses) {
+    const Eigen::AngleAxisd angle_axis(Eigen::Matrix3d(pose.topLeftCorner<3, 3>()));
+    const double angle = angle_axis.angle();
+    const Eigen::Vector3d axis = angle_axis.axis();
+    const double noisy_angle = angle + random.Normal() * fraction * std::abs(angle);
+    Eigen::Vector3d noisy_axis = axis;
+    for (int k = 0; k < 3; ++k) noisy_axis(k) += random.Normal() * fraction * std::abs(axis(k));
+    Eigen::Vector3d noisy_translation = pose.topRightCorner<3, 1>();
+    for (int k = 0; k < 3; ++k) {
+      noisy_translation(k) += random.Normal() * fraction * std::abs(noisy_translation(k));
+    }
+    if (angle >= 1e-12) {
+      pose.topLeftCorner<3, 3>() =
+          Eigen::AngleAxisd(noisy_angle, noisy_axis.normalized()).toRotationMatrix();
+    }
+    pose.topRightCorner<3, 1>() = noisy_translation;
+  }
+}
+
 }  // namespace
 
 Simulation Simulate(const SimulationOptions& options) {
@@ -84,6 +106,14 @@ Simulation Simulate(const SimulationOptions& options) {
     throw std::invalid_argument("measurement counts must be >= 0, got " +
                                 std::to_string(options.n_parallel_locked) + " and " +
                                 std::to_string(options.n_serial_locked));
+  }
+  if (!(options.noise_percent >= 0.0) || !std::isfinite(options.noise_percent)) {
+    throw std::invalid_argument("noise_percent must be finite and >= 0, got " +
+                                std::to_string(options.noise_percent));
+  }
+  if (options.noise_percent > 0.0 && (options.noise_deg != 0.0 || options.noise_mm != 0.0)) {
+    throw std::invalid_argument(
+        "noise_percent (relative) cannot be combined with noise_deg / noise_mm (absolute)");
   }
   if (!(options.noise_deg >= 0.0) || !(options.noise_mm >= 0.0) ||
       !std::isfinite(options.noise_deg) || !std::isfinite(options.noise_mm)) {
@@ -130,10 +160,19 @@ Simulation Simulate(const SimulationOptions& options) {
   const Pose tool_from_marker = Invert(sim.X);
   sim.A.resize(n);
   for (int i = 0; i < n; ++i) sim.A[i] = sim.Y * sim.B[i] * sim.Z * sim.C[i] * tool_from_marker;
-  Perturb(random, options.noise_deg, options.noise_mm, &sim.A);
-  if (options.noise_on == NoiseOn::kABC) {
-    Perturb(random, options.noise_deg, options.noise_mm, &sim.B);
-    Perturb(random, options.noise_deg, options.noise_mm, &sim.C);
+  const double fraction = options.noise_percent / 100.0;
+  if (fraction > 0.0) {
+    PerturbRelative(random, fraction, &sim.A);
+    if (options.noise_on == NoiseOn::kABC) {
+      PerturbRelative(random, fraction, &sim.B);
+      PerturbRelative(random, fraction, &sim.C);
+    }
+  } else {
+    Perturb(random, options.noise_deg, options.noise_mm, &sim.A);
+    if (options.noise_on == NoiseOn::kABC) {
+      Perturb(random, options.noise_deg, options.noise_mm, &sim.B);
+      Perturb(random, options.noise_deg, options.noise_mm, &sim.C);
+    }
   }
   return sim;
 }

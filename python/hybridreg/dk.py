@@ -47,12 +47,12 @@ def _to_solution(sol, where: str) -> AxYbSolution:
         shah_reliable=bool(sol.shah_reliable), message=_describe(sol, where))
 
 
-def _warn_about(solution: AxYbSolution) -> None:
+def _warn_about(solution: AxYbSolution, stacklevel: int = 3) -> None:
     reliable = solution.li_reliable if solution.method == "li" else solution.shah_reliable
     if solution.rank_deficiency:
-        warnings.warn(solution.message, GaugeWarning, stacklevel=3)
+        warnings.warn(solution.message, GaugeWarning, stacklevel=stacklevel)
     elif not reliable:
-        warnings.warn(solution.message, HybridregWarning, stacklevel=3)
+        warnings.warn(solution.message, HybridregWarning, stacklevel=stacklevel)
 
 
 def solve_ax_yb(A, B, *, method: str = "auto", translation: str = "resolve") -> AxYbSolution:
@@ -125,13 +125,23 @@ def solve_dk(A, B, C, *, fixed: Optional[Sequence[str]] = None, method: str = "a
     A, B, C, labels = validate_inputs(A, B, C, fixed)
     motions = check_groups_for_dk(labels, B, C)
     start = time.perf_counter()
-    result = _core.solve_dk(A, B, C, "".join(l or " " for l in labels), method, translation)
+    result = _core.solve_dk(A, B, C, _label_string(labels), method, translation)
     elapsed = time.perf_counter() - start
+    return _finish(A, B, C, labels, motions, result, elapsed)
+
+
+def _label_string(labels) -> str:
+    """Lock labels as the core reads them: one character per measurement."""
+    return "".join(l or " " for l in labels)
+
+
+def _finish(A, B, C, labels, motions, result, elapsed) -> Registration:
+    """The Registration of a core D-K result (shared with solve_dk_batch)."""
     groups = {}
     for sub in result.subproblems:
         where = f"group '{sub.group}' (measurements {format_indices(sub.indices)})"
         groups[sub.group] = _to_solution(sub.solution, where)
-        _warn_about(groups[sub.group])
+        _warn_about(groups[sub.group], stacklevel=4)
     X, Y, Z = np.array(result.X), np.array(result.Y), np.array(result.Z)
     message = "; ".join([f"D-K candidate {result.choice}"] + [g.message for g in groups.values()])
     details = {"choice": result.choice, "selection_cost": float(result.selection_cost),

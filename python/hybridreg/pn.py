@@ -11,7 +11,8 @@ from typing import Optional, Sequence, Tuple, Union
 import numpy as np
 
 from hybridreg import _core
-from hybridreg._validate import as_poses, check_groups_for_dk, validate_inputs
+from hybridreg import uncertainty as _uncertainty
+from hybridreg._validate import as_poses, validate_inputs
 from hybridreg.errors import GaugeWarning
 from hybridreg.registration import Registration, make_registration
 
@@ -119,8 +120,8 @@ def _parse_init(init):
 def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
              weighting: Weighting = "auto", loss: Optional[str] = None,
              loss_scale: Optional[float] = None, max_iterations: int = 100,
-             multistart: int = DEFAULT_MULTISTART, seed: Optional[int] = None
-             ) -> Registration:
+             multistart: int = DEFAULT_MULTISTART, seed: Optional[int] = None,
+             gauge: _uncertainty.Gauge = "min_norm") -> Registration:
     """PN solve of ``A_i X = Y B_i Z C_i`` (paper, Section 4).
 
     Minimises ``sum_i rho(||r_i||^2)`` over X, Y, Z, where ``r_i`` holds the 12
@@ -170,6 +171,20 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
     seed : int, optional
         Seed of the multistart (deterministic); None draws one, reported in
         ``details["multistart"]["seed"]``.
+    gauge : "min_norm", "keep", ("t_X", xyz) or ("t_Z", xyz)
+        The rule that fixes the tool gauge: when every rotation of C is the
+        same (within ``GAUGE_ROTATION_DEG`` = 1 deg of their mean R_C0, e.g. a
+        purely translational parallel manipulator like the paper's
+        triglide), ``X Trans(s)``, ``Z Trans(R_C0 s)`` fit the data equally
+        well for any s, so t_X and t_Z are known only up to that common
+        shift. ``"min_norm"`` (default): the shift minimising
+        ``|t_X|^2 + |t_Z|^2``; ``("t_Z", xyz)`` / ``("t_X", xyz)``: t_Z
+        (flange frame) or t_X (marker frame) set to a value you know, e.g.
+        from CAD. The rule is applied after PN by a pure shift along the
+        gauge, so the rotations, Y and the determined combination
+        ``R_X^T t_X - (R_Z R_C0)^T t_Z`` stay PN's. ``"keep"``: PN's values
+        are kept (they are then set by the start and the noise; their
+        standard deviations are inf). Ignored when C rotates.
 
     Returns
     -------
@@ -179,9 +194,14 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
         ``(w_rot, w_trans)``, ``standardized_residuals`` per measurement
         ``sqrt(|r_rot|^2 / sigma_rot^2 + |r_trans|^2 / sigma_trans^2)`` and
         ``outliers`` the measurements whose square of it exceeds
-        ``OUTLIER_CHI_SQUARE`` (chi-square(6), 99.9 %). ``details`` holds the
-        minimised objective at the start and the end, the sigmas, the
-        reweightings, the start used and the multistart record.
+        ``OUTLIER_CHI_SQUARE`` (chi-square(6), 99.9 %). ``covariance``
+        (18 x 18, tangent order of ``hybridreg.uncertainty.TANGENT_LABELS``),
+        ``rotation_std_deg`` and ``translation_std`` (rows X, Y, Z) are the
+        error bars, ``observability`` what the data determine. ``details``
+        holds the minimised objective at the start and the end, the sigmas,
+        the reweightings, the start used, the multistart record, the gauge
+        fix (``details["gauge"]``) and the noise behind the error bars
+        (``details["uncertainty"]``).
 
     Raises
     ------
@@ -193,13 +213,15 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
     GaugeWarning
         When the data leave parameters undetermined (a purely translational
         parallel manipulator: X and Z translations only up to a common shift
-        in the tool frame); PN keeps the start's value of them.
+        in the tool frame); the message names the directions and the rule
+        that fixed them, or says that they were kept (inf std).
     """
     mode, w_rot, w_trans = _parse_weighting(weighting)
     loss_name, scale = _parse_loss(loss, loss_scale)
     max_iterations = _parse_count("max_iterations", max_iterations)
     max_starts = _parse_count("multistart", multistart)
     start = _parse_init(init)
+    gauge_rule, gauge_prior = _uncertainty.parse_gauge(gauge)
     A, B, C, labels = validate_inputs(A, B, C, fixed)
     if A.shape[0] < 3:
         raise ValueError(f"PN needs at least 3 measurements, got {A.shape[0]}")
@@ -212,10 +234,9 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
 
         began = time.perf_counter()
         try:
-            check_groups_for_dk(labels, B, C)
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                dk = solve_dk(A, B, C, fixed=labels)
+                dk = solve_dk(A, B, C, fixed=labels)  # checks the groups' motion first
         except ValueError as exc:
             start = "multistart"
             details["init"] = "multistart"
@@ -249,10 +270,18 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
         result = _core.register_pn(A, B, C, *start, **options)
     elapsed = time.perf_counter() - began
 
+    return _finish(A, B, C, details, result, elapsed, loss_name, gauge_rule, gauge_prior,
+                   stacklevel=3)
+
+
+def _finish(A, B, C, details, result, elapsed, loss_name, gauge_rule, gauge_prior,
+            stacklevel=2) -> Registration:
+    """The Registration of a core PN result (shared with solve_pn_batch)."""
     details.update({
         "objective": float(result.objective),
         "initial_objective": float(result.initial_objective),
         "solves": int(result.solves),
+        "polish_steps": int(result.polish_steps),
         "reweightings": int(result.reweightings),
         "weights_converged": bool(result.weights_converged),
         "sigma_rot": float(result.sigma_rot),
@@ -264,17 +293,40 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
         "standardized_translation": np.array(result.standardized_translation),
         "outlier_chi_square": OUTLIER_CHI_SQUARE,
     })
-    if result.rank_deficiency:
-        message = (f"PN: {result.rank_deficiency} parameter direction(s) are not determined "
-                   "by the data (e.g. a purely translational parallel manipulator fixes t_X "
-                   "and t_Z only up to a common shift in the tool frame); the start's values "
-                   "were kept")
-        warnings.warn(message, GaugeWarning, stacklevel=2)
     X, Y, Z = np.array(result.X), np.array(result.Y), np.array(result.Z)
+    w_rot, w_trans = float(result.w_rot), float(result.w_trans)
+    loss_weighted = float(result.loss_scale) if loss_name != "none" else 1.0
+    message = str(result.message)
+    began = time.perf_counter()
+    fix = _core.fix_tool_gauge(A, B, C, X, Y, Z, w_rot=w_rot, w_trans=w_trans, loss=loss_name,
+                               loss_scale=loss_weighted, rule=gauge_rule, prior=gauge_prior)
+    if fix.applied:
+        X, Y, Z = np.array(fix.X), np.array(fix.Y), np.array(fix.Z)
+        details["gauge"] = {
+            "rule": gauge_rule, "prior": gauge_prior if gauge_rule.startswith("prior") else None,
+            "shift": np.array(fix.shift), "mean_rotation_c": np.array(fix.mean_rotation_c),
+            "objective_before": float(fix.initial_objective), "objective": float(fix.objective)}
+        details["objective"] = float(fix.objective)
+        message += (f"; tool gauge fixed by rule {gauge_rule}: X Trans(s), Z Trans(R_C0 s) "
+                    f"with s = {np.array2string(np.array(fix.shift), precision=4)} (tool frame)")
+    analysis = _core.analyze_solution(A, B, C, X, Y, Z, w_rot=w_rot, w_trans=w_trans,
+                                      loss=loss_name, loss_scale=loss_weighted,
+                                      rule=gauge_rule, prior=gauge_prior)
+    error_bars = _uncertainty.make_uncertainty(analysis, (w_rot, w_trans), gauge_rule,
+                                               gauge_prior)
+    details["uncertainty"] = _uncertainty.as_details(error_bars)
+    details["analysis_time_s"] = time.perf_counter() - began
+    observability = error_bars.observability
+    warning = _uncertainty.gauge_warning_text(observability)
+    if warning is not None:
+        message += "; " + warning
+        warnings.warn(f"PN: {warning}", GaugeWarning, stacklevel=stacklevel)
     return make_registration(
-        A, B, C, X, Y, Z, method="pn", message=str(result.message), solve_time_s=elapsed,
+        A, B, C, X, Y, Z, method="pn", message=message, solve_time_s=elapsed,
         converged=bool(result.converged), iterations=int(result.iterations),
         initial_cost=float(result.initial_cost),
         weights=(float(result.w_rot), float(result.w_trans)),
         standardized_residuals=np.array(result.standardized),
-        outliers=tuple(int(i) for i in result.outliers), details=details)
+        outliers=tuple(int(i) for i in result.outliers), details=details,
+        covariance=error_bars.covariance, rotation_std_deg=error_bars.rotation_std_deg,
+        translation_std=error_bars.translation_std, observability=observability)

@@ -272,12 +272,36 @@ def solve_dk(A, B, C, fixed, method: str = "auto", translation: str = "resolve")
 # run, so that the minimum is that of the quaternion parameterisation of the
 # C++ core (same residuals, same weights). Analytic Jacobian. No robust loss
 # (MINPACK's LM has none).
+#
+# Like the C++ core, LM is followed by a Newton polish: with the paper's
+# weights the cost is so flat near the minimum that its changes reach the
+# rounding floor while the gradient is still clearly non-zero, and MINPACK's
+# cost and step tests stop anywhere in that flat region. Newton steps go on to
+# the zero-gradient point; the Hessian is differenced from the analytic
+# gradient here (the C++ core has it in closed form), because J^T J alone
+# (Gauss-Newton) underestimates the curvature along weakly determined
+# directions and its steps overshoot there.
 
 # Tolerances of each LM run (scipy refuses values below machine epsilon).
 PN_TOLERANCE = 1e-15
 # Re-centre until the rotation update of a run is below this (radians).
 PN_RECENTER_TOLERANCE = 1e-13
 PN_MAX_RECENTERINGS = 10
+# Polish: at most this many Newton steps, each taken only when it is small
+# (rotation-vector step in radians, translation step relative to the RMS
+# translation norm of the data, both at most PN_POLISH_MAX_STEP) and lowers
+# the Jacobi-scaled gradient |J^T r / d| (d^2 = diag J^T J) while the cost
+# rises by rounding at most (PN_POLISH_COST_SLACK, relative).
+PN_POLISH_STEPS = 3
+PN_POLISH_MAX_STEP = 1e-3
+PN_POLISH_COST_SLACK = 1e-12
+# The Hessian comes from central differences of the analytic gradient, with
+# this step in the Jacobi-scaled coordinates.
+PN_POLISH_DIFFERENCE_STEP = 1e-6
+# Eigenvalues of the scaled Hessian below this fraction of the largest are
+# undetermined directions (a translational parallel manipulator's gauge);
+# the polish does not move along them (the C++ tolerance).
+PN_POLISH_RANK_TOLERANCE = 1e-10
 
 
 def _hat(v: np.ndarray) -> np.ndarray:
@@ -362,7 +386,8 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
 
     Minimises sum_i ||pn_residuals_i||^2 over X, Y, Z. info holds the cost at
     the start and at the end (same weights), the number of function
-    evaluations and LM runs, and SciPy's last status message.
+    evaluations and LM runs, SciPy's last status message, and the Newton
+    polish: steps taken and the Jacobi-scaled gradient norm before and after.
     """
     from scipy.optimize import least_squares
 
@@ -427,8 +452,53 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
         step = max(float(np.linalg.norm(sol.x[6 * k:6 * k + 3])) for k in range(3))
         if step < PN_RECENTER_TOLERANCE:
             break
+    # Newton polish around the current estimate (x = 0 is the estimate).
+    bases = state()
+    x = np.concatenate([np.concatenate([np.zeros(3), t]) for t in trans])
+    J = jacobian(x, bases)
+    scale = np.sqrt(np.sum(J**2, axis=0))
+    scale[scale == 0.0] = 1.0
+
+    def gradient_at(point):
+        r_point = residual(point, bases)
+        return jacobian(point, bases).T @ r_point, float(r_point @ r_point)
+
+    g, cost = gradient_at(x)
+    gradient = gradient_before = float(np.linalg.norm(g / scale))
+    length = length_scale(A, B, C)
+    polish_steps = 0
+    for _ in range(PN_POLISH_STEPS):
+        # Hessian of the cost/2 in the scaled coordinates x * scale, by
+        # central differences of the analytic gradient.
+        H = np.empty((18, 18))
+        for k in range(18):
+            h = np.zeros(18)
+            h[k] = PN_POLISH_DIFFERENCE_STEP / scale[k]
+            H[:, k] = (gradient_at(x + h)[0] - gradient_at(x - h)[0]) / scale / (
+                2.0 * PN_POLISH_DIFFERENCE_STEP)
+        H = 0.5 * (H + H.T)
+        values, vectors = np.linalg.eigh(H)
+        keep = np.abs(values) > PN_POLISH_RANK_TOLERANCE * np.abs(values).max()
+        y = -vectors[:, keep] @ ((vectors[:, keep].T @ (g / scale)) / values[keep])
+        step = y / scale
+        rotation_step = max(float(np.linalg.norm(step[6 * k:6 * k + 3])) for k in range(3))
+        translation_step = max(float(np.linalg.norm(step[6 * k + 3:6 * k + 6])) for k in range(3))
+        if not (rotation_step <= PN_POLISH_MAX_STEP
+                and translation_step <= PN_POLISH_MAX_STEP * length):
+            break
+        g_trial, cost_trial = gradient_at(x + step)
+        g_norm = float(np.linalg.norm(g_trial / scale))
+        if not (g_norm < gradient and cost_trial <= cost * (1.0 + PN_POLISH_COST_SLACK)):
+            break
+        x, g, cost, gradient = x + step, g_trial, cost_trial, g_norm
+        polish_steps += 1
+    Rs, ts, _ = unpack(x, bases)
+    quats = [rotation_to_quaternion(R) for R in Rs]
+    trans = [np.array(t) for t in ts]
+
     X, Y, Z = (make_transform(quaternion_to_rotation(q), t) for q, t in zip(quats, trans))
     final_cost = float(np.sum(pn_residuals(A, B, C, X, Y, Z, w_rot, w_trans) ** 2))
     info = {"initial_cost": initial_cost, "cost": final_cost, "nfev": nfev,
-            "runs": runs, "message": message}
+            "runs": runs, "message": message, "polish_steps": polish_steps,
+            "gradient_before_polish": gradient_before, "gradient_after_polish": gradient}
     return X, Y, Z, info

@@ -56,6 +56,23 @@ class Registration:
         ``(w_rot, w_trans)`` multiplying the rotation and translation rows.
     details : dict
         Method-specific diagnostics (see the README).
+    covariance : ndarray, shape (18, 18), optional
+        PN only: covariance of the estimate in the tangent space
+        ``[phi_X, rho_X, phi_Y, rho_Y, phi_Z, rho_Z]`` (see
+        ``hybridreg.uncertainty``): rotation vectors in radians,
+        right-multiplied (source frames: tool, serial base, parallel base),
+        translations added (target frames: marker, tracker, flange), input
+        length unit. Scaled by the noise estimated from the residuals.
+    rotation_std_deg : ndarray, shape (3, 3), optional
+        PN only: rows X, Y, Z; standard deviation of the rotation about each
+        axis of the source frame, degrees. inf where the data do not
+        determine it.
+    translation_std : ndarray, shape (3, 3), optional
+        PN only: rows X, Y, Z; standard deviation of each translation
+        component, input length unit. inf where the data do not determine it.
+    observability : hybridreg.uncertainty.Observability, optional
+        PN only: singular values, condition number, undetermined directions
+        in words and the gauge rule that was applied.
     """
 
     X: np.ndarray
@@ -75,12 +92,17 @@ class Registration:
     standardized_residuals: Optional[np.ndarray] = None
     outliers: Tuple[int, ...] = ()
     details: Dict[str, Any] = field(default_factory=dict)
+    covariance: Optional[np.ndarray] = None
+    rotation_std_deg: Optional[np.ndarray] = None
+    translation_std: Optional[np.ndarray] = None
+    observability: Optional[Any] = None  # hybridreg.uncertainty.Observability
 
     def __post_init__(self) -> None:
         # Results are values: freeze the arrays too.
         for name in ("X", "Y", "Z", "rotation_residuals",
                      "rotation_residuals_deg", "translation_residuals",
-                     "standardized_residuals"):
+                     "standardized_residuals", "covariance", "rotation_std_deg",
+                     "translation_std"):
             value = getattr(self, name)
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)

@@ -23,6 +23,10 @@ namespace hybridreg {
 
 enum class PnLoss { kNone, kHuber, kCauchy, kSoftL1 };
 enum class PnLinearSolver { kDenseNormalCholesky, kDenseQr };
+// The cost function Ceres differentiates: HybridResidualAnalytic (default) or
+// the autodiff HybridResidual; same residual, tests/test_pn_jacobian.py checks
+// that the Jacobians agree.
+enum class PnJacobian { kAnalytic, kAutodiff };
 enum class PnWeighting {
   kFixed,  // PnOptions::w_rot / w_trans as given ("paper" is 1, 1)
   kAuto,   // variance-component estimation, see RegisterPn
@@ -48,6 +52,13 @@ inline constexpr double kDefaultLossScale = 3.5484810269778;
 // translations relative to LengthScale(A, B, C).
 inline constexpr double kMinSigmaRotation = 1e-12;
 inline constexpr double kMinSigmaTranslationRelative = 1e-12;
+// Newton polish after a converged LM solve without loss (SolvePn): at
+// most kMaxPolishSteps steps, each taken only while it is small (rotation
+// tangent step, radians, and translation step relative to LengthScale(A, B, C)
+// both at most kPolishMaxStep: LM has converged, so a large step means the
+// linearisation is not to be trusted) and lowers the Jacobi-scaled gradient.
+inline constexpr int kMaxPolishSteps = 3;
+inline constexpr double kPolishMaxStep = 1e-3;
 
 // One Levenberg-Marquardt solve.
 struct PnOptions {
@@ -63,15 +74,27 @@ struct PnOptions {
   // accurate here as DENSE_QR (noise-free recovery ~1e-13, both reach the
   // same minimum to < 1e-6) and 15-20 % faster per solve.
   PnLinearSolver linear_solver = PnLinearSolver::kDenseNormalCholesky;
-  // Tight on purpose. With the paper's weights LM converges only linearly
-  // (the step shrinks ~5x per iteration at 1 % noise): Ceres' defaults stop
-  // ~1e-2 length units short of the minimum, and even a function tolerance
-  // of 1e-14 stopped 1.4e-6 short at 0.1 deg / 0.5 mm noise. So the cost test
-  // is nearly off and the step test (relative to |x|, which the translations
-  // dominate) decides.
+  PnJacobian jacobian = PnJacobian::kAnalytic;
+  // Newton polish steps after convergence (0: none), see SolvePn.
+  int max_polish_steps = kMaxPolishSteps;
+  // LM's tolerances when no polish follows (a robust loss, or
+  // max_polish_steps = 0). Tight on purpose. With the paper's weights LM
+  // converges only linearly (the step shrinks ~5x per iteration at 1 %
+  // noise): Ceres' defaults stop ~1e-2 length units short of the minimum, and
+  // even a function tolerance of 1e-14 stopped 1.4e-6 short at 0.1 deg /
+  // 0.5 mm noise. So the cost test is nearly off and the step test (relative
+  // to |x|, which the translations dominate) decides.
   double function_tolerance = 1e-15;
   double gradient_tolerance = 1e-20;
   double parameter_tolerance = 1e-12;
+  // LM's tolerances when the Newton polish follows: it converges
+  // quadratically to the zero-gradient point, so LM need only bring the
+  // estimate into its reach. Measured (n = 20, 1 % and 0.1 deg / 0.5 mm
+  // noise, D-K start): 3-5 LM iterations instead of 6-13, the same minimum to
+  // 1e-12. Should the polish find its first step too large, LM resumes with
+  // the tight tolerances above.
+  double polished_function_tolerance = 1e-6;
+  double polished_parameter_tolerance = 1e-6;
 };
 
 struct PnResult {
@@ -84,13 +107,40 @@ struct PnResult {
   double initial_cost = 0.0;
   double final_cost = 0.0;
   bool converged = false;
-  std::string message;  // Ceres' termination message
+  // Newton polish: steps taken, and the norm of the Jacobi-scaled
+  // gradient D^-1 J^T r (D^2 = diag J^T J) before and after it.
+  int polish_steps = 0;
+  double gradient_before_polish = 0.0;
+  double gradient_after_polish = 0.0;
+  std::string message;  // Ceres' termination message, then the polish
 };
 
-// Throws std::invalid_argument for inconsistent input (sizes, non-positive
-// weights or loss scale, max_iterations < 0, num_threads < 1).
+// Levenberg-Marquardt (Ceres) from (X0, Y0, Z0). When it converges without a
+// robust loss, Newton steps (J^T J + S) d = -J^T r in the 18-dimensional
+// tangent space follow (kMaxPolishSteps, kPolishMaxStep; S the residuals'
+// curvature, see HybridTangentResidual): with the paper's weights the cost is
+// so flat near the minimum that its changes fall to the rounding floor while
+// the gradient is still far from zero, so a cost-based LM stops anywhere in
+// that flat region; the polish goes on to the point of zero gradient. (Plain
+// Gauss-Newton, without S, diverges along weakly determined directions.) Throws std::invalid_argument for inconsistent input (sizes,
+// non-positive weights or loss scale, max_iterations < 0, num_threads < 1,
+// max_polish_steps < 0).
 PnResult SolvePn(const Poses& A, const Poses& B, const Poses& C, const Pose& X0,
                  const Pose& Y0, const Pose& Z0, const PnOptions& options = {});
+
+// The stacked weighted residuals (12 per measurement) and their Jacobian in
+// the tangent space of the quaternion manifolds (columns dx, t_x, dy, t_y,
+// dz, t_z, 3 each), as Ceres evaluates them with options.jacobian's cost
+// function (tests compare the analytic and the autodiff one); and the
+// curvature term S of the Hessian J^T J + S, in closed form (18 x 18, see
+// HybridTangentResidual), which PN's Newton polish uses.
+struct PnLinearization {
+  Eigen::VectorXd residuals;
+  Eigen::MatrixXd jacobian;
+  Eigen::MatrixXd curvature;
+};
+PnLinearization LinearizePn(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
+                            const Pose& Y, const Pose& Z, const PnOptions& options);
 
 // The minimised objective of PnResult at X, Y, Z.
 double PnObjective(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
@@ -157,6 +207,7 @@ struct PnRegistration {
   double initial_objective = 0.0;
   double objective = 0.0;
   int iterations = 0;  // LM iterations of all solves after the start
+  int polish_steps = 0;  // Newton polish steps of all those solves
   int solves = 0;
   bool converged = false;  // last solve converged and the weights are stable
   std::string message;

@@ -98,4 +98,95 @@ class HybridResidual {
   const double w_trans_;
 };
 
+// The same residual as HybridResidual with a hand-derived Jacobian, for
+// speed; tests/test_pn_jacobian.py checks it against the autodiff one.
+// HybridTangentResidual is the math (no Ceres, also used by PN's
+// Gauss-Newton polish and variance estimation), HybridResidualAnalytic the
+// Ceres cost function around it.
+//
+// Tangent space. ceres::EigenQuaternionManifold moves a quaternion by
+// q' = [cos|d|, sin|d| d / |d|] (x) q, a rotation by 2|d| about d applied on
+// the left, so R' = (I + 2 [d]x) R to first order. With [R a]x = R [a]x R^T
+// the 9 rotation and 3 translation derivatives along d_k are cross products
+// with quantities the residual needs anyway:
+//
+//   L = R_A R_X, Rr = R_Y R_B R_Z R_C, G = R_Y R_B,
+//   u = R_Y (R_B (R_Z t_C + t_Z) + t_B), v = G R_Z t_C, a_k, g_k, e_k the
+//   k-th columns of R_A, G, I:
+//   d r_rot / d dx_k =  2 w_rot vec([a_k]x L)      d r_t / d t_x  =  w_trans R_A
+//   d r_rot / d dy_k = -2 w_rot vec([e_k]x Rr)     d r_t / d dy_k = -2 w_trans e_k x u
+//   d r_rot / d dz_k = -2 w_rot vec([g_k]x Rr)     d r_t / d dz_k = -2 w_trans g_k x v
+//   d r_t / d t_y = -w_trans I                    d r_t / d t_z  = -w_trans G
+//
+// Second order (for PN's Newton polish): Exp(2d) = I + 2[d]x + 2[d]x^2 + ...
+// and [a]x [b]x = b a^T - (a.b) I give the curvature term
+// S = sum_m r_m d^2 r_m / (d_j d_k) of the Hessian J^T J + S in closed form.
+// With E = L - Rr, e = the unweighted translation misfit, P = L E^T,
+// Q = Rr E^T (blocks not listed are zero; S is symmetric):
+//   S_xx   =  w_rot^2 (2 R_A^T (P + P^T) R_A - 4 tr(P) I)
+//   S_yy   = -w_rot^2 (2 (Q + Q^T) - 4 tr(Q) I) - 2 w_trans^2 (e u^T + u e^T - 2 (e.u) I)
+//   S_zz   = -w_rot^2 (2 G^T (Q + Q^T) G - 4 tr(Q) I)
+//            - 2 w_trans^2 (G^T (e v^T + v e^T) G - 2 (e.v) I)
+//   S_yz   = -4 w_rot^2 (Q - tr(Q) I) G - 4 w_trans^2 (v e^T - (e.v) I) G
+//   S_y,tz =  2 w_trans^2 [e]x G
+class HybridTangentResidual {
+ public:
+  // Row-major so that each 12 x 3 column block is contiguous, as Ceres wants.
+  using TangentJacobian = Eigen::Matrix<double, 12, 18, Eigen::RowMajor>;
+
+  HybridTangentResidual(const Pose& tracker_from_marker, const Pose& base_from_flange,
+                        const Pose& platform_from_tool, double w_rot, double w_trans)
+      : rotation_a_(tracker_from_marker.topLeftCorner<3, 3>()),
+        translation_a_(tracker_from_marker.topRightCorner<3, 1>()),
+        rotation_b_(base_from_flange.topLeftCorner<3, 3>()),
+        translation_b_(base_from_flange.topRightCorner<3, 1>()),
+        rotation_c_(platform_from_tool.topLeftCorner<3, 3>()),
+        translation_c_(platform_from_tool.topRightCorner<3, 1>()),
+        w_rot_(w_rot),
+        w_trans_(w_trans) {}
+
+  using TangentMatrix = Eigen::Matrix<double, 18, 18>;
+
+  // The residual (12) and, when jacobian is not null, its Jacobian in the
+  // tangent space: columns dx, t_x, dy, t_y, dz, t_z (3 each); when
+  // curvature is not null, the curvature term S above (overwritten).
+  // Quaternions in Eigen's order (x, y, z, w).
+  void Evaluate(const double* q_x, const double* t_x, const double* q_y, const double* t_y,
+                const double* q_z, const double* t_z, double* residual,
+                TangentJacobian* jacobian, TangentMatrix* curvature = nullptr) const;
+
+ private:
+  const Eigen::Matrix3d rotation_a_;
+  const Eigen::Vector3d translation_a_;
+  const Eigen::Matrix3d rotation_b_;
+  const Eigen::Vector3d translation_b_;
+  const Eigen::Matrix3d rotation_c_;
+  const Eigen::Vector3d translation_c_;
+  const double w_rot_;
+  const double w_trans_;
+};
+
+// Ceres multiplies the 12 x 4 Jacobian of each quaternion block by the
+// manifold's 4 x 3 PlusJacobian P (orthonormal columns, P^T P = I at a unit
+// quaternion). Evaluate() therefore hands Ceres J_tangent P^T, the tangent
+// Jacobian mapped back to the ambient space: J_tangent P^T P = J_tangent is
+// exactly what the solver uses. (It drops the radial component d/d|q|, along
+// which Ceres never moves; the autodiff Jacobian has one.)
+class HybridResidualAnalytic final : public ceres::SizedCostFunction<12, 4, 3, 4, 3, 4, 3> {
+ public:
+  explicit HybridResidualAnalytic(const HybridTangentResidual& residual) : residual_(residual) {}
+
+  // parameters: q_x, t_x, q_y, t_y, q_z, t_z.
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+  static ceres::CostFunction* Create(const Pose& tracker_from_marker,
+                                     const Pose& base_from_flange,
+                                     const Pose& platform_from_tool, double w_rot,
+                                     double w_trans);
+
+ private:
+  const HybridTangentResidual residual_;
+};
+
 }  // namespace hybridreg

@@ -19,9 +19,11 @@ enum class Lock : char { kNone = ' ', kA = 'A', kB = 'B', kC = 'C' };
 Pose MakePose(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation);
 Pose Invert(const Pose& pose);
 
-// Closest rotation in the Frobenius norm, det = +1 (SVD).
+// Closest rotation in the Frobenius norm, det = +1. Newton's polar iteration
+// (~10x faster than the 3 x 3 SVD) when det m > 0 and m is well conditioned,
+// the SVD otherwise; tests/test_projection.py checks the two agree.
 Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m);
-// The same, also storing the singular values of m (descending) from that SVD.
+// The same by the SVD, also storing the singular values of m (descending).
 Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m, Eigen::Vector3d* singular_values);
 
 // Geodesic angle between two rotations, radians; accurate near zero.

@@ -26,6 +26,11 @@ struct SimulationOptions {
   // per axis (mm), on A only or on A, B and C.
   double noise_deg = 0.0;
   double noise_mm = 0.0;
+  // Relative noise, the paper's Section 5 protocol (python/hybridreg/simulate.py,
+  // noise_percent): per pose, in angle-axis form, theta += N(0, (p theta)^2),
+  // k_j += N(0, (p |k_j|)^2) and k renormalised, t_j += N(0, (p |t_j|)^2),
+  // p = noise_percent / 100. Not combinable with noise_deg / noise_mm.
+  double noise_percent = 0.0;
   NoiseOn noise_on = NoiseOn::kA;
   std::uint64_t seed = 0;  // seeds std::mt19937_64; the same seed gives the same data everywhere
 };
@@ -38,7 +43,8 @@ struct Simulation {
   Pose Z = Pose::Identity();
 };
 
-// Throws std::invalid_argument for negative counts or negative/non-finite noise.
+// Throws std::invalid_argument for negative counts, negative/non-finite noise,
+// or relative and absolute noise together.
 Simulation Simulate(const SimulationOptions& options = {});
 
 }  // namespace hybridreg

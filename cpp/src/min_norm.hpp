@@ -1,0 +1,62 @@
+#pragma once
+// Minimum-norm solution of small normal equations, shared by the closed-form
+// solvers (ax_yb.cpp) and PN's Gauss-Newton polish (pn.cpp). Internal header.
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+namespace hybridreg {
+
+// Minimum-norm solution of the normal equations N x = b. Jacobi scaling (unit
+// diagonal) makes the rank test independent of the units of the unknowns
+// (rotation entries next to millimetres); eigen-directions with a relative
+// eigenvalue at or below `tolerance` are dropped rather than inverted, so a
+// gauge freedom (e.g. a translational parallel manipulator) yields the
+// smallest solution instead of noise-amplified garbage. Returns the number of
+// dropped directions.
+//
+// The eigen-decomposition costs ~40 us at N = 24, a Cholesky ~1.5 us. When a
+// Cholesky of Ns - 1.5 tau I succeeds, with tau = tolerance times the
+// Gershgorin bound on the largest eigenvalue, every eigenvalue exceeds
+// tolerance * lambda_max: nothing would be dropped and the minimum-norm
+// solution is the ordinary one. Otherwise the eigen-decomposition decides.
+template <int N>
+int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<double, N, 1>& rhs,
+                 double tolerance, Eigen::Matrix<double, N, 1>* solution) {
+  using Matrix = Eigen::Matrix<double, N, N>;
+  using Vector = Eigen::Matrix<double, N, 1>;
+  Vector scale = normal.diagonal().cwiseSqrt();
+  for (int i = 0; i < N; ++i)
+    if (!(scale(i) > 0.0)) scale(i) = 1.0;
+  const Matrix scaled = normal.cwiseQuotient(scale * scale.transpose());
+  const Vector scaled_rhs = rhs.cwiseQuotient(scale);
+
+  const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
+  const Matrix shifted = scaled - (1.5 * tolerance * gershgorin) * Matrix::Identity();
+  if (Eigen::LLT<Matrix>(shifted).info() == Eigen::Success) {
+    const Eigen::LLT<Matrix> cholesky(scaled);
+    if (cholesky.info() == Eigen::Success) {
+      *solution = cholesky.solve(scaled_rhs).cwiseQuotient(scale);
+      return 0;
+    }
+  }
+
+  const Eigen::SelfAdjointEigenSolver<Matrix> eigen(scaled);
+  const auto& values = eigen.eigenvalues();  // ascending
+  const auto& vectors = eigen.eigenvectors();
+  const double threshold = tolerance * values(N - 1);
+  Vector y = Vector::Zero();
+  int dropped = 0;
+  for (int k = 0; k < N; ++k) {
+    if (values(k) > threshold) {
+      y += vectors.col(k) * (vectors.col(k).dot(scaled_rhs) / values(k));
+    } else {
+      ++dropped;
+    }
+  }
+  *solution = y.cwiseQuotient(scale);
+  return dropped;
+}
+
+}  // namespace hybridreg
