@@ -28,7 +28,6 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kRows = 12;  // residual rows per measurement
 using BlockJacobian = Eigen::Matrix<double, kRows, kTangentSize>;
 using BlockResidual = Eigen::Matrix<double, kRows, 1>;
-using TangentBasis = Eigen::Matrix<double, kTangentSize, Eigen::Dynamic>;
 
 Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -63,20 +62,22 @@ void LinearizeMeasurement(const Pose& a, const Pose& b, const Pose& c, const Pos
   const Eigen::Vector3d t_y = y.topRightCorner<3, 1>();
   const Eigen::Vector3d t_z = z.topRightCorner<3, 1>();
 
-  const Eigen::Matrix3d marker_side = r_a * r_x;            // R_A R_X
-  const Eigen::Matrix3d base_from_flange_y = r_y * r_b;     // R_Y R_B
-  const Eigen::Matrix3d tracker_from_platform = base_from_flange_y * r_z;  // R_Y R_B R_Z
+  // Rotations tool -> tracker through the marker (R_A R_X), and flange ->
+  // tracker, platform -> tracker through the robot (R_Y R_B, R_Y R_B R_Z).
+  const Eigen::Matrix3d tracker_from_tool_marker = r_a * r_x;
+  const Eigen::Matrix3d tracker_from_flange = r_y * r_b;
+  const Eigen::Matrix3d tracker_from_platform = tracker_from_flange * r_z;
   const Eigen::Vector3d flange_point = r_z * t_c + t_z;     // R_Z t_C + t_Z
   const Eigen::Vector3d base_point = r_b * flange_point + t_b;
 
-  residual->head<9>() = w_rot * Vec(marker_side - tracker_from_platform * r_c);
+  residual->head<9>() = w_rot * Vec(tracker_from_tool_marker - tracker_from_platform * r_c);
   residual->tail<3>() = w_trans * (r_a * t_x + t_a - r_y * base_point - t_y);
 
   jacobian->setZero();
   for (int k = 0; k < 3; ++k) {
     const Eigen::Matrix3d e = Skew(Eigen::Vector3d::Unit(k));
     // R_X Exp(phi): d(R_A R_X) = R_A R_X [e_k]x.
-    jacobian->block<9, 1>(0, k) = w_rot * Vec(marker_side * e);
+    jacobian->block<9, 1>(0, k) = w_rot * Vec(tracker_from_tool_marker * e);
     // R_Y Exp(phi): d(R_Y R_B R_Z R_C) = R_Y [e_k]x R_B R_Z R_C.
     jacobian->block<9, 1>(0, 6 + k) = -w_rot * Vec(r_y * e * r_b * r_z * r_c);
     // R_Z Exp(phi): d(...) = R_Y R_B R_Z [e_k]x R_C.
@@ -86,7 +87,7 @@ void LinearizeMeasurement(const Pose& a, const Pose& b, const Pose& c, const Pos
   jacobian->block<3, 3>(9, 6) = w_trans * r_y * Skew(base_point);
   jacobian->block<3, 3>(9, 9) = -w_trans * Eigen::Matrix3d::Identity();
   jacobian->block<3, 3>(9, 12) = w_trans * tracker_from_platform * Skew(t_c);
-  jacobian->block<3, 3>(9, 15) = -w_trans * base_from_flange_y;
+  jacobian->block<3, 3>(9, 15) = -w_trans * tracker_from_flange;
 }
 
 bool IsPositive(double value) { return std::isfinite(value) && value > 0.0; }
