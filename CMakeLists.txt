@@ -7,6 +7,7 @@ project(hybridreg VERSION 0.1.0 LANGUAGES CXX)
 
 set(HYBRIDREG_CORE_SOURCES
   cpp/src/se3.cpp
+  cpp/src/model.cpp
   cpp/src/residuals.cpp
   cpp/src/ax_yb.cpp
   cpp/src/dk.cpp

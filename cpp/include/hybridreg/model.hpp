@@ -1,0 +1,170 @@
+#pragma once
+// The measurement model of A_i X = Y B_i Z C_i (paper eqs. 7-10), written once.
+//
+// Frames: A = tracker_from_marker, X = marker_from_tool, Y = tracker_from_base,
+// B = base_from_flange, Z = flange_from_platform, C = platform_from_tool. Both
+// sides of a measurement map the tool frame to the tracker frame:
+//
+//   lhs = A X          (through the marker)
+//   rhs = Y B Z C      (through the robot)
+//
+// Every factor is a Rigid<S> whose scalar S is double for a known pose or a
+// ceres::Jet for an unknown one, independently per factor: the PN cost has
+// X, Y, Z unknown; a cost with one pose per lock group (C0 for the 'C'
+// groups, B0 for 'B', A0 for 'A') passes that pose as a Jet in place of the
+// locked reading. The chain multiplies in an order that pairs each constant
+// factor with an unknown one, so a double factor never costs Jet arithmetic.
+//
+// Residuals of one measurement built on the chain:
+//   HybridResidual12: the paper's eq. (9), 12 entries,
+//     r[0..8]  = w_rot   vec(R_lhs - R_rhs)            (row-major)
+//     r[9..11] = w_trans (t_lhs - t_rhs)
+//     With w_rot = w_trans = 1 the sum of |r|^2 is eq. (10).
+//   MinimalResidual6: [log(R_rhs^T R_lhs), t_lhs - t_rhs], a rotation vector
+//     in the tool frame (radians) and a translation in the tracker frame;
+//     whiten it by multiplying with a 6 x 6 square-root information matrix.
+
+#include <ceres/jet.h>
+#include <ceres/manifold.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "hybridreg/se3.hpp"
+
+namespace hybridreg {
+
+template <typename S>
+struct Rigid {
+  Eigen::Matrix<S, 3, 3> rotation;
+  Eigen::Matrix<S, 3, 1> translation;
+};
+
+inline Rigid<double> ToRigid(const Pose& pose) {
+  return {pose.topLeftCorner<3, 3>(), pose.topRightCorner<3, 1>()};
+}
+
+// A pose from a quaternion in Eigen's memory order (x, y, z, w), as Ceres'
+// parameter blocks hold it, and a translation.
+template <typename S>
+Rigid<S> RigidFromBlocks(const S* quaternion_xyzw, const S* translation) {
+  return {Eigen::Map<const Eigen::Quaternion<S>>(quaternion_xyzw).toRotationMatrix(),
+          Eigen::Map<const Eigen::Matrix<S, 3, 1>>(translation)};
+}
+
+// The scalar of a product of factors: a Jet as soon as one factor is.
+template <typename S, typename... Rest>
+struct PromoteScalar {
+  using Type = typename Eigen::ScalarBinaryOpTraits<
+      S, typename PromoteScalar<Rest...>::Type>::ReturnType;
+};
+template <typename S>
+struct PromoteScalar<S> {
+  using Type = S;
+};
+template <typename... S>
+using Promoted = typename PromoteScalar<S...>::Type;
+
+// Both sides of one measurement, tool -> tracker.
+template <typename S>
+struct MeasurementSides {
+  Eigen::Matrix<S, 3, 3> lhs_rotation;     // R_A R_X
+  Eigen::Matrix<S, 3, 1> lhs_translation;  // R_A t_X + t_A
+  Eigen::Matrix<S, 3, 3> rhs_rotation;     // R_Y R_B R_Z R_C
+  Eigen::Matrix<S, 3, 1> rhs_translation;  // R_Y (R_B (R_Z t_C + t_Z) + t_B) + t_Y
+};
+
+template <typename SA, typename SB, typename SC, typename SX, typename SY, typename SZ>
+MeasurementSides<Promoted<SA, SB, SC, SX, SY, SZ>> ChainMeasurement(
+    const Rigid<SA>& tracker_from_marker, const Rigid<SB>& base_from_flange,
+    const Rigid<SC>& platform_from_tool, const Rigid<SX>& marker_from_tool,
+    const Rigid<SY>& tracker_from_base, const Rigid<SZ>& flange_from_platform) {
+  using S = Promoted<SA, SB, SC, SX, SY, SZ>;
+  using Matrix3 = Eigen::Matrix<S, 3, 3>;
+  using Vector3 = Eigen::Matrix<S, 3, 1>;
+  MeasurementSides<S> sides;
+  sides.lhs_rotation = tracker_from_marker.rotation * marker_from_tool.rotation;
+  sides.lhs_translation =
+      tracker_from_marker.rotation * marker_from_tool.translation + tracker_from_marker.translation;
+  // From the tool end: flange_from_tool, base_from_tool, tracker_from_tool.
+  const Matrix3 flange_from_tool_r = flange_from_platform.rotation * platform_from_tool.rotation;
+  const Vector3 flange_from_tool_t =
+      flange_from_platform.rotation * platform_from_tool.translation +
+      flange_from_platform.translation;
+  const Matrix3 base_from_tool_r = base_from_flange.rotation * flange_from_tool_r;
+  const Vector3 base_from_tool_t =
+      base_from_flange.rotation * flange_from_tool_t + base_from_flange.translation;
+  sides.rhs_rotation = tracker_from_base.rotation * base_from_tool_r;
+  sides.rhs_translation =
+      tracker_from_base.rotation * base_from_tool_t + tracker_from_base.translation;
+  return sides;
+}
+
+// The same for six known 4x4 poses.
+inline MeasurementSides<double> ChainMeasurement(const Pose& A, const Pose& B, const Pose& C,
+                                                 const Pose& X, const Pose& Y, const Pose& Z) {
+  return ChainMeasurement(ToRigid(A), ToRigid(B), ToRigid(C), ToRigid(X), ToRigid(Y),
+                          ToRigid(Z));
+}
+
+inline constexpr int kHybridResidualSize = 12;
+inline constexpr int kMinimalResidualSize = 6;
+
+// eq. (9), see the top of this file; residual has 12 entries.
+template <typename S>
+void HybridResidual12(const MeasurementSides<S>& sides, double w_rot, double w_trans,
+                      S* residual) {
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 3; ++col) {
+      residual[3 * row + col] =
+          w_rot * (sides.lhs_rotation(row, col) - sides.rhs_rotation(row, col));
+    }
+    residual[9 + row] = w_trans * (sides.lhs_translation(row) - sides.rhs_translation(row));
+  }
+}
+
+// [log(R_rhs^T R_lhs), t_lhs - t_rhs]; residual has 6 entries.
+template <typename S>
+void MinimalResidual6(const MeasurementSides<S>& sides, S* residual) {
+  const Eigen::Matrix<S, 3, 3> difference = sides.rhs_rotation.transpose() * sides.lhs_rotation;
+  // Column-major, as ceres::RotationMatrixToAngleAxis reads a plain pointer.
+  ceres::RotationMatrixToAngleAxis(difference.data(), residual);
+  for (int k = 0; k < 3; ++k) {
+    residual[3 + k] = sides.lhs_translation(k) - sides.rhs_translation(k);
+  }
+}
+
+// Unweighted squared norms of the rotation (9 entries) and translation (3)
+// parts of eq. (9).
+struct SquaredParts {
+  double rotation = 0.0;
+  double translation = 0.0;
+};
+inline SquaredParts SquaredResidualParts(const MeasurementSides<double>& sides) {
+  return {(sides.lhs_rotation - sides.rhs_rotation).squaredNorm(),
+          (sides.lhs_translation - sides.rhs_translation).squaredNorm()};
+}
+
+// Tangent space, one convention for the whole project (README "Tangent
+// space"): a pose moves by T (+) (phi, rho) = (R Exp(phi), t + rho), phi a
+// rotation vector in the transform's source frame, right-multiplied. This is
+// that Plus for a quaternion parameter block in Eigen's order (x, y, z, w):
+// q (+) phi = q * [sin(|phi|/2) phi/|phi|, cos(|phi|/2)]. Ceres'
+// EigenQuaternionManifold perturbs on the left by half a rotation vector,
+// delta = R phi / 2; every Ceres problem here uses this manifold instead, so
+// no conversion is needed anywhere.
+class RightQuaternionManifold final : public ceres::Manifold {
+ public:
+  int AmbientSize() const override { return 4; }
+  int TangentSize() const override { return 3; }
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override;
+  // 4 x 3, row-major: 0.5 [w I + [v]x; -v^T] for q = (v, w).
+  bool PlusJacobian(const double* x, double* jacobian) const override;
+  // The rotation vector of conj(x) * y (the shorter way round).
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override;
+  // 3 x 4, row-major: 4 PlusJacobian^T, its left inverse at a unit quaternion.
+  bool MinusJacobian(const double* x, double* jacobian) const override;
+};
+
+}  // namespace hybridreg
