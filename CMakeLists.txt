@@ -11,7 +11,10 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/residuals.cpp
   cpp/src/ax_yb.cpp
   cpp/src/dk.cpp
-  cpp/src/pn.cpp
+  cpp/src/normal_equations.cpp
+  cpp/src/noise.cpp
+  cpp/src/pn_solve.cpp
+  cpp/src/pn_register.cpp
   cpp/src/pn_cost.cpp
   cpp/src/pn_jacobian.cpp
   cpp/src/batch.cpp

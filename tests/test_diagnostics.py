@@ -88,19 +88,14 @@ def test_jacobian_matches_finite_differences_of_the_numpy_reference(general, wei
     assert np.abs(J - numeric).max() < FD_TOLERANCE * np.abs(J).max()
 
 
-def test_tangent_space_relates_to_ceres_quaternion_manifold(general):
-    """Ceres' EigenQuaternionManifold perturbs by half a rotation vector on the
-    left: J_ceres = J_ours blockdiag(2 R^T, I) for each of X, Y, Z."""
-    if not hasattr(_core, "linearize_pn"):
-        pytest.skip("this build has no _core.linearize_pn")
+def test_ceres_solves_in_the_same_tangent_space(general):
+    """PN's Ceres problem perturbs the quaternions as the analysis does, so its
+    autodiff Jacobian is the analysis' Jacobian, column for column."""
     X, Y, Z = general.X, general.Y, general.Z
     _, J = _core.linearize_hybrid(general.A, general.B, general.C, X, Y, Z, 300.0, 1.0)
     _, J_ceres, _ = _core.linearize_pn(general.A, general.B, general.C, X, Y, Z, 300.0, 1.0,
                                        jacobian="autodiff")
-    M = np.eye(18)
-    for k, T in enumerate((X, Y, Z)):
-        M[6 * k:6 * k + 3, 6 * k:6 * k + 3] = 2.0 * T[:3, :3].T
-    assert np.abs(np.asarray(J_ceres) - J @ M).max() < EXACT * np.abs(J_ceres).max()
+    assert np.abs(np.asarray(J_ceres) - J).max() < EXACT * np.abs(J_ceres).max()
 
 
 def test_tangent_error_inverts_plus():

@@ -43,11 +43,11 @@ def off_minimum(seed, parallel="general"):
 
 
 def plus(point, delta):
-    """Ceres' EigenQuaternionManifold step: a rotation by 2|d| about d on the left."""
+    """The README's tangent step T (+) (phi, rho) = (R Exp(phi), t + rho) of X, Y, Z."""
     moved = []
     for k, T in enumerate(point):
         S = T.copy()
-        S[:3, :3] = rotvec_to_matrix(2.0 * delta[6 * k:6 * k + 3]) @ T[:3, :3]
+        S[:3, :3] = T[:3, :3] @ rotvec_to_matrix(delta[6 * k:6 * k + 3])
         S[:3, 3] = T[:3, 3] + delta[6 * k + 3:6 * k + 6]
         moved.append(S)
     return moved

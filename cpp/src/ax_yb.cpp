@@ -21,10 +21,11 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
 #include <string>
 
+#include "format.hpp"
+#include "hybridreg/model.hpp"
 #include "min_norm.hpp"
 
 namespace hybridreg {
@@ -36,12 +37,6 @@ using Matrix24d = Eigen::Matrix<double, 24, 24>;
 using Vector24d = Eigen::Matrix<double, 24, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
-
-std::string FormatNumber(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.3g", value);
-  return buffer;
-}
 
 // Row-major vec and its inverse, as the paper writes Vec(R).
 Eigen::Matrix3d Unvec(const double* entries) {
@@ -226,10 +221,10 @@ double SingularRatio(const Eigen::Vector3d& sv) {
 std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap) {
   return "neither Li's nor Shah's method determines the rotation: Li's raw rotation blocks "
          "have singular value ratios " +
-         FormatNumber(SingularRatio(sv.head<3>())) + " (R_X) and " +
-         FormatNumber(SingularRatio(sv.tail<3>())) + " (R_Y), both must be >= " +
-         FormatNumber(kLiMinSingularRatio) + "; Shah's Kronecker sum has a singular value gap of " +
-         FormatNumber(gap) + ", must be >= " + FormatNumber(kShahMinGap) +
+         FormatShort(SingularRatio(sv.head<3>())) + " (R_X) and " +
+         FormatShort(SingularRatio(sv.tail<3>())) + " (R_Y), both must be >= " +
+         FormatShort(kLiMinSingularRatio) + "; Shah's Kronecker sum has a singular value gap of " +
+         FormatShort(gap) + ", must be >= " + FormatShort(kShahMinGap) +
          " (are the rotations of the group too similar?)";
 }
 
@@ -239,10 +234,13 @@ double SubproblemCost(const Poses& A, const Poses& B, const Pose& X, const Pose&
   const double scale = LengthScale({&A, &B});
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
+  const Pose identity = Pose::Identity();
   for (std::size_t i = 0; i < A.size(); ++i) {
-    const Pose error = A[i] * X - Y * B[i];
-    rotation_sq += error.topLeftCorner<3, 3>().squaredNorm();
-    translation_sq += error.topRightCorner<3, 1>().squaredNorm();
+    // AX = YB is the model with Z = C = I.
+    const SquaredParts parts =
+        SquaredResidualParts(ChainMeasurement(A[i], B[i], identity, X, Y, identity));
+    rotation_sq += parts.rotation;
+    translation_sq += parts.translation;
   }
   return rotation_sq + translation_sq / (scale * scale);
 }

@@ -18,6 +18,7 @@
 #include <string>
 #include <utility>
 
+#include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
 
 namespace hybridreg {
@@ -90,9 +91,9 @@ double HybridCost(const Poses& A, const Poses& B, const Poses& C,
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
   for (std::size_t i = 0; i < A.size(); ++i) {
-    const Pose error = A[i] * X - Y * B[i] * Z * C[i];
-    rotation_sq += error.topLeftCorner<3, 3>().squaredNorm();
-    translation_sq += error.topRightCorner<3, 1>().squaredNorm();
+    const SquaredParts parts = SquaredResidualParts(ChainMeasurement(A[i], B[i], C[i], X, Y, Z));
+    rotation_sq += parts.rotation;
+    translation_sq += parts.translation;
   }
   return rotation_sq + translation_sq / (scale * scale);
 }

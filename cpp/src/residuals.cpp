@@ -1,5 +1,8 @@
 #include "hybridreg/residuals.hpp"
 
+#include <cmath>
+
+#include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
 
 namespace hybridreg {
@@ -14,15 +17,13 @@ Residuals ComputeResiduals(const Poses& A, const Poses& B, const Poses& C,
   residuals.translation.resize(n);
   constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Pose lhs = A[i] * X;                 // tracker_from_tool via the marker
-    const Pose rhs = Y * B[i] * Z * C[i];      // tracker_from_tool via the robot
-    const Pose error = lhs - rhs;
-    residuals.rotation(i) = error.topLeftCorner<3, 3>().norm();
+    const MeasurementSides<double> sides = ChainMeasurement(A[i], B[i], C[i], X, Y, Z);
+    const SquaredParts parts = SquaredResidualParts(sides);
+    residuals.rotation(i) = std::sqrt(parts.rotation);
     residuals.rotation_deg(i) =
-        kDegreesPerRadian * RotationAngle(lhs.topLeftCorner<3, 3>(), rhs.topLeftCorner<3, 3>());
-    residuals.translation(i) = error.topRightCorner<3, 1>().norm();
-    // eq. (10): the squared rotation and translation entries, unweighted.
-    residuals.cost += error.topRows<3>().squaredNorm();
+        kDegreesPerRadian * RotationAngle(sides.lhs_rotation, sides.rhs_rotation);
+    residuals.translation(i) = std::sqrt(parts.translation);
+    residuals.cost += parts.rotation + parts.translation;  // eq. (10), unweighted
   }
   return residuals;
 }

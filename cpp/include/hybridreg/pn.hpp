@@ -16,9 +16,6 @@
 
 #include "hybridreg/se3.hpp"
 
-// Lets cpp/bindings/pn_bindings.inc tell whether this header was included.
-#define HYBRIDREG_PN_API 1
-
 namespace hybridreg {
 
 enum class PnLoss { kNone, kHuber, kCauchy, kSoftL1 };
