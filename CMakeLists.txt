@@ -21,6 +21,9 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/validate.cpp
   cpp/src/simulate.cpp
   cpp/src/uncertainty.cpp
+  cpp/src/gauge.cpp
+  cpp/src/observability.cpp
+  cpp/src/covariance.cpp
 )
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)

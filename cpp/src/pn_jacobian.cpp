@@ -23,12 +23,6 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
   }
 }
 
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
-  return m;
-}
-
 }  // namespace
 
 // flatten: inlines Eigen's 3 x 3 products, which GCC leaves as calls at -O2.

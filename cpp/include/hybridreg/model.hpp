@@ -41,6 +41,13 @@ struct Rigid {
   Eigen::Matrix<S, 3, 1> translation;
 };
 
+// [v]x, the cross-product matrix: [v]x a = v x a.
+inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
+  return m;
+}
+
 inline Rigid<double> ToRigid(const Pose& pose) {
   return {pose.topLeftCorner<3, 3>(), pose.topRightCorner<3, 1>()};
 }
