@@ -16,7 +16,8 @@ namespace hybridreg {
 // smallest solution instead of noise-amplified garbage. Returns the number of
 // dropped directions.
 //
-// The eigen-decomposition costs ~40 us at N = 24, a Cholesky ~1.5 us. When a
+// A Cholesky is much cheaper than the eigen-decomposition (README,
+// "Performance"), so it is tried first: when a
 // Cholesky of Ns - 1.5 tau I succeeds, with tau = tolerance times the
 // Gershgorin bound on the largest eigenvalue, every eigenvalue exceeds
 // tolerance * lambda_max: nothing would be dropped and the minimum-norm

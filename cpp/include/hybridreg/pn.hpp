@@ -67,29 +67,25 @@ struct PnOptions {
   double loss_scale = kDefaultLossScale;
   int max_iterations = 100;
   int num_threads = 1;
-  // Measured (n = 20, D-K start, 1 thread): DENSE_NORMAL_CHOLESKY is as
-  // accurate here as DENSE_QR (noise-free recovery ~1e-13, both reach the
-  // same minimum to < 1e-6) and 15-20 % faster per solve.
+  // DENSE_NORMAL_CHOLESKY: as accurate here as DENSE_QR and faster (README,
+  // "Performance").
   PnLinearSolver linear_solver = PnLinearSolver::kDenseNormalCholesky;
   PnJacobian jacobian = PnJacobian::kAnalytic;
   // Newton polish steps after convergence (0: none), see SolvePn.
   int max_polish_steps = kMaxPolishSteps;
   // LM's tolerances when no polish follows (a robust loss, or
-  // max_polish_steps = 0). Tight on purpose. With the paper's weights LM
-  // converges only linearly (the step shrinks ~5x per iteration at 1 %
-  // noise): Ceres' defaults stop ~1e-2 length units short of the minimum, and
-  // even a function tolerance of 1e-14 stopped 1.4e-6 short at 0.1 deg /
-  // 0.5 mm noise. So the cost test is nearly off and the step test (relative
-  // to |x|, which the translations dominate) decides.
+  // max_polish_steps = 0). Tight on purpose: with the paper's weights LM
+  // converges only linearly and Ceres' defaults stop short of the minimum
+  // (README, "Performance"). So the cost test is nearly off and the step test
+  // (relative to |x|, which the translations dominate) decides.
   double function_tolerance = 1e-15;
   double gradient_tolerance = 1e-20;
   double parameter_tolerance = 1e-12;
   // LM's tolerances when the Newton polish follows: it converges
   // quadratically to the zero-gradient point, so LM need only bring the
-  // estimate into its reach. Measured (n = 20, 1 % and 0.1 deg / 0.5 mm
-  // noise, D-K start): 3-5 LM iterations instead of 6-13, the same minimum to
-  // 1e-12. Should the polish find its first step too large, LM resumes with
-  // the tight tolerances above.
+  // estimate into its reach (fewer LM iterations, the same minimum). Should
+  // the polish find its first step too large, LM resumes with the tight
+  // tolerances above.
   double polished_function_tolerance = 1e-6;
   double polished_parameter_tolerance = 1e-6;
 };

@@ -30,7 +30,7 @@ class HybridResidual {
         w_trans_(w_trans) {}
 
   // flatten: at -O2 GCC leaves the Jet arithmetic and Eigen's small loops as
-  // calls; inlining them into the functor halves the Jacobian time.
+  // calls; inlining them into the functor speeds the Jacobian up.
   template <typename T>
   [[gnu::flatten]] bool operator()(const T* const q_x, const T* const t_x, const T* const q_y,
                                    const T* const t_y, const T* const q_z, const T* const t_z,
@@ -57,7 +57,7 @@ class HybridResidual {
 };
 
 // The same residual as HybridResidual with a hand-derived Jacobian, for
-// speed (about 1.8x faster than autodiff per solve); tests/test_pn_jacobian.py
+// speed (README, "Performance"); tests/test_pn_jacobian.py
 // checks it against the autodiff one. HybridTangentResidual is the math (no
 // Ceres, also used by PN's Newton polish, the noise estimates and the
 // analysis), HybridResidualAnalytic the Ceres cost function around it.

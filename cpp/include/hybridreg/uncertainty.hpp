@@ -13,12 +13,10 @@
 // transform's source frame (X: tool, Y: serial base, Z: parallel base); rho
 // is added to the translation, so it is expressed in the transform's target
 // frame (X: marker, Y: tracker, Z: flange), in the input's length unit.
-// Ceres' EigenQuaternionManifold perturbs on the left by half a rotation
-// vector, q (+) delta = [cos|delta|, sin|delta| delta/|delta|] * q; the two
-// are related by phi = 2 R^T delta, so a covariance from ceres::Covariance in
-// that manifold maps to this one by that linear map.
+// PN's Ceres problem uses the same tangent space (RightQuaternionManifold,
+// model.hpp), so its Jacobians need no conversion.
 //
-// Residual rows per measurement (as pn_cost.hpp's HybridResidual): the 9
+// Residual rows per measurement (model.hpp's HybridResidual12): the 9
 // entries of R_A R_X - R_Y R_B R_Z R_C (row-major) times w_rot, then the 3 of
 // R_A t_X + t_A - R_Y (R_B (R_Z t_C + t_Z) + t_B) - t_Y times w_trans.
 
@@ -119,8 +117,7 @@ struct AnalysisOptions {
 // objective is not exactly flat along the gauge (the solver fits s to the
 // lever arms of the rotation noise), so the objective rises a little; a
 // re-minimisation with the rule held would drag the rotations after the
-// rule's lever arm instead (measured: X rotation errors doubled with the
-// paper's weights). No tool gauge in C, or kKeep: X, Y, Z unchanged
+// rule's lever arm instead (README, "Diagnostics and uncertainty"). No tool gauge in C, or kKeep: X, Y, Z unchanged
 // (applied = false).
 struct GaugeFix {
   Pose X = Pose::Identity();
