@@ -10,8 +10,8 @@ ceres::CostFunction* HybridResidual::Create(const Pose& tracker_from_marker,
                                             double w_trans) {
   return new ceres::AutoDiffCostFunction<HybridResidual, HybridResidual::kNumResiduals, 4, 3,
                                          4, 3, 4, 3>(
-      new HybridResidual(tracker_from_marker, base_from_flange, platform_from_tool, w_rot,
-                         w_trans));
+      new HybridResidual(
+          PnMeasurement(tracker_from_marker, base_from_flange, platform_from_tool, w_rot, w_trans)));
 }
 
 }  // namespace hybridreg

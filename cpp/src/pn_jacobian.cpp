@@ -34,19 +34,22 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
   const Rigid<double> tracker_from_base = RigidFromBlocks(q_y, t_y);
   const Rigid<double> flange_from_platform = RigidFromBlocks(q_z, t_z);
   const MeasurementSides<double> sides =
-      ChainMeasurement(tracker_from_marker_, base_from_flange_, platform_from_tool_,
-                       marker_from_tool, tracker_from_base, flange_from_platform);
-  HybridResidual12(sides, w_rot_, w_trans_, residual);
+      ChainMeasurement(measurement_.tracker_from_marker, measurement_.base_from_flange,
+                       measurement_.platform_from_tool, marker_from_tool, tracker_from_base,
+                       flange_from_platform);
+  const double w_rot = measurement_.w_rot;
+  const double w_trans = measurement_.w_trans;
+  HybridResidual12(sides, w_rot, w_trans, residual);
   if (jacobian == nullptr && curvature == nullptr) return;
 
   const Eigen::Matrix3d& r_y = tracker_from_base.rotation;
   const Eigen::Matrix3d& left_rotation = sides.lhs_rotation;    // L
   const Eigen::Matrix3d& right_rotation = sides.rhs_rotation;   // Rr
-  const Eigen::Matrix3d tracker_from_flange_r = r_y * base_from_flange_.rotation;  // G
+  const Eigen::Matrix3d tracker_from_flange_r = r_y * measurement_.base_from_flange.rotation;  // G
   const Eigen::Matrix3d tracker_from_platform_r =
       tracker_from_flange_r * flange_from_platform.rotation;  // H
   const Eigen::Vector3d u = sides.rhs_translation - tracker_from_base.translation;
-  const Eigen::Vector3d v = tracker_from_platform_r * platform_from_tool_.translation;
+  const Eigen::Vector3d v = tracker_from_platform_r * measurement_.platform_from_tool.translation;
   if (curvature != nullptr) {
     const Eigen::Matrix3d& g = tracker_from_flange_r;
     const Eigen::Matrix3d& h = tracker_from_platform_r;
@@ -55,8 +58,8 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
     const Eigen::Matrix3d p = left_rotation * error.transpose();
     const Eigen::Matrix3d q = right_rotation * error.transpose();
     const Eigen::Matrix3d identity = Eigen::Matrix3d::Identity();
-    const double rot2 = w_rot_ * w_rot_;
-    const double trans2 = w_trans_ * w_trans_;
+    const double rot2 = w_rot * w_rot;
+    const double trans2 = w_trans * w_trans;
     const Eigen::Matrix3d q_sym = q + q.transpose();
     const Eigen::Matrix3d eu = e * u.transpose();
     const Eigen::Matrix3d ev = e * v.transpose();
@@ -88,15 +91,15 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
     const Eigen::Vector3d l_k = left_rotation.col(k);
     const Eigen::Vector3d y_k = r_y.col(k);
     const Eigen::Vector3d h_k = tracker_from_platform_r.col(k);
-    CrossColumn(l_k, left_rotation, w_rot_, j, k);  // phi_x: columns 0-2
-    CrossColumn(y_k, right_rotation, -w_rot_, j, 6 + k);  // phi_y: columns 6-8
-    j.block<3, 1>(9, 6 + k) = -w_trans_ * y_k.cross(u);
-    CrossColumn(h_k, right_rotation, -w_rot_, j, 12 + k);  // phi_z: columns 12-14
-    j.block<3, 1>(9, 12 + k) = -w_trans_ * h_k.cross(v);
+    CrossColumn(l_k, left_rotation, w_rot, j, k);  // phi_x: columns 0-2
+    CrossColumn(y_k, right_rotation, -w_rot, j, 6 + k);  // phi_y: columns 6-8
+    j.block<3, 1>(9, 6 + k) = -w_trans * y_k.cross(u);
+    CrossColumn(h_k, right_rotation, -w_rot, j, 12 + k);  // phi_z: columns 12-14
+    j.block<3, 1>(9, 12 + k) = -w_trans * h_k.cross(v);
   }
-  j.block<3, 3>(9, 3) = w_trans_ * tracker_from_marker_.rotation;  // rho_x
-  j.block<3, 3>(9, 9) = -w_trans_ * Eigen::Matrix3d::Identity();   // rho_y
-  j.block<3, 3>(9, 15) = -w_trans_ * tracker_from_flange_r;        // rho_z
+  j.block<3, 3>(9, 3) = w_trans * measurement_.tracker_from_marker.rotation;  // rho_x
+  j.block<3, 3>(9, 9) = -w_trans * Eigen::Matrix3d::Identity();   // rho_y
+  j.block<3, 3>(9, 15) = -w_trans * tracker_from_flange_r;        // rho_z
 }
 
 [[gnu::flatten]] bool HybridResidualAnalytic::Evaluate(double const* const* parameters,

@@ -13,6 +13,23 @@
 
 namespace hybridreg {
 
+// The known poses of one measurement and the row weights, held by value.
+struct PnMeasurement {
+  PnMeasurement(const Pose& tracker_from_marker, const Pose& base_from_flange,
+                const Pose& platform_from_tool, double w_rot, double w_trans)
+      : tracker_from_marker(ToRigid(tracker_from_marker)),
+        base_from_flange(ToRigid(base_from_flange)),
+        platform_from_tool(ToRigid(platform_from_tool)),
+        w_rot(w_rot),
+        w_trans(w_trans) {}
+
+  Rigid<double> tracker_from_marker;
+  Rigid<double> base_from_flange;
+  Rigid<double> platform_from_tool;
+  double w_rot;
+  double w_trans;
+};
+
 // The PN residual of one measurement, eq. (9) of model.hpp (HybridResidual12),
 // with A, B, C known and X, Y, Z the unknowns. Parameter blocks: q_x, t_x, q_y,
 // t_y, q_z, t_z, each quaternion in Eigen's memory order (x, y, z, w) on
@@ -21,13 +38,7 @@ class HybridResidual {
  public:
   static constexpr int kNumResiduals = kHybridResidualSize;
 
-  HybridResidual(const Pose& tracker_from_marker, const Pose& base_from_flange,
-                 const Pose& platform_from_tool, double w_rot, double w_trans)
-      : tracker_from_marker_(ToRigid(tracker_from_marker)),
-        base_from_flange_(ToRigid(base_from_flange)),
-        platform_from_tool_(ToRigid(platform_from_tool)),
-        w_rot_(w_rot),
-        w_trans_(w_trans) {}
+  explicit HybridResidual(const PnMeasurement& measurement) : measurement_(measurement) {}
 
   // flatten: at -O2 GCC leaves the Jet arithmetic and Eigen's small loops as
   // calls; inlining them into the functor speeds the Jacobian up.
@@ -36,9 +47,10 @@ class HybridResidual {
                                    const T* const t_y, const T* const q_z, const T* const t_z,
                                    T* residual) const {
     const MeasurementSides<T> sides = ChainMeasurement(
-        tracker_from_marker_, base_from_flange_, platform_from_tool_, RigidFromBlocks(q_x, t_x),
-        RigidFromBlocks(q_y, t_y), RigidFromBlocks(q_z, t_z));
-    HybridResidual12(sides, w_rot_, w_trans_, residual);
+        measurement_.tracker_from_marker, measurement_.base_from_flange,
+        measurement_.platform_from_tool, RigidFromBlocks(q_x, t_x), RigidFromBlocks(q_y, t_y),
+        RigidFromBlocks(q_z, t_z));
+    HybridResidual12(sides, measurement_.w_rot, measurement_.w_trans, residual);
     return true;
   }
 
@@ -49,11 +61,7 @@ class HybridResidual {
                                      double w_trans);
 
  private:
-  const Rigid<double> tracker_from_marker_;
-  const Rigid<double> base_from_flange_;
-  const Rigid<double> platform_from_tool_;
-  const double w_rot_;
-  const double w_trans_;
+  const PnMeasurement measurement_;
 };
 
 // The same residual as HybridResidual with a hand-derived Jacobian, for
@@ -91,11 +99,7 @@ class HybridTangentResidual {
 
   HybridTangentResidual(const Pose& tracker_from_marker, const Pose& base_from_flange,
                         const Pose& platform_from_tool, double w_rot, double w_trans)
-      : tracker_from_marker_(ToRigid(tracker_from_marker)),
-        base_from_flange_(ToRigid(base_from_flange)),
-        platform_from_tool_(ToRigid(platform_from_tool)),
-        w_rot_(w_rot),
-        w_trans_(w_trans) {}
+      : measurement_(tracker_from_marker, base_from_flange, platform_from_tool, w_rot, w_trans) {}
 
   // The residual (12) and, when jacobian is not null, its Jacobian in the
   // tangent space: columns phi_x, rho_x, phi_y, rho_y, phi_z, rho_z (3 each);
@@ -106,11 +110,7 @@ class HybridTangentResidual {
                 TangentJacobian* jacobian, TangentMatrix* curvature = nullptr) const;
 
  private:
-  const Rigid<double> tracker_from_marker_;
-  const Rigid<double> base_from_flange_;
-  const Rigid<double> platform_from_tool_;
-  const double w_rot_;
-  const double w_trans_;
+  const PnMeasurement measurement_;
 };
 
 // Ceres multiplies the 12 x 4 Jacobian of each quaternion block by the
