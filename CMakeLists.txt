@@ -15,6 +15,11 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/pn_jacobian.cpp
   cpp/src/batch.cpp
   cpp/src/validate.cpp
+  cpp/src/groups.cpp
+  cpp/src/convert.cpp
+  cpp/src/pipeline_dk.cpp
+  cpp/src/pipeline_pn.cpp
+  cpp/src/pipeline_analysis.cpp
   cpp/src/simulate.cpp
   cpp/src/uncertainty.cpp
 )
@@ -69,7 +74,13 @@ if(HYBRIDREG_PYTHON)
   find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
 
-  pybind11_add_module(_core MODULE cpp/bindings/module.cpp)
+  pybind11_add_module(_core MODULE
+    cpp/bindings/module.cpp
+    cpp/bindings/dk_bindings.cpp
+    cpp/bindings/pn_bindings.cpp
+    cpp/bindings/analysis_bindings.cpp
+    cpp/bindings/convert_bindings.cpp
+    cpp/bindings/testing_bindings.cpp)
   target_link_libraries(_core PRIVATE hybridreg_core)
   target_compile_options(_core PRIVATE ${HYBRIDREG_WARNINGS})
   # Keep the symbols of the static libraries (Ceres above all) out of the module's dynamic

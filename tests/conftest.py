@@ -31,3 +31,19 @@ def remove_tool_gauge(X: np.ndarray, Z: np.ndarray, X_true: np.ndarray) -> tuple
     shift = np.eye(4)
     shift[:3, 3] = g
     return X @ shift, Z @ shift
+
+
+def core_options(cls, **fields):
+    """A core option struct with fields set; ``a__b`` sets the nested field a.b and an
+    enum field takes its name."""
+    options = cls()
+    for name, value in fields.items():
+        target, *path = name.split("__")
+        owner = options
+        while path:
+            owner, target = getattr(owner, target), path.pop(0)
+        current = getattr(owner, target)
+        if isinstance(value, str) and hasattr(type(current), "__members__"):
+            value = type(current).__members__[value]
+        setattr(owner, target, value)
+    return options

@@ -13,11 +13,8 @@ import pytest
 
 import hybridreg
 from hybridreg import cli, demo, io
-from hybridreg._validate import rotation_angles_deg
+from hybridreg.simulate import rotation_angles_deg
 
-PN_AVAILABLE = demo.pn_available()
-needs_pn = pytest.mark.skipif(not PN_AVAILABLE,
-                              reason="hybridreg.pn is not importable yet (PN bindings not built)")
 # Round trip with absolute noise on A of NOISE_DEG / NOISE_MM: ground-truth
 # errors stay below ERROR_FACTOR times the noise (over 100 seeds D-K's
 # largest X/Y/Z error was 8.8x the rotation and 9.9x the translation noise).
@@ -120,7 +117,6 @@ def test_round_trip_noisy_dk_recovers_truth_within_the_noise(capsys, tmp_path, s
     assert "Errors against the ground truth: X" in out
 
 
-@needs_pn
 @pytest.mark.parametrize("seed", [1, 2])
 def test_round_trip_noisy_pn(capsys, tmp_path, seed):
     path = tmp_path / "d.npz"
@@ -134,7 +130,6 @@ def test_round_trip_noisy_pn(capsys, tmp_path, seed):
         assert rot < ERROR_FACTOR * NOISE_DEG and trans < ERROR_FACTOR * NOISE_MM
 
 
-@needs_pn
 def test_pn_with_a_robust_loss_flags_the_injected_outliers(capsys, tmp_path):
     path = tmp_path / "d.csv"
     run(capsys, "simulate", "--out", path, "--seed", 5, "--noise", "0.05deg,0.2mm",
@@ -290,20 +285,6 @@ def test_solver_refusals_exit_2(capsys, tmp_path):
                           r"D-K needs lock groups of two different kinds")
 
 
-def test_pn_unavailable_is_a_clear_error(capsys, tmp_path, monkeypatch):
-    path = simulate_file(capsys, tmp_path)
-
-    def unavailable():
-        raise demo.PNUnavailableError("the PN solver is not available in this build of "
-                                      "hybridreg (importing hybridreg.pn failed: test)")
-
-    monkeypatch.setattr(demo, "load_solve_pn", unavailable)
-    assert_one_line_error(*run(capsys, "solve", path),
-                          r"the PN solver is not available .*; use --method dk$")
-    assert_one_line_error(*run(capsys, "demo", "--fast", "--out", tmp_path / "demo"),
-                          r"the PN solver is not available")
-
-
 def test_a_failed_simulate_leaves_no_data_without_truth(capsys, tmp_path, monkeypatch):
     def failing(*args, **kwargs):
         raise OSError(28, "No space left on device")
@@ -324,7 +305,7 @@ def test_noise_spec(text, expected):
 
 
 def test_to_jsonable_handles_numpy_dataclasses_and_nan():
-    from hybridreg._validate import GroupMotion
+    from hybridreg.registration import GroupMotion
 
     value = {"a": np.float32(1.5), "b": np.array([[1, 2]]), "c": float("nan"),
              "d": GroupMotion("C", (0, 1, 2), 0.5, 0.0, 3.0), 4: (np.int64(2),)}

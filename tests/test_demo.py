@@ -12,9 +12,6 @@ import pytest
 from hybridreg import cli, demo
 from hybridreg.dk import solve_dk
 
-PN_AVAILABLE = demo.pn_available()
-needs_pn = pytest.mark.skipif(not PN_AVAILABLE,
-                              reason="hybridreg.pn is not importable yet (PN bindings not built)")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 # Noise-free data: every solution fits to round-off and recovers the truth.
 EXACT_RESIDUAL = 1e-9
@@ -31,7 +28,7 @@ def dk_as_pn(A, B, C, *, fixed=None, weighting="auto", seed=None, **_):
 
 @pytest.fixture
 def stub_pn(monkeypatch):
-    monkeypatch.setattr(demo, "load_solve_pn", lambda: dk_as_pn)
+    monkeypatch.setattr("hybridreg.pn.solve_pn", dk_as_pn)
 
 
 def check_outputs(out_dir, stdout):
@@ -67,7 +64,6 @@ def test_demo_can_skip_the_plots(capsys, tmp_path, stub_pn):
     assert sorted(os.listdir(tmp_path)) == ["results.json", "tables.txt"]
 
 
-@needs_pn
 def test_fast_demo_writes_pngs_and_tables(capsys, tmp_path):
     code = cli.main(["demo", "--fast", "--out", str(tmp_path / "out")])
     out, err = capsys.readouterr()
@@ -76,7 +72,6 @@ def test_fast_demo_writes_pngs_and_tables(capsys, tmp_path):
     assert results["trials"] == demo.FAST_TRIALS
 
 
-@needs_pn
 def test_study_properties():
     study = demo.run_study(trials=STUDY_TRIALS, seed=10)
     for s in demo.METHODS:

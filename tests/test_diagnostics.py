@@ -10,15 +10,15 @@ import pytest
 
 import hybridreg
 from hybridreg import _core, reference
-from hybridreg._validate import (MIN_PLANE_FRACTION, WEAK_AXIS_SPREAD_DEG, WEAK_ROTATION_DEG,
-                                 WEAK_SECOND_AXIS_FRACTION, GroupDiversity,
-                                 check_groups_for_dk)
+from hybridreg._core import _testing
+from hybridreg.registration import (MIN_PLANE_FRACTION, WEAK_AXIS_SPREAD_DEG, WEAK_ROTATION_DEG,
+                                    WEAK_SECOND_AXIS_FRACTION, GroupDiversity)
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.simulate import rotvec_to_matrix
 from hybridreg.uncertainty import (TANGENT_LABELS, UNOBSERVABLE_TOLERANCE, analyze_solution,
                                    tangent_error)
 
-from conftest import rotation_error_deg
+from conftest import core_options, rotation_error_deg
 
 # Finite-difference step and the agreement expected of the analytic Jacobian.
 FD_STEP = 1e-6
@@ -46,7 +46,7 @@ def solve_quietly(sim, **kwargs):
 
 def min_norm_residual(reg, C):
     """R_X^T t_X + (R_Z R_C0)^T t_Z, zero under the minimum-norm rule."""
-    mean_c = np.array(_core.detect_gauges(C, C, C)[0][2])
+    mean_c = np.array(_testing.detect_gauges(C, C, C)[0][2])
     return (reg.X[:3, :3].T @ reg.X[:3, 3] + (reg.Z[:3, :3] @ mean_c).T @ reg.Z[:3, 3])
 
 
@@ -72,7 +72,7 @@ def test_tangent_labels_order():
 @pytest.mark.parametrize("weights", [(1.0, 1.0), (300.0, 0.7)])
 def test_jacobian_matches_finite_differences_of_the_numpy_reference(general, weights):
     X, Y, Z = general.X, general.Y, general.Z
-    r, J = _core.linearize_hybrid(general.A, general.B, general.C, X, Y, Z, *weights)
+    r, J = _testing.linearize_hybrid(general.A, general.B, general.C, X, Y, Z, *weights)
     np.testing.assert_allclose(
         r, reference.pn_residuals(general.A, general.B, general.C, X, Y, Z, *weights).ravel(),
         atol=1e-10)
@@ -91,12 +91,10 @@ def test_jacobian_matches_finite_differences_of_the_numpy_reference(general, wei
 def test_tangent_space_relates_to_ceres_quaternion_manifold(general):
     """Ceres' EigenQuaternionManifold perturbs by half a rotation vector on the
     left: J_ceres = J_ours blockdiag(2 R^T, I) for each of X, Y, Z."""
-    if not hasattr(_core, "linearize_pn"):
-        pytest.skip("this build has no _core.linearize_pn")
     X, Y, Z = general.X, general.Y, general.Z
-    _, J = _core.linearize_hybrid(general.A, general.B, general.C, X, Y, Z, 300.0, 1.0)
-    _, J_ceres, _ = _core.linearize_pn(general.A, general.B, general.C, X, Y, Z, 300.0, 1.0,
-                                       jacobian="autodiff")
+    _, J = _testing.linearize_hybrid(general.A, general.B, general.C, X, Y, Z, 300.0, 1.0)
+    options = core_options(_core.PnOptions, w_rot=300.0, w_trans=1.0, jacobian="autodiff")
+    _, J_ceres, _ = _testing.linearize_pn(general.A, general.B, general.C, X, Y, Z, options)
     M = np.eye(18)
     for k, T in enumerate((X, Y, Z)):
         M[6 * k:6 * k + 3, 6 * k:6 * k + 3] = 2.0 * T[:3, :3].T
@@ -293,14 +291,14 @@ def test_analyze_solution_data_errors(general):
 
 def test_core_backstop_errors(general):
     g = general
+    options = _core.AnalysisOptions()
     with pytest.raises(ValueError, match="w_rot and w_trans must be positive and finite"):
-        _core.analyze_solution(g.A, g.B, g.C, g.X, g.Y, g.Z, w_rot=0.0)
-    with pytest.raises(ValueError, match="gauge rule must be 'keep', 'min_norm'"):
-        _core.analyze_solution(g.A, g.B, g.C, g.X, g.Y, g.Z, rule="rigid")
+        _testing.analyze_solution(g.A, g.B, g.C, g.X, g.Y, g.Z,
+                                  core_options(_core.AnalysisOptions, w_rot=0.0))
     with pytest.raises(ValueError, match=re.escape("X[0]: last row must be 0 0 0 1")):
-        _core.fix_tool_gauge(g.A, g.B, g.C, 2.0 * g.X, g.Y, g.Z)
+        _testing.fix_tool_gauge(g.A, g.B, g.C, 2.0 * g.X, g.Y, g.Z, options)
     with pytest.raises(ValueError, match="at least one measurement"):
-        _core.analyze_solution(g.A[:0], g.B[:0], g.C[:0], g.X, g.Y, g.Z)
+        _testing.analyze_solution(g.A[:0], g.B[:0], g.C[:0], g.X, g.Y, g.Z, options)
 
 
 # --- motion diversity before solving -------------------------------------------
@@ -350,7 +348,7 @@ def test_nearly_one_axis_is_weak():
     A, B = _with_serial_motion(sim, rotvecs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        motions = check_groups_for_dk(sim.fixed, B, sim.C)
+        motions = hybridreg.solve_dk(A, B, sim.C, fixed=sim.fixed).details["motion"]
     assert motions["C"].axis_spread_deg > WEAK_AXIS_SPREAD_DEG
     e1, e2, _ = motions["C"].rotation_extent_deg
     assert e2 < WEAK_SECOND_AXIS_FRACTION * e1
@@ -369,14 +367,17 @@ def test_translations_on_a_line_are_refused():
                r"\(principal extents")
     with pytest.raises(ValueError, match=message):
         hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
-    # Spread sideways in a plane it is accepted by the check, and weak (D-K's
-    # linear solve then needs more: Li's reliability test refuses it).
+    # Spread sideways in a plane it passes the motion check with a warning that it
+    # is weak; D-K's linear solve then needs more: Li's reliability test refuses it.
     side = np.cross(direction, [0.0, 1.0, 0.0])
     C[b, :3, 3] += np.outer(np.tile([-1.0, 1.0], b.size // 2), side) * 30.0 * 0.05
+    A = sim.Y @ sim.B @ sim.Z @ C @ np.linalg.inv(sim.X)
     assert 0.05 > MIN_PLANE_FRACTION
-    with pytest.warns(HybridregWarning, match="translations nearly in a plane or on a line"):
-        motions = check_groups_for_dk(sim.fixed, sim.B, C)
-    assert motions["B"].pure_translation and motions["B"].assessment == "weak"
+    with pytest.warns(HybridregWarning, match=r"group 'B' \(measurements 10-19\): weak motion "
+                                              r"\(translations nearly in a plane or on a line"):
+        with pytest.raises(ValueError, match="group 'B'") as refusal:
+            hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
+    assert "only translates, and along one line" not in str(refusal.value)
 
 
 def test_group_that_does_not_move_is_refused():
@@ -386,4 +387,5 @@ def test_group_that_does_not_move_is_refused():
     B[c] = B[c[0]]
     with pytest.raises(ValueError, match=r"group 'C' \(measurements 0-9\): B neither rotates "
                                          r"\(largest relative rotation 0 deg\) nor translates"):
-        check_groups_for_dk(sim.fixed, B, sim.C)
+        hybridreg.solve_dk(sim.Y @ B @ sim.Z @ sim.C @ np.linalg.inv(sim.X), B, sim.C,
+                           fixed=sim.fixed)

@@ -12,7 +12,7 @@ import pytest
 
 import hybridreg
 from hybridreg import io
-from hybridreg._validate import rotation_angles_deg
+from hybridreg.simulate import rotation_angles_deg
 
 # CSV goes through quaternions: the matrices come back to round-off.
 CSV_ROUND_TRIP = 1e-12

@@ -10,10 +10,12 @@ import pytest
 
 import hybridreg
 from hybridreg import _core, reference
-from hybridreg._validate import rotation_angles_deg
+from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning
 from hybridreg.pn import DEFAULT_LOSS_SCALE, OUTLIER_CHI_SQUARE, solve_pn
-from hybridreg.simulate import rotvec_to_matrix
+from hybridreg.simulate import rotation_angles_deg, rotvec_to_matrix
+
+from conftest import core_options
 
 # Noise-free recovery (degrees, length units).
 RECOVERY_DEG = 1e-8
@@ -182,7 +184,7 @@ def test_reference_quaternion_round_trip(angle):
 def test_scipy_reference_residuals_match_core_cost():
     sim = hybridreg.simulate(10, 10, noise_deg=0.3, noise_mm=1.0, seed=7)
     r = reference.pn_residuals(sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z)
-    _, _, _, cost = _core.compute_residuals(sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z)
+    cost = _core.compute_residuals(sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z).cost
     assert np.sum(r**2) == pytest.approx(cost, rel=1e-12)
 
 
@@ -410,24 +412,29 @@ def test_data_errors(data):
         solve_pn(data.A[:2], data.B[:2], data.C[:2], init="multistart")
 
 
+def _reg_options(**fields):
+    return core_options(_core.PnRegistrationOptions, **fields)
+
+
+def _pn_options(**fields):
+    return core_options(_core.PnOptions, **fields)
+
+
 @pytest.mark.parametrize("call, message", [
-    (lambda d: _core.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, loss="l2"),
-     "loss must be 'none', 'huber', 'cauchy' or 'soft_l1', got 'l2'"),
-    (lambda d: _core.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, weighting="fixed", w_rot=-1.0),
+    (lambda d: _testing.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z,
+                                    _reg_options(weighting="fixed", solve__w_rot=-1.0)),
      "w_rot must be positive and finite"),
-    (lambda d: _core.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, weighting="equal"),
-     "weighting must be 'auto' or 'fixed', got 'equal'"),
-    (lambda d: _core.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, loss="huber", loss_scale=0.0),
+    (lambda d: _testing.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z,
+                                    _reg_options(solve__loss="huber", solve__loss_scale=0.0)),
      "loss_scale must be positive and finite"),
-    (lambda d: _core.solve_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, num_threads=0),
+    (lambda d: _testing.solve_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, _pn_options(num_threads=0)),
      "num_threads must be >= 1, got 0"),
-    (lambda d: _core.solve_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, linear_solver="lu"),
-     "linear_solver must be 'dense_normal_cholesky' or 'dense_qr', got 'lu'"),
-    (lambda d: _core.register_pn_multistart(d.A, d.B, d.C, max_starts=0),
+    (lambda d: _testing.register_pn_multistart(d.A, d.B, d.C,
+                                               _reg_options(multistart__max_starts=0)),
      "max_starts must be >= 1, got 0"),
-    (lambda d: _core.register_pn(d.A, d.B[:5], d.C, d.X, d.Y, d.Z),
+    (lambda d: _testing.register_pn(d.A, d.B[:5], d.C, d.X, d.Y, d.Z, _reg_options()),
      "A, B and C must have the same number of measurements, got 20, 5, 20"),
-    (lambda d: _core.register_pn(d.A, d.B, d.C, 2.0 * d.X, d.Y, d.Z),
+    (lambda d: _testing.register_pn(d.A, d.B, d.C, 2.0 * d.X, d.Y, d.Z, _reg_options()),
      "X0[0]: last row must be 0 0 0 1"),
 ])
 def test_core_backstop_errors(data, call, message):
@@ -437,9 +444,9 @@ def test_core_backstop_errors(data, call, message):
 
 def test_both_linear_solvers_agree(data):
     dk = hybridreg.solve_dk(data.A, data.B, data.C, fixed=data.fixed)
-    a = _core.solve_pn(data.A, data.B, data.C, dk.X, dk.Y, dk.Z, w_rot=300.0)
-    b = _core.solve_pn(data.A, data.B, data.C, dk.X, dk.Y, dk.Z, w_rot=300.0,
-                       linear_solver="dense_qr")
+    a = _testing.solve_pn(data.A, data.B, data.C, dk.X, dk.Y, dk.Z, _pn_options(w_rot=300.0))
+    b = _testing.solve_pn(data.A, data.B, data.C, dk.X, dk.Y, dk.Z,
+                          _pn_options(w_rot=300.0, linear_solver="dense_qr"))
     rot, trans = max_errors((np.array(a.X), np.array(a.Y), np.array(a.Z)),
                             np.array(b.X), np.array(b.Y), np.array(b.Z))
     assert rot < PARITY_DEG and trans < PARITY_LENGTH

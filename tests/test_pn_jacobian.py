@@ -8,7 +8,10 @@ import pytest
 
 import hybridreg
 from hybridreg import _core, reference
+from hybridreg._core import _testing
 from hybridreg.simulate import rotvec_to_matrix
+
+from conftest import core_options
 
 # Analytic and autodiff Jacobians agree to rounding, relative to the largest
 # entry of each column.
@@ -26,6 +29,16 @@ DIFFERENCE_STEP = 0.1
 ZERO_GRADIENT = 1e-9
 
 WEIGHTS = [(1.0, 1.0), (300.0, 1.0), (1.0, 1e-3)]
+
+
+def linearize_pn(A, B, C, X, Y, Z, w_rot=1.0, w_trans=1.0, jacobian="analytic"):
+    options = core_options(_core.PnOptions, w_rot=w_rot, w_trans=w_trans, jacobian=jacobian)
+    return _testing.linearize_pn(A, B, C, X, Y, Z, options)
+
+
+def solve_pn(A, B, C, X0, Y0, Z0, w_rot=1.0, w_trans=1.0, **fields):
+    options = core_options(_core.PnOptions, w_rot=w_rot, w_trans=w_trans, **fields)
+    return _testing.solve_pn(A, B, C, X0, Y0, Z0, options)
 
 
 def off_minimum(seed, parallel="general"):
@@ -58,8 +71,8 @@ def plus(point, delta):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_analytic_jacobian_matches_autodiff(weights, parallel, seed):
     sim, point = off_minimum(seed, parallel)
-    r_a, J_a, _ = _core.linearize_pn(sim.A, sim.B, sim.C, *point, *weights, jacobian="analytic")
-    r_d, J_d, _ = _core.linearize_pn(sim.A, sim.B, sim.C, *point, *weights, jacobian="autodiff")
+    r_a, J_a, _ = linearize_pn(sim.A, sim.B, sim.C, *point, *weights, jacobian="analytic")
+    r_d, J_d, _ = linearize_pn(sim.A, sim.B, sim.C, *point, *weights, jacobian="autodiff")
     assert J_a.shape == J_d.shape == (12 * 20, 18)
     np.testing.assert_allclose(r_a, r_d, rtol=0, atol=1e-12 * np.abs(r_d).max())
     column_scale = np.abs(J_d).max(axis=0)
@@ -74,7 +87,7 @@ def test_analytic_jacobian_matches_autodiff(weights, parallel, seed):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_curvature_matches_second_differences(weights, seed):
     sim, point = off_minimum(seed)
-    r, J, S = _core.linearize_pn(sim.A, sim.B, sim.C, *point, *weights)
+    r, J, S = linearize_pn(sim.A, sim.B, sim.C, *point, *weights)
     N = J.T @ J
     scale = np.sqrt(np.diag(N))
 
@@ -106,10 +119,10 @@ def test_curvature_matches_second_differences(weights, seed):
 def test_polish_reaches_zero_gradient(weights, parallel):
     sim = hybridreg.simulate(10, 10, parallel=parallel, noise_percent=1.0, seed=3)
     X0, Y0, Z0, _ = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed)
-    result = _core.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, *weights)
+    result = solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, *weights)
     assert result.converged
     assert "Newton polish" in result.message
-    r, J, _ = _core.linearize_pn(sim.A, sim.B, sim.C, result.X, result.Y, result.Z, *weights)
+    r, J, _ = linearize_pn(sim.A, sim.B, sim.C, result.X, result.Y, result.Z, *weights)
     scale = np.sqrt(np.sum(J**2, axis=0))
     gradient = np.linalg.norm(J.T @ r / scale)
     assert gradient < ZERO_GRADIENT
@@ -120,18 +133,16 @@ def test_polish_reaches_zero_gradient(weights, parallel):
 def test_polish_can_be_switched_off():
     sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=1)
     X0, Y0, Z0, _ = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed)
-    off = _core.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, max_polish_steps=0)
+    off = solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, max_polish_steps=0)
     assert off.polish_steps == 0 and "polish" not in off.message
     with pytest.raises(ValueError, match="max_polish_steps must be >= 0, got -1"):
-        _core.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, max_polish_steps=-1)
-    with pytest.raises(ValueError, match="jacobian must be 'analytic' or 'autodiff', got 'fd'"):
-        _core.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, jacobian="fd")
+        solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, max_polish_steps=-1)
 
 
 def test_both_jacobians_reach_the_same_minimum():
     sim = hybridreg.simulate(10, 10, noise_percent=1.0, seed=4)
     X0, Y0, Z0, _ = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed)
-    a = _core.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, jacobian="analytic")
-    b = _core.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, jacobian="autodiff")
+    a = solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, jacobian="analytic")
+    b = solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, jacobian="autodiff")
     for Ta, Tb in ((a.X, b.X), (a.Y, b.Y), (a.Z, b.Z)):
         assert np.abs(np.asarray(Ta) - np.asarray(Tb)).max() < 1e-9

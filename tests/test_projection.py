@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridreg import _core, reference
+from hybridreg import reference
+from hybridreg._core import _testing
 from hybridreg.simulate import rotvec_to_matrix
 
 # Relative to the condition number of M: the polar factor's sensitivity to
@@ -24,8 +25,8 @@ def test_fast_path_equals_svd(scale):
     rng = np.random.default_rng(int(scale * 1e9) % 1000)
     for M in noisy_rotations(rng, scale):
         M = 3.7 * M  # the projection ignores the scale
-        fast = _core.project_to_rotation(M)
-        svd = _core.project_to_rotation(M, svd=True)
+        fast = _testing.project_to_rotation(M, svd=False)
+        svd = _testing.project_to_rotation(M, svd=True)
         tolerance = AGREEMENT * np.linalg.cond(M)
         assert np.abs(fast - svd).max() < tolerance
         assert np.abs(fast - reference.project_to_rotation(M)).max() < tolerance
@@ -39,7 +40,7 @@ def test_fast_path_equals_svd(scale):
     np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 10.0]]),
 ])
 def test_hard_cases_fall_back_to_svd(M):
-    fast = _core.project_to_rotation(M)
-    svd = _core.project_to_rotation(M, svd=True)
+    fast = _testing.project_to_rotation(M, svd=False)
+    svd = _testing.project_to_rotation(M, svd=True)
     np.testing.assert_allclose(fast, svd, atol=AGREEMENT)
     assert np.linalg.det(fast) == pytest.approx(1.0, abs=1e-12)

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 import hybridreg
-from hybridreg._validate import as_poses, rotation_angles_deg
+from hybridreg import _core
 from hybridreg.simulate import (OUTLIER_ROTATION_DEG, OUTLIER_TRANSLATION_MM, Simulation,
                                 matrix_to_angle_axis, perturb_relative,
-                                relative_angle_axis_noise, rotvec_to_matrix)
+                                relative_angle_axis_noise, rotation_angles_deg,
+                                rotvec_to_matrix)
 
 # A sample standard deviation s of N normal draws has relative standard error
 # about 1 / sqrt(2 N); the tests accept SAMPLING_SIGMAS of it.
@@ -86,7 +87,7 @@ def test_relative_noise_renormalises_the_axis():
     unit = noisy_axis / np.linalg.norm(noisy_axis, axis=1, keepdims=True)
     expected = rotvec_to_matrix(unit * noisy_angle[:, None])
     np.testing.assert_allclose(noisy[:, :3, :3], expected, atol=ROUND_TRIP)
-    as_poses("noisy", noisy)  # still rigid transforms
+    _core.check_poses("noisy", noisy)  # still rigid transforms
 
 
 def test_relative_noise_leaves_the_identity_rotation_alone():
@@ -152,7 +153,7 @@ def test_outliers_replace_k_readings_of_A_by_gross_errors(k):
                   & (angles <= OUTLIER_ROTATION_DEG[1] + 1e-9))
     assert np.all((shifts >= OUTLIER_TRANSLATION_MM[0] - 1e-9)
                   & (shifts <= OUTLIER_TRANSLATION_MM[1] + 1e-9))
-    as_poses("A", sim.A)
+    _core.check_poses("A", sim.A)
 
 
 def test_outliers_come_after_the_noise():

@@ -10,8 +10,11 @@ from scipy.stats import chi2
 
 import hybridreg
 from hybridreg import _core, reference
+from hybridreg._core import _testing
 from hybridreg.simulate import rotvec_to_matrix
 from hybridreg.uncertainty import nees, tangent_error
+
+from conftest import core_options
 
 CHI2_6_95 = chi2.ppf(0.95, 6)
 # Seeded Monte-Carlo (bench/covariance_check.py runs thousands of trials: the
@@ -194,12 +197,12 @@ def test_core_sigmas_can_be_given():
     sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=48)
     reg = solve(sim)
     w_rot, w_trans = reg.weights
-    given = _core.analyze_solution(sim.A, sim.B, sim.C, reg.X, reg.Y, reg.Z, w_rot=w_rot,
-                                   w_trans=w_trans, sigma_rot=2.0 / w_rot,
-                                   sigma_trans=2.0 / w_trans)
+
+    def analysis(noise):
+        options = core_options(_core.AnalysisOptions, w_rot=w_rot, w_trans=w_trans,
+                               sigma_rot=noise / w_rot, sigma_trans=noise / w_trans)
+        return _testing.analyze_solution(sim.A, sim.B, sim.C, reg.X, reg.Y, reg.Z, options)
+
     # Twice the noise per unit weight: four times the covariance.
-    np.testing.assert_allclose(np.asarray(given.covariance),
-                               4.0 * np.asarray(_core.analyze_solution(
-                                   sim.A, sim.B, sim.C, reg.X, reg.Y, reg.Z, w_rot=w_rot,
-                                   w_trans=w_trans, sigma_rot=1.0 / w_rot,
-                                   sigma_trans=1.0 / w_trans).covariance), rtol=1e-9)
+    np.testing.assert_allclose(analysis(2.0).covariance, 4.0 * analysis(1.0).covariance,
+                               rtol=1e-9)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import hybridreg
-from hybridreg._validate import detect_groups, format_indices
+from hybridreg import _core
 
 
 @pytest.fixture
@@ -143,8 +143,9 @@ def test_input_is_not_modified(sim):
 
 def test_detection_labels_lock_groups():
     sim = hybridreg.simulate(6, 7, 5, seed=3)
-    assert list(detect_groups(sim.A, sim.B, sim.C)) == list(sim.fixed)
+    reg = hybridreg.solve_dk(sim.A, sim.B, sim.C)
+    assert list(reg.details["fixed"]) == list(sim.fixed)
 
 
 def test_format_indices():
-    assert format_indices([5, 0, 1, 2, 9, 10]) == "0-2, 5, 9-10"
+    assert _core.format_indices([0, 1, 2, 5, 9, 10]) == "0-2, 5, 9-10"

@@ -4,7 +4,6 @@
 #include <atomic>
 #include <exception>
 #include <stdexcept>
-#include <string>
 #include <thread>
 
 namespace hybridreg {
@@ -16,14 +15,40 @@ int ThreadCount(int requested, std::size_t problems) {
   return static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), problems));
 }
 
-void CheckCounts(std::size_t a, std::size_t b, std::size_t c, std::size_t other,
-                 const char* other_name) {
-  if (a != b || a != c || a != other) {
-    throw std::invalid_argument("batch: A, B, C and " + std::string(other_name) +
-                                " must hold the same number of problems, got " +
-                                std::to_string(a) + ", " + std::to_string(b) + ", " +
-                                std::to_string(c) + ", " + std::to_string(other));
+// The problems of a (k, n, 4, 4) stack as (n, 4, 4) views.
+std::vector<ArrayView> Split(const std::string& name, const ArrayView& stack) {
+  const auto& shape = stack.shape;
+  if (shape.size() != 4 || shape[2] != 4 || shape[3] != 4 || shape[0] == 0) {
+    throw std::invalid_argument("expected " + name + " to have shape (k, n, 4, 4) with k >= 1, got " +
+                                ShapeRepr(shape));
   }
+  std::vector<ArrayView> problems(static_cast<std::size_t>(shape[0]));
+  for (std::size_t k = 0; k < problems.size(); ++k) {
+    problems[k].data = stack.data + k * static_cast<std::size_t>(shape[1]) * 16;
+    problems[k].shape = {shape[1], 4, 4};
+  }
+  return problems;
+}
+
+struct Stacks {
+  std::vector<ArrayView> a, b, c;
+};
+
+Stacks SplitAll(const ArrayView& A, const ArrayView& B, const ArrayView& C,
+                const std::vector<std::vector<std::string>>& labels) {
+  Stacks stacks{Split("A", A), Split("B", B), Split("C", C)};
+  const std::size_t k = stacks.a.size();
+  if (stacks.b.size() != k || stacks.c.size() != k) {
+    throw std::invalid_argument("A, B and C must hold the same number of problems, got " +
+                                std::to_string(k) + ", " + std::to_string(stacks.b.size()) +
+                                ", " + std::to_string(stacks.c.size()));
+  }
+  if (!labels.empty() && labels.size() != k) {
+    throw std::invalid_argument("fixed: expected " + std::to_string(k) +
+                                " label lists (one per problem), got " +
+                                std::to_string(labels.size()));
+  }
+  return stacks;
 }
 
 // Runs solve(k) for every k on the threads; per-problem exceptions are kept
@@ -61,27 +86,21 @@ std::vector<Result> RunBatch(std::size_t count, int num_threads, Solve solve) {
 
 }  // namespace
 
-std::vector<DkResult> SolveDkBatch(const std::vector<Poses>& A, const std::vector<Poses>& B,
-                                   const std::vector<Poses>& C,
-                                   const std::vector<std::vector<Lock>>& fixed,
-                                   const DkOptions& options, int num_threads) {
-  CheckCounts(A.size(), B.size(), C.size(), fixed.size(), "fixed");
-  return RunBatch<DkResult>(A.size(), num_threads, [&](std::size_t k) {
-    return SolveDk(A[k], B[k], C[k], fixed[k], options);
+std::vector<DkOutcome> RunDkBatch(const ArrayView& A, const ArrayView& B, const ArrayView& C,
+                                  const std::vector<std::vector<std::string>>& labels,
+                                  const DkOptions& options, int num_threads) {
+  const Stacks s = SplitAll(A, B, C, labels);
+  return RunBatch<DkOutcome>(s.a.size(), num_threads, [&](std::size_t k) {
+    return RunDk(s.a[k], s.b[k], s.c[k], labels.empty() ? nullptr : &labels[k], options);
   });
 }
 
-std::vector<PnRegistration> RegisterPnBatch(const std::vector<Poses>& A,
-                                            const std::vector<Poses>& B,
-                                            const std::vector<Poses>& C, const Poses& X0,
-                                            const Poses& Y0, const Poses& Z0,
-                                            const PnRegistrationOptions& options,
-                                            int num_threads) {
-  CheckCounts(A.size(), B.size(), C.size(), X0.size(), "X0");
-  CheckCounts(A.size(), B.size(), C.size(), Y0.size(), "Y0");
-  CheckCounts(A.size(), B.size(), C.size(), Z0.size(), "Z0");
-  return RunBatch<PnRegistration>(A.size(), num_threads, [&](std::size_t k) {
-    return RegisterPn(A[k], B[k], C[k], X0[k], Y0[k], Z0[k], options);
+std::vector<PnOutcome> RunPnBatch(const ArrayView& A, const ArrayView& B, const ArrayView& C,
+                                  const std::vector<std::vector<std::string>>& labels,
+                                  const PnPipelineOptions& options, int num_threads) {
+  const Stacks s = SplitAll(A, B, C, labels);
+  return RunBatch<PnOutcome>(s.a.size(), num_threads, [&](std::size_t k) {
+    return RunPn(s.a[k], s.b[k], s.c[k], labels.empty() ? nullptr : &labels[k], options);
   });
 }
 

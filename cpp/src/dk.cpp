@@ -28,22 +28,6 @@ constexpr Lock kGroupOrder[] = {Lock::kC, Lock::kB, Lock::kA};
 
 char LockName(Lock lock) { return static_cast<char>(lock); }
 
-// "0-9, 12, 15-17": runs of consecutive indices collapse, as the Python
-// layer's format_indices writes them (indices arrive sorted).
-std::string FormatIndices(const std::vector<int>& indices) {
-  std::string out;
-  std::size_t i = 0;
-  while (i < indices.size()) {
-    std::size_t j = i;
-    while (j + 1 < indices.size() && indices[j + 1] == indices[j] + 1) ++j;
-    if (!out.empty()) out += ", ";
-    out += std::to_string(indices[i]);
-    if (j > i) out += "-" + std::to_string(indices[j]);
-    i = j + 1;
-  }
-  return out;
-}
-
 Poses Select(const Poses& poses, const std::vector<int>& indices) {
   Poses out;
   out.reserve(indices.size());

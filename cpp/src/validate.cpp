@@ -3,48 +3,183 @@
 #include <Eigen/LU>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 namespace hybridreg {
 namespace {
 
-// printf formats are Python's format specs, so both layers print the same
-// words: "%g" is f"{x:g}", "%.3g" is f"{x:.3g}".
-std::string FormatNumber(double value, const char* format = "%g") {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), format, value);
-  return buffer;
+// Index of the largest value (the first on ties), as numpy's argmax.
+template <typename Value>
+std::size_t ArgMax(const std::vector<Value>& values) {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < values.size(); ++i) {
+    if (values[i] > values[best]) best = i;
+  }
+  return best;
+}
+
+std::string ListRepr(const double* values, int count) {
+  std::string out = "[";
+  for (int k = 0; k < count; ++k) out += (k ? ", " : "") + FloatRepr(values[k]);
+  return out + "]";
+}
+
+// Python's poses[i].tolist().
+std::string PoseRepr(const Pose& pose) {
+  std::string out = "[";
+  for (int r = 0; r < 4; ++r) {
+    const Eigen::RowVector4d row = pose.row(r);
+    out += (r ? ", " : "") + ListRepr(row.data(), 4);
+  }
+  return out + "]";
 }
 
 }  // namespace
 
+std::string FloatRepr(double value) {
+  if (std::isnan(value)) return "nan";
+  if (std::isinf(value)) return value > 0.0 ? "inf" : "-inf";
+  if (value == 0.0) return std::signbit(value) ? "-0.0" : "0.0";
+  // The shortest digits that read back as value, placed as Python's repr
+  // places them: positional for decimal exponents -4 .. 15, else scientific.
+  char buffer[40];
+  int precision = 1;
+  for (; precision < 17; ++precision) {
+    std::snprintf(buffer, sizeof(buffer), "%.*e", precision - 1, value);
+    if (std::strtod(buffer, nullptr) == value) break;
+  }
+  std::snprintf(buffer, sizeof(buffer), "%.*e", precision - 1, value);
+  const std::string text = buffer;
+  const std::size_t e = text.find('e');
+  const int exponent = std::atoi(text.c_str() + e + 1);
+  const bool negative = text[0] == '-';
+  std::string digits;
+  for (std::size_t k = negative ? 1 : 0; k < e; ++k) {
+    if (text[k] != '.') digits += text[k];
+  }
+  std::string out = negative ? "-" : "";
+  if (exponent < -4 || exponent >= 16) {
+    out += digits.substr(0, 1);
+    if (digits.size() > 1) out += "." + digits.substr(1);
+    char tail[8];
+    std::snprintf(tail, sizeof(tail), "e%c%02d", exponent < 0 ? '-' : '+', std::abs(exponent));
+    return out + tail;
+  }
+  if (exponent < 0) return out + "0." + std::string(-exponent - 1, '0') + digits;
+  const std::size_t whole = static_cast<std::size_t>(exponent) + 1;
+  if (digits.size() <= whole) return out + digits + std::string(whole - digits.size(), '0') + ".0";
+  return out + digits.substr(0, whole) + "." + digits.substr(whole);
+}
+
+std::string ShapeRepr(const std::vector<std::ptrdiff_t>& shape) {
+  std::string out = "(";
+  for (std::size_t k = 0; k < shape.size(); ++k) {
+    out += (k ? ", " : "") + std::to_string(shape[k]);
+  }
+  return out + (shape.size() == 1 ? ",)" : ")");
+}
+
+std::string FormatG(double value, int precision) {
+  char buffer[40];
+  if (precision < 0) {
+    std::snprintf(buffer, sizeof(buffer), "%g", value);
+  } else {
+    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, value);
+  }
+  return buffer;
+}
+
+std::string FormatIndices(const std::vector<int>& indices) {
+  std::string out;
+  std::size_t i = 0;
+  while (i < indices.size()) {
+    std::size_t j = i;
+    while (j + 1 < indices.size() && indices[j + 1] == indices[j] + 1) ++j;
+    if (!out.empty()) out += ", ";
+    out += std::to_string(indices[i]);
+    if (j > i) out += "-" + std::to_string(indices[j]);
+    i = j + 1;
+  }
+  return out;
+}
+
+// Each test runs over every pose before the next, and names the worst pose,
+// so that the first fault a user sees is the most basic one.
 void ValidatePoses(const std::string& name, const Poses& poses) {
+  const auto where = [&](std::size_t i) { return name + "[" + std::to_string(i) + "]: "; };
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    const Pose& pose = poses[i];
-    const std::string where = name + "[" + std::to_string(i) + "]: ";
-    if (!pose.allFinite()) throw std::invalid_argument(where + "entries must be finite");
-    const Eigen::RowVector4d last_row = pose.row(3);
-    if (last_row != Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)) {
-      throw std::invalid_argument(where + "last row must be 0 0 0 1, got " +
-                                  FormatNumber(last_row(0)) + " " + FormatNumber(last_row(1)) +
-                                  " " + FormatNumber(last_row(2)) + " " +
-                                  FormatNumber(last_row(3)));
-    }
-    const Eigen::Matrix3d rotation = pose.topLeftCorner<3, 3>();
-    const double deviation =
-        (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-    if (deviation > kOrthonormalTolerance) {
-      throw std::invalid_argument(where + "rotation block is not orthonormal (max |R^T R - I| = " +
-                                  FormatNumber(deviation, "%.3g") + " > " +
-                                  FormatNumber(kOrthonormalTolerance) + ")");
-    }
-    const double det = rotation.determinant();
-    if (det < 0.0) {
-      // Orthonormal to kOrthonormalTolerance, so det is -1 to three digits.
-      throw std::invalid_argument(where + "rotation block has det " + FormatNumber(det, "%.3g") +
-                                  " (a reflection)");
+    if (!poses[i].allFinite()) {
+      throw std::invalid_argument(where(i) + "entries must be finite, got " + PoseRepr(poses[i]));
     }
   }
+  const std::size_t n = poses.size();
+  std::vector<double> size(n), row(n), ortho(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    size[i] = poses[i].topRightCorner<3, 1>().cwiseAbs().maxCoeff();
+  }
+  std::size_t worst = ArgMax(size);
+  if (n > 0 && size[worst] > kMaxTranslation) {
+    const Eigen::Vector3d t = poses[worst].topRightCorner<3, 1>();
+    throw std::invalid_argument(where(worst) + "translation " + ListRepr(t.data(), 3) +
+                                " exceeds " + FormatG(kMaxTranslation) + " in magnitude");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    row[i] = (poses[i].row(3) - Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)).cwiseAbs().maxCoeff();
+  }
+  worst = ArgMax(row);
+  if (n > 0 && row[worst] > kLastRowTolerance) {
+    const Eigen::RowVector4d last = poses[worst].row(3);
+    throw std::invalid_argument(where(worst) + "last row must be 0 0 0 1, got " +
+                                FormatG(last(0)) + " " + FormatG(last(1)) + " " +
+                                FormatG(last(2)) + " " + FormatG(last(3)));
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Matrix3d rotation = poses[i].topLeftCorner<3, 3>();
+    const double deviation =
+        (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    ortho[i] = std::isfinite(deviation) ? deviation : HUGE_VAL;  // huge entries overflow
+  }
+  worst = ArgMax(ortho);
+  if (n > 0 && ortho[worst] > kOrthonormalTolerance) {
+    throw std::invalid_argument(where(worst) +
+                                "rotation block is not orthonormal (max |R^T R - I| = " +
+                                FormatG(ortho[worst], 3) + " > " +
+                                FormatG(kOrthonormalTolerance) + ")");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (poses[i].topLeftCorner<3, 3>().determinant() < 0.0) {
+      throw std::invalid_argument(where(i) + "rotation block has det -1 (a reflection)");
+    }
+  }
+}
+
+Poses CheckPoses(const std::string& name, const ArrayView& array) {
+  const auto& shape = array.shape;
+  if (shape.size() != 3 || shape[1] != 4 || shape[2] != 4) {
+    throw std::invalid_argument("expected " + name + " to have shape (n, 4, 4), got " +
+                                ShapeRepr(shape));
+  }
+  if (shape[0] == 0) {
+    throw std::invalid_argument(name + ": no measurements (shape " + ShapeRepr(shape) + ")");
+  }
+  Poses poses(static_cast<std::size_t>(shape[0]));
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    // Row-major 4x4 blocks into Eigen's column-major poses.
+    poses[i] = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(array.data + 16 * i);
+  }
+  ValidatePoses(name, poses);
+  return poses;
+}
+
+Pose CheckPose(const std::string& name, const ArrayView& array) {
+  if (array.shape != std::vector<std::ptrdiff_t>{4, 4}) {
+    throw std::invalid_argument("expected " + name + " to have shape (4, 4), got " +
+                                ShapeRepr(array.shape));
+  }
+  const Poses pose{Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(array.data)};
+  ValidatePoses(name, pose);
+  return pose[0];
 }
 
 void ValidateSameLength(const Poses& A, const Poses& B, const Poses& C) {
@@ -53,6 +188,34 @@ void ValidateSameLength(const Poses& A, const Poses& B, const Poses& C) {
                                 std::to_string(A.size()) + ", " + std::to_string(B.size()) +
                                 ", " + std::to_string(C.size()));
   }
+}
+
+std::vector<Lock> ParseLocks(const std::vector<std::string>& labels, std::size_t n) {
+  if (labels.size() != n) {
+    throw std::invalid_argument("fixed: expected " + std::to_string(n) +
+                                " labels (one per measurement), got " +
+                                std::to_string(labels.size()));
+  }
+  std::vector<Lock> locks(n, Lock::kNone);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string& label = labels[i];
+    const std::size_t first = label.find_first_not_of(" \t\n\r\f\v");
+    const std::string text =
+        first == std::string::npos
+            ? ""
+            : label.substr(first, label.find_last_not_of(" \t\n\r\f\v") - first + 1);
+    if (text == "A" || text == "a") {
+      locks[i] = Lock::kA;
+    } else if (text == "B" || text == "b") {
+      locks[i] = Lock::kB;
+    } else if (text == "C" || text == "c") {
+      locks[i] = Lock::kC;
+    } else if (!text.empty()) {
+      throw std::invalid_argument("fixed[" + std::to_string(i) +
+                                  "]: expected 'A', 'B', 'C' or '', got '" + label + "'");
+    }
+  }
+  return locks;
 }
 
 }  // namespace hybridreg

@@ -295,12 +295,8 @@ def _solve(args, data):
     if args.method == "dk":
         return solve_dk(data.A, data.B, data.C, fixed=data.fixed,
                         method=args.ax_yb or "auto", translation=args.translation or "resolve")
-    from hybridreg.demo import load_solve_pn
+    from hybridreg.pn import solve_pn
 
-    try:
-        solve_pn = load_solve_pn()
-    except ValueError as exc:
-        raise ValueError(f"{exc}; use --method dk") from None
     weighting = parse_weighting(args.weighting) if args.weighting is not None else "auto"
     return solve_pn(data.A, data.B, data.C, fixed=data.fixed, init=args.init or "dk",
                     weighting=weighting, loss=args.loss, loss_scale=args.loss_scale,
@@ -338,10 +334,10 @@ def _pose_summary(T: np.ndarray) -> Dict[str, Any]:
 
 
 def _lock_groups(fixed) -> str:
-    from hybridreg._validate import format_indices
+    from hybridreg import _core
 
     names = {"C": "C", "B": "B", "A": "A", "": "unlocked"}
-    return ", ".join(f"{names[kind]}: {format_indices(np.flatnonzero(fixed == kind))}"
+    return ", ".join(f"{names[kind]}: {_core.format_indices(np.flatnonzero(fixed == kind))}"
                      for kind in names if np.any(fixed == kind))
 
 

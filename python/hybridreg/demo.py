@@ -30,8 +30,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg import _core
-from hybridreg._validate import rotation_angles_deg
-from hybridreg.simulate import simulate
+from hybridreg.simulate import rotation_angles_deg, simulate
 
 NOISE_PERCENTS = (0.0, 0.5, 1.0, 2.0)
 # Table I of the paper: average computation time (ms), MATLAB on a 3.2 GHz
@@ -60,38 +59,15 @@ PLOT_FILES = ("fig4_rotation_residuals.png", "fig5_translation_residuals.png",
               "ground_truth_errors.png")
 
 
-class PNUnavailableError(ValueError):
-    """hybridreg.pn cannot be imported (the PN part of the build is missing)."""
-
-
-def load_solve_pn() -> Callable:
-    """``hybridreg.pn.solve_pn``, or PNUnavailableError saying why not."""
-    try:
-        from hybridreg.pn import solve_pn
-    except (ImportError, AttributeError) as exc:
-        message = (f"the PN solver is not available in this build of hybridreg "
-                   f"(importing hybridreg.pn failed: {exc})")
-        raise PNUnavailableError(message) from None
-    return solve_pn
-
-
-def pn_available() -> bool:
-    try:
-        load_solve_pn()
-    except PNUnavailableError:
-        return False
-    return True
-
-
 def frobenius_to_deg(r):
     """Rotation residual ||R_1 - R_2||_F as the angle between them, degrees."""
     r = np.asarray(r, dtype=float)
-    return np.degrees(2.0 * np.arcsin(np.clip(r / (2.0 * math.sqrt(2.0)), 0.0, 1.0)))
+    return _core.frobenius_to_deg(r.reshape(-1)).reshape(r.shape)
 
 
 def deg_to_frobenius(deg):
     deg = np.asarray(deg, dtype=float)
-    return 2.0 * math.sqrt(2.0) * np.sin(np.radians(np.clip(deg, 0.0, 180.0)) / 2.0)
+    return _core.deg_to_frobenius(deg.reshape(-1)).reshape(deg.shape)
 
 
 def ground_truth_errors(X, Y, Z, X_true, Y_true, Z_true, translational: bool = False
@@ -206,8 +182,8 @@ def run_study(trials: int = DEFAULT_TRIALS, seed: int = 0,
     Trial ``t`` uses ``seed + t`` at every noise level, so the levels share
     their nominal data (the noise is drawn after it) and differ in noise only.
     """
-    solve_pn = load_solve_pn()
     from hybridreg.dk import solve_dk
+    from hybridreg.pn import solve_pn
 
     runs = {(p, s): Runs() for p in noise_percents for s in SOLUTIONS + (MULTISTART,)}
     began = time.perf_counter()
@@ -220,12 +196,11 @@ def run_study(trials: int = DEFAULT_TRIALS, seed: int = 0,
                 e = ground_truth_errors(X, Y, Z, sim.X, sim.Y, sim.Z)
                 return np.array([e["X"], e["Y"], e["Z"]])
 
-            rot, _, trans, cost = _core.compute_residuals(sim.A, sim.B, sim.C, sim.X, sim.Y,
-                                                          sim.Z)
+            residuals = _core.compute_residuals(sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z)
             nominal = runs[(p, "nominal")]
-            nominal.costs.append(float(cost))
-            nominal.rotation.append(np.asarray(rot))
-            nominal.translation.append(np.asarray(trans))
+            nominal.costs.append(residuals.cost)
+            nominal.rotation.append(np.array(residuals.rotation))
+            nominal.translation.append(np.array(residuals.translation))
             nominal.errors.append(np.zeros((3, 2)))
             args = (sim.A, sim.B, sim.C)
             _solve(runs[(p, "dk")], lambda: solve_dk(*args, fixed=sim.fixed), errors_of)

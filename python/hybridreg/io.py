@@ -37,7 +37,9 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg._validate import as_labels, as_poses
+from hybridreg import _core
+from hybridreg._validate import as_array, as_labels
+from hybridreg.registration import labels_array
 
 # Largest | ||q|| - 1 | accepted for a CSV quaternion (it is then normalised):
 # generous enough for hand-typed quaternions with 4 decimals.
@@ -78,40 +80,13 @@ class Dataset:
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix or a stack."""
     R = np.asarray(R, dtype=float)
-    flat = R.reshape(-1, 3, 3)
-    q = np.empty((flat.shape[0], 4))
-    for i, m in enumerate(flat):
-        trace = m[0, 0] + m[1, 1] + m[2, 2]
-        if trace > 0.0:  # Shepperd: divide by the largest of 4 candidates
-            s = 2.0 * math.sqrt(1.0 + trace)
-            q[i] = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s,
-                    (m[1, 0] - m[0, 1]) / s]
-        elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-            q[i] = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s,
-                    (m[0, 2] + m[2, 0]) / s]
-        elif m[1, 1] > m[2, 2]:
-            s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-            q[i] = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s,
-                    (m[1, 2] + m[2, 1]) / s]
-        else:
-            s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-            q[i] = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s,
-                    (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q[q[:, 0] < 0.0] *= -1.0
-    return q.reshape(R.shape[:-2] + (4,))
+    return _core.matrix_to_quaternion(R.reshape(-1, 3, 3)).reshape(R.shape[:-2] + (4,))
 
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion (w, x, y, z) or a stack."""
     q = np.asarray(q, dtype=float)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    R = np.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)
-    return R.reshape(q.shape[:-1] + (3, 3))
+    return _core.quaternion_to_matrix(q.reshape(-1, 4)).reshape(q.shape[:-1] + (3, 3))
 
 
 def pose_to_translation_quaternion(T: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -172,19 +147,14 @@ def file_format(path: str, format: Optional[str] = None) -> str:
 
 def _checked(path: str, A, B, C, fixed) -> Tuple[np.ndarray, np.ndarray, np.ndarray,
                                                  Optional[np.ndarray]]:
-    """as_poses / as_labels with the file name in front of their messages."""
+    """The core's checks of every solve, with the file name in front of their messages."""
     try:
-        A, B, C = as_poses("A", A), as_poses("B", B), as_poses("C", C)
-        if not (A.shape[0] == B.shape[0] == C.shape[0]):
-            message = ("A, B and C must have the same number of measurements, got "
-                       f"{A.shape[0]}, {B.shape[0]}, {C.shape[0]}")
-            raise ValueError(message)
-        labels = None if fixed is None else as_labels(fixed, A.shape[0])
+        A, B, C, text = _core.check_measurements(as_array("A", A), as_array("B", B),
+                                                 as_array("C", C), as_labels(fixed), False)
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
-    if labels is not None and not labels.any():
-        labels = None
-    return A, B, C, labels
+    labels = labels_array(text)
+    return A, B, C, labels if labels.any() else None
 
 
 # --- load ---------------------------------------------------------------------
@@ -416,12 +386,9 @@ def save(path, A, B, C, fixed: Optional[Sequence[str]] = None,
     """
     path = os.fspath(path)
     kind = file_format(path, format)
-    A, B, C = as_poses("A", A), as_poses("B", B), as_poses("C", C)
-    if not (A.shape[0] == B.shape[0] == C.shape[0]):
-        message = ("A, B and C must have the same number of measurements, got "
-                   f"{A.shape[0]}, {B.shape[0]}, {C.shape[0]}")
-        raise ValueError(message)
-    labels = None if fixed is None else as_labels(fixed, A.shape[0])
+    A, B, C, text = _core.check_measurements(as_array("A", A), as_array("B", B),
+                                             as_array("C", C), as_labels(fixed), False)
+    labels = None if fixed is None else labels_array(text)
     if kind == "csv":
         atomic_write(path, lambda f: _write_csv(f, A, B, C, labels))
     elif kind == "npz":
@@ -506,7 +473,7 @@ def load_truth(path) -> Dict[str, Any]:
         if key not in data:
             raise ValueError(f"{path}: missing key {key!r}")
         try:
-            pose = as_poses(key, [data[key]])[0]
+            pose = _core.check_poses(key, as_array(key, [data[key]]))[0]
         except ValueError as exc:
             raise ValueError(f"{path}: key {key!r}: {exc}") from None
         data[key] = pose

@@ -2,21 +2,18 @@
 
 from __future__ import annotations
 
-import math
 import numbers
-import time
-import warnings
 from typing import Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from hybridreg import _core
 from hybridreg import uncertainty as _uncertainty
-from hybridreg._validate import as_poses, validate_inputs
-from hybridreg.errors import GaugeWarning
-from hybridreg.registration import Registration, make_registration
+from hybridreg._validate import as_array, as_labels, is_positive as _positive, parse_count
+from hybridreg.registration import (Registration, dk_registration, emit, labels_array,
+                                    warning_texts)
 
-LOSSES = ("huber", "cauchy", "soft_l1")
+LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 INITS = ("dk", "multistart")
 WEIGHTINGS = ("auto", "paper")
 # Default robust-loss scale in standardised units: sqrt of the 95 % quantile
@@ -27,11 +24,6 @@ OUTLIER_CHI_SQUARE = float(_core.PN_OUTLIER_CHI_SQUARE)
 DEFAULT_MULTISTART = 50
 
 Weighting = Union[str, float, Tuple[float, float]]
-
-
-def _positive(value) -> bool:
-    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
-            and math.isfinite(float(value)) and float(value) > 0.0)
 
 
 def _parse_weighting(weighting) -> Tuple[str, float, float]:
@@ -72,13 +64,6 @@ def _parse_loss(loss, loss_scale) -> Tuple[str, float]:
     return loss, float(loss_scale)
 
 
-def _parse_count(name: str, value) -> int:
-    if (not isinstance(value, numbers.Integral) or isinstance(value, bool)
-            or int(value) < 1):
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
 def _parse_seed(seed) -> int:
     if seed is None:
         # Fresh entropy, reported in details["multistart"]["seed"] for reruns.
@@ -90,7 +75,7 @@ def _parse_seed(seed) -> int:
 
 
 def _parse_init(init):
-    """"dk", "multistart" or a checked (X, Y, Z) of 4x4 arrays."""
+    """"dk", "multistart" or (X, Y, Z) as float arrays (the core checks them)."""
     if isinstance(init, str):
         if init not in INITS:
             message = ("init must be 'dk', 'multistart', a Registration or a tuple "
@@ -98,23 +83,109 @@ def _parse_init(init):
             raise ValueError(message)
         return init
     if isinstance(init, Registration):
-        return (np.array(init.X, dtype=float), np.array(init.Y, dtype=float),
-                np.array(init.Z, dtype=float))
+        return init.X, init.Y, init.Z
     if isinstance(init, (tuple, list)) and len(init) == 3:
         start = []
         for name, value in zip(("X", "Y", "Z"), init):
             try:
-                pose = np.array(value, dtype=np.float64)
+                start.append(np.asarray(value, dtype=np.float64))
             except (TypeError, ValueError):
                 raise ValueError(f"init {name}: cannot convert to a float array") from None
-            if pose.shape != (4, 4):
-                message = f"expected init {name} to have shape (4, 4), got {pose.shape}"
-                raise ValueError(message)
-            start.append(as_poses(f"init {name}", pose[None])[0])
         return tuple(start)
     message = ("init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), "
                f"got {type(init).__name__}")
     raise ValueError(message)
+
+
+def pn_options(weighting, loss, loss_scale, max_iterations, gauge, init="dk", multistart=1,
+               seed=0):
+    """The core's PN pipeline options from solve_pn's arguments."""
+    mode, w_rot, w_trans = _parse_weighting(weighting)
+    loss_name, scale = _parse_loss(loss, loss_scale)
+    options = _core.PnPipelineOptions()
+    registration = options.registration
+    registration.weighting = _core.PnWeighting.__members__[mode]
+    solve = registration.solve
+    solve.w_rot, solve.w_trans = w_rot, w_trans
+    solve.loss = _core.PnLoss.__members__[loss_name]
+    solve.loss_scale = scale
+    solve.max_iterations = parse_count("max_iterations", max_iterations)
+    registration.multistart.max_starts = parse_count("multistart", multistart)
+    registration.multistart.seed = seed
+    options.init = _core.PnInit.__members__["given" if not isinstance(init, str) else init]
+    options.gauge_rule, options.gauge_prior = _uncertainty.parse_gauge(gauge)
+    return options
+
+
+def pn_details(outcome, weighting, loss, options) -> dict:
+    """details of a PN Registration (the README lists the keys)."""
+    result = outcome.registration
+    sigmas = result.sigmas
+    details = {"weighting": weighting if isinstance(weighting, str) else "fixed",
+               "loss": loss, "loss_scale": options.registration.solve.loss_scale,
+               "fixed": labels_array(outcome.fixed), "init": outcome.init.name, "init_time_s": outcome.init_time_s}
+    if outcome.init_reason:
+        details["init_reason"] = outcome.init_reason
+    if outcome.has_dk:
+        details["dk"] = dk_registration(outcome.dk)
+        details["init_warnings"] = warning_texts(outcome.dk.warnings)
+    if result.starts:
+        details["multistart"] = {
+            "seed": options.registration.multistart.seed, "starts": result.starts,
+            "agreeing": result.agreeing, "objectives": np.array(result.start_objectives),
+            "translation_range": result.translation_range,
+            "iterations": result.multistart_iterations}
+    details.update({
+        "objective": outcome.objective,
+        "initial_objective": result.initial_objective,
+        "solves": result.solves,
+        "polish_steps": result.polish_steps,
+        "reweightings": result.reweightings,
+        "weights_converged": result.weights_converged,
+        "sigma_rot": sigmas.sigma_rot,
+        "sigma_trans": sigmas.sigma_trans,
+        "redundancy": (sigmas.redundancy_rot, sigmas.redundancy_trans),
+        "rank_deficiency": sigmas.rank_deficiency,
+        "loss_scale_weighted": result.loss_scale,
+        "standardized_rotation": result.standardized_rotation,
+        "standardized_translation": result.standardized_translation,
+        "outlier_chi_square": OUTLIER_CHI_SQUARE,
+    })
+    fix = outcome.gauge
+    if fix.applied:
+        rule = options.gauge_rule.name
+        details["gauge"] = {
+            "rule": rule, "prior": np.array(options.gauge_prior) if rule.startswith("prior") else None,
+            "shift": fix.shift, "mean_rotation_c": fix.mean_rotation_c,
+            "objective_before": fix.initial_objective, "objective": fix.objective}
+    uncertainty = outcome.analysis.analysis
+    details["uncertainty"] = {
+        "sigma_rot": uncertainty.sigma_rot, "sigma_trans": uncertainty.sigma_trans,
+        "redundancy": (uncertainty.redundancy_rot, uncertainty.redundancy_trans),
+        "weights": (outcome.analysis.w_rot, outcome.analysis.w_trans),
+        "objective": uncertainty.objective}
+    details["analysis_time_s"] = outcome.analysis_time_s
+    return details
+
+
+def pn_registration(outcome, weighting, loss, options) -> Registration:
+    """The Registration of a core PN outcome."""
+    result = outcome.registration
+    details = pn_details(outcome, weighting, loss, options)
+    error_bars = _uncertainty.make_uncertainty(outcome.analysis, options.gauge_rule.name,
+                                               np.array(options.gauge_prior))
+    residuals = outcome.residuals
+    return Registration(
+        X=np.array(outcome.X), Y=np.array(outcome.Y), Z=np.array(outcome.Z),
+        rotation_residuals=residuals.rotation, rotation_residuals_deg=residuals.rotation_deg,
+        translation_residuals=residuals.translation, cost=residuals.cost, method="pn",
+        message=outcome.message, solve_time_s=outcome.solve_time_s,
+        converged=result.converged, iterations=result.iterations,
+        initial_cost=result.initial_cost, weights=(result.w_rot, result.w_trans),
+        standardized_residuals=result.standardized, outliers=tuple(result.outliers),
+        details=details, covariance=error_bars.covariance,
+        rotation_std_deg=error_bars.rotation_std_deg,
+        translation_std=error_bars.translation_std, observability=error_bars.observability)
 
 
 def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
@@ -216,117 +287,14 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
         in the tool frame); the message names the directions and the rule
         that fixed them, or says that they were kept (inf std).
     """
-    mode, w_rot, w_trans = _parse_weighting(weighting)
-    loss_name, scale = _parse_loss(loss, loss_scale)
-    max_iterations = _parse_count("max_iterations", max_iterations)
-    max_starts = _parse_count("multistart", multistart)
     start = _parse_init(init)
-    gauge_rule, gauge_prior = _uncertainty.parse_gauge(gauge)
-    A, B, C, labels = validate_inputs(A, B, C, fixed)
-    if A.shape[0] < 3:
-        raise ValueError(f"PN needs at least 3 measurements, got {A.shape[0]}")
-
-    details = {"weighting": weighting if isinstance(weighting, str) else "fixed",
-               "loss": loss, "loss_scale": scale, "fixed": labels}
-    init_time = 0.0
-    if isinstance(start, str) and start == "dk":
-        from hybridreg.dk import solve_dk
-
-        began = time.perf_counter()
-        try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                dk = solve_dk(A, B, C, fixed=labels)  # checks the groups' motion first
-        except ValueError as exc:
-            start = "multistart"
-            details["init"] = "multistart"
-            details["init_reason"] = f"D-K not possible: {exc}"
-        else:
-            start = (dk.X, dk.Y, dk.Z)
-            details["init"] = "dk"
-            details["dk"] = dk
-            details["init_warnings"] = [str(w.message) for w in caught]
-        init_time = time.perf_counter() - began
-    elif isinstance(start, str):
-        details["init"] = "multistart"
-    else:
-        details["init"] = "given"
-    details["init_time_s"] = init_time
-
-    options = dict(weighting=mode, w_rot=w_rot, w_trans=w_trans, loss=loss_name,
-                   loss_scale=scale, max_iterations=max_iterations)
-    began = time.perf_counter()
+    used_seed = _parse_seed(seed) if isinstance(start, str) else _parse_seed(seed or 0)
+    options = pn_options(weighting, loss, loss_scale, max_iterations, gauge, init=start,
+                         multistart=multistart, seed=used_seed)
+    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
     if isinstance(start, str):
-        used_seed = _parse_seed(seed)
-        result = _core.register_pn_multistart(A, B, C, max_starts=max_starts, seed=used_seed,
-                                              **options)
-        details["multistart"] = {
-            "seed": used_seed, "starts": int(result.starts), "agreeing": int(result.agreeing),
-            "objectives": np.array(result.start_objectives),
-            "translation_range": float(result.translation_range),
-            "iterations": int(result.multistart_iterations)}
+        outcome = _core.solve_pn(A, B, C, as_labels(fixed), options)
     else:
-        _parse_seed(seed)
-        result = _core.register_pn(A, B, C, *start, **options)
-    elapsed = time.perf_counter() - began
-
-    return _finish(A, B, C, details, result, elapsed, loss_name, gauge_rule, gauge_prior,
-                   stacklevel=3)
-
-
-def _finish(A, B, C, details, result, elapsed, loss_name, gauge_rule, gauge_prior,
-            stacklevel=2) -> Registration:
-    """The Registration of a core PN result (shared with solve_pn_batch)."""
-    details.update({
-        "objective": float(result.objective),
-        "initial_objective": float(result.initial_objective),
-        "solves": int(result.solves),
-        "polish_steps": int(result.polish_steps),
-        "reweightings": int(result.reweightings),
-        "weights_converged": bool(result.weights_converged),
-        "sigma_rot": float(result.sigma_rot),
-        "sigma_trans": float(result.sigma_trans),
-        "redundancy": (float(result.redundancy_rot), float(result.redundancy_trans)),
-        "rank_deficiency": int(result.rank_deficiency),
-        "loss_scale_weighted": float(result.loss_scale),
-        "standardized_rotation": np.array(result.standardized_rotation),
-        "standardized_translation": np.array(result.standardized_translation),
-        "outlier_chi_square": OUTLIER_CHI_SQUARE,
-    })
-    X, Y, Z = np.array(result.X), np.array(result.Y), np.array(result.Z)
-    w_rot, w_trans = float(result.w_rot), float(result.w_trans)
-    loss_weighted = float(result.loss_scale) if loss_name != "none" else 1.0
-    message = str(result.message)
-    began = time.perf_counter()
-    fix = _core.fix_tool_gauge(A, B, C, X, Y, Z, w_rot=w_rot, w_trans=w_trans, loss=loss_name,
-                               loss_scale=loss_weighted, rule=gauge_rule, prior=gauge_prior)
-    if fix.applied:
-        X, Y, Z = np.array(fix.X), np.array(fix.Y), np.array(fix.Z)
-        details["gauge"] = {
-            "rule": gauge_rule, "prior": gauge_prior if gauge_rule.startswith("prior") else None,
-            "shift": np.array(fix.shift), "mean_rotation_c": np.array(fix.mean_rotation_c),
-            "objective_before": float(fix.initial_objective), "objective": float(fix.objective)}
-        details["objective"] = float(fix.objective)
-        message += (f"; tool gauge fixed by rule {gauge_rule}: X Trans(s), Z Trans(R_C0 s) "
-                    f"with s = {np.array2string(np.array(fix.shift), precision=4)} (tool frame)")
-    analysis = _core.analyze_solution(A, B, C, X, Y, Z, w_rot=w_rot, w_trans=w_trans,
-                                      loss=loss_name, loss_scale=loss_weighted,
-                                      rule=gauge_rule, prior=gauge_prior)
-    error_bars = _uncertainty.make_uncertainty(analysis, (w_rot, w_trans), gauge_rule,
-                                               gauge_prior)
-    details["uncertainty"] = _uncertainty.as_details(error_bars)
-    details["analysis_time_s"] = time.perf_counter() - began
-    observability = error_bars.observability
-    warning = _uncertainty.gauge_warning_text(observability)
-    if warning is not None:
-        message += "; " + warning
-        warnings.warn(f"PN: {warning}", GaugeWarning, stacklevel=stacklevel)
-    return make_registration(
-        A, B, C, X, Y, Z, method="pn", message=message, solve_time_s=elapsed,
-        converged=bool(result.converged), iterations=int(result.iterations),
-        initial_cost=float(result.initial_cost),
-        weights=(float(result.w_rot), float(result.w_trans)),
-        standardized_residuals=np.array(result.standardized),
-        outliers=tuple(int(i) for i in result.outliers), details=details,
-        covariance=error_bars.covariance, rotation_std_deg=error_bars.rotation_std_deg,
-        translation_std=error_bars.translation_std, observability=observability)
+        outcome = _core.solve_pn(A, B, C, as_labels(fixed), options, *start)
+    emit(outcome.warnings, stacklevel=2)
+    return pn_registration(outcome, weighting, loss, options)

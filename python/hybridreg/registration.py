@@ -1,13 +1,30 @@
-"""The result type every solver returns."""
+"""The result types every solver returns, built from the core's result structs."""
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
 from hybridreg import _core
+from hybridreg.errors import GaugeWarning, HybridregWarning
+
+# Lock groups and their motion (the core's thresholds, see cpp/include/hybridreg/groups.hpp).
+DETECT_ROTATION_DEG = float(_core.DETECT_ROTATION_DEG)
+DETECT_TRANSLATION_FRACTION = float(_core.DETECT_TRANSLATION_FRACTION)
+MIN_GROUP_SIZE = int(_core.MIN_GROUP_SIZE)
+MIN_ROTATION_DEG = float(_core.MIN_ROTATION_DEG)
+MIN_AXIS_SPREAD_DEG = float(_core.MIN_AXIS_SPREAD_DEG)
+WEAK_ROTATION_DEG = float(_core.WEAK_ROTATION_DEG)
+WEAK_AXIS_SPREAD_DEG = float(_core.WEAK_AXIS_SPREAD_DEG)
+WEAK_SECOND_AXIS_FRACTION = float(_core.WEAK_SECOND_AXIS_FRACTION)
+MIN_PLANE_FRACTION = float(_core.MIN_PLANE_FRACTION)
+WEAK_PLANE_FRACTION = float(_core.WEAK_PLANE_FRACTION)
+
+_WARNING_CLASSES = {_core.WarningKind.hybridreg: HybridregWarning,
+                    _core.WarningKind.gauge: GaugeWarning}
 
 
 @dataclass(frozen=True)
@@ -150,11 +167,89 @@ class AxYbSolution:
     message: str
 
 
-def make_registration(A, B, C, X, Y, Z, **fields) -> Registration:
-    """A Registration with the residual fields computed for X, Y, Z."""
-    rot, rot_deg, trans, cost = _core.compute_residuals(A, B, C, X, Y, Z)
-    fields.setdefault("initial_cost", float(cost))
-    return Registration(X=X, Y=Y, Z=Z, rotation_residuals=np.asarray(rot),
-                        rotation_residuals_deg=np.asarray(rot_deg),
-                        translation_residuals=np.asarray(trans), cost=float(cost),
-                        **fields)
+@dataclass(frozen=True)
+class GroupMotion:
+    """How much the moving pose stream of a lock group moves.
+
+    The moving stream is B for a 'C' group, C for 'B' and 'A' groups.
+    """
+
+    kind: str
+    indices: Tuple[int, ...]
+    max_rotation_deg: float  # largest rotation relative to the first reading
+    axis_spread_deg: float  # angle between the two most distinct rotation axes
+    translation_spread: float  # RMS distance of the translations from their mean
+
+    @property
+    def pure_translation(self) -> bool:
+        return self.max_rotation_deg < MIN_ROTATION_DEG
+
+
+@dataclass(frozen=True)
+class GroupDiversity(GroupMotion):
+    """GroupMotion with the translations' spread and a verdict.
+
+    ``rotation_extent_deg`` holds the RMS rotation (degrees) about the three
+    principal axes of the relative rotation vectors, ``translation_extent``
+    the RMS extent of the moving stream's translations along their principal
+    axes (input length unit), both descending; ``assessment`` is ``"ok"`` or
+    ``"weak"``, ``notes`` says why it is weak. Groups that cannot determine
+    their sub-problem are refused (ValueError) by the D-K solve instead.
+    """
+
+    rotation_extent_deg: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    translation_extent: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    assessment: str = "ok"
+    notes: Tuple[str, ...] = ()
+
+
+def emit(core_warnings, stacklevel: int) -> None:
+    """Warn with the core's warnings (stacklevel counted from the caller)."""
+    for warning in core_warnings:
+        warnings.warn(warning.message, _WARNING_CLASSES[warning.kind], stacklevel=stacklevel + 1)
+
+
+def warning_texts(core_warnings) -> list:
+    return [warning.message for warning in core_warnings]
+
+
+def ax_yb_solution(report) -> AxYbSolution:
+    sol = report.solution
+    return AxYbSolution(
+        X=np.array(sol.X), Y=np.array(sol.Y), method=sol.method.name,
+        li_singular_values=np.array(sol.li_singular_values).ravel(),
+        shah_gap=sol.shah_gap, rank_deficiency=sol.rank_deficiency, cost=sol.cost,
+        li_reliable=sol.li_reliable, shah_reliable=sol.shah_reliable, message=report.message)
+
+
+def group_diversity(motion) -> GroupDiversity:
+    return GroupDiversity(
+        motion.kind, tuple(motion.indices.tolist()), motion.max_rotation_deg,
+        motion.axis_spread_deg, motion.translation_spread,
+        rotation_extent_deg=tuple(motion.rotation_extent_deg.ravel().tolist()),
+        translation_extent=tuple(motion.translation_extent.ravel().tolist()),
+        assessment="weak" if motion.notes else "ok", notes=tuple(motion.notes))
+
+
+def labels_array(text: str) -> np.ndarray:
+    """The core's label string (one character per measurement, ' ' for none) as '<U1'."""
+    labels = np.array(list(text), dtype="<U1")
+    labels[labels == " "] = ""
+    return labels
+
+
+def dk_registration(outcome) -> Registration:
+    """The Registration of a core D-K outcome."""
+    result = outcome.result
+    groups = {sub.group: ax_yb_solution(report)
+              for sub, report in zip(result.subproblems, outcome.groups)}
+    details = {"choice": result.choice, "selection_cost": result.selection_cost,
+               "groups": groups, "fixed": labels_array(outcome.fixed),
+               "motion": {m.kind: group_diversity(m) for m in outcome.motions}}
+    residuals = outcome.residuals
+    return Registration(
+        X=np.array(result.X), Y=np.array(result.Y), Z=np.array(result.Z),
+        rotation_residuals=residuals.rotation, rotation_residuals_deg=residuals.rotation_deg,
+        translation_residuals=residuals.translation, cost=residuals.cost, method="dk",
+        message=outcome.message, solve_time_s=outcome.solve_time_s,
+        initial_cost=residuals.cost, details=details)

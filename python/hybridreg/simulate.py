@@ -29,6 +29,8 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
+from hybridreg import _core
+
 # Gross errors of the outlier injector (simulator units: degrees, mm): the
 # reading of A is rotated by an angle uniform in OUTLIER_ROTATION_DEG about a
 # random axis and displaced by a length uniform in OUTLIER_TRANSLATION_MM in a
@@ -81,14 +83,7 @@ class Simulation:
 def rotvec_to_matrix(v: np.ndarray) -> np.ndarray:
     """Rodrigues' formula for one rotation vector (radians) or a stack."""
     v = np.asarray(v, dtype=float)
-    theta = np.linalg.norm(v, axis=-1)[..., None, None]
-    K = np.zeros(v.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    K = K - np.swapaxes(K, -1, -2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        a = np.where(theta > 1e-12, np.sin(theta) / theta, 1.0)
-        b = np.where(theta > 1e-12, (1.0 - np.cos(theta)) / theta**2, 0.5)
-    return np.eye(3) + a * K + b * (K @ K)
+    return _core.rotation_vector_to_matrix(v.reshape(-1, 3)).reshape(v.shape[:-1] + (3, 3))
 
 
 def matrix_to_angle_axis(R: np.ndarray):
@@ -99,28 +94,16 @@ def matrix_to_angle_axis(R: np.ndarray):
     is undefined and returned as (1, 0, 0).
     """
     R = np.asarray(R, dtype=float)
-    skew = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                     R[..., 1, 0] - R[..., 0, 1]], axis=-1)  # 2 sin(theta) k
-    cos = (np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0
-    sin_norm = np.linalg.norm(skew, axis=-1)
-    angle = np.arctan2(sin_norm / 2.0, cos)
-    axis = np.zeros(R.shape[:-2] + (3,))
-    axis[..., 0] = 1.0
-    small = sin_norm > 1e-300
-    axis[small] = skew[small] / sin_norm[small, None]
-    # Near pi: (R + R^T) / 2 = cos I + (1 - cos) k k^T; take k from the
-    # column with the largest diagonal, signed like the skew part.
-    wide = angle > np.pi / 2.0
-    if wide.any():
-        S = (R[wide] + np.swapaxes(R[wide], -1, -2)) / 2.0
-        kk = (S - cos[wide][:, None, None] * np.eye(3)) / (1.0 - cos[wide])[:, None, None]
-        col = np.argmax(np.diagonal(kk, axis1=-2, axis2=-1), axis=-1)
-        k = kk[np.arange(kk.shape[0]), :, col]
-        k /= np.linalg.norm(k, axis=-1, keepdims=True)
-        sign = np.where(np.sum(k * skew[wide], axis=-1) < 0.0, -1.0, 1.0)
-        axis[wide] = k * sign[:, None]
-    axis[angle < _SMALL_ANGLE] = [1.0, 0.0, 0.0]
-    return angle, axis
+    angle, axis = _core.matrix_to_angle_axis(R.reshape(-1, 3, 3))
+    return angle.reshape(R.shape[:-2]), axis.reshape(R.shape[:-2] + (3,))
+
+
+def rotation_angles_deg(R0: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Geodesic angles in degrees between R0 and each of R (one of them may be a
+    single rotation), accurate near 0."""
+    R0, R = np.asarray(R0, dtype=float), np.asarray(R, dtype=float)
+    shape = np.broadcast_shapes(R0.shape[:-2], R.shape[:-2])
+    return _core.rotation_angles_deg(R0.reshape(-1, 3, 3), R.reshape(-1, 3, 3)).reshape(shape)
 
 
 def _pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:

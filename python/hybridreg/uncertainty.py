@@ -19,24 +19,16 @@ results.
 from __future__ import annotations
 
 import math
-import numbers
-import warnings
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple, Union
+from typing import Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from hybridreg import _core
-from hybridreg._validate import as_poses
-from hybridreg.errors import GaugeWarning
+from hybridreg._validate import as_array, is_positive
 
 TANGENT_LABELS = tuple(f"{kind}_{T}.{axis}" for T in "XYZ" for kind in ("phi", "rho")
                        for axis in "xyz")
-# Frames the tangent coordinates are expressed in, per block of 3.
-BLOCK_NAMES = ("rotation of X", "translation of X", "rotation of Y", "translation of Y",
-               "rotation of Z", "translation of Z")
-BLOCK_FRAMES = ("tool frame", "marker frame", "serial-base frame", "tracker frame",
-                "parallel-base frame", "flange frame")
 # Relative singular value (column-scaled Jacobian) below which a direction is
 # not determined, and below which it is reported as weak.
 UNOBSERVABLE_TOLERANCE = float(_core.UNOBSERVABLE_TOLERANCE)
@@ -44,34 +36,10 @@ WEAK_TOLERANCE = float(_core.WEAK_TOLERANCE)
 # A stream whose rotations all stay within this angle (degrees) of their mean
 # is purely translating: its translational gauge is declared.
 GAUGE_ROTATION_DEG = float(_core.GAUGE_ROTATION_DEG)
-# A block of a direction is named in its description when it carries at
-# least this share of the direction (column-scaled).
-DESCRIBE_SHARE = 0.01
 GAUGE_RULES = ("min_norm", "keep")
-LOSSES = ("huber", "cauchy", "soft_l1")
+LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 
 Gauge = Union[str, Tuple[str, Sequence[float]]]
-
-_GAUGE_TEXT = {
-    "tool": ("t_X and t_Z shift together: X -> X Trans(s), Z -> Z Trans(R_C0 s) fit every "
-             "measurement equally well for any s, a common shift in the tool frame "
-             "(every rotation of C is within {spread:.2g} deg of one rotation R_C0: the "
-             "parallel manipulator only translates)"),
-    "base": ("t_Y and t_Z shift together: Y -> Y Trans(s), Z -> Trans(-R_B0^T s) Z fit every "
-             "measurement equally well for any s in the serial-base frame (every rotation "
-             "of B is within {spread:.2g} deg of one rotation R_B0: the serial robot only "
-             "translates)"),
-    "tracker": ("t_X and t_Y shift together: X -> Trans(s) X, Y -> Trans(R_A0 s) Y fit every "
-                "measurement equally well for any s in the marker frame (every rotation of "
-                "A is within {spread:.2g} deg of one rotation R_A0: the marker never turns "
-                "in the tracker)"),
-}
-_RULE_TEXT = {
-    "min_norm": ("the minimum-norm rule: the shift minimising |t_X|^2 + |t_Z|^2, i.e. "
-                 "R_X^T t_X + (R_Z R_C0)^T t_Z = 0"),
-    "prior_t_X": "t_X set to the given prior {prior} (marker frame)",
-    "prior_t_Z": "t_Z set to the given prior {prior} (flange frame)",
-}
 
 
 @dataclass(frozen=True)
@@ -194,11 +162,11 @@ class Uncertainty:
             getattr(self, name).setflags(write=False)
 
 
-def parse_gauge(gauge) -> Tuple[str, np.ndarray]:
-    """("min_norm" | "keep" | "prior_t_X" | "prior_t_Z", prior) from the argument."""
+def parse_gauge(gauge):
+    """The core's GaugeRule and the prior (3,) from the gauge argument."""
     if isinstance(gauge, str):
         if gauge in GAUGE_RULES:
-            return gauge, np.zeros(3)
+            return _core.GaugeRule.__members__[gauge], np.zeros(3)
     elif isinstance(gauge, (tuple, list)) and len(gauge) == 2 and gauge[0] in ("t_X", "t_Z"):
         try:
             prior = np.array(gauge[1], dtype=np.float64)
@@ -208,129 +176,44 @@ def parse_gauge(gauge) -> Tuple[str, np.ndarray]:
             message = (f"gauge prior {gauge[0]} must be 3 finite numbers (a translation in the "
                        f"input's length unit), got {gauge[1]!r}")
             raise ValueError(message)
-        return f"prior_{gauge[0]}", prior
+        return _core.GaugeRule.__members__[f"prior_{gauge[0]}"], prior
     message = ("gauge must be 'min_norm', 'keep', ('t_X', [x, y, z]) or ('t_Z', [x, y, z]), "
                f"got {gauge!r}")
     raise ValueError(message)
 
 
-def _format_vector(v: np.ndarray) -> str:
-    return "(" + ", ".join(f"{x:.3g}" for x in v) + ")"
-
-
-def describe_direction(direction: np.ndarray, column_scale: np.ndarray) -> str:
-    """One tangent direction (column-scaled coordinates) in words."""
-    direction = np.asarray(direction, dtype=float)
-    shares = np.array([np.sum(direction[3 * k:3 * k + 3] ** 2) for k in range(6)])
-    shares /= max(shares.sum(), 1e-300)
-    natural = direction / column_scale
-    parts = []
-    for k in np.argsort(-shares):
-        if shares[k] < DESCRIBE_SHARE:
-            break
-        block = natural[3 * k:3 * k + 3]
-        unit = block / np.linalg.norm(block)
-        verb = "about" if k % 2 == 0 else "along"
-        parts.append(f"{BLOCK_NAMES[k]} {verb} {_format_vector(unit)} in the "
-                     f"{BLOCK_FRAMES[k]} ({100.0 * shares[k]:.0f} %)")
-    return " with ".join(parts)
-
-
-def _rule_text(rule: str, prior: np.ndarray) -> str:
-    if rule == "keep":
-        return ("no rule (gauge='keep'): the solver's values were kept; they are set by the "
-                "start and the noise, not by the data")
-    return _RULE_TEXT[rule].format(prior=_format_vector(prior))
-
-
-def make_observability(analysis, rule: str, prior: np.ndarray, tool_gauge: bool) -> Observability:
-    """The Observability record of a ``_core.Analysis``."""
-    column_scale = np.array(analysis.column_scale).ravel()
+def make_observability(outcome, rule: str) -> Observability:
+    """The Observability record of a core AnalysisOutcome."""
+    analysis, words = outcome.analysis, outcome.observability
     subspaces = []
-    for sub in analysis.unobservable:
-        directions = np.array(sub.directions).reshape(18, -1)
-        if sub.kind == "numerical":
-            values = np.array(sub.singular_values).ravel()
-            words = "; ".join(
-                f"{describe_direction(directions[:, j], column_scale)} (singular value "
-                f"{values[j]:.2g})" for j in range(directions.shape[1]))
-            description = (f"{directions.shape[1]} direction(s) with relative singular "
-                           f"value below {UNOBSERVABLE_TOLERANCE:g}: {words}")
-            kind = "numerical"
-        else:
-            values = np.zeros(0)
-            description = _GAUGE_TEXT[sub.kind].format(spread=sub.rotation_spread_deg)
-            if sub.fixed_by_rule:
-                description += f"; fixed by {_rule_text(rule, prior)}"
-            kind = f"{sub.kind} gauge"
+    for sub, description in zip(analysis.unobservable, words.descriptions):
+        numerical = sub.kind == "numerical"
         subspaces.append(UnobservableDirection(
-            kind=kind, dimension=directions.shape[1], directions=directions,
-            description=description, fixed_by_rule=bool(sub.fixed_by_rule),
-            singular_values=values))
-    weak_directions = np.array(analysis.weak_directions).reshape(18, -1)
-    weak_values = np.array(analysis.weak_singular_values).ravel()
-    weak = tuple(f"{describe_direction(weak_directions[:, j], column_scale)} (singular value "
-                 f"{weak_values[j]:.2g})" for j in range(weak_directions.shape[1]))
-    rank = int(analysis.rank_deficiency)
-    cond = float(analysis.determined_condition_number)
-    if rank:
-        message = (f"{rank} of 18 directions are not determined by the data: "
-                   + "; ".join(s.description for s in subspaces)
-                   + f"; the rest has condition number {cond:.3g}")
-    else:
-        message = f"all 18 directions are determined (condition number {cond:.3g})"
-    if weak:
-        message += f"; {len(weak)} weak direction(s): " + "; ".join(weak)
+            kind="numerical" if numerical else f"{sub.kind} gauge",
+            dimension=sub.directions.shape[1], directions=sub.directions,
+            description=description, fixed_by_rule=sub.fixed_by_rule,
+            singular_values=sub.singular_values if numerical else np.zeros(0)))
     return Observability(
-        singular_values=np.array(analysis.singular_values).ravel(),
-        condition_number=float(analysis.condition_number),
-        determined_singular_values=np.array(analysis.determined_singular_values).ravel(),
-        determined_condition_number=cond, column_scale=column_scale,
-        unobservable=tuple(subspaces), weak=weak, rank_deficiency=rank,
-        gauge_rule=rule if tool_gauge else None, message=message)
+        singular_values=analysis.singular_values.ravel(),
+        condition_number=analysis.condition_number,
+        determined_singular_values=analysis.determined_singular_values.ravel(),
+        determined_condition_number=analysis.determined_condition_number,
+        column_scale=analysis.column_scale.ravel(), unobservable=tuple(subspaces),
+        weak=tuple(words.weak), rank_deficiency=analysis.rank_deficiency,
+        gauge_rule=rule if words.tool_gauge else None, message=words.message)
 
 
-def make_uncertainty(analysis, weights: Tuple[float, float], rule: str, prior: np.ndarray
-                     ) -> Uncertainty:
-    """The Uncertainty record of a ``_core.Analysis``."""
-    tool = any(sub.kind == "tool" for sub in analysis.unobservable)
-    std = np.array(analysis.standard_deviation).ravel().reshape(3, 2, 3)
+def make_uncertainty(outcome, rule: str, prior: np.ndarray) -> Uncertainty:
+    """The Uncertainty record of a core AnalysisOutcome."""
+    analysis = outcome.analysis
+    std = analysis.standard_deviation.reshape(3, 2, 3)
     return Uncertainty(
         covariance=np.array(analysis.covariance),
         rotation_std_deg=np.degrees(std[:, 0, :]), translation_std=std[:, 1, :].copy(),
-        observability=make_observability(analysis, rule, prior, tool),
-        sigma_rot=float(analysis.sigma_rot), sigma_trans=float(analysis.sigma_trans),
-        redundancy=(float(analysis.redundancy_rot), float(analysis.redundancy_trans)),
-        weights=(float(weights[0]), float(weights[1])), objective=float(analysis.objective))
-
-
-def gauge_warning_text(observability: Observability) -> Optional[str]:
-    """The GaugeWarning message for undetermined directions, or None."""
-    if not observability.unobservable:
-        return None
-    parts = []
-    for sub in observability.unobservable:
-        text = sub.description
-        if not sub.fixed_by_rule:
-            text += ("; these values are not determined by the data (their standard "
-                     "deviations are inf)")
-        parts.append(text)
-    return f"{observability.rank_deficiency} parameter direction(s) undetermined: " + "; ".join(parts)
-
-
-def _positive(value) -> bool:
-    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
-            and math.isfinite(float(value)) and float(value) > 0.0)
-
-
-def _single_pose(name: str, value) -> np.ndarray:
-    try:
-        pose = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: cannot convert to a float array") from None
-    if pose.shape != (4, 4):
-        raise ValueError(f"expected {name} to have shape (4, 4), got {pose.shape}")
-    return as_poses(name, pose[None])[0]
+        observability=make_observability(outcome, rule),
+        sigma_rot=analysis.sigma_rot, sigma_trans=analysis.sigma_trans,
+        redundancy=(analysis.redundancy_rot, analysis.redundancy_trans),
+        weights=(outcome.w_rot, outcome.w_trans), objective=analysis.objective)
 
 
 def analyze_solution(A, B, C, X, Y, Z, *, weights="auto", loss: Optional[str] = None,
@@ -369,54 +252,33 @@ def analyze_solution(A, B, C, X, Y, Z, *, weights="auto", loss: Optional[str] = 
     Uncertainty
     """
     rule, prior = parse_gauge(gauge)
-    A = as_poses("A", A)
-    B = as_poses("B", B)
-    C = as_poses("C", C)
-    if not (A.shape[0] == B.shape[0] == C.shape[0]):
-        message = ("A, B and C must have the same number of measurements, got "
-                   f"{A.shape[0]}, {B.shape[0]}, {C.shape[0]}")
-        raise ValueError(message)
-    X, Y, Z = _single_pose("X", X), _single_pose("Y", Y), _single_pose("Z", Z)
+    options = _core.AnalyzeOptions()
+    options.rule, options.prior = rule, prior
     if loss is None:
         if loss_scale is not None:
             raise ValueError(f"loss_scale={loss_scale!r} given but loss is None")
-        loss_name, scale = "none", 1.0
     elif not isinstance(loss, str) or loss not in LOSSES:
-        options = ", ".join(repr(name) for name in LOSSES)
-        raise ValueError(f"loss must be None or one of {options}, got {loss!r}")
+        options_text = ", ".join(repr(name) for name in LOSSES)
+        raise ValueError(f"loss must be None or one of {options_text}, got {loss!r}")
     else:
-        loss_name = loss
         scale = float(_core.PN_DEFAULT_LOSS_SCALE) if loss_scale is None else loss_scale
-        if not _positive(scale):
+        if not is_positive(scale):
             raise ValueError(f"loss_scale must be a positive finite number, got {loss_scale!r}")
+        options.loss = _core.PnLoss.__members__[loss]
+        options.loss_scale = float(scale)
     if isinstance(weights, str) and weights == "auto":
-        automatic = True
-        length = float(np.sqrt(np.mean(np.concatenate(
-            [T[:, :3, 3] for T in (A, B, C)]) ** 2) * 3.0)) or 1.0
-        w = (1.0, 1.0 / length)
+        options.automatic_weights = True
     elif (isinstance(weights, (tuple, list)) and len(weights) == 2
-          and all(_positive(v) for v in weights)):
-        automatic = False
-        w = (float(weights[0]), float(weights[1]))
+          and all(is_positive(v) for v in weights)):
+        options.automatic_weights = False
+        options.w_rot, options.w_trans = float(weights[0]), float(weights[1])
     else:
         raise ValueError("weights must be 'auto' or a pair (w_rot, w_trans) of positive finite "
                          f"numbers, got {weights!r}")
-
-    def run(w_rot: float, w_trans: float):
-        # Standardised loss scale -> weighted units (as PN: sigma-normalised).
-        return _core.analyze_solution(A, B, C, X, Y, Z, w_rot=w_rot, w_trans=w_trans,
-                                      loss=loss_name, loss_scale=scale, rule=rule, prior=prior)
-
-    analysis = run(*w)
-    if automatic:
-        for _ in range(20):
-            new = (1.0 / analysis.sigma_rot, 1.0 / analysis.sigma_trans)
-            change = max(abs(a - b) / b for a, b in zip(new, w))
-            w = new
-            analysis = run(*w)
-            if change <= 1e-3:
-                break
-    return make_uncertainty(analysis, w, rule, prior)
+    outcome = _core.analyze_solution(
+        as_array("A", A), as_array("B", B), as_array("C", C), as_array("X", X),
+        as_array("Y", Y), as_array("Z", Z), options)
+    return make_uncertainty(outcome, rule.name, prior)
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:
@@ -476,16 +338,3 @@ def nees(covariance: np.ndarray, X, Y, Z, X_true, Y_true, Z_true
         projected = vectors[:, keep].T @ e
         out[name] = (float(np.sum(projected ** 2 / values[keep])), int(keep.sum()))
     return out
-
-
-def warn_about(observability: Observability, stacklevel: int) -> None:
-    text = gauge_warning_text(observability)
-    if text is not None:
-        warnings.warn(text, GaugeWarning, stacklevel=stacklevel + 1)
-
-
-def as_details(uncertainty: Uncertainty) -> Dict[str, Any]:
-    """What solve_pn puts in ``details["uncertainty"]``."""
-    return {"sigma_rot": uncertainty.sigma_rot, "sigma_trans": uncertainty.sigma_trans,
-            "redundancy": uncertainty.redundancy, "weights": uncertainty.weights,
-            "objective": uncertainty.objective}

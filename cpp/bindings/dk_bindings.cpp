@@ -1,0 +1,148 @@
+// The AX=YB and D-K pipelines, their options, results and the warnings type.
+
+#include <string>
+
+#include "common.hpp"
+#include "hybridreg/batch.hpp"
+#include "hybridreg/pipeline.hpp"
+
+namespace hybridreg::bindings {
+namespace {
+
+std::string LockText(const std::vector<Lock>& locks) {
+  std::string text(locks.size(), ' ');
+  for (std::size_t i = 0; i < locks.size(); ++i) text[i] = static_cast<char>(locks[i]);
+  return text;
+}
+
+py::array_t<int> IntArray(const std::vector<int>& values) {
+  return py::array_t<int>(static_cast<py::ssize_t>(values.size()), values.data());
+}
+
+}  // namespace
+
+void RegisterAxYbAndDk(py::module_& m) {
+  py::enum_<AxYbMethod>(m, "AxYbMethod")
+      .value("auto", AxYbMethod::kAuto)
+      .value("li", AxYbMethod::kLi)
+      .value("shah", AxYbMethod::kShah);
+  py::enum_<TranslationMode>(m, "TranslationMode")
+      .value("resolve", TranslationMode::kResolve)
+      .value("paper", TranslationMode::kPaper);
+  py::enum_<WarningKind>(m, "WarningKind")
+      .value("hybridreg", WarningKind::kHybridreg)
+      .value("gauge", WarningKind::kGauge);
+
+  m.attr("DETECT_ROTATION_DEG") = kDetectRotationDeg;
+  m.attr("DETECT_TRANSLATION_FRACTION") = kDetectTranslationFraction;
+  m.attr("MIN_GROUP_SIZE") = kMinGroupSize;
+  m.attr("MIN_ROTATION_DEG") = kMinRotationDeg;
+  m.attr("MIN_AXIS_SPREAD_DEG") = kMinAxisSpreadDeg;
+  m.attr("WEAK_ROTATION_DEG") = kWeakRotationDeg;
+  m.attr("WEAK_AXIS_SPREAD_DEG") = kWeakAxisSpreadDeg;
+  m.attr("WEAK_SECOND_AXIS_FRACTION") = kWeakSecondAxisFraction;
+  m.attr("MIN_PLANE_FRACTION") = kMinPlaneFraction;
+  m.attr("WEAK_PLANE_FRACTION") = kWeakPlaneFraction;
+
+  py::class_<AxYbOptions>(m, "AxYbOptions")
+      .def(py::init<>())
+      .def_readwrite("method", &AxYbOptions::method)
+      .def_readwrite("translation", &AxYbOptions::translation);
+  py::class_<DkOptions>(m, "DkOptions")
+      .def(py::init<>())
+      .def_readwrite("ax_yb", &DkOptions::ax_yb);
+
+  py::class_<Warning>(m, "Warning")
+      .def_readonly("kind", &Warning::kind)
+      .def_readonly("message", &Warning::message);
+  py::class_<Residuals>(m, "Residuals")
+      .def_readonly("rotation", &Residuals::rotation)
+      .def_readonly("rotation_deg", &Residuals::rotation_deg)
+      .def_readonly("translation", &Residuals::translation)
+      .def_readonly("cost", &Residuals::cost);
+  py::class_<AxYbResult>(m, "AxYbResult")
+      .def_readonly("X", &AxYbResult::X)
+      .def_readonly("Y", &AxYbResult::Y)
+      .def_readonly("method", &AxYbResult::method)
+      .def_readonly("li_singular_values", &AxYbResult::li_singular_values)
+      .def_readonly("shah_gap", &AxYbResult::shah_gap)
+      .def_readonly("rank_deficiency", &AxYbResult::rank_deficiency)
+      .def_readonly("cost", &AxYbResult::cost)
+      .def_readonly("li_reliable", &AxYbResult::li_reliable)
+      .def_readonly("shah_reliable", &AxYbResult::shah_reliable);
+  py::class_<AxYbReport>(m, "AxYbReport")
+      .def_readonly("solution", &AxYbReport::solution)
+      .def_readonly("message", &AxYbReport::message);
+  py::class_<AxYbOutcome>(m, "AxYbOutcome")
+      .def_readonly("report", &AxYbOutcome::report)
+      .def_readonly("warnings", &AxYbOutcome::warnings)
+      .def_readonly("solve_time_s", &AxYbOutcome::solve_time_s);
+  py::class_<DkSubproblem>(m, "DkSubproblem")
+      .def_property_readonly("group",
+                             [](const DkSubproblem& s) { return std::string(1, static_cast<char>(s.group)); })
+      .def_property_readonly("indices", [](const DkSubproblem& s) { return IntArray(s.indices); })
+      .def_readonly("solution", &DkSubproblem::solution);
+  py::class_<DkResult>(m, "DkResult")
+      .def_readonly("X", &DkResult::X)
+      .def_readonly("Y", &DkResult::Y)
+      .def_readonly("Z", &DkResult::Z)
+      .def_readonly("choice", &DkResult::choice)
+      .def_readonly("selection_cost", &DkResult::selection_cost)
+      .def_readonly("subproblems", &DkResult::subproblems);
+  py::class_<GroupMotion>(m, "GroupMotion")
+      .def_property_readonly("kind",
+                             [](const GroupMotion& g) { return std::string(1, static_cast<char>(g.kind)); })
+      .def_property_readonly("indices", [](const GroupMotion& g) { return IntArray(g.indices); })
+      .def_readonly("max_rotation_deg", &GroupMotion::max_rotation_deg)
+      .def_readonly("axis_spread_deg", &GroupMotion::axis_spread_deg)
+      .def_readonly("translation_spread", &GroupMotion::translation_spread)
+      .def_readonly("rotation_extent_deg", &GroupMotion::rotation_extent_deg)
+      .def_readonly("translation_extent", &GroupMotion::translation_extent)
+      .def_readonly("notes", &GroupMotion::notes);
+  py::class_<DkOutcome>(m, "DkOutcome")
+      .def_readonly("result", &DkOutcome::result)
+      .def_property_readonly("fixed", [](const DkOutcome& o) { return LockText(o.fixed); },
+                             "One character per measurement: 'A', 'B', 'C' or ' '.")
+      .def_readonly("motions", &DkOutcome::motions)
+      .def_readonly("groups", &DkOutcome::groups)
+      .def_readonly("residuals", &DkOutcome::residuals)
+      .def_readonly("message", &DkOutcome::message)
+      .def_readonly("warnings", &DkOutcome::warnings)
+      .def_readonly("solve_time_s", &DkOutcome::solve_time_s);
+
+  m.def(
+      "solve_ax_yb",
+      [](const Array& A, const Array& B, const AxYbOptions& options) {
+        const ArrayView a = View(A), b = View(B);
+        py::gil_scoped_release release;
+        return RunAxYb(a, b, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("options"),
+      "The AX=YB pipeline: checks, solve, message and warnings.");
+  m.def(
+      "solve_dk",
+      [](const Array& A, const Array& B, const Array& C,
+         const std::optional<std::vector<std::string>>& fixed, const DkOptions& options) {
+        const ArrayView a = View(A), b = View(B), c = View(C);
+        py::gil_scoped_release release;
+        return RunDk(a, b, c, fixed ? &*fixed : nullptr, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("options"),
+      "The D-K pipeline: checks, lock groups (detected when fixed is None), their motion, "
+      "solve, residuals, message and warnings.");
+  m.def(
+      "solve_dk_batch",
+      [](const Array& A, const Array& B, const Array& C,
+         const std::vector<std::vector<std::string>>& fixed, const DkOptions& options,
+         int num_threads) {
+        const ArrayView a = View(A), b = View(B), c = View(C);
+        py::gil_scoped_release release;
+        return RunDkBatch(a, b, c, fixed, options, num_threads);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("options"),
+      py::arg("num_threads"),
+      "solve_dk for each problem of (k, n, 4, 4) stacks (fixed: empty, or one label list per "
+      "problem) on num_threads std::threads (0: hardware concurrency).");
+}
+
+}  // namespace hybridreg::bindings

@@ -1,0 +1,134 @@
+// hybridreg._core._testing: the core's parts one at a time, for the tests
+// (parity with the NumPy reference, Jacobians, backstop checks). Poses are
+// taken as they are (shape checked only), so the parts' own checks are hit.
+
+#include <stdexcept>
+#include <string>
+
+#include "common.hpp"
+#include "hybridreg/pn.hpp"
+#include "hybridreg/residuals.hpp"
+#include "hybridreg/se3.hpp"
+#include "hybridreg/uncertainty.hpp"
+
+namespace hybridreg::bindings {
+namespace {
+
+Poses ToPoses(const Array& array, const char* name) {
+  if (array.ndim() != 3 || array.shape(1) != 4 || array.shape(2) != 4) {
+    throw std::invalid_argument(std::string("expected ") + name + " to have shape (n, 4, 4)");
+  }
+  Poses poses(static_cast<std::size_t>(array.shape(0)));
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    poses[i] = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(array.data() + 16 * i);
+  }
+  return poses;
+}
+
+}  // namespace
+
+void RegisterTesting(py::module_& m) {
+  m.def(
+      "solve_pn",
+      [](const Array& A, const Array& B, const Array& C, const Pose& X0, const Pose& Y0,
+         const Pose& Z0, const PnOptions& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        py::gil_scoped_release release;
+        return SolvePn(a, b, c, X0, Y0, Z0, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X0"), py::arg("Y0"), py::arg("Z0"),
+      py::arg("options"), "One Levenberg-Marquardt PN solve (SolvePn).");
+  m.def(
+      "linearize_pn",
+      [](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
+         const Pose& Z, const PnOptions& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        PnLinearization lin;
+        {
+          py::gil_scoped_release release;
+          lin = LinearizePn(a, b, c, X, Y, Z, options);
+        }
+        return py::make_tuple(lin.residuals, lin.jacobian, lin.curvature);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
+      py::arg("options"),
+      "PN residuals (12 n), their Jacobian (12 n x 18) as Ceres evaluates it, and the "
+      "curvature term S (18 x 18).");
+  m.def(
+      "register_pn",
+      [](const Array& A, const Array& B, const Array& C, const Pose& X0, const Pose& Y0,
+         const Pose& Z0, const PnRegistrationOptions& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        py::gil_scoped_release release;
+        return RegisterPn(a, b, c, X0, Y0, Z0, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X0"), py::arg("Y0"), py::arg("Z0"),
+      py::arg("options"), "RegisterPn from (X0, Y0, Z0).");
+  m.def(
+      "register_pn_multistart",
+      [](const Array& A, const Array& B, const Array& C, const PnRegistrationOptions& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        py::gil_scoped_release release;
+        return RegisterPnMultistart(a, b, c, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("options"), "RegisterPnMultistart.");
+  m.def(
+      "linearize_hybrid",
+      [](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
+         const Pose& Z, double w_rot, double w_trans) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        Linearization lin;
+        {
+          py::gil_scoped_release release;
+          lin = LinearizeHybrid(a, b, c, X, Y, Z, w_rot, w_trans);
+        }
+        return py::make_tuple(lin.residuals, lin.jacobian);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
+      py::arg("w_rot"), py::arg("w_trans"),
+      "Weighted residuals (12 n) and their Jacobian in the README's tangent space.");
+  m.def(
+      "detect_gauges",
+      [](const Array& A, const Array& B, const Array& C) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        py::list out;
+        for (const Gauge& gauge : DetectGauges(a, b, c)) {
+          const char* kind = gauge.kind == GaugeKind::kTool   ? "tool"
+                             : gauge.kind == GaugeKind::kBase ? "base"
+                                                              : "tracker";
+          out.append(py::make_tuple(kind, gauge.rotation_spread_deg, gauge.mean_rotation));
+        }
+        return out;
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"),
+      "(kind, rotation spread in degrees, mean rotation) of each purely translating stream.");
+  m.def(
+      "fix_tool_gauge",
+      [](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
+         const Pose& Z, const AnalysisOptions& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        py::gil_scoped_release release;
+        return FixToolGauge(a, b, c, X, Y, Z, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
+      py::arg("options"), "FixToolGauge.");
+  m.def(
+      "analyze_solution",
+      [](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
+         const Pose& Z, const AnalysisOptions& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        py::gil_scoped_release release;
+        return AnalyzeSolution(a, b, c, X, Y, Z, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
+      py::arg("options"), "AnalyzeSolution with the weights and sigmas given.");
+  m.def(
+      "project_to_rotation",
+      [](const Eigen::Matrix3d& M, bool svd) {
+        return svd ? ProjectToRotation(M, nullptr) : ProjectToRotation(M);
+      },
+      py::arg("M"), py::arg("svd"),
+      "Closest rotation (det +1) to a 3x3 matrix: the core's helper, or its SVD path.");
+}
+
+}  // namespace hybridreg::bindings

@@ -1,0 +1,161 @@
+#pragma once
+// One pipeline per public solve: what hybridreg.solve_ax_yb, solve_dk,
+// solve_pn and analyze_solution do, each in one call. A pipeline checks the
+// raw arrays, parses or detects the lock groups, checks their motion, solves,
+// fixes the gauge, analyses the solution, computes the residuals and writes
+// every message; warnings come back in the result for the caller to emit.
+
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "hybridreg/ax_yb.hpp"
+#include "hybridreg/dk.hpp"
+#include "hybridreg/groups.hpp"
+#include "hybridreg/pn.hpp"
+#include "hybridreg/residuals.hpp"
+#include "hybridreg/uncertainty.hpp"
+#include "hybridreg/validate.hpp"
+
+namespace hybridreg {
+
+// HybridregWarning: an answer the user must judge; GaugeWarning: parameters
+// the data leave undetermined, fixed by a rule.
+enum class WarningKind { kHybridreg, kGauge };
+struct Warning {
+  WarningKind kind = WarningKind::kHybridreg;
+  std::string message;
+};
+
+// A refusal that comes after warnings were already given (e.g. a weak lock
+// group, then a sub-problem no method solves reliably): the caller emits the
+// warnings, then reports the error.
+class RefusalAfterWarnings : public std::invalid_argument {
+ public:
+  RefusalAfterWarnings(const std::string& what, std::vector<Warning> warnings)
+      : std::invalid_argument(what), warnings_(std::move(warnings)) {}
+  const std::vector<Warning>& warnings() const { return warnings_; }
+
+ private:
+  std::vector<Warning> warnings_;
+};
+
+// Checked measurements and their lock labels.
+struct Problem {
+  Poses A, B, C;
+  std::vector<Lock> fixed;
+};
+// labels == nullptr: the groups are detected.
+Problem CheckProblem(const ArrayView& A, const ArrayView& B, const ArrayView& C,
+                     const std::vector<std::string>* labels);
+
+struct AxYbReport {
+  AxYbResult solution;
+  std::string message;  // how the sub-problem was solved, in one sentence
+};
+
+struct AxYbOutcome {
+  AxYbReport report;
+  std::vector<Warning> warnings;
+  double solve_time_s = 0.0;
+};
+AxYbOutcome RunAxYb(const ArrayView& A, const ArrayView& B, const AxYbOptions& options);
+
+struct DkOutcome {
+  DkResult result;
+  std::vector<Lock> fixed;
+  std::vector<GroupMotion> motions;  // C, B, A order
+  std::vector<AxYbReport> groups;    // as result.subproblems
+  Residuals residuals;
+  std::string message;
+  std::vector<Warning> warnings;
+  double solve_time_s = 0.0;  // the whole pipeline
+};
+DkOutcome RunDk(const ArrayView& A, const ArrayView& B, const ArrayView& C,
+                const std::vector<std::string>* labels, const DkOptions& options);
+// The same on checked measurements.
+DkOutcome RunDk(const Problem& problem, const DkOptions& options);
+
+// The analysis of a solution in words.
+struct ObservabilityReport {
+  std::vector<std::string> descriptions;  // one per Analysis::unobservable
+  std::vector<std::string> weak;          // one per weak direction
+  bool tool_gauge = false;                // the tool gauge is present
+  std::string message;
+  std::string gauge_warning;  // empty when every direction is determined
+};
+
+struct AnalysisOutcome {
+  Analysis analysis;
+  ObservabilityReport observability;
+  double w_rot = 1.0;
+  double w_trans = 1.0;
+};
+
+struct AnalyzeOptions {
+  bool automatic_weights = true;  // else w_rot, w_trans as given
+  double w_rot = 1.0;
+  double w_trans = 1.0;
+  PnLoss loss = PnLoss::kNone;
+  double loss_scale = 1.0;
+  GaugeRule rule = GaugeRule::kMinimumNorm;
+  Eigen::Vector3d prior = Eigen::Vector3d::Zero();
+  // Automatic weights: 1 / sigma re-estimated until they change by at most
+  // weight_tolerance, at most max_reweightings times.
+  int max_reweightings = 20;
+  double weight_tolerance = 1e-3;
+};
+AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayView& C,
+                            const ArrayView& X, const ArrayView& Y, const ArrayView& Z,
+                            const AnalyzeOptions& options);
+
+enum class PnInit { kDk, kMultistart, kGiven };
+
+struct PnPipelineOptions {
+  PnRegistrationOptions registration;
+  PnInit init = PnInit::kDk;
+  // kDk only: refuse (instead of falling back to the multistart) when D-K
+  // cannot start, as the batch does.
+  bool require_dk = false;
+  GaugeRule gauge_rule = GaugeRule::kMinimumNorm;
+  Eigen::Vector3d gauge_prior = Eigen::Vector3d::Zero();
+};
+
+struct PnOutcome {
+  PnRegistration registration;
+  std::vector<Lock> fixed;
+  PnInit init = PnInit::kDk;  // the start used
+  std::string init_reason;    // why D-K could not start (empty otherwise)
+  bool has_dk = false;
+  DkOutcome dk;  // the D-K start, when init is kDk
+  GaugeFix gauge;
+  AnalysisOutcome analysis;
+  Pose X = Pose::Identity();  // the answer, after the gauge rule
+  Pose Y = Pose::Identity();
+  Pose Z = Pose::Identity();
+  double objective = 0.0;  // the minimised objective at the answer
+  Residuals residuals;
+  std::string message;
+  std::vector<Warning> warnings;
+  double init_time_s = 0.0;
+  double solve_time_s = 0.0;
+  double analysis_time_s = 0.0;
+};
+// start: the given start for PnInit::kGiven (ignored otherwise).
+PnOutcome RunPn(const ArrayView& A, const ArrayView& B, const ArrayView& C,
+                const std::vector<std::string>* labels, const PnPipelineOptions& options,
+                const ArrayView* X0 = nullptr, const ArrayView* Y0 = nullptr,
+                const ArrayView* Z0 = nullptr);
+PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const Pose& X0,
+                const Pose& Y0, const Pose& Z0);
+
+}  // namespace hybridreg
+
+namespace hybridreg {
+
+// The words of an Analysis (tool gauge fixed by rule, prior for kPriorX/Z).
+ObservabilityReport DescribeObservability(const Analysis& analysis, GaugeRule rule,
+                                          const Eigen::Vector3d& prior);
+
+}  // namespace hybridreg

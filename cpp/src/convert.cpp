@@ -1,0 +1,123 @@
+#include "hybridreg/convert.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace hybridreg {
+namespace {
+
+constexpr double kSmallAngle = 1e-12;
+constexpr double kDegPerRad = 180.0 / M_PI;
+
+Eigen::Vector3d SkewPart(const Eigen::Matrix3d& m) {
+  return {m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1)};
+}
+
+}  // namespace
+
+QuaternionRows MatrixToQuaternion(const RotationStack& rotations) {
+  QuaternionRows out(static_cast<Eigen::Index>(rotations.size()), 4);
+  for (std::size_t i = 0; i < rotations.size(); ++i) {
+    const Eigen::Matrix3d& m = rotations[i];
+    const double trace = m.trace();
+    Eigen::Vector4d q;
+    if (trace > 0.0) {
+      const double s = 2.0 * std::sqrt(1.0 + trace);
+      q << 0.25 * s, (m(2, 1) - m(1, 2)) / s, (m(0, 2) - m(2, 0)) / s, (m(1, 0) - m(0, 1)) / s;
+    } else if (m(0, 0) > m(1, 1) && m(0, 0) > m(2, 2)) {
+      const double s = 2.0 * std::sqrt(1.0 + m(0, 0) - m(1, 1) - m(2, 2));
+      q << (m(2, 1) - m(1, 2)) / s, 0.25 * s, (m(0, 1) + m(1, 0)) / s, (m(0, 2) + m(2, 0)) / s;
+    } else if (m(1, 1) > m(2, 2)) {
+      const double s = 2.0 * std::sqrt(1.0 + m(1, 1) - m(0, 0) - m(2, 2));
+      q << (m(0, 2) - m(2, 0)) / s, (m(0, 1) + m(1, 0)) / s, 0.25 * s, (m(1, 2) + m(2, 1)) / s;
+    } else {
+      const double s = 2.0 * std::sqrt(1.0 + m(2, 2) - m(0, 0) - m(1, 1));
+      q << (m(1, 0) - m(0, 1)) / s, (m(0, 2) + m(2, 0)) / s, (m(1, 2) + m(2, 1)) / s, 0.25 * s;
+    }
+    q.normalize();
+    if (q(0) < 0.0) q = -q;
+    out.row(static_cast<Eigen::Index>(i)) = q.transpose();
+  }
+  return out;
+}
+
+RotationStack QuaternionToMatrix(const QuaternionRows& quaternions) {
+  RotationStack out(static_cast<std::size_t>(quaternions.rows()));
+  for (Eigen::Index i = 0; i < quaternions.rows(); ++i) {
+    const double w = quaternions(i, 0), x = quaternions(i, 1), y = quaternions(i, 2),
+                 z = quaternions(i, 3);
+    out[static_cast<std::size_t>(i)] << 1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
+        2 * (x * z + w * y), 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y);
+  }
+  return out;
+}
+
+RotationStack RotationVectorToMatrix(const VectorRows& vectors) {
+  RotationStack out(static_cast<std::size_t>(vectors.rows()));
+  for (Eigen::Index i = 0; i < vectors.rows(); ++i) {
+    const Eigen::Vector3d v = vectors.row(i).transpose();
+    const double theta = v.norm();
+    Eigen::Matrix3d K;
+    K << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
+    const double a = theta > kSmallAngle ? std::sin(theta) / theta : 1.0;
+    const double b = theta > kSmallAngle ? (1.0 - std::cos(theta)) / (theta * theta) : 0.5;
+    out[static_cast<std::size_t>(i)] = Eigen::Matrix3d::Identity() + a * K + b * K * K;
+  }
+  return out;
+}
+
+void MatrixToAngleAxis(const RotationStack& rotations, Eigen::VectorXd* angles, VectorRows* axes) {
+  const auto n = static_cast<Eigen::Index>(rotations.size());
+  angles->resize(n);
+  axes->resize(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Matrix3d& R = rotations[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d skew = SkewPart(R);  // 2 sin(theta) k
+    const double cos = (R.trace() - 1.0) / 2.0;
+    const double sin_norm = skew.norm();
+    const double angle = std::atan2(sin_norm / 2.0, cos);
+    Eigen::Vector3d axis = sin_norm > 1e-300 ? Eigen::Vector3d(skew / sin_norm)
+                                             : Eigen::Vector3d::UnitX();
+    if (angle > M_PI / 2.0) {
+      // (R + R^T) / 2 = cos I + (1 - cos) k k^T: k from the column with the
+      // largest diagonal, signed like the skew part.
+      const Eigen::Matrix3d kk =
+          ((R + R.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity()) / (1.0 - cos);
+      Eigen::Index column = 0;
+      kk.diagonal().maxCoeff(&column);
+      const Eigen::Vector3d k = kk.col(column).normalized();
+      axis = k.dot(skew) < 0.0 ? Eigen::Vector3d(-k) : k;
+    }
+    if (angle < kSmallAngle) axis = Eigen::Vector3d::UnitX();
+    (*angles)(i) = angle;
+    axes->row(i) = axis.transpose();
+  }
+}
+
+Eigen::VectorXd RotationAnglesDeg(const RotationStack& a, const RotationStack& b) {
+  if (a.size() != b.size() && a.size() != 1 && b.size() != 1) {
+    throw std::invalid_argument("rotation stacks of " + std::to_string(a.size()) + " and " +
+                                std::to_string(b.size()) + " cannot be paired");
+  }
+  const std::size_t n = std::max(a.size(), b.size());
+  Eigen::VectorXd out(static_cast<Eigen::Index>(n));
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Matrix3d rel =
+        a[a.size() == 1 ? 0 : k].transpose() * b[b.size() == 1 ? 0 : k];
+    out(static_cast<Eigen::Index>(k)) =
+        kDegPerRad * std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
+  }
+  return out;
+}
+
+Eigen::ArrayXd FrobeniusToDeg(const Eigen::ArrayXd& frobenius) {
+  return kDegPerRad * 2.0 * (frobenius / (2.0 * std::sqrt(2.0))).max(0.0).min(1.0).asin();
+}
+
+Eigen::ArrayXd DegToFrobenius(const Eigen::ArrayXd& degrees) {
+  return 2.0 * std::sqrt(2.0) * (degrees.max(0.0).min(180.0) / kDegPerRad / 2.0).sin();
+}
+
+}  // namespace hybridreg

@@ -1,0 +1,259 @@
+#include "hybridreg/groups.hpp"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "hybridreg/validate.hpp"
+
+namespace hybridreg {
+namespace {
+
+constexpr Lock kKinds[] = {Lock::kC, Lock::kB, Lock::kA};
+constexpr double kDegPerRad = 180.0 / M_PI;
+
+// 2 sin(theta) times the rotation axis of rel.
+Eigen::Vector3d SkewPart(const Eigen::Matrix3d& rel) {
+  return {rel(2, 1) - rel(1, 2), rel(0, 2) - rel(2, 0), rel(1, 0) - rel(0, 1)};
+}
+
+// r0^T r, summed in one fixed order for every entry: for r == r0 it is then
+// exactly symmetric and its angle exactly 0.
+Eigen::Matrix3d Relative(const Eigen::Matrix3d& r0, const Eigen::Matrix3d& r) {
+  Eigen::Matrix3d rel;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) rel(i, j) = r0(0, i) * r(0, j) + r0(1, i) * r(1, j) + r0(2, i) * r(2, j);
+  }
+  return rel;
+}
+
+// Geodesic angle of rel in degrees, accurate near 0.
+double AngleDeg(const Eigen::Matrix3d& rel) {
+  return kDegPerRad * std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
+}
+
+// Rotation vector (degrees) of rel, accurate up to pi: beyond pi / 2 the
+// axis comes from the symmetric part.
+Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rel) {
+  const Eigen::Vector3d skew = SkewPart(rel);
+  const double cos = (rel.trace() - 1.0) / 2.0;
+  const double norm = skew.norm();
+  const double angle = std::atan2(norm / 2.0, cos);
+  Eigen::Vector3d axis = norm > 1e-300 ? Eigen::Vector3d(skew / norm) : Eigen::Vector3d::Zero();
+  if (angle > M_PI / 2.0) {
+    const Eigen::Matrix3d S =
+        (rel + rel.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity();
+    Eigen::Index column = 0;
+    S.diagonal().maxCoeff(&column);
+    const Eigen::Vector3d k = S.col(column).normalized();
+    axis = k.dot(skew) >= 0.0 ? k : Eigen::Vector3d(-k);
+  }
+  return kDegPerRad * angle * axis;
+}
+
+double StreamLength(const Poses& poses) {
+  double sum = 0.0;
+  for (const Pose& pose : poses) sum += pose.topRightCorner<3, 1>().squaredNorm();
+  const double length = std::sqrt(sum / static_cast<double>(poses.size()));
+  return length > 0.0 ? length : 1.0;
+}
+
+// Largest set of readings that agree with one of them.
+std::vector<int> LargestCluster(const Poses& poses) {
+  const double tolerance = kDetectTranslationFraction * StreamLength(poses);
+  std::vector<bool> visited(poses.size(), false);
+  std::vector<int> best, members;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    if (visited[i]) continue;
+    members.clear();
+    const Eigen::Vector3d t = poses[i].topRightCorner<3, 1>();
+    const Eigen::Matrix3d r = poses[i].topLeftCorner<3, 3>();
+    for (std::size_t j = 0; j < poses.size(); ++j) {
+      // The cheap translation test first: most pairs fail it.
+      if ((poses[j].topRightCorner<3, 1>() - t).norm() >= tolerance) continue;
+      if (AngleDeg(Relative(r, poses[j].topLeftCorner<3, 3>())) >= kDetectRotationDeg) continue;
+      members.push_back(static_cast<int>(j));
+      visited[j] = true;
+    }
+    if (members.size() > best.size()) best = members;
+  }
+  return best;
+}
+
+// Singular values of the rows (m x 3) over sqrt(m), padded with zeros.
+Eigen::Vector3d PrincipalExtents(const Eigen::MatrixX3d& rows) {
+  Eigen::Vector3d out = Eigen::Vector3d::Zero();
+  const Eigen::VectorXd values = Eigen::JacobiSVD<Eigen::MatrixX3d>(rows).singularValues();
+  out.head(values.size()) = values / std::sqrt(static_cast<double>(rows.rows()));
+  return out;
+}
+
+}  // namespace
+
+std::vector<Lock> DetectGroups(const Poses& A, const Poses& B, const Poses& C) {
+  struct Cluster {
+    Lock kind;
+    std::vector<int> members;
+  };
+  std::vector<Cluster> clusters = {
+      {Lock::kC, LargestCluster(C)}, {Lock::kB, LargestCluster(B)}, {Lock::kA, LargestCluster(A)}};
+  std::stable_sort(clusters.begin(), clusters.end(), [](const Cluster& a, const Cluster& b) {
+    return a.members.size() > b.members.size();
+  });
+  std::vector<Lock> labels(A.size(), Lock::kNone);
+  for (const Cluster& cluster : clusters) {
+    std::vector<int> free;
+    for (int i : cluster.members) {
+      if (labels[i] == Lock::kNone) free.push_back(i);
+    }
+    if (static_cast<int>(free.size()) < kMinGroupSize) continue;
+    for (int i : free) labels[i] = cluster.kind;
+  }
+  return labels;
+}
+
+GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const Poses& B,
+                               const Poses& C) {
+  const Poses& stream = kind == Lock::kC ? B : C;
+  const std::size_t m = indices.size();
+  GroupMotion motion;
+  motion.kind = kind;
+  motion.indices = indices;
+  const Eigen::Matrix3d r0 = stream[indices[0]].topLeftCorner<3, 3>();
+  std::vector<Eigen::Vector3d> axes;
+  Eigen::MatrixX3d rotvecs(m, 3), translations(m, 3);
+  for (std::size_t k = 0; k < m; ++k) {
+    const Pose& pose = stream[indices[k]];
+    const Eigen::Matrix3d rel = Relative(r0, pose.topLeftCorner<3, 3>());
+    const double angle = AngleDeg(rel);
+    motion.max_rotation_deg = std::max(motion.max_rotation_deg, angle);
+    if (angle >= kMinRotationDeg) axes.push_back(SkewPart(rel).normalized());
+    rotvecs.row(k) = RotationVectorDeg(rel).transpose();
+    translations.row(k) = pose.topRightCorner<3, 1>().transpose();
+  }
+  if (axes.size() >= 2) {
+    // Pairwise angles are O(m^2): an evenly spaced subset, as numpy's
+    // linspace(0, m - 1, count).astype(int) picks it.
+    const std::size_t count = std::min<std::size_t>(axes.size(), kMaxAxisPairs);
+    const double step = static_cast<double>(axes.size() - 1) / static_cast<double>(count - 1);
+    std::vector<Eigen::Vector3d> subset(count);
+    for (std::size_t k = 0; k < count; ++k) {
+      subset[k] = axes[k + 1 == count ? axes.size() - 1
+                                      : static_cast<std::size_t>(static_cast<double>(k) * step)];
+    }
+    double min_cos = 1.0;
+    for (std::size_t a = 0; a < count; ++a) {
+      for (std::size_t b = 0; b < count; ++b) {
+        min_cos = std::min(min_cos, std::abs(subset[a].dot(subset[b])));
+      }
+    }
+    motion.axis_spread_deg = kDegPerRad * std::acos(std::clamp(min_cos, 0.0, 1.0));
+  }
+  motion.rotation_extent_deg = PrincipalExtents(rotvecs);
+  const Eigen::MatrixX3d centred = translations.rowwise() - translations.colwise().mean();
+  motion.translation_spread =
+      std::sqrt(centred.rowwise().squaredNorm().sum() / static_cast<double>(m));
+  motion.translation_extent = PrincipalExtents(centred);
+
+  const Eigen::Vector3d& rot = motion.rotation_extent_deg;
+  const Eigen::Vector3d& ext = motion.translation_extent;
+  if (!motion.pure_translation()) {
+    if (motion.max_rotation_deg < kWeakRotationDeg) {
+      motion.notes.push_back("largest relative rotation " + FormatG(motion.max_rotation_deg, 3) +
+                             " deg < " + FormatG(kWeakRotationDeg) + " deg");
+    }
+    if (motion.axis_spread_deg < kWeakAxisSpreadDeg) {
+      motion.notes.push_back("rotation axes within " + FormatG(motion.axis_spread_deg, 3) +
+                             " deg of one line (< " + FormatG(kWeakAxisSpreadDeg) + " deg)");
+    } else if (rot(1) < kWeakSecondAxisFraction * rot(0)) {
+      motion.notes.push_back("rotation mostly about one axis (RMS rotation about the principal "
+                             "axes " + FormatG(rot(0), 3) + ", " + FormatG(rot(1), 3) + ", " +
+                             FormatG(rot(2), 3) + " deg)");
+    }
+  } else if (ext(0) > 0.0 && ext(2) < kWeakPlaneFraction * ext(0)) {
+    motion.notes.push_back("translations nearly in a plane or on a line (principal extents " +
+                           FormatG(ext(0), 3) + ", " + FormatG(ext(1), 3) + ", " +
+                           FormatG(ext(2), 3) + ")");
+  }
+  return motion;
+}
+
+std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const Poses& B,
+                                          const Poses& C, std::vector<std::string>* weak) {
+  std::vector<GroupMotion> motions;
+  for (Lock kind : kKinds) {
+    std::vector<int> indices;
+    for (std::size_t i = 0; i < fixed.size(); ++i) {
+      if (fixed[i] == kind) indices.push_back(static_cast<int>(i));
+    }
+    if (indices.empty()) continue;
+    const std::string where = std::string("group '") + static_cast<char>(kind) +
+                              "' (measurements " + FormatIndices(indices) + ")";
+    if (static_cast<int>(indices.size()) < kMinGroupSize) {
+      throw std::invalid_argument(where + " has " + std::to_string(indices.size()) +
+                                  " measurements; each lock group needs at least " +
+                                  std::to_string(kMinGroupSize));
+    }
+    GroupMotion motion = MeasureGroupMotion(kind, indices, B, C);
+    if (!motion.pure_translation() && motion.axis_spread_deg < kMinAxisSpreadDeg) {
+      throw std::invalid_argument(where + ": all relative rotations share one axis (axes within " +
+                                  FormatG(motion.axis_spread_deg, 2) +
+                                  " deg), so the group cannot determine its transforms; rotate "
+                                  "about at least two different axes");
+    }
+    if (motion.pure_translation()) {
+      const Poses& stream = kind == Lock::kC ? B : C;
+      const std::string moving = kind == Lock::kC ? "B" : "C";
+      const Eigen::Vector3d& e = motion.translation_extent;
+      if (e(0) < kDetectTranslationFraction * StreamLength(stream)) {
+        throw std::invalid_argument(
+            where + ": " + moving + " neither rotates (largest relative rotation " +
+            FormatG(motion.max_rotation_deg, 2) + " deg) nor translates (RMS extent " +
+            FormatG(e(0), 3) + "), so the group carries no information; move it");
+      }
+      if (e(1) < kMinPlaneFraction * e(0)) {
+        throw std::invalid_argument(
+            where + ": " + moving + " only translates, and along one line (principal extents " +
+            FormatG(e(0), 3) + ", " + FormatG(e(1), 3) + ", " + FormatG(e(2), 3) +
+            "), so the rotation about that line is not determined; translate in at least two "
+            "directions");
+      }
+    }
+    if (!motion.notes.empty() && weak != nullptr) {
+      std::string notes;
+      for (const std::string& note : motion.notes) notes += (notes.empty() ? "" : "; ") + note;
+      weak->push_back(where + ": weak motion (" + notes +
+                      "): the sub-problem is poorly determined and the D-K answer less "
+                      "accurate; " +
+                      (motion.pure_translation() ? "translate in more varied directions"
+                                                 : "rotate further and about more varied axes"));
+    }
+    motions.push_back(std::move(motion));
+  }
+  if (motions.size() < 2) {
+    const std::string got =
+        motions.empty() ? "none" : std::string("'") + static_cast<char>(motions[0].kind) + "'";
+    throw std::invalid_argument(
+        "D-K needs lock groups of two different kinds ('C' and 'B', 'A' and 'C', or 'A' and "
+        "'B'); got " + got);
+  }
+  bool all_translating = true;
+  double largest = 0.0;
+  for (const GroupMotion& motion : motions) {
+    all_translating = all_translating && motion.pure_translation();
+    largest = std::max(largest, motion.max_rotation_deg);
+  }
+  if (all_translating) {
+    // Then every rotation of the chain is constant and only one combination
+    // of the three translations is observable.
+    throw std::invalid_argument(
+        "every lock group moves in pure translation (largest relative rotation " +
+        FormatG(largest, 2) +
+        " deg): the translations of X, Y and Z are not determined; at least one group must "
+        "rotate");
+  }
+  return motions;
+}
+
+}  // namespace hybridreg
