@@ -1,12 +1,14 @@
 """Side-by-side timings on the same data: hybridreg (C++ core from Python), the NumPy/SciPy
 reference (hybridreg.reference) and OpenCV's calibrateRobotWorldHandEye (LI, SHAH) on the
-AX=YB sub-problem. Prints markdown tables of median times and ratios, and the machine.
+AX=YB sub-problem, and each public call against the core's own timing of the same calls.
+Prints markdown tables of median times and ratios (with the targets), and the machine.
 
     .venv/bin/python bench/compare.py                 # n = 20, 200, 2000, 20000
     .venv/bin/python bench/compare.py --sizes 20 200 --budget 0.5
 
 Data: hybridreg.simulate(n/2, n/2, noise_percent=1, seed=1), the paper's protocol (1 % on A,
-B and C). PN starts from the D-K answer (not timed in the PN rows). The AX=YB rows solve the
+B and C). The public PN rows include their D-K start; SciPy's PN starts from the D-K answer
+(not timed). The AX=YB rows solve the
 'C' group (n/2 measurements: A X_t = Y B). Times are medians over repetitions within a time
 budget per cell; the machine may be shared, so read the ratios, which come from one run.
 """
@@ -25,7 +27,7 @@ import warnings
 import numpy as np
 
 import hybridreg
-from hybridreg import _core, reference
+from hybridreg import reference
 
 try:
     import cv2
@@ -55,15 +57,21 @@ def machine() -> str:
 
 def median_time(fn, budget: float, max_repeats: int = 1000, min_repeats: int = 3) -> float:
     """Median wall time of fn() in seconds, after one warm-up call."""
+    return median_times(lambda: (fn(), 0.0)[1], budget, max_repeats, min_repeats)[0]
+
+
+def median_times(fn, budget: float, max_repeats: int = 1000, min_repeats: int = 3):
+    """Medians of the wall time of fn() and of the core time fn() returns, in seconds."""
     fn()
-    times = []
+    walls, cores = [], []
     started = time.perf_counter()
-    while len(times) < max_repeats and (len(times) < min_repeats
+    while len(walls) < max_repeats and (len(walls) < min_repeats
                                          or time.perf_counter() - started < budget):
         t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
+        core = fn()
+        walls.append(time.perf_counter() - t)
+        cores.append(core)
+    return statistics.median(walls), statistics.median(cores)
 
 
 def opencv_call(A, B, method):
@@ -91,26 +99,26 @@ def ratio(a, b) -> str:
 
 def run(sizes, budget):
     rows = {}  # name -> {n: seconds}
+    memory = {}  # n -> peak resident memory (KiB) before and after the PN rows
 
     def put(name, n, value):
         rows.setdefault(name, {})[n] = value
 
-    memory = {}
+    def put_pair(name, n, times):
+        put(f"{name}: hybridreg", n, times[0])
+        put(f"{name}: core's own time", n, times[1])
+
     for n in sizes:
         sim = hybridreg.simulate(n // 2, n - n // 2, noise_percent=1.0, seed=1)
         A, B, C, fixed = sim.A, sim.B, sim.C, sim.fixed
-        labels = "".join(fixed)
         group = fixed == "C"
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            put("D-K: hybridreg.solve_dk", n,
-                median_time(lambda: hybridreg.solve_dk(A, B, C, fixed=fixed), budget))
-            put("D-K: _core.solve_dk (binding only)", n,
-                median_time(lambda: _core.solve_dk(A, B, C, labels), budget))
+            put_pair("D-K", n, median_times(
+                lambda: hybridreg.solve_dk(A, B, C, fixed=fixed).solve_time_s, budget))
             put("D-K: reference (NumPy)", n,
                 median_time(lambda: reference.solve_dk(A, B, C, fixed), budget))
-            dk = _core.solve_dk(A, B, C, labels)
-            Xd, Yd, Zd = np.array(dk.X), np.array(dk.Y), np.array(dk.Z)
+            dk = hybridreg.solve_dk(A, B, C, fixed=fixed)
 
             Ag, Bg = A[group], B[group]
             put("AX=YB: hybridreg.solve_ax_yb", n,
@@ -123,36 +131,58 @@ def run(sizes, budget):
                 put("AX=YB: OpenCV SHAH", n, median_time(
                     opencv_call(Ag, Bg, cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH), budget))
 
-            put("PN paper: _core.register_pn", n, median_time(
-                lambda: _core.register_pn(A, B, C, Xd, Yd, Zd, weighting="fixed"), budget))
-            put("PN auto: _core.register_pn", n, median_time(
-                lambda: _core.register_pn(A, B, C, Xd, Yd, Zd), budget))
-            put("PN auto: hybridreg.solve_pn (D-K start incl.)", n, median_time(
-                lambda: hybridreg.solve_pn(A, B, C, fixed=fixed), budget, max_repeats=200))
+            before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+            repeats = 200 if n <= 2000 else 20
+            for weighting, label in (("paper", "PN paper"), ("auto", "PN auto + covariance")):
+                put_pair(label, n, median_times(
+                    lambda: hybridreg.solve_pn(A, B, C, fixed=fixed, weighting=weighting)
+                    .details["core_time_s"], budget, max_repeats=repeats))
+            memory[n] = (before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
             if n <= SCIPY_PN_MAX_N:
-                put("PN paper: reference (SciPy)", n, median_time(
-                    lambda: reference.solve_pn(A, B, C, Xd, Yd, Zd), budget,
+                put("PN paper: reference (SciPy, from D-K)", n, median_time(
+                    lambda: reference.solve_pn(A, B, C, dk.X, dk.Y, dk.Z), budget,
                     max_repeats=1000 if n <= 200 else 1, min_repeats=1 if n > 200 else 3))
-        memory[n] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         print(f"  n = {n} done", file=sys.stderr)
     return rows, memory
 
 
 def batch_throughput(budget):
-    """Problems per second of the C++ batch (n = 20, 1 % noise) on 1 thread and on all."""
+    """Problems per second of the public batch calls (n = 20, 1 % noise), 1 and all threads."""
     sims = [hybridreg.simulate(10, 10, noise_percent=1.0, seed=s) for s in range(BATCH_PROBLEMS)]
     A, B, C = (np.stack([getattr(s, k) for s in sims]) for k in "ABC")
-    labels = ["".join(s.fixed) for s in sims]
-    dk = _core.solve_dk_batch(A, B, C, labels)
-    X0, Y0, Z0 = (np.stack([np.array(getattr(r, k)) for r in dk]) for k in "XYZ")
+    fixed = [s.fixed for s in sims]
     out = {}
-    for threads in (1, os.cpu_count() or 1):
-        t_dk = median_time(lambda: _core.solve_dk_batch(A, B, C, labels, num_threads=threads),
-                           budget)
-        t_pn = median_time(lambda: _core.register_pn_batch(A, B, C, X0, Y0, Z0,
-                                                           num_threads=threads), budget)
-        out[threads] = (BATCH_PROBLEMS / t_dk, BATCH_PROBLEMS / t_pn)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for threads in sorted({1, os.cpu_count() or 1}):
+            t_dk = median_time(lambda: hybridreg.solve_dk_batch(A, B, C, fixed=fixed,
+                                                                num_threads=threads), budget)
+            t_pn = median_time(lambda: hybridreg.solve_pn_batch(A, B, C, fixed=fixed,
+                                                                num_threads=threads), budget)
+            out[threads] = (BATCH_PROBLEMS / t_dk, BATCH_PROBLEMS / t_pn)
     return out
+
+
+# (label, numerator row, denominator row, target, True when the ratio must reach the target)
+RATIOS = [
+    ("D-K: public call / core's own time", "D-K: hybridreg", "D-K: core's own time", 2.0, False),
+    ("D-K: NumPy reference / public call", "D-K: reference (NumPy)", "D-K: hybridreg", 20.0,
+     True),
+    ("OpenCV LI (AX=YB, n/2) / public D-K (n)", "AX=YB: OpenCV LI", "D-K: hybridreg", 8.0, True),
+    ("OpenCV SHAH (AX=YB, n/2) / public D-K (n)", "AX=YB: OpenCV SHAH", "D-K: hybridreg", None,
+     True),
+    ("AX=YB: NumPy reference / public call", "AX=YB: reference (NumPy)",
+     "AX=YB: hybridreg.solve_ax_yb", None, True),
+    ("PN paper: SciPy reference / public call", "PN paper: reference (SciPy, from D-K)",
+     "PN paper: hybridreg", 40.0, True),
+    ("PN paper: public call / core's own time", "PN paper: hybridreg",
+     "PN paper: core's own time", None, False),
+    ("PN auto + covariance: public call / core's own time", "PN auto + covariance: hybridreg",
+     "PN auto + covariance: core's own time", 1.3, False),
+]
+# Absolute targets at the largest size: (row, seconds).
+LARGE_N = 20000
+LARGE_TARGETS = [("D-K: hybridreg", 0.025), ("PN paper: hybridreg", 0.6)]
 
 
 def main(argv=None) -> int:
@@ -177,38 +207,32 @@ def main(argv=None) -> int:
     def row(name):
         return rows.get(name, {})
 
-    print("\nRatios (how many times slower than hybridreg's C++ core, same run):\n")
-    print("| ratio | " + " | ".join(f"n = {n}" for n in sizes) + " |")
-    print("|---|" + "---|" * len(sizes))
-    pairs = [
-        ("D-K: NumPy reference / hybridreg", "D-K: reference (NumPy)",
-         "D-K: _core.solve_dk (binding only)"),
-        ("OpenCV LI (AX=YB, n/2) / hybridreg D-K (n)", "AX=YB: OpenCV LI",
-         "D-K: _core.solve_dk (binding only)"),
-        ("OpenCV SHAH (AX=YB, n/2) / hybridreg D-K (n)", "AX=YB: OpenCV SHAH",
-         "D-K: _core.solve_dk (binding only)"),
-        ("AX=YB: OpenCV LI / hybridreg", "AX=YB: OpenCV LI", "AX=YB: hybridreg.solve_ax_yb"),
-        ("AX=YB: NumPy reference / hybridreg", "AX=YB: reference (NumPy)",
-         "AX=YB: hybridreg.solve_ax_yb"),
-        ("PN paper: SciPy reference / hybridreg", "PN paper: reference (SciPy)",
-         "PN paper: _core.register_pn"),
-        ("D-K: Python API / binding", "D-K: hybridreg.solve_dk",
-         "D-K: _core.solve_dk (binding only)"),
-    ]
-    for label, num, den in pairs:
-        print(f"| {label} | " + " | ".join(ratio(row(num).get(n), row(den).get(n))
-                                           for n in sizes) + " |")
-    print("\nScaling (time at n / time at the smallest n, against n / smallest n):\n")
-    print("| method | " + " | ".join(f"n = {n}" for n in sizes) + " |")
-    print("|---|" + "---|" * len(sizes))
-    for name in ("D-K: _core.solve_dk (binding only)", "PN paper: _core.register_pn",
-                 "PN auto: _core.register_pn"):
-        base = row(name).get(sizes[0])
-        print(f"| {name} | " + " | ".join(
-            f"{row(name)[n] / base:.0f} ({n // sizes[0]})" if n in row(name) else "-"
-            for n in sizes) + " |")
-    print("\nPeak resident memory after each size (ru_maxrss, MiB): " +
-          ", ".join(f"n = {n}: {memory[n] / 1024:.0f}" for n in sizes))
+    def verdict(value, target, at_least):
+        if value is None or target is None:
+            return ""
+        return " (met)" if (value >= target if at_least else value <= target) else " (MISSED)"
+
+    print("\nRatios (same run; the core's own time is the pipeline's solve_time_s for D-K and "
+          "details['core_time_s'] for PN, both measured in C++):\n")
+    print("| ratio | target | " + " | ".join(f"n = {n}" for n in sizes) + " |")
+    print("|---|---|" + "---|" * len(sizes))
+    for label, num, den, target, at_least in RATIOS:
+        goal = "-" if target is None else (">= " if at_least else "<= ") + f"{target:g}x"
+        cells = []
+        for n in sizes:
+            a, b = row(num).get(n), row(den).get(n)
+            value = None if a is None or b is None else a / b
+            cells.append(ratio(a, b) + (verdict(value, target, at_least) if n == sizes[0] else ""))
+        print(f"| {label} | {goal} (n = {sizes[0]}) | " + " | ".join(cells) + " |")
+    if LARGE_N in sizes:
+        print()
+        for name, limit in LARGE_TARGETS:
+            value = row(name).get(LARGE_N)
+            print(f"- n = {LARGE_N}, {name}: {fmt(value)} (target <= {fmt(limit)})"
+                  + verdict(value, limit, False))
+    print("\nPeak resident memory (ru_maxrss) before and after the PN rows, MiB: " +
+          ", ".join(f"n = {n}: {memory[n][0] / 1024:.0f} -> {memory[n][1] / 1024:.0f}"
+                    for n in sizes))
     if max(sizes) > SCIPY_PN_MAX_N:
         print(f"\nSciPy PN is skipped for n > {SCIPY_PN_MAX_N} (seconds to minutes per solve) "
               "and run once at n > 200.")
@@ -216,9 +240,10 @@ def main(argv=None) -> int:
     throughput = batch_throughput(args.budget)
     (dk1, pn1), threads = throughput[1], max(throughput)
     dkN, pnN = throughput[threads]
-    print(f"\nBatch of {BATCH_PROBLEMS} problems (n = 20), C++ threads, problems per second: "
-          f"D-K {dk1:.0f} on 1 thread, {dkN:.0f} on {threads} ({dkN / dk1:.2f}x); "
-          f"PN auto {pn1:.0f} on 1 thread, {pnN:.0f} on {threads} ({pnN / pn1:.2f}x).")
+    print(f"\nPublic batch of {BATCH_PROBLEMS} problems (n = 20), whole pipeline per problem on "
+          f"C++ threads, problems per second: solve_dk_batch {dk1:.0f} on 1 thread, {dkN:.0f} "
+          f"on {threads} ({dkN / dk1:.2f}x); solve_pn_batch {pn1:.0f} on 1 thread, {pnN:.0f} "
+          f"on {threads} ({pnN / pn1:.2f}x).")
     return 0
 
 

@@ -133,7 +133,8 @@ void RegisterPn(py::module_& m) {
       .def_readonly("warnings", &PnOutcome::warnings)
       .def_readonly("init_time_s", &PnOutcome::init_time_s)
       .def_readonly("solve_time_s", &PnOutcome::solve_time_s)
-      .def_readonly("analysis_time_s", &PnOutcome::analysis_time_s);
+      .def_readonly("analysis_time_s", &PnOutcome::analysis_time_s)
+      .def_readonly("pipeline_time_s", &PnOutcome::pipeline_time_s);
 
   m.def(
       "solve_pn",

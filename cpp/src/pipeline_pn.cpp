@@ -112,6 +112,7 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
 PnOutcome RunPn(const ArrayView& A, const ArrayView& B, const ArrayView& C,
                 const std::vector<std::string>* labels, const PnPipelineOptions& options,
                 const ArrayView* X0, const ArrayView* Y0, const ArrayView* Z0) {
+  const auto start = Clock::now();
   Pose x0 = Pose::Identity(), y0 = Pose::Identity(), z0 = Pose::Identity();
   if (options.init == PnInit::kGiven) {
     if (X0 == nullptr || Y0 == nullptr || Z0 == nullptr) {
@@ -121,7 +122,9 @@ PnOutcome RunPn(const ArrayView& A, const ArrayView& B, const ArrayView& C,
     y0 = CheckPose("init Y", *Y0);
     z0 = CheckPose("init Z", *Z0);
   }
-  return RunPn(CheckProblem(A, B, C, labels), options, x0, y0, z0);
+  PnOutcome outcome = RunPn(CheckProblem(A, B, C, labels), options, x0, y0, z0);
+  outcome.pipeline_time_s = SecondsSince(start);
+  return outcome;
 }
 
 }  // namespace hybridreg

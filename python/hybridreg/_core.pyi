@@ -1088,6 +1088,9 @@ class PnOutcome:
     def objective(self) -> float:
         ...
     @property
+    def pipeline_time_s(self) -> float:
+        ...
+    @property
     def registration(self) -> PnRegistration:
         ...
     @property

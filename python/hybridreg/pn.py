@@ -165,6 +165,7 @@ def pn_details(outcome, weighting, loss, options) -> dict:
         "weights": (outcome.analysis.w_rot, outcome.analysis.w_trans),
         "objective": uncertainty.objective}
     details["analysis_time_s"] = outcome.analysis_time_s
+    details["core_time_s"] = outcome.pipeline_time_s
     return details
 
 

@@ -25,6 +25,8 @@ WEAK_PLANE_FRACTION = float(_core.WEAK_PLANE_FRACTION)
 
 _WARNING_CLASSES = {_core.WarningKind.hybridreg: HybridregWarning,
                     _core.WarningKind.gauge: GaugeWarning}
+# Enum value -> name (pybind11's .name is a slow lookup).
+_AX_YB_METHOD_NAMES = {value: name for name, value in _core.AxYbMethod.__members__.items()}
 
 
 @dataclass(frozen=True)
@@ -216,8 +218,8 @@ def warning_texts(core_warnings) -> list:
 def ax_yb_solution(report) -> AxYbSolution:
     sol = report.solution
     return AxYbSolution(
-        X=np.array(sol.X), Y=np.array(sol.Y), method=sol.method.name,
-        li_singular_values=np.array(sol.li_singular_values).ravel(),
+        X=np.array(sol.X), Y=np.array(sol.Y), method=_AX_YB_METHOD_NAMES[sol.method],
+        li_singular_values=sol.li_singular_values,
         shah_gap=sol.shah_gap, rank_deficiency=sol.rank_deficiency, cost=sol.cost,
         li_reliable=sol.li_reliable, shah_reliable=sol.shah_reliable, message=report.message)
 
@@ -226,8 +228,8 @@ def group_diversity(motion) -> GroupDiversity:
     return GroupDiversity(
         motion.kind, tuple(motion.indices.tolist()), motion.max_rotation_deg,
         motion.axis_spread_deg, motion.translation_spread,
-        rotation_extent_deg=tuple(motion.rotation_extent_deg.ravel().tolist()),
-        translation_extent=tuple(motion.translation_extent.ravel().tolist()),
+        rotation_extent_deg=tuple(motion.rotation_extent_deg.tolist()),
+        translation_extent=tuple(motion.translation_extent.tolist()),
         assessment="weak" if motion.notes else "ok", notes=tuple(motion.notes))
 
 

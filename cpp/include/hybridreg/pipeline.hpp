@@ -138,9 +138,10 @@ struct PnOutcome {
   Residuals residuals;
   std::string message;
   std::vector<Warning> warnings;
-  double init_time_s = 0.0;
-  double solve_time_s = 0.0;
-  double analysis_time_s = 0.0;
+  double init_time_s = 0.0;      // the D-K start
+  double solve_time_s = 0.0;     // PN with its reweighting
+  double analysis_time_s = 0.0;  // the gauge rule and the analysis
+  double pipeline_time_s = 0.0;  // everything, checks included
 };
 // start: the given start for PnInit::kGiven (ignored otherwise).
 PnOutcome RunPn(const ArrayView& A, const ArrayView& B, const ArrayView& C,
