@@ -2,6 +2,7 @@
 // reweighting, the gauge rule, the analysis, the residuals and the message.
 
 #include <chrono>
+#include <random>
 #include <stdexcept>
 
 #include "hybridreg/pipeline.hpp"
@@ -100,10 +101,19 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
     outcome.init_time_s = SecondsSince(start);
   }
   const auto start = Clock::now();
-  outcome.registration =
-      outcome.init == PnInit::kMultistart
-          ? RegisterPnMultistart(problem.A, problem.B, problem.C, options.registration)
-          : RegisterPn(problem.A, problem.B, problem.C, x0, y0, z0, options.registration);
+  if (outcome.init == PnInit::kMultistart) {
+    PnRegistrationOptions registration = options.registration;
+    if (options.draw_seed) {
+      std::random_device entropy;
+      registration.multistart.seed =
+          (static_cast<std::uint64_t>(entropy()) << 32) ^ static_cast<std::uint64_t>(entropy());
+    }
+    outcome.seed = registration.multistart.seed;
+    outcome.registration = RegisterPnMultistart(problem.A, problem.B, problem.C, registration);
+  } else {
+    outcome.registration =
+        RegisterPn(problem.A, problem.B, problem.C, x0, y0, z0, options.registration);
+  }
   outcome.solve_time_s = SecondsSince(start);
   Finish(problem, options, &outcome);
   return outcome;

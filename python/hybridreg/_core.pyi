@@ -900,6 +900,7 @@ class PnRegistrationOptions:
     def weight_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class PnPipelineOptions:
+    draw_seed: bool
     gauge_rule: GaugeRule
     init: PnInit
     registration: PnRegistrationOptions
@@ -1095,6 +1096,9 @@ class PnOutcome:
         ...
     @property
     def residuals(self) -> Residuals:
+        ...
+    @property
+    def seed(self) -> int:
         ...
     @property
     def solve_time_s(self) -> float:

@@ -8,8 +8,12 @@ from hybridreg import _core
 from hybridreg._validate import as_array, as_labels, check_choice
 from hybridreg.registration import AxYbSolution, Registration, ax_yb_solution, dk_registration, emit
 
-AX_YB_METHODS = tuple(_core.AxYbMethod.__members__)
-TRANSLATION_MODES = tuple(_core.TranslationMode.__members__)
+# The core's name tables (pybind11's __members__ builds a new dict on every access).
+_METHODS = dict(_core.AxYbMethod.__members__)
+_TRANSLATIONS = dict(_core.TranslationMode.__members__)
+
+AX_YB_METHODS = tuple(_METHODS)
+TRANSLATION_MODES = tuple(_TRANSLATIONS)
 
 
 def dk_options(method: str, translation: str):
@@ -17,8 +21,8 @@ def dk_options(method: str, translation: str):
     check_choice("method", method, AX_YB_METHODS)
     check_choice("translation", translation, TRANSLATION_MODES)
     options = _core.DkOptions()
-    options.ax_yb.method = _core.AxYbMethod.__members__[method]
-    options.ax_yb.translation = _core.TranslationMode.__members__[translation]
+    options.ax_yb.method = _METHODS[method]
+    options.ax_yb.translation = _TRANSLATIONS[translation]
     return options
 
 

@@ -22,6 +22,13 @@ DEFAULT_LOSS_SCALE = float(_core.PN_DEFAULT_LOSS_SCALE)
 # Outliers: standardised squared residual above chi-square(6)'s 99.9 % quantile.
 OUTLIER_CHI_SQUARE = float(_core.PN_OUTLIER_CHI_SQUARE)
 DEFAULT_MULTISTART = 50
+# Enum value -> name (pybind11's .name is a slow lookup).
+_INIT_NAMES = {value: name for name, value in _core.PnInit.__members__.items()}
+_RULE_NAMES = {value: name for name, value in _core.GaugeRule.__members__.items()}
+# The core's name tables (pybind11's __members__ builds a new dict on every access).
+_WEIGHTING_MODES = dict(_core.PnWeighting.__members__)
+_LOSSES = dict(_core.PnLoss.__members__)
+_INITS = dict(_core.PnInit.__members__)
 
 Weighting = Union[str, float, Tuple[float, float]]
 
@@ -64,10 +71,10 @@ def _parse_loss(loss, loss_scale) -> Tuple[str, float]:
     return loss, float(loss_scale)
 
 
-def _parse_seed(seed) -> int:
+def _parse_seed(seed) -> Optional[int]:
+    """The seed, or None: the core draws one (reported in details["multistart"]["seed"])."""
     if seed is None:
-        # Fresh entropy, reported in details["multistart"]["seed"] for reruns.
-        return int(np.random.SeedSequence().generate_state(1, dtype=np.uint64)[0])
+        return None
     if (not isinstance(seed, numbers.Integral) or isinstance(seed, bool)
             or not 0 <= int(seed) < 2**64):
         raise ValueError(f"seed must be None or an integer in [0, 2**64), got {seed!r}")
@@ -98,21 +105,22 @@ def _parse_init(init):
 
 
 def pn_options(weighting, loss, loss_scale, max_iterations, gauge, init="dk", multistart=1,
-               seed=0):
+               seed: Optional[int] = 0):
     """The core's PN pipeline options from solve_pn's arguments."""
     mode, w_rot, w_trans = _parse_weighting(weighting)
     loss_name, scale = _parse_loss(loss, loss_scale)
     options = _core.PnPipelineOptions()
     registration = options.registration
-    registration.weighting = _core.PnWeighting.__members__[mode]
+    registration.weighting = _WEIGHTING_MODES[mode]
     solve = registration.solve
     solve.w_rot, solve.w_trans = w_rot, w_trans
-    solve.loss = _core.PnLoss.__members__[loss_name]
+    solve.loss = _LOSSES[loss_name]
     solve.loss_scale = scale
     solve.max_iterations = parse_count("max_iterations", max_iterations)
     registration.multistart.max_starts = parse_count("multistart", multistart)
-    registration.multistart.seed = seed
-    options.init = _core.PnInit.__members__["given" if not isinstance(init, str) else init]
+    options.draw_seed = seed is None
+    registration.multistart.seed = 0 if seed is None else seed
+    options.init = _INITS["given" if not isinstance(init, str) else init]
     options.gauge_rule, options.gauge_prior = _uncertainty.parse_gauge(gauge)
     return options
 
@@ -123,15 +131,17 @@ def pn_details(outcome, weighting, loss, options) -> dict:
     sigmas = result.sigmas
     details = {"weighting": weighting if isinstance(weighting, str) else "fixed",
                "loss": loss, "loss_scale": options.registration.solve.loss_scale,
-               "fixed": labels_array(outcome.fixed), "init": outcome.init.name, "init_time_s": outcome.init_time_s}
+               "init": _INIT_NAMES[outcome.init], "init_time_s": outcome.init_time_s}
     if outcome.init_reason:
         details["init_reason"] = outcome.init_reason
     if outcome.has_dk:
         details["dk"] = dk_registration(outcome.dk)
         details["init_warnings"] = warning_texts(outcome.dk.warnings)
+    details["fixed"] = (details["dk"].details["fixed"] if outcome.has_dk
+                        else labels_array(outcome.fixed))
     if result.starts:
         details["multistart"] = {
-            "seed": options.registration.multistart.seed, "starts": result.starts,
+            "seed": outcome.seed, "starts": result.starts,
             "agreeing": result.agreeing, "objectives": np.array(result.start_objectives),
             "translation_range": result.translation_range,
             "iterations": result.multistart_iterations}
@@ -153,7 +163,7 @@ def pn_details(outcome, weighting, loss, options) -> dict:
     })
     fix = outcome.gauge
     if fix.applied:
-        rule = options.gauge_rule.name
+        rule = _RULE_NAMES[options.gauge_rule]
         details["gauge"] = {
             "rule": rule, "prior": np.array(options.gauge_prior) if rule.startswith("prior") else None,
             "shift": fix.shift, "mean_rotation_c": fix.mean_rotation_c,
@@ -173,7 +183,7 @@ def pn_registration(outcome, weighting, loss, options) -> Registration:
     """The Registration of a core PN outcome."""
     result = outcome.registration
     details = pn_details(outcome, weighting, loss, options)
-    error_bars = _uncertainty.make_uncertainty(outcome.analysis, options.gauge_rule.name,
+    error_bars = _uncertainty.make_uncertainty(outcome.analysis, _RULE_NAMES[options.gauge_rule],
                                                np.array(options.gauge_prior))
     residuals = outcome.residuals
     return Registration(
@@ -289,9 +299,8 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
         that fixed them, or says that they were kept (inf std).
     """
     start = _parse_init(init)
-    used_seed = _parse_seed(seed) if isinstance(start, str) else _parse_seed(seed or 0)
     options = pn_options(weighting, loss, loss_scale, max_iterations, gauge, init=start,
-                         multistart=multistart, seed=used_seed)
+                         multistart=multistart, seed=_parse_seed(seed))
     A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
     if isinstance(start, str):
         outcome = _core.solve_pn(A, B, C, as_labels(fixed), options)

@@ -235,9 +235,8 @@ def group_diversity(motion) -> GroupDiversity:
 
 def labels_array(text: str) -> np.ndarray:
     """The core's label string (one character per measurement, ' ' for none) as '<U1'."""
-    labels = np.array(list(text), dtype="<U1")
-    labels[labels == " "] = ""
-    return labels
+    # UTF-32 code units are '<U1' items; NUL is numpy's empty string.
+    return np.frombuffer(text.replace(" ", "\0").encode("utf-32-le"), dtype="<U1").copy()
 
 
 def dk_registration(outcome) -> Registration:

@@ -5,6 +5,7 @@
 // fixes the gauge, analyses the solution, computes the residuals and writes
 // every message; warnings come back in the result for the caller to emit.
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -120,6 +121,9 @@ struct PnPipelineOptions {
   bool require_dk = false;
   GaugeRule gauge_rule = GaugeRule::kMinimumNorm;
   Eigen::Vector3d gauge_prior = Eigen::Vector3d::Zero();
+  // Draw the multistart's seed from std::random_device (reported in
+  // PnOutcome::seed for reruns) instead of registration.multistart.seed.
+  bool draw_seed = false;
 };
 
 struct PnOutcome {
@@ -129,6 +133,7 @@ struct PnOutcome {
   std::string init_reason;    // why D-K could not start (empty otherwise)
   bool has_dk = false;
   DkOutcome dk;  // the D-K start, when init is kDk
+  std::uint64_t seed = 0;  // the multistart's seed, when it ran
   GaugeFix gauge;
   AnalysisOutcome analysis;
   Pose X = Pose::Identity();  // the answer, after the gauge rule
