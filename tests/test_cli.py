@@ -219,7 +219,7 @@ def test_gauge_warnings_are_reported_not_raised(capsys, tmp_path):
     code, out, err = run(capsys, "solve", path, "--method", "dk", "--json", tmp_path / "r.json",
                          "--truth", tmp_path / "d.truth.json")
     assert code == 0, err
-    assert "warning: GaugeWarning:" in out
+    assert "hybridreg: warning: undetermined" in err and "hybridreg: warning" not in out
     report = json.loads((tmp_path / "r.json").read_text())
     assert report["warnings"] and report["truth"]["gauge_removed"] is True
     assert "(translational gauge removed: X's translation matched" in out
@@ -253,7 +253,7 @@ def test_every_malformed_file_exits_2_with_one_line(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv, pattern", [
-    ([], r"choose a command: demo, simulate or solve"),
+    ([], r"choose a command: demo, simulate, solve or plan"),
     (["bogus"], r"argument COMMAND: invalid choice: 'bogus'"),
     (["simulate"], r"the following arguments are required: --out"),
     (["simulate", "--out", "d.csv", "--noise", "lots"],

@@ -9,6 +9,10 @@ Frames, units and conventions are in the README. Public API:
 - :func:`simulate`: seeded simulated data with ground truth.
 - :func:`solve_dk_batch`, :func:`solve_pn_batch`: many problems on C++ threads.
 - :func:`load`, :func:`save`: pose files (CSV, NPZ, JSON).
+- :func:`load_streams`: one timestamped log per device (TUM, ethz-asl CSV,
+  named columns), paired into measurements by time.
+- :func:`suggest_measurements`, :func:`plan_measurements`: which candidate
+  poses to measure next.
 - :func:`analyze_solution`: observability and covariance at any X, Y, Z.
 - :class:`Registration`, :class:`AxYbSolution`, :class:`Uncertainty`,
   :class:`Observability`: result types.
@@ -18,9 +22,11 @@ from hybridreg.batch import solve_dk_batch, solve_pn_batch
 from hybridreg.dk import solve_ax_yb, solve_dk
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.io import Dataset, load, save
+from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measurements
 from hybridreg.pn import solve_pn
 from hybridreg.registration import AxYbSolution, Registration
 from hybridreg.simulate import Simulation, simulate
+from hybridreg.streams import StreamDataset, load_streams
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
 
 __all__ = [
@@ -28,12 +34,16 @@ __all__ = [
     "Dataset",
     "GaugeWarning",
     "HybridregWarning",
+    "MeasurementPlan",
     "Observability",
     "Registration",
     "Simulation",
+    "StreamDataset",
     "Uncertainty",
     "analyze_solution",
     "load",
+    "load_streams",
+    "plan_measurements",
     "save",
     "simulate",
     "solve_ax_yb",
@@ -41,5 +51,6 @@ __all__ = [
     "solve_dk_batch",
     "solve_pn",
     "solve_pn_batch",
+    "suggest_measurements",
 ]
 __version__ = "0.1.0"

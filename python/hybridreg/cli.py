@@ -20,6 +20,7 @@ import numpy as np
 
 PROG = "hybridreg"
 EXIT_USAGE = 2
+EXIT_STRICT = 3  # --strict: a check against silent failure fired
 # --plot: log scale when the largest residual exceeds this multiple of the median.
 LOG_SCALE_RATIO = 30.0
 
@@ -169,7 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
     solve = sub.add_parser("solve", help="solve for X, Y, Z from a file of measurements",
                            description=("Solve A_i X = Y B_i Z C_i for X, Y, Z from a CSV, NPZ or "
                                         "JSON file and report how well they fit."))
-    solve.add_argument("file", metavar="FILE", help="measurements: .csv, .npz or .json")
+    solve.add_argument("file", metavar="FILE", nargs="?",
+                       help="measurements: .csv, .npz or .json (or give --tracker ... or --bag)")
     solve.add_argument("--method", choices=("pn", "dk"), default="pn",
                        help=("pn: nonlinear least squares started from D-K (default); "
                              "dk: the closed-form Degradation-Kronecker method"))
@@ -186,12 +188,74 @@ def build_parser() -> argparse.ArgumentParser:
                        help="D-K: how each lock group's AX=YB is solved (default auto)")
     solve.add_argument("--translation", choices=("resolve", "paper"), default=None,
                        help="D-K: re-solve Li's translations (default) or keep the paper's")
-    solve.add_argument("--json", metavar="OUT", help="write everything as JSON to OUT")
+    solve.add_argument("--json", metavar="OUT",
+                       help="write everything as JSON to OUT ('-': to stdout)")
     solve.add_argument("--plot", metavar="OUT.png", help="draw the per-measurement residuals")
     solve.add_argument("--truth", metavar="FILE",
                        help="ground-truth JSON (from hybridreg simulate): report the errors")
+    _add_stream_arguments(solve)
+    _add_check_arguments(solve)
     solve.set_defaults(run=_run_solve)
+    _add_plan_parser(sub)
     return parser
+
+
+def _add_stream_arguments(solve) -> None:
+    from hybridreg.export import OUTPUT_FORMATS
+    from hybridreg.streams import DEFAULT_MAX_DT, STREAM_FORMATS
+
+    logs = solve.add_argument_group(
+        "one log per device", "instead of FILE: pair the readings of three logs by time")
+    for name, what in (("tracker", "A: marker -> tracker"), ("serial", "B: flange -> serial base"),
+                       ("parallel", "C: tool -> parallel base")):
+        logs.add_argument(f"--{name}", metavar="FILE", help=f"log of {what}")
+    logs.add_argument("--format", choices=STREAM_FORMATS, default=None,
+                      help="tum (default; t x y z qx qy qz qw, metres), ethz (ethz-asl CSV) or "
+                           "columns (a CSV whose header names the columns)")
+    logs.add_argument("--euler", metavar="SEQ", default=None,
+                      help="columns with Euler angles: their sequence, e.g. xyz (extrinsic) or "
+                           "ZYX (intrinsic)")
+    logs.add_argument("--max-dt", type=_positive_float, default=None, metavar="S",
+                      help=f"seconds within which one measurement's readings lie "
+                           f"(default {DEFAULT_MAX_DT:g})")
+    bag = solve.add_argument_group("ROS bag", "instead of FILE: read /tf and /tf_static, or "
+                                              "PoseStamped topics, from a ROS 1 or ROS 2 bag")
+    bag.add_argument("--bag", metavar="BAG", help="a .bag file or a ROS 2 bag folder")
+    for name in ("tracker", "serial", "parallel"):
+        bag.add_argument(f"--{name}-frames", nargs=2, metavar=("PARENT", "CHILD"),
+                         help=f"the {name} pose as the tf transform PARENT <- CHILD")
+        bag.add_argument(f"--{name}-topic", metavar="TOPIC",
+                         help=f"the {name} pose as a geometry_msgs/PoseStamped topic")
+    solve.add_argument("--output-format", choices=OUTPUT_FORMATS, default=None,
+                       help="print X, Y, Z for robot software instead of the report: a TUM "
+                            "line, ROS 2 static_transform_publisher commands, or YAML")
+
+
+def _add_check_arguments(solve) -> None:
+    from hybridreg.checks import QUAT_ORDERS
+
+    checks = solve.add_argument_group("checks against silent failure")
+    checks.add_argument("--strict", action="store_true",
+                        help=f"exit {EXIT_STRICT}, writing nothing, when any warning fires "
+                             "(quaternion order, lock labels, undetermined directions, ...)")
+    checks.add_argument("--quat-order", choices=QUAT_ORDERS, default="wxyz",
+                        help="quaternion order of the combined CSV's A_qw..A_qz columns, "
+                             "i.e. what the headers qw, qx, qy, qz hold (default wxyz)")
+
+
+def _add_plan_parser(sub) -> None:
+    from hybridreg.plan import CRITERIA, DEFAULT_CRITERION
+
+    plan = sub.add_parser("plan", help="which measurements to take next",
+                          description=("Suggest which candidate (B, C) poses to measure next "
+                                       "to shrink the error bars of X, Y, Z the most."))
+    plan.add_argument("file", metavar="DATA", help="measurements so far: .csv, .npz or .json")
+    plan.add_argument("--candidates", required=True, metavar="FILE",
+                      help="candidate poses: the combined CSV without the A columns")
+    plan.add_argument("-k", type=_positive_count, default=5, help="how many (default 5)")
+    plan.add_argument("--criterion", choices=CRITERIA, default=DEFAULT_CRITERION,
+                      help=f"what to minimise (default {DEFAULT_CRITERION})")
+    plan.set_defaults(run=_run_plan)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -200,7 +264,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         if args.command is None:
-            raise ValueError(f"choose a command: demo, simulate or solve (see '{PROG} --help')")
+            raise ValueError(f"choose a command: demo, simulate, solve or plan "
+                             f"(see '{PROG} --help')")
         return int(args.run(args) or 0)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
@@ -287,6 +352,8 @@ def _check_method_options(args) -> None:
         if getattr(args, name) is not None:
             other = "dk" if args.method == "pn" else "pn"
             raise ValueError(f"{_option(name)} applies to --method {other} only")
+    if args.seed is not None and args.init != "multistart":
+        raise ValueError("--seed applies to --init multistart only (the D-K start is not random)")
 
 
 def _solve(args, data):
@@ -330,11 +397,15 @@ def to_jsonable(value: Any) -> Any:
     return str(value)
 
 
-def _pose_summary(T: np.ndarray) -> Dict[str, Any]:
+def _pose_summary(T: np.ndarray, error_bars=None, row: int = 0) -> Dict[str, Any]:
     from hybridreg.io import pose_to_translation_quaternion
 
     t, q = pose_to_translation_quaternion(T)
-    return {"matrix": T.tolist(), "translation": t.tolist(), "quaternion_wxyz": q.tolist()}
+    summary = {"matrix": T.tolist(), "translation": t.tolist(), "quaternion_wxyz": q.tolist()}
+    if error_bars is not None:
+        summary["rotation_std_deg"] = error_bars.rotation_std_deg[row]
+        summary["translation_std"] = error_bars.translation_std[row]
+    return summary
 
 
 def _lock_groups(fixed) -> str:
@@ -345,7 +416,8 @@ def _lock_groups(fixed) -> str:
                      for kind in names if np.any(fixed == kind))
 
 
-def solve_report(args, data, reg, caught: List[str], truth=None) -> Dict[str, Any]:
+def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
+                 ) -> Dict[str, Any]:
     """Everything ``solve`` prints, as a JSON-ready dict."""
     rot_deg = np.asarray(reg.rotation_residuals_deg)
     trans = np.asarray(reg.translation_residuals)
@@ -356,7 +428,9 @@ def solve_report(args, data, reg, caught: List[str], truth=None) -> Dict[str, An
         "input": os.path.abspath(data.path), "n": len(data),
         "fixed": labels, "fixed_from": "file" if data.fixed is not None else "detected",
         "method": reg.method, "converged": reg.converged, "iterations": reg.iterations,
-        "X": _pose_summary(reg.X), "Y": _pose_summary(reg.Y), "Z": _pose_summary(reg.Z),
+        "length_unit": getattr(data, "length_unit", ""),
+        "X": _pose_summary(reg.X, error_bars, 0), "Y": _pose_summary(reg.Y, error_bars, 1),
+        "Z": _pose_summary(reg.Z, error_bars, 2),
         "residuals": {
             "rotation_deg": rot_deg, "rotation_frobenius": reg.rotation_residuals,
             "translation": trans,
@@ -371,6 +445,14 @@ def solve_report(args, data, reg, caught: List[str], truth=None) -> Dict[str, An
         "solve_time_s": reg.solve_time_s, "message": reg.message,
         "warnings": caught, "details": reg.details,
     }
+    if error_bars is not None:
+        report["error_bars"] = {"from": "solve" if reg.method == "pn" else
+                                "analysis at the D-K answer (indicative)",
+                                "condition_number":
+                                    error_bars.observability.determined_condition_number}
+    if hasattr(data, "skipped"):
+        report["association"] = {"sources": data.sources, "max_dt_s": data.max_dt,
+                                 "skipped": data.skipped, "times": data.times}
     if truth is not None:
         from hybridreg.demo import ground_truth_errors
 
@@ -388,6 +470,56 @@ def _matrix_lines(T: np.ndarray) -> List[str]:
     return ["    " + " ".join(f"{v:>14.6f}" for v in row) for row in np.asarray(T)]
 
 
+_SOURCE_FRAMES = {"X": "tool", "Y": "serial-base", "Z": "parallel-base"}
+
+
+def _pm(value: float, std, digits: int) -> str:
+    spread = "inf (undetermined)" if std is None or not math.isfinite(std) else f"{std:.2g}"
+    return f"{value:.{digits}f} ± {spread}"
+
+
+def _pose_with_error_bars(pose: Dict[str, Any], key: str, unit: str) -> List[str]:
+    """Translation and rotation (angle about an axis) with ± one std."""
+    t, (w, *v) = pose["translation"], pose["quaternion_wxyz"]
+    angle = 2.0 * math.degrees(math.atan2(float(np.linalg.norm(v)), w))
+    axis = np.asarray(v) / (np.linalg.norm(v) or 1.0)
+    t_std = pose.get("translation_std") or [None] * 3
+    r_std = pose.get("rotation_std_deg")
+    lines = ["    translation (" + unit + ")  "
+             + ", ".join(f"{a} {_pm(x, sx, 6)}" for a, x, sx in zip("xyz", t, t_std))]
+    text = (f"    rotation  {angle:.6f} deg about ({', '.join(f'{a:.6f}' for a in axis)})")
+    if r_std is not None:
+        spreads = ", ".join("inf" if s is None or not math.isfinite(s) else f"{s:.2g}"
+                            for s in r_std)
+        text += f"; ± ({spreads}) deg about the {_SOURCE_FRAMES[key]} frame's x, y, z"
+    lines.append(text)
+    q = pose["quaternion_wxyz"]
+    lines.append("    quaternion (w, x, y, z)  " + " ".join(f"{x:.9f}" for x in q))
+    return lines
+
+
+def _diagnostics(report: Dict[str, Any]) -> List[str]:
+    """The short facts behind the answer; every counter stays in the JSON's details."""
+    details = report["details"]
+    lines = []
+    uncertainty = details.get("uncertainty")
+    if isinstance(uncertainty, dict):
+        lines.append(f"  noise estimated from the residuals: {uncertainty['sigma_rot']:.3g} per "
+                     f"rotation entry, {uncertainty['sigma_trans']:.3g} per translation "
+                     "component")
+    bars = report.get("error_bars")
+    if bars:
+        cond = bars["condition_number"]
+        shown = f"{cond:.3g}" if isinstance(cond, (int, float)) else "inf"
+        lines.append(f"  error bars: {bars['from']}; condition number {shown}")
+    association = report.get("association")
+    if association:
+        skipped = ", ".join(f"{k} {v}" for k, v in association["skipped"].items())
+        lines.append(f"  {report['n']} measurements associated within "
+                     f"{association['max_dt_s'] * 1e3:g} ms; readings skipped: {skipped}")
+    return lines
+
+
 def format_solve(report: Dict[str, Any]) -> str:
     lines = []
     lines.append(f"{report['input']}: {report['n']} measurements; lock groups "
@@ -400,21 +532,19 @@ def format_solve(report: Dict[str, Any]) -> str:
     lines.append("")
     names = {"X": "X: tool -> tool marker", "Y": "Y: serial base -> tracker",
              "Z": "Z: parallel base -> serial flange"}
+    unit = report.get("length_unit") or "length unit of the input"
     for key in "XYZ":
-        pose = report[key]
         lines.append(names[key])
-        lines.extend(_matrix_lines(np.array(pose["matrix"])))
-        t, q = pose["translation"], pose["quaternion_wxyz"]
-        lines.append("    translation  " + " ".join(f"{v:.6f}" for v in t))
-        lines.append("    quaternion (w, x, y, z)  " + " ".join(f"{v:.9f}" for v in q))
+        lines.extend(_matrix_lines(np.array(report[key]["matrix"])))
+        lines.extend(_pose_with_error_bars(report[key], key, unit))
     lines.append("")
     res = report["residuals"]
     s = res["summary"]
     lines.append("Residuals per measurement, A_i X vs Y B_i Z C_i:   median        max")
     lines.append(f"  rotation (deg)                                  "
                  f"{s['rotation_deg']['median']:>9.4g}  {s['rotation_deg']['max']:>9.4g}")
-    lines.append(f"  translation (length unit of the input)          "
-                 f"{s['translation']['median']:>9.4g}  {s['translation']['max']:>9.4g}")
+    lines.append(f"  translation ({unit})".ljust(50)
+                 + f"{s['translation']['median']:>9.4g}  {s['translation']['max']:>9.4g}")
     order = np.argsort(-np.asarray(res["translation"]))[:5]
     worst = ", ".join(f"#{i} ({res['rotation_deg'][i]:.3g} deg, {res['translation'][i]:.3g})"
                       for i in order)
@@ -451,15 +581,7 @@ def format_solve(report: Dict[str, Any]) -> str:
                      f"{w_rot:.6g}, w_trans {w_trans:.6g}")
     else:
         lines.append(f"  cost (eq. 10) {cost:.6g}")
-    scalars = {k: v for k, v in report["details"].items()
-               if isinstance(v, (bool, int, float, str)) and k not in ("outlier_chi_square",)}
-    for key, value in scalars.items():
-        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
-        lines.append(f"  {key}: {shown}")
-    for message in report["warnings"]:
-        lines.append(f"  warning: {message}")
-    for message in report["details"].get("init_warnings") or []:
-        lines.append(f"  warning (D-K start): {message}")
+    lines.extend(_diagnostics(report))
     return "\n".join(lines)
 
 
@@ -514,33 +636,191 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
         plt.close(fig)
 
 
+def _check_outputs(args) -> None:
+    """Fail before solving on an output that cannot be written."""
+    for option, path, kind in (("--json", args.json, ".json"), ("--plot", args.plot, ".png")):
+        if path is None or (option == "--json" and path == "-"):
+            continue
+        if not path.lower().endswith(kind):
+            raise ValueError(f"{option}: expected a file name ending in {kind}, got {path!r}")
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise ValueError(f"{option}: the folder {folder} does not exist")
+    if args.json == "-" and args.output_format:
+        raise ValueError("--json - and --output-format both write to stdout; choose one")
+
+
+def _load_input(args):
+    """(Dataset, quaternion order as read or None, fix for the other order, frame names)."""
+    from hybridreg import io
+    from hybridreg.checks import reorder_quaternions
+    from hybridreg.streams import DEFAULT_MAX_DT, load_streams
+
+    logs = [getattr(args, n) for n in ("tracker", "serial", "parallel")]
+    sources = sum([args.file is not None, any(logs), args.bag is not None])
+    if sources != 1:
+        raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
+    stream_only = ("format", "euler", "max_dt")
+    if args.file is not None or args.bag is not None:
+        for name in stream_only:
+            if getattr(args, name) is not None and not (args.bag and name == "max_dt"):
+                raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
+    if args.quat_order != "wxyz" and (args.file is None or io.file_format(args.file) != "csv"):
+        raise ValueError("--quat-order applies to the combined CSV only")
+    max_dt = DEFAULT_MAX_DT if args.max_dt is None else args.max_dt
+    if args.bag is not None:
+        from hybridreg.bags import load_bag
+
+        return load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None, \
+            _bag_frames(args)
+    _no_bag_options(args)
+    if any(logs):
+        missing = [f"--{n}" for n, p in zip(("tracker", "serial", "parallel"), logs) if not p]
+        if missing:
+            raise ValueError(f"missing {', '.join(missing)}: give all three logs")
+        kind = args.format or "tum"
+        data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler)
+        if kind == "columns":
+            return data, None, None, None
+        return data, "xyzw", (f"the {kind} format is scalar last (qx qy qz qw); for a file "
+                              "that is scalar first, use --format columns with a header "
+                              "naming qw first"), None
+    data = io.load(args.file)
+    if io.file_format(args.file) == "csv":
+        other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
+        if args.quat_order == "xyzw":
+            data = io.Dataset(*(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
+                              data.fixed, data.path)
+        return data, args.quat_order, f"rerun with --quat-order {other}", None
+    return data, None, None, None
+
+
+_BAG_STREAMS = ("tracker", "serial", "parallel")
+
+
+def _no_bag_options(args) -> None:
+    for name in _BAG_STREAMS:
+        for kind in ("frames", "topic"):
+            if getattr(args, f"{name}_{kind}") is not None:
+                raise ValueError(f"--{name}-{kind} applies to --bag only")
+
+
+def _bag_sources(args) -> Dict[str, Any]:
+    """Per stream: ('tf', parent, child) or ('topic', name)."""
+    out = {}
+    for name in _BAG_STREAMS:
+        frames, topic = getattr(args, f"{name}_frames"), getattr(args, f"{name}_topic")
+        if (frames is None) == (topic is None):
+            raise ValueError(f"--bag: give --{name}-frames PARENT CHILD or --{name}-topic "
+                             "TOPIC (one of them)")
+        out[name] = ("tf", *frames) if frames else ("topic", topic)
+    return out
+
+
+def _bag_frames(args) -> Optional[Dict[str, str]]:
+    """Frame names for --output-format, from the tf frames the bag was read with."""
+    names = {}
+    roles = {"tracker": ("tracker", "marker"), "serial": ("serial_base", "flange"),
+             "parallel": ("parallel_base", "tool")}
+    for name, (parent, child) in roles.items():
+        frames = getattr(args, f"{name}_frames")
+        if frames:
+            names[parent], names[child] = frames
+    return names or None
+
+
+def _error_bars(data, reg):
+    """PN's error bars, or the analysis at the D-K answer (indicative); None if impossible."""
+    from hybridreg.uncertainty import analyze_solution
+
+    if reg.rotation_std_deg is not None:
+        return _ErrorBars(reg.rotation_std_deg, reg.translation_std, reg.observability)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            u = analyze_solution(data.A, data.B, data.C, reg.X, reg.Y, reg.Z)
+    except ValueError:
+        return None
+    return _ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)
+
+
+@dataclasses.dataclass(frozen=True)
+class _ErrorBars:
+    rotation_std_deg: np.ndarray
+    translation_std: np.ndarray
+    observability: Any
+
+
+def _check_messages(data, reg, error_bars, read_as, fix, caught) -> List[str]:
+    """Warnings of the solve and of the checks against silent failure, one line each."""
+    from hybridreg import checks
+    from hybridreg.errors import GaugeWarning
+
+    found = [checks.lock_labels(data.A, data.B, data.C, data.fixed),
+             checks.undetermined(error_bars and error_bars.observability, data.A, data.B,
+                                 data.C, data.fixed)]
+    if read_as is not None:
+        found.insert(0, checks.quaternion_order(data.A, data.B, data.C, data.fixed, read_as, fix))
+    found = [m for m in found if m]
+    gauge_explained = found and found[-1].startswith("undetermined")
+    solver = [f"{w.category.__name__}: {_one_line(w.message)}" for w in caught
+              if not (gauge_explained and issubclass(w.category, GaugeWarning))]
+    return solver + found
+
+
 def _run_solve(args) -> int:
     from hybridreg import io
 
     _check_method_options(args)
     if args.weighting is not None:
         parse_weighting(args.weighting)
-    for option, path, kind in (("--json", args.json, ".json"), ("--plot", args.plot, ".png")):
-        if path is not None and not path.lower().endswith(kind):
-            raise ValueError(f"{option}: expected a file name ending in {kind}, got {path!r}")
+    _check_outputs(args)
     if args.plot:
         from hybridreg.demo import pyplot
 
         pyplot()  # fail before solving, not after it
-    data = io.load(args.file)
+    data, read_as, fix, frames = _load_input(args)
     truth = io.load_truth(args.truth) if args.truth else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         reg = _solve(args, data)
-    messages = [f"{w.category.__name__}: {w.message}" for w in caught]
-    report = solve_report(args, data, reg, messages, truth)
+    error_bars = _error_bars(data, reg)
+    messages = _check_messages(data, reg, error_bars, read_as, fix, caught)
+    tag = "strict" if args.strict else "warning"
+    for message in messages:
+        print(f"{PROG}: {tag}: {message}", file=sys.stderr)
+    if args.strict and messages:
+        return EXIT_STRICT
+    report = solve_report(args, data, reg, messages, truth, error_bars)
     if args.json:
         text = io.dumps_json(report)
-        io.atomic_write(args.json, lambda f: f.write(text))
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            io.atomic_write(args.json, lambda f: f.write(text))
     if args.plot:
         plot_residuals(args.plot, report)
-    print(format_solve(report))
-    for option, path in (("JSON", args.json), ("plot", args.plot)):
-        if path:
-            print(f"Wrote the {option} to {path}")
+    if args.output_format:
+        from hybridreg.export import format_output
+
+        print(format_output(report, args.output_format, frames))
+    elif args.json != "-":
+        print(format_solve(report))
+        for option, path in (("JSON", args.json), ("plot", args.plot)):
+            if path:
+                print(f"Wrote the {option} to {path}")
+    return 0
+
+
+# --- plan -----------------------------------------------------------------------
+
+def _run_plan(args) -> int:
+    from hybridreg import io
+    from hybridreg.plan import format_plan, load_candidates, plan_measurements
+
+    data = io.load(args.file)
+    candidates_B, candidates_C = load_candidates(args.candidates)
+    plan = plan_measurements(data.A, data.B, data.C, candidates_B, candidates_C,
+                             fixed=data.fixed, k=args.k, criterion=args.criterion)
+    print(format_plan(plan, args.candidates))
     return 0

@@ -316,7 +316,8 @@ def simulate(
         RC = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
     C = _pose(RC, rng.uniform(-40.0, 40.0, size=(n, 3)) + [0.0, 0.0, 80.0])
     C[:n_c] = C[0]  # parallel manipulator locked
-    B[n_c:n_c + n_b] = B[n_c]  # serial robot locked
+    if n_b:
+        B[n_c:n_c + n_b] = B[n_c]  # serial robot locked
     fixed = np.array(["C"] * n_c + ["B"] * n_b + ["A"] * n_a)
 
     A = Y @ B @ Z @ C @ np.linalg.inv(X)

@@ -1,0 +1,431 @@
+"""One log per device: pose streams with timestamps, and their association.
+
+Real set-ups log each device on its own: the tracker (A: marker -> tracker),
+the serial robot's controller (B: flange -> serial base) and the parallel
+manipulator's (C: tool -> parallel base). :func:`load_streams` reads the
+three files and pairs their readings into measurements by time.
+
+Formats (docs/streams.md has examples):
+
+- ``tum``: TUM RGB-D / EuRoC style, space separated, ``#`` comments,
+  ``timestamp tx ty tz qx qy qz qw`` (quaternion scalar last); metres.
+- ``ethz``: the CSV of ethz-asl ``hand_eye_calibration``,
+  ``t, x, y, z, q_x, q_y, q_z, q_w`` with an optional header line; metres.
+- ``columns``: a CSV whose header names the columns: a time column (``t``,
+  ``time``, ``timestamp`` or ``stamp``, seconds), the position (``x, y, z``
+  or ``tx, ty, tz``) and one orientation: a quaternion (``qw, qx, qy, qz``,
+  in any column order, so scalar first or last), a rotation vector
+  (``rx, ry, rz``, radians) or Euler angles (``e1, e2, e3`` in radians or
+  ``e1_deg, e2_deg, e3_deg`` in degrees, about the axes of ``euler``, e.g.
+  ``"xyz"``: lower case extrinsic, upper case intrinsic, as SciPy's
+  ``Rotation.from_euler``). Lengths in the file's unit.
+
+A measurement is one reading of each stream whose timestamps agree within
+``max_dt`` seconds (default ``DEFAULT_MAX_DT``). Readings of any stream that
+meet no reading of the others (e.g. the tracker streaming while the robots
+moved) are skipped and counted.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from hybridreg.io import QUATERNION_TOLERANCE, Dataset, quaternion_to_matrix
+from hybridreg.simulate import rotvec_to_matrix
+
+STREAM_FORMATS = ("tum", "ethz", "columns")
+STREAM_NAMES = ("tracker", "serial", "parallel")
+# Lock-protocol measurements are static: each device is read while it stands
+# still, and controllers and trackers log at 100 Hz or more, so readings of
+# one measurement lie within one sample period (<= 10 ms) of each other.
+# Measurements themselves are seconds apart, so 10 ms never joins two.
+DEFAULT_MAX_DT = 0.010
+_TIME_NAMES = ("t", "time", "timestamp", "stamp")
+_POSITION_NAMES = (("x", "y", "z"), ("tx", "ty", "tz"))
+_QUATERNION_NAMES = {"qw": "w", "qx": "x", "qy": "y", "qz": "z",
+                     "q_w": "w", "q_x": "x", "q_y": "y", "q_z": "z"}
+_ROTVEC_NAMES = ("rx", "ry", "rz")
+_EULER_NAMES = {("e1", "e2", "e3"): 1.0, ("e1_deg", "e2_deg", "e3_deg"): math.pi / 180.0}
+_UNIT = {"tum": "m", "ethz": "m", "columns": ""}
+
+
+@dataclass(frozen=True)
+class Stream:
+    """The timed poses of one device.
+
+    Attributes
+    ----------
+    path : str
+        The file (or bag and frames) read.
+    times : ndarray, shape (n,)
+        Seconds, strictly increasing.
+    poses : ndarray, shape (n, 4, 4)
+        Rigid transforms, in the source's length unit.
+    lines : ndarray of int, shape (n,)
+        Line of the file of each reading (0 when there is none, e.g. a bag).
+    length_unit : str
+        "m" when the format fixes it, "" when it is the file's own.
+    """
+
+    path: str
+    times: np.ndarray
+    poses: np.ndarray
+    lines: np.ndarray
+    length_unit: str = ""
+
+
+@dataclass(frozen=True)
+class StreamDataset(Dataset):
+    """A :class:`hybridreg.io.Dataset` made from three associated streams.
+
+    Attributes (besides those of Dataset)
+    ----------
+    length_unit : str
+        Unit of the translations: "m" for TUM, ethz-asl and bags, "" when
+        it is the files' own (the ``columns`` format).
+    times : ndarray, shape (n,)
+        Tracker time of each measurement, seconds.
+    skipped : dict
+        Readings of each stream ("tracker", "serial", "parallel") that joined
+        no measurement.
+    sources : dict
+        The file of each stream.
+    max_dt : float
+        The association tolerance used, seconds.
+    """
+
+    length_unit: str = ""
+    times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    skipped: Dict[str, int] = field(default_factory=dict)
+    sources: Dict[str, str] = field(default_factory=dict)
+    max_dt: float = DEFAULT_MAX_DT
+
+
+# --- rotations ----------------------------------------------------------------
+
+def _axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.zeros(angle.shape + (3, 3))
+    i = "xyz".index(axis)
+    j, k = (i + 1) % 3, (i + 2) % 3
+    R[..., i, i] = 1.0
+    R[..., j, j], R[..., j, k], R[..., k, j], R[..., k, k] = c, -s, s, c
+    return R
+
+
+def check_euler(sequence: str) -> str:
+    """The Euler sequence if valid: 3 of x, y, z (extrinsic) or X, Y, Z (intrinsic)."""
+    ok = (isinstance(sequence, str) and len(sequence) == 3
+          and (set(sequence) <= set("xyz") or set(sequence) <= set("XYZ"))
+          and sequence[0].lower() != sequence[1].lower() != sequence[2].lower())
+    if not ok:
+        raise ValueError("euler must be 3 axes, all lower case (extrinsic, e.g. 'xyz') or all "
+                         f"upper case (intrinsic, e.g. 'ZYX'), no axis twice in a row; got "
+                         f"{sequence!r}")
+    return sequence
+
+
+def euler_to_matrix(angles: np.ndarray, sequence: str) -> np.ndarray:
+    """Rotation matrices of Euler angles (radians, shape (n, 3)), SciPy's convention."""
+    parts = [_axis_rotation(a.lower(), angles[:, k]) for k, a in enumerate(sequence)]
+    if sequence.islower():  # extrinsic: each turn about the fixed axes, left-multiplied
+        return parts[2] @ parts[1] @ parts[0]
+    return parts[0] @ parts[1] @ parts[2]
+
+
+# --- reading ------------------------------------------------------------------
+
+def _rows(path: str, delimiter: Optional[str]) -> List[Tuple[int, List[str]]]:
+    """(line number, fields) of each line that is not blank or a # comment."""
+    with open(path, "rb") as handle:
+        raw = handle.read()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        message = f"{path}: not a UTF-8 text file (undecodable byte at offset {exc.start})"
+        raise ValueError(message) from None
+    rows = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        if delimiter is None:
+            fields = line.split()
+        else:
+            fields = [f.strip() for f in next(csv.reader([line], delimiter=delimiter))]
+        rows.append((number, fields))
+    if not rows:
+        raise ValueError(f"{path}: no readings (the file is empty or only comments)")
+    return rows
+
+
+def _number(path: str, number: int, what: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        shown = "an empty field" if not text else repr(text)
+        raise ValueError(f"{path}: line {number}: {what} {shown} is not a number")
+    return value
+
+
+def _is_header(fields: Sequence[str]) -> bool:
+    try:
+        float(fields[0])
+    except ValueError:
+        return True
+    return False
+
+
+def _stream(path: str, numbers: List[int], times: List[float], R: np.ndarray,
+            t: np.ndarray, unit: str) -> Stream:
+    times_array = np.array(times)
+    steps = np.flatnonzero(np.diff(times_array) <= 0.0)
+    if steps.size:
+        k = int(steps[0])
+        message = (f"{path}: line {numbers[k + 1]}: timestamp {times[k + 1]!r} does not "
+                   f"increase (line {numbers[k]} has {times[k]!r})")
+        raise ValueError(message)
+    poses = np.zeros((len(times), 4, 4))
+    poses[:, :3, :3] = R
+    poses[:, :3, 3] = t
+    poses[:, 3, 3] = 1.0
+    return Stream(path, times_array, poses, np.array(numbers), unit)
+
+
+def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrices of quaternions (w, x, y, z), refusing non-unit ones."""
+    norms = np.linalg.norm(q_wxyz, axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
+    if bad.size:
+        k = int(bad[0])
+        message = (f"{path}: line {numbers[k]}: quaternion has norm {norms[k]:.6g}, not 1 "
+                   f"within {QUATERNION_TOLERANCE:g}")
+        raise ValueError(message)
+    return quaternion_to_matrix(q_wxyz / norms[:, None])
+
+
+def _read_fixed(path: str, delimiter: Optional[str], names: str) -> Stream:
+    """TUM or ethz-asl: time, position, quaternion scalar last; metres."""
+    rows = _rows(path, delimiter)
+    if delimiter is not None and _is_header(rows[0][1]):
+        rows = rows[1:]
+        if not rows:
+            raise ValueError(f"{path}: no readings after the header")
+    numbers, times, values = [], [], []
+    for number, fields in rows:
+        if len(fields) != 8:
+            message = (f"{path}: line {number}: expected 8 fields ({names}), "
+                       f"got {len(fields)}")
+            raise ValueError(message)
+        times.append(_number(path, number, "timestamp", fields[0]))
+        values.append([_number(path, number, "value", f) for f in fields[1:]])
+        numbers.append(number)
+    values_array = np.array(values)
+    q_wxyz = values_array[:, [6, 3, 4, 5]]
+    R = _quaternions(path, numbers, q_wxyz)
+    return _stream(path, numbers, times, R, values_array[:, :3], "m")
+
+
+def read_tum(path) -> Stream:
+    """A TUM file: ``timestamp tx ty tz qx qy qz qw`` per line, metres."""
+    return _read_fixed(os.fspath(path), None, "timestamp tx ty tz qx qy qz qw")
+
+
+def read_ethz(path) -> Stream:
+    """An ethz-asl hand_eye_calibration CSV: ``t, x, y, z, q_x, q_y, q_z, q_w``, metres."""
+    return _read_fixed(os.fspath(path), ",", "t, x, y, z, q_x, q_y, q_z, q_w")
+
+
+def _pick(header: Dict[str, int], options: Sequence[Sequence[str]]) -> Optional[List[int]]:
+    for names in options:
+        if all(n in header for n in names):
+            return [header[n] for n in names]
+    return None
+
+
+def read_columns(path, euler: Optional[str] = None) -> Stream:
+    """A CSV whose header names time, position and orientation columns (module docstring)."""
+    path = os.fspath(path)
+    rows = _rows(path, ",")
+    head_line, head = rows[0]
+    header: Dict[str, int] = {}
+    for j, name in enumerate(head):
+        key = name.strip().lower()
+        if key in header:
+            raise ValueError(f"{path}: line {head_line} (header): column {name!r} appears twice")
+        header[key] = j
+    time_col = _pick(header, [(n,) for n in _TIME_NAMES])
+    position = _pick(header, _POSITION_NAMES)
+    quat = {_QUATERNION_NAMES[n]: j for n, j in header.items() if n in _QUATERNION_NAMES}
+    rotvec = _pick(header, [_ROTVEC_NAMES])
+    euler_cols = _pick(header, list(_EULER_NAMES))
+    where = f"{path}: line {head_line} (header)"
+    if time_col is None or position is None:
+        raise ValueError(f"{where}: expected a time column ({', '.join(_TIME_NAMES)}) and "
+                         "position columns x, y, z (or tx, ty, tz)")
+    kinds = [k for k, v in (("quaternion", len(quat) == 4), ("rotation vector", rotvec),
+                            ("Euler angles", euler_cols)) if v]
+    if len(kinds) != 1:
+        found = " and ".join(kinds) or "none"
+        raise ValueError(f"{where}: expected one orientation: a quaternion qw, qx, qy, qz, a "
+                         f"rotation vector rx, ry, rz or Euler angles e1, e2, e3 (radians) or "
+                         f"e1_deg, e2_deg, e3_deg; found {found}")
+    if euler_cols and euler is None:
+        raise ValueError(f"{where}: Euler angle columns need their convention: give "
+                         "euler='xyz' (--euler xyz) or the sequence the file uses")
+    if euler is not None and not euler_cols:
+        raise ValueError(f"{where}: euler={euler!r} given but the file has no Euler angle "
+                         "columns (e1, e2, e3 or e1_deg, e2_deg, e3_deg)")
+    orientation = ([quat[k] for k in "wxyz"] if quat else rotvec or euler_cols)
+    numbers, times, values = [], [], []
+    for number, fields in rows[1:]:
+        if len(fields) != len(head):
+            raise ValueError(f"{path}: line {number}: expected {len(head)} fields like the "
+                             f"header, got {len(fields)}")
+        times.append(_number(path, number, f"timestamp ({head[time_col[0]]})",
+                             fields[time_col[0]]))
+        values.append([_number(path, number, f"column {head[j]}", fields[j])
+                       for j in position + orientation])
+        numbers.append(number)
+    if not numbers:
+        raise ValueError(f"{path}: no readings after the header (line {head_line})")
+    values_array = np.array(values)
+    if quat:
+        R = _quaternions(path, numbers, values_array[:, 3:])
+    elif rotvec:
+        R = rotvec_to_matrix(values_array[:, 3:])
+    else:
+        scale = _EULER_NAMES[tuple(head[j].strip().lower() for j in euler_cols)]
+        R = euler_to_matrix(values_array[:, 3:] * scale, check_euler(euler))
+    return _stream(path, numbers, times, R, values_array[:, :3], "")
+
+
+def read_stream(path, format: str = "tum", euler: Optional[str] = None) -> Stream:
+    """Read one stream file in ``format`` ("tum", "ethz" or "columns")."""
+    if format not in STREAM_FORMATS:
+        raise ValueError(f"format must be one of {', '.join(STREAM_FORMATS)}, got {format!r}")
+    if euler is not None and format != "columns":
+        raise ValueError(f"euler applies to format 'columns' only, got format {format!r}")
+    if format == "tum":
+        return read_tum(path)
+    if format == "ethz":
+        return read_ethz(path)
+    return read_columns(path, euler)
+
+
+# --- association --------------------------------------------------------------
+
+def _span(stream: Stream) -> str:
+    lines = (f"lines {stream.lines[0]}-{stream.lines[-1]}, " if stream.lines[-1] else "")
+    return f"{lines}times {stream.times[0]:.6f}-{stream.times[-1]:.6f} s"
+
+
+def _check_overlap(streams: Dict[str, Stream]) -> None:
+    for a, b in (("serial", "tracker"), ("parallel", "tracker"), ("parallel", "serial")):
+        sa, sb = streams[a], streams[b]
+        if sa.times[-1] < sb.times[0] or sb.times[-1] < sa.times[0]:
+            raise ValueError(f"{sa.path}: the {a} stream ({_span(sa)}) does not overlap the "
+                             f"{b} stream's times ({sb.path}: {_span(sb)}); are both clocks "
+                             "the same?")
+
+
+def _nearest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Index of the reading of ``times`` nearest to each of ``at``."""
+    right = np.searchsorted(times, at).clip(0, times.size - 1)
+    left = (right - 1).clip(0)
+    return np.where(np.abs(times[left] - at) <= np.abs(times[right] - at), left, right)
+
+
+def associate(streams: Dict[str, Stream], max_dt: float) -> Tuple[Dict[str, np.ndarray],
+                                                                  Dict[str, int]]:
+    """Indices into each stream of the associated measurements, and the skipped counts.
+
+    The stream with the fewest readings leads: each of its readings takes the
+    nearest reading of each other stream, and becomes a measurement when all
+    three lie within ``max_dt`` of each other. A reading claimed by two
+    leaders goes to the nearer one.
+    """
+    _check_overlap(streams)
+    lead = min(STREAM_NAMES, key=lambda name: streams[name].times.size)
+    at = streams[lead].times
+    picks = {lead: np.arange(at.size)}
+    keep = np.ones(at.size, dtype=bool)
+    for name in STREAM_NAMES:
+        if name == lead:
+            continue
+        idx = _nearest(streams[name].times, at)
+        gap = np.abs(streams[name].times[idx] - at)
+        keep &= gap <= max_dt
+        order = np.lexsort((gap, idx))  # by claimed reading, nearest first
+        first = np.r_[True, idx[order][1:] != idx[order][:-1]]
+        keep[order[~first]] = False
+        picks[name] = idx
+    stamps = np.stack([streams[name].times[picks[name]] for name in STREAM_NAMES])
+    keep &= stamps.max(axis=0) - stamps.min(axis=0) <= max_dt
+    picks = {name: idx[keep] for name, idx in picks.items()}
+    if not keep.any():
+        shown = ", ".join(f"{streams[n].path} ({_span(streams[n])})" for n in STREAM_NAMES)
+        raise ValueError(f"{streams[lead].path}: no reading of the {lead} stream has readings "
+                         f"of the other two within max_dt = {max_dt:g} s ({shown}); raise "
+                         "--max-dt or check the clocks")
+    skipped = {name: int(streams[name].times.size - picks[name].size) for name in STREAM_NAMES}
+    return picks, skipped
+
+
+def combine(streams: Dict[str, Stream], max_dt: float = DEFAULT_MAX_DT) -> StreamDataset:
+    """Associate three streams into a StreamDataset (A tracker, B serial, C parallel)."""
+    if not (isinstance(max_dt, (int, float)) and not isinstance(max_dt, bool)
+            and math.isfinite(max_dt) and max_dt > 0.0):
+        raise ValueError(f"max_dt must be a positive number of seconds, got {max_dt!r}")
+    picks, skipped = associate(streams, float(max_dt))
+    A, B, C = (streams[name].poses[picks[name]] for name in STREAM_NAMES)
+    units = {streams[name].length_unit for name in STREAM_NAMES}
+    sources = {name: streams[name].path for name in STREAM_NAMES}
+    return StreamDataset(A=A, B=B, C=C, fixed=None, path=sources["tracker"],
+                         length_unit=units.pop() if len(units) == 1 else "",
+                         times=streams["tracker"].times[picks["tracker"]], skipped=skipped,
+                         sources=sources, max_dt=float(max_dt))
+
+
+def load_streams(tracker, serial, parallel, format: str = "tum", max_dt: float = DEFAULT_MAX_DT,
+                 euler: Optional[str] = None) -> StreamDataset:
+    """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
+
+    Parameters
+    ----------
+    tracker, serial, parallel : path
+        The logs of A (marker -> tracker), B (flange -> serial base) and C
+        (tool -> parallel base), in one ``format``.
+    format : {"tum", "ethz", "columns"}
+        See the module docstring.
+    max_dt : float
+        Seconds within which the three readings of one measurement must lie
+        (default ``DEFAULT_MAX_DT`` = 10 ms, for static lock-protocol
+        measurements).
+    euler : str, optional
+        The Euler sequence of a ``columns`` file with Euler angles.
+
+    Returns
+    -------
+    StreamDataset
+        A Dataset with no lock labels (the solvers detect the groups), the
+        length unit, the time of each measurement and the readings of each
+        stream that were skipped.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, the line and the fault: an unparsable
+        timestamp, timestamps that do not increase, streams whose times do
+        not overlap, a wrong column count, a quaternion that is not unit.
+    """
+    paths = {"tracker": tracker, "serial": serial, "parallel": parallel}
+    streams = {name: read_stream(os.fspath(p), format, euler) for name, p in paths.items()}
+    return combine(streams, max_dt)

@@ -1,0 +1,181 @@
+"""Per-device logs: readers, time association, and one-line errors for bad files."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+import hybridreg
+from conftest import pose_errors
+from hybridreg import cli
+from hybridreg.io import pose_to_translation_quaternion
+from hybridreg.streams import euler_to_matrix
+from stream_data import MM_PER_M, make_logs, tum_lines, write_tum
+
+# The issue's bar for three jittered logs: X, Y, Z within these of the truth.
+TRUTH_DEG, TRUTH_M = 0.5, 5.0 / MM_PER_M
+NOISE = dict(noise_deg=0.02, noise_mm=0.1)
+# Readers of one data set in different formats agree to the printed digits.
+SAME_POSE = 1e-8
+
+
+def run(capsys, *argv):
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_three_jittered_tum_logs_solve_to_the_truth(capsys, tmp_path, seed):
+    logs = make_logs(seed, **NOISE)
+    paths = write_tum(tmp_path, logs)
+    out_json = tmp_path / "out.json"
+    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
+                         paths["serial"], "--parallel", paths["parallel"], "--format", "tum",
+                         "--json", out_json)
+    assert code == 0, err
+    report = json.loads(out_json.read_text())
+    assert report["n"] == logs.n_measurements
+    assert report["association"]["skipped"] == {"tracker": logs.n_extra_tracker, "serial": 0,
+                                                "parallel": 0}
+    assert report["length_unit"] == "m"
+    for key in "XYZ":
+        rot, trans = pose_errors(np.array(report[key]["matrix"]), logs.truth[key])
+        assert rot < TRUTH_DEG and trans < TRUTH_M, (key, rot, trans)
+    assert f"{logs.n_extra_tracker}" in out and "skipped" in out and "(m)" in out
+
+
+def test_load_streams_returns_a_dataset_in_measurement_order(tmp_path):
+    logs = make_logs(3)
+    paths = write_tum(tmp_path, logs)
+    data = hybridreg.load_streams(tracker=paths["tracker"], serial=paths["serial"],
+                                  parallel=paths["parallel"], format="tum")
+    assert isinstance(data, hybridreg.Dataset) and data.fixed is None
+    assert len(data) == logs.n_measurements and data.skipped["tracker"] == logs.n_extra_tracker
+    np.testing.assert_allclose(data.B, logs.poses["serial"], atol=SAME_POSE)
+    np.testing.assert_allclose(data.C, logs.poses["parallel"], atol=SAME_POSE)
+    # Timestamps are written with microseconds.
+    measured = np.abs(logs.times["tracker"][:, None] - data.times).min(axis=1) < 1e-6
+    np.testing.assert_allclose(data.A, logs.poses["tracker"][measured], atol=SAME_POSE)
+
+
+def test_a_tight_max_dt_drops_jittered_readings(tmp_path):
+    logs = make_logs(4, jitter_s=0.002)
+    paths = write_tum(tmp_path, logs)
+    loose = hybridreg.load_streams(*paths.values(), max_dt=0.010)
+    tight = hybridreg.load_streams(*paths.values(), max_dt=0.0015)
+    assert len(loose) == logs.n_measurements
+    assert 0 < len(tight) < logs.n_measurements
+    assert tight.skipped["serial"] == logs.n_measurements - len(tight)
+
+
+def _ethz(path, times, poses):
+    t, q = pose_to_translation_quaternion(poses)
+    rows = [f"{s:.6f}, " + ", ".join(f"{v:.10f}" for v in (*p, *r[1:], r[0]))
+            for s, p, r in zip(times, t, q)]
+    path.write_text("t, x, y, z, q_x, q_y, q_z, q_w\n" + "\n".join(rows) + "\n")
+
+
+def _columns(path, times, poses, kind):
+    from scipy.spatial.transform import Rotation
+
+    t = poses[:, :3, 3]
+    R = Rotation.from_matrix(poses[:, :3, :3])
+    if kind == "wxyz":
+        header, values = "time,qw,qx,qy,qz,x,y,z", np.c_[times, R.as_quat(scalar_first=True), t]
+    elif kind == "rotvec":
+        header, values = "timestamp,tx,ty,tz,rx,ry,rz", np.c_[times, t, R.as_rotvec()]
+    else:
+        header = "t,x,y,z,e1_deg,e2_deg,e3_deg"
+        values = np.c_[times, t, R.as_euler(kind, degrees=True)]
+    path.write_text(header + "\n" + "\n".join(
+        ",".join(f"{v:.10f}" for v in row) for row in values) + "\n")
+
+
+@pytest.mark.parametrize("kind", ["ethz", "wxyz", "rotvec", "xyz", "ZYX"])
+def test_other_formats_read_the_same_measurements(tmp_path, kind):
+    logs = make_logs(5)
+    reference = hybridreg.load_streams(*write_tum(tmp_path, logs).values())
+    paths = []
+    for name in ("tracker", "serial", "parallel"):
+        path = tmp_path / f"{name}.csv"
+        if kind == "ethz":
+            _ethz(path, logs.times[name], logs.poses[name])
+        else:
+            _columns(path, logs.times[name], logs.poses[name], kind)
+        paths.append(path)
+    fmt = "ethz" if kind == "ethz" else "columns"
+    euler = kind if kind in ("xyz", "ZYX") else None
+    data = hybridreg.load_streams(*paths, format=fmt, euler=euler)
+    for key in "ABC":
+        np.testing.assert_allclose(getattr(data, key), getattr(reference, key), atol=1e-7)
+    assert data.length_unit == ("m" if kind == "ethz" else "")
+
+
+@pytest.mark.parametrize("sequence", ["xyz", "zyx", "XYZ", "ZYX", "zxz", "YXY"])
+def test_euler_convention_matches_scipy(sequence):
+    from scipy.spatial.transform import Rotation
+
+    angles = np.random.default_rng(0).uniform(-3.0, 3.0, size=(8, 3))
+    expected = Rotation.from_euler(sequence, angles).as_matrix()
+    np.testing.assert_allclose(euler_to_matrix(angles, sequence), expected, atol=1e-12)
+
+
+def _bad_logs(tmp_path, fault):
+    logs = make_logs(6, extra_tracker=0)
+    paths = write_tum(tmp_path, logs)
+    lines = paths["serial"].read_text().splitlines()
+    if fault == "timestamp":
+        lines[4] = "12:30:01" + lines[4][lines[4].index(" "):]
+    elif fault == "order":
+        lines[5] = lines[3]
+    elif fault == "columns":
+        lines[4] = lines[4].rsplit(" ", 1)[0]
+    elif fault == "quaternion":
+        fields = lines[4].split()
+        fields[-1] = "0.2"
+        lines[4] = " ".join(fields)
+    elif fault == "overlap":
+        shifted = logs.times["serial"] + 1e5
+        lines = ["# late clock"] + tum_lines(shifted, logs.poses["serial"])
+    paths["serial"].write_text("\n".join(lines) + "\n")
+    return paths
+
+
+@pytest.mark.parametrize("fault, pattern", [
+    ("timestamp", r"serial\.txt: line 5: timestamp '12:30:01' is not a number"),
+    ("order", r"serial\.txt: line 6: timestamp .* does not increase \(line 5 has"),
+    ("columns", r"serial\.txt: line 5: expected 8 fields .*got 7"),
+    ("quaternion", r"serial\.txt: line 5: quaternion has norm .* not 1"),
+    ("overlap", r"serial\.txt: the serial stream \(lines 2-21, .*\) does not overlap the "
+                r"tracker stream's times \(.*tracker\.txt: lines 2-21"),
+])
+def test_bad_stream_files_give_one_line_naming_file_line_and_fault(capsys, tmp_path, fault,
+                                                                  pattern):
+    paths = _bad_logs(tmp_path, fault)
+    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
+                         paths["serial"], "--parallel", paths["parallel"])
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1 and err.startswith("hybridreg: error: "), err
+    assert re.search(pattern, err), err
+
+
+@pytest.mark.parametrize("argv, pattern", [
+    (["--format", "tum"], r"--format applies to --tracker/--serial/--parallel logs"),
+    (["--tracker", "t.txt"], r"give one input"),
+])
+def test_input_options_that_do_not_fit_are_refused(capsys, tmp_path, argv, pattern):
+    data = tmp_path / "d.csv"
+    hybridreg.save(data, *(getattr(hybridreg.simulate(seed=1), k) for k in "ABC"))
+    code, out, err = run(capsys, "solve", data, *argv)
+    assert code == 2 and re.search(pattern, err), err
+
+
+def test_missing_log_is_named(capsys, tmp_path):
+    paths = write_tum(tmp_path, make_logs(7))
+    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
+                         paths["serial"])
+    assert code == 2 and "missing --parallel" in err
