@@ -20,7 +20,9 @@ from hybridreg.pn import solve_pn
 
 QUAT_ORDERS = ("wxyz", "xyzw")
 # The other quaternion order is reported when it fits at least this many
-# times better, in both the median rotation and the median translation residual.
+# times better in the median rotation or the median translation residual, and
+# no worse in the other (a wrong order can leave the rotations fitting well:
+# the translations show it).
 ORDER_FIT_RATIO = 10.0
 # Fewer measurements than this are named as the cause of numerically
 # undetermined directions (two lock groups of MIN_GROUP_SIZE = 3 each).
@@ -63,10 +65,11 @@ def quaternion_order(A, B, C, fixed, read_as: str, fix: str) -> Optional[str]:
     swapped = _fit(*(reorder_quaternions(T, read_as) for T in (A, B, C)), fixed)
     if as_read is None or swapped is None:
         return None
-    if np.all(swapped * ORDER_FIT_RATIO <= as_read):
+    ratios = as_read / np.maximum(swapped, 1e-300)
+    if ratios.max() >= ORDER_FIT_RATIO and ratios.min() >= 1.0:
         return (f"quaternion order: the quaternions were read as {read_as} (scalar "
                 f"{'first' if read_as == 'wxyz' else 'last'}), but read as {other} they fit "
-                f"{np.min(as_read / np.maximum(swapped, 1e-300)):.3g}x better (median residuals "
+                f"{ratios.max():.3g}x better (median residuals "
                 f"{as_read[0]:.3g} deg, {as_read[1]:.3g} as read; {swapped[0]:.3g} deg, "
                 f"{swapped[1]:.3g} as {other}); {fix}")
     return None
