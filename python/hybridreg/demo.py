@@ -55,6 +55,10 @@ MINIMUM_AGREEMENT = 1e-6
 MINIMUM_AGREEMENT_ABS = 1e-12
 LABELS = {"nominal": "Nominal", "dk": "D-K", "pn_paper": "PN (paper)", "pn_auto": "PN (auto)",
           MULTISTART: "PN (paper), multistart"}
+# What the "Nominal" box is, printed under Figs. 4 and 5.
+NOMINAL_NOTE = ("Nominal: the residuals of the true X, Y, Z on the noisy data, i.e. what the "
+                "noise alone leaves; a solution below it fits the noise. ")
+OFF_SCALE_NOTE = "Red ^n: n points above the top of the axis (clipped to keep the boxes readable)."
 COLORS = {"nominal": "#9e9e9e", "dk": "#1f77b4", "pn_paper": "#d62728", "pn_auto": "#2ca02c"}
 PLOT_FILES = ("fig4_rotation_residuals.png", "fig5_translation_residuals.png",
               "ground_truth_errors.png")
@@ -84,14 +88,18 @@ def pn_available() -> bool:
 
 
 def frobenius_to_deg(r):
-    """Rotation residual ||R_1 - R_2||_F as the angle between them, degrees."""
+    """Rotation residual ||R_1 - R_2||_F as the angle between them, degrees.
+
+    Odd and monotone over [-2 sqrt 2, 2 sqrt 2], so that a plot's degree axis
+    (which maps the whole axis range, margins below 0 included) stays exact.
+    """
     r = np.asarray(r, dtype=float)
-    return np.degrees(2.0 * np.arcsin(np.clip(r / (2.0 * math.sqrt(2.0)), 0.0, 1.0)))
+    return np.degrees(2.0 * np.arcsin(np.clip(r / (2.0 * math.sqrt(2.0)), -1.0, 1.0)))
 
 
 def deg_to_frobenius(deg):
     deg = np.asarray(deg, dtype=float)
-    return 2.0 * math.sqrt(2.0) * np.sin(np.radians(np.clip(deg, 0.0, 180.0)) / 2.0)
+    return 2.0 * math.sqrt(2.0) * np.sin(np.radians(np.clip(deg, -180.0, 180.0)) / 2.0)
 
 
 def ground_truth_errors(X, Y, Z, X_true, Y_true, Z_true, translational: bool = False
@@ -423,11 +431,15 @@ def _clip_far_points(ax, parts, data: List[np.ndarray]) -> None:
     if not finite or max(finite) <= 0.0:
         return
     top = CLIP_FACTOR * max(finite)
-    above = sum(int(np.sum(d > top)) for d in data if d.size)
-    if above:
+    counts = [int(np.sum(d > top)) if d.size else 0 for d in data]
+    if any(counts):
         ax.set_ylim(top=top)
-        ax.text(0.02, 0.98, f"{above} point{'s' if above > 1 else ''} above", fontsize=7,
-                transform=ax.transAxes, va="top", ha="left", color="0.3")
+        positions = [float(np.mean(box.get_xdata())) for box in parts["medians"]]
+        for x, count in zip(positions, counts):
+            if count:  # a mark at the top edge for the points off scale, with their number
+                ax.annotate(f"^{count}", (x, top), xytext=(0, -2), textcoords="offset points",
+                            ha="center", va="top", fontsize=7, color="red")
+
 
 
 def pyplot():
@@ -452,7 +464,6 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
 
     os.makedirs(out_dir, exist_ok=True)
     P = study.noise_percents
-    titles = _noise_header(P)
     n = N_PARALLEL_LOCKED + N_SERIAL_LOCKED
     written = []
 
@@ -466,18 +477,20 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
             (PLOT_FILES[0], "rotation", "rotation residual ||R||", "Fig. 4"),
             (PLOT_FILES[1], "translation", "translation residual ||T|| (mm)", "Fig. 5")):
         fig, axes = plt.subplots(1, len(P), figsize=(3.2 * len(P), 4.2), squeeze=False)
-        for ax, p, title in zip(axes[0], P, titles):
+        for ax, p in zip(axes[0], P):
             _boxes(ax, [study.get(p, s).pooled(what) for s in SOLUTIONS], SOLUTIONS)
-            ax.set_title(title)
+            ax.set_ylim(bottom=0.0)  # residuals are norms
+            ax.set_title("no noise" if p == 0 else f"noise {p:g} %")
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+            ax.set_ylabel(ylabel)
             if what == "rotation":
                 sec = ax.secondary_yaxis("right", functions=(frobenius_to_deg, deg_to_frobenius))
-                sec.set_ylabel("deg" if p == P[-1] else "")
-        axes[0][0].set_ylabel(ylabel)
+                sec.set_ylabel("angle (deg)")
         fig.suptitle(f"{what.capitalize()} residuals of the nominal values and the D-K and PN "
                      f"solutions ({figure} style; {n} measurements x {study.trials} trials; "
                      "box: quartiles, whiskers: 1.5 IQR, diamond: mean)", fontsize=10)
-        fig.tight_layout()
+        fig.text(0.5, 0.01, NOMINAL_NOTE + OFF_SCALE_NOTE, ha="center", va="bottom", fontsize=8, color="0.25")
+        fig.tight_layout(rect=(0, 0.05, 1, 1))
         save(fig, name)
 
     noisy = [p for p in P if p > 0.0]
@@ -515,7 +528,8 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
                    ncol=len(METHODS))
         fig.suptitle(f"Ground-truth errors of X, Y, Z over {study.trials} trials (not in the "
                      "paper; without noise they are round-off)", fontsize=10, x=0.35)
-        fig.tight_layout(rect=(0, 0, 1, 0.95))
+        fig.text(0.5, 0.01, OFF_SCALE_NOTE, ha="center", va="bottom", fontsize=8, color="0.25")
+        fig.tight_layout(rect=(0, 0.03, 1, 0.95))
         save(fig, PLOT_FILES[2])
     return written
 
