@@ -152,3 +152,29 @@ def test_a_missing_tf_edge_names_the_edges_seen(capsys, tmp_path):
     assert code == 2 and len(err.splitlines()) == 1
     assert "the tracker stream has no tf transform camera <- nope" in err
     assert "camera <- marker_link" in err
+
+
+def test_a_stream_on_tf_static_joins_every_measurement(tmp_path):
+    from hybridreg.bags import load_bag
+
+    logs = make_logs(34)
+    bag = _Bag(ros1=False)
+    path = tmp_path / "static_ros2"
+    parent, child = FRAMES["parallel"]
+    with Writer2(path, version=9) as writer:
+        tf = writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=bag.store)
+        static = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage",
+                                       typestore=bag.store)
+        t0 = logs.times["serial"][0] - 1.0
+        writer.write(static, int(t0 * 1e9),
+                     bag.serialize(*bag.tf(t0, logs.poses["parallel"][0], parent, child)))
+        events = sorted((t, name, T) for name in ("tracker", "serial")
+                        for t, T in zip(logs.times[name], logs.poses[name]))
+        for t, name, T in events:
+            writer.write(tf, int(t * 1e9), bag.serialize(*bag.tf(t, T, *FRAMES[name])))
+    sources = {name: ("tf", *FRAMES[name]) for name in FRAMES}
+    data = load_bag(path, sources)
+    assert len(data) == logs.n_measurements
+    np.testing.assert_allclose(data.C, np.repeat(logs.poses["parallel"][:1], len(data), axis=0),
+                               atol=1e-12)
+    np.testing.assert_allclose(data.B, logs.poses["serial"], atol=1e-12)
