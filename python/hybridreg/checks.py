@@ -94,7 +94,10 @@ def lock_labels(A, B, C, fixed) -> Optional[str]:
     if fixed is None:
         return None
     given = np.asarray(fixed)
-    detected = detected_lock_groups(A, B, C)
+    try:
+        detected = detected_lock_groups(A, B, C)
+    except ValueError:  # the data admit no solve at all: nothing to compare with
+        return None
     found = set(detected) - {""}
     wrong = [i for i in range(given.size) if given[i] and given[i] != detected[i]
              and (detected[i] or given[i] in found)]

@@ -14,7 +14,7 @@ import re
 import secrets
 import sys
 import warnings
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -650,56 +650,68 @@ def _check_outputs(args) -> None:
         raise ValueError("--json - and --output-format both write to stdout; choose one")
 
 
-def _load_input(args):
-    """(Dataset, quaternion order as read or None, fix for the other order, frame names)."""
+class _Input(NamedTuple):
+    data: Any  # hybridreg.io.Dataset
+    read_as: Optional[str]  # quaternion order the file was read in, when it has quaternions
+    fix: Optional[str]  # how to read it in the other order
+    frames: Optional[Dict[str, str]]  # frame names for --output-format
+
+
+_LOGS = ("tracker", "serial", "parallel")
+
+
+def _check_input_choice(args) -> None:
+    """One input, and only the options that apply to it."""
+    logs = [getattr(args, n) for n in _LOGS]
+    if sum([args.file is not None, any(logs), args.bag is not None]) != 1:
+        raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
+    if not any(logs):
+        for name in ("format", "euler") + (() if args.bag else ("max_dt",)):
+            if getattr(args, name) is not None:
+                raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
+    if args.bag is None:
+        _no_bag_options(args)
+    if args.quat_order != "wxyz" and (args.file is None or
+                                      os.path.splitext(args.file)[1].lower() != ".csv"):
+        raise ValueError("--quat-order applies to the combined CSV only")
+
+
+def _load_input(args) -> _Input:
     from hybridreg import io
     from hybridreg.checks import reorder_quaternions
     from hybridreg.streams import DEFAULT_MAX_DT, load_streams
 
-    logs = [getattr(args, n) for n in ("tracker", "serial", "parallel")]
-    sources = sum([args.file is not None, any(logs), args.bag is not None])
-    if sources != 1:
-        raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
-    stream_only = ("format", "euler", "max_dt")
-    if args.file is not None or args.bag is not None:
-        for name in stream_only:
-            if getattr(args, name) is not None and not (args.bag and name == "max_dt"):
-                raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
-    if args.quat_order != "wxyz" and (args.file is None or io.file_format(args.file) != "csv"):
-        raise ValueError("--quat-order applies to the combined CSV only")
+    _check_input_choice(args)
     max_dt = DEFAULT_MAX_DT if args.max_dt is None else args.max_dt
     if args.bag is not None:
         from hybridreg.bags import load_bag
 
-        return load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None, \
-            _bag_frames(args)
-    _no_bag_options(args)
-    if any(logs):
-        missing = [f"--{n}" for n, p in zip(("tracker", "serial", "parallel"), logs) if not p]
+        return _Input(load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None,
+                      _bag_frames(args))
+    if args.file is None:
+        logs = [getattr(args, n) for n in _LOGS]
+        missing = [f"--{n}" for n, p in zip(_LOGS, logs) if not p]
         if missing:
             raise ValueError(f"missing {', '.join(missing)}: give all three logs")
         kind = args.format or "tum"
         data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler)
-        if kind == "columns":
-            return data, None, None, None
-        return data, "xyzw", (f"the {kind} format is scalar last (qx qy qz qw); for a file "
-                              "that is scalar first, use --format columns with a header "
-                              "naming qw first"), None
+        if kind == "columns":  # the header names each quaternion component
+            return _Input(data, None, None, None)
+        return _Input(data, "xyzw", f"the {kind} format is scalar last (qx qy qz qw); for a "
+                      "file that is scalar first, use --format columns with a header naming qw "
+                      "first", None)
     data = io.load(args.file)
-    if io.file_format(args.file) == "csv":
-        other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
-        if args.quat_order == "xyzw":
-            data = io.Dataset(*(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
-                              data.fixed, data.path)
-        return data, args.quat_order, f"rerun with --quat-order {other}", None
-    return data, None, None, None
-
-
-_BAG_STREAMS = ("tracker", "serial", "parallel")
+    if io.file_format(args.file) != "csv":
+        return _Input(data, None, None, None)
+    if args.quat_order == "xyzw":
+        data = io.Dataset(*(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
+                          data.fixed, data.path)
+    other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
+    return _Input(data, args.quat_order, f"rerun with --quat-order {other}", None)
 
 
 def _no_bag_options(args) -> None:
-    for name in _BAG_STREAMS:
+    for name in _LOGS:
         for kind in ("frames", "topic"):
             if getattr(args, f"{name}_{kind}") is not None:
                 raise ValueError(f"--{name}-{kind} applies to --bag only")
@@ -708,7 +720,7 @@ def _no_bag_options(args) -> None:
 def _bag_sources(args) -> Dict[str, Any]:
     """Per stream: ('tf', parent, child) or ('topic', name)."""
     out = {}
-    for name in _BAG_STREAMS:
+    for name in _LOGS:
         frames, topic = getattr(args, f"{name}_frames"), getattr(args, f"{name}_topic")
         if (frames is None) == (topic is None):
             raise ValueError(f"--bag: give --{name}-frames PARENT CHILD or --{name}-topic "
@@ -729,6 +741,15 @@ def _bag_frames(args) -> Optional[Dict[str, str]]:
     return names or None
 
 
+@dataclasses.dataclass(frozen=True)
+class _ErrorBars:
+    """Rows X, Y, Z of the one-sigma error bars, and what the data determine."""
+
+    rotation_std_deg: np.ndarray
+    translation_std: np.ndarray
+    observability: Any
+
+
 def _error_bars(data, reg):
     """PN's error bars, or the analysis at the D-K answer (indicative); None if impossible."""
     from hybridreg.uncertainty import analyze_solution
@@ -744,13 +765,6 @@ def _error_bars(data, reg):
     return _ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)
 
 
-@dataclasses.dataclass(frozen=True)
-class _ErrorBars:
-    rotation_std_deg: np.ndarray
-    translation_std: np.ndarray
-    observability: Any
-
-
 def _check_messages(data, reg, error_bars, read_as, fix, caught) -> List[str]:
     """Warnings of the solve and of the checks against silent failure, one line each."""
     from hybridreg import checks
@@ -762,7 +776,7 @@ def _check_messages(data, reg, error_bars, read_as, fix, caught) -> List[str]:
     if read_as is not None:
         found.insert(0, checks.quaternion_order(data.A, data.B, data.C, data.fixed, read_as, fix))
     found = [m for m in found if m]
-    gauge_explained = found and found[-1].startswith("undetermined")
+    gauge_explained = any(m.startswith("undetermined") for m in found)
     solver = [f"{w.category.__name__}: {_one_line(w.message)}" for w in caught
               if not (gauge_explained and issubclass(w.category, GaugeWarning))]
     return solver + found
