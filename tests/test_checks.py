@@ -111,3 +111,14 @@ def test_a_locked_parallel_manipulator_is_named_as_the_cause(capsys, tmp_path):
     assert code == cli.EXIT_STRICT
     assert "a locked stream: the parallel manipulator (C) was locked in every measurement" in err
     assert "only translates" not in err
+
+
+def test_three_locked_measurements_name_both_causes(capsys, tmp_path):
+    sim = hybridreg.simulate(3, 0, seed=16, **NOISE)
+    path = tmp_path / "three.csv"
+    io.save(path, sim.A, sim.B, sim.C, sim.fixed)
+    code, out, err = run(capsys, "solve", path)
+    assert code == 0
+    line = err.strip()
+    assert len(err.splitlines()) == 1 and line.startswith("hybridreg: warning: undetermined")
+    assert "was locked in every measurement" in line and "too few measurements (3;" in line

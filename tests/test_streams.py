@@ -86,6 +86,8 @@ def _columns(path, times, poses, kind):
     R = Rotation.from_matrix(poses[:, :3, :3])
     if kind == "wxyz":
         header, values = "time,qw,qx,qy,qz,x,y,z", np.c_[times, R.as_quat(scalar_first=True), t]
+    elif kind == "ns":
+        header, values = "timestamp_ns,x,y,z,qx,qy,qz,qw", np.c_[times * 1e9, t, R.as_quat()]
     elif kind == "rotvec":
         header, values = "timestamp,tx,ty,tz,rx,ry,rz", np.c_[times, t, R.as_rotvec()]
     else:
@@ -95,7 +97,7 @@ def _columns(path, times, poses, kind):
         ",".join(f"{v:.10f}" for v in row) for row in values) + "\n")
 
 
-@pytest.mark.parametrize("kind", ["ethz", "wxyz", "rotvec", "xyz", "ZYX"])
+@pytest.mark.parametrize("kind", ["ethz", "wxyz", "ns", "rotvec", "xyz", "ZYX"])
 def test_other_formats_read_the_same_measurements(tmp_path, kind):
     logs = make_logs(5)
     reference = hybridreg.load_streams(*write_tum(tmp_path, logs).values())

@@ -834,7 +834,11 @@ def _run_plan(args) -> int:
 
     data = io.load(args.file)
     candidates_B, candidates_C = load_candidates(args.candidates)
-    plan = plan_measurements(data.A, data.B, data.C, candidates_B, candidates_C,
-                             fixed=data.fixed, k=args.k, criterion=args.criterion)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        plan = plan_measurements(data.A, data.B, data.C, candidates_B, candidates_C,
+                                 fixed=data.fixed, k=args.k, criterion=args.criterion)
+    for w in caught:
+        print(f"{PROG}: warning: {w.category.__name__}: {_one_line(w.message)}", file=sys.stderr)
     print(format_plan(plan, args.candidates))
     return 0

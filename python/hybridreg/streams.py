@@ -12,7 +12,8 @@ Formats (docs/streams.md has examples):
 - ``ethz``: the CSV of ethz-asl ``hand_eye_calibration``,
   ``t, x, y, z, q_x, q_y, q_z, q_w`` with an optional header line; metres.
 - ``columns``: a CSV whose header names the columns: a time column (``t``,
-  ``time``, ``timestamp`` or ``stamp``, seconds), the position (``x, y, z``
+  ``time``, ``timestamp`` or ``stamp`` in seconds, or with the suffix ``_ns``
+  in nanoseconds, as EuRoC logs), the position (``x, y, z``
   or ``tx, ty, tz``) and one orientation: a quaternion (``qw, qx, qy, qz``,
   in any column order, so scalar first or last), a rotation vector
   (``rx, ry, rz``, radians) or Euler angles (``e1, e2, e3`` in radians or
@@ -47,6 +48,7 @@ STREAM_NAMES = ("tracker", "serial", "parallel")
 # Measurements themselves are seconds apart, so 10 ms never joins two.
 DEFAULT_MAX_DT = 0.010
 _TIME_NAMES = ("t", "time", "timestamp", "stamp")
+_SECONDS_PER = {"": 1.0, "_ns": 1e-9}  # time column suffix -> its unit
 _POSITION_NAMES = (("x", "y", "z"), ("tx", "ty", "tz"))
 _QUATERNION_NAMES = {"qw": "w", "qx": "x", "qy": "y", "qz": "z",
                      "q_w": "w", "q_x": "x", "q_y": "y", "q_z": "z"}
@@ -261,15 +263,17 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
         if key in header:
             raise ValueError(f"{path}: line {head_line} (header): column {name!r} appears twice")
         header[key] = j
-    time_col = _pick(header, [(n,) for n in _TIME_NAMES])
+    time_names = [(n + suffix,) for suffix in _SECONDS_PER for n in _TIME_NAMES]
+    time_col = _pick(header, time_names)
     position = _pick(header, _POSITION_NAMES)
     quat = {_QUATERNION_NAMES[n]: j for n, j in header.items() if n in _QUATERNION_NAMES}
     rotvec = _pick(header, [_ROTVEC_NAMES])
     euler_cols = _pick(header, list(_EULER_NAMES))
     where = f"{path}: line {head_line} (header)"
     if time_col is None or position is None:
-        raise ValueError(f"{where}: expected a time column ({', '.join(_TIME_NAMES)}) and "
-                         "position columns x, y, z (or tx, ty, tz)")
+        raise ValueError(f"{where}: expected a time column ({', '.join(_TIME_NAMES)}, in "
+                         "seconds, or with the suffix _ns in nanoseconds) and position columns "
+                         "x, y, z (or tx, ty, tz)")
     kinds = [k for k, v in (("quaternion", len(quat) == 4), ("rotation vector", rotvec),
                             ("Euler angles", euler_cols)) if v]
     if len(kinds) != 1:
@@ -297,6 +301,8 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
     if not numbers:
         raise ValueError(f"{path}: no readings after the header (line {head_line})")
     values_array = np.array(values)
+    time_name = head[time_col[0]].strip().lower()
+    times = [t * _SECONDS_PER["_ns" if time_name.endswith("_ns") else ""] for t in times]
     if quat:
         R = _quaternions(path, numbers, values_array[:, 3:])
     elif rotvec:
