@@ -26,7 +26,8 @@ from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measureme
 from hybridreg.pn import solve_pn
 from hybridreg.registration import AxYbSolution, Registration
 from hybridreg.simulate import Simulation, simulate
-from hybridreg.streams import StreamDataset, load_streams
+from hybridreg.association import StreamDataset
+from hybridreg.streams import load_streams
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
 
 __all__ = [

@@ -16,7 +16,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 
 from hybridreg.io import quaternion_to_matrix
-from hybridreg.streams import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
+from hybridreg.association import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
 
 TF_TOPICS = ("/tf", "/tf_static")
 
