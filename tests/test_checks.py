@@ -122,3 +122,17 @@ def test_three_locked_measurements_name_both_causes(capsys, tmp_path):
     line = err.strip()
     assert len(err.splitlines()) == 1 and line.startswith("hybridreg: warning: undetermined")
     assert "was locked in every measurement" in line and "too few measurements (3;" in line
+
+
+def test_a_scalar_first_tum_log_is_caught(capsys, tmp_path):
+    from stream_data import make_logs, write_tum
+
+    logs = make_logs(17, noise_deg=0.02, noise_mm=0.1)
+    for name in ("tracker", "serial", "parallel"):  # the quaternions written w, x, y, z
+        logs.poses[name] = reorder_quaternions(logs.poses[name], "wxyz")
+    paths = write_tum(tmp_path, logs)
+    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
+                         paths["serial"], "--parallel", paths["parallel"], "--strict")
+    assert code == cli.EXIT_STRICT and out == ""
+    assert "read as xyzw (scalar last), but read as wxyz they fit" in err
+    assert "use --format columns with a header naming qw first" in err

@@ -181,3 +181,19 @@ def test_missing_log_is_named(capsys, tmp_path):
     code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
                          paths["serial"])
     assert code == 2 and "missing --parallel" in err
+
+
+@pytest.mark.parametrize("header, euler, pattern", [
+    ("t,x,y,z,e1,e2,e3", None, r"line 1 \(header\): Euler angle columns need their convention"),
+    ("t,x,y,z,qw,qx,qy,qz", "xyz", r"euler='xyz' given but the file has no Euler angle"),
+    ("t,x,y,z,qw,qx,qy", None, r"expected one orientation: .* found none"),
+    ("t,x,y,z,qw,qx,qy,qz,rx,ry,rz", None, r"found quaternion and rotation vector"),
+    ("x,y,z,qw,qx,qy,qz", None, r"expected a time column"),
+    ("t,x,y,z,e1,e2,e3", "xxz", r"euler must be 3 axes"),
+])
+def test_columns_header_faults_are_named(tmp_path, header, euler, pattern):
+    path = tmp_path / "log.csv"
+    width = len(header.split(","))
+    path.write_text(header + "\n" + ",".join(["0.5"] * width) + "\n")
+    with pytest.raises(ValueError, match=pattern):
+        hybridreg.load_streams(path, path, path, format="columns", euler=euler)
