@@ -14,7 +14,7 @@ import re
 import secrets
 import sys
 import warnings
-from typing import Any, Dict, List, NamedTuple, Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -193,54 +193,13 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--plot", metavar="OUT.png", help="draw the per-measurement residuals")
     solve.add_argument("--truth", metavar="FILE",
                        help="ground-truth JSON (from hybridreg simulate): report the errors")
-    _add_stream_arguments(solve)
-    _add_check_arguments(solve)
+    from hybridreg.cli_inputs import add_check_arguments, add_stream_arguments
+
+    add_stream_arguments(solve)
+    add_check_arguments(solve)
     solve.set_defaults(run=_run_solve)
     _add_plan_parser(sub)
     return parser
-
-
-def _add_stream_arguments(solve) -> None:
-    from hybridreg.export import OUTPUT_FORMATS
-    from hybridreg.streams import DEFAULT_MAX_DT, STREAM_FORMATS
-
-    logs = solve.add_argument_group(
-        "one log per device", "instead of FILE: pair the readings of three logs by time")
-    for name, what in (("tracker", "A: marker -> tracker"), ("serial", "B: flange -> serial base"),
-                       ("parallel", "C: tool -> parallel base")):
-        logs.add_argument(f"--{name}", metavar="FILE", help=f"log of {what}")
-    logs.add_argument("--format", choices=STREAM_FORMATS, default=None,
-                      help="tum (default; t x y z qx qy qz qw, metres), ethz (ethz-asl CSV) or "
-                           "columns (a CSV whose header names the columns)")
-    logs.add_argument("--euler", metavar="SEQ", default=None,
-                      help="columns with Euler angles: their sequence, e.g. xyz (extrinsic) or "
-                           "ZYX (intrinsic)")
-    logs.add_argument("--max-dt", type=_positive_float, default=None, metavar="S",
-                      help=f"seconds within which one measurement's readings lie "
-                           f"(default {DEFAULT_MAX_DT:g})")
-    bag = solve.add_argument_group("ROS bag", "instead of FILE: read /tf and /tf_static, or "
-                                              "PoseStamped topics, from a ROS 1 or ROS 2 bag")
-    bag.add_argument("--bag", metavar="BAG", help="a .bag file or a ROS 2 bag folder")
-    for name in ("tracker", "serial", "parallel"):
-        bag.add_argument(f"--{name}-frames", nargs=2, metavar=("PARENT", "CHILD"),
-                         help=f"the {name} pose as the tf transform PARENT <- CHILD")
-        bag.add_argument(f"--{name}-topic", metavar="TOPIC",
-                         help=f"the {name} pose as a geometry_msgs/PoseStamped topic")
-    solve.add_argument("--output-format", choices=OUTPUT_FORMATS, default=None,
-                       help="print X, Y, Z for robot software instead of the report: a TUM "
-                            "line, ROS 2 static_transform_publisher commands, or YAML")
-
-
-def _add_check_arguments(solve) -> None:
-    from hybridreg.checks import QUAT_ORDERS
-
-    checks = solve.add_argument_group("checks against silent failure")
-    checks.add_argument("--strict", action="store_true",
-                        help=f"exit {EXIT_STRICT}, writing nothing, when any warning fires "
-                             "(quaternion order, lock labels, undetermined directions, ...)")
-    checks.add_argument("--quat-order", choices=QUAT_ORDERS, default="wxyz",
-                        help="quaternion order of the combined CSV's A_qw..A_qz columns, "
-                             "i.e. what the headers qw, qx, qy, qz hold (default wxyz)")
 
 
 def _add_plan_parser(sub) -> None:
@@ -650,140 +609,9 @@ def _check_outputs(args) -> None:
         raise ValueError("--json - and --output-format both write to stdout; choose one")
 
 
-class _Input(NamedTuple):
-    data: Any  # hybridreg.io.Dataset
-    read_as: Optional[str]  # quaternion order the file was read in, when it has quaternions
-    fix: Optional[str]  # how to read it in the other order
-    frames: Optional[Dict[str, str]]  # frame names for --output-format
-
-
-_LOGS = ("tracker", "serial", "parallel")
-
-
-def _check_input_choice(args) -> None:
-    """One input, and only the options that apply to it."""
-    logs = [getattr(args, n) for n in _LOGS]
-    if sum([args.file is not None, any(logs), args.bag is not None]) != 1:
-        raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
-    if not any(logs):
-        for name in ("format", "euler") + (() if args.bag else ("max_dt",)):
-            if getattr(args, name) is not None:
-                raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
-    if args.bag is None:
-        _no_bag_options(args)
-    if args.quat_order != "wxyz" and (args.file is None or
-                                      os.path.splitext(args.file)[1].lower() != ".csv"):
-        raise ValueError("--quat-order applies to the combined CSV only")
-
-
-def _load_input(args) -> _Input:
-    from hybridreg import io
-    from hybridreg.checks import reorder_quaternions
-    from hybridreg.streams import DEFAULT_MAX_DT, load_streams
-
-    _check_input_choice(args)
-    max_dt = DEFAULT_MAX_DT if args.max_dt is None else args.max_dt
-    if args.bag is not None:
-        from hybridreg.bags import load_bag
-
-        return _Input(load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None,
-                      _bag_frames(args))
-    if args.file is None:
-        logs = [getattr(args, n) for n in _LOGS]
-        missing = [f"--{n}" for n, p in zip(_LOGS, logs) if not p]
-        if missing:
-            raise ValueError(f"missing {', '.join(missing)}: give all three logs")
-        kind = args.format or "tum"
-        data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler)
-        if kind == "columns":  # the header names each quaternion component
-            return _Input(data, None, None, None)
-        return _Input(data, "xyzw", f"the {kind} format is scalar last (qx qy qz qw); for a "
-                      "file that is scalar first, use --format columns with a header naming qw "
-                      "first", None)
-    data = io.load(args.file)
-    if io.file_format(args.file) != "csv":
-        return _Input(data, None, None, None)
-    if args.quat_order == "xyzw":
-        data = io.Dataset(*(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
-                          data.fixed, data.path)
-    other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
-    return _Input(data, args.quat_order, f"rerun with --quat-order {other}", None)
-
-
-def _no_bag_options(args) -> None:
-    for name in _LOGS:
-        for kind in ("frames", "topic"):
-            if getattr(args, f"{name}_{kind}") is not None:
-                raise ValueError(f"--{name}-{kind} applies to --bag only")
-
-
-def _bag_sources(args) -> Dict[str, Any]:
-    """Per stream: ('tf', parent, child) or ('topic', name)."""
-    out = {}
-    for name in _LOGS:
-        frames, topic = getattr(args, f"{name}_frames"), getattr(args, f"{name}_topic")
-        if (frames is None) == (topic is None):
-            raise ValueError(f"--bag: give --{name}-frames PARENT CHILD or --{name}-topic "
-                             "TOPIC (one of them)")
-        out[name] = ("tf", *frames) if frames else ("topic", topic)
-    return out
-
-
-def _bag_frames(args) -> Optional[Dict[str, str]]:
-    """Frame names for --output-format, from the tf frames the bag was read with."""
-    names = {}
-    roles = {"tracker": ("tracker", "marker"), "serial": ("serial_base", "flange"),
-             "parallel": ("parallel_base", "tool")}
-    for name, (parent, child) in roles.items():
-        frames = getattr(args, f"{name}_frames")
-        if frames:
-            names[parent], names[child] = frames
-    return names or None
-
-
-@dataclasses.dataclass(frozen=True)
-class _ErrorBars:
-    """Rows X, Y, Z of the one-sigma error bars, and what the data determine."""
-
-    rotation_std_deg: np.ndarray
-    translation_std: np.ndarray
-    observability: Any
-
-
-def _error_bars(data, reg):
-    """PN's error bars, or the analysis at the D-K answer (indicative); None if impossible."""
-    from hybridreg.uncertainty import analyze_solution
-
-    if reg.rotation_std_deg is not None:
-        return _ErrorBars(reg.rotation_std_deg, reg.translation_std, reg.observability)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            u = analyze_solution(data.A, data.B, data.C, reg.X, reg.Y, reg.Z)
-    except ValueError:
-        return None
-    return _ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)
-
-
-def _check_messages(data, reg, error_bars, read_as, fix, caught) -> List[str]:
-    """Warnings of the solve and of the checks against silent failure, one line each."""
-    from hybridreg import checks
-    from hybridreg.errors import GaugeWarning
-
-    found = [checks.lock_labels(data.A, data.B, data.C, data.fixed),
-             checks.undetermined(error_bars and error_bars.observability, data.A, data.B,
-                                 data.C, data.fixed)]
-    if read_as is not None:
-        found.insert(0, checks.quaternion_order(data.A, data.B, data.C, data.fixed, read_as, fix))
-    found = [m for m in found if m]
-    gauge_explained = any(m.startswith("undetermined") for m in found)
-    solver = [f"{w.category.__name__}: {_one_line(w.message)}" for w in caught
-              if not (gauge_explained and issubclass(w.category, GaugeWarning))]
-    return solver + found
-
-
 def _run_solve(args) -> int:
     from hybridreg import io
+    from hybridreg.cli_inputs import check_messages, error_bars, load_input
 
     _check_method_options(args)
     if args.weighting is not None:
@@ -793,19 +621,19 @@ def _run_solve(args) -> int:
         from hybridreg.demo import pyplot
 
         pyplot()  # fail before solving, not after it
-    data, read_as, fix, frames = _load_input(args)
+    data, read_as, fix, frames = load_input(args)
     truth = io.load_truth(args.truth) if args.truth else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         reg = _solve(args, data)
-    error_bars = _error_bars(data, reg)
-    messages = _check_messages(data, reg, error_bars, read_as, fix, caught)
+    bars = error_bars(data, reg)
+    messages = check_messages(data, reg, bars, read_as, fix, caught)
     tag = "strict" if args.strict else "warning"
     for message in messages:
         print(f"{PROG}: {tag}: {message}", file=sys.stderr)
     if args.strict and messages:
         return EXIT_STRICT
-    report = solve_report(args, data, reg, messages, truth, error_bars)
+    report = solve_report(args, data, reg, messages, truth, bars)
     if args.json:
         text = io.dumps_json(report)
         if args.json == "-":
