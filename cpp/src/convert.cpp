@@ -112,12 +112,14 @@ Eigen::VectorXd RotationAnglesDeg(const RotationStack& a, const RotationStack& b
   return out;
 }
 
+// Both are odd and monotone (clipped at +-2 sqrt 2 and +-180 deg), so a plot's
+// degree axis, whose range includes margins below 0, maps exactly.
 Eigen::ArrayXd FrobeniusToDeg(const Eigen::ArrayXd& frobenius) {
-  return kDegPerRad * 2.0 * (frobenius / (2.0 * std::sqrt(2.0))).max(0.0).min(1.0).asin();
+  return kDegPerRad * 2.0 * (frobenius / (2.0 * std::sqrt(2.0))).max(-1.0).min(1.0).asin();
 }
 
 Eigen::ArrayXd DegToFrobenius(const Eigen::ArrayXd& degrees) {
-  return 2.0 * std::sqrt(2.0) * (degrees.max(0.0).min(180.0) / kDegPerRad / 2.0).sin();
+  return 2.0 * std::sqrt(2.0) * (degrees.max(-180.0).min(180.0) / kDegPerRad / 2.0).sin();
 }
 
 }  // namespace hybridreg
