@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Install the Debian/Ubuntu packages that hybridreg builds against, if any is missing.
+# Install the Debian/Ubuntu packages that hybridreg builds and is tested against, if any is
+# missing.
 # Called by `make setup` on every run, so the "all there" path must stay fast: dpkg-query and
 # one python3 start, no network.
 #
@@ -25,7 +26,8 @@ installed() {
   [[ "$(dpkg-query -W -f='${db:Status-Abbrev}' "$1" 2>/dev/null)" == ii* ]]
 }
 
-for pkg in libceres-dev libeigen3-dev; do
+# chromium: the tests open the HTML reports in a real (headless) browser.
+for pkg in libceres-dev libeigen3-dev chromium; do
   installed "$pkg" || missing+=("$pkg")
 done
 

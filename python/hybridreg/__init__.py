@@ -10,6 +10,7 @@ Frames, units and conventions are in the README. Public API:
 - :func:`solve_dk_batch`, :func:`solve_pn_batch`: many problems on C++ threads.
 - :func:`load`, :func:`save`: pose files (CSV, NPZ, JSON).
 - :func:`analyze_solution`: observability and covariance at any X, Y, Z.
+- :func:`report`: a self-contained HTML report (3D chain, residuals, error bars).
 - :class:`Registration`, :class:`AxYbSolution`, :class:`Uncertainty`,
   :class:`Observability`: result types.
 """
@@ -19,6 +20,7 @@ from hybridreg.dk import solve_ax_yb, solve_dk
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.io import Dataset, load, save
 from hybridreg.pn import solve_pn
+from hybridreg.report import report
 from hybridreg.registration import AxYbSolution, Registration
 from hybridreg.simulate import Simulation, simulate
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
@@ -34,6 +36,7 @@ __all__ = [
     "Uncertainty",
     "analyze_solution",
     "load",
+    "report",
     "save",
     "simulate",
     "solve_ax_yb",

@@ -138,6 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"folder for the plots and tables (default ./{DEFAULT_OUT}/)")
     demo.add_argument("--seed", type=_seed, default=0, help="seed of the first trial (default 0)")
     demo.add_argument("--no-plots", action="store_true", help="tables only")
+    demo.add_argument("--report", action="store_true",
+                      help="also write the study as one HTML page, DIR/report.html (needs plotly)")
     demo.set_defaults(run=_run_demo)
 
     sim = sub.add_parser("simulate", help="write simulated measurements and their ground truth",
@@ -188,6 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="D-K: re-solve Li's translations (default) or keep the paper's")
     solve.add_argument("--json", metavar="OUT", help="write everything as JSON to OUT")
     solve.add_argument("--plot", metavar="OUT.png", help="draw the per-measurement residuals")
+    solve.add_argument("--report", metavar="OUT.html",
+                       help="write a self-contained HTML report: the chain in 3D, residuals, "
+                            "error bars (needs plotly)")
     solve.add_argument("--truth", metavar="FILE",
                        help="ground-truth JSON (from hybridreg simulate): report the errors")
     solve.set_defaults(run=_run_solve)
@@ -226,7 +231,8 @@ def _run_demo(args) -> int:
     if args.fast and args.trials is not None:
         raise ValueError("--fast and --trials exclude each other")
     trials = demo.FAST_TRIALS if args.fast else (args.trials or demo.DEFAULT_TRIALS)
-    demo.run(trials=trials, seed=args.seed, out_dir=args.out, plots=not args.no_plots)
+    demo.run(trials=trials, seed=args.seed, out_dir=args.out, plots=not args.no_plots,
+             html=args.report)
     return 0
 
 
@@ -520,13 +526,18 @@ def _run_solve(args) -> int:
     _check_method_options(args)
     if args.weighting is not None:
         parse_weighting(args.weighting)
-    for option, path, kind in (("--json", args.json, ".json"), ("--plot", args.plot, ".png")):
+    for option, path, kind in (("--json", args.json, ".json"), ("--plot", args.plot, ".png"),
+                               ("--report", args.report, ".html")):
         if path is not None and not path.lower().endswith(kind):
             raise ValueError(f"{option}: expected a file name ending in {kind}, got {path!r}")
     if args.plot:
         from hybridreg.demo import pyplot
 
         pyplot()  # fail before solving, not after it
+    if args.report:
+        from hybridreg._html import plotly_io
+
+        plotly_io()
     data = io.load(args.file)
     truth = io.load_truth(args.truth) if args.truth else None
     with warnings.catch_warnings(record=True) as caught:
@@ -539,8 +550,13 @@ def _run_solve(args) -> int:
         io.atomic_write(args.json, lambda f: f.write(text))
     if args.plot:
         plot_residuals(args.plot, report)
+    if args.report:
+        from hybridreg.report import report as html_report
+
+        html_report(reg, data.A, data.B, data.C, args.report, fixed=data.fixed,
+                    warnings=messages, title=f"hybridreg solve {os.path.basename(args.file)}")
     print(format_solve(report))
-    for option, path in (("JSON", args.json), ("plot", args.plot)):
+    for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):
         if path:
             print(f"Wrote the {option} to {path}")
     return 0

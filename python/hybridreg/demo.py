@@ -58,6 +58,7 @@ LABELS = {"nominal": "Nominal", "dk": "D-K", "pn_paper": "PN (paper)", "pn_auto"
 COLORS = {"nominal": "#9e9e9e", "dk": "#1f77b4", "pn_paper": "#d62728", "pn_auto": "#2ca02c"}
 PLOT_FILES = ("fig4_rotation_residuals.png", "fig5_translation_residuals.png",
               "ground_truth_errors.png")
+REPORT_FILE = "report.html"
 
 
 class PNUnavailableError(ValueError):
@@ -521,11 +522,16 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
 
 
 def run(trials: int = DEFAULT_TRIALS, seed: int = 0, out_dir: str = DEFAULT_OUT,
-        plots: bool = True, stream=None, progress_stream=None) -> Study:
-    """The whole demo: study, tables on ``stream``, files into ``out_dir``."""
+        plots: bool = True, stream=None, progress_stream=None, html: bool = False) -> Study:
+    """The whole demo: study, tables on ``stream``, files into ``out_dir``
+    (with ``html``, also the whole study as one HTML page, REPORT_FILE)."""
     stream = sys.stdout if stream is None else stream
     if plots:
         pyplot()  # fail before the study, not after it
+    if html:
+        from hybridreg._html import plotly_io
+
+        plotly_io()
     progress = Progress(trials * len(NOISE_PERCENTS), stream=progress_stream)
     try:
         study = run_study(trials, seed, progress=progress)
@@ -541,6 +547,11 @@ def run(trials: int = DEFAULT_TRIALS, seed: int = 0, out_dir: str = DEFAULT_OUT,
     atomic_write(written[1], lambda f: f.write(text))
     if plots:
         written += write_plots(study, out_dir)
+    if html:
+        from hybridreg.study_report import write_study_report
+
+        write_study_report(study, os.path.join(out_dir, REPORT_FILE), written)
+        written.append(os.path.join(out_dir, REPORT_FILE))
     stream.write(report + "\n\n")
     stream.write(f"Wrote {', '.join(os.path.basename(w) for w in written)} to "
                  f"{os.path.abspath(out_dir)}/ ({study.wall_time_s:.1f} s of solving)\n")

@@ -1,0 +1,116 @@
+"""Self-contained HTML pages with plotly figures (shared by the report modules).
+
+A page embeds plotly.js once, inline, and refers to nothing outside itself, so it
+opens offline and can be mailed as one file.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from typing import Any, Dict, Iterable, List, Optional, Sequence
+
+import numpy as np
+
+from hybridreg.io import atomic_write
+
+# The figures' interactive tool bar, without the links to plotly's web site.
+PLOTLY_CONFIG = {"displaylogo": False, "responsive": True,
+                 "modeBarButtonsToRemove": ["sendDataToCloud"]}
+CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif;
+       margin: 0 auto; max-width: 1280px; padding: 0 16px 32px; color: #222; }
+h1 { font-size: 1.45em; margin: 18px 0 4px; }
+h2 { font-size: 1.15em; margin: 28px 0 6px; border-bottom: 1px solid #ccc; }
+p, li { line-height: 1.4; }
+table { border-collapse: collapse; margin: 6px 0 12px; font-size: 0.92em; }
+th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; vertical-align: top; }
+th { background: #f2f2f2; } td.l, th.l { text-align: left; }
+.verdict { padding: 8px 12px; border-radius: 4px; background: #eef5ee; border: 1px solid #9c9; }
+.verdict.bad { background: #fbeeee; border-color: #d99; }
+.warn { color: #8a1c00; }
+.muted { color: #666; font-size: 0.9em; }
+.swatch { display: inline-block; width: 0.9em; height: 0.9em; border-radius: 50%;
+          vertical-align: -0.1em; margin-right: 3px; }
+.row { display: flex; flex-wrap: wrap; gap: 12px; align-items: flex-start; }
+.row > div { flex: 1 1 560px; min-width: 0; } img { max-width: 100%; }
+pre { background: #f7f7f7; padding: 8px; overflow-x: auto; font-size: 0.85em; }
+"""
+
+
+def plotly_io():
+    """plotly.io, or a ValueError saying how to install plotly."""
+    try:
+        import plotly.io as pio
+    except ImportError:
+        raise ValueError("the HTML report needs plotly, which is not installed: "
+                         "pip install 'hybridreg[report]' (or plotly)") from None
+    return pio
+
+
+class Page:
+    """An HTML page built section by section; plotly.js goes in with the first figure."""
+
+    def __init__(self, title: str):
+        self.title = title
+        self.parts: List[str] = []
+        self._pio = plotly_io()
+        self._figures = 0
+
+    def add(self, markup: str) -> None:
+        self.parts.append(markup)
+
+    def figure(self, fig: Dict[str, Any], div_id: str) -> str:
+        """The markup of one figure (a dict of data and layout)."""
+        first = self._figures == 0
+        self._figures += 1
+        return self._pio.to_html(fig, include_plotlyjs=first, full_html=False,
+                                 div_id=div_id, config=PLOTLY_CONFIG, validate=True)
+
+    def write(self, path: str) -> None:
+        text = ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                f"<title>{html.escape(self.title)}</title>\n<style>{CSS}</style>\n</head>\n"
+                "<body>\n" + "\n".join(self.parts) + "\n</body>\n</html>\n")
+        atomic_write(path, lambda f: f.write(text))
+
+
+def esc(value: Any) -> str:
+    return html.escape(str(value))
+
+
+def table(head: Sequence[str], rows: Iterable[Sequence[Any]], left: int = 1) -> str:
+    """An HTML table; the first ``left`` columns are left-aligned. Cells are escaped."""
+    def cell(tag, i, value):
+        cls = ' class="l"' if i < left else ""
+        return f"<{tag}{cls}>{esc(value)}</{tag}>"
+
+    out = ["<table>", "<tr>" + "".join(cell("th", i, h) for i, h in enumerate(head)) + "</tr>"]
+    for row in rows:
+        out.append("<tr>" + "".join(cell("td", i, v) for i, v in enumerate(row)) + "</tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def rounded(values, digits: int) -> List[Optional[float]]:
+    """Values rounded to ``digits`` decimals as a JSON-ready list (NaN/inf as None).
+
+    Rounding keeps the embedded data small: plotly would otherwise write 17 digits.
+    """
+    a = np.round(np.asarray(values, dtype=float), digits)
+    return [float(v) if math.isfinite(v) else None for v in a.ravel()]
+
+
+def decimals_for(scale: float, significant: int = 4) -> int:
+    """Decimals that keep ``significant`` digits of numbers of magnitude ``scale``."""
+    if not (math.isfinite(scale) and scale > 0.0):
+        return significant
+    return max(0, significant - 1 - int(math.floor(math.log10(scale))))
+
+
+def fmt(value: float, digits: int = 4) -> str:
+    """A number with ``digits`` significant digits; inf as 'undetermined'."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    if math.isinf(value):
+        return "undetermined"
+    return f"{value:.{digits}g}"

@@ -1,0 +1,459 @@
+"""The HTML report of a registration: the chain in 3D, the residuals, the answer.
+
+``hybridreg.report(registration, A, B, C, path)`` writes one self-contained HTML
+file (plotly.js inline, nothing loaded from elsewhere) that a user opens offline
+to check a registration by eye: do both sides of the chain, ``A_i X`` (what the
+tracker sees) and ``Y B_i Z C_i`` (what the robots' kinematics say), land on each
+other? A stream given inverted or a wrong frame mapping shows as the two sides
+apart, even where the residual numbers alone look plausible.
+
+Every statistic shown comes from the Registration (residuals, outliers, error
+bars, observability, noise); the input summary only describes the ranges of the
+given poses.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from hybridreg._html import Page, decimals_for, esc, fmt, rounded, table
+from hybridreg.io import pose_to_translation_quaternion
+
+LOCK_KINDS = ("C", "B", "A", "")
+LOCK_NAMES = {"C": "parallel manipulator locked (C)", "B": "serial robot locked (B)",
+              "A": "tool held still in the tracker (A)", "": "nothing locked"}
+# Lock groups: colours far from the axes' red, green and blue.
+GROUP_COLORS = {"C": "#8e44ad", "B": "#e67e22", "A": "#8c564b", "": "#555555"}
+AXIS_COLORS = ("#e8000b", "#00a050", "#0040ff")
+GAP_COLOR = "#000000"
+# Axis length of the per-measurement frames, as a share of the scene's size;
+# the tracker and the serial base get twice that.
+AXIS_SHARE = 0.035
+# Frames drawn per measurement: name, how it is computed, origin marker symbol.
+FRAME_SYMBOLS = {"flange": "square", "parallel base": "diamond", "tool": "circle",
+                 "marker": "cross", "tool (tracker side)": "circle-open"}
+# Plotly's default view (1.25, 1.25, 1.25), lowered: the chains are seen more from the side.
+CAMERA_EYE = {"x": 1.4, "y": 1.4, "z": 0.85}
+PAIR_CHUNK = 1024  # rows per block of the pairwise rotation-angle search
+SCENE_ID = "chain3d"
+RESIDUALS_ID = "residuals"
+
+
+def report(registration, A, B, C, path, *, fixed=None, warnings: Sequence[str] = (),
+           title: Optional[str] = None, length_unit: str = "length unit") -> None:
+    """Write the HTML report of ``registration`` for the data ``A``, ``B``, ``C``.
+
+    Parameters
+    ----------
+    registration : hybridreg.Registration
+        The result of :func:`hybridreg.solve_pn` or :func:`hybridreg.solve_dk`
+        on these data.
+    A, B, C : array_like, shape (n, 4, 4)
+        The measurements the registration was solved from (A: marker ->
+        tracker, B: flange -> serial base, C: tool -> parallel base).
+    path : str or os.PathLike
+        The HTML file to write (atomically: an interrupted write leaves the old
+        file).
+    fixed : sequence of str, optional
+        Lock labels ('C', 'B', 'A' or '') per measurement; default: the ones
+        the solver used (``details["fixed"]``), else none.
+    warnings : sequence of str
+        Warnings the caller caught during the solve, listed with the solver's
+        messages.
+    title : str, optional
+        The page's title (default: names the method).
+    length_unit : str
+        The unit of the translations, for the labels (the poses do not carry
+        one; the simulator uses mm).
+
+    Raises
+    ------
+    ValueError
+        If the arrays do not match the registration, or plotly is missing.
+    """
+    n = len(registration.rotation_residuals)
+    A, B, C = (_poses(name, value, n) for name, value in (("A", A), ("B", B), ("C", C)))
+    labels = _labels(registration, fixed, n)
+    page = Page(title or f"hybridreg: {_method_name(registration)} registration, "
+                         f"{n} measurements")
+    page.add(f"<h1>{esc(page.title)}</h1>")
+    page.add(_verdict(registration, length_unit))
+    page.add(_answer(registration, warnings, length_unit))
+    page.add("<h2 id=\"chain\">The chain in 3D (tracker frame)</h2>")
+    page.add(_chain_caption(length_unit))
+    page.add(page.figure(chain_figure(registration, A, B, C, labels, length_unit), SCENE_ID))
+    page.add("<h2 id=\"residuals-section\">Residuals per measurement</h2>")
+    page.add(page.figure(residual_figure(registration, labels, length_unit), RESIDUALS_ID))
+    page.add(_input_summary(A, B, C, labels, length_unit))
+    page.write(path)
+
+
+def _poses(name: str, value, n: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (n, 4, 4):
+        raise ValueError(f"expected {name} to have shape ({n}, 4, 4), the registration's "
+                         f"{n} measurements, got {array.shape}")
+    return array
+
+
+def _labels(registration, fixed, n: int) -> np.ndarray:
+    if fixed is None:
+        fixed = registration.details.get("fixed")
+    if fixed is None:
+        return np.full(n, "", dtype=object)
+    labels = np.array([str(f) for f in fixed], dtype=object)
+    if labels.shape != (n,):
+        raise ValueError(f"expected {n} lock labels in fixed, got {labels.size}")
+    bad = [i for i, f in enumerate(labels) if f not in LOCK_KINDS]
+    if bad:
+        raise ValueError(f"fixed[{bad[0]}]: lock label must be 'A', 'B', 'C' or '', got "
+                         f"{labels[bad[0]]!r}")
+    return labels
+
+
+def _method_name(registration) -> str:
+    return {"dk": "D-K", "pn": "PN"}.get(registration.method, registration.method)
+
+
+# --- the answer ------------------------------------------------------------------
+
+_UNKNOWNS = (("X", "tool", "marker"), ("Y", "serial base", "tracker"),
+             ("Z", "parallel base", "flange"))
+
+
+def _verdict(reg, unit: str) -> str:
+    rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
+    parts = [f"{_method_name(reg)} "
+             + ("converged" if reg.converged else "did NOT converge")
+             + (f" in {reg.iterations} iterations" if reg.method == "pn" else " (closed form)"),
+             f"median residual {fmt(float(np.median(rot)), 3)} deg and "
+             f"{fmt(float(np.median(trans)), 3)} {unit}, largest {fmt(float(rot.max()), 3)} deg "
+             f"and {fmt(float(trans.max()), 3)} {unit}"]
+    if reg.standardized_residuals is not None:
+        parts.append(f"{len(reg.outliers)} measurement(s) flagged as outliers"
+                     if reg.outliers else "no outliers flagged")
+    bad = not reg.converged or bool(reg.outliers)
+    obs = reg.observability
+    if obs is not None:
+        parts.append(f"{obs.rank_deficiency} parameter direction(s) undetermined"
+                     if obs.rank_deficiency else "the data determine all 18 parameters")
+        bad = bad or bool(obs.rank_deficiency)
+    return f"<p class=\"verdict{' bad' if bad else ''}\">" + esc("; ".join(parts)) + ".</p>"
+
+
+def _pm(values, stds) -> str:
+    """'v ± s' per component, v rounded to the precision of s (2 significant digits)."""
+    out = []
+    for k, v in enumerate(values):
+        s = None if stds is None else float(stds[k])
+        if s is None or not math.isfinite(s) or s <= 0.0:
+            out.append(f"{fmt(float(v), 7)}" + ("" if s is None else f" ± {fmt(s)}"))
+        else:
+            digits = decimals_for(s, 2)
+            out.append(f"{v:.{digits}f} ± {s:.{digits}f}")
+    return ", ".join(out)
+
+
+def _answer(reg, warnings: Sequence[str], unit: str) -> str:
+    rows = []
+    for k, (name, source, target) in enumerate(_UNKNOWNS):
+        T = np.asarray(getattr(reg, name))
+        t, q = pose_to_translation_quaternion(T)
+        angle = math.degrees(2.0 * math.acos(min(1.0, abs(float(q[0])))))
+        axis = q[1:] / np.linalg.norm(q[1:]) if angle > 0.0 else np.array([0.0, 0.0, 1.0])
+        t_std = None if reg.translation_std is None else reg.translation_std[k]
+        r_std = None if reg.rotation_std_deg is None else reg.rotation_std_deg[k]
+        rows.append((f"{name}: {source} -> {target}", _pm(t, t_std),
+                     f"{fmt(angle, 6)} deg about ({', '.join(f'{a:.4f}' for a in axis)})",
+                     "n/a" if r_std is None else ", ".join(f"± {fmt(float(v), 2)}"
+                                                           for v in r_std),
+                     " ".join(f"{v:.6f}" for v in q)))
+    out = ["<h2 id=\"answer\">The answer</h2>",
+           table(["unknown", f"translation x, y, z ({unit}) ± 1 std",
+                  "rotation", "rotation ± 1 std about the source frame's x, y, z (deg)",
+                  "quaternion w x y z"], rows)]
+    if reg.translation_std is None:
+        out.append("<p class=\"muted\">No error bars: the D-K method does not estimate them "
+                   "(solve with PN).</p>")
+    out.append(_noise(reg, unit))
+    out.append(_observability(reg))
+    out.append(_messages(reg, warnings))
+    return "\n".join(out)
+
+
+def _noise(reg, unit: str) -> str:
+    sigma_rot, sigma_trans = reg.details.get("sigma_rot"), reg.details.get("sigma_trans")
+    if sigma_rot is None or sigma_trans is None:
+        return "<p>Estimated sensor noise: not estimated by this method.</p>"
+    return (f"<p>Estimated noise, from the residuals: {esc(fmt(sigma_rot, 3))} per rotation-"
+            f"matrix entry (dimensionless), {esc(fmt(sigma_trans, 3))} {esc(unit)} per "
+            f"translation component; weights w_rot {esc(fmt(reg.weights[0], 4))}, w_trans "
+            f"{esc(fmt(reg.weights[1], 4))}.</p>")
+
+
+def _observability(reg) -> str:
+    obs = reg.observability
+    if obs is None:
+        return ("<p>Observability: not analysed by this method (PN reports which "
+                "directions the data determine).</p>")
+    items = [f"<li>{esc(sub.dimension)} undetermined ({esc(sub.kind)}): "
+             f"{esc(sub.description)}"
+             + (" — fixed by the gauge rule." if sub.fixed_by_rule else
+                " — not determined by the data.") + "</li>" for sub in obs.unobservable]
+    items += [f"<li>weak: {esc(w)}</li>" for w in obs.weak]
+    return (f"<p>Observability: {esc(obs.message)}.</p>"
+            + (f"<ul>{''.join(items)}</ul>" if items else ""))
+
+
+def _messages(reg, warnings: Sequence[str]) -> str:
+    caught = [str(w) for w in warnings]
+    caught += [f"D-K start: {w}" for w in reg.details.get("init_warnings") or []]
+    parts = [p for p in str(reg.message).split("; ") if p and not any(p in w for w in caught)]
+    items = [f"<li class=\"warn\">warning: {esc(w)}</li>" for w in caught]
+    items += [f"<li>{esc(p)}</li>" for p in parts]
+    return "<p>Warnings and messages of the solve:</p><ul>" + "".join(items) + "</ul>"
+
+
+# --- the chain in 3D -------------------------------------------------------------
+
+def _chain_caption(unit: str) -> str:
+    swatches = " ".join(f"<span class=\"swatch\" style=\"background:{c}\"></span>{esc(n)}"
+                        for n, c in zip(("x", "y", "z"), AXIS_COLORS))
+    return ("<p>Every frame is drawn with its axes " + swatches + " in the tracker frame "
+            f"({esc(unit)}). Per measurement i the robot side (solid lines: serial base "
+            "Y → flange Y·B<sub>i</sub> ■ → parallel base Y·B<sub>i</sub>·Z ◆ → tool "
+            "Y·B<sub>i</sub>·Z·C<sub>i</sub> ●) and the tracker side (dotted lines: tracker → "
+            "marker A<sub>i</sub> ✚ → tool A<sub>i</sub>·X ○) must meet at the same tool frame. "
+            "A black line joins the two tool frames where they do not: a long black line, or "
+            "two tool frames turned against each other, is where to look (a bad measurement, "
+            "or for all of them a stream given inverted or in the wrong frame). The colour of "
+            "the origins and chain lines is the lock group. Hover a frame for its name and "
+            "measurement; drag to turn, scroll to zoom, click a legend entry to hide it.</p>")
+
+
+def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
+    """The plotly figure (a dict) of both sides of the chain for every measurement."""
+    X, Y, Z = (np.asarray(T) for T in (reg.X, reg.Y, reg.Z))
+    flange = Y @ B
+    parallel_base = flange @ Z
+    tool = parallel_base @ C
+    tool_tracked = A @ X
+    frames = {"flange": flange, "parallel base": parallel_base, "tool": tool,
+              "marker": A, "tool (tracker side)": tool_tracked}
+    origins = np.concatenate([np.zeros((1, 3)), Y[None, :3, 3]]
+                             + [F[:, :3, 3] for F in frames.values()])
+    size = float(np.max(np.ptp(origins, axis=0))) or 1.0
+    digits = decimals_for(size, 5)
+    length = AXIS_SHARE * size
+    traces = _axes_traces([np.eye(4), Y], 3 * length, list(frames.values()), length, digits)
+    traces += [_legend_only("robot side Y B_i Z C_i (solid)", "solid"),
+               _legend_only("tracker side A_i X (dotted)", "dot")]
+    rot, trans = reg.rotation_residuals_deg, reg.translation_residuals
+    for kind in LOCK_KINDS:
+        idx = np.flatnonzero(labels == kind)
+        if idx.size:
+            traces += _group_traces(kind, idx, Y, frames, rot, trans, unit, digits)
+    traces.append(_gap_trace(tool[:, :3, 3], tool_tracked[:, :3, 3], rot, trans, unit, digits))
+    traces.append({"type": "scatter3d", "mode": "markers+text", "name": "tracker, serial base",
+                   "x": rounded([0.0, Y[0, 3]], digits), "y": rounded([0.0, Y[1, 3]], digits),
+                   "z": rounded([0.0, Y[2, 3]], digits), "text": ["  tracker", "  serial base (Y)"],
+                   "textposition": "middle right", "hoverinfo": "text",
+                   "hovertext": ["tracker frame (origin of the picture)",
+                                 "serial base: Y (serial base -> tracker)"],
+                   "marker": {"size": 6, "color": "#000000", "symbol": "square"},
+                   "showlegend": False})
+    axis = {"showbackground": True, "backgroundcolor": "#f6f6f6"}
+    misfit = (f"median misfit of the tool frame {np.median(rot):.3g} deg, "
+              f"{np.median(trans):.3g} {unit}; largest {np.max(rot):.3g} deg, "
+              f"{np.max(trans):.3g} {unit}")
+    layout = {"height": 720, "margin": {"l": 0, "r": 0, "t": 50, "b": 0},
+              "legend": {"bgcolor": "rgba(255,255,255,0.8)"},
+              "scene": {"aspectmode": "data", "camera": {"eye": CAMERA_EYE},
+                        "xaxis": dict(axis, title={"text": f"x ({unit})"}),
+                        "yaxis": dict(axis, title={"text": f"y ({unit})"}),
+                        "zaxis": dict(axis, title={"text": f"z ({unit})"})},
+              "title": {"text": "Tool frame from the tracker (A<sub>i</sub>X, dotted lines) "
+                                "and from the robots (YB<sub>i</sub>ZC<sub>i</sub>, solid); "
+                                f"black: their misfit<br><sup>{misfit}</sup>",
+                        "x": 0.01, "xanchor": "left"}}
+    return {"data": traces, "layout": layout}
+
+
+def _segments(starts: np.ndarray, ends: np.ndarray, digits: int) -> Dict[str, List]:
+    """x, y, z of line segments start -> end, separated by gaps (None)."""
+    k = len(starts)
+    points = np.full((k, 3, 3), np.nan)
+    points[:, 0], points[:, 1] = starts, ends
+    flat = points.reshape(-1, 3)
+    return {c: rounded(flat[:, j], digits) for j, c in enumerate("xyz")}
+
+
+def _axes_traces(big: List[np.ndarray], big_length: float, per_measurement: List[np.ndarray],
+                 length: float, digits: int) -> List[Dict]:
+    """One line trace per axis direction (x red, y green, z blue) for every frame."""
+    poses = np.concatenate([np.stack(big)] + per_measurement)
+    lengths = np.concatenate([np.full(len(big), big_length),
+                              np.full(len(poses) - len(big), length)])
+    traces = []
+    for j, (name, color) in enumerate(zip(("x axis", "y axis", "z axis"), AXIS_COLORS)):
+        ends = poses[:, :3, 3] + poses[:, :3, j] * lengths[:, None]
+        traces.append(dict(type="scatter3d", mode="lines", name=name, hoverinfo="skip",
+                           line={"color": color, "width": 3},
+                           **_segments(poses[:, :3, 3], ends, digits)))
+    return traces
+
+
+def _group_traces(kind, idx, Y, frames, rot, trans, unit, digits) -> List[Dict]:
+    color, group = GROUP_COLORS[kind], LOCK_NAMES[kind]
+    o = {name: F[idx, :3, 3] for name, F in frames.items()}
+    base = np.repeat(Y[None, :3, 3], idx.size, axis=0)
+    robot = np.stack([base, o["flange"], o["parallel base"], o["tool"]], axis=1)
+    tracker = np.stack([np.zeros_like(base), o["marker"], o["tool (tracker side)"]], axis=1)
+    legend = f"{group}: {idx.size} measurement(s)"
+    traces = [_polyline(robot, color, "solid", legend, kind, digits, True),
+              _polyline(tracker, color, "dot", legend, kind, digits, False)]
+    names = list(frames)
+    points = np.concatenate([o[name] for name in names])
+    hover = [f"{name} frame, measurement {i}<br>{group}<br>residual {rot[i]:.3g} deg, "
+             f"{trans[i]:.3g} {unit}" for name in names for i in idx]
+    traces.append({"type": "scatter3d", "mode": "markers", "name": legend, "legendgroup": kind,
+                   "showlegend": False, "hoverinfo": "text", "hovertext": hover,
+                   "x": rounded(points[:, 0], digits), "y": rounded(points[:, 1], digits),
+                   "z": rounded(points[:, 2], digits),
+                   "marker": {"size": 4, "color": color, "line": {"color": color, "width": 2},
+                              "symbol": [FRAME_SYMBOLS[name] for name in names
+                                         for _ in idx]}})
+    return traces
+
+
+def _polyline(points: np.ndarray, color, dash, name, group, digits, legend) -> Dict:
+    """Polylines through points[k, 0], points[k, 1], ... for each k, gaps between them."""
+    k, m, _ = points.shape
+    padded = np.full((k, m + 1, 3), np.nan)
+    padded[:, :m] = points
+    flat = padded.reshape(-1, 3)
+    return {"type": "scatter3d", "mode": "lines", "name": name, "legendgroup": group,
+            "showlegend": legend, "hoverinfo": "skip", "opacity": 0.7,
+            "line": {"color": color, "width": 2, "dash": dash},
+            **{c: rounded(flat[:, j], digits) for j, c in enumerate("xyz")}}
+
+
+def _gap_trace(robot_tool, tracked_tool, rot, trans, unit, digits) -> Dict:
+    segments = _segments(robot_tool, tracked_tool, digits)
+    hover = [f"measurement {i}: the two tool frames differ by {rot[i]:.3g} deg, "
+             f"{trans[i]:.3g} {unit}" for i in range(len(rot))]
+    return {"type": "scatter3d", "mode": "lines", "hoverinfo": "text",
+            "hovertext": [h for h in hover for _ in range(3)],
+            "name": "tool frame: A_i X vs Y B_i Z C_i (the misfit)",
+            "line": {"color": GAP_COLOR, "width": 9}, **segments}
+
+
+def _legend_only(name: str, dash: str) -> Dict:
+    """A legend entry explaining a line style (no data)."""
+    return {"type": "scatter3d", "mode": "lines", "name": name, "x": [None], "y": [None],
+            "z": [None], "hoverinfo": "skip", "line": {"color": "#777777", "width": 2,
+                                                       "dash": dash}}
+
+
+# --- residuals ---------------------------------------------------------------------
+
+def residual_figure(reg, labels, unit: str) -> Dict:
+    """Bars per measurement: rotation (deg), translation, and the outlier statistic."""
+    n = len(labels)
+    rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
+    panels = [("rotation residual (deg)", rot), (f"translation residual ({unit})", trans)]
+    std = reg.standardized_residuals
+    if std is not None:
+        panels.append(("standardised residual (noise sigmas)", np.asarray(std)))
+    rows = len(panels)
+    traces, layout = [], {"height": 240 * rows + 80, "barmode": "overlay", "bargap": 0.15,
+                          "margin": {"t": 60, "l": 70, "r": 20, "b": 50},
+                          "legend": {"orientation": "h", "y": 1.06, "x": 0.0},
+                          "title": {"text": "Residuals of A_i X = Y B_i Z C_i per measurement",
+                                    "x": 0.5}}
+    measurements = np.arange(n)
+    for r, (title, values) in enumerate(panels):
+        axis = "" if r == 0 else str(r + 1)
+        top = 1.0 - r / rows
+        layout[f"yaxis{axis}"] = {"title": {"text": title}, "domain": [top - 1.0 / rows + 0.06,
+                                                                        top],
+                                  "rangemode": "tozero"}
+        layout[f"xaxis{axis}"] = {"anchor": f"y{axis}", "showticklabels": r == rows - 1}
+        if r:
+            layout[f"xaxis{axis}"]["matches"] = "x"  # zoom all panels together
+        digits = decimals_for(float(np.max(values)) if values.size else 1.0)
+        for kind in LOCK_KINDS:
+            idx = measurements[labels == kind]
+            if idx.size:
+                traces.append({"type": "bar", "x": idx.tolist(),
+                               "y": rounded(values[idx], digits),
+                               "marker": {"color": GROUP_COLORS[kind]}, "name": LOCK_NAMES[kind],
+                               "legendgroup": kind, "showlegend": r == 0,
+                               "xaxis": f"x{axis}", "yaxis": f"y{axis}",
+                               "hovertemplate": f"measurement %{{x}}<br>{title}: %{{y}}"
+                                                f"<extra>{LOCK_NAMES[kind]}</extra>"})
+        if reg.outliers:
+            out = list(reg.outliers)
+            traces.append({"type": "scatter", "mode": "markers", "x": out,
+                           "y": rounded(values[out], digits), "name": "flagged outlier",
+                           "legendgroup": "outliers", "showlegend": r == 0,
+                           "marker": {"symbol": "x", "size": 11, "color": "#d00000",
+                                      "line": {"width": 1}},
+                           "xaxis": f"x{axis}", "yaxis": f"y{axis}",
+                           "hovertemplate": "measurement %{x}: flagged as an outlier"
+                                            "<extra></extra>"})
+    layout["xaxis" + ("" if rows == 1 else str(rows))]["title"] = {"text": "measurement"}
+    chi_square = reg.details.get("outlier_chi_square")
+    if std is not None and chi_square is not None:
+        # The core flags a measurement when its standardised residual squared exceeds
+        # chi_square; on the plotted norm the threshold is its square root.
+        threshold = math.sqrt(float(chi_square))
+        axis = str(rows)
+        traces.append({"type": "scatter", "mode": "lines", "x": [-0.5, n - 0.5],
+                       "y": [threshold] * 2, "name": f"outlier threshold {threshold:.3g} "
+                       "(chi-square, 6 dof, 99.9 %)",
+                       "line": {"color": "#d00000", "dash": "dash", "width": 1.5},
+                       "xaxis": f"x{axis}", "yaxis": f"y{axis}", "hoverinfo": "name"})
+    return {"data": traces, "layout": layout}
+
+
+# --- the input ---------------------------------------------------------------------
+
+def motion_ranges(T: np.ndarray) -> Tuple[float, np.ndarray]:
+    """Largest rotation between any two of the poses (deg) and the translations'
+    extent along x, y, z (max - min), as a description of the input."""
+    if len(T) == 0:
+        return float("nan"), np.full(3, np.nan)
+    flat = T[:, :3, :3].reshape(len(T), 9)
+    smallest_trace = 3.0
+    for start in range(0, len(T), PAIR_CHUNK):
+        # trace(R_i^T R_j) = 1 + 2 cos(angle between R_i and R_j)
+        smallest_trace = min(smallest_trace, float(np.min(flat[start:start + PAIR_CHUNK]
+                                                          @ flat.T)))
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, (smallest_trace - 1.0) / 2.0))))
+    return angle, np.ptp(T[:, :3, 3], axis=0)
+
+
+def _input_summary(A, B, C, labels, unit: str) -> str:
+    groups = [k for k in LOCK_KINDS if np.any(labels == k)]
+    streams = (("A", "marker in the tracker", A), ("B", "serial flange in its base", B),
+               ("C", "tool in the parallel base", C))
+    head = ["stream"] + [f"{LOCK_NAMES[k]}" for k in groups] + ["all measurements"]
+    rows = []
+    for name, what, T in streams:
+        cells = [f"{name}: {what}"]
+        for idx in [np.flatnonzero(labels == k) for k in groups] + [np.arange(len(T))]:
+            angle, extent = motion_ranges(T[idx])
+            cells.append(f"{angle:.3g} deg; " + " x ".join(f"{e:.4g}" for e in extent))
+        rows.append(cells)
+    members = "; ".join(f"{LOCK_NAMES[k]}: {int(np.sum(labels == k))}" for k in groups)
+    return ("<h2 id=\"input\">The input</h2>"
+            f"<p>{len(labels)} measurements; lock groups: {esc(members)}; lengths in "
+            f"{esc(unit)}.</p><p>Motion of each stream: the largest rotation between any two "
+            f"of its readings, and the extent of its translations along x, y and z "
+            f"({esc(unit)}). A lock group needs both moving streams to rotate about varied "
+            f"axes; the locked stream should barely move.</p>"
+            + table(head, rows))

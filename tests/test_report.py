@@ -1,0 +1,232 @@
+"""The HTML reports: self-contained, the picture shows a misfit, and they render in a
+real browser (headless Chromium) without script errors."""
+
+from __future__ import annotations
+
+import html.parser
+import io as stdio
+import os
+import shutil
+import sys
+
+import numpy as np
+import pytest
+
+import hybridreg
+from hybridreg import cli, demo
+from hybridreg.report import SCENE_ID, RESIDUALS_ID, chain_figure
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), os.pardir, "tools"))
+import headless  # noqa: E402  (tools/headless.py)
+
+MAX_BYTES = 8 * 1024 * 1024  # small enough to mail, at n = 200
+# The picture of a good solve: the two tool frames of each measurement meet
+# within this share of the scene's size; with a stream given inverted they lie
+# at least SWAPPED_SHARE apart for most measurements where that stream moves.
+GOOD_SHARE = 0.01
+SWAPPED_SHARE = 0.05
+# A rendered picture: grey-level standard deviation above this (0..1 scale), and at
+# least AXIS_PIXELS pixels of each axis colour in the 3D scene.
+MIN_PIXEL_STD = 0.05
+AXIS_PIXELS = 30
+AXIS_RGB = ((0xE8, 0x00, 0x0B), (0x00, 0xA0, 0x50), (0x00, 0x40, 0xFF))
+COLOR_TOLERANCE = 60
+
+
+def _chromium_or_skip():
+    if shutil.which("chromium") is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed (tools/bootstrap.sh installs it)")
+        pytest.skip("chromium is not installed (tools/bootstrap.sh installs it)")
+
+
+class _References(html.parser.HTMLParser):
+    """Every (tag, value) of an attribute of the markup that loads or links something."""
+
+    def __init__(self):
+        super().__init__()
+        self.refs = []
+
+    def handle_starttag(self, tag, attrs):
+        self.refs += [(tag, v) for k, v in attrs
+                      if k in ("src", "href", "srcset", "data", "action") and v]
+
+
+def references(path) -> list:
+    parser = _References()
+    with open(path, encoding="utf-8") as f:
+        parser.feed(f.read())
+    return parser.refs
+
+
+def external_references(path) -> list:
+    return [r for _, r in references(path) if not (r.startswith("#") or r.startswith("data:"))]
+
+
+def _solved(sim, invert_b=False):
+    B = np.linalg.inv(sim.B) if invert_b else sim.B
+    return hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return hybridreg.simulate(seed=5, noise_deg=0.05, noise_mm=0.2, outliers=1)
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory, sim):
+    """The report of a good solve and of the same data with B given inverted."""
+    folder = tmp_path_factory.mktemp("reports")
+    out = {}
+    for name, invert in (("good", False), ("inverted", True)):
+        reg, B = _solved(sim, invert)
+        out[name] = folder / f"{name}.html"
+        hybridreg.report(reg, sim.A, B, sim.C, out[name], length_unit="mm")
+    return out
+
+
+def _gaps(reg, A, B, C, labels):
+    """Lengths of the 3D view's misfit segments, and the scene's size."""
+    fig = chain_figure(reg, A, B, C, labels, "mm")
+    gap = next(t for t in fig["data"] if t["name"].startswith("tool frame: A_i X"))
+    xyz = np.array([gap[c] for c in "xyz"], dtype=float).T.reshape(-1, 3, 3)
+    lengths = np.linalg.norm(xyz[:, 1] - xyz[:, 0], axis=1)
+    points = np.concatenate([np.array([t[c] for c in "xyz"], dtype=float).T
+                             for t in fig["data"] if t["type"] == "scatter3d"])
+    size = np.max(np.ptp(points[np.all(np.isfinite(points), axis=1)], axis=0))
+    return lengths, size
+
+
+def test_swapped_stream_pulls_the_two_sides_of_the_chain_apart(sim):
+    labels = np.asarray(sim.fixed, dtype=object)
+    good, B = _solved(sim)
+    gaps, size = _gaps(good, sim.A, B, sim.C, labels)
+    # The segments are the registration's translation residuals, drawn (rounded).
+    np.testing.assert_allclose(gaps, good.translation_residuals, rtol=0, atol=1e-3 * size)
+    inliers = np.setdiff1d(np.arange(len(gaps)), good.outliers)
+    assert np.all(gaps[inliers] < GOOD_SHARE * size)
+    swapped, B_inv = _solved(sim, invert_b=True)
+    gaps, size = _gaps(swapped, sim.A, B_inv, sim.C, labels)
+    # Where B is locked its inverse is as constant as B and fits; where the serial robot
+    # moves (the parallel manipulator locked), the two sides come apart.
+    assert np.median(gaps[labels == "C"]) > SWAPPED_SHARE * size
+
+
+def test_report_is_one_file_with_plotly_once(reports):
+    for path in reports.values():
+        text = path.read_text(encoding="utf-8")
+        assert external_references(path) == []
+        assert text.count("plotly.js v") == 1  # the library's banner: embedded exactly once
+        assert f'id="{SCENE_ID}"' in text and f'id="{RESIDUALS_ID}"' in text
+
+
+def test_report_at_n_200_is_small_enough_to_mail(tmp_path):
+    sim = hybridreg.simulate(100, 100, seed=2, noise_deg=0.05, noise_mm=0.2)
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    path = tmp_path / "n200.html"
+    hybridreg.report(reg, sim.A, sim.B, sim.C, path)
+    assert path.stat().st_size <= MAX_BYTES
+
+
+def test_report_names_what_it_was_given_wrong(sim, tmp_path):
+    reg, _ = _solved(sim)
+    with pytest.raises(ValueError, match=r"expected B to have shape \(20, 4, 4\), the "
+                                         r"registration's 20 measurements, got \(19, 4, 4\)"):
+        hybridreg.report(reg, sim.A, sim.B[:19], sim.C, tmp_path / "r.html")
+    with pytest.raises(ValueError, match=r"fixed\[3\]: lock label must be"):
+        hybridreg.report(reg, sim.A, sim.B, sim.C, tmp_path / "r.html",
+                         fixed=["C"] * 3 + ["D"] + ["B"] * 16)
+    assert not (tmp_path / "r.html").exists()
+
+
+def test_dk_report_says_what_dk_does_not_estimate(sim, tmp_path):
+    reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    path = tmp_path / "dk.html"
+    hybridreg.report(reg, sim.A, sim.B, sim.C, path)
+    text = path.read_text(encoding="utf-8")
+    assert "No error bars: the D-K method does not estimate them" in text
+    assert "Observability: not analysed by this method" in text
+
+
+def test_cli_solve_report(tmp_path, capsys):
+    data = tmp_path / "data.csv"
+    assert cli.main(["simulate", "--out", str(data), "--seed", "4", "--noise", "1%"]) == 0
+    out = tmp_path / "r.html"
+    assert cli.main(["solve", str(data), "--report", str(out)]) == 0
+    assert f"Wrote the report to {out}" in capsys.readouterr().out
+    assert external_references(out) == []
+    assert [p for p in os.listdir(tmp_path) if p.endswith(".tmp")] == []
+    assert cli.main(["solve", str(data), "--report", str(tmp_path / "r.txt")]) == 2
+    assert "--report: expected a file name ending in .html" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def study_report(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("demo")
+    demo.run(trials=2, out_dir=str(folder), html=True, stream=stdio.StringIO())
+    return folder / demo.REPORT_FILE
+
+
+def test_demo_report_embeds_the_figures(study_report):
+    text = study_report.read_text(encoding="utf-8")
+    assert external_references(study_report) == []
+    images = [r for tag, r in references(study_report) if tag == "img"]
+    assert len(images) == len(demo.PLOT_FILES)
+    assert all(r.startswith("data:image/png;base64,") for r in images)
+    assert text.count("plotly.js v") == 1
+    assert 'id="fig4"' in text and 'id="fig5"' in text and "Table I" in text
+
+
+# --- in the browser -------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def browser():
+    _chromium_or_skip()
+    with headless.Chromium() as chromium:
+        yield chromium
+
+
+def _image(png: bytes) -> np.ndarray:
+    import matplotlib.image
+
+    return matplotlib.image.imread(stdio.BytesIO(png), format="png")[..., :3]
+
+
+def _count_color(rgb: np.ndarray, color) -> int:
+    distance = np.abs(rgb * 255.0 - np.array(color, dtype=float)).sum(axis=2)
+    return int(np.sum(distance < COLOR_TOLERANCE))
+
+
+def test_browser_checks_catch_errors_and_outside_references(browser, tmp_path):
+    page = tmp_path / "bad.html"
+    page.write_text('<div class="js-plotly-plot"></div><script src="https://example.org/x.js">'
+                    '</script><script>document.querySelector("div")._fullLayout = {};'
+                    'undefinedFunction();</script>')
+    result = browser.open(str(page))
+    assert any("undefinedFunction" in e for e in result.errors)
+    assert result.requests == ["https://example.org/x.js"]
+
+
+@pytest.mark.parametrize("name", ["good", "inverted"])
+def test_report_renders_in_chromium(browser, reports, name):
+    page = browser.open(str(reports[name]), elements=(f"#{SCENE_ID}",))
+    assert page.errors == [] and page.requests == []
+    plots = {p["id"]: p for p in page.info["plots"]}
+    scene = plots[SCENE_ID]
+    assert scene["scenes"] == ["scene"] and "scatter3d" in scene["types"]
+    assert not scene["no_webgl"] and scene["gl_canvases"]
+    assert all(c["webgl"] and c["width"] > 100 for c in scene["gl_canvases"])
+    assert "bar" in plots[RESIDUALS_ID]["types"]
+    assert _image(page.screenshot).std() > MIN_PIXEL_STD
+    rgb = _image(page.element_shots[f"#{SCENE_ID}"])
+    assert rgb.std() > MIN_PIXEL_STD
+    for color in AXIS_RGB:  # WebGL drew the frames' axes
+        assert _count_color(rgb, color) >= AXIS_PIXELS
+
+
+def test_demo_report_renders_in_chromium(browser, study_report):
+    page = browser.open(str(study_report))
+    assert page.errors == [] and page.requests == []
+    plots = {p["id"]: p for p in page.info["plots"]}
+    assert plots["fig4"]["types"] == ["box"] and plots["fig5"]["types"] == ["box"]
+    assert _image(page.screenshot).std() > MIN_PIXEL_STD
