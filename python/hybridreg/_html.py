@@ -32,8 +32,7 @@ th { background: #f2f2f2; } td.l, th.l { text-align: left; }
 .muted { color: #666; font-size: 0.9em; }
 .swatch { display: inline-block; width: 0.9em; height: 0.9em; border-radius: 50%;
           vertical-align: -0.1em; margin-right: 3px; }
-.row { display: flex; flex-wrap: wrap; gap: 12px; align-items: flex-start; }
-.row > div { flex: 1 1 560px; min-width: 0; } img { max-width: 100%; }
+img { max-width: 100%; }
 pre { background: #f7f7f7; padding: 8px; overflow-x: auto; font-size: 0.85em; }
 """
 

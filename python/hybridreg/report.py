@@ -35,9 +35,15 @@ AXIS_SHARE = 0.035
 # Frames drawn per measurement: name, how it is computed, origin marker symbol.
 FRAME_SYMBOLS = {"flange": "square", "parallel base": "diamond", "tool": "circle",
                  "marker": "cross", "tool (tracker side)": "circle-open"}
-# Plotly's default view (1.25, 1.25, 1.25), lowered: the chains are seen more from the side.
-CAMERA_EYE = {"x": 1.4, "y": 1.4, "z": 0.85}
-PAIR_CHUNK = 1024  # rows per block of the pairwise rotation-angle search
+# Further out and lower than plotly's default view (1.25, 1.25, 1.25): nothing cut off.
+CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
+FRAME_LEGEND = {"flange": "flange Y B_i", "parallel base": "parallel base Y B_i Z",
+                "tool": "tool Y B_i Z C_i", "marker": "marker A_i",
+                "tool (tracker side)": "tool A_i X"}
+PAIR_CHUNK = 1024
+# Residual panels: log scale when the largest exceeds this multiple of the median
+# (as the --plot PNG does).
+LOG_SCALE_RATIO = 30.0  # rows per block of the pairwise rotation-angle search
 SCENE_ID = "chain3d"
 RESIDUALS_ID = "residuals"
 
@@ -249,8 +255,10 @@ def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
     digits = decimals_for(size, 5)
     length = AXIS_SHARE * size
     traces = _axes_traces([np.eye(4), Y], 3 * length, list(frames.values()), length, digits)
-    traces += [_legend_only("robot side Y B_i Z C_i (solid)", "solid"),
-               _legend_only("tracker side A_i X (dotted)", "dot")]
+    traces += [_legend_only("robot side Y B_i Z C_i (solid)", line="solid"),
+               _legend_only("tracker side A_i X (dotted)", line="dot")]
+    traces += [_legend_only(f"{FRAME_LEGEND[name]}", symbol=symbol)
+               for name, symbol in FRAME_SYMBOLS.items()]
     rot, trans = reg.rotation_residuals_deg, reg.translation_residuals
     for kind in LOCK_KINDS:
         idx = np.flatnonzero(labels == kind)
@@ -351,11 +359,15 @@ def _gap_trace(robot_tool, tracked_tool, rot, trans, unit, digits) -> Dict:
             "line": {"color": GAP_COLOR, "width": 9}, **segments}
 
 
-def _legend_only(name: str, dash: str) -> Dict:
-    """A legend entry explaining a line style (no data)."""
-    return {"type": "scatter3d", "mode": "lines", "name": name, "x": [None], "y": [None],
-            "z": [None], "hoverinfo": "skip", "line": {"color": "#777777", "width": 2,
-                                                       "dash": dash}}
+def _legend_only(name: str, line: Optional[str] = None, symbol: Optional[str] = None) -> Dict:
+    """A legend entry explaining a line style or an origin symbol (no data)."""
+    trace = {"type": "scatter3d", "name": name, "x": [None], "y": [None], "z": [None],
+             "hoverinfo": "skip"}
+    if line is not None:
+        trace.update(mode="lines", line={"color": "#777777", "width": 2, "dash": line})
+    else:
+        trace.update(mode="markers", marker={"color": "#777777", "size": 8, "symbol": symbol})
+    return trace
 
 
 # --- residuals ---------------------------------------------------------------------
@@ -371,16 +383,19 @@ def residual_figure(reg, labels, unit: str) -> Dict:
     rows = len(panels)
     traces, layout = [], {"height": 240 * rows + 80, "barmode": "overlay", "bargap": 0.15,
                           "margin": {"t": 60, "l": 70, "r": 20, "b": 50},
-                          "legend": {"orientation": "h", "y": 1.06, "x": 0.0},
-                          "title": {"text": "Residuals of A_i X = Y B_i Z C_i per measurement",
-                                    "x": 0.5}}
+                          "legend": {"orientation": "h", "y": 1.0, "yanchor": "bottom",
+                                     "x": 0.0}}
     measurements = np.arange(n)
     for r, (title, values) in enumerate(panels):
         axis = "" if r == 0 else str(r + 1)
         top = 1.0 - r / rows
         layout[f"yaxis{axis}"] = {"title": {"text": title}, "domain": [top - 1.0 / rows + 0.06,
-                                                                        top],
-                                  "rangemode": "tozero"}
+                                                                        top]}
+        median = float(np.median(values))
+        if median > 0.0 and values.min() > 0.0 and values.max() > LOG_SCALE_RATIO * median:
+            layout[f"yaxis{axis}"]["type"] = "log"  # a few gross errors would flatten the rest
+        else:
+            layout[f"yaxis{axis}"]["rangemode"] = "tozero"
         layout[f"xaxis{axis}"] = {"anchor": f"y{axis}", "showticklabels": r == rows - 1}
         if r:
             layout[f"xaxis{axis}"]["matches"] = "x"  # zoom all panels together

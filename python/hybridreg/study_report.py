@@ -1,8 +1,8 @@
 """The paper's Section 5 study (``hybridreg demo --report``) as one HTML page.
 
-The Table I analogue as a table, Figs. 4 and 5 as interactive box plots beside the
-demo's PNGs (embedded as data: URIs, so the page stays one file), and the demo's
-text tables.
+The Table I analogue as a table, Figs. 4 and 5 as interactive box plots, each
+followed by the demo's PNG of it (embedded as a data: URI, so the page stays one
+file), and the demo's text tables.
 """
 
 from __future__ import annotations
@@ -47,7 +47,9 @@ def write_study_report(study, path: str, figures: Sequence[str] = ()) -> None:
                                        (5, "translation", "||T|| (mm)", demo.PLOT_FILES[1])):
         page.add(f"<h2 id=\"fig{figure_no}\">Fig. {figure_no}: {what} residuals</h2>")
         box = page.figure(_boxes(study, what, unit, figure_no), f"fig{figure_no}")
-        page.add(f"<div class=\"row\"><div>{box}</div><div>{_image(pngs.get(png))}</div></div>")
+        page.add(box)
+        page.add(f"<p class=\"muted\">The same as the demo's {esc(png)}:</p>"
+                 + _image(pngs.get(png)))
     if demo.PLOT_FILES[2] in pngs:
         page.add("<h2 id=\"errors\">Ground-truth errors (not in the paper)</h2>")
         page.add(_image(pngs[demo.PLOT_FILES[2]]))
