@@ -554,7 +554,8 @@ def _run_solve(args) -> int:
         from hybridreg.report import report as html_report
 
         html_report(reg, data.A, data.B, data.C, args.report, fixed=data.fixed,
-                    warnings=messages, title=f"hybridreg solve {os.path.basename(args.file)}")
+                    warnings=messages, title=f"hybridreg solve {os.path.basename(args.file)}",
+                    length_unit=getattr(data, "length_unit", None) or "length unit")
     print(format_solve(report))
     for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):
         if path:
