@@ -14,7 +14,8 @@ import pytest
 
 import hybridreg
 from hybridreg import cli, demo
-from hybridreg.report import SCENE_ID, RESIDUALS_ID, chain_figure
+from hybridreg.report import RESIDUALS_ID, SCENE_ID
+from hybridreg.report_figures import chain_figure
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), os.pardir, "tools"))
 import headless  # noqa: E402  (tools/headless.py)
