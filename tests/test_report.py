@@ -113,6 +113,28 @@ def test_swapped_stream_pulls_the_two_sides_of_the_chain_apart(sim):
     assert np.median(gaps[labels == "C"]) > SWAPPED_SHARE * size
 
 
+def test_chain_figure_names_every_frame_and_colours_the_groups(sim):
+    from hybridreg.report_figures import AXIS_COLORS, FRAME_SYMBOLS, GROUP_COLORS
+
+    labels = np.asarray(sim.fixed, dtype=object)
+    reg, B = _solved(sim)
+    fig = chain_figure(reg, sim.A, B, sim.C, labels, "mm")
+    axes = [t for t in fig["data"] if t["name"] in ("x axis", "y axis", "z axis")]
+    assert [t["line"]["color"] for t in axes] == list(AXIS_COLORS)
+    # 2 big frames + 5 per measurement, each axis a segment of 3 points (start, end, gap).
+    assert all(len(t["x"]) == 3 * (2 + len(FRAME_SYMBOLS) * len(labels)) for t in axes)
+    origins = {t["legendgroup"]: t for t in fig["data"]
+               if t.get("mode") == "markers" and "legendgroup" in t}
+    assert sorted(origins) == ["B", "C"]
+    assert {origins[k]["marker"]["color"] for k in origins} == {GROUP_COLORS["B"],
+                                                                 GROUP_COLORS["C"]}
+    assert not set(AXIS_COLORS) & {GROUP_COLORS[k] for k in origins}
+    hover = origins["C"]["hovertext"]
+    for frame in FRAME_SYMBOLS:
+        for i in np.flatnonzero(labels == "C"):
+            assert f"{frame} frame, measurement {i}<br>" in "".join(hover)
+
+
 def test_report_is_one_file_with_plotly_once(reports):
     for path in reports.values():
         text = path.read_text(encoding="utf-8")
