@@ -183,6 +183,18 @@ def test_cli_solve_report(tmp_path, capsys):
     assert "--report: expected a file name ending in .html" in capsys.readouterr().err
 
 
+def test_cli_without_plotly_says_how_to_get_it(tmp_path, capsys, monkeypatch):
+    data = tmp_path / "data.csv"
+    assert cli.main(["simulate", "--out", str(data), "--seed", "4"]) == 0
+    capsys.readouterr()
+    monkeypatch.setitem(sys.modules, "plotly.io", None)  # import plotly.io -> ImportError
+    assert cli.main(["solve", str(data), "--report", str(tmp_path / "r.html")]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""  # refused before solving
+    assert err.strip() == ("hybridreg: error: the HTML report needs plotly, which is not "
+                           "installed: pip install 'hybridreg[report]' (or plotly)")
+
+
 @pytest.fixture(scope="module")
 def study_report(tmp_path_factory):
     folder = tmp_path_factory.mktemp("demo")
