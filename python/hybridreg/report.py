@@ -153,7 +153,7 @@ def _answer(reg, warnings: Sequence[str], unit: str) -> str:
         axis = q[1:] / np.linalg.norm(q[1:]) if angle > 0.0 else np.array([0.0, 0.0, 1.0])
         t_std = None if reg.translation_std is None else reg.translation_std[k]
         r_std = None if reg.rotation_std_deg is None else reg.rotation_std_deg[k]
-        rows.append((f"{name}: {source} -> {target}", _pm(t, t_std),
+        rows.append((f"{name}: {source} → {target}", _pm(t, t_std),
                      f"{fmt(angle, 6)} deg about ({', '.join(f'{a:.4f}' for a in axis)})",
                      "n/a" if r_std is None else ", ".join(f"± {fmt(float(v), 2)}"
                                                            for v in r_std),
@@ -201,7 +201,8 @@ def _messages(reg, warnings: Sequence[str]) -> str:
     parts = [p for p in str(reg.message).split("; ") if p and not any(p in w for w in caught)]
     items = [f"<li class=\"warn\">warning: {esc(w)}</li>" for w in caught]
     items += [f"<li>{esc(p)}</li>" for p in parts]
-    return "<p>Warnings and messages of the solve:</p><ul>" + "".join(items) + "</ul>"
+    head = (f"{len(caught)} warning(s)" if caught else "No warnings") + "; messages of the solve"
+    return f"<p>{head}:</p><ul>" + "".join(items) + "</ul>"
 
 
 # --- the chain in 3D -------------------------------------------------------------
