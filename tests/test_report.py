@@ -3,6 +3,7 @@ real browser (headless Chromium) without script errors."""
 
 from __future__ import annotations
 
+import html
 import html.parser
 import io as stdio
 import os
@@ -169,6 +170,23 @@ def test_dk_report_says_what_dk_does_not_estimate(sim, tmp_path):
     text = path.read_text(encoding="utf-8")
     assert "No error bars: the D-K method does not estimate them" in text
     assert "Observability: not analysed by this method" in text
+
+
+def test_report_lists_the_warnings_and_what_is_undetermined(tmp_path):
+    import warnings
+
+    sim = hybridreg.simulate(seed=2, noise_deg=0.05, noise_mm=0.2, parallel="translational")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    messages = [f"{w.category.__name__}: {w.message}" for w in caught]
+    assert any(m.startswith("GaugeWarning") for m in messages)
+    path = tmp_path / "triglide.html"
+    hybridreg.report(reg, sim.A, sim.B, sim.C, path, warnings=messages)
+    text = path.read_text(encoding="utf-8")
+    for message in messages:
+        assert f"warning: {html.escape(message)}</li>" in text
+    assert html.escape(reg.observability.unobservable[0].description) in text
 
 
 def test_cli_solve_report(tmp_path, capsys):
