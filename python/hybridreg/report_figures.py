@@ -28,9 +28,8 @@ BIG_AXES = 3.0
 # The frames drawn per measurement: the symbol of their origin and their legend text.
 FRAME_SYMBOLS = {"flange": "square", "parallel base": "diamond", "tool": "circle",
                  "marker": "cross", "tool (tracker side)": "circle-open"}
-FRAME_LEGEND = {"flange": "flange Y B_i", "parallel base": "parallel base Y B_i Z",
-                "tool": "tool Y B_i Z C_i", "marker": "marker A_i",
-                "tool (tracker side)": "tool A_i X"}
+FRAME_FORMULA = {"flange": "Y B_i", "parallel base": "Y B_i Z", "tool": "Y B_i Z C_i",
+                 "marker": "A_i", "tool (tracker side)": "A_i X"}
 # Further out and lower than plotly's default view (1.25, 1.25, 1.25): nothing cut off.
 CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
 # Residual panels: log scale when the largest exceeds this multiple of the median
@@ -56,7 +55,7 @@ def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
                           digits)
     traces += [_legend_only("robot side Y B_i Z C_i (solid)", line="solid"),
                _legend_only("tracker side A_i X (dotted)", line="dot")]
-    traces += [_legend_only(f"{FRAME_LEGEND[name]}", symbol=symbol)
+    traces += [_legend_only(f"{name.split(' (')[0]} {FRAME_FORMULA[name]}", symbol=symbol)
                for name, symbol in FRAME_SYMBOLS.items()]
     rot, trans = reg.rotation_residuals_deg, reg.translation_residuals
     for kind in LOCK_KINDS:
@@ -124,8 +123,9 @@ def _group_traces(kind, idx, Y, frames, rot, trans, unit, digits) -> List[Dict]:
               _polyline(tracker, color, "dot", legend, kind, digits, False)]
     names = list(frames)
     points = np.concatenate([o[name] for name in names])
-    hover = [f"{name} frame, measurement {i}<br>{group}<br>residual {rot[i]:.3g} deg, "
-             f"{trans[i]:.3g} {unit}" for name in names for i in idx]
+    hover = [f"{name} frame, measurement {i}<br>{FRAME_FORMULA[name].replace('_i', f'_{i}')}"
+             f"<br>{group}<br>residual {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
+             for name in names for i in idx]
     traces.append({"type": "scatter3d", "mode": "markers", "name": legend, "legendgroup": kind,
                    "showlegend": False, "hoverinfo": "text", "hovertext": hover,
                    "x": rounded(points[:, 0], digits), "y": rounded(points[:, 1], digits),
