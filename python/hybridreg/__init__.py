@@ -14,6 +14,7 @@ Frames, units and conventions are in the README. Public API:
 - :func:`suggest_measurements`, :func:`plan_measurements`: which candidate
   poses to measure next.
 - :func:`analyze_solution`: observability and covariance at any X, Y, Z.
+- :func:`report`: a self-contained HTML report (3D chain, residuals, error bars).
 - :class:`Registration`, :class:`AxYbSolution`, :class:`Uncertainty`,
   :class:`Observability`: result types.
 """
@@ -24,6 +25,7 @@ from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.io import Dataset, load, save
 from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measurements
 from hybridreg.pn import solve_pn
+from hybridreg.report import report
 from hybridreg.registration import AxYbSolution, Registration
 from hybridreg.simulate import Simulation, simulate
 from hybridreg.association import StreamDataset
@@ -45,6 +47,7 @@ __all__ = [
     "load",
     "load_streams",
     "plan_measurements",
+    "report",
     "save",
     "simulate",
     "solve_ax_yb",

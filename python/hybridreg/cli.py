@@ -139,6 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help=f"folder for the plots and tables (default ./{DEFAULT_OUT}/)")
     demo.add_argument("--seed", type=_seed, default=0, help="seed of the first trial (default 0)")
     demo.add_argument("--no-plots", action="store_true", help="tables only")
+    demo.add_argument("--report", action="store_true",
+                      help="also write the study as one HTML page, DIR/report.html (needs plotly)")
     demo.set_defaults(run=_run_demo)
 
     sim = sub.add_parser("simulate", help="write simulated measurements and their ground truth",
@@ -191,6 +193,9 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--json", metavar="OUT",
                        help="write everything as JSON to OUT ('-': to stdout)")
     solve.add_argument("--plot", metavar="OUT.png", help="draw the per-measurement residuals")
+    solve.add_argument("--report", metavar="OUT.html",
+                       help="write a self-contained HTML report: the chain in 3D, residuals, "
+                            "error bars (needs plotly)")
     solve.add_argument("--truth", metavar="FILE",
                        help="ground-truth JSON (from hybridreg simulate): report the errors")
     from hybridreg.cli_inputs import add_check_arguments, add_stream_arguments
@@ -250,7 +255,8 @@ def _run_demo(args) -> int:
     if args.fast and args.trials is not None:
         raise ValueError("--fast and --trials exclude each other")
     trials = demo.FAST_TRIALS if args.fast else (args.trials or demo.DEFAULT_TRIALS)
-    demo.run(trials=trials, seed=args.seed, out_dir=args.out, plots=not args.no_plots)
+    demo.run(trials=trials, seed=args.seed, out_dir=args.out, plots=not args.no_plots,
+             html=args.report)
     return 0
 
 
@@ -593,7 +599,8 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
 
 def _check_outputs(args) -> None:
     """Fail before solving on an output that cannot be written."""
-    for option, path, kind in (("--json", args.json, ".json"), ("--plot", args.plot, ".png")):
+    for option, path, kind in (("--json", args.json, ".json"), ("--plot", args.plot, ".png"),
+                               ("--report", args.report, ".html")):
         if path is None or (option == "--json" and path == "-"):
             continue
         if not path.lower().endswith(kind):
@@ -617,6 +624,10 @@ def _run_solve(args) -> int:
         from hybridreg.demo import pyplot
 
         pyplot()  # fail before solving, not after it
+    if args.report:
+        from hybridreg._html import plotly_io
+
+        plotly_io()  # fail before solving, not after it
     data, read_as, fix, frames = load_input(args)
     truth = io.load_truth(args.truth) if args.truth else None
     with warnings.catch_warnings(record=True) as caught:
@@ -638,13 +649,20 @@ def _run_solve(args) -> int:
             io.atomic_write(args.json, lambda f: f.write(text))
     if args.plot:
         plot_residuals(args.plot, report)
+    if args.report:
+        from hybridreg.report import report as html_report
+
+        source = args.file or args.bag or args.tracker
+        html_report(reg, data.A, data.B, data.C, args.report, fixed=data.fixed,
+                    warnings=messages, title=f"hybridreg solve {os.path.basename(source)}",
+                    length_unit=getattr(data, "length_unit", None) or "length unit")
     if args.output_format:
         from hybridreg.export import format_output
 
         print(format_output(report, args.output_format, frames))
     elif args.json != "-":
         print(format_solve(report))
-        for option, path in (("JSON", args.json), ("plot", args.plot)):
+        for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):
             if path:
                 print(f"Wrote the {option} to {path}")
     return 0
