@@ -27,7 +27,7 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
 }  // namespace
 
 // flatten: inlines Eigen's 3 x 3 products, which GCC leaves as calls at -O2.
-[[gnu::flatten]] void HybridTangentResidual::Evaluate(const double* q_x, const double* t_x, const double* q_y,
+HYBRIDREG_FLATTEN void HybridTangentResidual::Evaluate(const double* q_x, const double* t_x, const double* q_y,
                                      const double* t_y, const double* q_z, const double* t_z,
                                      double* residual, TangentJacobian* jacobian,
                                      TangentMatrix* curvature) const {
@@ -119,7 +119,7 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
   j.block<3, 3>(9, 15) = -w_trans_ * tracker_from_flange_r;     // t_z
 }
 
-[[gnu::flatten]] bool HybridResidualAnalytic::Evaluate(double const* const* parameters, double* residuals,
+HYBRIDREG_FLATTEN bool HybridResidualAnalytic::Evaluate(double const* const* parameters, double* residuals,
                                       double** jacobians) const {
   if (jacobians == nullptr) {
     residual_.Evaluate(parameters[0], parameters[1], parameters[2], parameters[3],

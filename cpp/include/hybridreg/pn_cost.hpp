@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "hybridreg/config.hpp"
 #include "hybridreg/se3.hpp"
 
 namespace hybridreg {
@@ -42,7 +43,7 @@ class HybridResidual {
   // flatten: at -O2 GCC leaves the Jet arithmetic and Eigen's small loops as
   // calls; inlining them into the functor halves the Jacobian time.
   template <typename T>
-  [[gnu::flatten]] bool operator()(const T* const q_x, const T* const t_x, const T* const q_y,
+  HYBRIDREG_FLATTEN bool operator()(const T* const q_x, const T* const t_x, const T* const q_y,
                   const T* const t_y, const T* const q_z, const T* const t_z,
                   T* residual) const {
     using Matrix3T = Eigen::Matrix<T, 3, 3>;
