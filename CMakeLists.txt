@@ -44,6 +44,7 @@ if(HYBRIDREG_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Debian's config exports Ceres::ceres as the static libceres.a (glog, SuiteSparse and LAPACK
 # stay shared); "Could NOT find METIS" / "no TBB" messages from it are harmless.
@@ -57,7 +58,12 @@ set(HYBRIDREG_WARNINGS -Wall -Wextra)
 
 # ---- core: everything but Python ------------------------------------------------------------
 add_library(hybridreg_core STATIC ${HYBRIDREG_CORE_SOURCES})
-target_include_directories(hybridreg_core PUBLIC "${PROJECT_SOURCE_DIR}/cpp/include")
+# Exported as hybridreg::core; the alias lets a parent project (add_subdirectory) use that name.
+add_library(hybridreg::core ALIAS hybridreg_core)
+set_target_properties(hybridreg_core PROPERTIES EXPORT_NAME core)
+target_include_directories(hybridreg_core PUBLIC
+  "$<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/cpp/include>"
+  "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
 target_link_libraries(hybridreg_core PUBLIC Ceres::ceres Eigen3::Eigen Threads::Threads)
 target_compile_options(hybridreg_core PRIVATE ${HYBRIDREG_WARNINGS})
 # Linked into the shared Python module, so it must be PIC.
@@ -86,7 +92,26 @@ if(DEFINED SKBUILD_SCRIPTS_DIR)
   # Inside a wheel: next to the console scripts (the venv's bin/).
   set(HYBRIDREG_BENCH_DESTINATION "${SKBUILD_SCRIPTS_DIR}")
 else()
-  include(GNUInstallDirs)
   set(HYBRIDREG_BENCH_DESTINATION "${CMAKE_INSTALL_BINDIR}")
 endif()
 install(TARGETS hybridreg-bench DESTINATION "${HYBRIDREG_BENCH_DESTINATION}")
+
+# ---- C++ package: headers, the static core and its CMake config ----------------------------
+# For C++ users (examples/cpp/): after `cmake --install`, find_package(hybridreg) gives
+# hybridreg::core. Not in the Python wheel, which holds only the module and the bench.
+if(NOT SKBUILD)
+  include(CMakePackageConfigHelpers)
+  set(HYBRIDREG_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/hybridreg")
+  install(DIRECTORY cpp/include/hybridreg DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+  install(TARGETS hybridreg_core EXPORT hybridregTargets
+          ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+  install(EXPORT hybridregTargets NAMESPACE hybridreg:: DESTINATION "${HYBRIDREG_CMAKE_DIR}")
+  configure_package_config_file(cmake/hybridregConfig.cmake.in
+    "${PROJECT_BINARY_DIR}/hybridregConfig.cmake" INSTALL_DESTINATION "${HYBRIDREG_CMAKE_DIR}")
+  # 0.x: a minor version may break the API.
+  write_basic_package_version_file("${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
+    COMPATIBILITY SameMinorVersion)
+  install(FILES "${PROJECT_BINARY_DIR}/hybridregConfig.cmake"
+                "${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
+          DESTINATION "${HYBRIDREG_CMAKE_DIR}")
+endif()
