@@ -8,6 +8,7 @@
 #   make demo        the `hybridreg demo` console script
 #   make bench       the C++ benchmark binary (BENCH_ARGS=... passed through)
 #   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
+#   make lint        check C++ (clang-format) and Python (ruff) style; changes no file
 #   make clean       remove build/ and the virtual environments
 #   V=1              show the CMake/compiler output of the package build
 
@@ -28,10 +29,13 @@ PIP_CMAKE = $(shell v=$$(cmake --version 2>/dev/null | sed -n 's/^cmake version 
 BUILD_INPUTS := $(shell find cpp bench -type d -printf '%p/.\n' -o -print 2>/dev/null) \
 	CMakeLists.txt pyproject.toml
 
-PIP_INSTALL = pip install --no-build-isolation -Ceditable.verbose=false $(if $(V),-v,-q) -e ".[test]"
+PIP_INSTALL = pip install --no-build-isolation -Ceditable.verbose=false $(if $(V),-v,-q) -e ".[test,lint]"
+
+LINT_CPP := $(shell find cpp bench examples -name '*.cpp' -o -name '*.hpp' 2>/dev/null)
+LINT_PYTHON := python tests bench
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system test demo bench sanitize clean
+.PHONY: help setup system test demo bench sanitize lint clean
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -83,11 +87,22 @@ $(SAN_VENV)/.hybridreg-installed: $(BUILD_INPUTS) $(SAN_VENV)/.build-tools
 		-Ccmake.define.HYBRIDREG_SANITIZE=ON -Ccmake.build-type=RelWithDebInfo -Cinstall.strip=false
 	mv $@.tmp $@
 
+# test_cpp_package.py is left out: it builds its own uninstrumented core with CMake.
 sanitize: system $(SAN_VENV)/.hybridreg-installed
 	LD_PRELOAD="$$(gcc -print-file-name=libasan.so) $$(gcc -print-file-name=libstdc++.so)" \
 		ASAN_OPTIONS=detect_leaks=0 \
 		UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-		$(SAN_VENV)/bin/python -m pytest -q --capture=sys $(PYTEST_ARGS)
+		$(SAN_VENV)/bin/python -m pytest -q --capture=sys \
+		--ignore=tests/test_cpp_package.py $(PYTEST_ARGS)
+
+# Every check runs, even after one fails, so a single run lists all the problems.
+lint: setup
+	@PYTHON="$(PYTHON)" tools/bootstrap.sh --lint $(VENV)
+	@status=0; \
+	clang-format --dry-run -Werror $(LINT_CPP) || status=1; \
+	$(VENV)/bin/ruff check $(LINT_PYTHON) || status=1; \
+	$(VENV)/bin/ruff format --check $(LINT_PYTHON) || status=1; \
+	exit $$status
 
 clean:
 	rm -rf build $(VENV) $(SAN_VENV)

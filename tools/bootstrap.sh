@@ -3,13 +3,19 @@
 # Called by `make setup` on every run, so the "all there" path must stay fast: dpkg-query and
 # one python3 start, no network.
 #
-#   tools/bootstrap.sh [VENV_DIR]
+#   tools/bootstrap.sh [--lint] [VENV_DIR]
 #
+# --lint also installs clang-format (for `make lint` only; building and testing do not need it).
 # PYTHON (default python3) is the interpreter the virtual environment will be made from.
 # When VENV_DIR already holds a venv, `python3 -m venv` support is not checked again.
 set -euo pipefail
 
 PYTHON="${PYTHON:-python3}"
+lint=0
+if [[ "${1:-}" == --lint ]]; then
+  lint=1
+  shift
+fi
 VENV_DIR="${1:-}"
 
 if ! command -v dpkg-query >/dev/null 2>&1; then
@@ -28,6 +34,10 @@ installed() {
 for pkg in libceres-dev libeigen3-dev; do
   installed "$pkg" || missing+=("$pkg")
 done
+# Debian's, so that every developer formats with the same version.
+if ((lint)) && ! installed clang-format; then
+  missing+=(clang-format)
+fi
 
 if ! command -v c++ >/dev/null 2>&1 && ! command -v g++ >/dev/null 2>&1; then
   missing+=(build-essential)
