@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 
 #include "hybridreg/model.hpp"
+#include "hybridreg/config.hpp"
 #include "hybridreg/pn_cost.hpp"
 
 namespace hybridreg {
@@ -26,7 +27,7 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
 }  // namespace
 
 // flatten: inlines Eigen's 3 x 3 products, which GCC leaves as calls at -O2.
-[[gnu::flatten]] void HybridTangentResidual::Evaluate(
+HYBRIDREG_FLATTEN void HybridTangentResidual::Evaluate(
     const double* q_x, const double* t_x, const double* q_y, const double* t_y,
     const double* q_z, const double* t_z, double* residual, TangentJacobian* jacobian,
     TangentMatrix* curvature) const {
@@ -102,7 +103,7 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
   j.block<3, 3>(9, 15) = -w_trans * tracker_from_flange_r;        // rho_z
 }
 
-[[gnu::flatten]] bool HybridResidualAnalytic::Evaluate(double const* const* parameters,
+HYBRIDREG_FLATTEN bool HybridResidualAnalytic::Evaluate(double const* const* parameters,
                                                        double* residuals,
                                                        double** jacobians) const {
   if (jacobians == nullptr) {
