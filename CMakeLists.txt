@@ -18,6 +18,9 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/validate.cpp
   cpp/src/simulate.cpp
   cpp/src/uncertainty.cpp
+  cpp/src/ml.cpp
+  cpp/src/ml_cost.cpp
+  cpp/src/ml_noise.cpp
 )
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)
@@ -70,7 +73,7 @@ if(HYBRIDREG_PYTHON)
   find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
 
-  pybind11_add_module(_core MODULE cpp/bindings/module.cpp)
+  pybind11_add_module(_core MODULE cpp/bindings/module.cpp cpp/bindings/ml.cpp)
   target_link_libraries(_core PRIVATE hybridreg_core)
   target_compile_options(_core PRIVATE ${HYBRIDREG_WARNINGS})
   # Keep the symbols of the static libraries (Ceres above all) out of the module's dynamic

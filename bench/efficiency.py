@@ -294,23 +294,39 @@ def errors(X, Z, sim):
             float(np.linalg.norm(Z[:3, 3] - sim.Z[:3, 3]))]
 
 
+def solve_ml(sim, noise_model: str = "absolute"):
+    """PN ml with every default: solve_pn(weighting="ml") once the API has it,
+    until then the core's entry point from the D-K start."""
+    try:
+        return hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml",
+                                  noise_model=noise_model)
+    except (TypeError, ValueError):
+        from hybridreg import _core
+
+        dk = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+        options = _core.MlOptions()
+        options.noise_model = getattr(_core.MlNoiseModel, noise_model)
+        fixed = "".join(label or " " for label in sim.fixed)
+        return _core.solve_ml(sim.A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, options)
+
+
 def estimators(sim, with_ml: bool) -> dict:
     args = (sim.A, sim.B, sim.C)
     out = {"D-K": hybridreg.solve_dk(*args, fixed=sim.fixed),
            "PN paper": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="paper"),
            "PN auto": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="auto")}
     if with_ml:
-        out["PN ml"] = hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="ml")
+        model = sim.settings["noise"]["model"]
+        out["PN ml"] = solve_ml(sim)
+        if model == "relative":
+            out["PN ml, noise_model=relative"] = solve_ml(sim, "relative")
     return {name: (reg.X, reg.Z) for name, reg in out.items()}
 
 
 def ml_available() -> bool:
-    sim = hybridreg.simulate(seed=0, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
-    try:
-        hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
-    except ValueError:
-        return False
-    return True
+    from hybridreg import _core
+
+    return hasattr(_core, "solve_ml")
 
 
 def run(label: str, kwargs: dict, trials: int, seed: int, with_ml: bool) -> None:
@@ -343,7 +359,7 @@ def main() -> None:
     args = parser.parse_args()
     with_ml = ml_available()
     if not with_ml:
-        print("PN ml: not in this build (solve_pn(weighting='ml') refused), column left out")
+        print("PN ml: not in this build (no _core.solve_ml), rows left out")
     for label, kwargs in SETTINGS:
         run(label, kwargs, args.trials, args.seed, with_ml)
 

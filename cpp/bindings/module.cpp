@@ -25,6 +25,9 @@
 
 namespace py = pybind11;
 
+// cpp/bindings/ml.cpp
+void register_ml(py::module_& m);
+
 namespace {
 
 using hybridreg::Lock;
@@ -567,6 +570,7 @@ void BindUncertainty(py::module_& m) {
 PYBIND11_MODULE(_core, m) {
   m.doc() = "C++ core of hybridreg (private; use the hybridreg package).";
   QuietLogging();
+  register_ml(m);
 
   py::class_<hybridreg::AxYbResult>(m, "AxYbResult")
       .def_readonly("X", &hybridreg::AxYbResult::X)

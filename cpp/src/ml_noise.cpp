@@ -1,0 +1,322 @@
+#include "ml_noise.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+namespace hybridreg::ml {
+namespace {
+
+// Relative model: a reading's covariance gets this fraction of its stream's
+// mean per-axis variance added per part (a zero angle or a zero translation
+// component would make it singular; the paper's model gives it no noise).
+constexpr double kRelativeFloor = 1e-4;
+// Pseudo-inverse of the Jacobi-scaled normal matrix: eigenvalues below this
+// fraction of the largest are dropped (a gauge, e.g. a translating C).
+constexpr double kNormalTolerance = 1e-10;
+constexpr double kVarianceTolerance = 1e-4;
+constexpr int kMaxTiedIterations = 30;
+constexpr int kMaxFreeIterations = 100;
+// Below this the denominator of a component holds no information.
+constexpr double kMinRedundancy = 1e-9;
+
+Eigen::Matrix3d Hat(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
+  return m;
+}
+
+// J_r(v): Exp(v + dv) = Exp(v) Exp(J_r(v) dv) to first order.
+Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& v) {
+  const double theta = v.norm();
+  const Eigen::Matrix3d K = Hat(v);
+  if (theta < 1e-8) return Eigen::Matrix3d::Identity() - 0.5 * K;
+  return Eigen::Matrix3d::Identity() - (1.0 - std::cos(theta)) / (theta * theta) * K +
+         (theta - std::sin(theta)) / (theta * theta * theta) * K * K;
+}
+
+// The relative model's covariance of a reading at p = 1 (ml.hpp), no floor.
+Matrix6 RelativeUnitCovariance(const Pose& reading) {
+  Matrix6 S = Matrix6::Zero();
+  const Eigen::AngleAxisd angle_axis(Eigen::Matrix3d(reading.topLeftCorner<3, 3>()));
+  const double theta = angle_axis.angle();
+  if (theta > 1e-12) {
+    const Eigen::Vector3d k = angle_axis.axis();
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - k * k.transpose();
+    const Eigen::Matrix3d D = k.cwiseAbs2().asDiagonal();
+    const Eigen::Matrix3d Jr = RightJacobian(theta * k);
+    S.topLeftCorner<3, 3>() = theta * theta * Jr * (k * k.transpose() + P * D * P) * Jr.transpose();
+  }
+  S.bottomRightCorner<3, 3>() = reading.topRightCorner<3, 1>().cwiseAbs2().asDiagonal();
+  return S;
+}
+
+// Unit covariance of component `part` (0 rotation, 1 translation, -1 both)
+// of a reading of stream s.
+Matrix6 UnitCovariance(MlNoiseModel model, const RelativeScales& scales, int s, int part,
+                       const Pose& reading) {
+  Matrix6 Q = Matrix6::Zero();
+  if (model == MlNoiseModel::kAbsolute) {
+    Q.block<3, 3>(3 * part, 3 * part).setIdentity();
+    return Q;
+  }
+  Q = RelativeUnitCovariance(reading);
+  for (int p = 0; p < 2; ++p) {
+    Q.block<3, 3>(3 * p, 3 * p).diagonal().array() += kRelativeFloor * scales[s](p);
+  }
+  return Q;
+}
+
+int StreamOfComponent(MlNoiseModel model, int component) {
+  return model == MlNoiseModel::kAbsolute ? component / 2 : component;
+}
+
+// Regularised upper incomplete gamma Q(a, x) (Numerical Recipes' gammq).
+double UpperGamma(double a, double x) {
+  if (x <= 0.0) return 1.0;
+  const double log_prefix = -x + a * std::log(x) - std::lgamma(a);
+  if (x < a + 1.0) {
+    double term = 1.0 / a, sum = term;
+    for (int n = 1; n < 1000 && std::abs(term) > 1e-16 * std::abs(sum); ++n) {
+      term *= x / (a + n);
+      sum += term;
+    }
+    return 1.0 - sum * std::exp(log_prefix);
+  }
+  const double tiny = 1e-300;
+  double b = x + 1.0 - a, c = 1.0 / tiny, d = 1.0 / b, h = d;
+  for (int i = 1; i < 1000; ++i) {
+    const double an = -i * (i - a);
+    b += 2.0;
+    d = an * d + b;
+    if (std::abs(d) < tiny) d = tiny;
+    c = b + an / c;
+    if (std::abs(c) < tiny) c = tiny;
+    d = 1.0 / d;
+    const double step = d * c;
+    h *= step;
+    if (std::abs(step - 1.0) < 1e-16) break;
+  }
+  return std::exp(log_prefix) * h;
+}
+
+}  // namespace
+
+int ComponentCount(MlNoiseModel model) { return model == MlNoiseModel::kAbsolute ? 6 : 3; }
+
+int ComponentPart(MlNoiseModel model, int component) {
+  return model == MlNoiseModel::kAbsolute ? component % 2 : -1;
+}
+
+RelativeScales ComputeRelativeScales(const std::array<const Poses*, 3>& streams) {
+  RelativeScales scales;
+  for (int s = 0; s < 3; ++s) {
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    for (const Pose& reading : *streams[s]) {
+      const Matrix6 S = RelativeUnitCovariance(reading);
+      sum += Eigen::Vector2d(S.topLeftCorner<3, 3>().trace(), S.bottomRightCorner<3, 3>().trace());
+    }
+    scales[s] = sum / (3.0 * std::max<size_t>(1, streams[s]->size()));
+    // A stream that never rotates or never translates: any positive scale.
+    for (int p = 0; p < 2; ++p) {
+      if (!(scales[s](p) > 0.0)) scales[s](p) = 1.0;
+    }
+  }
+  return scales;
+}
+
+void AddComponents(MlNoiseModel model, const RelativeScales& scales,
+                   const std::array<const Pose*, 3>& readings, BlockLinearization* block) {
+  block->components.clear();
+  for (int s = 0; s < 3; ++s) {
+    if (!block->noisy[s]) continue;
+    const Matrix6& J = block->reading[s];
+    if (model == MlNoiseModel::kAbsolute) {
+      for (int part = 0; part < 2; ++part) {
+        const Matrix6 Q = UnitCovariance(model, scales, s, part, *readings[s]);
+        block->components.emplace_back(2 * s + part, J * Q * J.transpose());
+      }
+    } else {
+      const Matrix6 Q = UnitCovariance(model, scales, s, -1, *readings[s]);
+      block->components.emplace_back(s, J * Q * J.transpose());
+    }
+  }
+}
+
+std::vector<double> ThetaFromNoise(MlNoiseModel model,
+                                   const std::array<StreamNoise, kStreams>& noise) {
+  std::vector<double> theta(ComponentCount(model));
+  for (int s = 0; s < kStreams; ++s) {
+    if (model == MlNoiseModel::kAbsolute) {
+      const double rotation = noise[s].rotation_deg * M_PI / 180.0;
+      theta[2 * s] = rotation * rotation;
+      theta[2 * s + 1] = noise[s].translation * noise[s].translation;
+    } else {
+      theta[s] = noise[s].proportion * noise[s].proportion;
+    }
+  }
+  return theta;
+}
+
+std::array<StreamNoise, kStreams> NoiseFromTheta(MlNoiseModel model,
+                                                 const std::vector<double>& theta) {
+  std::array<StreamNoise, kStreams> noise{};
+  for (int s = 0; s < kStreams; ++s) {
+    if (model == MlNoiseModel::kAbsolute) {
+      noise[s].rotation_deg = std::sqrt(theta[2 * s]) * 180.0 / M_PI;
+      noise[s].translation = std::sqrt(theta[2 * s + 1]);
+    } else {
+      noise[s].proportion = std::sqrt(theta[s]);
+    }
+  }
+  return noise;
+}
+
+namespace {
+
+double FloorOf(MlNoiseModel model, const std::vector<double>& theta, int component) {
+  double largest = 0.0;
+  for (int j = 0; j < ComponentCount(model); ++j) {
+    if (ComponentPart(model, j) == ComponentPart(model, component)) {
+      largest = std::max(largest, theta[j]);
+    }
+  }
+  return kMlNoiseFloor * kMlNoiseFloor * largest;
+}
+
+}  // namespace
+
+void ApplyFloor(MlNoiseModel model, std::vector<double>* theta) {
+  const std::vector<double> before = *theta;
+  for (int k = 0; k < ComponentCount(model); ++k) {
+    (*theta)[k] = std::max((*theta)[k], FloorOf(model, before, k));
+  }
+}
+
+std::array<bool, kStreams> AtFloor(MlNoiseModel model, const std::vector<double>& theta) {
+  std::array<bool, kStreams> floored{};
+  for (int k = 0; k < ComponentCount(model); ++k) {
+    if (theta[k] <= FloorOf(model, theta, k) * (1.0 + 1e-9)) {
+      floored[StreamOfComponent(model, k)] = true;
+    }
+  }
+  return floored;
+}
+
+Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<double>& theta) {
+  Matrix6 S = Matrix6::Zero();
+  for (const auto& [k, Q] : block.components) S += theta[k] * Q;
+  const Eigen::LLT<Matrix6> llt(S);
+  return llt.matrixL().solve(Matrix6::Identity());
+}
+
+Eigen::MatrixXd WhitenedJacobian(const BlockLinearization& block, const Matrix6& sqrt_information,
+                                 int groups) {
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(6, 18 + 6 * groups);
+  J.leftCols<18>() = sqrt_information * block.jacobian_xyz;
+  if (block.group >= 0) J.middleCols<6>(18 + 6 * block.group) = sqrt_information * block.jacobian_group;
+  return J;
+}
+
+WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
+                      const std::vector<double>& theta, const std::vector<double>& weights) {
+  const int columns = 18 + 6 * groups;
+  WhitenedSystem system;
+  system.sqrt_information.reserve(blocks.size());
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(columns, columns);
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    system.sqrt_information.push_back(SqrtInformation(blocks[b], theta));
+    const Eigen::MatrixXd J = WhitenedJacobian(blocks[b], system.sqrt_information.back(), groups);
+    const double weight = weights.empty() ? 1.0 : weights[b];
+    normal.selfadjointView<Eigen::Lower>().rankUpdate(J.transpose(), weight);
+  }
+  normal = normal.selfadjointView<Eigen::Lower>();
+  // Jacobi scaling, so that the tolerance does not depend on the units.
+  Eigen::VectorXd scale = normal.diagonal().cwiseSqrt();
+  for (int k = 0; k < columns; ++k) {
+    if (!(scale(k) > 0.0)) scale(k) = 1.0;
+  }
+  const Eigen::MatrixXd scaled = scale.cwiseInverse().asDiagonal() * normal *
+                                 scale.cwiseInverse().asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
+  const Eigen::VectorXd& values = eigen.eigenvalues();
+  Eigen::VectorXd inverse_values = Eigen::VectorXd::Zero(columns);
+  for (int k = 0; k < columns; ++k) {
+    if (values(k) > kNormalTolerance * values(columns - 1)) inverse_values(k) = 1.0 / values(k);
+  }
+  const Eigen::MatrixXd& V = eigen.eigenvectors();
+  system.normal_inverse = scale.cwiseInverse().asDiagonal() *
+                          (V * inverse_values.asDiagonal() * V.transpose()) *
+                          scale.cwiseInverse().asDiagonal();
+  return system;
+}
+
+int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
+                               int groups, std::vector<double>* theta) {
+  const int count = ComponentCount(model);
+  const bool tie_first = theta->empty();
+  if (tie_first) theta->assign(count, 1.0);
+  int updates = 0;
+  for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
+    const bool tied = stage == 0;
+    const int max_iterations = tied ? kMaxTiedIterations : kMaxFreeIterations;
+    for (int iteration = 0; iteration < max_iterations; ++iteration) {
+      const WhitenedSystem system = Whiten(blocks, groups, *theta, {});
+      std::vector<double> numerator(count, 0.0), denominator(count, 0.0);
+      for (size_t b = 0; b < blocks.size(); ++b) {
+        const Matrix6& W = system.sqrt_information[b];
+        const Eigen::MatrixXd J = WhitenedJacobian(blocks[b], W, groups);
+        const Matrix6 hat = J * system.normal_inverse * J.transpose();
+        const Vector6 whitened = W * blocks[b].residual;
+        for (const auto& [k, Q] : blocks[b].components) {
+          const Matrix6 BQ = W * Q * W.transpose();
+          numerator[k] += whitened.dot(BQ * whitened);
+          denominator[k] += BQ.trace() - (hat * BQ).trace();
+        }
+      }
+      std::vector<double> next = *theta;
+      for (int k = 0; k < count; ++k) {
+        double num = numerator[k], den = denominator[k];
+        if (tied) {  // one factor per part: sum the part's components
+          num = den = 0.0;
+          for (int j = 0; j < count; ++j) {
+            if (ComponentPart(model, j) == ComponentPart(model, k)) {
+              num += numerator[j];
+              den += denominator[j];
+            }
+          }
+        }
+        if (den > kMinRedundancy) next[k] = (*theta)[k] * num / den;
+      }
+      ApplyFloor(model, &next);
+      double change = 0.0;
+      for (int k = 0; k < count; ++k) {
+        change = std::max(change, std::abs(next[k] - (*theta)[k]) / (*theta)[k]);
+      }
+      *theta = next;
+      ++updates;
+      if (change < kVarianceTolerance) break;
+    }
+  }
+  return updates;
+}
+
+double ChiSquareUpperQuantile(int dof, double tail) {
+  const double a = 0.5 * dof;
+  double low = 0.0, high = 1.0;
+  while (UpperGamma(a, 0.5 * high) > tail) high *= 2.0;
+  for (int i = 0; i < 200 && high - low > 1e-12 * high; ++i) {
+    const double mid = 0.5 * (low + high);
+    if (UpperGamma(a, 0.5 * mid) > tail) {
+      low = mid;
+    } else {
+      high = mid;
+    }
+  }
+  return 0.5 * (low + high);
+}
+
+}  // namespace hybridreg::ml

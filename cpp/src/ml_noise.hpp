@@ -1,0 +1,74 @@
+#pragma once
+// The noise side of the ML estimator (ml.hpp): reading covariances of the two
+// noise models, their propagation into each residual block, whitening, the
+// hat matrix, variance-component estimation and the chi-square test.
+
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "hybridreg/ml.hpp"
+#include "ml_cost.hpp"
+
+namespace hybridreg::ml {
+
+// Variance components theta_k. Absolute: k = 2 s + part (part 0 rotation,
+// rad^2; 1 translation, length^2); relative: k = s (the squared proportion).
+int ComponentCount(MlNoiseModel model);
+int ComponentPart(MlNoiseModel model, int component);  // 0 rotation, 1 translation, -1 both
+
+// Per stream, the mean per-axis variance of the relative model at p = 1 over
+// its readings (rotation, translation): the scale of the floor that keeps a
+// reading with a zero angle or a zero translation component invertible.
+using RelativeScales = std::array<Eigen::Vector2d, 3>;
+RelativeScales ComputeRelativeScales(const std::array<const Poses*, 3>& streams);
+
+// Fills block->components from its reading Jacobians: sum over the streams
+// whose reading Jacobian is set of J_s S_s(reading_s) J_s^T, split by
+// component.
+void AddComponents(MlNoiseModel model, const RelativeScales& scales,
+                   const std::array<const Pose*, 3>& readings, BlockLinearization* block);
+
+// Per stream: whether one of its components is at the floor.
+std::array<bool, kStreams> AtFloor(MlNoiseModel model, const std::vector<double>& theta);
+
+// theta from given noise, and the noise a theta stands for.
+std::vector<double> ThetaFromNoise(MlNoiseModel model,
+                                   const std::array<StreamNoise, kStreams>& noise);
+std::array<StreamNoise, kStreams> NoiseFromTheta(MlNoiseModel model,
+                                                 const std::vector<double>& theta);
+
+// Raises every component to kMlNoiseFloor^2 times the largest of its part.
+void ApplyFloor(MlNoiseModel model, std::vector<double>* theta);
+
+// W with W S W^T = I for the block's covariance S = sum theta_k Q_k.
+Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<double>& theta);
+
+// The whitened system at theta: per block W, and the pseudo-inverse of the
+// normal matrix N = sum (W J)^T (W J) (weights: IRLS weights per block, or
+// empty for 1), P = 18 + 6 groups columns.
+struct WhitenedSystem {
+  std::vector<Matrix6> sqrt_information;
+  Eigen::MatrixXd normal_inverse;
+};
+WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
+                      const std::vector<double>& theta, const std::vector<double>& weights);
+
+// The whitened Jacobian of a block (6 x P).
+Eigen::MatrixXd WhitenedJacobian(const BlockLinearization& block, const Matrix6& sqrt_information,
+                                 int groups);
+
+// Foerstner's iteration at a fixed linearisation: theta_k <- theta_k
+// (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
+// with the components of each part tied (a common start), then free, floored
+// (ApplyFloor) after each update, until they change by less than 1e-4
+// relative. Components no block depends on keep their value. Returns the
+// number of updates.
+int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
+                               int groups, std::vector<double>* theta);
+
+// Upper quantile x of chi-square(dof) with P(chi2 > x) = tail.
+double ChiSquareUpperQuantile(int dof, double tail);
+
+}  // namespace hybridreg::ml
