@@ -36,6 +36,8 @@ constexpr int kMinEstimatedNoiseSolves = 3;
 // Directions of (I - H) of a measurement's rows below this carry no test
 // information (the rows are fitted exactly).
 constexpr double kMinTestEigenvalue = 1e-8;
+// Rounds of the outlier screen's fit-without / test-all loop.
+constexpr int kMaxScreenRounds = 5;
 const char kStreamNames[] = "ABC";
 
 // One lock group: the measurements with one label, its pose's stream.
@@ -440,28 +442,44 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
     failing = fails(test, scale);
   }
   if (options.loss == MlLoss::kCauchy || (options.loss == MlLoss::kAuto && !failing.empty())) {
-    // A start the outliers cannot drag: the fit without the failing
-    // measurements (noise re-estimated from scratch), then Cauchy on all.
+    // A start the outliers cannot drag: fit without the failing measurements
+    // (noise re-estimated from scratch), test every measurement against that
+    // fit (the left-out ones by their whitened prediction residual), and
+    // repeat with the new failing set until it stays; then Cauchy on all.
     std::vector<bool> active(n, true);
-    for (int i : failing) active[i] = false;
-    if (!failing.empty()) {
+    for (int round = 0; round < kMaxScreenRounds && !failing.empty(); ++round) {
+      std::vector<bool> next(n, true);
+      for (int i : failing) next[i] = false;
+      if (round > 0 && next == active) break;
+      active = next;
       problem.SetActive(active);
-      group_starts(active);
-      // X, Y, Z start where the first fit left them, the groups at the kept readings.
+      group_starts(active);  // X, Y, Z stay where the last fit left them
       if (estimate) theta.clear();
       fit = Fit(&problem, estimate, false, options.max_relinearizations, &unknowns, &theta);
       result.iterations += fit.iterations;
       result.solves += fit.solves;
       result.noise_iterations += fit.noise_iterations;
+      TestStatistics screen = Standardize(fit.blocks, problem.measurement_of(), n, groups, theta, {});
       problem.SetActive(std::vector<bool>(n, true));
+      const std::vector<BlockLinearization> all = problem.Linearize(unknowns);
+      for (size_t b = 0; b < all.size(); ++b) {
+        const int i = problem.measurement_of()[b];
+        if (i < 0 || active[i]) continue;
+        screen.statistic(i) += (ml::SqrtInformation(all[b], theta) * all[b].residual).squaredNorm();
+        screen.dof(i) += 6;
+      }
+      failing = fails(screen, 1.0);
+      test = screen;
     }
+    problem.SetActive(std::vector<bool>(n, true));
     fit = Fit(&problem, false, true, 2, &unknowns, &theta);
     result.iterations += fit.iterations;
     result.solves += fit.solves;
     result.robust = true;
     weights = CauchyWeights(fit.blocks, theta, options.loss_scale);
-    test = Standardize(fit.blocks, problem.measurement_of(), n, groups, theta, weights);
   }
+  // The measurements that fail against the fit without them (or, without a
+  // re-solve, against the plain fit).
   result.outliers = fails(test, 1.0);
   result.test_statistic = test.statistic;
   result.test_dof = test.dof;
