@@ -17,11 +17,12 @@ constexpr double kRelativeFloor = 1e-4;
 // Pseudo-inverse of the Jacobi-scaled normal matrix: eigenvalues below this
 // fraction of the largest are dropped (a gauge, e.g. a translating C).
 constexpr double kNormalTolerance = 1e-10;
-constexpr double kVarianceTolerance = 1e-4;
+constexpr double kVarianceTolerance = 1e-3;
 constexpr int kMaxTiedIterations = 30;
-constexpr int kMaxFreeIterations = 100;
+constexpr int kMaxFreeIterations = 30;
 // Below this the denominator of a component holds no information.
 constexpr double kMinRedundancy = 1e-9;
+constexpr double kMinVariance = 1e-300;
 
 Eigen::Matrix3d Hat(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -184,7 +185,8 @@ double FloorOf(MlNoiseModel model, const std::vector<double>& theta, int compone
       largest = std::max(largest, theta[j]);
     }
   }
-  return kMlNoiseFloor * kMlNoiseFloor * largest;
+  // Exact data drive every component to 0; keep the whitening finite.
+  return std::max(kMlNoiseFloor * kMlNoiseFloor * largest, kMinVariance);
 }
 
 }  // namespace

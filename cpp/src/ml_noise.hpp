@@ -62,7 +62,7 @@ Eigen::MatrixXd WhitenedJacobian(const BlockLinearization& block, const Matrix6&
 // Foerstner's iteration at a fixed linearisation: theta_k <- theta_k
 // (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
 // with the components of each part tied (a common start), then free, floored
-// (ApplyFloor) after each update, until they change by less than 1e-4
+// (ApplyFloor) after each update, until they change by less than 1e-3
 // relative. Components no block depends on keep their value. Returns the
 // number of updates.
 int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
