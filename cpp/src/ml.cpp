@@ -119,6 +119,12 @@ class MlProblem {
 
   const Layout& layout() const { return layout_; }
   MlNoiseModel noise_model() const { return options_.noise_model; }
+  // Per stream: one of its lock groups repeats exactly.
+  std::array<bool, kStreams> repeated() const {
+    std::array<bool, kStreams> out{};
+    for (const Group& group : layout_.groups) out[group.stream] = out[group.stream] || group.repeated;
+    return out;
+  }
   int GroupCount() const { return static_cast<int>(layout_.groups.size()); }
   int ActiveCount() const { return static_cast<int>(std::count(active_.begin(), active_.end(), true)); }
   void SetActive(std::vector<bool> active) { active_ = std::move(active); }
@@ -355,7 +361,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds,
   report.blocks = problem->Linearize(*unknowns);
   if (estimate && theta->empty()) {
     report.noise_iterations += ml::EstimateVarianceComponents(
-        problem->noise_model(), report.blocks, problem->GroupCount(), theta);
+        problem->noise_model(), report.blocks, problem->GroupCount(), problem->repeated(), theta);
   }
   const int min_rounds = estimate ? kMinEstimatedNoiseSolves : kGivenNoiseSolves;
   for (int round = 0; round < std::max(min_rounds, estimate ? max_rounds : min_rounds); ++round) {
@@ -368,7 +374,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds,
     if (!estimate) continue;
     const std::vector<double> before = *theta;
     report.noise_iterations += ml::EstimateVarianceComponents(
-        problem->noise_model(), report.blocks, problem->GroupCount(), theta);
+        problem->noise_model(), report.blocks, problem->GroupCount(), problem->repeated(), theta);
     double change = 0.0;
     for (size_t k = 0; k < before.size(); ++k) {
       change = std::max(change, std::abs((*theta)[k] - before[k]) / before[k]);

@@ -257,13 +257,20 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
 }
 
 int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
-                               int groups, std::vector<double>* theta) {
+                               int groups, const std::array<bool, kStreams>& start_low,
+                               std::vector<double>* theta) {
   const int count = ComponentCount(model);
   const bool tie_first = theta->empty();
   if (tie_first) theta->assign(count, 1.0);
   int updates = 0;
   for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
     const bool tied = stage == 0;
+    if (stage == 1 && tie_first) {
+      const std::vector<double> tied_theta = *theta;
+      for (int k = 0; k < count; ++k) {
+        if (start_low[StreamOfComponent(model, k)]) (*theta)[k] = FloorOf(model, tied_theta, k);
+      }
+    }
     const int max_iterations = tied ? kMaxTiedIterations : kMaxFreeIterations;
     for (int iteration = 0; iteration < max_iterations; ++iteration) {
       const WhitenedSystem system = Whiten(blocks, groups, *theta, {});

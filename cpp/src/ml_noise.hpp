@@ -63,10 +63,13 @@ Eigen::MatrixXd WhitenedJacobian(const BlockLinearization& block, const Matrix6&
 // (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
 // with the components of each part tied (a common start), then free, floored
 // (ApplyFloor) after each update, until they change by less than 1e-3
-// relative. Components no block depends on keep their value. Returns the
-// number of updates.
+// relative. Components no block depends on keep their value. The free stage
+// starts the streams marked in start_low at the floor (see SolveMl: streams
+// whose locked readings repeat, weakly determined by the chain residuals
+// alone). Returns the number of updates.
 int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
-                               int groups, std::vector<double>* theta);
+                               int groups, const std::array<bool, kStreams>& start_low,
+                               std::vector<double>* theta);
 
 // Upper quantile x of chi-square(dof) with P(chi2 > x) = tail.
 double ChiSquareUpperQuantile(int dof, double tail);
