@@ -205,7 +205,9 @@ class MlProblem {
       }
     }
     ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_QR;
+    // Eigen's Cholesky: LAPACK's QR ran on OpenBLAS threads (not one per problem).
+    solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    solver.dense_linear_algebra_library_type = ceres::EIGEN;
     solver.max_num_iterations = options_.max_iterations;
     solver.num_threads = 1;
     solver.function_tolerance = 1e-12;
