@@ -254,7 +254,8 @@ class Oracle:
         out.append(np.einsum("nij,nj->ni", self.chain_w, r).ravel())
         return np.concatenate(out)
 
-    def solve(self):
+    def solve(self, keep_groups: bool = False):
+        """X, Y, Z (and the group poses after them when keep_groups)."""
         poses = list(self.start)
         for _ in range(ROUNDS):
             base = list(poses)
@@ -267,7 +268,7 @@ class Oracle:
                                 ftol=1e-12)
             d = fit.x.reshape(-1, 6)
             poses = [oplus(T, d[k]) for k, T in enumerate(base)]
-        return poses[:3]
+        return poses if keep_groups else poses[:3]
 
 
 def true_readings(sim):

@@ -13,7 +13,8 @@ and solves with PN ml's defaults (``efficiency.solve_ml``), seeded:
   0.1 deg / 0.5 mm on A, B, C); median errors against the clean solve, and
   how often the flagged set is exactly the corrupted one;
 - ``coverage``: how often the truth lies in the 95 % ellipsoid of X, Y and Z
-  (chi-square(6) 12.59) of the ML covariance, both noise models.
+  (chi-square(6) 12.59) of the ML covariance, both noise models;
+- ``oracle-coverage``: the same for the oracle of bench/efficiency.py.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import sys
 import warnings
 
 import numpy as np
+from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 import hybridreg
@@ -135,8 +137,32 @@ def check_coverage(trials: int, seed: int) -> None:
         print(f"| {label} | " + " | ".join(f"{c:.1f} %" for c in cover) + " |")
 
 
+def check_oracle_coverage(trials: int, seed: int) -> None:
+    """The same coverage for the oracle (true noise at the true poses), its covariance the
+    inverse of J^T J of its whitened residuals at its solution: what first order can give."""
+    inside = []
+    for trial in range(trials):
+        sim = hybridreg.simulate(seed=seed + trial, **ABSOLUTE)
+        oracle = efficiency.Oracle(sim.A, sim.B, sim.C, sim.fixed, sim.X, sim.Y, sim.Z,
+                                   *efficiency.true_readings(sim),
+                                   efficiency.noise_models(sim.settings))
+        poses = oracle.solve(keep_groups=True)
+        fit = least_squares(lambda d: oracle.residuals(
+            [efficiency.oplus(T, d.reshape(-1, 6)[k]) for k, T in enumerate(poses)]),
+            np.zeros(6 * len(poses)), method="lm", max_nfev=1)
+        P = np.linalg.inv(fit.jac.T @ fit.jac)
+        row = []
+        for k, truth in enumerate((sim.X, sim.Y, sim.Z)):
+            e = _tangent_error(poses[k], truth)
+            row.append(e @ np.linalg.solve(P[6 * k:6 * k + 6, 6 * k:6 * k + 6], e) <= CHI2_6_95)
+        inside.append(row)
+    cover = 100.0 * np.mean(inside, axis=0)
+    print(f"| oracle, absolute ({trials} trials) | " + " | ".join(f"{c:.1f} %" for c in cover)
+          + " |")
+
+
 CHECKS = {"noise": check_noise, "repeated": check_repeated, "outliers": check_outliers,
-          "coverage": check_coverage}
+          "coverage": check_coverage, "oracle-coverage": check_oracle_coverage}
 
 
 def main() -> None:
