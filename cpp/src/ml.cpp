@@ -257,20 +257,22 @@ TestStatistics Standardize(const std::vector<BlockLinearization>& blocks,
     if (measurement_of[b] >= 0) rows_of[measurement_of[b]].push_back(static_cast<int>(b));
   }
   TestStatistics test{Eigen::VectorXd::Zero(n), Eigen::VectorXi::Zero(n)};
-  const int columns = 18 + 6 * groups;
   for (int i = 0; i < n; ++i) {
-    const int size = 6 * static_cast<int>(rows_of[i].size());
-    if (size == 0) continue;
-    Eigen::MatrixXd J(size, columns);
+    const int count = static_cast<int>(rows_of[i].size());
+    if (count == 0) continue;
+    const int size = 6 * count;
+    Eigen::MatrixXd residual_projector = Eigen::MatrixXd::Identity(size, size);
     Eigen::VectorXd r(size);
-    for (size_t k = 0; k < rows_of[i].size(); ++k) {
+    for (int k = 0; k < count; ++k) {
       const int b = rows_of[i][k];
       const Matrix6& W = system.sqrt_information[b];
-      J.middleRows<6>(6 * k) = ml::WhitenedJacobian(blocks[b], W, groups);
       r.segment<6>(6 * k) = W * blocks[b].residual;
+      for (int l = 0; l < count; ++l) {
+        const int c = rows_of[i][l];
+        residual_projector.block<6, 6>(6 * k, 6 * l) -= ml::HatCross(
+            blocks[b], W, blocks[c], system.sqrt_information[c], system.normal_inverse);
+      }
     }
-    const Eigen::MatrixXd residual_projector =
-        Eigen::MatrixXd::Identity(size, size) - J * system.normal_inverse * J.transpose();
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(residual_projector);
     for (int k = 0; k < size; ++k) {
       const double value = eigen.eigenvalues()(k);

@@ -215,12 +215,22 @@ Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<doubl
   return llt.matrixL().solve(Matrix6::Identity());
 }
 
-Eigen::MatrixXd WhitenedJacobian(const BlockLinearization& block, const Matrix6& sqrt_information,
-                                 int groups) {
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(6, 18 + 6 * groups);
-  J.leftCols<18>() = sqrt_information * block.jacobian_xyz;
-  if (block.group >= 0) J.middleCols<6>(18 + 6 * block.group) = sqrt_information * block.jacobian_group;
-  return J;
+Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLinearization& b,
+                 const Matrix6& wb, const Eigen::MatrixXd& normal_inverse) {
+  // Fixed-size blocks: a block touches X, Y, Z (18 columns) and at most one group (6).
+  const Matrix6x18 ax = wa * a.jacobian_xyz;
+  const Matrix6x18 bx = wb * b.jacobian_xyz;
+  Matrix6 hat = ax * normal_inverse.topLeftCorner<18, 18>() * bx.transpose();
+  const Matrix6 bg = wb * b.jacobian_group;
+  if (b.group >= 0) hat += ax * normal_inverse.block<18, 6>(0, 18 + 6 * b.group) * bg.transpose();
+  if (a.group >= 0) {
+    const Matrix6 ag = wa * a.jacobian_group;
+    hat += ag * normal_inverse.block<6, 18>(18 + 6 * a.group, 0) * bx.transpose();
+    if (b.group >= 0) {
+      hat += ag * normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group) * bg.transpose();
+    }
+  }
+  return hat;
 }
 
 WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
@@ -231,11 +241,18 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(columns, columns);
   for (size_t b = 0; b < blocks.size(); ++b) {
     system.sqrt_information.push_back(SqrtInformation(blocks[b], theta));
-    const Eigen::MatrixXd J = WhitenedJacobian(blocks[b], system.sqrt_information.back(), groups);
+    const Matrix6& W = system.sqrt_information.back();
     const double weight = weights.empty() ? 1.0 : weights[b];
-    normal.selfadjointView<Eigen::Lower>().rankUpdate(J.transpose(), weight);
+    const Matrix6x18 jx = W * blocks[b].jacobian_xyz;
+    normal.topLeftCorner<18, 18>().noalias() += weight * jx.transpose() * jx;
+    if (blocks[b].group >= 0) {
+      const int c = 18 + 6 * blocks[b].group;
+      const Matrix6 jg = W * blocks[b].jacobian_group;
+      normal.block<18, 6>(0, c).noalias() += weight * jx.transpose() * jg;
+      normal.block<6, 6>(c, c).noalias() += weight * jg.transpose() * jg;
+    }
   }
-  normal = normal.selfadjointView<Eigen::Lower>();
+  normal = normal.selfadjointView<Eigen::Upper>();
   // Jacobi scaling, so that the tolerance does not depend on the units.
   Eigen::VectorXd scale = normal.diagonal().cwiseSqrt();
   for (int k = 0; k < columns; ++k) {
@@ -277,8 +294,7 @@ int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinear
       std::vector<double> numerator(count, 0.0), denominator(count, 0.0);
       for (size_t b = 0; b < blocks.size(); ++b) {
         const Matrix6& W = system.sqrt_information[b];
-        const Eigen::MatrixXd J = WhitenedJacobian(blocks[b], W, groups);
-        const Matrix6 hat = J * system.normal_inverse * J.transpose();
+        const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
         const Vector6 whitened = W * blocks[b].residual;
         for (const auto& [k, Q] : blocks[b].components) {
           const Matrix6 BQ = W * Q * W.transpose();

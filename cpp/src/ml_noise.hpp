@@ -55,9 +55,10 @@ struct WhitenedSystem {
 WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
                       const std::vector<double>& theta, const std::vector<double>& weights);
 
-// The whitened Jacobian of a block (6 x P).
-Eigen::MatrixXd WhitenedJacobian(const BlockLinearization& block, const Matrix6& sqrt_information,
-                                 int groups);
+// The block (a, b) of the hat matrix H = J N^+ J^T of the whitened system:
+// (W_a J_a) N^+ (W_b J_b)^T.
+Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLinearization& b,
+                 const Matrix6& wb, const Eigen::MatrixXd& normal_inverse);
 
 // Foerstner's iteration at a fixed linearisation: theta_k <- theta_k
 // (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
