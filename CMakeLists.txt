@@ -29,6 +29,9 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/gauge.cpp
   cpp/src/observability.cpp
   cpp/src/covariance.cpp
+  cpp/src/ml.cpp
+  cpp/src/ml_cost.cpp
+  cpp/src/ml_noise.cpp
 )
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)
@@ -93,7 +96,8 @@ if(HYBRIDREG_PYTHON)
     cpp/bindings/pn_bindings.cpp
     cpp/bindings/analysis_bindings.cpp
     cpp/bindings/convert_bindings.cpp
-    cpp/bindings/testing_bindings.cpp)
+    cpp/bindings/testing_bindings.cpp
+    cpp/bindings/ml.cpp)
   target_link_libraries(_core PRIVATE hybridreg_core)
   target_compile_options(_core PRIVATE ${HYBRIDREG_WARNINGS})
   # Keep the symbols of the static libraries (Ceres above all) out of the module's dynamic

@@ -9,6 +9,9 @@
 #include "common.hpp"
 #include "hybridreg/pipeline.hpp"
 
+// cpp/bindings/ml.cpp
+void register_ml(pybind11::module_& m);
+
 PYBIND11_MODULE(_core, m) {
   m.doc() = "C++ core of hybridreg (private; use the hybridreg package).";
   // Quiet glog (Ceres' warnings) unless the user asked for its output.
@@ -33,6 +36,7 @@ PYBIND11_MODULE(_core, m) {
   b::RegisterAnalysis(m);
   b::RegisterPn(m);
   b::RegisterConvert(m);
+  register_ml(m);
   pybind11::module_ testing = m.def_submodule("_testing", "Test-only hooks into the core's parts.");
   b::RegisterTesting(testing);
 }
