@@ -230,15 +230,18 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
 
 }  // namespace
 
-double SubproblemCost(const Poses& A, const Poses& B, const Pose& X, const Pose& Y) {
+// flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
+[[gnu::flatten]] double SubproblemCost(const Poses& A, const Poses& B, const Pose& X,
+                                       const Pose& Y) {
   const double scale = LengthScale({&A, &B});
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
-  const Pose identity = Pose::Identity();
+  const Rigid<double> identity = ToRigid(Pose::Identity());
+  const Rigid<double> x = ToRigid(X), y = ToRigid(Y);
   for (std::size_t i = 0; i < A.size(); ++i) {
     // AX = YB is the model with Z = C = I.
-    const SquaredParts parts =
-        SquaredResidualParts(ChainMeasurement(A[i], B[i], identity, X, Y, identity));
+    const SquaredParts parts = SquaredResidualParts(
+        ChainMeasurement(ToRigid(A[i]), ToRigid(B[i]), identity, x, y, identity));
     rotation_sq += parts.rotation;
     translation_sq += parts.translation;
   }

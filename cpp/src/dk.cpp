@@ -85,13 +85,16 @@ struct Candidate {
 
 }  // namespace
 
-double HybridCost(const Poses& A, const Poses& B, const Poses& C,
+// flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
+[[gnu::flatten]] double HybridCost(const Poses& A, const Poses& B, const Poses& C,
                   const Pose& X, const Pose& Y, const Pose& Z) {
   const double scale = LengthScale({&A, &B, &C});
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
+  const Rigid<double> x = ToRigid(X), y = ToRigid(Y), z = ToRigid(Z);
   for (std::size_t i = 0; i < A.size(); ++i) {
-    const SquaredParts parts = SquaredResidualParts(ChainMeasurement(A[i], B[i], C[i], X, Y, Z));
+    const SquaredParts parts = SquaredResidualParts(
+        ChainMeasurement(ToRigid(A[i]), ToRigid(B[i]), ToRigid(C[i]), x, y, z));
     rotation_sq += parts.rotation;
     translation_sq += parts.translation;
   }

@@ -11,8 +11,10 @@
 
 namespace hybridreg {
 
-void ComputeSquaredParts(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
-                         const Pose& Z, Eigen::VectorXd* rot, Eigen::VectorXd* trans) {
+// flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
+[[gnu::flatten]] void ComputeSquaredParts(const Poses& A, const Poses& B, const Poses& C,
+                                          const Pose& X, const Pose& Y, const Pose& Z,
+                                          Eigen::VectorXd* rot, Eigen::VectorXd* trans) {
   const Eigen::Index n = static_cast<Eigen::Index>(A.size());
   rot->resize(n);
   trans->resize(n);

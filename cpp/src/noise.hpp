@@ -19,8 +19,9 @@ inline constexpr double kHatRankTolerance = 1e-10;
 
 // Unweighted squared rotation (9 entries) and translation (3) residual norms
 // of every measurement.
-void ComputeSquaredParts(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
-                         const Pose& Z, Eigen::VectorXd* rot, Eigen::VectorXd* trans);
+void ComputeSquaredParts(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
+                         const Pose& Y, const Pose& Z, Eigen::VectorXd* rot,
+                         Eigen::VectorXd* trans);
 
 // tr(H_k) = tr(N_k N^+) of the rotation and translation rows of the hat
 // matrix J N^+ J^T, N = N_rot + N_trans, undetermined directions dropped.

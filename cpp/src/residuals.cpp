@@ -7,7 +7,8 @@
 
 namespace hybridreg {
 
-Residuals ComputeResiduals(const Poses& A, const Poses& B, const Poses& C,
+// flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
+[[gnu::flatten]] Residuals ComputeResiduals(const Poses& A, const Poses& B, const Poses& C,
                            const Pose& X, const Pose& Y, const Pose& Z) {
   ValidateSameLength(A, B, C);
   const Eigen::Index n = static_cast<Eigen::Index>(A.size());
