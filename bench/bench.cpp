@@ -17,15 +17,21 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <ceres/ceres.h>
 
 #include <Eigen/Geometry>
 
 #include "hybridreg/dk.hpp"
+#include "hybridreg/model.hpp"
 #include "hybridreg/pn.hpp"
+#include "hybridreg/pn_cost.hpp"
 #include "hybridreg/residuals.hpp"
 #include "hybridreg/simulate.hpp"
+#include "hybridreg/uncertainty.hpp"
 
 namespace {
 
@@ -42,7 +48,8 @@ struct BenchConfig {
   int repeats = 200;
   std::uint64_t seed = 1;
   bool csv = false;
-  std::string method = "all";  // dk, pn-paper, pn-auto or all
+  // dk, pn-paper, pn-auto, all; or analysis, ceres-covariance (only when named)
+  std::string method = "all";
 };
 
 struct Data {
@@ -61,7 +68,8 @@ struct BenchRow {
 constexpr const char* kUsage =
     "usage: hybridreg-bench [--n N] [--noise SPEC] [--noise-on A|ABC]\n"
     "                       [--parallel general|translational] [--input FILE.csv]\n"
-    "                       [--method dk|pn-paper|pn-auto|all] [--repeats R] [--seed S] [--csv]\n"
+    "                       [--method dk|pn-paper|pn-auto|all|analysis|ceres-covariance]\n"
+    "                       [--repeats R] [--seed S] [--csv]\n"
     "  --n N         measurements per lock group (C locked, then B locked), >= 3; default 10\n"
     "  --noise SPEC  P% (the paper's relative protocol), Ddeg,Mmm (absolute, per axis) or 0;\n"
     "                default 1%\n"
@@ -169,8 +177,10 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
       }
       config->input = text;
     } else if (flag == "--method") {
-      if (text != "dk" && text != "pn-paper" && text != "pn-auto" && text != "all") {
-        throw UsageError{"--method must be dk, pn-paper, pn-auto or all, got '" + text + "'"};
+      if (text != "dk" && text != "pn-paper" && text != "pn-auto" && text != "all" &&
+          text != "analysis" && text != "ceres-covariance") {
+        throw UsageError{"--method must be dk, pn-paper, pn-auto, all, analysis or "
+                         "ceres-covariance, got '" + text + "'"};
       }
       config->method = text;
     } else if (flag == "--repeats") {
@@ -349,6 +359,40 @@ void PrintRows(const BenchConfig& config, const Data& data, const std::vector<Be
   }
 }
 
+// The 18 x 18 covariance by ceres::Covariance (DENSE_SVD, so that a
+// near-gauge does not fail it) on PN's problem at X, Y, Z: what the analysis
+// would cost with Ceres' own covariance (time here, memory with
+// /usr/bin/time -f %M).
+void CeresCovariance(const Data& data, const hybridreg::Pose& X, const hybridreg::Pose& Y,
+                     const hybridreg::Pose& Z) {
+  double blocks[6][4];
+  for (int k = 0; k < 3; ++k) {
+    const hybridreg::Pose& pose = k == 0 ? X : (k == 1 ? Y : Z);
+    const Eigen::Quaterniond q(Eigen::Matrix3d(pose.topLeftCorner<3, 3>()));
+    for (int j = 0; j < 4; ++j) blocks[2 * k][j] = q.coeffs()(j);
+    for (int j = 0; j < 3; ++j) blocks[2 * k + 1][j] = pose(j, 3);
+  }
+  ceres::Problem problem;
+  for (std::size_t i = 0; i < data.A.size(); ++i) {
+    problem.AddResidualBlock(
+        hybridreg::HybridResidualAnalytic::Create(data.A[i], data.B[i], data.C[i], 1.0, 1.0),
+        nullptr, blocks[0], blocks[1], blocks[2], blocks[3], blocks[4], blocks[5]);
+  }
+  for (int k = 0; k < 3; ++k) {
+    problem.SetManifold(blocks[2 * k], new hybridreg::RightQuaternionManifold);
+  }
+  ceres::Covariance::Options options;
+  options.algorithm_type = ceres::DENSE_SVD;
+  ceres::Covariance covariance(options);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (int a = 0; a < 6; ++a) {
+    for (int b = a; b < 6; ++b) pairs.emplace_back(blocks[a], blocks[b]);
+  }
+  if (!covariance.Compute(pairs, &problem)) throw std::runtime_error("ceres::Covariance failed");
+  double block[9];
+  covariance.GetCovarianceBlockInTangentSpace(blocks[0], blocks[0], block);
+}
+
 std::vector<BenchRow> Run(const BenchConfig& config, const Data& data) {
   const auto timed = [&config](const char* method) {
     return config.method == "all" || config.method == method;
@@ -366,6 +410,20 @@ std::vector<BenchRow> Run(const BenchConfig& config, const Data& data) {
     rows.push_back(row);
   } else {
     solve_dk();
+  }
+  if (config.method == "analysis") {
+    row = TimeSolves("analysis", config.repeats, [&]() {
+      hybridreg::AnalyzeSolution(data.A, data.B, data.C, dk.X, dk.Y, dk.Z, {});
+      return 0;
+    });
+    rows.push_back(row);
+  }
+  if (config.method == "ceres-covariance") {
+    row = TimeSolves("ceres-cov", config.repeats, [&]() {
+      CeresCovariance(data, dk.X, dk.Y, dk.Z);
+      return 0;
+    });
+    rows.push_back(row);
   }
   for (const bool paper : {true, false}) {
     const char* method = paper ? "pn-paper" : "pn-auto";

@@ -8,10 +8,12 @@
 // the oblique projector I - G (D G)^-1 D (Triggs et al., Bundle Adjustment -
 // A Modern Synthesis, Sec. 9; geodesy's S-transformation).
 //
-// Not ceres::Covariance: it gives (J^T J)^+ only, while this needs the
-// sandwich with the IRLS weights, sigmas other than 1 / w, and the oblique
-// projector of a gauge rule; and its dense algorithm builds the 12 n x 18
-// Jacobian and its SVD, where the 18 x 18 sums here need no memory in n.
+// Not ceres::Covariance: it gives (J^T J)^+ only (this needs the sandwich with
+// IRLS weights and sigmas other than 1 / w, and a gauge rule's oblique
+// projector), and it is slower and grows with n: `hybridreg-bench --method
+// ceres-covariance` against `--method analysis` (DENSE_SVD, which a near-gauge
+// needs) measured 223 us vs 58 us for the whole analysis at n = 20, and 375 ms
+// and +212 MiB peak vs 16 ms and +5 MiB at n = 20000 (/usr/bin/time -f %M).
 
 #include <Eigen/LU>
 #include <cmath>
