@@ -375,7 +375,8 @@ void CeresCovariance(const Data& data, const hybridreg::Pose& X, const hybridreg
   ceres::Problem problem;
   for (std::size_t i = 0; i < data.A.size(); ++i) {
     problem.AddResidualBlock(
-        hybridreg::HybridResidualAnalytic::Create(data.A[i], data.B[i], data.C[i], 1.0, 1.0),
+        hybridreg::HybridResidualAnalytic::Create(
+            hybridreg::PnMeasurement(data.A[i], data.B[i], data.C[i], 1.0, 1.0)),
         nullptr, blocks[0], blocks[1], blocks[2], blocks[3], blocks[4], blocks[5]);
   }
   for (int k = 0; k < 3; ++k) {

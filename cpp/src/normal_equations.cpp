@@ -55,7 +55,7 @@ std::vector<HybridTangentResidual> MakeTangentResiduals(const Poses& A, const Po
   std::vector<HybridTangentResidual> residuals;
   residuals.reserve(A.size());
   for (std::size_t i = 0; i < A.size(); ++i) {
-    residuals.emplace_back(A[i], B[i], C[i], w_rot, w_trans);
+    residuals.emplace_back(PnMeasurement(A[i], B[i], C[i], w_rot, w_trans));
   }
   return residuals;
 }

@@ -130,12 +130,8 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
   return true;
 }
 
-ceres::CostFunction* HybridResidualAnalytic::Create(const Pose& tracker_from_marker,
-                                                    const Pose& base_from_flange,
-                                                    const Pose& platform_from_tool,
-                                                    double w_rot, double w_trans) {
-  return new HybridResidualAnalytic(HybridTangentResidual(
-      tracker_from_marker, base_from_flange, platform_from_tool, w_rot, w_trans));
+ceres::CostFunction* HybridResidualAnalytic::Create(const PnMeasurement& measurement) {
+  return new HybridResidualAnalytic(HybridTangentResidual(measurement));
 }
 
 }  // namespace hybridreg

@@ -42,10 +42,10 @@ std::vector<ceres::ResidualBlockId> BuildProblem(const Poses& A, const Poses& B,
   std::vector<ceres::ResidualBlockId> ids;
   ids.reserve(A.size());
   for (std::size_t i = 0; i < A.size(); ++i) {
-    ceres::CostFunction* cost =
-        options.jacobian == PnJacobian::kAutodiff
-            ? HybridResidual::Create(A[i], B[i], C[i], options.w_rot, options.w_trans)
-            : HybridResidualAnalytic::Create(A[i], B[i], C[i], options.w_rot, options.w_trans);
+    const PnMeasurement measurement(A[i], B[i], C[i], options.w_rot, options.w_trans);
+    ceres::CostFunction* cost = options.jacobian == PnJacobian::kAutodiff
+                                    ? HybridResidual::Create(measurement)
+                                    : HybridResidualAnalytic::Create(measurement);
     ids.push_back(problem->AddResidualBlock(cost, loss, p->q_x, p->t_x, p->q_y, p->t_y, p->q_z,
                                             p->t_z));
   }
@@ -263,7 +263,7 @@ double PnObjectiveUnchecked(const Poses& A, const Poses& B, const Poses& C, cons
   double objective = 0.0;
   Eigen::Matrix<double, 12, 1> residual;
   for (std::size_t i = 0; i < A.size(); ++i) {
-    HybridTangentResidual(A[i], B[i], C[i], options.w_rot, options.w_trans)
+    HybridTangentResidual(PnMeasurement(A[i], B[i], C[i], options.w_rot, options.w_trans))
         .Evaluate(p.q_x, p.t_x, p.q_y, p.t_y, p.q_z, p.t_z, residual.data(), nullptr);
     const double squared = residual.squaredNorm();
     if (loss == nullptr) {

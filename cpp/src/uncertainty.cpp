@@ -64,7 +64,7 @@ Linearization LinearizeHybrid(const Poses& A, const Poses& B, const Poses& C, co
   result.jacobian.resize(kRows * n, kTangentSize);
   HybridTangentResidual::TangentJacobian jacobian;
   for (Eigen::Index i = 0; i < n; ++i) {
-    HybridTangentResidual(A[i], B[i], C[i], w_rot, w_trans)
+    HybridTangentResidual(PnMeasurement(A[i], B[i], C[i], w_rot, w_trans))
         .Evaluate(p.q_x, p.t_x, p.q_y, p.t_y, p.q_z, p.t_z, result.residuals.data() + kRows * i,
                   &jacobian);
     result.jacobian.middleRows<kRows>(kRows * i) = jacobian;

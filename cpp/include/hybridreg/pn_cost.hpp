@@ -55,10 +55,7 @@ class HybridResidual {
   }
 
   // An AutoDiffCostFunction over q_x, t_x, q_y, t_y, q_z, t_z (4, 3, 4, 3, 4, 3).
-  static ceres::CostFunction* Create(const Pose& tracker_from_marker,
-                                     const Pose& base_from_flange,
-                                     const Pose& platform_from_tool, double w_rot,
-                                     double w_trans);
+  static ceres::CostFunction* Create(const PnMeasurement& measurement);
 
  private:
   const PnMeasurement measurement_;
@@ -97,9 +94,8 @@ class HybridTangentResidual {
   using TangentJacobian = Eigen::Matrix<double, 12, 18, Eigen::RowMajor>;
   using TangentMatrix = Eigen::Matrix<double, 18, 18>;
 
-  HybridTangentResidual(const Pose& tracker_from_marker, const Pose& base_from_flange,
-                        const Pose& platform_from_tool, double w_rot, double w_trans)
-      : measurement_(tracker_from_marker, base_from_flange, platform_from_tool, w_rot, w_trans) {}
+  explicit HybridTangentResidual(const PnMeasurement& measurement)
+      : measurement_(measurement) {}
 
   // The residual (12) and, when jacobian is not null, its Jacobian in the
   // tangent space: columns phi_x, rho_x, phi_y, rho_y, phi_z, rho_z (3 each);
@@ -127,10 +123,7 @@ class HybridResidualAnalytic final : public ceres::SizedCostFunction<12, 4, 3, 4
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
-  static ceres::CostFunction* Create(const Pose& tracker_from_marker,
-                                     const Pose& base_from_flange,
-                                     const Pose& platform_from_tool, double w_rot,
-                                     double w_trans);
+  static ceres::CostFunction* Create(const PnMeasurement& measurement);
 
  private:
   const HybridTangentResidual residual_;
