@@ -20,9 +20,11 @@ namespace hybridreg {
   for (Eigen::Index i = 0; i < n; ++i) {
     const MeasurementSides<double> sides = ChainMeasurement(A[i], B[i], C[i], X, Y, Z);
     const SquaredParts parts = SquaredResidualParts(sides);
+    Eigen::Matrix<double, kMinimalResidualSize, 1> minimal;
+    MinimalResidual6(sides, minimal.data());
     residuals.rotation(i) = std::sqrt(parts.rotation);
-    residuals.rotation_deg(i) =
-        kDegreesPerRadian * RotationAngle(sides.lhs_rotation, sides.rhs_rotation);
+    // The geodesic angle: the norm of log(R_rhs^T R_lhs).
+    residuals.rotation_deg(i) = kDegreesPerRadian * minimal.head<3>().norm();
     residuals.translation(i) = std::sqrt(parts.translation);
     residuals.cost += parts.rotation + parts.translation;  // eq. (10), unweighted
   }
