@@ -34,25 +34,19 @@ const LinearizeOptions kWithCurvature{/*curvature=*/true};
 
 // One residual block per measurement on the blocks of p; the problem owns
 // the cost functions, the loss and the manifolds.
-std::vector<ceres::ResidualBlockId> BuildProblem(const Poses& A, const Poses& B,
-                                                 const Poses& C, const PnOptions& options,
-                                                 bool with_loss, Parameters* p,
-                                                 ceres::Problem* problem) {
+void BuildProblem(const Poses& A, const Poses& B, const Poses& C, const PnOptions& options,
+                  bool with_loss, Parameters* p, ceres::Problem* problem) {
   ceres::LossFunction* loss = with_loss ? MakeLoss(options.loss, options.loss_scale) : nullptr;
-  std::vector<ceres::ResidualBlockId> ids;
-  ids.reserve(A.size());
   for (std::size_t i = 0; i < A.size(); ++i) {
     const PnMeasurement measurement(A[i], B[i], C[i], options.w_rot, options.w_trans);
     ceres::CostFunction* cost = options.jacobian == PnJacobian::kAutodiff
                                     ? HybridResidual::Create(measurement)
                                     : HybridResidualAnalytic::Create(measurement);
-    ids.push_back(problem->AddResidualBlock(cost, loss, p->q_x, p->t_x, p->q_y, p->t_y, p->q_z,
-                                            p->t_z));
+    problem->AddResidualBlock(cost, loss, p->q_x, p->t_x, p->q_y, p->t_y, p->q_z, p->t_z);
   }
   for (double* q : {p->q_x, p->q_y, p->q_z}) {
     problem->SetManifold(q, new RightQuaternionManifold);
   }
-  return ids;
 }
 
 struct Polish {
