@@ -131,12 +131,8 @@ HYBRIDREG_FLATTEN bool HybridResidualAnalytic::Evaluate(double const* const* par
   return true;
 }
 
-ceres::CostFunction* HybridResidualAnalytic::Create(const Pose& tracker_from_marker,
-                                                    const Pose& base_from_flange,
-                                                    const Pose& platform_from_tool,
-                                                    double w_rot, double w_trans) {
-  return new HybridResidualAnalytic(HybridTangentResidual(
-      tracker_from_marker, base_from_flange, platform_from_tool, w_rot, w_trans));
+ceres::CostFunction* HybridResidualAnalytic::Create(const PnMeasurement& measurement) {
+  return new HybridResidualAnalytic(HybridTangentResidual(measurement));
 }
 
 }  // namespace hybridreg
