@@ -7,6 +7,7 @@ import pathlib
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import hybridreg
@@ -84,3 +85,10 @@ def test_checked_in_stub_is_generated(tmp_path):
     fresh = tmp_path / "hybridreg" / "_core" / "__init__.pyi"
     assert fresh.read_text() == STUB.read_text(), (
         "python/hybridreg/_core.pyi is stale: run tools/stubgen.sh")
+
+
+def test_one_call_per_batch(sim):
+    A, B, C = (np.stack([getattr(sim, name)] * 3) for name in "ABC")
+    assert core_calls(lambda: hybridreg.solve_dk_batch(A, B, C)) == ["solve_dk_batch"]
+    assert core_calls(lambda: hybridreg.solve_pn_batch(A, B, C, fixed=sim.fixed)) == [
+        "solve_pn_batch"]

@@ -84,9 +84,11 @@ double HybridCost(const Poses& A, const Poses& B, const Poses& C,
 DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C,
                  const std::vector<Lock>& fixed, const DkOptions& options) {
   ValidateSameLength(A, B, C);
-  ValidatePoses("A", A);
-  ValidatePoses("B", B);
-  ValidatePoses("C", C);
+  if (options.validate_poses) {
+    ValidatePoses("A", A);
+    ValidatePoses("B", B);
+    ValidatePoses("C", C);
+  }
   const AxYbMethod method = options.ax_yb.method;
   if (method != AxYbMethod::kAuto && method != AxYbMethod::kLi && method != AxYbMethod::kShah) {
     throw std::invalid_argument("unknown AX=YB method (enum value " +

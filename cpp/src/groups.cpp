@@ -59,23 +59,39 @@ double StreamLength(const Poses& poses) {
   return length > 0.0 ? length : 1.0;
 }
 
-// Largest set of readings that agree with one of them.
+// Largest set of readings that agree with one of them: for each reading not
+// yet in a set (in index order), the readings within the tolerances of it.
+// Candidates come from a window of the readings sorted by x translation
+// (|t_j - t_i| < tol needs |x_j - x_i| < tol), so a stream of distinct
+// readings costs O(n log n), not O(n^2).
 std::vector<int> LargestCluster(const Poses& poses) {
   const double tolerance = kDetectTranslationFraction * StreamLength(poses);
-  std::vector<bool> visited(poses.size(), false);
+  const int n = static_cast<int>(poses.size());
+  std::vector<int> order(n), rank(n);
+  for (int i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return poses[a](0, 3) < poses[b](0, 3); });
+  for (int k = 0; k < n; ++k) rank[order[k]] = k;
+  std::vector<bool> visited(n, false);
   std::vector<int> best, members;
-  for (std::size_t i = 0; i < poses.size(); ++i) {
+  const auto agrees = [&](int i, int j) {
+    return (poses[j].topRightCorner<3, 1>() - poses[i].topRightCorner<3, 1>()).norm() <
+               tolerance &&
+           AngleDeg(Relative(poses[i].topLeftCorner<3, 3>(), poses[j].topLeftCorner<3, 3>())) <
+               kDetectRotationDeg;
+  };
+  for (int i = 0; i < n; ++i) {
     if (visited[i]) continue;
     members.clear();
-    const Eigen::Vector3d t = poses[i].topRightCorner<3, 1>();
-    const Eigen::Matrix3d r = poses[i].topLeftCorner<3, 3>();
-    for (std::size_t j = 0; j < poses.size(); ++j) {
-      // The cheap translation test first: most pairs fail it.
-      if ((poses[j].topRightCorner<3, 1>() - t).norm() >= tolerance) continue;
-      if (AngleDeg(Relative(r, poses[j].topLeftCorner<3, 3>())) >= kDetectRotationDeg) continue;
-      members.push_back(static_cast<int>(j));
-      visited[j] = true;
+    const double x = poses[i](0, 3);
+    for (int k = rank[i]; k >= 0 && x - poses[order[k]](0, 3) < tolerance; --k) {
+      if (agrees(i, order[k])) members.push_back(order[k]);
     }
+    for (int k = rank[i] + 1; k < n && poses[order[k]](0, 3) - x < tolerance; ++k) {
+      if (agrees(i, order[k])) members.push_back(order[k]);
+    }
+    std::sort(members.begin(), members.end());
+    for (int j : members) visited[j] = true;
     if (members.size() > best.size()) best = members;
   }
   return best;

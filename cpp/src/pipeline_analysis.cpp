@@ -137,6 +137,16 @@ ObservabilityReport DescribeObservability(const Analysis& analysis, GaugeRule ru
   return report;
 }
 
+AnalysisOutcome AnalyzeAt(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
+                          const Pose& Y, const Pose& Z, const AnalysisOptions& options) {
+  AnalysisOutcome outcome;
+  outcome.analysis = AnalyzeSolution(A, B, C, X, Y, Z, options);
+  outcome.observability = DescribeObservability(outcome.analysis, options.rule, options.prior);
+  outcome.w_rot = options.w_rot;
+  outcome.w_trans = options.w_trans;
+  return outcome;
+}
+
 AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayView& C,
                             const ArrayView& X, const ArrayView& Y, const ArrayView& Z,
                             const AnalyzeOptions& options) {
@@ -152,22 +162,21 @@ AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayV
   // dimensionless, translations in the length unit of the data.
   analysis.w_rot = options.automatic_weights ? 1.0 : options.w_rot;
   analysis.w_trans = options.automatic_weights ? 1.0 / LengthScale({&a, &b, &c}) : options.w_trans;
-  AnalysisOutcome outcome;
-  outcome.analysis = AnalyzeSolution(a, b, c, x, y, z, analysis);
-  for (int pass = 0; options.automatic_weights && pass < options.max_reweightings; ++pass) {
-    const double w_rot = 1.0 / outcome.analysis.sigma_rot;
-    const double w_trans = 1.0 / outcome.analysis.sigma_trans;
-    const double change = std::max(std::abs(w_rot - analysis.w_rot) / analysis.w_rot,
-                                   std::abs(w_trans - analysis.w_trans) / analysis.w_trans);
-    analysis.w_rot = w_rot;
-    analysis.w_trans = w_trans;
-    outcome.analysis = AnalyzeSolution(a, b, c, x, y, z, analysis);
-    if (change <= options.weight_tolerance) break;
+  if (options.automatic_weights) {
+    // w = 1 / sigma, re-estimated until stable; the last weights are analysed below.
+    Analysis result = AnalyzeSolution(a, b, c, x, y, z, analysis);
+    for (int pass = 0; pass < options.max_reweightings; ++pass) {
+      const double w_rot = 1.0 / result.sigma_rot;
+      const double w_trans = 1.0 / result.sigma_trans;
+      const double change = std::max(std::abs(w_rot - analysis.w_rot) / analysis.w_rot,
+                                     std::abs(w_trans - analysis.w_trans) / analysis.w_trans);
+      analysis.w_rot = w_rot;
+      analysis.w_trans = w_trans;
+      if (change <= options.weight_tolerance || pass + 1 == options.max_reweightings) break;
+      result = AnalyzeSolution(a, b, c, x, y, z, analysis);
+    }
   }
-  outcome.w_rot = analysis.w_rot;
-  outcome.w_trans = analysis.w_trans;
-  outcome.observability = DescribeObservability(outcome.analysis, options.rule, options.prior);
-  return outcome;
+  return AnalyzeAt(a, b, c, x, y, z, analysis);
 }
 
 }  // namespace hybridreg

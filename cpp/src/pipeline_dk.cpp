@@ -73,8 +73,10 @@ DkOutcome RunDk(const Problem& problem, const DkOptions& options) {
   for (std::string& message : weak) {
     outcome.warnings.push_back({WarningKind::kHybridreg, std::move(message)});
   }
+  DkOptions checked = options;
+  checked.validate_poses = false;  // CheckProblem did
   try {
-    outcome.result = SolveDk(problem.A, problem.B, problem.C, problem.fixed, options);
+    outcome.result = SolveDk(problem.A, problem.B, problem.C, problem.fixed, checked);
   } catch (const std::invalid_argument& error) {
     if (outcome.warnings.empty()) throw;
     throw RefusalAfterWarnings(error.what(), outcome.warnings);

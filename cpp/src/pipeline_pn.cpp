@@ -52,15 +52,10 @@ void Finish(const Problem& problem, const PnPipelineOptions& options, PnOutcome*
                         " " + FormatG(fix.shift(1), 4) + " " + FormatG(fix.shift(2), 4) +
                         "] (tool frame)";
   }
-  AnalysisOutcome& result = outcome->analysis;
-  result.analysis = AnalyzeSolution(problem.A, problem.B, problem.C, outcome->X, outcome->Y,
-                                    outcome->Z, analysis);
-  result.w_rot = reg.w_rot;
-  result.w_trans = reg.w_trans;
-  result.observability =
-      DescribeObservability(result.analysis, options.gauge_rule, options.gauge_prior);
+  outcome->analysis =
+      AnalyzeAt(problem.A, problem.B, problem.C, outcome->X, outcome->Y, outcome->Z, analysis);
   outcome->analysis_time_s = SecondsSince(start);
-  const std::string& warning = result.observability.gauge_warning;
+  const std::string& warning = outcome->analysis.observability.gauge_warning;
   if (!warning.empty()) {
     outcome->message += "; " + warning;
     outcome->warnings.push_back({WarningKind::kGauge, "PN: " + warning});

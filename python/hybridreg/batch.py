@@ -5,18 +5,12 @@ from __future__ import annotations
 
 from typing import List, Optional, Sequence
 
-import numpy as np
-
 from hybridreg import _core
 from hybridreg import dk as _dk
 from hybridreg import pn as _pn
 from hybridreg import uncertainty as _uncertainty
 from hybridreg._validate import as_array, as_labels, parse_threads
 from hybridreg.registration import Registration, dk_registration, emit
-
-
-def _stack(name: str, value) -> np.ndarray:
-    return as_array(name, value)
 
 
 def _batch_labels(fixed, k: int) -> list:
@@ -64,7 +58,7 @@ def solve_dk_batch(A, B, C, *, fixed: Optional[Sequence] = None, method: str = "
     """
     options = _dk.dk_options(method, translation)
     threads = parse_threads(num_threads)
-    A, B, C = _stack("A", A), _stack("B", B), _stack("C", C)
+    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
     outcomes = _core.solve_dk_batch(A, B, C, _batch_labels(fixed, _problem_count(A)), options,
                                     threads)
     for outcome in outcomes:
@@ -106,7 +100,7 @@ def solve_pn_batch(A, B, C, *, fixed: Optional[Sequence] = None,
     options = _pn.pn_options(weighting, loss, loss_scale, max_iterations, gauge)
     options.require_dk = True
     threads = parse_threads(num_threads)
-    A, B, C = _stack("A", A), _stack("B", B), _stack("C", C)
+    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
     outcomes = _core.solve_pn_batch(A, B, C, _batch_labels(fixed, _problem_count(A)), options,
                                     threads)
     for outcome in outcomes:

@@ -10,6 +10,9 @@ namespace hybridreg {
 
 struct DkOptions {
   AxYbOptions ax_yb;
+  // Run ValidatePoses on A, B, C; the pipeline (pipeline.hpp), which has
+  // checked them already, turns it off.
+  bool validate_poses = true;
 };
 
 struct DkSubproblem {

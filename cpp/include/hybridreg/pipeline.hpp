@@ -164,4 +164,9 @@ namespace hybridreg {
 ObservabilityReport DescribeObservability(const Analysis& analysis, GaugeRule rule,
                                           const Eigen::Vector3d& prior);
 
+// The analysis step that solve_pn ends with and analyze_solution runs:
+// AnalyzeSolution with these options, and its words.
+AnalysisOutcome AnalyzeAt(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
+                          const Pose& Y, const Pose& Z, const AnalysisOptions& options);
+
 }  // namespace hybridreg
