@@ -14,15 +14,21 @@ _TRANSLATIONS = dict(_core.TranslationMode.__members__)
 
 AX_YB_METHODS = tuple(_METHODS)
 TRANSLATION_MODES = tuple(_TRANSLATIONS)
+_OPTIONS: dict = {}  # (method, translation) -> DkOptions
 
 
 def dk_options(method: str, translation: str):
-    """The core's D-K options from the method and translation arguments."""
-    check_choice("method", method, AX_YB_METHODS)
-    check_choice("translation", translation, TRANSLATION_MODES)
-    options = _core.DkOptions()
-    options.ax_yb.method = _METHODS[method]
-    options.ax_yb.translation = _TRANSLATIONS[translation]
+    """The core's D-K options from the method and translation arguments (shared: the core
+    only reads them)."""
+    key = (method, translation)
+    options = _OPTIONS.get(key) if all(isinstance(k, str) for k in key) else None
+    if options is None:
+        check_choice("method", method, AX_YB_METHODS)
+        check_choice("translation", translation, TRANSLATION_MODES)
+        options = _core.DkOptions()
+        options.ax_yb.method = _METHODS[method]
+        options.ax_yb.translation = _TRANSLATIONS[translation]
+        _OPTIONS[key] = options
     return options
 
 

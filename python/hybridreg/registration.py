@@ -218,7 +218,7 @@ def warning_texts(core_warnings) -> list:
 def ax_yb_solution(report) -> AxYbSolution:
     sol = report.solution
     return AxYbSolution(
-        X=np.array(sol.X), Y=np.array(sol.Y), method=_AX_YB_METHOD_NAMES[sol.method],
+        X=sol.X, Y=sol.Y, method=_AX_YB_METHOD_NAMES[sol.method],
         li_singular_values=sol.li_singular_values,
         shah_gap=sol.shah_gap, rank_deficiency=sol.rank_deficiency, cost=sol.cost,
         li_reliable=sol.li_reliable, shah_reliable=sol.shah_reliable, message=report.message)
