@@ -200,9 +200,13 @@ def test_ax_yb_falls_back_to_shah_when_li_blocks_are_not_rotations():
     A = A.copy()
     A[:, :3, 3] += rng.normal(scale=1000.0, size=(A.shape[0], 3))
     sol = hybridreg.solve_ax_yb(A, B)
-    assert not sol.li_reliable
     assert sol.method == "shah"
     assert pose_errors(sol.X, X)[0] < EXACT_DEG and pose_errors(sol.Y, Y)[0] < EXACT_DEG
+    # The paper's rows (method="li": translations in the input unit) fail the reliability
+    # test; "auto" takes Li's rows in units of L, where it is less distorted.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert not hybridreg.solve_ax_yb(A, B, method="li").li_reliable
 
 
 def test_forced_unreliable_method_warns():

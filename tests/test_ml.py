@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 import hybridreg
 from hybridreg import _core
@@ -21,8 +22,8 @@ NOISE_TOLERANCE = 0.15   # relative error of a noise estimate from 200 measureme
 
 
 def _angle_deg(R1, R2):
-    cos = np.clip((np.trace(R1.T @ R2) - 1.0) / 2.0, -1.0, 1.0)
-    return float(np.degrees(np.arccos(cos)))
+    """Geodesic angle, accurate near zero (arccos of the trace is not)."""
+    return float(np.degrees(Rotation.from_matrix(R1.T @ R2).magnitude()))
 
 
 def _errors(result, sim):

@@ -66,14 +66,15 @@ struct KroneckerSums {
   Eigen::Vector3d ta = Eigen::Vector3d::Zero();               // sum t_A
 };
 
-KroneckerSums AccumulateSums(const Poses& A, const Poses& B) {
+// Translations are divided by `unit` (1: the input's length unit).
+KroneckerSums AccumulateSums(const Poses& A, const Poses& B, double unit) {
   KroneckerSums sums;
   sums.count = static_cast<int>(A.size());
   for (std::size_t i = 0; i < A.size(); ++i) {
     const Eigen::Matrix3d ra = A[i].topLeftCorner<3, 3>();
-    const Eigen::Vector3d ta = A[i].topRightCorner<3, 1>();
+    const Eigen::Vector3d ta = A[i].topRightCorner<3, 1>() / unit;
     const Eigen::Matrix3d rb = B[i].topLeftCorner<3, 3>();
-    const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>();
+    const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>() / unit;
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c)
         sums.kron_ab.block<3, 3>(3 * r, 3 * c) += ra(r, c) * rb;
@@ -268,8 +269,14 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
   }
 
   // Both methods always run: their reliability figures are part of the result.
-  const KroneckerSums sums = AccumulateSums(A, B);
-  const LiRaw li = LiRotations(sums);
+  // For kAuto, Li's rows are made dimensionless (translations in units of L)
+  // so that its candidate and its reliability do not depend on the length
+  // unit; kLi keeps the paper's rows in the input unit.
+  const double unit = method == AxYbMethod::kAuto ? LengthScale({&A, &B}) : 1.0;
+  const KroneckerSums sums = AccumulateSums(A, B, unit);
+  LiRaw li = LiRotations(sums);
+  li.tx *= unit;
+  li.ty *= unit;
   const ShahRotations shah = ShahFromKronecker(sums.kron_ab);
 
   AxYbResult result;

@@ -113,8 +113,12 @@ def subproblem_cost(A, B, X, Y) -> float:
     return float(np.sum(E[:, :3, :3] ** 2) + np.sum(E[:, :3, 3] ** 2) / L**2)
 
 
-def _li_rotations(A, B):
-    """Eq. (6): joint least squares on rotations and translations."""
+def _li_rotations(A, B, unit: float = 1.0):
+    """Eq. (6): joint least squares on rotations and translations, the
+    translation rows in units of ``unit`` (1: the input's, as the paper)."""
+    A, B = A.copy(), B.copy()
+    A[:, :3, 3] /= unit
+    B[:, :3, 3] /= unit
     n = A.shape[0]
     I3 = np.eye(3)
     N = np.zeros((24, 24))
@@ -135,7 +139,7 @@ def _li_rotations(A, B):
     RX_raw, RY_raw = x[:9].reshape(3, 3), x[9:18].reshape(3, 3)
     sv = np.concatenate([np.linalg.svd(RX_raw, compute_uv=False),
                          np.linalg.svd(RY_raw, compute_uv=False)])
-    return RX_raw, RY_raw, x[18:21], x[21:24], sv, deficiency
+    return RX_raw, RY_raw, unit * x[18:21], unit * x[21:24], sv, deficiency
 
 
 def _shah_rotations(A, B):
@@ -172,7 +176,10 @@ def solve_ax_yb(A, B, method: str = "auto", translation: str = "resolve") -> AxY
     with the smaller sub-problem cost). translation: "resolve" re-solves Li's
     translations after the rotations are projected; "paper" keeps them.
     """
-    RXl_raw, RYl_raw, tXl, tYl, li_sv, li_def = _li_rotations(A, B)
+    # For "auto", Li's rows are made dimensionless (translations in units of L) so that its
+    # candidate and its reliability do not depend on the length unit; "li" is the paper's.
+    unit = length_scale(A, B) if method == "auto" else 1.0
+    RXl_raw, RYl_raw, tXl, tYl, li_sv, li_def = _li_rotations(A, B, unit)
     RXs, RYs, gap = _shah_rotations(A, B)
     li_ok = bool(li_sv[:3].max() > 0.0 and li_sv[3:].max() > 0.0
                  and li_sv[:3].min() >= LI_MIN_SINGULAR_RATIO * li_sv[:3].max()
