@@ -14,7 +14,8 @@ and solves with PN ml's defaults (``efficiency.solve_ml``), seeded:
   how often the flagged set is exactly the corrupted one;
 - ``coverage``: how often the truth lies in the 95 % ellipsoid of X, Y and Z
   (chi-square(6) 12.59) of the ML covariance, both noise models;
-- ``oracle-coverage``: the same for the oracle of bench/efficiency.py.
+- ``oracle-coverage``: the same for the oracle of bench/efficiency.py;
+- ``speed``: median time of the core call at n = 20, 200, 2000.
 """
 
 from __future__ import annotations
@@ -161,8 +162,36 @@ def check_oracle_coverage(trials: int, seed: int) -> None:
           + " |")
 
 
+def check_speed(trials: int, seed: int) -> None:
+    """Median wall time of _core.solve_ml from the D-K start (noise estimated, loss auto, and
+    noise given), absolute noise on A, B, C."""
+    import time
+
+    from hybridreg import _core
+
+    print("\nspeed of _core.solve_ml from the D-K start, median ms (D-K not included)")
+    print("| n | noise estimated | noise given |\n|---|---|---|")
+    given = _core.MlOptions()
+    given.noise_given = True
+    given.noise = [_core.StreamNoise(0.1, 0.5)] * 3
+    for half in (10, 100, 1000):
+        sim = hybridreg.simulate(half, half, seed=seed, **ABSOLUTE)
+        dk = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+        fixed = "".join(sim.fixed)
+        times = []
+        for options in (_core.MlOptions(), given):
+            runs = []
+            for _ in range(max(1, min(trials, 2000 // half))):
+                began = time.perf_counter()
+                _core.solve_ml(sim.A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, options)
+                runs.append(time.perf_counter() - began)
+            times.append(1e3 * float(np.median(runs)))
+        print(f"| {2 * half} | {times[0]:.2f} | {times[1]:.2f} |")
+
+
 CHECKS = {"noise": check_noise, "repeated": check_repeated, "outliers": check_outliers,
-          "coverage": check_coverage, "oracle-coverage": check_oracle_coverage}
+          "coverage": check_coverage, "oracle-coverage": check_oracle_coverage,
+          "speed": check_speed}
 
 
 def main() -> None:
