@@ -141,3 +141,23 @@ def test_bad_labels_are_refused():
         _core.solve_ml(sim.A, sim.B, sim.C, "CCx" + "C" * 17, sim.X, sim.Y, sim.Z, _core.MlOptions())
     with pytest.raises(ValueError, match="one lock label per measurement"):
         _core.solve_ml(sim.A, sim.B, sim.C, "CC", sim.X, sim.Y, sim.Z, _core.MlOptions())
+
+
+@pytest.mark.parametrize("lock", ["C", "B", "A", " "])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_hand_derived_chain_jacobians_match_autodiff(lock, seed):
+    # Away from the solution (noisy readings, moved unknowns): a non-zero residual.
+    sim = hybridreg.simulate(seed=seed, noise_deg=2.0, noise_mm=5.0, noise_on="ABC")
+    rng = np.random.default_rng(seed)
+    moved = []
+    for T in (sim.X, sim.Y, sim.Z, sim.C[0]):
+        T = T.copy()
+        T[:3, :3] = T[:3, :3] @ rotvec_to_matrix(rng.normal(scale=0.2, size=3))
+        T[:3, 3] += rng.normal(scale=10.0, size=3)
+        moved.append(T)
+    args = (sim.A[12], sim.B[12], sim.C[12], lock, *moved)
+    analytic = _core.linearize_ml_chain(*args, autodiff=False)
+    autodiff = _core.linearize_ml_chain(*args, autodiff=True)
+    assert np.abs(analytic[0]).max() > 1e-2  # a non-trivial residual
+    for got, want in zip(analytic[:3] + tuple(analytic[3]), autodiff[:3] + tuple(autodiff[3])):
+        assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(want).max()))

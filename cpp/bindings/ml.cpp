@@ -107,6 +107,21 @@ void register_ml(py::module_& m) {
       .def_readonly("message", &MlResult::message);
 
   m.def(
+      "linearize_ml_chain",
+      [](const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, const Eigen::Matrix4d& C,
+         const std::string& lock, const Eigen::Matrix4d& X, const Eigen::Matrix4d& Y,
+         const Eigen::Matrix4d& Z, const Eigen::Matrix4d& group, bool autodiff) {
+        const std::vector<hybridreg::Lock> locks = ToMlLocks(lock);
+        if (locks.size() != 1) throw std::invalid_argument("lock must be one character");
+        const hybridreg::MlChainLinearization l =
+            hybridreg::LinearizeMlChain(A, B, C, locks[0], X, Y, Z, group, autodiff);
+        return py::make_tuple(l.residual, l.jacobian_xyz, l.jacobian_group, l.reading);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("lock"), py::arg("X"), py::arg("Y"),
+      py::arg("Z"), py::arg("group"), py::arg("autodiff"),
+      "(residual, d/dXYZ, d/dgroup, [d/dA, d/dB, d/dC]) of one ML chain residual.");
+
+  m.def(
       "solve_ml",
       [](const PoseArray& A, const PoseArray& B, const PoseArray& C, const std::string& fixed,
          const Eigen::Matrix4d& X0, const Eigen::Matrix4d& Y0, const Eigen::Matrix4d& Z0,

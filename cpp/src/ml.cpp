@@ -390,6 +390,15 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds,
 
 }  // namespace
 
+MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
+                                      const Pose& X, const Pose& Y, const Pose& Z,
+                                      const Pose& group, bool autodiff) {
+  const BlockLinearization block =
+      autodiff ? ml::LinearizeChainAutodiff(A, B, C, locked, X, Y, Z, group)
+               : ml::LinearizeChain(A, B, C, locked, X, Y, Z, group);
+  return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
+}
+
 MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& locks,
                  const Pose& X0, const Pose& Y0, const Pose& Z0, const MlOptions& options) {
   Validate(A, B, C, locks, options);

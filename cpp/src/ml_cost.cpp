@@ -3,6 +3,8 @@
 
 #include "ml_cost.hpp"
 
+#include <cmath>
+
 namespace hybridreg::ml {
 namespace {
 
@@ -70,7 +72,7 @@ ceres::CostFunction* MlPriorResidual::Create(const Pose& reading,
       new MlPriorResidual(reading, sqrt_information));
 }
 
-BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
+BlockLinearization LinearizeChainAutodiff(const Pose& A, const Pose& B, const Pose& C, Lock locked,
                                   const Pose& X, const Pose& Y, const Pose& Z,
                                   const Pose& group) {
   const int stream = StreamOf(locked);
@@ -97,6 +99,76 @@ BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, L
     Unpack(jets, kReadingColumn + 6 * s, 6, &block.residual, &derivative);
     block.reading[s] = derivative;
     block.noisy[s] = true;
+  }
+  return block;
+}
+
+namespace {
+
+Eigen::Matrix3d Hat(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
+  return m;
+}
+
+// J_r(r)^-1: log(Exp(r) Exp(d)) = r + J_r(r)^-1 d to first order.
+Eigen::Matrix3d InverseRightJacobian(const Eigen::Vector3d& r) {
+  const double theta = r.norm();
+  const Eigen::Matrix3d K = Hat(r);
+  const double c = theta < 1e-6 ? 1.0 / 12.0
+                                : 1.0 / (theta * theta) -
+                                      (1.0 + std::cos(theta)) / (2.0 * theta * std::sin(theta));
+  return Eigen::Matrix3d::Identity() + 0.5 * K + c * K * K;
+}
+
+}  // namespace
+
+BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
+                                  const Pose& X, const Pose& Y, const Pose& Z,
+                                  const Pose& group) {
+  const int stream = StreamOf(locked);
+  const Pose& a = stream == 0 ? group : A;
+  const Pose& b = stream == 1 ? group : B;
+  const Pose& c = stream == 2 ? group : C;
+  const Eigen::Matrix3d ra = a.topLeftCorner<3, 3>(), rb = b.topLeftCorner<3, 3>(),
+                        rc = c.topLeftCorner<3, 3>(), rx = X.topLeftCorner<3, 3>(),
+                        ry = Y.topLeftCorner<3, 3>(), rz = Z.topLeftCorner<3, 3>();
+  const Eigen::Vector3d tc = c.topRightCorner<3, 1>(), tx = X.topRightCorner<3, 1>();
+  const MeasurementSides<double> sides = ChainMeasurement(a, b, c, X, Y, Z);
+  BlockLinearization block;
+  MinimalResidual6(sides, block.residual.data());
+  const Eigen::Matrix3d E = sides.rhs_rotation.transpose() * sides.lhs_rotation;
+  const Eigen::Matrix3d jinv = InverseRightJacobian(block.residual.head<3>());
+  const Eigen::Matrix3d right = -jinv * E.transpose();  // for R_rhs -> R_rhs Exp(psi)
+  const Eigen::Vector3d u = rz * tc + Z.topRightCorner<3, 1>();
+  const Eigen::Vector3d p = rb * u + b.topRightCorner<3, 1>();
+  const Eigen::Matrix3d ryrb = ry * rb;
+  // d r / d (phi, rho) of each factor (the table in docs/ml.md, at any residual).
+  std::array<Matrix6, 3> factor;
+  for (Matrix6& f : factor) f.setZero();
+  factor[0].topLeftCorner<3, 3>() = jinv * rx.transpose();
+  factor[0].bottomLeftCorner<3, 3>() = -ra * Hat(tx);
+  factor[0].bottomRightCorner<3, 3>().setIdentity();
+  factor[1].topLeftCorner<3, 3>() = right * (rz * rc).transpose();
+  factor[1].bottomLeftCorner<3, 3>() = ryrb * Hat(u);
+  factor[1].bottomRightCorner<3, 3>() = -ry;
+  factor[2].topLeftCorner<3, 3>() = right;
+  factor[2].bottomRightCorner<3, 3>() = -ryrb * rz;
+  block.jacobian_xyz.block<3, 3>(0, 0) = jinv;
+  block.jacobian_xyz.block<3, 3>(3, 3) = ra;
+  block.jacobian_xyz.block<3, 3>(0, 6) = right * (rb * rz * rc).transpose();
+  block.jacobian_xyz.block<3, 3>(3, 6) = ry * Hat(p);
+  block.jacobian_xyz.block<3, 3>(3, 9) = -Eigen::Matrix3d::Identity();
+  block.jacobian_xyz.block<3, 3>(0, 12) = right * rc.transpose();
+  block.jacobian_xyz.block<3, 3>(3, 12) = ryrb * rz * Hat(tc);
+  block.jacobian_xyz.block<3, 3>(3, 15) = -ryrb;
+  for (int s = 0; s < 3; ++s) {
+    if (s == stream) {
+      block.jacobian_group = factor[s];
+    } else {
+      block.reading[s] = factor[s];
+      block.noisy[s] = true;
+    }
   }
   return block;
 }

@@ -146,7 +146,12 @@ struct BlockLinearization {
 };
 
 // The chain block of one measurement; group is the G of `locked` (ignored
-// for Lock::kNone).
+// for Lock::kNone). Hand-derived Jacobians (docs/ml.md) for speed;
+// LinearizeChainAutodiff is the same by forward-mode Jets of model.hpp's
+// chain, and tests/test_ml.py checks that they agree.
+BlockLinearization LinearizeChainAutodiff(const Pose& A, const Pose& B, const Pose& C,
+                                          Lock locked, const Pose& X, const Pose& Y,
+                                          const Pose& Z, const Pose& group);
 BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
                                   const Pose& X, const Pose& Y, const Pose& Z, const Pose& group);
 

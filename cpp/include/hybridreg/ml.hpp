@@ -107,6 +107,22 @@ struct MlResult {
   std::string message;
 };
 
+// The chain residual of one measurement and its Jacobians, as SolveMl uses
+// them: residual [log(R_R^T R_L), t_L - t_R] with `group` in place of the
+// reading of the locked stream, d r / d [phi, rho] of X, Y, Z (6 x 18), of
+// the group pose and of each reading (A, B, C; zero for the locked one).
+// autodiff: by Jets of model.hpp's chain instead of the hand-derived form
+// (for tests).
+struct MlChainLinearization {
+  Eigen::Matrix<double, 6, 1> residual;
+  Eigen::Matrix<double, 6, 18> jacobian_xyz;
+  Eigen::Matrix<double, 6, 6> jacobian_group;
+  std::array<Eigen::Matrix<double, 6, 6>, kStreams> reading;
+};
+MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
+                                      const Pose& X, const Pose& Y, const Pose& Z,
+                                      const Pose& group, bool autodiff);
+
 // X0, Y0, Z0: the start (e.g. D-K). locks: one per measurement. Throws
 // std::invalid_argument for inconsistent sizes, bad noise or options.
 MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& locks,
