@@ -14,6 +14,7 @@
 // step by step so the two agree to rounding. vec is row-major (the paper's
 // Vec(R) = [r1 ... r9]), so vec(M N P) = (M (x) P^T) vec(N).
 
+#include "hybridreg/config.hpp"
 #include "hybridreg/ax_yb.hpp"
 
 #include <Eigen/Cholesky>
@@ -232,7 +233,7 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
 }  // namespace
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
-[[gnu::flatten]] double SubproblemCost(const Poses& A, const Poses& B, const Pose& X,
+HYBRIDREG_FLATTEN double SubproblemCost(const Poses& A, const Poses& B, const Pose& X,
                                        const Pose& Y) {
   const double scale = LengthScale({&A, &B});
   double rotation_sq = 0.0;

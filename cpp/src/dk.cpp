@@ -11,6 +11,7 @@
 //
 // The specification is python/hybridreg/reference.py (solve_dk).
 
+#include "hybridreg/config.hpp"
 #include "hybridreg/dk.hpp"
 
 #include <cmath>
@@ -70,7 +71,7 @@ struct Candidate {
 }  // namespace
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
-[[gnu::flatten]] double HybridCost(const Poses& A, const Poses& B, const Poses& C,
+HYBRIDREG_FLATTEN double HybridCost(const Poses& A, const Poses& B, const Poses& C,
                   const Pose& X, const Pose& Y, const Pose& Z) {
   const double scale = LengthScale({&A, &B, &C});
   double rotation_sq = 0.0;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hybridreg/config.hpp"
 #include "hybridreg/model.hpp"
 #include "pn_internal.hpp"
 #include "stats.hpp"
@@ -12,7 +13,7 @@
 namespace hybridreg {
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
-[[gnu::flatten]] void ComputeSquaredParts(const Poses& A, const Poses& B, const Poses& C,
+HYBRIDREG_FLATTEN void ComputeSquaredParts(const Poses& A, const Poses& B, const Poses& C,
                                           const Pose& X, const Pose& Y, const Pose& Z,
                                           Eigen::VectorXd* rot, Eigen::VectorXd* trans) {
   const Eigen::Index n = static_cast<Eigen::Index>(A.size());

@@ -2,13 +2,14 @@
 
 #include <cmath>
 
+#include "hybridreg/config.hpp"
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
 
 namespace hybridreg {
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
-[[gnu::flatten]] Residuals ComputeResiduals(const Poses& A, const Poses& B, const Poses& C,
+HYBRIDREG_FLATTEN Residuals ComputeResiduals(const Poses& A, const Poses& B, const Poses& C,
                            const Pose& X, const Pose& Y, const Pose& Z) {
   ValidateSameLength(A, B, C);
   const Eigen::Index n = static_cast<Eigen::Index>(A.size());
