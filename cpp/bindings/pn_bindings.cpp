@@ -61,7 +61,9 @@ void RegisterPn(py::module_& m) {
       .def_readwrite("require_dk", &PnPipelineOptions::require_dk)
       .def_readwrite("gauge_rule", &PnPipelineOptions::gauge_rule)
       .def_readwrite("gauge_prior", &PnPipelineOptions::gauge_prior)
-      .def_readwrite("draw_seed", &PnPipelineOptions::draw_seed);
+      .def_readwrite("draw_seed", &PnPipelineOptions::draw_seed)
+      .def_readwrite("ml", &PnPipelineOptions::ml)
+      .def_readwrite("ml_options", &PnPipelineOptions::ml_options);
 
   py::class_<PnResult>(m, "PnResult")
       .def_readonly("X", &PnResult::X)
@@ -123,6 +125,8 @@ void RegisterPn(py::module_& m) {
       .def_readonly("init_reason", &PnOutcome::init_reason)
       .def_readonly("has_dk", &PnOutcome::has_dk)
       .def_readonly("dk", &PnOutcome::dk)
+      .def_readonly("has_ml", &PnOutcome::has_ml)
+      .def_readonly("ml", &PnOutcome::ml)
       .def_readonly("seed", &PnOutcome::seed)
       .def_readonly("gauge", &PnOutcome::gauge)
       .def_readonly("analysis", &PnOutcome::analysis)

@@ -26,6 +26,44 @@ std::string RuleName(GaugeRule rule) {
   return "";
 }
 
+// PN's record of an ML estimate: the answer, the counters and the message of
+// SolveMl, and the variance components at the answer, which set the weights
+// of the observability analysis (the same as weighting "auto" would).
+PnRegistration MlRegistration(const Problem& problem, const Pose& X0, const Pose& Y0,
+                              const Pose& Z0, const MlResult& ml) {
+  const Poses& A = problem.A;
+  const Poses& B = problem.B;
+  const Poses& C = problem.C;
+  PnRegistration reg;
+  reg.X = ml.X;
+  reg.Y = ml.Y;
+  reg.Z = ml.Z;
+  reg.initial_cost = ComputeResiduals(A, B, C, X0, Y0, Z0).cost;
+  reg.cost = ComputeResiduals(A, B, C, ml.X, ml.Y, ml.Z).cost;
+  reg.objective = ml.objective;
+  reg.iterations = ml.iterations;
+  reg.solves = ml.solves;
+  reg.converged = ml.converged;
+  reg.message = ml.message;
+  reg.outliers = ml.outliers;
+  reg.standardized = ml.test_statistic.cwiseMax(0.0).cwiseSqrt();
+  const double length = LengthScale({&A, &B, &C});
+  reg.sigmas = EstimateVarianceComponents(A, B, C, ml.X, ml.Y, ml.Z, 1.0, 1.0 / length,
+                                          /*robust=*/!ml.outliers.empty());
+  reg.w_rot = 1.0 / reg.sigmas.sigma_rot;
+  reg.w_trans = 1.0 / reg.sigmas.sigma_trans;
+  return reg;
+}
+
+// Error bars from the ML covariance (group poses marginalised) where the
+// analysis finds every direction determined; otherwise the analysis' own,
+// which handles the undetermined ones.
+void UseMlCovariance(const MlResult& ml, Analysis* analysis) {
+  if (analysis->rank_deficiency != 0) return;
+  analysis->covariance = ml.covariance;
+  analysis->standard_deviation = ml.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+}
+
 // The gauge rule, the analysis and the residuals at PN's answer.
 void Finish(const Problem& problem, const PnPipelineOptions& options, PnOutcome* outcome) {
   const auto start = Clock::now();
@@ -105,9 +143,27 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
     }
     outcome.seed = registration.multistart.seed;
     outcome.registration = RegisterPnMultistart(problem.A, problem.B, problem.C, registration);
-  } else {
+  } else if (!options.ml) {
     outcome.registration =
         RegisterPn(problem.A, problem.B, problem.C, x0, y0, z0, options.registration);
+  }
+  if (options.ml) {
+    if (outcome.init == PnInit::kMultistart) {
+      x0 = outcome.registration.X;
+      y0 = outcome.registration.Y;
+      z0 = outcome.registration.Z;
+    }
+    outcome.ml = SolveMl(problem.A, problem.B, problem.C, problem.fixed, x0, y0, z0,
+                         options.ml_options);
+    outcome.has_ml = true;
+    PnRegistration ml = MlRegistration(problem, x0, y0, z0, outcome.ml);
+    // The multistart's record stays with the answer it started.
+    ml.starts = outcome.registration.starts;
+    ml.agreeing = outcome.registration.agreeing;
+    ml.multistart_iterations = outcome.registration.multistart_iterations;
+    ml.translation_range = outcome.registration.translation_range;
+    ml.start_objectives = outcome.registration.start_objectives;
+    outcome.registration = std::move(ml);
   }
   outcome.solve_time_s = SecondsSince(start);
   Finish(problem, options, &outcome);

@@ -15,7 +15,11 @@ from hybridreg.registration import (Registration, dk_registration, emit, labels_
 
 LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 INITS = ("dk", "multistart")
-WEIGHTINGS = ("auto", "paper")
+WEIGHTINGS = ("auto", "paper", "ml")
+NOISE_MODELS = ("absolute", "relative")
+STREAMS = ("A", "B", "C")
+# Losses of weighting="ml": "auto" screens for outliers and re-solves with Cauchy.
+ML_LOSSES = {None: "none", "auto": "auto", "cauchy": "cauchy"}
 # Default robust-loss scale in standardised units: sqrt of the 95 % quantile
 # of chi-square(6) (a measurement's 3 rotation + 3 translation dof).
 DEFAULT_LOSS_SCALE = float(_core.PN_DEFAULT_LOSS_SCALE)
@@ -34,13 +38,13 @@ Weighting = Union[str, float, Tuple[float, float]]
 
 
 def _parse_weighting(weighting) -> Tuple[str, float, float]:
-    """("auto" | "fixed", w_rot, w_trans)."""
+    """("auto" | "fixed" | "ml", w_rot, w_trans)."""
     if isinstance(weighting, str):
-        if weighting == "auto":
-            return "auto", 1.0, 1.0
+        if weighting in ("auto", "ml"):
+            return weighting, 1.0, 1.0
         if weighting == "paper":
             return "fixed", 1.0, 1.0
-        message = ("weighting must be 'auto', 'paper', a positive rotation weight or a "
+        message = ("weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a "
                    f"pair (w_rot, w_trans), got {weighting!r}")
         raise ValueError(message)
     if _positive(weighting):
@@ -50,9 +54,57 @@ def _parse_weighting(weighting) -> Tuple[str, float, float]:
             return "fixed", float(weighting[0]), float(weighting[1])
         message = f"weighting (w_rot, w_trans) must be two positive finite numbers, got {weighting!r}"
         raise ValueError(message)
-    message = ("weighting must be 'auto', 'paper', a positive rotation weight or a pair "
+    message = ("weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a pair "
                f"(w_rot, w_trans), got {weighting!r}")
     raise ValueError(message)
+
+
+def _ml_options(noise, noise_model, loss, loss_scale):
+    """The core's MlOptions from solve_pn's arguments (weighting="ml")."""
+    if noise_model not in NOISE_MODELS:
+        raise ValueError(f"noise_model must be 'absolute' or 'relative', got {noise_model!r}")
+    if loss not in ML_LOSSES:
+        raise ValueError("with weighting='ml', loss must be None, 'auto' or 'cauchy', "
+                         f"got {loss!r}")
+    options = _core.MlOptions()
+    options.noise_model = getattr(_core.MlNoiseModel, noise_model)
+    options.loss = getattr(_core.MlLoss, ML_LOSSES[loss])
+    if loss_scale is not None:
+        if not _positive(loss_scale):
+            raise ValueError(f"loss_scale must be a positive finite number, got {loss_scale!r}")
+        options.loss_scale = float(loss_scale)
+    if noise is not None:
+        options.noise = _stream_noise(noise, noise_model)
+        options.noise_given = True
+    return options
+
+
+def _stream_noise(noise, noise_model):
+    """noise={"A": (deg, length), ...} (absolute) or {"A": proportion, ...} (relative)."""
+    if not isinstance(noise, dict) or set(noise) != set(STREAMS):
+        raise ValueError(f"noise must be a dict with the keys 'A', 'B' and 'C', got {noise!r}")
+    out = []
+    for stream in STREAMS:
+        value = noise[stream]
+        if noise_model == "relative":
+            if not _positive(value):
+                raise ValueError(f"noise[{stream!r}]: a relative noise is one positive "
+                                 f"proportion (0.005 for 0.5 %), got {value!r}")
+            out.append(_core.StreamNoise(proportion=float(value)))
+            continue
+        if not (isinstance(value, (tuple, list)) and len(value) == 2
+                and all(_positive(v) for v in value)):
+            raise ValueError(f"noise[{stream!r}]: expected (rotation deg, translation), two "
+                             f"positive numbers, got {value!r}")
+        out.append(_core.StreamNoise(rotation_deg=float(value[0]), translation=float(value[1])))
+    return out
+
+
+def _noise_dict(ml, noise_model) -> dict:
+    """Registration.noise: per stream (deg, length), or the proportion (relative)."""
+    if noise_model == "relative":
+        return {s: n.proportion for s, n in zip(STREAMS, ml.noise)}
+    return {s: (n.rotation_deg, n.translation) for s, n in zip(STREAMS, ml.noise)}
 
 
 def _parse_loss(loss, loss_scale) -> Tuple[str, float]:
@@ -105,11 +157,18 @@ def _parse_init(init):
 
 
 def pn_options(weighting, loss, loss_scale, max_iterations, gauge, init="dk", multistart=1,
-               seed: Optional[int] = 0):
+               seed: Optional[int] = 0, noise=None, noise_model="absolute"):
     """The core's PN pipeline options from solve_pn's arguments."""
     mode, w_rot, w_trans = _parse_weighting(weighting)
-    loss_name, scale = _parse_loss(loss, loss_scale)
     options = _core.PnPipelineOptions()
+    if mode == "ml":
+        options.ml = True
+        options.ml_options = _ml_options(noise, noise_model, loss, loss_scale)
+        options.ml_options.max_iterations = parse_count("max_iterations", max_iterations)
+        mode, loss, loss_scale = "auto", None, None  # the multistart's settings, if it runs
+    elif noise is not None or noise_model != "absolute":
+        raise ValueError("noise and noise_model are for weighting='ml'")
+    loss_name, scale = _parse_loss(loss, loss_scale)
     registration = options.registration
     registration.weighting = _WEIGHTING_MODES[mode]
     solve = registration.solve
@@ -174,12 +233,19 @@ def pn_details(outcome, weighting, loss, options) -> dict:
         "redundancy": (uncertainty.redundancy_rot, uncertainty.redundancy_trans),
         "weights": (outcome.analysis.w_rot, outcome.analysis.w_trans),
         "objective": uncertainty.objective}
+    if outcome.has_ml:
+        ml = outcome.ml
+        details["ml"] = {
+            "group_labels": ml.group_labels, "group_poses": np.array(ml.group_poses),
+            "noise_floored": tuple(ml.noise_floored), "repeated": tuple(ml.repeated),
+            "test_statistic": ml.test_statistic, "test_dof": ml.test_dof,
+            "robust": ml.robust, "solves": ml.solves, "noise_iterations": ml.noise_iterations}
     details["analysis_time_s"] = outcome.analysis_time_s
     details["core_time_s"] = outcome.pipeline_time_s
     return details
 
 
-def pn_registration(outcome, weighting, loss, options) -> Registration:
+def pn_registration(outcome, weighting, loss, options, noise_model="absolute") -> Registration:
     """The Registration of a core PN outcome."""
     result = outcome.registration
     details = pn_details(outcome, weighting, loss, options)
@@ -196,14 +262,16 @@ def pn_registration(outcome, weighting, loss, options) -> Registration:
         standardized_residuals=result.standardized, outliers=tuple(result.outliers),
         details=details, covariance=error_bars.covariance,
         rotation_std_deg=error_bars.rotation_std_deg,
-        translation_std=error_bars.translation_std, observability=error_bars.observability)
+        translation_std=error_bars.translation_std, observability=error_bars.observability,
+        noise=_noise_dict(outcome.ml, noise_model) if outcome.has_ml else None)
 
 
 def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
              weighting: Weighting = "auto", loss: Optional[str] = None,
              loss_scale: Optional[float] = None, max_iterations: int = 100,
              multistart: int = DEFAULT_MULTISTART, seed: Optional[int] = None,
-             gauge: _uncertainty.Gauge = "min_norm") -> Registration:
+             gauge: _uncertainty.Gauge = "min_norm", noise: Optional[dict] = None,
+             noise_model: str = "absolute") -> Registration:
     """PN solve of ``A_i X = Y B_i Z C_i`` (paper, Section 4).
 
     Minimises ``sum_i rho(||r_i||^2)`` over X, Y, Z, where ``r_i`` holds the 12
@@ -228,7 +296,15 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
         (about 1000 for the paper's mm data), repeated until two starts reach
         the best residual norm to 1e-6 relative, at most ``multistart``
         starts. Or an explicit start: a Registration or X, Y, Z (4x4 each).
-    weighting : "auto", "paper", float or (float, float)
+    weighting : "auto", "paper", "ml", float or (float, float)
+        ``"ml"``: the lock-structure maximum-likelihood estimator (README,
+        "Maximum-likelihood PN"): the locked poses C0, B0, A0 are unknowns,
+        each locked reading an observation of its group's pose, and each
+        chain residual is whitened by the covariance propagated from the
+        noise of the streams that moved; the noise of A, B and C is
+        estimated (or given by ``noise``). Its ``loss`` is None, ``"auto"``
+        (test for outliers at a family-wise 5 %, re-solve with a Cauchy loss
+        when some fail) or ``"cauchy"``.
         ``"paper"``: ``w_rot = w_trans = 1`` (the paper's eq. 10; it mixes
         dimensionless rotation entries with lengths, so the rotations are
         fitted poorly). A float: ``w_rot`` with ``w_trans = 1``; a pair:
@@ -253,6 +329,14 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
     seed : int, optional
         Seed of the multistart (deterministic); None draws one, reported in
         ``details["multistart"]["seed"]``.
+    noise : dict, optional
+        ``weighting="ml"`` only: the sensor noise, ``{"A": (deg, length),
+        "B": ..., "C": ...}`` (std of the rotation about each axis and of each
+        translation component), or ``{"A": proportion, ...}`` with
+        ``noise_model="relative"``. Estimated from the data when omitted.
+    noise_model : "absolute" or "relative"
+        ``weighting="ml"`` only: isotropic noise per stream, or the paper's
+        Section 5 model (std proportional to each nominal value).
     gauge : "min_norm", "keep", ("t_X", xyz) or ("t_Z", xyz)
         The rule that fixes the tool gauge: when every rotation of C is the
         same (within ``GAUGE_ROTATION_DEG`` = 1 deg of their mean R_C0, e.g. a
@@ -300,11 +384,12 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
     """
     start = _parse_init(init)
     options = pn_options(weighting, loss, loss_scale, max_iterations, gauge, init=start,
-                         multistart=multistart, seed=_parse_seed(seed))
+                         multistart=multistart, seed=_parse_seed(seed), noise=noise,
+                         noise_model=noise_model)
     A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
     if isinstance(start, str):
         outcome = _core.solve_pn(A, B, C, as_labels(fixed), options)
     else:
         outcome = _core.solve_pn(A, B, C, as_labels(fixed), options, *start)
     emit(outcome.warnings, stacklevel=2)
-    return pn_registration(outcome, weighting, loss, options)
+    return pn_registration(outcome, weighting, loss, options, noise_model)

@@ -92,6 +92,10 @@ class Registration:
     observability : hybridreg.uncertainty.Observability, optional
         PN only: singular values, condition number, undetermined directions
         in words and the gauge rule that was applied.
+    noise : dict, optional
+        PN with ``weighting="ml"`` only: the sensor noise per stream 'A',
+        'B', 'C', as (rotation deg, translation in the length unit), or the
+        proportion of the nominal values for ``noise_model="relative"``.
     """
 
     X: np.ndarray
@@ -115,6 +119,7 @@ class Registration:
     rotation_std_deg: Optional[np.ndarray] = None
     translation_std: Optional[np.ndarray] = None
     observability: Optional[Any] = None  # hybridreg.uncertainty.Observability
+    noise: Optional[Dict[str, Any]] = None
 
     def __post_init__(self) -> None:
         # Results are values: freeze the arrays too.

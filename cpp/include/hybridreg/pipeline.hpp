@@ -14,6 +14,7 @@
 #include "hybridreg/ax_yb.hpp"
 #include "hybridreg/dk.hpp"
 #include "hybridreg/groups.hpp"
+#include "hybridreg/ml.hpp"
 #include "hybridreg/pn.hpp"
 #include "hybridreg/residuals.hpp"
 #include "hybridreg/uncertainty.hpp"
@@ -124,6 +125,12 @@ struct PnPipelineOptions {
   // Draw the multistart's seed from std::random_device (reported in
   // PnOutcome::seed for reruns) instead of registration.multistart.seed.
   bool draw_seed = false;
+  // weighting "ml": the lock-structure maximum-likelihood estimator (ml.hpp)
+  // replaces PN's reweighted least squares from the same start (a multistart
+  // runs first, with registration's weighting, to find it). Its covariance
+  // replaces the analysis' one when every direction is determined.
+  bool ml = false;
+  MlOptions ml_options;
 };
 
 struct PnOutcome {
@@ -134,6 +141,8 @@ struct PnOutcome {
   bool has_dk = false;
   DkOutcome dk;  // the D-K start, when init is kDk
   std::uint64_t seed = 0;  // the multistart's seed, when it ran
+  bool has_ml = false;
+  MlResult ml;  // the ML estimate, when options.ml
   GaugeFix gauge;
   AnalysisOutcome analysis;
   Pose X = Pose::Identity();  // the answer, after the gauge rule
