@@ -176,7 +176,6 @@ class MlProblem {
       problem.AddParameterBlock(block.q.data(), 4, manifold);
       problem.AddParameterBlock(block.t.data(), 3);
     }
-    int chain = 0;
     for (size_t b = 0; b < blocks.size(); ++b) {
       const Matrix6 W = ml::SqrtInformation(blocks[b], theta);
       ceres::LossFunction* loss = robust ? new ceres::CauchyLoss(options_.loss_scale) : nullptr;
@@ -184,7 +183,6 @@ class MlProblem {
       const int g = blocks[b].group;
       const bool is_chain = b < static_cast<size_t>(ActiveCount());
       if (is_chain) {
-        ++chain;
         auto& u = *unknowns;
         if (g < 0) {
           problem.AddResidualBlock(
