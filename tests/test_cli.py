@@ -264,7 +264,7 @@ def test_every_malformed_file_exits_2_with_one_line(capsys, tmp_path):
      r"--loss applies to --method pn only"),
     (["solve", "d.csv", "--ax-yb", "li"], r"--ax-yb applies to --method dk only"),
     (["solve", "d.csv", "--weighting", "heavy"],
-     r"--weighting: expected auto, paper, W_ROT or W_ROT,W_TRANS, got 'heavy'"),
+     r"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got 'heavy'"),
     (["solve", "d.csv", "--method", "dk", "--json", "out.txt"],
      r"--json: expected a file name ending in \.json, got 'out\.txt'"),
     (["solve", "missing.csv", "--method", "dk"], r"missing\.csv: No such file or directory"),

@@ -363,11 +363,11 @@ def data():
 
 
 BAD_ARGUMENTS = [
-    (dict(weighting="equal"), "weighting must be 'auto', 'paper', a positive rotation weight "
+    (dict(weighting="equal"), "weighting must be 'auto', 'paper', 'ml', a positive rotation weight "
                               "or a pair (w_rot, w_trans), got 'equal'"),
-    (dict(weighting=-2.0), "weighting must be 'auto', 'paper', a positive rotation weight or "
+    (dict(weighting=-2.0), "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
                            "a pair (w_rot, w_trans), got -2.0"),
-    (dict(weighting=True), "weighting must be 'auto', 'paper', a positive rotation weight or "
+    (dict(weighting=True), "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
                            "a pair (w_rot, w_trans), got True"),
     (dict(weighting=(1.0,)), "weighting must be 'auto', 'paper'"),
     (dict(weighting=(1.0, 0.0)), "weighting (w_rot, w_trans) must be two positive finite "

@@ -134,6 +134,6 @@ void register_ml(py::module_& m) {
         return hybridreg::SolveMl(a, b, c, locks, X0, Y0, Z0, options);
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("X0"), py::arg("Y0"),
-      py::arg("Z0"), py::arg("options") = MlOptions(),
+      py::arg("Z0"), py::arg_v("options", MlOptions(), "MlOptions()"),
       "Lock-structure maximum-likelihood solve of A_i X = Y B_i Z C_i from X0, Y0, Z0.");
 }

@@ -34,9 +34,9 @@ PYBIND11_MODULE(_core, m) {
   namespace b = hybridreg::bindings;
   b::RegisterAxYbAndDk(m);
   b::RegisterAnalysis(m);
+  register_ml(m);  // before PN, whose pipeline options hold MlOptions
   b::RegisterPn(m);
   b::RegisterConvert(m);
-  register_ml(m);
   pybind11::module_ testing = m.def_submodule("_testing", "Test-only hooks into the core's parts.");
   b::RegisterTesting(testing);
 }

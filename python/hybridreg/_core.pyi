@@ -7,7 +7,7 @@ import numpy
 import numpy.typing
 import typing
 from . import _testing
-__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupMotion', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'format_indices', 'frobenius_to_deg', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_pn', 'solve_pn_batch']
+__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupMotion', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'format_indices', 'frobenius_to_deg', 'linearize_ml_chain', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_ml', 'solve_pn', 'solve_pn_batch']
 class AxYbMethod:
     """
     Members:
@@ -605,6 +605,212 @@ class AnalysisOutcome:
     @property
     def w_trans(self) -> float:
         ...
+class MlNoiseModel:
+    """
+    Members:
+    
+      absolute
+    
+      relative
+    """
+    __members__: typing.ClassVar[dict[str, MlNoiseModel]]
+    absolute: typing.ClassVar[MlNoiseModel]
+    relative: typing.ClassVar[MlNoiseModel]
+    @typing.overload
+    def __eq__(self, other: MlNoiseModel) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: MlNoiseModel) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class MlLoss:
+    """
+    Members:
+    
+      auto
+    
+      none
+    
+      cauchy
+    """
+    __members__: typing.ClassVar[dict[str, MlLoss]]
+    auto: typing.ClassVar[MlLoss]
+    cauchy: typing.ClassVar[MlLoss]
+    none: typing.ClassVar[MlLoss]
+    @typing.overload
+    def __eq__(self, other: MlLoss) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: MlLoss) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class StreamNoise:
+    @typing.overload
+    def __init__(self) -> None:
+        ...
+    @typing.overload
+    def __init__(self, rotation_deg: typing.SupportsFloat | typing.SupportsIndex = 0.0, translation: typing.SupportsFloat | typing.SupportsIndex = 0.0, proportion: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+        ...
+    @property
+    def proportion(self) -> float:
+        ...
+    @proportion.setter
+    def proportion(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rotation_deg(self) -> float:
+        ...
+    @rotation_deg.setter
+    def rotation_deg(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def translation(self) -> float:
+        ...
+    @translation.setter
+    def translation(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class MlOptions:
+    loss: MlLoss
+    noise_given: bool
+    noise_model: MlNoiseModel
+    def __init__(self) -> None:
+        ...
+    @property
+    def loss_scale(self) -> float:
+        ...
+    @loss_scale.setter
+    def loss_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        ...
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_relinearizations(self) -> int:
+        ...
+    @max_relinearizations.setter
+    def max_relinearizations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def noise(self) -> typing.Annotated[list[StreamNoise], "FixedSize(3)"]:
+        ...
+    @noise.setter
+    def noise(self, arg0: typing.Annotated[collections.abc.Sequence[StreamNoise], "FixedSize(3)"]) -> None:
+        ...
+class MlResult:
+    @property
+    def X(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
+        ...
+    @property
+    def Y(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
+        ...
+    @property
+    def Z(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
+        ...
+    @property
+    def converged(self) -> bool:
+        ...
+    @property
+    def covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[18, 18]"]:
+        ...
+    @property
+    def group_labels(self) -> str:
+        ...
+    @property
+    def group_poses(self) -> list[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]]:
+        ...
+    @property
+    def iterations(self) -> int:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def noise(self) -> typing.Annotated[list[StreamNoise], "FixedSize(3)"]:
+        ...
+    @property
+    def noise_floored(self) -> typing.Annotated[list[bool], "FixedSize(3)"]:
+        ...
+    @property
+    def noise_iterations(self) -> int:
+        ...
+    @property
+    def objective(self) -> float:
+        ...
+    @property
+    def outliers(self) -> list[int]:
+        ...
+    @property
+    def repeated(self) -> typing.Annotated[list[bool], "FixedSize(3)"]:
+        ...
+    @property
+    def robust(self) -> bool:
+        ...
+    @property
+    def solves(self) -> int:
+        ...
+    @property
+    def test_dof(self) -> typing.Annotated[numpy.typing.NDArray[numpy.int32], "[m, 1]"]:
+        ...
+    @property
+    def test_statistic(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        ...
 class PnWeighting:
     """
     Members:
@@ -903,6 +1109,8 @@ class PnPipelineOptions:
     draw_seed: bool
     gauge_rule: GaugeRule
     init: PnInit
+    ml: bool
+    ml_options: MlOptions
     registration: PnRegistrationOptions
     require_dk: bool
     def __init__(self) -> None:
@@ -1074,6 +1282,9 @@ class PnOutcome:
     def has_dk(self) -> bool:
         ...
     @property
+    def has_ml(self) -> bool:
+        ...
+    @property
     def init(self) -> PnInit:
         ...
     @property
@@ -1084,6 +1295,9 @@ class PnOutcome:
         ...
     @property
     def message(self) -> str:
+        ...
+    @property
+    def ml(self) -> MlResult:
         ...
     @property
     def objective(self) -> float:
@@ -1134,6 +1348,10 @@ def frobenius_to_deg(r: typing.Annotated[numpy.typing.ArrayLike, numpy.float64])
     """
     ||R_1 - R_2||_F as the angle between the rotations, degrees (flat).
     """
+def linearize_ml_chain(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], lock: str, X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Y: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], group: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], autodiff: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 18]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 6]"], typing.Annotated[list[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 6]"]], "FixedSize(3)"]]:
+    """
+    (residual, d/dXYZ, d/dgroup, [d/dA, d/dB, d/dC]) of one ML chain residual.
+    """
 def matrix_to_angle_axis(R: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]]:
     """
     Angles (n,) in [0, pi] and unit axes (n, 3) of (n, 3, 3) rotations.
@@ -1165,6 +1383,10 @@ def solve_dk(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typi
 def solve_dk_batch(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[collections.abc.Sequence[str]], options: DkOptions, num_threads: typing.SupportsInt | typing.SupportsIndex) -> list[DkOutcome]:
     """
     solve_dk for each problem of (k, n, 4, 4) stacks (fixed: empty, or one label list per problem) on num_threads std::threads (0: hardware concurrency).
+    """
+def solve_ml(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: str, X0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Y0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Z0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], options: MlOptions = ...) -> MlResult:
+    """
+    Lock-structure maximum-likelihood solve of A_i X = Y B_i Z C_i from X0, Y0, Z0.
     """
 def solve_pn(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[str] | None, options: PnPipelineOptions, X0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, Y0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, Z0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None) -> PnOutcome:
     """

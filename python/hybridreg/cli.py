@@ -65,8 +65,8 @@ def parse_noise(text: str) -> Dict[str, float]:
 
 
 def parse_weighting(text: str):
-    """'auto', 'paper', a float (w_rot) or 'w_rot,w_trans'."""
-    if text in ("auto", "paper"):
+    """'auto', 'paper', 'ml', a float (w_rot) or 'w_rot,w_trans'."""
+    if text in ("auto", "paper", "ml"):
         return text
     try:
         parts = [float(p) for p in text.split(",")]
@@ -76,7 +76,7 @@ def parse_weighting(text: str):
         return parts[0]
     if len(parts) == 2:
         return (parts[0], parts[1])
-    raise ValueError(f"--weighting: expected auto, paper, W_ROT or W_ROT,W_TRANS, got {text!r}")
+    raise ValueError(f"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got {text!r}")
 
 
 def _count(text: str) -> int:
@@ -178,9 +178,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help=("pn: nonlinear least squares started from D-K (default); "
                              "dk: the closed-form Degradation-Kronecker method"))
     solve.add_argument("--weighting", type=str, default=None, metavar="W",
-                       help="PN: auto (default), paper, W_ROT or W_ROT,W_TRANS")
-    solve.add_argument("--loss", choices=("huber", "cauchy", "soft_l1"), default=None,
-                       help="PN: robust loss (default none)")
+                       help="PN: auto (default), paper, ml (lock-structure maximum "
+                            "likelihood), W_ROT or W_ROT,W_TRANS")
+    solve.add_argument("--noise-model", choices=("absolute", "relative"), default=None,
+                       help="PN ml: isotropic noise per stream (default) or the paper's "
+                            "relative model")
+    solve.add_argument("--loss", choices=("huber", "cauchy", "soft_l1", "auto"), default=None,
+                       help="PN: robust loss (default none; auto: PN ml's outlier screen)")
     solve.add_argument("--loss-scale", type=_positive_float, default=None, metavar="S",
                        help="PN: where the robust loss starts, in standardised units")
     solve.add_argument("--init", choices=("dk", "multistart"), default=None,
@@ -303,7 +307,7 @@ def _run_simulate(args) -> int:
 
 # --- solve ----------------------------------------------------------------------
 
-_PN_ONLY = ("weighting", "loss", "loss_scale", "init", "seed")
+_PN_ONLY = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
 _DK_ONLY = ("ax_yb", "translation")
 
 
@@ -332,7 +336,7 @@ def _solve(args, data):
     weighting = parse_weighting(args.weighting) if args.weighting is not None else "auto"
     return solve_pn(data.A, data.B, data.C, fixed=data.fixed, init=args.init or "dk",
                     weighting=weighting, loss=args.loss, loss_scale=args.loss_scale,
-                    seed=args.seed)
+                    seed=args.seed, noise_model=args.noise_model or "absolute")
 
 
 def to_jsonable(value: Any) -> Any:
@@ -406,6 +410,8 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
         "solve_time_s": reg.solve_time_s, "message": reg.message,
         "warnings": caught, "details": reg.details,
     }
+    if reg.noise is not None:
+        report["noise"] = reg.noise
     if error_bars is not None:
         report["error_bars"] = {"from": "solve" if reg.method == "pn" else
                                 "analysis at the D-K answer (indicative)",
@@ -486,6 +492,9 @@ def format_solve(report: Dict[str, Any]) -> str:
     lines.append(f"{report['input']}: {report['n']} measurements; lock groups "
                  f"({report['fixed_from']}) {_lock_groups(np.asarray(report['fixed']))}")
     method = {"dk": "D-K (closed form)", "pn": "PN (nonlinear least squares)"}[report["method"]]
+    ml = report["details"].get("weighting") == "ml"
+    if ml:
+        method = "PN ml (lock-structure maximum likelihood)"
     status = "converged" if report["converged"] else "NOT CONVERGED"
     extra = f", {report['iterations']} iterations, {status}" if report["method"] == "pn" else ""
     lines.append(f"Method: {method}{extra}; solve time {report['solve_time_s'] * 1e3:.3g} ms "
@@ -499,6 +508,13 @@ def format_solve(report: Dict[str, Any]) -> str:
         lines.extend(_matrix_lines(np.array(report[key]["matrix"])))
         lines.extend(_pose_with_error_bars(report[key], key, unit))
     lines.append("")
+    if "noise" in report:
+        lines.append("Sensor noise (estimated unless given):")
+        for stream, value in report["noise"].items():
+            text = (f"{100 * value:.3g} % of each nominal value" if np.isscalar(value)
+                    else f"{value[0]:.3g} deg about each axis, {value[1]:.3g} {unit} per component")
+            lines.append(f"  {stream}: {text}")
+        lines.append("")
     res = report["residuals"]
     s = res["summary"]
     lines.append("Residuals per measurement, A_i X vs Y B_i Z C_i:   median        max")
@@ -515,6 +531,8 @@ def format_solve(report: Dict[str, Any]) -> str:
         threshold = report["details"].get("outlier_chi_square")
         rule = (f"standardised squared residual > {threshold:.4g}, chi-square(6) 99.9 %"
                 if isinstance(threshold, (int, float)) else "the solver's test")
+        if ml:
+            rule = "chi-square test of each measurement, family-wise 5 %"
         lines.append(f"Outliers ({rule}): "
                      + (", ".join(f"#{i}" for i in flagged) if flagged else "none flagged"))
     else:

@@ -1,0 +1,102 @@
+"""solve_pn(weighting="ml"): the lock-structure ML estimator through the public API.
+
+The estimator itself is tested in test_ml.py (through the core); here: that the public
+call reaches it, returns its answer, noise and error bars, and refuses bad arguments.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hybridreg
+from conftest import rotation_error_deg
+
+EXACT_DEG = 1e-8
+EXACT_LENGTH = 1e-7
+SEEDS = range(8)
+
+
+def _median_rotation_error(weighting, **options):
+    errors = []
+    for seed in SEEDS:
+        sim = hybridreg.simulate(seed=seed, noise_percent=0.5)
+        reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=weighting,
+                                 **options)
+        errors.append(rotation_error_deg(reg.X, sim.X) + rotation_error_deg(reg.Z, sim.Z))
+    return float(np.median(errors))
+
+
+def test_exact_data_give_the_truth_and_a_noise_estimate():
+    sim = hybridreg.simulate(seed=3)
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+    for T, truth in ((reg.X, sim.X), (reg.Y, sim.Y), (reg.Z, sim.Z)):
+        assert rotation_error_deg(T, truth) < EXACT_DEG
+        assert np.linalg.norm(T[:3, 3] - truth[:3, 3]) < EXACT_LENGTH
+    assert set(reg.noise) == {"A", "B", "C"}
+    assert reg.details["weighting"] == "ml"
+    assert reg.details["ml"]["group_labels"] == "CB"
+
+
+def test_ml_beats_auto_weighting_under_the_papers_relative_noise():
+    """The relative model gives each reading its own covariance; one weight per part
+    (weighting="auto") cannot, so ML must be clearly more accurate (bench/efficiency.py
+    measures both against the oracle)."""
+    ml = _median_rotation_error("ml", noise_model="relative")
+    auto = _median_rotation_error("auto")
+    assert ml < 0.8 * auto
+
+
+def test_noise_is_estimated_in_the_simulators_units():
+    sim = hybridreg.simulate(60, 60, seed=5, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+    for stream in "ABC":
+        rotation_deg, translation = reg.noise[stream]
+        assert rotation_deg == pytest.approx(0.1, rel=0.25)
+        assert translation == pytest.approx(0.5, rel=0.25)
+    assert reg.rotation_std_deg.shape == (3, 3) and np.all(np.isfinite(reg.rotation_std_deg))
+
+
+def test_given_noise_is_used_and_reported():
+    sim = hybridreg.simulate(seed=6, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
+    noise = {"A": (0.1, 0.5), "B": (0.1, 0.5), "C": (0.1, 0.5)}
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml", noise=noise)
+    for stream, value in noise.items():
+        assert reg.noise[stream] == pytest.approx(value)
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"noise_model": "percent"}, "noise_model must be 'absolute' or 'relative'"),
+    ({"loss": "huber"}, "with weighting='ml', loss must be None, 'auto' or 'cauchy'"),
+    ({"noise": {"A": (0.1, 0.5)}}, "noise must be a dict with the keys 'A', 'B' and 'C'"),
+    ({"noise": {"A": (0.1, -1), "B": (1, 1), "C": (1, 1)}}, r"noise\['A'\]: expected"),
+])
+def test_bad_ml_arguments_are_named(options, match):
+    sim = hybridreg.simulate(seed=0)
+    with pytest.raises(ValueError, match=match):
+        hybridreg.solve_pn(sim.A, sim.B, sim.C, weighting="ml", **options)
+
+
+def test_noise_without_ml_is_refused():
+    sim = hybridreg.simulate(seed=0)
+    with pytest.raises(ValueError, match="noise and noise_model are for weighting='ml'"):
+        hybridreg.solve_pn(sim.A, sim.B, sim.C, noise={"A": (1, 1), "B": (1, 1), "C": (1, 1)})
+
+
+def test_cli_solves_with_ml_and_reports_the_noise(tmp_path, capsys):
+    import json
+
+    from hybridreg import cli
+
+    sim = hybridreg.simulate(seed=2, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
+    data = tmp_path / "d.csv"
+    hybridreg.save(data, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    out = tmp_path / "r.json"
+    assert cli.main(["solve", str(data), "--weighting", "ml", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "PN ml (lock-structure maximum likelihood)" in text
+    assert "Sensor noise" in text
+    report = json.loads(out.read_text())
+    assert set(report["noise"]) == {"A", "B", "C"}
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+    np.testing.assert_allclose(report["X"]["matrix"], reg.X, rtol=0, atol=1e-9)
