@@ -25,7 +25,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "format.hpp"
+#include "hybridreg/validate.hpp"
 #include "hybridreg/model.hpp"
 #include "min_norm.hpp"
 
@@ -223,10 +223,10 @@ double SingularRatio(const Eigen::Vector3d& sv) {
 std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap) {
   return "neither Li's nor Shah's method determines the rotation: Li's raw rotation blocks "
          "have singular value ratios " +
-         FormatShort(SingularRatio(sv.head<3>())) + " (R_X) and " +
-         FormatShort(SingularRatio(sv.tail<3>())) + " (R_Y), both must be >= " +
-         FormatShort(kLiMinSingularRatio) + "; Shah's Kronecker sum has a singular value gap of " +
-         FormatShort(gap) + ", must be >= " + FormatShort(kShahMinGap) +
+         FormatG(SingularRatio(sv.head<3>()), 3) + " (R_X) and " +
+         FormatG(SingularRatio(sv.tail<3>()), 3) + " (R_Y), both must be >= " +
+         FormatG(kLiMinSingularRatio, 3) + "; Shah's Kronecker sum has a singular value gap of " +
+         FormatG(gap, 3) + ", must be >= " + FormatG(kShahMinGap, 3) +
          " (are the rotations of the group too similar?)";
 }
 

@@ -53,12 +53,13 @@ std::string GaugeText(const std::string& kind, double spread) {
     return "t_X and t_Z shift together: X -> X Trans(s), Z -> Z Trans(R_C0 s) fit every "
            "measurement equally well for any s, a common shift in the tool frame (every "
            "rotation of C is within " + s + " deg of one rotation R_C0: the parallel "
-           "manipulator only translates)";
+           "manipulator only translates, or it was locked in every measurement)";
   }
   if (kind == "base") {
     return "t_Y and t_Z shift together: Y -> Y Trans(s), Z -> Trans(-R_B0^T s) Z fit every "
            "measurement equally well for any s in the serial-base frame (every rotation of B "
-           "is within " + s + " deg of one rotation R_B0: the serial robot only translates)";
+           "is within " + s + " deg of one rotation R_B0: the serial robot only translates, or "
+           "it was locked in every measurement)";
   }
   return "t_X and t_Y shift together: X -> Trans(s) X, Y -> Trans(R_A0 s) Y fit every "
          "measurement equally well for any s in the marker frame (every rotation of A is "

@@ -10,7 +10,6 @@
 #include <memory>
 #include <stdexcept>
 
-#include "format.hpp"
 #include "hybridreg/model.hpp"
 #include "hybridreg/pn.hpp"
 #include "hybridreg/pn_cost.hpp"
@@ -241,8 +240,8 @@ PnResult SolvePnUnchecked(const Poses& A, const Poses& B, const Poses& C, const 
     result.gradient_after_polish = outcome.gradient_after;
     if (outcome.steps > 0) result.final_cost = outcome.cost;
     result.message += "; Newton polish" + resumed + ": " + std::to_string(outcome.steps) +
-                      " step(s), scaled gradient " + FormatShort(outcome.gradient_before) +
-                      " -> " + FormatShort(outcome.gradient_after);
+                      " step(s), scaled gradient " + FormatG(outcome.gradient_before, 3) +
+                      " -> " + FormatG(outcome.gradient_after, 3);
   }
   result.X = FromBlocks(p.q_x, p.t_x);
   result.Y = FromBlocks(p.q_y, p.t_y);
