@@ -27,6 +27,16 @@ def _problem_count(A) -> int:
     return A.shape[0] if A.ndim == 4 else 0
 
 
+def _run(core_batch, A, B, C, fixed, options, num_threads):
+    """One call of the core's batch entry; the problems' warnings emitted for the caller."""
+    threads = parse_threads(num_threads)
+    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
+    outcomes = core_batch(A, B, C, _batch_labels(fixed, _problem_count(A)), options, threads)
+    for outcome in outcomes:
+        emit(outcome.warnings, stacklevel=3)
+    return outcomes
+
+
 def solve_dk_batch(A, B, C, *, fixed: Optional[Sequence] = None, method: str = "auto",
                    translation: str = "resolve",
                    num_threads: Optional[int] = None) -> List[Registration]:
@@ -57,12 +67,7 @@ def solve_dk_batch(A, B, C, *, fixed: Optional[Sequence] = None, method: str = "
         For invalid input, prefixed with ``problem i:``.
     """
     options = _dk.dk_options(method, translation)
-    threads = parse_threads(num_threads)
-    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
-    outcomes = _core.solve_dk_batch(A, B, C, _batch_labels(fixed, _problem_count(A)), options,
-                                    threads)
-    for outcome in outcomes:
-        emit(outcome.warnings, stacklevel=2)
+    outcomes = _run(_core.solve_dk_batch, A, B, C, fixed, options, num_threads)
     return [dk_registration(outcome) for outcome in outcomes]
 
 
@@ -99,12 +104,7 @@ def solve_pn_batch(A, B, C, *, fixed: Optional[Sequence] = None,
     """
     options = _pn.pn_options(weighting, loss, loss_scale, max_iterations, gauge)
     options.require_dk = True
-    threads = parse_threads(num_threads)
-    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
-    outcomes = _core.solve_pn_batch(A, B, C, _batch_labels(fixed, _problem_count(A)), options,
-                                    threads)
-    for outcome in outcomes:
-        emit(outcome.warnings, stacklevel=2)
+    outcomes = _run(_core.solve_pn_batch, A, B, C, fixed, options, num_threads)
     return [_pn.pn_registration(outcome, weighting, loss, options) for outcome in outcomes]
 
 

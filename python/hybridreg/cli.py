@@ -79,31 +79,26 @@ def parse_weighting(text: str):
     raise ValueError(f"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got {text!r}")
 
 
-def _count(text: str) -> int:
+def _integer(text: str, minimum: int, what: str = "an integer") -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+        value = minimum - 1
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"expected {what} >= {minimum}, got {text!r}")
     return value
+
+
+def _count(text: str) -> int:
+    return _integer(text, 0)
 
 
 def _positive_count(text: str) -> int:
-    value = _count(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
+    return _integer(text, 1)
 
 
 def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer seed >= 0, got {text!r}")
-    return value
+    return _integer(text, 0, "an integer seed")
 
 
 def _positive_float(text: str) -> float:

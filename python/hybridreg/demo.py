@@ -381,18 +381,24 @@ FLIERS = {"marker": ".", "markersize": 2, "alpha": 0.4}
 CLIP_FACTOR = 2.0
 
 
+def _styled_boxplot(ax, data, positions, width: float, colors, mean_size: float) -> dict:
+    """Box plots in the study's colours, the mean as a white diamond."""
+    parts = ax.boxplot(data, positions=positions, widths=width, patch_artist=True,
+                       showmeans=True, flierprops=FLIERS,
+                       meanprops={"marker": "D", "markerfacecolor": "white",
+                                  "markeredgecolor": "black", "markersize": mean_size},
+                       medianprops={"color": "black"})
+    for patch, color in zip(parts["boxes"], colors):
+        patch.set_facecolor(color)
+        patch.set_alpha(0.85)
+    return parts
+
+
 def _boxes(ax, data: List[np.ndarray], keys: Sequence[str]) -> None:
     """Box plots (whiskers 1.5 IQR, points beyond) with the mean as a diamond."""
     positions = np.arange(len(data))
     present = [d if d.size else np.array([np.nan]) for d in data]
-    parts = ax.boxplot(present, positions=positions, widths=0.6, patch_artist=True,
-                       showmeans=True, flierprops=FLIERS,
-                       meanprops={"marker": "D", "markerfacecolor": "white",
-                                  "markeredgecolor": "black", "markersize": 4},
-                       medianprops={"color": "black"})
-    for patch, key in zip(parts["boxes"], keys):
-        patch.set_facecolor(COLORS[key])
-        patch.set_alpha(0.85)
+    parts = _styled_boxplot(ax, present, positions, 0.6, [COLORS[key] for key in keys], 4)
     ax.set_xticks(positions)
     ax.set_xticklabels([LABELS[k] for k in keys], rotation=30, ha="right")
     ax.grid(axis="y", alpha=0.3)
@@ -483,14 +489,7 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
                         data.append(np.stack(errs)[:, j, u] if errs else np.array([np.nan]))
                         positions.append(i * group_width + m)
                         colors.append(COLORS[s])
-                parts = ax.boxplot(data, positions=positions, widths=0.7, patch_artist=True,
-                                   showmeans=True, flierprops=FLIERS,
-                                   meanprops={"marker": "D", "markerfacecolor": "white",
-                                              "markeredgecolor": "black", "markersize": 3},
-                                   medianprops={"color": "black"})
-                for patch, color in zip(parts["boxes"], colors):
-                    patch.set_facecolor(color)
-                    patch.set_alpha(0.85)
+                parts = _styled_boxplot(ax, data, positions, 0.7, colors, 3)
                 _clip_far_points(ax, parts, data)
                 ax.set_xticks([i * group_width + (len(METHODS) - 1) / 2
                                for i in range(len(noisy))])

@@ -325,15 +325,19 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _parse_json(path: str, text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        message = f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON ({exc.msg})"
+        raise ValueError(message) from None
+
+
 def _load_json(path: str):
     text = _read_text(path)
     if not text.strip():
         raise ValueError(f"{path}: file is empty (expected a JSON object with keys A, B, C)")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        message = f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON ({exc.msg})"
-        raise ValueError(message) from None
+    data = _parse_json(path, text)
     if not isinstance(data, dict):
         message = f"{path}: expected a JSON object with keys A, B, C, got a {type(data).__name__}"
         raise ValueError(message)
@@ -462,11 +466,7 @@ def load_truth(path) -> Dict[str, Any]:
     """Read a ground-truth file: X, Y, Z as (4, 4) arrays, plus what else it holds."""
     path = os.fspath(path)
     text = _read_text(path)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        message = f"{path}: line {exc.lineno} column {exc.colno}: invalid JSON ({exc.msg})"
-        raise ValueError(message) from None
+    data = _parse_json(path, text)
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a JSON object with keys X, Y, Z")
     for key in ("X", "Y", "Z"):
