@@ -21,6 +21,7 @@ set(HYBRIDREG_CORE_SOURCES
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)
 option(HYBRIDREG_SANITIZE "Build every target with AddressSanitizer and UBSan" OFF)
+option(HYBRIDREG_FUZZ "Build the libFuzzer target hybridreg-fuzz with ASan and UBSan (clang)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -41,6 +42,17 @@ if(HYBRIDREG_SANITIZE)
   # Directory-wide, so the core, the module and the bench all get it. Loading the module into
   # an uninstrumented python needs LD_PRELOAD of libasan (see `make sanitize`).
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(HYBRIDREG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HYBRIDREG_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Directory-wide, so the core is instrumented (coverage, ASan, UBSan) like the target;
+  # UBSan aborts at the first report, which libFuzzer then records as a crash.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                      -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -90,3 +102,11 @@ else()
   set(HYBRIDREG_BENCH_DESTINATION "${CMAKE_INSTALL_BINDIR}")
 endif()
 install(TARGETS hybridreg-bench DESTINATION "${HYBRIDREG_BENCH_DESTINATION}")
+
+# ---- libFuzzer target (make fuzz) ------------------------------------------------------------
+if(HYBRIDREG_FUZZ)
+  add_executable(hybridreg-fuzz cpp/fuzz/fuzz_solve.cpp)
+  target_link_libraries(hybridreg-fuzz PRIVATE hybridreg_core)
+  target_compile_options(hybridreg-fuzz PRIVATE ${HYBRIDREG_WARNINGS})
+  target_link_options(hybridreg-fuzz PRIVATE -fsanitize=fuzzer)
+endif()

@@ -8,6 +8,8 @@
 #   make demo        the `hybridreg demo` console script
 #   make bench       the C++ benchmark binary (BENCH_ARGS=... passed through)
 #   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
+#   make fuzz        deep fuzzing, not in CI: hypothesis (FUZZ_EXAMPLES per property) and
+#                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions); a few minutes
 #   make clean       remove build/ and the virtual environments
 #   V=1              show the CMake/compiler output of the package build
 
@@ -31,7 +33,7 @@ BUILD_INPUTS := $(shell find cpp bench -type d -printf '%p/.\n' -o -print 2>/dev
 PIP_INSTALL = pip install --no-build-isolation -Ceditable.verbose=false $(if $(V),-v,-q) -e ".[test]"
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system test demo bench sanitize clean
+.PHONY: help setup system test demo bench sanitize fuzz clean
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -88,6 +90,26 @@ sanitize: system $(SAN_VENV)/.hybridreg-installed
 		ASAN_OPTIONS=detect_leaks=0 \
 		UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
 		$(SAN_VENV)/bin/python -m pytest -q --capture=sys $(PYTEST_ARGS)
+
+# Deep fuzzing (tests/fuzz/, cpp/fuzz/). The hypothesis part runs the fuzz_*.py files, which
+# `make test` does not collect; the libFuzzer part builds the core with clang in build/fuzz.
+# nice: it runs for minutes and should not slow a build next to it.
+FUZZ_EXAMPLES ?= 10000
+FUZZ_RUNS ?= 1000000
+FUZZ_BUILD := build/fuzz
+
+fuzz: setup
+	@PYTHON="$(PYTHON)" tools/bootstrap.sh --fuzz $(VENV)
+	HYBRIDREG_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) nice -n 10 $(VENV)/bin/python -m pytest -q \
+		-p no:cacheprovider tests/fuzz/fuzz_*.py $(PYTEST_ARGS)
+	cmake -S . -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+		-DHYBRIDREG_PYTHON=OFF -DHYBRIDREG_FUZZ=ON $(if $(V),,> /dev/null)
+	nice -n 10 cmake --build $(FUZZ_BUILD) --target hybridreg-fuzz
+	$(VENV)/bin/python cpp/fuzz/make_seeds.py $(FUZZ_BUILD)/seeds
+	mkdir -p $(FUZZ_BUILD)/corpus
+	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 nice -n 10 $(FUZZ_BUILD)/hybridreg-fuzz \
+		-runs=$(FUZZ_RUNS) -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+		-artifact_prefix=$(FUZZ_BUILD)/ $(FUZZ_BUILD)/corpus $(FUZZ_BUILD)/seeds
 
 clean:
 	rm -rf build $(VENV) $(SAN_VENV)

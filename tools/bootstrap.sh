@@ -3,13 +3,19 @@
 # Called by `make setup` on every run, so the "all there" path must stay fast: dpkg-query and
 # one python3 start, no network.
 #
-#   tools/bootstrap.sh [VENV_DIR]
+#   tools/bootstrap.sh [--fuzz] [VENV_DIR]
 #
+# --fuzz also installs clang (libFuzzer, for `make fuzz` only; building and testing use gcc).
 # PYTHON (default python3) is the interpreter the virtual environment will be made from.
 # When VENV_DIR already holds a venv, `python3 -m venv` support is not checked again.
 set -euo pipefail
 
 PYTHON="${PYTHON:-python3}"
+fuzz=0
+if [[ "${1:-}" == --fuzz ]]; then
+  fuzz=1
+  shift
+fi
 VENV_DIR="${1:-}"
 
 if ! command -v dpkg-query >/dev/null 2>&1; then
@@ -28,6 +34,9 @@ installed() {
 for pkg in libceres-dev libeigen3-dev; do
   installed "$pkg" || missing+=("$pkg")
 done
+if ((fuzz)) && ! installed clang; then
+  missing+=(clang)
+fi
 
 if ! command -v c++ >/dev/null 2>&1 && ! command -v g++ >/dev/null 2>&1; then
   missing+=(build-essential)

@@ -1,0 +1,136 @@
+// libFuzzer target of the core's entry point: bytes -> (A, B, C, locks, options) ->
+// validation, D-K, PN. The promise under test: bad input throws std::invalid_argument;
+// anything else ends in finite X, Y, Z (PN: or converged == false). A crash, a sanitizer
+// report, another exception type or a non-finite answer is a finding (__builtin_trap).
+//
+// Built by CMake with -DHYBRIDREG_FUZZ=ON and clang (`make fuzz`). Only Solve() below
+// names the solvers, so switching to another entry point touches that function alone.
+// cpp/fuzz/make_seeds.py writes inputs in the byte layout of ConsumeProblem.
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+#include "hybridreg/dk.hpp"
+#include "hybridreg/pn.hpp"
+#include "hybridreg/validate.hpp"
+
+namespace {
+
+using hybridreg::Lock;
+using hybridreg::Pose;
+using hybridreg::Poses;
+
+constexpr int kMaxMeasurements = 24;  // keeps one execution around a millisecond
+
+// Little-endian values from the front of the input; zeros once it is used up.
+class Reader {
+ public:
+  Reader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
+  template <typename T>
+  T Next() {
+    T value{};
+    const std::size_t n = pos_ + sizeof(T) <= size_ ? sizeof(T) : size_ - pos_;
+    std::memcpy(&value, data_ + pos_, n);
+    pos_ += n;
+    return value;
+  }
+
+ private:
+  const std::uint8_t* data_;
+  std::size_t size_;
+  std::size_t pos_ = 0;
+};
+
+// kind 0: 16 arbitrary doubles; else a unit quaternion from 4 int16 and a translation of
+// 3 int16 / 10 (kind 1: 3 arbitrary doubles); kind 2 nudges one entry off the rotation.
+Pose ReadPose(Reader& in) {
+  const int kind = in.Next<std::uint8_t>() % 8;
+  Pose pose = Pose::Identity();
+  if (kind == 0) {
+    for (int k = 0; k < 16; ++k) pose(k / 4, k % 4) = in.Next<double>();
+    return pose;
+  }
+  Eigen::Quaterniond q;
+  for (int k = 0; k < 4; ++k) q.coeffs()[k] = in.Next<std::int16_t>() / 32768.0;
+  if (q.norm() > 0.0) pose.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
+  for (int k = 0; k < 3; ++k) {
+    pose(k, 3) = kind == 1 ? in.Next<double>() : in.Next<std::int16_t>() / 10.0;
+  }
+  if (kind == 2) pose(in.Next<std::uint8_t>() % 4, in.Next<std::uint8_t>() % 4) += in.Next<double>();
+  return pose;
+}
+
+struct Problem {
+  Poses A, B, C;
+  std::vector<Lock> locks;
+  hybridreg::PnRegistrationOptions pn;
+};
+
+// Measurements of a lock group repeat the locked pose, and A can be made consistent with a
+// ground truth (A = Y B Z C X^-1), so that inputs get past validation and the group checks.
+Problem ReadProblem(Reader& in) {
+  Problem p;
+  const int n = in.Next<std::uint8_t>() % (kMaxMeasurements + 1);
+  const std::uint8_t flags = in.Next<std::uint8_t>();
+  const std::uint8_t options = in.Next<std::uint8_t>();
+  hybridreg::PnRegistrationOptions& o = p.pn;
+  o.weighting = options & 1 ? hybridreg::PnWeighting::kFixed : hybridreg::PnWeighting::kAuto;
+  constexpr hybridreg::PnLoss kLosses[] = {hybridreg::PnLoss::kNone, hybridreg::PnLoss::kHuber,
+                                           hybridreg::PnLoss::kCauchy, hybridreg::PnLoss::kSoftL1};
+  o.solve.loss = kLosses[(options >> 1) % 4];
+  o.solve.max_iterations = (options >> 3) % 16;
+  o.max_reweightings = (options >> 7) * 3;
+  const Pose X = ReadPose(in), Y = ReadPose(in), Z = ReadPose(in);
+  const Pose locked_A = ReadPose(in), locked_B = ReadPose(in), locked_C = ReadPose(in);
+  constexpr Lock kLocks[] = {Lock::kNone, Lock::kA, Lock::kB, Lock::kC};
+  for (int i = 0; i < n; ++i) {
+    const Lock lock = kLocks[in.Next<std::uint8_t>() % 4];
+    p.locks.push_back(lock);
+    p.B.push_back(lock == Lock::kB ? locked_B : ReadPose(in));
+    p.C.push_back(lock == Lock::kC ? locked_C : ReadPose(in));
+    const bool consistent = (flags & 1) && lock != Lock::kA;
+    p.A.push_back(consistent ? Pose(Y * p.B.back() * Z * p.C.back() * hybridreg::Invert(X))
+                             : lock == Lock::kA ? locked_A : ReadPose(in));
+  }
+  if (flags & 2) p.A.pop_back();  // unequal lengths
+  return p;
+}
+
+bool Finite(const Pose& X, const Pose& Y, const Pose& Z) {
+  return X.allFinite() && Y.allFinite() && Z.allFinite();
+}
+
+void Solve(const Problem& p) {
+  try {
+    hybridreg::ValidateSameLength(p.A, p.B, p.C);
+    hybridreg::ValidatePoses("A", p.A);
+    hybridreg::ValidatePoses("B", p.B);
+    hybridreg::ValidatePoses("C", p.C);
+  } catch (const std::invalid_argument&) {
+    return;
+  }
+  Pose X0 = Pose::Identity(), Y0 = Pose::Identity(), Z0 = Pose::Identity();
+  try {
+    const hybridreg::DkResult dk = hybridreg::SolveDk(p.A, p.B, p.C, p.locks);
+    if (!Finite(dk.X, dk.Y, dk.Z)) __builtin_trap();
+    X0 = dk.X, Y0 = dk.Y, Z0 = dk.Z;
+  } catch (const std::invalid_argument&) {
+    // No D-K answer (too few or degenerate groups): PN from the identity.
+  }
+  try {
+    const hybridreg::PnRegistration pn = hybridreg::RegisterPn(p.A, p.B, p.C, X0, Y0, Z0, p.pn);
+    if (pn.converged && !Finite(pn.X, pn.Y, pn.Z)) __builtin_trap();
+  } catch (const std::invalid_argument&) {
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  Reader in(data, size);
+  Solve(ReadProblem(in));
+  return 0;
+}

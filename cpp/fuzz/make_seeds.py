@@ -1,0 +1,60 @@
+"""Write the seed corpus of the libFuzzer target: a few valid problems, in its byte layout.
+
+    python cpp/fuzz/make_seeds.py OUT_DIR
+
+The layout is ReadProblem's in cpp/fuzz/fuzz_solve.cpp: n, flags, options (one byte each),
+then the poses X, Y, Z and the locked A, B, C, then per measurement its lock and the poses
+it does not share with its group. A pose is a kind byte (3: a quaternion of 4 int16, x y z w
+over 32768, and a translation of 3 int16 in tenths) or, kind 0, 16 raw doubles.
+"""
+
+import os
+import struct
+import sys
+
+import numpy as np
+
+LOCKS = {" ": 0, "A": 1, "B": 2, "C": 3}
+
+
+def pose(rng) -> bytes:
+    q = rng.normal(size=4)
+    q = np.round(q / np.linalg.norm(q) * 32767).astype(int)
+    t = rng.integers(-5000, 5000, size=3)
+    return struct.pack("<B4h3h", 3, *q, *t)
+
+
+def raw_pose(rng) -> bytes:
+    return struct.pack("<B16d", 0, *rng.normal(size=16))
+
+
+def problem(rng, labels: str, consistent: bool = True, options: int = 0, raw: bool = False
+            ) -> bytes:
+    make = raw_pose if raw else pose
+    out = struct.pack("<BBB", len(labels), int(consistent), options)
+    out += b"".join(make(rng) for _ in range(6))  # X, Y, Z, locked A, B, C
+    for label in labels:
+        out += struct.pack("<B", LOCKS[label])
+        out += b"" if label == "B" else make(rng)
+        out += b"" if label == "C" else make(rng)
+        out += b"" if consistent or label == "A" else make(rng)
+    return out
+
+
+def main(folder: str) -> None:
+    rng = np.random.default_rng(0)
+    seeds = {
+        "dk_bc": problem(rng, "B" * 10 + "C" * 10),
+        "dk_abc_huber": problem(rng, "A" * 4 + "B" * 6 + "C" * 6, options=2 | (8 << 3)),
+        "pn_unlabelled_fixed": problem(rng, " " * 8, options=1 | (15 << 3)),
+        "inconsistent": problem(rng, "B" * 5 + "C" * 5, consistent=False),
+        "raw": problem(rng, "BC" * 3, consistent=False, raw=True),
+    }
+    os.makedirs(folder, exist_ok=True)
+    for name, data in seeds.items():
+        with open(os.path.join(folder, name), "wb") as handle:
+            handle.write(data)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

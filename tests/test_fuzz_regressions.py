@@ -1,0 +1,52 @@
+"""Faults found by `make fuzz` (tests/fuzz/, cpp/fuzz/), each pinned by the smallest input.
+
+A fault in code another branch owns is marked xfail(strict=True) with where it is: the
+test then fails the day the fix lands, as a reminder to drop the mark (and the matching
+entry of tests/fuzz/fuzzing.py KNOWN).
+"""
+
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+import pytest
+
+import hybridreg
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return hybridreg.simulate(5, 5, seed=3)
+
+
+@pytest.mark.xfail(strict=True, raises=TypeError,
+                   reason="_validate.as_labels iterates `fixed` unchecked: TypeError "
+                          "'int' object is not iterable (pipeline's as_labels too)")
+@pytest.mark.parametrize("fixed", [1, 2.5])
+def test_labels_of_a_wrong_type_are_a_value_error(sim, fixed):
+    with pytest.raises(ValueError, match="fixed"):
+        hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=fixed)
+
+
+@pytest.mark.xfail(strict=True, raises=np.exceptions.ComplexWarning,
+                   reason="_validate.as_poses casts complex to float64: the imaginary part is "
+                          "dropped with only a ComplexWarning (pipeline's as_array too)")
+def test_complex_poses_are_a_value_error(sim):
+    A = sim.A.astype(complex)
+    A[0, 0, 3] += 1j
+    with pytest.raises(ValueError, match="A"):
+        hybridreg.solve_dk(A, sim.B, sim.C, fixed=sim.fixed)
+
+
+@pytest.mark.xfail(strict=True, raises=zipfile.BadZipFile,
+                   reason="io._load_npz catches only ValueError around archive[key]: a "
+                          "damaged member raises zipfile.BadZipFile (or OSError, zlib.error)")
+def test_damaged_npz_is_a_value_error(tmp_path, sim):
+    path = tmp_path / "d.npz"
+    hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    data = bytearray(path.read_bytes())
+    data[200] ^= 1  # inside A.npy's stored bytes: its CRC-32 no longer matches
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="d.npz"):
+        hybridreg.load(path)
