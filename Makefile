@@ -9,7 +9,8 @@
 #   make bench       the C++ benchmark binary (BENCH_ARGS=... passed through)
 #   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
 #   make fuzz        deep fuzzing, not in CI: hypothesis (FUZZ_EXAMPLES per property) and
-#                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions); a few minutes
+#                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions); make -j2 fuzz runs
+#                    the two at once (fuzz-hypothesis, fuzz-libfuzzer)
 #   make clean       remove build/ and the virtual environments
 #   V=1              show the CMake/compiler output of the package build
 
@@ -33,7 +34,7 @@ BUILD_INPUTS := $(shell find cpp bench -type d -printf '%p/.\n' -o -print 2>/dev
 PIP_INSTALL = pip install --no-build-isolation -Ceditable.verbose=false $(if $(V),-v,-q) -e ".[test]"
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system test demo bench sanitize fuzz clean
+.PHONY: help setup system test demo bench sanitize fuzz fuzz-hypothesis fuzz-libfuzzer clean
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -98,10 +99,14 @@ FUZZ_EXAMPLES ?= 10000
 FUZZ_RUNS ?= 1000000
 FUZZ_BUILD := build/fuzz
 
-fuzz: setup
-	@PYTHON="$(PYTHON)" tools/bootstrap.sh --fuzz $(VENV)
+fuzz: fuzz-hypothesis fuzz-libfuzzer
+
+fuzz-hypothesis: setup
 	HYBRIDREG_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) nice -n 10 $(VENV)/bin/python -m pytest -q \
-		-p no:cacheprovider tests/fuzz/fuzz_*.py $(PYTEST_ARGS)
+		-p no:cacheprovider --hypothesis-show-statistics tests/fuzz/fuzz_*.py $(PYTEST_ARGS)
+
+fuzz-libfuzzer: setup
+	@PYTHON="$(PYTHON)" tools/bootstrap.sh --fuzz $(VENV)
 	cmake -S . -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 		-DHYBRIDREG_PYTHON=OFF -DHYBRIDREG_FUZZ=ON $(if $(V),,> /dev/null)
 	nice -n 10 cmake --build $(FUZZ_BUILD) --target hybridreg-fuzz

@@ -7,6 +7,8 @@ entry of tests/fuzz/fuzzing.py KNOWN).
 
 from __future__ import annotations
 
+import gc
+import warnings
 import zipfile
 
 import numpy as np
@@ -50,3 +52,25 @@ def test_damaged_npz_is_a_value_error(tmp_path, sim):
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match="d.npz"):
         hybridreg.load(path)
+
+
+def test_overflowing_rotation_vector_names_its_line(tmp_path):
+    # Was a RuntimeWarning (overflow) and a NaN rotation handed on to the solvers.
+    path = tmp_path / "parallel.csv"
+    path.write_text("t,x,y,z,rx,ry,rz\n1,0,0,0,0.1,0,0\n2,0,0,0,1e200,0,0\n")
+    with pytest.raises(ValueError, match=r"parallel.csv: line 3: rotation vector \(1e\+200, "
+                                         r"0, 0\) is too large"):
+        hybridreg.load_streams(path, path, path, format="columns")
+
+
+@pytest.mark.xfail(strict=True, reason="io._load_npz: np.load opens the file itself and leaves "
+                                       "it open when the zip is unreadable (a ResourceWarning)")
+def test_unreadable_npz_closes_its_file(tmp_path):
+    path = tmp_path / "d.npz"
+    path.write_bytes(b"PK\x03\x04" + bytes(40))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(ValueError, match="not a readable NPZ archive"):
+            hybridreg.load(path)
+        gc.collect()
+    assert not [w for w in caught if issubclass(w.category, ResourceWarning)]

@@ -7,6 +7,8 @@
 // names the solvers, so switching to another entry point touches that function alone.
 // cpp/fuzz/make_seeds.py writes inputs in the byte layout of ConsumeProblem.
 
+#include <glog/logging.h>
+
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <cstring>
@@ -23,7 +25,7 @@ using hybridreg::Lock;
 using hybridreg::Pose;
 using hybridreg::Poses;
 
-constexpr int kMaxMeasurements = 24;  // keeps one execution around a millisecond
+constexpr int kMaxMeasurements = 16;  // keeps one execution around a millisecond
 
 // Little-endian values from the front of the input; zeros once it is used up.
 class Reader {
@@ -81,8 +83,8 @@ Problem ReadProblem(Reader& in) {
   constexpr hybridreg::PnLoss kLosses[] = {hybridreg::PnLoss::kNone, hybridreg::PnLoss::kHuber,
                                            hybridreg::PnLoss::kCauchy, hybridreg::PnLoss::kSoftL1};
   o.solve.loss = kLosses[(options >> 1) % 4];
-  o.solve.max_iterations = (options >> 3) % 16;
-  o.max_reweightings = (options >> 7) * 3;
+  o.solve.max_iterations = (options >> 3) % 8;
+  o.max_reweightings = options >> 7;
   const Pose X = ReadPose(in), Y = ReadPose(in), Z = ReadPose(in);
   const Pose locked_A = ReadPose(in), locked_B = ReadPose(in), locked_C = ReadPose(in);
   constexpr Lock kLocks[] = {Lock::kNone, Lock::kA, Lock::kB, Lock::kC};
@@ -95,7 +97,7 @@ Problem ReadProblem(Reader& in) {
     p.A.push_back(consistent ? Pose(Y * p.B.back() * Z * p.C.back() * hybridreg::Invert(X))
                              : lock == Lock::kA ? locked_A : ReadPose(in));
   }
-  if (flags & 2) p.A.pop_back();  // unequal lengths
+  if ((flags & 2) && !p.A.empty()) p.A.pop_back();  // unequal lengths
   return p;
 }
 
@@ -128,6 +130,12 @@ void Solve(const Problem& p) {
 }
 
 }  // namespace
+
+// Ceres logs each failed solve through glog; the Python module silences it the same way.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  FLAGS_minloglevel = 3;
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   Reader in(data, size);

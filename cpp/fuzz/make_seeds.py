@@ -44,9 +44,9 @@ def problem(rng, labels: str, consistent: bool = True, options: int = 0, raw: bo
 def main(folder: str) -> None:
     rng = np.random.default_rng(0)
     seeds = {
-        "dk_bc": problem(rng, "B" * 10 + "C" * 10),
-        "dk_abc_huber": problem(rng, "A" * 4 + "B" * 6 + "C" * 6, options=2 | (8 << 3)),
-        "pn_unlabelled_fixed": problem(rng, " " * 8, options=1 | (15 << 3)),
+        "dk_bc": problem(rng, "B" * 8 + "C" * 8),
+        "dk_abc_huber": problem(rng, "A" * 4 + "B" * 6 + "C" * 6, options=2 | (7 << 3)),
+        "pn_unlabelled_fixed": problem(rng, " " * 8, options=1 | (7 << 3) | 128),
         "inconsistent": problem(rng, "B" * 5 + "C" * 5, consistent=False),
         "raw": problem(rng, "BC" * 3, consistent=False, raw=True),
     }

@@ -153,6 +153,19 @@ def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarra
     return quaternion_to_matrix(q_wxyz / norms[:, None])
 
 
+def _rotation_vectors(path: str, numbers: List[int], v: np.ndarray) -> np.ndarray:
+    """Rotation matrices of rotation vectors, refusing one whose angle overflows."""
+    with np.errstate(over="ignore", invalid="ignore"):  # refused just below
+        R = rotvec_to_matrix(v)
+    bad = np.flatnonzero(~np.isfinite(R).all(axis=(1, 2)))
+    if bad.size:
+        k = int(bad[0])
+        shown = ", ".join(f"{x:g}" for x in v[k])
+        raise ValueError(f"{path}: line {numbers[k]}: rotation vector ({shown}) is too large "
+                         "to be an angle in radians")
+    return R
+
+
 def _read_fixed(path: str, delimiter: Optional[str], names: str) -> Stream:
     """TUM or ethz-asl: time, position, quaternion scalar last; metres."""
     rows = _rows(path, delimiter)
@@ -246,7 +259,7 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
     if quat:
         R = _quaternions(path, numbers, values_array[:, 3:])
     elif rotvec:
-        R = rotvec_to_matrix(values_array[:, 3:])
+        R = _rotation_vectors(path, numbers, values_array[:, 3:])
     else:
         scale = _EULER_NAMES[tuple(head[j].strip().lower() for j in euler_cols)]
         R = euler_to_matrix(values_array[:, 3:] * scale, check_euler(euler))

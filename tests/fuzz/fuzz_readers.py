@@ -14,6 +14,7 @@ import os
 import tempfile
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -66,6 +67,9 @@ def _valid_streams(kind: str):
     base = 1.7e9 + 2.0 * np.arange(len(sim.fixed))
     return [_stream_lines(kind, T, base + 0.001 * k) for k, T in enumerate((sim.A, sim.B, sim.C))]
 
+
+# See fuzzing.guarded: the known open-file leak of a refused NPZ, when it is collected later.
+pytestmark = pytest.mark.filterwarnings("ignore::ResourceWarning")
 
 VALID = {kind: _valid(kind) for kind in ("csv", "npz", "json")}
 VALID_STREAMS = {kind: _valid_streams(kind) for kind in ("tum", "ethz", "columns")}
@@ -158,11 +162,12 @@ def test_cli_solve(kind, method, strict, data):
             for name, c in zip(("tracker", "serial", "parallel"), contents):
                 argv += [f"--{name}", _write(folder, f"{name}.txt", c)]
         argv += ["--method", method, "--json", out] + (["--strict"] if strict else [])
+        code = None
         with fuzzing.refusal_allowed():
             code, _, err = _run(argv)
         written = os.listdir(os.path.dirname(out))
-        if "code" not in locals():  # a known finding escaped main()
-            return
+    if code is None:  # a KNOWN finding escaped main()
+        return
     assert code in (0, 2, 3), (code, err)
     if code == 0:
         assert written == ["result.json"]

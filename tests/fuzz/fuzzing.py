@@ -47,6 +47,9 @@ def guarded():
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             warnings.simplefilter("ignore", HybridregWarning)
+            # Known: an NPZ that np.load refuses leaves its file open (reported, pinned by
+            # test_unreadable_npz_closes_its_file); fuzz_readers.py ignores it outside too.
+            warnings.simplefilter("ignore", ResourceWarning)
             yield
     finally:
         faulthandler.cancel_dump_traceback_later()
