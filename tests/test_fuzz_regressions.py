@@ -74,3 +74,29 @@ def test_unreadable_npz_closes_its_file(tmp_path):
             hybridreg.load(path)
         gc.collect()
     assert not [w for w in caught if issubclass(w.category, ResourceWarning)]
+
+
+def test_a_bag_tf_with_a_zero_quaternion_names_the_message(tmp_path):
+    # Was a RuntimeWarning (0 / 0) and a NaN pose handed on to the solvers.
+    pytest.importorskip("rosbags")
+    from rosbags.rosbag2 import Writer
+    from test_bags import FRAMES, _Bag
+
+    from hybridreg.bags import load_bag
+
+    bag = _Bag(ros1=False)
+    path = tmp_path / "zero_quaternion"
+    with Writer(path, version=9) as writer:
+        tf = writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=bag.store)
+        for k in range(4):
+            for name in FRAMES:
+                message, typename = bag.tf(10.0 + k, np.eye(4), *FRAMES[name])
+                if name == "serial" and k == 2:
+                    rotation = message.transforms[0].transform.rotation
+                    rotation.w = rotation.x = rotation.y = rotation.z = 0.0
+                writer.write(tf, int((10.0 + k) * 1e9), bag.serialize(message, typename))
+    sources = {name: ("tf", *FRAMES[name]) for name in FRAMES}
+    with pytest.raises(ValueError, match=r"zero_quaternion: /tf base_link <- tool0 at "
+                                         r"12.000000000 s: expected a finite position and a "
+                                         r"unit quaternion"):
+        load_bag(path, sources)

@@ -15,7 +15,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from hybridreg.io import quaternion_to_matrix
+from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
 from hybridreg.association import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
 
 TF_TOPICS = ("/tf", "/tf_static")
@@ -34,11 +34,18 @@ def _reader(path: str):
     return AnyReader([Path(path)], default_typestore=get_typestore(store))
 
 
-def _pose(translation, rotation) -> np.ndarray:
+def _pose(translation, rotation, where: str) -> np.ndarray:
+    """The pose of a message; ``where`` names it in the error of a non-unit quaternion
+    (an all-zero one is a common uninitialised message) or a non-finite value."""
     T = np.eye(4)
-    q = np.array([rotation.w, rotation.x, rotation.y, rotation.z])
-    T[:3, :3] = quaternion_to_matrix(q / np.linalg.norm(q))
-    T[:3, 3] = [translation.x, translation.y, translation.z]
+    q = np.array([rotation.w, rotation.x, rotation.y, rotation.z], dtype=float)
+    t = np.array([translation.x, translation.y, translation.z], dtype=float)
+    norm = float(np.linalg.norm(q))
+    if not (np.isfinite(t).all() and abs(norm - 1.0) <= QUATERNION_TOLERANCE):
+        raise ValueError(f"{where}: expected a finite position and a unit quaternion, got "
+                         f"position {t.tolist()}, quaternion (w, x, y, z) {q.tolist()}")
+    T[:3, :3] = quaternion_to_matrix(q / norm)
+    T[:3, 3] = t
     return T
 
 
@@ -67,7 +74,9 @@ def _collect(path: str, sources: Dict[str, tuple]) -> Dict[str, List[Tuple[float
                     for tf in message.transforms:
                         edge = (tf.header.frame_id.lstrip("/"), tf.child_frame_id.lstrip("/"))
                         edges.add(edge)
-                        pose = _pose(tf.transform.translation, tf.transform.rotation)
+                        where = (f"{path}: {connection.topic} {edge[0]} <- {edge[1]} at "
+                                 f"{_stamp(tf.header):.9f} s")
+                        pose = _pose(tf.transform.translation, tf.transform.rotation, where)
                         for name, source in sources.items():
                             if source[0] != "tf":
                                 continue
@@ -79,9 +88,11 @@ def _collect(path: str, sources: Dict[str, tuple]) -> Dict[str, List[Tuple[float
                                                     static))
                 for name, source in sources.items():
                     if source == ("topic", connection.topic):
-                        found[name].append((_stamp(message.header),
-                                            _pose(message.pose.position,
-                                                  message.pose.orientation), False))
+                        stamp = _stamp(message.header)
+                        where = f"{path}: {connection.topic} at {stamp:.9f} s"
+                        found[name].append((stamp, _pose(message.pose.position,
+                                                         message.pose.orientation, where),
+                                            False))
     except ValueError:
         raise
     except Exception as exc:  # rosbags' own errors: unreadable or unknown bag
