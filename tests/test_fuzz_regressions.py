@@ -100,3 +100,26 @@ def test_a_bag_tf_with_a_zero_quaternion_names_the_message(tmp_path):
                                          r"12.000000000 s: expected a finite position and a "
                                          r"unit quaternion"):
         load_bag(path, sources)
+
+
+def test_huge_log_quaternion_is_refused_without_a_warning(tmp_path):
+    # Was a RuntimeWarning (overflow in the norm) before the refusal.
+    path = tmp_path / "tracker.txt"
+    path.write_text("1 0 0 0 0 0 4e307 1\n2 0 0 0 0 0 0 1\n")
+    with pytest.raises(ValueError, match=r"tracker.txt: line 1: quaternion has norm inf"):
+        hybridreg.load_streams(path, path, path)
+
+
+@pytest.mark.xfail(strict=True, raises=RuntimeWarning,
+                   reason="io._load_csv: np.linalg.norm of a quaternion with a 4e307 entry "
+                          "warns 'overflow encountered in dot' before the refusal")
+def test_huge_csv_quaternion_is_refused_without_a_warning(tmp_path, sim):
+    path = tmp_path / "d.csv"
+    hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    lines = path.read_text().splitlines()
+    fields = lines[1].split(",")
+    fields[6] = "4e307"  # A_qy
+    lines[1] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"line 2 \(measurement 0\), columns A_qw..A_qz"):
+        hybridreg.load(path)

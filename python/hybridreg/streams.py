@@ -143,7 +143,8 @@ def _stream(path: str, numbers: List[int], times: List[float], R: np.ndarray,
 
 def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrices of quaternions (w, x, y, z), refusing non-unit ones."""
-    norms = np.linalg.norm(q_wxyz, axis=1)
+    with np.errstate(over="ignore"):  # an infinite norm is refused just below
+        norms = np.linalg.norm(q_wxyz, axis=1)
     bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
     if bad.size:
         k = int(bad[0])
