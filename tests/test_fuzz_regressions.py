@@ -8,6 +8,7 @@ entry of tests/fuzz/fuzzing.py KNOWN).
 from __future__ import annotations
 
 import gc
+import re
 import warnings
 import zipfile
 
@@ -122,4 +123,16 @@ def test_huge_csv_quaternion_is_refused_without_a_warning(tmp_path, sim):
     lines[1] = ",".join(fields)
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(ValueError, match=r"line 2 \(measurement 0\), columns A_qw..A_qz"):
+        hybridreg.load(path)
+
+
+@pytest.mark.xfail(strict=True, raises=OverflowError,
+                   reason="io._load_json: np.array(value, dtype=float) of a JSON integer beyond "
+                          "float range raises OverflowError (hybridreg solve: a traceback)")
+def test_json_integer_beyond_float_is_a_value_error(tmp_path, sim):
+    path = tmp_path / "d.json"
+    hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    text = path.read_text()
+    path.write_text(re.sub(r"\[\[[-0-9.e]+", "[[" + "9" * 400, text, count=1))
+    with pytest.raises(ValueError, match="d.json"):
         hybridreg.load(path)

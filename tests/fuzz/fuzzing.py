@@ -89,6 +89,8 @@ KNOWN = {
     "test_damaged_npz_is_a_value_error": (zipfile.BadZipFile, ""),
     "test_damaged_npz_is_a_value_error[zlib]": (zlib.error, ""),
     "test_damaged_npz_is_a_value_error[seek]": (OSError, r"\[Errno 22\] Invalid argument"),
+    "test_json_integer_beyond_float_is_a_value_error": (OverflowError,
+                                                        "int too large to convert to float"),
     "test_huge_csv_quaternion_is_refused_without_a_warning": (RuntimeWarning,
                                                               "overflow encountered in dot"),
 }
