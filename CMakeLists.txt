@@ -36,6 +36,7 @@ set(HYBRIDREG_CORE_SOURCES
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)
 option(HYBRIDREG_SANITIZE "Build every target with AddressSanitizer and UBSan" OFF)
+option(HYBRIDREG_FUZZ "Build the libFuzzer target hybridreg-fuzz with ASan and UBSan (clang)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -60,6 +61,18 @@ if(HYBRIDREG_SANITIZE)
 endif()
 
 include(GNUInstallDirs)
+
+if(HYBRIDREG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HYBRIDREG_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Directory-wide, so the core is instrumented (coverage, ASan, UBSan) like the target;
+  # UBSan aborts at the first report, which libFuzzer then records as a crash.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                      -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Debian's config exports Ceres::ceres as the static libceres.a (glog, SuiteSparse and LAPACK
 # stay shared); "Could NOT find METIS" / "no TBB" messages from it are harmless.
@@ -136,4 +149,12 @@ if(NOT SKBUILD)
   install(FILES "${PROJECT_BINARY_DIR}/hybridregConfig.cmake"
                 "${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
           DESTINATION "${HYBRIDREG_CMAKE_DIR}")
+endif()
+
+# ---- libFuzzer target (make fuzz) ------------------------------------------------------------
+if(HYBRIDREG_FUZZ)
+  add_executable(hybridreg-fuzz cpp/fuzz/fuzz_solve.cpp)
+  target_link_libraries(hybridreg-fuzz PRIVATE hybridreg_core)
+  target_compile_options(hybridreg-fuzz PRIVATE ${HYBRIDREG_WARNINGS})
+  target_link_options(hybridreg-fuzz PRIVATE -fsanitize=fuzzer)
 endif()

@@ -9,6 +9,9 @@
 #   make bench       the C++ benchmark binary (BENCH_ARGS=... passed through)
 #   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
 #   make lint        check C++ (clang-format) and Python (ruff) style; changes no file
+#   make fuzz        deep fuzzing, not in CI: hypothesis (FUZZ_EXAMPLES per property) and
+#                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions); make -j2 fuzz runs
+#                    the two at once (fuzz-hypothesis, fuzz-libfuzzer)
 #   make clean       remove build/ and the virtual environments
 #   V=1              show the CMake/compiler output of the package build
 
@@ -35,7 +38,7 @@ LINT_CPP := $(shell find cpp bench examples -name '*.cpp' -o -name '*.hpp' 2>/de
 LINT_PYTHON := python tests bench
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system test demo bench sanitize lint clean
+.PHONY: help setup system test demo bench sanitize lint fuzz fuzz-hypothesis fuzz-libfuzzer clean
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -103,6 +106,30 @@ lint: setup
 	$(VENV)/bin/ruff check $(LINT_PYTHON) || status=1; \
 	$(VENV)/bin/ruff format --check $(LINT_PYTHON) || status=1; \
 	exit $$status
+
+# Deep fuzzing (tests/fuzz/, cpp/fuzz/). The hypothesis part runs the fuzz_*.py files, which
+# `make test` does not collect; the libFuzzer part builds the core with clang in build/fuzz.
+# nice: it runs for minutes and should not slow a build next to it.
+FUZZ_EXAMPLES ?= 10000
+FUZZ_RUNS ?= 1000000
+FUZZ_BUILD := build/fuzz
+
+fuzz: fuzz-hypothesis fuzz-libfuzzer
+
+fuzz-hypothesis: setup
+	HYBRIDREG_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) nice -n 10 $(VENV)/bin/python -m pytest -q \
+		-p no:cacheprovider --hypothesis-show-statistics tests/fuzz/fuzz_*.py $(PYTEST_ARGS)
+
+fuzz-libfuzzer: setup
+	@PYTHON="$(PYTHON)" tools/bootstrap.sh --fuzz $(VENV)
+	cmake -S . -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+		-DHYBRIDREG_PYTHON=OFF -DHYBRIDREG_FUZZ=ON $(if $(V),,> /dev/null)
+	nice -n 10 cmake --build $(FUZZ_BUILD) --target hybridreg-fuzz
+	$(VENV)/bin/python cpp/fuzz/make_seeds.py $(FUZZ_BUILD)/seeds
+	mkdir -p $(FUZZ_BUILD)/corpus
+	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 nice -n 10 $(FUZZ_BUILD)/hybridreg-fuzz \
+		-runs=$(FUZZ_RUNS) -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+		-artifact_prefix=$(FUZZ_BUILD)/ $(FUZZ_BUILD)/corpus $(FUZZ_BUILD)/seeds
 
 clean:
 	rm -rf build $(VENV) $(SAN_VENV)

@@ -4,17 +4,22 @@
 # Called by `make setup` on every run, so the "all there" path must stay fast: dpkg-query and
 # one python3 start, no network.
 #
-#   tools/bootstrap.sh [--lint] [VENV_DIR]
+#   tools/bootstrap.sh [--lint | --fuzz] [VENV_DIR]
 #
 # --lint also installs clang-format (for `make lint` only; building and testing do not need it).
+# --fuzz also installs clang (libFuzzer, for `make fuzz` only; building and testing use gcc).
 # PYTHON (default python3) is the interpreter the virtual environment will be made from.
 # When VENV_DIR already holds a venv, `python3 -m venv` support is not checked again.
 set -euo pipefail
 
 PYTHON="${PYTHON:-python3}"
 lint=0
+fuzz=0
 if [[ "${1:-}" == --lint ]]; then
   lint=1
+  shift
+elif [[ "${1:-}" == --fuzz ]]; then
+  fuzz=1
   shift
 fi
 VENV_DIR="${1:-}"
@@ -39,6 +44,9 @@ done
 # Debian's, so that every developer formats with the same version.
 if ((lint)) && ! installed clang-format; then
   missing+=(clang-format)
+fi
+if ((fuzz)) && ! installed clang; then
+  missing+=(clang)
 fi
 
 if ! command -v c++ >/dev/null 2>&1 && ! command -v g++ >/dev/null 2>&1; then

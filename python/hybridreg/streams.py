@@ -143,7 +143,8 @@ def _stream(path: str, numbers: List[int], times: List[float], R: np.ndarray,
 
 def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrices of quaternions (w, x, y, z), refusing non-unit ones."""
-    norms = np.linalg.norm(q_wxyz, axis=1)
+    with np.errstate(over="ignore"):  # an infinite norm is refused just below
+        norms = np.linalg.norm(q_wxyz, axis=1)
     bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
     if bad.size:
         k = int(bad[0])
@@ -151,6 +152,19 @@ def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarra
                    f"within {QUATERNION_TOLERANCE:g}")
         raise ValueError(message)
     return quaternion_to_matrix(q_wxyz / norms[:, None])
+
+
+def _rotation_vectors(path: str, numbers: List[int], v: np.ndarray) -> np.ndarray:
+    """Rotation matrices of rotation vectors, refusing one whose angle overflows."""
+    with np.errstate(over="ignore", invalid="ignore"):  # refused just below
+        R = rotvec_to_matrix(v)
+    bad = np.flatnonzero(~np.isfinite(R).all(axis=(1, 2)))
+    if bad.size:
+        k = int(bad[0])
+        shown = ", ".join(f"{x:g}" for x in v[k])
+        raise ValueError(f"{path}: line {numbers[k]}: rotation vector ({shown}) is too large "
+                         "to be an angle in radians")
+    return R
 
 
 def _read_fixed(path: str, delimiter: Optional[str], names: str) -> Stream:
@@ -246,7 +260,7 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
     if quat:
         R = _quaternions(path, numbers, values_array[:, 3:])
     elif rotvec:
-        R = rotvec_to_matrix(values_array[:, 3:])
+        R = _rotation_vectors(path, numbers, values_array[:, 3:])
     else:
         scale = _EULER_NAMES[tuple(head[j].strip().lower() for j in euler_cols)]
         R = euler_to_matrix(values_array[:, 3:] * scale, check_euler(euler))

@@ -1,0 +1,138 @@
+"""Faults found by `make fuzz` (tests/fuzz/, cpp/fuzz/), each pinned by the smallest input.
+
+A fault in code another branch owns is marked xfail(strict=True) with where it is: the
+test then fails the day the fix lands, as a reminder to drop the mark (and the matching
+entry of tests/fuzz/fuzzing.py KNOWN).
+"""
+
+from __future__ import annotations
+
+import gc
+import re
+import warnings
+import zipfile
+
+import numpy as np
+import pytest
+
+import hybridreg
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return hybridreg.simulate(5, 5, seed=3)
+
+
+@pytest.mark.xfail(strict=True, raises=TypeError,
+                   reason="_validate.as_labels iterates `fixed` unchecked: TypeError "
+                          "'int' object is not iterable (pipeline's as_labels too)")
+@pytest.mark.parametrize("fixed", [1, 2.5])
+def test_labels_of_a_wrong_type_are_a_value_error(sim, fixed):
+    with pytest.raises(ValueError, match="fixed"):
+        hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=fixed)
+
+
+@pytest.mark.xfail(strict=True, raises=np.exceptions.ComplexWarning,
+                   reason="_validate.as_poses casts complex to float64: the imaginary part is "
+                          "dropped with only a ComplexWarning (pipeline's as_array too)")
+def test_complex_poses_are_a_value_error(sim):
+    A = sim.A.astype(complex)
+    A[0, 0, 3] += 1j
+    with pytest.raises(ValueError, match="A"):
+        hybridreg.solve_dk(A, sim.B, sim.C, fixed=sim.fixed)
+
+
+@pytest.mark.xfail(strict=True, raises=zipfile.BadZipFile,
+                   reason="io._load_npz catches only ValueError around archive[key]: a "
+                          "damaged member raises zipfile.BadZipFile (or OSError, zlib.error)")
+def test_damaged_npz_is_a_value_error(tmp_path, sim):
+    path = tmp_path / "d.npz"
+    hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    data = bytearray(path.read_bytes())
+    data[200] ^= 1  # inside A.npy's stored bytes: its CRC-32 no longer matches
+    path.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="d.npz"):
+        hybridreg.load(path)
+
+
+def test_overflowing_rotation_vector_names_its_line(tmp_path):
+    # Was a RuntimeWarning (overflow) and a NaN rotation handed on to the solvers.
+    path = tmp_path / "parallel.csv"
+    path.write_text("t,x,y,z,rx,ry,rz\n1,0,0,0,0.1,0,0\n2,0,0,0,1e200,0,0\n")
+    with pytest.raises(ValueError, match=r"parallel.csv: line 3: rotation vector \(1e\+200, "
+                                         r"0, 0\) is too large"):
+        hybridreg.load_streams(path, path, path, format="columns")
+
+
+@pytest.mark.xfail(strict=True, reason="io._load_npz: np.load opens the file itself and leaves "
+                                       "it open when the zip is unreadable (a ResourceWarning)")
+def test_unreadable_npz_closes_its_file(tmp_path):
+    path = tmp_path / "d.npz"
+    path.write_bytes(b"PK\x03\x04" + bytes(40))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(ValueError, match="not a readable NPZ archive"):
+            hybridreg.load(path)
+        gc.collect()
+    assert not [w for w in caught if issubclass(w.category, ResourceWarning)]
+
+
+def test_a_bag_tf_with_a_zero_quaternion_names_the_message(tmp_path):
+    # Was a RuntimeWarning (0 / 0) and a NaN pose handed on to the solvers.
+    pytest.importorskip("rosbags")
+    from rosbags.rosbag2 import Writer
+    from test_bags import FRAMES, _Bag
+
+    from hybridreg.bags import load_bag
+
+    bag = _Bag(ros1=False)
+    path = tmp_path / "zero_quaternion"
+    with Writer(path, version=9) as writer:
+        tf = writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=bag.store)
+        for k in range(4):
+            for name in FRAMES:
+                message, typename = bag.tf(10.0 + k, np.eye(4), *FRAMES[name])
+                if name == "serial" and k == 2:
+                    rotation = message.transforms[0].transform.rotation
+                    rotation.w = rotation.x = rotation.y = rotation.z = 0.0
+                writer.write(tf, int((10.0 + k) * 1e9), bag.serialize(message, typename))
+    sources = {name: ("tf", *FRAMES[name]) for name in FRAMES}
+    with pytest.raises(ValueError, match=r"zero_quaternion: /tf base_link <- tool0 at "
+                                         r"12.000000000 s: expected a finite position and a "
+                                         r"unit quaternion"):
+        load_bag(path, sources)
+
+
+def test_huge_log_quaternion_is_refused_without_a_warning(tmp_path):
+    # Was a RuntimeWarning (overflow in the norm) before the refusal.
+    path = tmp_path / "tracker.txt"
+    path.write_text("1 0 0 0 0 0 4e307 1\n2 0 0 0 0 0 0 1\n")
+    with pytest.raises(ValueError, match=r"tracker.txt: line 1: quaternion has norm inf"):
+        hybridreg.load_streams(path, path, path)
+
+
+@pytest.mark.xfail(strict=True, raises=RuntimeWarning,
+                   reason="io._load_csv: np.linalg.norm of a quaternion with a 4e307 entry "
+                          "warns 'overflow encountered in dot' before the refusal")
+def test_huge_csv_quaternion_is_refused_without_a_warning(tmp_path, sim):
+    path = tmp_path / "d.csv"
+    hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    lines = path.read_text().splitlines()
+    fields = lines[1].split(",")
+    fields[6] = "4e307"  # A_qy
+    lines[1] = ",".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"line 2 \(measurement 0\), columns A_qw..A_qz"):
+        hybridreg.load(path)
+
+
+@pytest.mark.xfail(strict=True, raises=OverflowError,
+                   reason="io._load_json: np.array(value, dtype=float) of a JSON integer beyond "
+                          "float range raises OverflowError (hybridreg solve: a traceback)")
+def test_json_integer_beyond_float_is_a_value_error(tmp_path, sim):
+    path = tmp_path / "d.json"
+    hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    text = path.read_text()
+    path.write_text(re.sub(r"\[\[[-0-9.e]+", "[[" + "9" * 400, text, count=1))
+    with pytest.raises(ValueError, match="d.json"):
+        hybridreg.load(path)
