@@ -1,8 +1,6 @@
 """Faults found by `make fuzz` (tests/fuzz/, cpp/fuzz/), each pinned by the smallest input.
 
-A fault in code another branch owns is marked xfail(strict=True) with where it is: the
-test then fails the day the fix lands, as a reminder to drop the mark (and the matching
-entry of tests/fuzz/fuzzing.py KNOWN).
+Each test fails on the code before its fix.
 """
 
 from __future__ import annotations
@@ -23,18 +21,12 @@ def sim():
     return hybridreg.simulate(5, 5, seed=3)
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="_validate.as_labels iterates `fixed` unchecked: TypeError "
-                          "'int' object is not iterable (pipeline's as_labels too)")
 @pytest.mark.parametrize("fixed", [1, 2.5])
 def test_labels_of_a_wrong_type_are_a_value_error(sim, fixed):
     with pytest.raises(ValueError, match="fixed"):
         hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=fixed)
 
 
-@pytest.mark.xfail(strict=True, raises=np.exceptions.ComplexWarning,
-                   reason="_validate.as_poses casts complex to float64: the imaginary part is "
-                          "dropped with only a ComplexWarning (pipeline's as_array too)")
 def test_complex_poses_are_a_value_error(sim):
     A = sim.A.astype(complex)
     A[0, 0, 3] += 1j
@@ -42,9 +34,6 @@ def test_complex_poses_are_a_value_error(sim):
         hybridreg.solve_dk(A, sim.B, sim.C, fixed=sim.fixed)
 
 
-@pytest.mark.xfail(strict=True, raises=zipfile.BadZipFile,
-                   reason="io._load_npz catches only ValueError around archive[key]: a "
-                          "damaged member raises zipfile.BadZipFile (or OSError, zlib.error)")
 def test_damaged_npz_is_a_value_error(tmp_path, sim):
     path = tmp_path / "d.npz"
     hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
@@ -64,8 +53,6 @@ def test_overflowing_rotation_vector_names_its_line(tmp_path):
         hybridreg.load_streams(path, path, path, format="columns")
 
 
-@pytest.mark.xfail(strict=True, reason="io._load_npz: np.load opens the file itself and leaves "
-                                       "it open when the zip is unreadable (a ResourceWarning)")
 def test_unreadable_npz_closes_its_file(tmp_path):
     path = tmp_path / "d.npz"
     path.write_bytes(b"PK\x03\x04" + bytes(40))
@@ -111,9 +98,6 @@ def test_huge_log_quaternion_is_refused_without_a_warning(tmp_path):
         hybridreg.load_streams(path, path, path)
 
 
-@pytest.mark.xfail(strict=True, raises=RuntimeWarning,
-                   reason="io._load_csv: np.linalg.norm of a quaternion with a 4e307 entry "
-                          "warns 'overflow encountered in dot' before the refusal")
 def test_huge_csv_quaternion_is_refused_without_a_warning(tmp_path, sim):
     path = tmp_path / "d.csv"
     hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
@@ -126,9 +110,6 @@ def test_huge_csv_quaternion_is_refused_without_a_warning(tmp_path, sim):
         hybridreg.load(path)
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError,
-                   reason="io._load_json: np.array(value, dtype=float) of a JSON integer beyond "
-                          "float range raises OverflowError (hybridreg solve: a traceback)")
 def test_json_integer_beyond_float_is_a_value_error(tmp_path, sim):
     path = tmp_path / "d.json"
     hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)

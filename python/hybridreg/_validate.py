@@ -13,8 +13,11 @@ import numpy as np
 def as_array(name: str, value) -> np.ndarray:
     """``value`` as a float64 array of any shape (the core checks the shape)."""
     try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+        array = np.asarray(value)
+        if array.dtype.kind == "c":
+            raise ValueError("complex values are not poses")
+        return array.astype(np.float64, copy=False)
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name}: cannot convert to a float array ({exc})") from None
 
 
@@ -24,7 +27,11 @@ def as_labels(fixed) -> Optional[List[str]]:
         return None
     if isinstance(fixed, np.ndarray) and fixed.dtype.kind == "U":
         return fixed.tolist()
-    return ["" if label is None else str(label) for label in fixed]
+    try:
+        return ["" if label is None else str(label) for label in fixed]
+    except TypeError:
+        raise ValueError("fixed must be a sequence of lock labels ('A', 'B', 'C' or ''), "
+                         f"got {type(fixed).__name__}") from None
 
 
 def check_choice(name: str, value, allowed: Sequence[str]) -> None:

@@ -32,6 +32,7 @@ import os
 import re
 import tempfile
 import zipfile
+import zlib
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
@@ -247,7 +248,8 @@ def _load_csv(path: str):
             labels.append(label)
         for p, key in enumerate(POSE_KEYS):
             q = values[i, 7 * p + 3: 7 * p + 7]
-            norm = float(np.linalg.norm(q))
+            with np.errstate(over="ignore"):  # a huge entry: norm inf, refused below
+                norm = float(np.linalg.norm(q))
             if abs(norm - 1.0) > QUATERNION_TOLERANCE:
                 shown = ", ".join(f"{v:g}" for v in q)
                 message = (f"{where}, columns {key}_qw..{key}_qz: quaternion ({shown}) "
@@ -277,31 +279,36 @@ def _check_keys(path: str, keys: Sequence[str], kind: str) -> None:
                          "and optionally 'fixed'")
 
 
-def _load_npz(path: str):
-    with open(path, "rb") as handle:
-        magic = handle.read(4)
-    if not magic:
-        raise ValueError(f"{path}: file is empty (expected an NPZ archive of A, B, C)")
-    if magic == b"\x93NUM":
-        raise ValueError(f"{path}: a single .npy array, not an NPZ archive of A, B, C")
-    if not magic.startswith(b"PK"):
-        raise ValueError(f"{path}: not an NPZ archive (no zip signature)")
+def _npz_member(path: str, archive, key: str) -> np.ndarray:
     try:
-        archive = np.load(path, allow_pickle=False)
-    except (ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ValueError(f"{path}: not a readable NPZ archive ({exc})") from None
-    if not isinstance(archive, np.lib.npyio.NpzFile):
-        raise ValueError(f"{path}: a single .npy array, not an NPZ archive of A, B, C")
-    with archive:
-        _check_keys(path, list(archive.files), "archive")
-        arrays = {}
-        for key in archive.files:
-            try:
-                arrays[key] = archive[key]
-            except ValueError:
-                message = (f"{path}: key {key!r}: stored as Python objects, which are not "
-                           "loaded; save numbers (A, B, C) or strings (fixed)")
-                raise ValueError(message) from None
+        return archive[key]
+    except ValueError:
+        message = (f"{path}: key {key!r}: stored as Python objects, which are not "
+                   "loaded; save numbers (A, B, C) or strings (fixed)")
+        raise ValueError(message) from None
+    except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as exc:
+        raise ValueError(f"{path}: key {key!r}: damaged archive member ({exc})") from None
+
+
+def _load_npz(path: str):
+    with open(path, "rb") as handle:  # np.load of a path leaves it open on a bad archive
+        magic = handle.read(4)
+        if not magic:
+            raise ValueError(f"{path}: file is empty (expected an NPZ archive of A, B, C)")
+        if magic == b"\x93NUM":
+            raise ValueError(f"{path}: a single .npy array, not an NPZ archive of A, B, C")
+        if not magic.startswith(b"PK"):
+            raise ValueError(f"{path}: not an NPZ archive (no zip signature)")
+        handle.seek(0)
+        try:
+            archive = np.load(handle, allow_pickle=False)
+        except (ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise ValueError(f"{path}: not a readable NPZ archive ({exc})") from None
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise ValueError(f"{path}: a single .npy array, not an NPZ archive of A, B, C")
+        with archive:
+            _check_keys(path, list(archive.files), "archive")
+            arrays = {key: _npz_member(path, archive, key) for key in archive.files}
     for key in POSE_KEYS:
         value = arrays[key]
         if not (np.issubdtype(value.dtype, np.floating) or np.issubdtype(value.dtype, np.integer)):
@@ -361,7 +368,10 @@ def _load_json(path: str):
                 message = (f"{path}: key {key!r}, measurement {i}: expected a 4x4 matrix "
                            f"(4 lists of 4 numbers), got {shown}")
                 raise ValueError(message)
-        poses.append(np.array(value, dtype=float))
+        try:
+            poses.append(np.array(value, dtype=float))
+        except OverflowError:
+            raise ValueError(f"{path}: key {key!r}: a number beyond the float range") from None
     fixed = None
     if "fixed" in data:
         value = data["fixed"]

@@ -81,19 +81,7 @@ def check_registration(reg, n: int) -> None:
 # tests/test_fuzz_regressions.py (named here): (exception type, message regex). They are let
 # through, so that one known fault does not stop the search for others; delete an entry
 # when its fix lands (the pinned test then XPASSes and fails until its xfail goes too).
-KNOWN = {
-    "test_labels_of_a_wrong_type_are_a_value_error": (TypeError, r"'\w+' object is not iterable"),
-    "test_complex_poses_are_a_value_error": (np.exceptions.ComplexWarning,
-                                             "Casting complex values to real"),
-    # hybridreg.load of a damaged NPZ: zipfile's errors escape io._load_npz.
-    "test_damaged_npz_is_a_value_error": (zipfile.BadZipFile, ""),
-    "test_damaged_npz_is_a_value_error[zlib]": (zlib.error, ""),
-    "test_damaged_npz_is_a_value_error[seek]": (OSError, r"\[Errno 22\] Invalid argument"),
-    "test_json_integer_beyond_float_is_a_value_error": (OverflowError,
-                                                        "int too large to convert to float"),
-    "test_huge_csv_quaternion_is_refused_without_a_warning": (RuntimeWarning,
-                                                              "overflow encountered in dot"),
-}
+KNOWN: dict = {}  # findings not fixed yet: test name -> (exception type, message regex)
 found_known: dict = {}
 
 
