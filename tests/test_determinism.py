@@ -1,0 +1,49 @@
+"""The same input gives bit-identical results: run after run, for any number of batch
+threads, and for a seeded multistart (compared with ==, no tolerance)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hybridreg
+
+FIELDS = ("X", "Y", "Z", "rotation_residuals", "translation_residuals", "covariance")
+
+
+def assert_identical(a, b):
+    for name in FIELDS:
+        left, right = getattr(a, name), getattr(b, name)
+        if left is None:
+            assert right is None
+            continue
+        assert np.array_equal(left, right, equal_nan=True), name
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return hybridreg.simulate(seed=11, noise_percent=1.0)
+
+
+@pytest.mark.parametrize("options", [{}, {"weighting": "paper"}, {"loss": "cauchy"},
+                                     {"weighting": "ml"}, {"weighting": "ml", "loss": "auto"}])
+def test_run_after_run(sim, options):
+    first = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
+    second = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
+    assert_identical(first, second)
+
+
+def test_seeded_multistart(sim):
+    runs = [hybridreg.solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=5) for _ in range(2)]
+    assert_identical(*runs)
+    assert runs[0].details["multistart"]["seed"] == 5
+
+
+def test_batch_threads():
+    sims = [hybridreg.simulate(seed=s, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
+            for s in range(4)]
+    A, B, C = (np.stack([getattr(s, k) for s in sims]) for k in "ABC")
+    one = hybridreg.solve_pn_batch(A, B, C, num_threads=1)
+    two = hybridreg.solve_pn_batch(A, B, C, num_threads=2)
+    for a, b in zip(one, two):
+        assert_identical(a, b)
