@@ -42,8 +42,9 @@ FAST_TRIALS = 4
 DEFAULT_OUT = "hybridreg-demo"
 N_PARALLEL_LOCKED = 10
 N_SERIAL_LOCKED = 10
-# Solutions compared: the truth, D-K, PN as in the paper, PN as hybridreg does it.
-SOLUTIONS = ("nominal", "dk", "pn_paper", "pn_auto")
+# Solutions compared: the truth, D-K, PN as in the paper, PN as hybridreg does it, and
+# the lock-structure maximum-likelihood PN with the study's (relative) noise model.
+SOLUTIONS = ("nominal", "dk", "pn_paper", "pn_auto", "pn_ml")
 METHODS = SOLUTIONS[1:]
 # Also timed: PN with the paper's cost from the paper's random multistart (the
 # protocol behind its Table I); its minimum is compared with PN (paper)'s.
@@ -53,12 +54,13 @@ MULTISTART = "pn_multistart"
 MINIMUM_AGREEMENT = 1e-6
 MINIMUM_AGREEMENT_ABS = 1e-12
 LABELS = {"nominal": "Nominal", "dk": "D-K", "pn_paper": "PN (paper)", "pn_auto": "PN (auto)",
-          MULTISTART: "PN (paper), multistart"}
+          "pn_ml": "PN (ml)", MULTISTART: "PN (paper), multistart"}
 # What the "Nominal" box is, printed under Figs. 4 and 5.
 NOMINAL_NOTE = ("Nominal: the residuals of the true X, Y, Z on the noisy data, i.e. what the "
                 "noise alone leaves; a solution below it fits the noise. ")
 OFF_SCALE_NOTE = "Red ^n: n points above the top of the axis (clipped to keep the boxes readable)."
-COLORS = {"nominal": "#9e9e9e", "dk": "#1f77b4", "pn_paper": "#d62728", "pn_auto": "#2ca02c"}
+COLORS = {"nominal": "#9e9e9e", "dk": "#1f77b4", "pn_paper": "#d62728", "pn_auto": "#2ca02c",
+          "pn_ml": "#9467bd"}
 PLOT_FILES = ("fig4_rotation_residuals.png", "fig5_translation_residuals.png",
               "ground_truth_errors.png")
 REPORT_FILE = "report.html"
@@ -218,6 +220,9 @@ def run_study(trials: int = DEFAULT_TRIALS, seed: int = 0,
                    errors_of)
             _solve(runs[(p, "pn_auto")],
                    lambda: solve_pn(*args, fixed=sim.fixed, seed=seed + t), errors_of)
+            _solve(runs[(p, "pn_ml")],
+                   lambda: solve_pn(*args, fixed=sim.fixed, weighting="ml",
+                                    noise_model="relative", seed=seed + t), errors_of)
             _solve(runs[(p, MULTISTART)],
                    lambda: solve_pn(*args, fixed=sim.fixed, init="multistart",
                                     weighting="paper", seed=seed + t), errors_of)
@@ -269,7 +274,8 @@ def format_report(study: Study) -> str:
     lines.append("  noise: normal, std = 0.5/1/2 % of each nominal value (rotation angle, axis "
                  "components, translation components) on A, B and C")
     lines.append("  PN (paper): the paper's unweighted cost, eq. (10); PN (auto): hybridreg's "
-                 "default weighting; both start from D-K;")
+                 "default weighting; PN (ml): lock-structure maximum likelihood with the "
+                 "relative noise model; all start from D-K;")
     lines.append("  PN (paper), multistart: the paper's cost from the paper's random starts "
                  "(its Table I protocol)")
     lines.append("")
@@ -280,7 +286,8 @@ def format_report(study: Study) -> str:
     lines.append(f"  {'':34}{head}")
     rows = [("D-K", "dk", "dk", "D-K"), ("PN (paper) from D-K", "pn_paper", None, None),
             ("PN (paper) multistart", MULTISTART, "pn", "PN multistart"),
-            ("PN (auto) from D-K", "pn_auto", None, None)]
+            ("PN (auto) from D-K", "pn_auto", None, None),
+            ("PN (ml) from D-K", "pn_ml", None, None)]
     for label, key, paper, paper_label in rows:
         ours = [np.mean(study.get(p, key).times_s) * 1e3 if study.get(p, key).times_s else np.nan
                 for p in P]

@@ -63,7 +63,8 @@ def _time_table(study) -> str:
     rows = []
     for label, key, paper in (("D-K", "dk", "dk"), ("PN (paper) from D-K", "pn_paper", None),
                               ("PN (paper), multistart", demo.MULTISTART, "pn"),
-                              ("PN (auto) from D-K", "pn_auto", None)):
+                              ("PN (auto) from D-K", "pn_auto", None),
+                              ("PN (ml) from D-K", "pn_ml", None)):
         times = [study.get(p, key).times_s for p in levels]
         rows.append([f"{label}, hybridreg"]
                     + [f"{np.mean(t) * 1e3:.3g}" if t else "n/a" for t in times])
