@@ -32,6 +32,7 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/ml.cpp
   cpp/src/ml_cost.cpp
   cpp/src/ml_noise.cpp
+  cpp/src/interrupt.cpp
 )
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)
@@ -110,7 +111,8 @@ if(HYBRIDREG_PYTHON)
     cpp/bindings/analysis_bindings.cpp
     cpp/bindings/convert_bindings.cpp
     cpp/bindings/testing_bindings.cpp
-    cpp/bindings/ml.cpp)
+    cpp/bindings/ml.cpp
+    cpp/bindings/interrupt_bindings.cpp)
   target_link_libraries(_core PRIVATE hybridreg_core)
   target_compile_options(_core PRIVATE ${HYBRIDREG_WARNINGS})
   # Keep the symbols of the static libraries (Ceres above all) out of the module's dynamic

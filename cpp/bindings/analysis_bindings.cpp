@@ -105,8 +105,7 @@ void RegisterAnalysis(py::module_& m) {
          const Array& Z, const AnalyzeOptions& options) {
         const ArrayView a = View(A), b = View(B), c = View(C);
         const ArrayView x = View(X), y = View(Y), z = View(Z);
-        py::gil_scoped_release release;
-        return RunAnalysis(a, b, c, x, y, z, options);
+        return Interruptible([&] { return RunAnalysis(a, b, c, x, y, z, options); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
       py::arg("options"),

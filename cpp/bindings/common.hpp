@@ -8,6 +8,7 @@
 
 #include <vector>
 
+#include "hybridreg/interrupt.hpp"
 #include "hybridreg/validate.hpp"
 
 namespace hybridreg::bindings {
@@ -24,6 +25,31 @@ inline ArrayView View(const Array& array) {
   view.data = array.data();
   view.shape.assign(array.shape(), array.shape() + array.ndim());
   return view;
+}
+
+// While alive, SIGINT also requests the core's interrupt (interrupt_bindings.cpp).
+class SigintForwarder {
+ public:
+  SigintForwarder();
+  ~SigintForwarder();
+  SigintForwarder(const SigintForwarder&) = delete;
+  SigintForwarder& operator=(const SigintForwarder&) = delete;
+};
+
+// Raises Python's pending signal (KeyboardInterrupt by default); never returns.
+[[noreturn]] void RaiseKeyboardInterrupt();
+
+// Runs solve() with the GIL released and Ctrl-C forwarded to the core; an
+// interrupted solve becomes KeyboardInterrupt.
+template <typename Solve>
+auto Interruptible(Solve&& solve) -> decltype(solve()) {
+  const SigintForwarder forward;
+  try {
+    py::gil_scoped_release release;
+    return solve();
+  } catch (const Interrupted&) {
+    RaiseKeyboardInterrupt();
+  }
 }
 
 void RegisterAxYbAndDk(py::module_& m);

@@ -114,8 +114,7 @@ void RegisterAxYbAndDk(py::module_& m) {
       "solve_ax_yb",
       [](const Array& A, const Array& B, const AxYbOptions& options) {
         const ArrayView a = View(A), b = View(B);
-        py::gil_scoped_release release;
-        return RunAxYb(a, b, options);
+        return Interruptible([&] { return RunAxYb(a, b, options); });
       },
       py::arg("A"), py::arg("B"), py::arg("options"),
       "The AX=YB pipeline: checks, solve, message and warnings.");
@@ -124,8 +123,7 @@ void RegisterAxYbAndDk(py::module_& m) {
       [](const Array& A, const Array& B, const Array& C,
          const std::optional<std::vector<std::string>>& fixed, const DkOptions& options) {
         const ArrayView a = View(A), b = View(B), c = View(C);
-        py::gil_scoped_release release;
-        return RunDk(a, b, c, fixed ? &*fixed : nullptr, options);
+        return Interruptible([&] { return RunDk(a, b, c, fixed ? &*fixed : nullptr, options); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("options"),
       "The D-K pipeline: checks, lock groups (detected when fixed is None), their motion, "
@@ -136,8 +134,7 @@ void RegisterAxYbAndDk(py::module_& m) {
          const std::vector<std::vector<std::string>>& fixed, const DkOptions& options,
          int num_threads) {
         const ArrayView a = View(A), b = View(B), c = View(C);
-        py::gil_scoped_release release;
-        return RunDkBatch(a, b, c, fixed, options, num_threads);
+        return Interruptible([&] { return RunDkBatch(a, b, c, fixed, options, num_threads); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("options"),
       py::arg("num_threads"),

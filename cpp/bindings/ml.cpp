@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "common.hpp"
 #include "hybridreg/ml.hpp"
 
 namespace py = pybind11;
@@ -130,8 +131,7 @@ void register_ml(py::module_& m) {
         const hybridreg::Poses b = ToMlPoses(B, "B");
         const hybridreg::Poses c = ToMlPoses(C, "C");
         const std::vector<hybridreg::Lock> locks = ToMlLocks(fixed);
-        py::gil_scoped_release release;
-        return hybridreg::SolveMl(a, b, c, locks, X0, Y0, Z0, options);
+        return hybridreg::bindings::Interruptible([&] { return hybridreg::SolveMl(a, b, c, locks, X0, Y0, Z0, options); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("X0"), py::arg("Y0"),
       py::arg("Z0"), py::arg_v("options", MlOptions(), "MlOptions()"),

@@ -153,9 +153,8 @@ void RegisterPn(py::module_& m) {
         if (X0) x0 = View(*X0);
         if (Y0) y0 = View(*Y0);
         if (Z0) z0 = View(*Z0);
-        py::gil_scoped_release release;
-        return RunPn(a, b, c, fixed ? &*fixed : nullptr, options, X0 ? &x0 : nullptr,
-                     Y0 ? &y0 : nullptr, Z0 ? &z0 : nullptr);
+        return Interruptible([&] { return RunPn(a, b, c, fixed ? &*fixed : nullptr, options, X0 ? &x0 : nullptr,
+                     Y0 ? &y0 : nullptr, Z0 ? &z0 : nullptr); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("options"),
       py::arg("X0") = py::none(), py::arg("Y0") = py::none(), py::arg("Z0") = py::none(),
@@ -167,8 +166,7 @@ void RegisterPn(py::module_& m) {
          const std::vector<std::vector<std::string>>& fixed, const PnPipelineOptions& options,
          int num_threads) {
         const ArrayView a = View(A), b = View(B), c = View(C);
-        py::gil_scoped_release release;
-        return RunPnBatch(a, b, c, fixed, options, num_threads);
+        return Interruptible([&] { return RunPnBatch(a, b, c, fixed, options, num_threads); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("options"),
       py::arg("num_threads"),

@@ -16,6 +16,7 @@
 
 #include "hybridreg/config.hpp"
 #include "hybridreg/ax_yb.hpp"
+#include "hybridreg/interrupt.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -67,6 +68,7 @@ KroneckerSums AccumulateSums(const Poses& A, const Poses& B, double unit) {
   KroneckerSums sums;
   sums.count = static_cast<int>(A.size());
   for (std::size_t i = 0; i < A.size(); ++i) {
+    CheckInterrupt();
     const Eigen::Matrix3d ra = A[i].topLeftCorner<3, 3>();
     const Eigen::Vector3d ta = A[i].topRightCorner<3, 1>() / unit;
     const Eigen::Matrix3d rb = B[i].topLeftCorner<3, 3>();
@@ -192,6 +194,7 @@ Translations SolveTranslations(const Poses& A, const Poses& B, const Eigen::Matr
   normal.bottomLeftCorner<3, 3>() = -sum_ra;
   Vector6d rhs = Vector6d::Zero();
   for (std::size_t i = 0; i < A.size(); ++i) {
+    CheckInterrupt();
     const Eigen::Vector3d residual =
         ry * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
     rhs.head<3>().noalias() += A[i].topLeftCorner<3, 3>().transpose() * residual;

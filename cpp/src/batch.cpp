@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "hybridreg/interrupt.hpp"
+
 namespace hybridreg {
 namespace {
 
@@ -73,6 +75,7 @@ std::vector<Result> RunBatch(std::size_t count, int num_threads, Solve solve) {
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();  // the calling thread works too
   for (std::thread& thread : pool) thread.join();
+  CheckInterrupt();  // before any problem's error: every problem saw it
   for (std::size_t k = 0; k < count; ++k) {
     if (!errors[k]) continue;
     try {

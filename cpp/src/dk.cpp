@@ -13,6 +13,7 @@
 
 #include "hybridreg/config.hpp"
 #include "hybridreg/dk.hpp"
+#include "hybridreg/interrupt.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -78,6 +79,7 @@ HYBRIDREG_FLATTEN double HybridCost(const Poses& A, const Poses& B, const Poses&
   double translation_sq = 0.0;
   const Rigid<double> x = ToRigid(X), y = ToRigid(Y), z = ToRigid(Z);
   for (std::size_t i = 0; i < A.size(); ++i) {
+    CheckInterrupt();
     const SquaredParts parts = SquaredResidualParts(
         ChainMeasurement(ToRigid(A[i]), ToRigid(B[i]), ToRigid(C[i]), x, y, z));
     rotation_sq += parts.rotation;

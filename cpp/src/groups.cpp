@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "hybridreg/validate.hpp"
+#include "hybridreg/interrupt.hpp"
 
 namespace hybridreg {
 namespace {
@@ -81,6 +82,7 @@ std::vector<int> LargestCluster(const Poses& poses) {
                kDetectRotationDeg;
   };
   for (int i = 0; i < n; ++i) {
+    CheckInterrupt();
     if (visited[i]) continue;
     members.clear();
     const double x = poses[i](0, 3);
@@ -140,6 +142,7 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
   std::vector<Eigen::Vector3d> axes;
   Eigen::MatrixX3d rotvecs(m, 3), translations(m, 3);
   for (std::size_t k = 0; k < m; ++k) {
+    CheckInterrupt();
     const Pose& pose = stream[indices[k]];
     const Eigen::Matrix3d rel = Relative(r0, pose.topLeftCorner<3, 3>());
     const double angle = AngleDeg(rel);

@@ -13,6 +13,7 @@
 
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
+#include "interrupt_callback.hpp"
 #include "ml_cost.hpp"
 #include "ml_noise.hpp"
 
@@ -212,8 +213,11 @@ class MlProblem {
     solver.gradient_tolerance = 1e-12;
     solver.parameter_tolerance = 1e-12;
     solver.logging_type = ceres::SILENT;
+    InterruptCallback interrupt;
+    solver.callbacks.push_back(&interrupt);
     ceres::Solver::Summary summary;
     ceres::Solve(solver, &problem, &summary);
+    CheckInterrupt();
     return summary;
   }
 

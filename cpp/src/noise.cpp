@@ -7,6 +7,7 @@
 
 #include "hybridreg/config.hpp"
 #include "hybridreg/model.hpp"
+#include "hybridreg/interrupt.hpp"
 #include "pn_internal.hpp"
 #include "stats.hpp"
 
@@ -21,6 +22,7 @@ HYBRIDREG_FLATTEN void ComputeSquaredParts(const Poses& A, const Poses& B, const
   trans->resize(n);
   const Rigid<double> x = ToRigid(X), y = ToRigid(Y), z = ToRigid(Z);
   for (Eigen::Index i = 0; i < n; ++i) {
+    CheckInterrupt();
     const SquaredParts parts = SquaredResidualParts(
         ChainMeasurement(ToRigid(A[i]), ToRigid(B[i]), ToRigid(C[i]), x, y, z));
     (*rot)(i) = parts.rotation;

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "hybridreg/model.hpp"
+#include "hybridreg/interrupt.hpp"
 
 namespace hybridreg {
 namespace {
@@ -85,6 +86,7 @@ NormalEquations Linearize(const std::vector<HybridTangentResidual>& residuals,
   Matrix9d rotation_rows;  // rows 0-8, kRotationColumns
   const Eigen::Index n = static_cast<Eigen::Index>(residuals.size());
   for (Eigen::Index i = 0; i < n; ++i) {
+    CheckInterrupt();
     residuals[i].Evaluate(p.q_x, p.t_x, p.q_y, p.t_y, p.q_z, p.t_z, residual.data(), &jacobian,
                           options.curvature ? &curvature : nullptr);
     const double squared = residual.squaredNorm();

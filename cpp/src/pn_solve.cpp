@@ -14,6 +14,7 @@
 #include "hybridreg/pn.hpp"
 #include "hybridreg/pn_cost.hpp"
 #include "hybridreg/validate.hpp"
+#include "interrupt_callback.hpp"
 #include "min_norm.hpp"
 #include "noise.hpp"
 #include "normal_equations.hpp"
@@ -194,6 +195,8 @@ PnResult SolvePnUnchecked(const Poses& A, const Poses& B, const Poses& C, const 
   // The paper-weighted cost has flat valleys where cost differences fall below
   // rounding before the gradient vanishes; non-monotonic steps let LM finish.
   solver_options.use_nonmonotonic_steps = true;
+  InterruptCallback interrupt;
+  solver_options.callbacks.push_back(&interrupt);
 
   const bool polish = options.loss == PnLoss::kNone && options.max_polish_steps > 0;
   PnResult result;
@@ -205,6 +208,7 @@ PnResult SolvePnUnchecked(const Poses& A, const Poses& B, const Poses& C, const 
     solver_options.parameter_tolerance = parameter_tolerance;
     solver_options.max_num_iterations = options.max_iterations - result.iterations;
     ceres::Solve(solver_options, &problem, &summary);
+    CheckInterrupt();
     if (result.iterations == 0) result.initial_cost = 2.0 * summary.initial_cost;
     result.iterations += summary.num_successful_steps + summary.num_unsuccessful_steps;
     result.final_cost = 2.0 * summary.final_cost;

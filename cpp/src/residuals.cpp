@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "hybridreg/config.hpp"
+#include "hybridreg/interrupt.hpp"
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
 
@@ -19,6 +20,7 @@ HYBRIDREG_FLATTEN Residuals ComputeResiduals(const Poses& A, const Poses& B, con
   residuals.translation.resize(n);
   constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
   for (Eigen::Index i = 0; i < n; ++i) {
+    CheckInterrupt();
     const MeasurementSides<double> sides = ChainMeasurement(A[i], B[i], C[i], X, Y, Z);
     const SquaredParts parts = SquaredResidualParts(sides);
     Eigen::Matrix<double, kMinimalResidualSize, 1> minimal;

@@ -1,4 +1,5 @@
 #include "hybridreg/validate.hpp"
+#include "hybridreg/interrupt.hpp"
 
 #include <Eigen/LU>
 #include <cmath>
@@ -109,6 +110,7 @@ std::string FormatIndices(const std::vector<int>& indices) {
 void ValidatePoses(const std::string& name, const Poses& poses) {
   const auto where = [&](std::size_t i) { return name + "[" + std::to_string(i) + "]: "; };
   for (std::size_t i = 0; i < poses.size(); ++i) {
+    CheckInterrupt();
     if (!poses[i].allFinite()) {
       throw std::invalid_argument(where(i) + "entries must be finite, got " + PoseRepr(poses[i]));
     }
@@ -165,6 +167,7 @@ Poses CheckPoses(const std::string& name, const ArrayView& array) {
   }
   Poses poses(static_cast<std::size_t>(shape[0]));
   for (std::size_t i = 0; i < poses.size(); ++i) {
+    CheckInterrupt();
     // Row-major 4x4 blocks into Eigen's column-major poses.
     poses[i] = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(array.data + 16 * i);
   }

@@ -1,0 +1,65 @@
+"""Ctrl-C: SIGINT during a long solve stops it promptly with KeyboardInterrupt (exit status
+130 from the command line) and leaves no output file behind."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import hybridreg
+
+# Generous for a loaded CI machine; the core polls the flag in every loop step and Ceres
+# iteration, measured at ~30 ms.
+PROMPT_S = 2.0
+LONG_SOLVE = dict(n_parallel_locked=10000, n_serial_locked=10000, noise_deg=0.1, noise_mm=0.5,
+                  noise_on="ABC", seed=1)
+
+
+def _interrupt(command, delay_s, **popen):
+    """Start command, wait for its 'ready' line (or delay_s), send SIGINT; (rc, output, s)."""
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               text=True, **popen)
+    time.sleep(delay_s)
+    sent = time.perf_counter()
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    return process.returncode, output, time.perf_counter() - sent
+
+
+def test_api_raises_keyboard_interrupt_promptly():
+    child = textwrap.dedent(f"""
+        import sys, time
+        import hybridreg
+        sim = hybridreg.simulate(**{LONG_SOLVE!r})
+        print("ready", flush=True)
+        try:
+            hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+        except KeyboardInterrupt:
+            sys.exit(130)
+        print("finished", flush=True)
+    """)
+    process = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True)
+    assert process.stdout.readline().strip() == "ready"
+    time.sleep(0.5)
+    sent = time.perf_counter()
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    assert process.returncode == 130, output
+    assert time.perf_counter() - sent < PROMPT_S
+
+
+def test_cli_exits_130_and_writes_nothing(tmp_path):
+    sim = hybridreg.simulate(**LONG_SOLVE)
+    data = tmp_path / "big.npz"
+    hybridreg.save(data, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    out = tmp_path / "result.json"
+    command = [sys.executable, "-m", "hybridreg", "solve", str(data), "--weighting", "ml",
+               "--json", str(out)]
+    rc, output, seconds = _interrupt(command, 1.5)
+    assert rc == 130, output
+    assert "interrupted" in output
+    assert seconds < PROMPT_S
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.npz"]
