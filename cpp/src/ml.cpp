@@ -13,6 +13,7 @@
 
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
+#include "hybridreg/interrupt.hpp"
 #include "interrupt_callback.hpp"
 #include "ml_cost.hpp"
 #include "ml_noise.hpp"
@@ -76,6 +77,7 @@ Layout MakeLayout(const std::array<const Poses*, 3>& streams, const std::vector<
     group.lock = lock;
     group.stream = ml::StreamOf(lock);
     for (size_t i = 0; i < locks.size(); ++i) {
+      CheckInterrupt();
       if (locks[i] == lock) group.members.push_back(static_cast<int>(i));
     }
     if (group.members.empty()) continue;
@@ -138,6 +140,7 @@ class MlProblem {
     measurement_of_.clear();
     const Pose X = ToPose(unknowns[0]), Y = ToPose(unknowns[1]), Z = ToPose(unknowns[2]);
     for (size_t i = 0; i < locks_.size(); ++i) {
+      CheckInterrupt();
       if (!active_[i]) continue;
       const int g = layout_.group_of[i];
       const Pose group = g >= 0 ? ToPose(unknowns[3 + g]) : Pose::Identity();
@@ -178,6 +181,7 @@ class MlProblem {
       problem.AddParameterBlock(block.t.data(), 3);
     }
     for (size_t b = 0; b < blocks.size(); ++b) {
+      CheckInterrupt();
       const Matrix6 W = ml::SqrtInformation(blocks[b], theta);
       ceres::LossFunction* loss = robust ? new ceres::CauchyLoss(options_.loss_scale) : nullptr;
       const int i = measurement_of_[b];
@@ -256,6 +260,7 @@ TestStatistics Standardize(const std::vector<BlockLinearization>& blocks,
   const ml::WhitenedSystem system = ml::Whiten(blocks, groups, theta, weights);
   std::vector<std::vector<int>> rows_of(n);
   for (size_t b = 0; b < blocks.size(); ++b) {
+    CheckInterrupt();
     if (measurement_of[b] >= 0) rows_of[measurement_of[b]].push_back(static_cast<int>(b));
   }
   TestStatistics test{Eigen::VectorXd::Zero(n), Eigen::VectorXi::Zero(n)};
@@ -484,6 +489,7 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       problem.SetActive(std::vector<bool>(n, true));
       const std::vector<BlockLinearization> all = problem.Linearize(unknowns);
       for (size_t b = 0; b < all.size(); ++b) {
+        CheckInterrupt();
         const int i = problem.measurement_of()[b];
         if (i < 0 || active[i]) continue;
         screen.statistic(i) += (ml::SqrtInformation(all[b], theta) * all[b].residual).squaredNorm();

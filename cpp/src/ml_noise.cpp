@@ -7,6 +7,8 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "hybridreg/interrupt.hpp"
+
 namespace hybridreg::ml {
 namespace {
 
@@ -240,6 +242,7 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   system.sqrt_information.reserve(blocks.size());
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(columns, columns);
   for (size_t b = 0; b < blocks.size(); ++b) {
+    CheckInterrupt();
     system.sqrt_information.push_back(SqrtInformation(blocks[b], theta));
     const Matrix6& W = system.sqrt_information.back();
     const double weight = weights.empty() ? 1.0 : weights[b];
@@ -293,6 +296,7 @@ int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinear
       const WhitenedSystem system = Whiten(blocks, groups, *theta, {});
       std::vector<double> numerator(count, 0.0), denominator(count, 0.0);
       for (size_t b = 0; b < blocks.size(); ++b) {
+        CheckInterrupt();
         const Matrix6& W = system.sqrt_information[b];
         const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
         const Vector6 whitened = W * blocks[b].residual;
