@@ -179,8 +179,10 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
     } else if (flag == "--method") {
       if (text != "dk" && text != "pn-paper" && text != "pn-auto" && text != "all" &&
           text != "analysis" && text != "ceres-covariance") {
-        throw UsageError{"--method must be dk, pn-paper, pn-auto, all, analysis or "
-                         "ceres-covariance, got '" + text + "'"};
+        throw UsageError{
+            "--method must be dk, pn-paper, pn-auto, all, analysis or "
+            "ceres-covariance, got '" +
+            text + "'"};
       }
       config->method = text;
     } else if (flag == "--repeats") {
@@ -314,8 +316,8 @@ BenchRow TimeSolves(const std::string& method, int repeats, Solve solve) {
   const std::size_t mid = times_us.size() / 2;
   BenchRow row;
   row.method = method;
-  row.median_us = times_us.size() % 2 == 1 ? times_us[mid]
-                                           : 0.5 * (times_us[mid - 1] + times_us[mid]);
+  row.median_us =
+      times_us.size() % 2 == 1 ? times_us[mid] : 0.5 * (times_us[mid - 1] + times_us[mid]);
   row.min_us = times_us.front();
   row.iterations = iterations;
   return row;
@@ -333,8 +335,9 @@ void PrintRows(const BenchConfig& config, const Data& data, const std::vector<Be
   }
   const std::string source = config.input.empty() ? "simulated" : config.input;
   if (config.csv) {
-    std::printf("method,n,data,parallel,noise,noise_on,seed,repeats,median_us,min_us,iterations,"
-                "cost\n");
+    std::printf(
+        "method,n,data,parallel,noise,noise_on,seed,repeats,median_us,min_us,iterations,"
+        "cost\n");
     for (const BenchRow& row : rows) {
       std::printf("%s,%zu,%s,%s,%s,%s,%llu,%d,%.3f,%.3f,%d,%.17g\n", row.method.c_str(),
                   data.A.size(), source.c_str(), parallel, noise, noise_on,
@@ -348,14 +351,13 @@ void PrintRows(const BenchConfig& config, const Data& data, const std::vector<Be
                 config.n_per_group, config.n_per_group, parallel, noise, noise_on,
                 static_cast<unsigned long long>(config.seed), config.repeats);
   } else {
-    std::printf("%s: n = %zu, %d repeats\n", config.input.c_str(), data.A.size(),
-                config.repeats);
+    std::printf("%s: n = %zu, %d repeats\n", config.input.c_str(), data.A.size(), config.repeats);
   }
   std::printf("%-9s %12s %12s %6s %16s\n", "method", "median [us]", "min [us]", "iters",
               "cost eq. (10)");
   for (const BenchRow& row : rows) {
-    std::printf("%-9s %12.2f %12.2f %6d %16.8g\n", row.method.c_str(), row.median_us,
-                row.min_us, row.iterations, row.cost);
+    std::printf("%-9s %12.2f %12.2f %6d %16.8g\n", row.method.c_str(), row.median_us, row.min_us,
+                row.iterations, row.cost);
   }
 }
 
@@ -374,10 +376,10 @@ void CeresCovariance(const Data& data, const hybridreg::Pose& X, const hybridreg
   }
   ceres::Problem problem;
   for (std::size_t i = 0; i < data.A.size(); ++i) {
-    problem.AddResidualBlock(
-        hybridreg::HybridResidualAnalytic::Create(
-            hybridreg::PnMeasurement(data.A[i], data.B[i], data.C[i], 1.0, 1.0)),
-        nullptr, blocks[0], blocks[1], blocks[2], blocks[3], blocks[4], blocks[5]);
+    problem.AddResidualBlock(hybridreg::HybridResidualAnalytic::Create(hybridreg::PnMeasurement(
+                                 data.A[i], data.B[i], data.C[i], 1.0, 1.0)),
+                             nullptr, blocks[0], blocks[1], blocks[2], blocks[3], blocks[4],
+                             blocks[5]);
   }
   for (int k = 0; k < 3; ++k) {
     problem.SetManifold(blocks[2 * k], new hybridreg::RightQuaternionManifold);

@@ -24,9 +24,8 @@ import sys
 import time
 import warnings
 
-import numpy as np
-
 import hybridreg
+import numpy as np
 from hybridreg import reference
 
 try:
@@ -50,9 +49,11 @@ def machine() -> str:
                     break
     except OSError:
         pass
-    return (f"{model}, {os.cpu_count()} logical cores, {platform.system()} "
-            f"{platform.release()}, Python {platform.python_version()}, "
-            f"NumPy {np.__version__}" + (f", OpenCV {cv2.__version__}" if cv2 else ""))
+    return (
+        f"{model}, {os.cpu_count()} logical cores, {platform.system()} "
+        f"{platform.release()}, Python {platform.python_version()}, "
+        f"NumPy {np.__version__}" + (f", OpenCV {cv2.__version__}" if cv2 else "")
+    )
 
 
 def median_time(fn, budget: float, max_repeats: int = 1000, min_repeats: int = 3) -> float:
@@ -65,8 +66,9 @@ def median_times(fn, budget: float, max_repeats: int = 1000, min_repeats: int = 
     fn()
     walls, cores = [], []
     started = time.perf_counter()
-    while len(walls) < max_repeats and (len(walls) < min_repeats
-                                         or time.perf_counter() - started < budget):
+    while len(walls) < max_repeats and (
+        len(walls) < min_repeats or time.perf_counter() - started < budget
+    ):
         t = time.perf_counter()
         core = fn()
         walls.append(time.perf_counter() - t)
@@ -114,34 +116,67 @@ def run(sizes, budget):
         group = fixed == "C"
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            put_pair("D-K", n, median_times(
-                lambda: hybridreg.solve_dk(A, B, C, fixed=fixed).solve_time_s, budget))
-            put("D-K: reference (NumPy)", n,
-                median_time(lambda: reference.solve_dk(A, B, C, fixed), budget))
+            put_pair(
+                "D-K",
+                n,
+                median_times(lambda: hybridreg.solve_dk(A, B, C, fixed=fixed).solve_time_s, budget),
+            )
+            put(
+                "D-K: reference (NumPy)",
+                n,
+                median_time(lambda: reference.solve_dk(A, B, C, fixed), budget),
+            )
             dk = hybridreg.solve_dk(A, B, C, fixed=fixed)
 
             Ag, Bg = A[group], B[group]
-            put("AX=YB: hybridreg.solve_ax_yb", n,
-                median_time(lambda: hybridreg.solve_ax_yb(Ag, Bg), budget))
-            put("AX=YB: reference (NumPy)", n,
-                median_time(lambda: reference.solve_ax_yb(Ag, Bg), budget))
+            put(
+                "AX=YB: hybridreg.solve_ax_yb",
+                n,
+                median_time(lambda: hybridreg.solve_ax_yb(Ag, Bg), budget),
+            )
+            put(
+                "AX=YB: reference (NumPy)",
+                n,
+                median_time(lambda: reference.solve_ax_yb(Ag, Bg), budget),
+            )
             if cv2 is not None:
-                put("AX=YB: OpenCV LI", n, median_time(
-                    opencv_call(Ag, Bg, cv2.CALIB_ROBOT_WORLD_HAND_EYE_LI), budget))
-                put("AX=YB: OpenCV SHAH", n, median_time(
-                    opencv_call(Ag, Bg, cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH), budget))
+                put(
+                    "AX=YB: OpenCV LI",
+                    n,
+                    median_time(opencv_call(Ag, Bg, cv2.CALIB_ROBOT_WORLD_HAND_EYE_LI), budget),
+                )
+                put(
+                    "AX=YB: OpenCV SHAH",
+                    n,
+                    median_time(opencv_call(Ag, Bg, cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH), budget),
+                )
 
             before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
             repeats = 200 if n <= 2000 else 20
             for weighting, label in (("paper", "PN paper"), ("auto", "PN auto + covariance")):
-                put_pair(label, n, median_times(
-                    lambda: hybridreg.solve_pn(A, B, C, fixed=fixed, weighting=weighting)
-                    .details["core_time_s"], budget, max_repeats=repeats))
+                put_pair(
+                    label,
+                    n,
+                    median_times(
+                        lambda: hybridreg.solve_pn(
+                            A, B, C, fixed=fixed, weighting=weighting
+                        ).details["core_time_s"],
+                        budget,
+                        max_repeats=repeats,
+                    ),
+                )
             memory[n] = (before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
             if n <= SCIPY_PN_MAX_N:
-                put("PN paper: reference (SciPy, from D-K)", n, median_time(
-                    lambda: reference.solve_pn(A, B, C, dk.X, dk.Y, dk.Z), budget,
-                    max_repeats=1000 if n <= 200 else 1, min_repeats=1 if n > 200 else 3))
+                put(
+                    "PN paper: reference (SciPy, from D-K)",
+                    n,
+                    median_time(
+                        lambda: reference.solve_pn(A, B, C, dk.X, dk.Y, dk.Z),
+                        budget,
+                        max_repeats=1000 if n <= 200 else 1,
+                        min_repeats=1 if n > 200 else 3,
+                    ),
+                )
         print(f"  n = {n} done", file=sys.stderr)
     return rows, memory
 
@@ -155,10 +190,12 @@ def batch_throughput(budget):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for threads in sorted({1, os.cpu_count() or 1}):
-            t_dk = median_time(lambda: hybridreg.solve_dk_batch(A, B, C, fixed=fixed,
-                                                                num_threads=threads), budget)
-            t_pn = median_time(lambda: hybridreg.solve_pn_batch(A, B, C, fixed=fixed,
-                                                                num_threads=threads), budget)
+            t_dk = median_time(
+                lambda: hybridreg.solve_dk_batch(A, B, C, fixed=fixed, num_threads=threads), budget
+            )
+            t_pn = median_time(
+                lambda: hybridreg.solve_pn_batch(A, B, C, fixed=fixed, num_threads=threads), budget
+            )
             out[threads] = (BATCH_PROBLEMS / t_dk, BATCH_PROBLEMS / t_pn)
     return out
 
@@ -166,19 +203,43 @@ def batch_throughput(budget):
 # (label, numerator row, denominator row, target, True when the ratio must reach the target)
 RATIOS = [
     ("D-K: public call / core's own time", "D-K: hybridreg", "D-K: core's own time", 2.0, False),
-    ("D-K: NumPy reference / public call", "D-K: reference (NumPy)", "D-K: hybridreg", 20.0,
-     True),
+    ("D-K: NumPy reference / public call", "D-K: reference (NumPy)", "D-K: hybridreg", 20.0, True),
     ("OpenCV LI (AX=YB, n/2) / public D-K (n)", "AX=YB: OpenCV LI", "D-K: hybridreg", 8.0, True),
-    ("OpenCV SHAH (AX=YB, n/2) / public D-K (n)", "AX=YB: OpenCV SHAH", "D-K: hybridreg", None,
-     True),
-    ("AX=YB: NumPy reference / public call", "AX=YB: reference (NumPy)",
-     "AX=YB: hybridreg.solve_ax_yb", None, True),
-    ("PN paper: SciPy reference / public call", "PN paper: reference (SciPy, from D-K)",
-     "PN paper: hybridreg", 40.0, True),
-    ("PN paper: public call / core's own time", "PN paper: hybridreg",
-     "PN paper: core's own time", None, False),
-    ("PN auto + covariance: public call / core's own time", "PN auto + covariance: hybridreg",
-     "PN auto + covariance: core's own time", 1.3, False),
+    (
+        "OpenCV SHAH (AX=YB, n/2) / public D-K (n)",
+        "AX=YB: OpenCV SHAH",
+        "D-K: hybridreg",
+        None,
+        True,
+    ),
+    (
+        "AX=YB: NumPy reference / public call",
+        "AX=YB: reference (NumPy)",
+        "AX=YB: hybridreg.solve_ax_yb",
+        None,
+        True,
+    ),
+    (
+        "PN paper: SciPy reference / public call",
+        "PN paper: reference (SciPy, from D-K)",
+        "PN paper: hybridreg",
+        40.0,
+        True,
+    ),
+    (
+        "PN paper: public call / core's own time",
+        "PN paper: hybridreg",
+        "PN paper: core's own time",
+        None,
+        False,
+    ),
+    (
+        "PN auto + covariance: public call / core's own time",
+        "PN auto + covariance: hybridreg",
+        "PN auto + covariance: core's own time",
+        1.3,
+        False,
+    ),
 ]
 # Absolute targets at the largest size: (row, seconds).
 LARGE_N = 20000
@@ -188,8 +249,9 @@ LARGE_TARGETS = [("D-K: hybridreg", 0.025), ("PN paper: hybridreg", 0.6)]
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[20, 200, 2000, 20000])
-    parser.add_argument("--budget", type=float, default=1.0,
-                        help="seconds of repetitions per cell (default 1)")
+    parser.add_argument(
+        "--budget", type=float, default=1.0, help="seconds of repetitions per cell (default 1)"
+    )
     args = parser.parse_args(argv)
     if any(n < 6 for n in args.sizes):
         parser.error("every size must be >= 6 (two lock groups of >= 3)")
@@ -197,8 +259,10 @@ def main(argv=None) -> int:
     rows, memory = run(args.sizes, args.budget)
     sizes = args.sizes
     print(f"Machine: {machine()}\n")
-    print("Median time per call (1 % noise, seed 1; AX=YB on the n/2 measurements of the "
-          "'C' group):\n")
+    print(
+        "Median time per call (1 % noise, seed 1; AX=YB on the n/2 measurements of the "
+        "'C' group):\n"
+    )
     print("| method | " + " | ".join(f"n = {n}" for n in sizes) + " |")
     print("|---|" + "---|" * len(sizes))
     for name, cells in rows.items():
@@ -212,8 +276,10 @@ def main(argv=None) -> int:
             return ""
         return " (met)" if (value >= target if at_least else value <= target) else " (MISSED)"
 
-    print("\nRatios (same run; the core's own time is the pipeline's solve_time_s for D-K and "
-          "details['core_time_s'] for PN, both measured in C++):\n")
+    print(
+        "\nRatios (same run; the core's own time is the pipeline's solve_time_s for D-K and "
+        "details['core_time_s'] for PN, both measured in C++):\n"
+    )
     print("| ratio | target | " + " | ".join(f"n = {n}" for n in sizes) + " |")
     print("|---|---|" + "---|" * len(sizes))
     for label, num, den, target, at_least in RATIOS:
@@ -228,22 +294,31 @@ def main(argv=None) -> int:
         print()
         for name, limit in LARGE_TARGETS:
             value = row(name).get(LARGE_N)
-            print(f"- n = {LARGE_N}, {name}: {fmt(value)} (target <= {fmt(limit)})"
-                  + verdict(value, limit, False))
-    print("\nPeak resident memory (ru_maxrss) before and after the PN rows, MiB: " +
-          ", ".join(f"n = {n}: {memory[n][0] / 1024:.0f} -> {memory[n][1] / 1024:.0f}"
-                    for n in sizes))
+            print(
+                f"- n = {LARGE_N}, {name}: {fmt(value)} (target <= {fmt(limit)})"
+                + verdict(value, limit, False)
+            )
+    print(
+        "\nPeak resident memory (ru_maxrss) before and after the PN rows, MiB: "
+        + ", ".join(
+            f"n = {n}: {memory[n][0] / 1024:.0f} -> {memory[n][1] / 1024:.0f}" for n in sizes
+        )
+    )
     if max(sizes) > SCIPY_PN_MAX_N:
-        print(f"\nSciPy PN is skipped for n > {SCIPY_PN_MAX_N} (seconds to minutes per solve) "
-              "and run once at n > 200.")
+        print(
+            f"\nSciPy PN is skipped for n > {SCIPY_PN_MAX_N} (seconds to minutes per solve) "
+            "and run once at n > 200."
+        )
 
     throughput = batch_throughput(args.budget)
     (dk1, pn1), threads = throughput[1], max(throughput)
     dkN, pnN = throughput[threads]
-    print(f"\nPublic batch of {BATCH_PROBLEMS} problems (n = 20), whole pipeline per problem on "
-          f"C++ threads, problems per second: solve_dk_batch {dk1:.0f} on 1 thread, {dkN:.0f} "
-          f"on {threads} ({dkN / dk1:.2f}x); solve_pn_batch {pn1:.0f} on 1 thread, {pnN:.0f} "
-          f"on {threads} ({pnN / pn1:.2f}x).")
+    print(
+        f"\nPublic batch of {BATCH_PROBLEMS} problems (n = 20), whole pipeline per problem on "
+        f"C++ threads, problems per second: solve_dk_batch {dk1:.0f} on 1 thread, {dkN:.0f} "
+        f"on {threads} ({dkN / dk1:.2f}x); solve_pn_batch {pn1:.0f} on 1 thread, {pnN:.0f} "
+        f"on {threads} ({pnN / pn1:.2f}x)."
+    )
     return 0
 
 

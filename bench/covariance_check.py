@@ -28,11 +28,9 @@ import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 
-import numpy as np
-
 import hybridreg
+import numpy as np
 from hybridreg.uncertainty import nees
-
 from scipy.stats import chi2, f
 
 
@@ -54,14 +52,21 @@ def min_norm_truth(X: np.ndarray, Z: np.ndarray, C: np.ndarray):
 
 
 def trial(seed: int, args) -> dict:
-    sim = hybridreg.simulate(args.n_parallel_locked, args.n_serial_locked,
-                             parallel=args.parallel, noise_deg=args.noise_deg,
-                             noise_mm=args.noise_mm, noise_on=args.noise_on, seed=seed)
+    sim = hybridreg.simulate(
+        args.n_parallel_locked,
+        args.n_serial_locked,
+        parallel=args.parallel,
+        noise_deg=args.noise_deg,
+        noise_mm=args.noise_mm,
+        noise_on=args.noise_on,
+        seed=seed,
+    )
     gauge = "min_norm"
     if args.gauge == "prior":
         gauge = ("t_Z", sim.Z[:3, 3])
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=args.weighting,
-                             gauge=gauge)
+    reg = hybridreg.solve_pn(
+        sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=args.weighting, gauge=gauge
+    )
     X_true, Z_true = sim.X, sim.Z
     if args.parallel == "translational" and args.gauge == "min_norm":
         X_true, Z_true = min_norm_truth(sim.X, sim.Z, sim.C)
@@ -81,8 +86,9 @@ def main(argv=None) -> int:
     parser.add_argument("--noise-on", choices=("A", "ABC"), default="ABC")
     parser.add_argument("--parallel", choices=("general", "translational"), default="general")
     parser.add_argument("--gauge", choices=("min_norm", "prior"), default="min_norm")
-    parser.add_argument("--weighting", default="auto",
-                        help="auto, paper, or W (w_rot with w_trans = 1)")
+    parser.add_argument(
+        "--weighting", default="auto", help="auto, paper, or W (w_rot with w_trans = 1)"
+    )
     parser.add_argument("--n-parallel-locked", type=int, default=10)
     parser.add_argument("--n-serial-locked", type=int, default=10)
     parser.add_argument("--threads", type=int, default=2)
@@ -98,11 +104,13 @@ def main(argv=None) -> int:
         results = list(pool.map(lambda t: trial(args.seed + t, args), range(args.trials)))
     elapsed = time.perf_counter() - began
 
-    print(f"{args.trials} trials, noise {args.noise_deg} deg / {args.noise_mm} mm on "
-          f"{args.noise_on}, {args.parallel} parallel manipulator, "
-          f"{args.n_parallel_locked}+{args.n_serial_locked} measurements, weighting "
-          f"{args.weighting}, seeds {args.seed}..{args.seed + args.trials - 1} "
-          f"({elapsed:.1f} s)")
+    print(
+        f"{args.trials} trials, noise {args.noise_deg} deg / {args.noise_mm} mm on "
+        f"{args.noise_on}, {args.parallel} parallel manipulator, "
+        f"{args.n_parallel_locked}+{args.n_serial_locked} measurements, weighting "
+        f"{args.weighting}, seeds {args.seed}..{args.seed + args.trials - 1} "
+        f"({elapsed:.1f} s)"
+    )
     nu = float(np.median([r["nu"] for r in results]))
     print("truth inside the chi-square 95 % ellipsoid (NEES <= chi2(dof).ppf(0.95)):")
     for name in "XYZ":
@@ -112,9 +120,11 @@ def main(argv=None) -> int:
         coverage = float(np.mean(inside))
         stderr = float(np.sqrt(coverage * (1.0 - coverage) / len(values)))
         reference = float(np.mean(f.cdf(chi2.ppf(0.95, dof) / dof, dof, nu)))
-        print(f"  {name}: {100.0 * coverage:5.1f} % (+- {100.0 * stderr:.1f}), mean NEES "
-              f"{values.mean():.2f} (dof {int(np.median(dof))}); expected with sigmas from "
-              f"nu = {nu:.0f} dof (NEES ~ dof F(dof, nu)): {100.0 * reference:.1f} %")
+        print(
+            f"  {name}: {100.0 * coverage:5.1f} % (+- {100.0 * stderr:.1f}), mean NEES "
+            f"{values.mean():.2f} (dof {int(np.median(dof))}); expected with sigmas from "
+            f"nu = {nu:.0f} dof (NEES ~ dof F(dof, nu)): {100.0 * reference:.1f} %"
+        )
     print(f"converged: {sum(r['converged'] for r in results)} of {len(results)}")
     return 0
 

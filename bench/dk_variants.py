@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 import hybridreg
+import numpy as np
 
 VARIANTS = [("li", "paper"), ("li", "resolve"), ("shah", "resolve"), ("auto", "resolve")]
 
@@ -35,14 +34,18 @@ def main() -> None:
     for noise_on in ("A", "ABC"):
         table = {v: [] for v in VARIANTS}
         for seed in range(args.trials):
-            sim = hybridreg.simulate(seed=seed, noise_deg=args.noise_deg,
-                                     noise_mm=args.noise_mm, noise_on=noise_on)
+            sim = hybridreg.simulate(
+                seed=seed, noise_deg=args.noise_deg, noise_mm=args.noise_mm, noise_on=noise_on
+            )
             for method, translation in VARIANTS:
-                reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed,
-                                         method=method, translation=translation)
+                reg = hybridreg.solve_dk(
+                    sim.A, sim.B, sim.C, fixed=sim.fixed, method=method, translation=translation
+                )
                 table[(method, translation)].append(errors(reg, sim))
-        print(f"\nnoise {args.noise_deg} deg / {args.noise_mm} mm on {noise_on}, "
-              f"{args.trials} trials, median ground-truth errors")
+        print(
+            f"\nnoise {args.noise_deg} deg / {args.noise_mm} mm on {noise_on}, "
+            f"{args.trials} trials, median ground-truth errors"
+        )
         print("| method | translation | X deg | X mm | Y deg | Y mm | Z deg | Z mm |")
         print("|---|---|---|---|---|---|---|---|")
         for (method, translation), rows in table.items():

@@ -66,22 +66,24 @@ import argparse
 import time
 import warnings
 
+import hybridreg
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-import hybridreg
-
 LOCKS = ("C", "B", "A")
 STREAMS = ("A", "B", "C")
-SETTINGS = (("absolute 0.1 deg / 0.5 mm", {"noise_deg": 0.1, "noise_mm": 0.5, "noise_on": "ABC"}),
-            ("relative 0.5 %", {"noise_percent": 0.5}),
-            ("relative 1 %", {"noise_percent": 1.0}))
+SETTINGS = (
+    ("absolute 0.1 deg / 0.5 mm", {"noise_deg": 0.1, "noise_mm": 0.5, "noise_on": "ABC"}),
+    ("relative 0.5 %", {"noise_percent": 0.5}),
+    ("relative 1 %", {"noise_percent": 1.0}),
+)
 COLUMNS = ("X rot [deg]", "Z rot [deg]", "X trans [mm]", "Z trans [mm]")
 ROUNDS = 3
 
 
 # --- SO(3) helpers (own code: nothing from hybridreg) -------------------------
+
 
 def hat(v: np.ndarray) -> np.ndarray:
     """[v]x for a 3-vector or a stack."""
@@ -94,13 +96,19 @@ def hat(v: np.ndarray) -> np.ndarray:
 
 
 def exp_so3(v: np.ndarray) -> np.ndarray:
-    return Rotation.from_rotvec(np.asarray(v, dtype=float).reshape(-1, 3)).as_matrix().reshape(
-        np.shape(v)[:-1] + (3, 3))
+    return (
+        Rotation.from_rotvec(np.asarray(v, dtype=float).reshape(-1, 3))
+        .as_matrix()
+        .reshape(np.shape(v)[:-1] + (3, 3))
+    )
 
 
 def log_so3(R: np.ndarray) -> np.ndarray:
-    return Rotation.from_matrix(np.asarray(R).reshape(-1, 3, 3)).as_rotvec().reshape(
-        np.shape(R)[:-2] + (3,))
+    return (
+        Rotation.from_matrix(np.asarray(R).reshape(-1, 3, 3))
+        .as_rotvec()
+        .reshape(np.shape(R)[:-2] + (3,))
+    )
 
 
 def right_jacobian(v: np.ndarray) -> np.ndarray:
@@ -109,8 +117,11 @@ def right_jacobian(v: np.ndarray) -> np.ndarray:
     K = hat(v)
     if theta < 1e-8:
         return np.eye(3) - 0.5 * K
-    return (np.eye(3) - (1.0 - np.cos(theta)) / theta**2 * K
-            + (theta - np.sin(theta)) / theta**3 * K @ K)
+    return (
+        np.eye(3)
+        - (1.0 - np.cos(theta)) / theta**2 * K
+        + (theta - np.sin(theta)) / theta**3 * K @ K
+    )
 
 
 def rotation_angle_deg(R: np.ndarray) -> float:
@@ -137,6 +148,7 @@ def oplus(T: np.ndarray, delta: np.ndarray) -> np.ndarray:
 
 # --- noise models --------------------------------------------------------------
 
+
 def absolute_covariance(rot_deg: float, trans: float):
     """S(T) for the absolute model: the same for every pose."""
     S = np.diag([np.radians(rot_deg) ** 2] * 3 + [trans**2] * 3)
@@ -145,6 +157,7 @@ def absolute_covariance(rot_deg: float, trans: float):
 
 def relative_covariance(fraction: float):
     """S(T) for the paper's relative model at the nominal pose T (module docstring)."""
+
     def covariance(T):
         v = log_so3(T[:3, :3])
         theta = np.linalg.norm(v)
@@ -157,6 +170,7 @@ def relative_covariance(fraction: float):
             S[:3, :3] = Jr @ cov_v @ Jr.T
         S[3:, 3:] = np.diag(fraction**2 * T[:3, 3] ** 2)
         return S
+
     return covariance
 
 
@@ -173,6 +187,7 @@ def noise_models(settings: dict) -> dict:
 
 
 # --- the chain residual and its propagation -------------------------------------
+
 
 def chain_residual(A, B, C, X, Y, Z) -> np.ndarray:
     """r = [log(R_R^T R_L), t_L - t_R], L = A X, R = Y B Z C; stacks of A, B, C."""
@@ -217,6 +232,7 @@ def whitener(S: np.ndarray) -> np.ndarray:
 
 # --- the oracle ------------------------------------------------------------------
 
+
 class Oracle:
     """Known-noise ML over X, Y, Z and the group poses (module docstring).
 
@@ -230,14 +246,23 @@ class Oracle:
         self.groups = [g for g in LOCKS if np.any(self.fixed == g)]
         true = {"A": true_A, "B": true_B, "C": true_C}
         n = len(self.fixed)
-        self.chain_w = np.array([whitener(chain_covariance(
-            true_A[i], true_B[i], true_C[i], X, Y, Z, self.fixed[i], models))
-            for i in range(n)])
-        self.prior_w = {g: np.array([whitener(models[g](true[g][i]))
-                                     for i in np.flatnonzero(self.fixed == g)])
-                        for g in self.groups}
-        self.start = [X, Y, Z] + [chordal_mean(self.readings[g][self.fixed == g])
-                                  for g in self.groups]
+        self.chain_w = np.array(
+            [
+                whitener(
+                    chain_covariance(
+                        true_A[i], true_B[i], true_C[i], X, Y, Z, self.fixed[i], models
+                    )
+                )
+                for i in range(n)
+            ]
+        )
+        self.prior_w = {
+            g: np.array([whitener(models[g](true[g][i])) for i in np.flatnonzero(self.fixed == g)])
+            for g in self.groups
+        }
+        self.start = [X, Y, Z] + [
+            chordal_mean(self.readings[g][self.fixed == g]) for g in self.groups
+        ]
 
     def residuals(self, poses) -> np.ndarray:
         X, Y, Z = poses[:3]
@@ -247,8 +272,10 @@ class Oracle:
             mask = self.fixed == g
             chain[g][mask] = G
             M = self.readings[g][mask]
-            prior = np.concatenate([log_so3(np.swapaxes(M[:, :3, :3], 1, 2) @ G[:3, :3]),
-                                    G[:3, 3] - M[:, :3, 3]], axis=1)
+            prior = np.concatenate(
+                [log_so3(np.swapaxes(M[:, :3, :3], 1, 2) @ G[:3, :3]), G[:3, 3] - M[:, :3, 3]],
+                axis=1,
+            )
             out.append(np.einsum("nij,nj->ni", self.prior_w[g], prior).ravel())
         r = chain_residual(chain["A"], chain["B"], chain["C"], X, Y, Z)
         out.append(np.einsum("nij,nj->ni", self.chain_w, r).ravel())
@@ -264,8 +291,7 @@ class Oracle:
                 d = delta.reshape(-1, 6)
                 return self.residuals([oplus(T, d[k]) for k, T in enumerate(base)])
 
-            fit = least_squares(fun, np.zeros(6 * len(base)), method="lm", xtol=1e-12,
-                                ftol=1e-12)
+            fit = least_squares(fun, np.zeros(6 * len(base)), method="lm", xtol=1e-12, ftol=1e-12)
             d = fit.x.reshape(-1, 6)
             poses = [oplus(T, d[k]) for k, T in enumerate(base)]
         return poses if keep_groups else poses[:3]
@@ -274,33 +300,43 @@ class Oracle:
 def true_readings(sim):
     """The noise-free readings of a simulation (the same seed without noise)."""
     s = sim.settings
-    clean = hybridreg.simulate(s["n_parallel_locked"], s["n_serial_locked"],
-                               s["n_tracker_locked"], parallel=s["parallel"], seed=s["seed"])
+    clean = hybridreg.simulate(
+        s["n_parallel_locked"],
+        s["n_serial_locked"],
+        s["n_tracker_locked"],
+        parallel=s["parallel"],
+        seed=s["seed"],
+    )
     return clean.A, clean.B, clean.C
 
 
 def oracle_solve(sim):
     tA, tB, tC = true_readings(sim)
-    oracle = Oracle(sim.A, sim.B, sim.C, sim.fixed, sim.X, sim.Y, sim.Z, tA, tB, tC,
-                    noise_models(sim.settings))
+    oracle = Oracle(
+        sim.A, sim.B, sim.C, sim.fixed, sim.X, sim.Y, sim.Z, tA, tB, tC, noise_models(sim.settings)
+    )
     return oracle.solve()
 
 
 # --- the comparison ----------------------------------------------------------------
 
+
 def errors(X, Z, sim):
-    return [rotation_angle_deg(X[:3, :3].T @ sim.X[:3, :3]),
-            rotation_angle_deg(Z[:3, :3].T @ sim.Z[:3, :3]),
-            float(np.linalg.norm(X[:3, 3] - sim.X[:3, 3])),
-            float(np.linalg.norm(Z[:3, 3] - sim.Z[:3, 3]))]
+    return [
+        rotation_angle_deg(X[:3, :3].T @ sim.X[:3, :3]),
+        rotation_angle_deg(Z[:3, :3].T @ sim.Z[:3, :3]),
+        float(np.linalg.norm(X[:3, 3] - sim.X[:3, 3])),
+        float(np.linalg.norm(Z[:3, 3] - sim.Z[:3, 3])),
+    ]
 
 
 def solve_ml(sim, noise_model: str = "absolute"):
     """PN ml with every default: solve_pn(weighting="ml") once the API has it,
     until then the core's entry point from the D-K start."""
     try:
-        return hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml",
-                                  noise_model=noise_model)
+        return hybridreg.solve_pn(
+            sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml", noise_model=noise_model
+        )
     except (TypeError, ValueError):
         from hybridreg import _core
 
@@ -313,9 +349,11 @@ def solve_ml(sim, noise_model: str = "absolute"):
 
 def estimators(sim, with_ml: bool) -> dict:
     args = (sim.A, sim.B, sim.C)
-    out = {"D-K": hybridreg.solve_dk(*args, fixed=sim.fixed),
-           "PN paper": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="paper"),
-           "PN auto": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="auto")}
+    out = {
+        "D-K": hybridreg.solve_dk(*args, fixed=sim.fixed),
+        "PN paper": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="paper"),
+        "PN auto": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="auto"),
+    }
     if with_ml:
         model = sim.settings["noise"]["model"]
         out["PN ml"] = solve_ml(sim)
@@ -343,9 +381,11 @@ def run(label: str, kwargs: dict, trials: int, seed: int, with_ml: bool) -> None
             table.setdefault(name, []).append(errors(X, Z, sim))
     medians = {name: np.median(rows, axis=0) for name, rows in table.items()}
     best = medians["oracle (known noise)"]
-    print(f"\n{label}: 10 + 10 measurements, general parallel manipulator, {trials} trials "
-          f"(seeds {seed}..{seed + trials - 1}), median ground-truth errors "
-          f"(ratio to the oracle), {time.perf_counter() - began:.0f} s")
+    print(
+        f"\n{label}: 10 + 10 measurements, general parallel manipulator, {trials} trials "
+        f"(seeds {seed}..{seed + trials - 1}), median ground-truth errors "
+        f"(ratio to the oracle), {time.perf_counter() - began:.0f} s"
+    )
     print("| estimator | " + " | ".join(COLUMNS) + " |")
     print("|---|" + "---|" * len(COLUMNS))
     for name, med in medians.items():

@@ -26,11 +26,10 @@ import pathlib
 import sys
 import warnings
 
+import hybridreg
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
-
-import hybridreg
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import efficiency  # noqa: E402  (the sibling bench script)
@@ -84,8 +83,9 @@ def gross_errors(rng, A: np.ndarray, indices) -> np.ndarray:
         axis = rng.normal(size=3)
         direction = rng.normal(size=3)
         angle = np.radians(rng.uniform(10.0, 45.0))
-        A[i, :3, :3] = A[i, :3, :3] @ Rotation.from_rotvec(
-            axis / np.linalg.norm(axis) * angle).as_matrix()
+        A[i, :3, :3] = (
+            A[i, :3, :3] @ Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
+        )
         A[i, :3, 3] += direction / np.linalg.norm(direction) * rng.uniform(20.0, 200.0)
     return A
 
@@ -103,8 +103,10 @@ def check_outliers(trials: int, seed: int) -> None:
         dirty.append(efficiency.errors(result.X, result.Z, sim))
         exact += list(result.outliers) == list(bad)
     med_clean, med_dirty = np.median(clean, axis=0), np.median(dirty, axis=0)
-    print(f"\noutliers: 4 of 20 A readings off by 10-45 deg and 20-200 mm, {trials} trials "
-          f"(target: within 1.3x clean, flagged exactly in >= 90 %)")
+    print(
+        f"\noutliers: 4 of 20 A readings off by 10-45 deg and 20-200 mm, {trials} trials "
+        f"(target: within 1.3x clean, flagged exactly in >= 90 %)"
+    )
     print(f"| solve | {COLUMNS} |\n|---|---|---|---|---|")
     print(f"| clean | {_row(med_clean)} |")
     print(f"| 20 % outliers | {_row(med_dirty)} |")
@@ -121,17 +123,20 @@ def _tangent_error(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
 def check_coverage(trials: int, seed: int) -> None:
     print(f"\ncoverage of the 95 % ellipsoids (target 93-97 %), {trials} trials")
     print("| noise | X | Y | Z |\n|---|---|---|---|")
-    for label, kwargs, model in (("absolute 0.1 deg / 0.5 mm", ABSOLUTE, "absolute"),
-                                 ("relative 0.5 %", RELATIVE, "relative")):
+    for label, kwargs, model in (
+        ("absolute 0.1 deg / 0.5 mm", ABSOLUTE, "absolute"),
+        ("relative 0.5 %", RELATIVE, "relative"),
+    ):
         inside = []
         for trial in range(trials):
             sim = hybridreg.simulate(seed=seed + trial, **kwargs)
             result = efficiency.solve_ml(sim, model)
             row = []
-            for k, (estimate, truth) in enumerate(((result.X, sim.X), (result.Y, sim.Y),
-                                                   (result.Z, sim.Z))):
+            for k, (estimate, truth) in enumerate(
+                ((result.X, sim.X), (result.Y, sim.Y), (result.Z, sim.Z))
+            ):
                 e = _tangent_error(estimate, truth)
-                P = result.covariance[6 * k:6 * k + 6, 6 * k:6 * k + 6]
+                P = result.covariance[6 * k : 6 * k + 6, 6 * k : 6 * k + 6]
                 row.append(e @ np.linalg.solve(P, e) <= CHI2_6_95)
             inside.append(row)
         cover = 100.0 * np.mean(inside, axis=0)
@@ -144,22 +149,36 @@ def check_oracle_coverage(trials: int, seed: int) -> None:
     inside = []
     for trial in range(trials):
         sim = hybridreg.simulate(seed=seed + trial, **ABSOLUTE)
-        oracle = efficiency.Oracle(sim.A, sim.B, sim.C, sim.fixed, sim.X, sim.Y, sim.Z,
-                                   *efficiency.true_readings(sim),
-                                   efficiency.noise_models(sim.settings))
+        oracle = efficiency.Oracle(
+            sim.A,
+            sim.B,
+            sim.C,
+            sim.fixed,
+            sim.X,
+            sim.Y,
+            sim.Z,
+            *efficiency.true_readings(sim),
+            efficiency.noise_models(sim.settings),
+        )
         poses = oracle.solve(keep_groups=True)
-        fit = least_squares(lambda d: oracle.residuals(
-            [efficiency.oplus(T, d.reshape(-1, 6)[k]) for k, T in enumerate(poses)]),
-            np.zeros(6 * len(poses)), method="lm", max_nfev=1)
+        fit = least_squares(
+            lambda d: oracle.residuals(
+                [efficiency.oplus(T, d.reshape(-1, 6)[k]) for k, T in enumerate(poses)]
+            ),
+            np.zeros(6 * len(poses)),
+            method="lm",
+            max_nfev=1,
+        )
         P = np.linalg.inv(fit.jac.T @ fit.jac)
         row = []
         for k, truth in enumerate((sim.X, sim.Y, sim.Z)):
             e = _tangent_error(poses[k], truth)
-            row.append(e @ np.linalg.solve(P[6 * k:6 * k + 6, 6 * k:6 * k + 6], e) <= CHI2_6_95)
+            row.append(e @ np.linalg.solve(P[6 * k : 6 * k + 6, 6 * k : 6 * k + 6], e) <= CHI2_6_95)
         inside.append(row)
     cover = 100.0 * np.mean(inside, axis=0)
-    print(f"| oracle, absolute ({trials} trials) | " + " | ".join(f"{c:.1f} %" for c in cover)
-          + " |")
+    print(
+        f"| oracle, absolute ({trials} trials) | " + " | ".join(f"{c:.1f} %" for c in cover) + " |"
+    )
 
 
 def check_speed(trials: int, seed: int) -> None:
@@ -189,9 +208,14 @@ def check_speed(trials: int, seed: int) -> None:
         print(f"| {2 * half} | {times[0]:.2f} | {times[1]:.2f} |")
 
 
-CHECKS = {"noise": check_noise, "repeated": check_repeated, "outliers": check_outliers,
-          "coverage": check_coverage, "oracle-coverage": check_oracle_coverage,
-          "speed": check_speed}
+CHECKS = {
+    "noise": check_noise,
+    "repeated": check_repeated,
+    "outliers": check_outliers,
+    "coverage": check_coverage,
+    "oracle-coverage": check_oracle_coverage,
+    "speed": check_speed,
+}
 
 
 def main() -> None:

@@ -18,9 +18,8 @@ import argparse
 import time
 import warnings
 
-import numpy as np
-
 import hybridreg
+import numpy as np
 from hybridreg.plan import CRITERIA
 from hybridreg.simulate import rotvec_to_matrix
 
@@ -41,14 +40,17 @@ def _poses(R, t):
 
 
 def _serial(rng, home, n, tilt_deg):
-    return _poses(home @ _rotations(rng, n, tilt_deg),
-                  rng.uniform(-300.0, 300.0, size=(n, 3)) + [0.0, 0.0, 500.0])
+    return _poses(
+        home @ _rotations(rng, n, tilt_deg),
+        rng.uniform(-300.0, 300.0, size=(n, 3)) + [0.0, 0.0, 500.0],
+    )
 
 
 def _parallel(rng, n, max_deg, travel_mm):
     half = travel_mm / 2.0
-    return _poses(_rotations(rng, n, max_deg),
-                  rng.uniform(-half, half, size=(n, 3)) + [0.0, 0.0, 80.0])
+    return _poses(
+        _rotations(rng, n, max_deg), rng.uniform(-half, half, size=(n, 3)) + [0.0, 0.0, 80.0]
+    )
 
 
 def _measure(rng, truth, B, C):
@@ -56,7 +58,8 @@ def _measure(rng, truth, B, C):
     X, Y, Z = truth
     A = Y @ B @ Z @ C @ np.linalg.inv(X)
     A[:, :3, :3] = A[:, :3, :3] @ rotvec_to_matrix(
-        rng.normal(scale=np.radians(NOISE_DEG), size=(len(A), 3)))
+        rng.normal(scale=np.radians(NOISE_DEG), size=(len(A), 3))
+    )
     A[:, :3, 3] += rng.normal(scale=NOISE_MM, size=(len(A), 3))
     return A
 
@@ -68,15 +71,19 @@ def _angle_deg(R1, R2):
 
 def trial(seed, k, criteria):
     rng = np.random.default_rng(seed)
-    truth = (_poses(_rotations(rng, 1, 180.0), rng.uniform(-100, 100, (1, 3)))[0],
-             _poses(_rotations(rng, 1, 180.0), rng.uniform(-2000, 2000, (1, 3)))[0],
-             _poses(_rotations(rng, 1, 180.0), rng.uniform(-150, 150, (1, 3)))[0])
+    truth = (
+        _poses(_rotations(rng, 1, 180.0), rng.uniform(-100, 100, (1, 3)))[0],
+        _poses(_rotations(rng, 1, 180.0), rng.uniform(-2000, 2000, (1, 3)))[0],
+        _poses(_rotations(rng, 1, 180.0), rng.uniform(-150, 150, (1, 3)))[0],
+    )
     home = _rotations(rng, 1, 180.0)[0]
     # Weak start: C locked while B tilts <= 12 deg; B locked while C turns <= 4 deg, 10 mm.
-    B = np.concatenate([_serial(rng, home, 6, 12.0), np.repeat(_serial(rng, home, 1, 12.0),
-                                                               6, axis=0)])
-    C = np.concatenate([np.repeat(_parallel(rng, 1, 4.0, 10.0), 6, axis=0),
-                        _parallel(rng, 6, 4.0, 10.0)])
+    B = np.concatenate(
+        [_serial(rng, home, 6, 12.0), np.repeat(_serial(rng, home, 1, 12.0), 6, axis=0)]
+    )
+    C = np.concatenate(
+        [np.repeat(_parallel(rng, 1, 4.0, 10.0), 6, axis=0), _parallel(rng, 6, 4.0, 10.0)]
+    )
     A = _measure(rng, truth, B, C)
     fixed = ["C"] * 6 + ["B"] * 6
     pool_B, pool_C = _serial(rng, home, POOL, 75.0), _parallel(rng, POOL, 20.0, 50.0)
@@ -84,18 +91,22 @@ def trial(seed, k, criteria):
 
     def error(picks):
         picks = np.asarray(picks)
-        reg = hybridreg.solve_pn(np.concatenate([A, pool_A[picks]]),
-                                 np.concatenate([B, pool_B[picks]]),
-                                 np.concatenate([C, pool_C[picks]]),
-                                 fixed=fixed + [""] * len(picks))
-        return (_angle_deg(reg.X[:3, :3], truth[0][:3, :3])
-                + _angle_deg(reg.Z[:3, :3], truth[2][:3, :3]))
+        reg = hybridreg.solve_pn(
+            np.concatenate([A, pool_A[picks]]),
+            np.concatenate([B, pool_B[picks]]),
+            np.concatenate([C, pool_C[picks]]),
+            fixed=fixed + [""] * len(picks),
+        )
+        return _angle_deg(reg.X[:3, :3], truth[0][:3, :3]) + _angle_deg(
+            reg.Z[:3, :3], truth[2][:3, :3]
+        )
 
     out = {"random": error(rng.choice(POOL, size=k, replace=False))}
     for criterion in criteria:
         began = time.perf_counter()
-        picks = hybridreg.suggest_measurements(A, B, C, pool_B, pool_C, fixed=fixed, k=k,
-                                               criterion=criterion)
+        picks = hybridreg.suggest_measurements(
+            A, B, C, pool_B, pool_C, fixed=fixed, k=k, criterion=criterion
+        )
         out[criterion] = error(picks)
         out[f"{criterion}_time_s"] = time.perf_counter() - began
     return out
@@ -114,15 +125,19 @@ def main():
         for seed in range(args.seed, args.seed + args.trials):
             rows.append(trial(seed, args.k, args.criteria))
     random = np.median([r["random"] for r in rows])
-    print(f"{args.trials} trials, k = {args.k}, pool {POOL}, tracker noise {NOISE_DEG} deg / "
-          f"{NOISE_MM} mm; median X+Z rotation error (deg):")
+    print(
+        f"{args.trials} trials, k = {args.k}, pool {POOL}, tracker noise {NOISE_DEG} deg / "
+        f"{NOISE_MM} mm; median X+Z rotation error (deg):"
+    )
     print(f"  random picks          {random:.4f}")
     for criterion in args.criteria:
         median = np.median([r[criterion] for r in rows])
         wins = np.mean([r[criterion] < r["random"] for r in rows])
         seconds = np.median([r[f"{criterion}_time_s"] for r in rows])
-        print(f"  suggested {criterion:<11} {median:.4f}  = {median / random:.2f}x random "
-              f"(better than random in {100 * wins:.0f} % of trials; {seconds:.2f} s to plan)")
+        print(
+            f"  suggested {criterion:<11} {median:.4f}  = {median / random:.2f}x random "
+            f"(better than random in {100 * wins:.0f} % of trials; {seconds:.2f} s to plan)"
+        )
 
 
 if __name__ == "__main__":

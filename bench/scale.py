@@ -37,8 +37,11 @@ def _child(path: str, method: str) -> None:
     import hybridreg
 
     data = hybridreg.load(path)
-    arrays = (np.ascontiguousarray(data.A), np.ascontiguousarray(data.B),
-              np.ascontiguousarray(data.C))
+    arrays = (
+        np.ascontiguousarray(data.A),
+        np.ascontiguousarray(data.B),
+        np.ascontiguousarray(data.C),
+    )
     baseline = _status_kib("VmRSS")
     Path("/proc/self/clear_refs").write_text("5")  # reset VmHWM to the current RSS
     start = time.perf_counter()
@@ -49,8 +52,16 @@ def _child(path: str, method: str) -> None:
         reg = hybridreg.solve_pn(*arrays, fixed=data.fixed, weighting=weighting)
     seconds = time.perf_counter() - start
     peak = _status_kib("VmHWM")
-    print(json.dumps({"seconds": seconds, "peak_above_baseline_mib": (peak - baseline) / 1024,
-                      "baseline_mib": baseline / 1024, "converged": bool(reg.converged)}))
+    print(
+        json.dumps(
+            {
+                "seconds": seconds,
+                "peak_above_baseline_mib": (peak - baseline) / 1024,
+                "baseline_mib": baseline / 1024,
+                "converged": bool(reg.converged),
+            }
+        )
+    )
 
 
 def _make_data(n: int, cache: Path) -> Path:
@@ -58,8 +69,9 @@ def _make_data(n: int, cache: Path) -> Path:
 
     path = cache / f"scale_{n}.npz"
     if not path.exists():
-        sim = hybridreg.simulate(n // 2, n - n // 2, noise_deg=0.1, noise_mm=0.5,
-                                 noise_on="ABC", seed=n)
+        sim = hybridreg.simulate(
+            n // 2, n - n // 2, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=n
+        )
         hybridreg.save(path, sim.A, sim.B, sim.C, fixed=sim.fixed)
     return path
 
@@ -78,16 +90,21 @@ def main() -> None:
     cache.mkdir(parents=True, exist_ok=True)
     sizes = [int(float(s)) for s in args.sizes.split(",")]
     methods = args.methods.split(",")
-    print("| n | input MiB | " + " | ".join(f"{m} s | {m} MiB above baseline" for m in methods)
-          + " |")
+    print(
+        "| n | input MiB | " + " | ".join(f"{m} s | {m} MiB above baseline" for m in methods) + " |"
+    )
     print("|---" * (2 + 2 * len(methods)) + "|")
     for n in sizes:
         path = _make_data(n, cache)
         input_mib = 3 * n * 16 * 8 / 2**20
         cells = []
         for method in methods:
-            out = subprocess.run([sys.executable, __file__, "--child", str(path), method],
-                                 capture_output=True, text=True, env=os.environ)
+            out = subprocess.run(
+                [sys.executable, __file__, "--child", str(path), method],
+                capture_output=True,
+                text=True,
+                env=os.environ,
+            )
             if out.returncode != 0:
                 cells += ["failed: " + out.stderr.strip().splitlines()[-1], ""]
                 continue

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 import hybridreg
+import numpy as np
 from hybridreg.io import pose_to_translation_quaternion
 
 MM_PER_M = 1000.0
@@ -31,8 +30,13 @@ def _metres(T: np.ndarray) -> np.ndarray:
     return out
 
 
-def make_logs(seed: int = 0, jitter_s: float = 0.002, extra_tracker: int = 25,
-              parallel: str = "general", **noise) -> Logs:
+def make_logs(
+    seed: int = 0,
+    jitter_s: float = 0.002,
+    extra_tracker: int = 25,
+    parallel: str = "general",
+    **noise,
+) -> Logs:
     """A lock-protocol run: measurements every 2 s, each stream's stamp jittered.
 
     The tracker also logs ``extra_tracker`` readings between measurements
@@ -61,8 +65,10 @@ def make_logs(seed: int = 0, jitter_s: float = 0.002, extra_tracker: int = 25,
 
 def tum_lines(times: np.ndarray, poses: np.ndarray) -> list:
     t, q = pose_to_translation_quaternion(poses)
-    return [f"{s:.6f} " + " ".join(f"{v:.10f}" for v in (*p, *r[1:], r[0]))
-            for s, p, r in zip(times, t, q)]
+    return [
+        f"{s:.6f} " + " ".join(f"{v:.10f}" for v in (*p, *r[1:], r[0]))
+        for s, p, r in zip(times, t, q)
+    ]
 
 
 def write_tum(folder, logs: Logs) -> dict:
@@ -70,7 +76,10 @@ def write_tum(folder, logs: Logs) -> dict:
     paths = {}
     for name in ("tracker", "serial", "parallel"):
         path = folder / f"{name}.txt"
-        path.write_text("# timestamp tx ty tz qx qy qz qw\n"
-                        + "\n".join(tum_lines(logs.times[name], logs.poses[name])) + "\n")
+        path.write_text(
+            "# timestamp tx ty tz qx qy qz qw\n"
+            + "\n".join(tum_lines(logs.times[name], logs.poses[name]))
+            + "\n"
+        )
         paths[name] = path
     return paths

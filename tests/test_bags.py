@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-
 from hybridreg import cli
 from hybridreg.io import pose_to_translation_quaternion
 from stream_data import make_logs, write_tum
@@ -20,8 +19,11 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E
 # TUM files carry 10 decimals of metres and microsecond stamps: both inputs
 # give the same X, Y, Z to this (metres, and rotation matrix entries).
 SAME_ANSWER = 1e-6
-FRAMES = {"tracker": ("camera", "marker_link"), "serial": ("base_link", "tool0"),
-          "parallel": ("hexapod_base", "platform")}
+FRAMES = {
+    "tracker": ("camera", "marker_link"),
+    "serial": ("base_link", "tool0"),
+    "parallel": ("hexapod_base", "platform"),
+}
 
 
 def run(capsys, *argv):
@@ -37,14 +39,16 @@ class _Bag:
         self.ros1 = ros1
         self.store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
         if ros1:  # rosbags' Noetic store has no tf2_msgs
-            self.store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms",
-                                                   "tf2_msgs/msg/TFMessage"))
+            self.store.register(
+                get_types_from_msg(
+                    "geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"
+                )
+            )
         self.types = self.store.types
 
     def header(self, t: float, frame: str):
         sec = math.floor(t)
-        stamp = self.types["builtin_interfaces/msg/Time"](sec=sec,
-                                                          nanosec=round((t - sec) * 1e9))
+        stamp = self.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=round((t - sec) * 1e9))
         extra = {"seq": 0} if self.ros1 else {}
         return self.types["std_msgs/msg/Header"](stamp=stamp, frame_id=frame, **extra)
 
@@ -57,9 +61,11 @@ class _Bag:
         p, q = self._parts(T)
         transform = ty["geometry_msgs/msg/Transform"](
             translation=ty["geometry_msgs/msg/Vector3"](x=p[0], y=p[1], z=p[2]),
-            rotation=ty["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]))
+            rotation=ty["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]),
+        )
         stamped = ty["geometry_msgs/msg/TransformStamped"](
-            header=self.header(t, parent), child_frame_id=child, transform=transform)
+            header=self.header(t, parent), child_frame_id=child, transform=transform
+        )
         return ty["tf2_msgs/msg/TFMessage"](transforms=[stamped]), "tf2_msgs/msg/TFMessage"
 
     def pose(self, t, T, frame):
@@ -67,9 +73,12 @@ class _Bag:
         p, q = self._parts(T)
         pose = ty["geometry_msgs/msg/Pose"](
             position=ty["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
-            orientation=ty["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]))
-        return (ty["geometry_msgs/msg/PoseStamped"](header=self.header(t, frame), pose=pose),
-                "geometry_msgs/msg/PoseStamped")
+            orientation=ty["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]),
+        )
+        return (
+            ty["geometry_msgs/msg/PoseStamped"](header=self.header(t, frame), pose=pose),
+            "geometry_msgs/msg/PoseStamped",
+        )
 
     def serialize(self, message, typename):
         if self.ros1:
@@ -107,22 +116,50 @@ def _solve_json(capsys, tmp_path, name, *argv):
     return json.loads(out_json.read_text())
 
 
-@pytest.mark.parametrize("ros1, tracker_topic, reverse_serial", [
-    (True, None, False), (False, None, False), (True, "/tracker/pose", True),
-    (False, "/tracker/pose", True)])
-def test_a_bag_solves_like_the_same_data_in_tum_files(capsys, tmp_path, ros1, tracker_topic,
-                                                       reverse_serial):
+@pytest.mark.parametrize(
+    "ros1, tracker_topic, reverse_serial",
+    [
+        (True, None, False),
+        (False, None, False),
+        (True, "/tracker/pose", True),
+        (False, "/tracker/pose", True),
+    ],
+)
+def test_a_bag_solves_like_the_same_data_in_tum_files(
+    capsys, tmp_path, ros1, tracker_topic, reverse_serial
+):
     logs = make_logs(31, noise_deg=0.02, noise_mm=0.1)
     paths = write_tum(tmp_path, logs)
-    tum = _solve_json(capsys, tmp_path, "tum", "--tracker", paths["tracker"], "--serial",
-                      paths["serial"], "--parallel", paths["parallel"])
+    tum = _solve_json(
+        capsys,
+        tmp_path,
+        "tum",
+        "--tracker",
+        paths["tracker"],
+        "--serial",
+        paths["serial"],
+        "--parallel",
+        paths["parallel"],
+    )
     bag_path = tmp_path / ("data.bag" if ros1 else "data_ros2")
     write_bag(bag_path, logs, ros1, tracker_topic, reverse_serial)
-    tracker = (["--tracker-topic", tracker_topic] if tracker_topic
-               else ["--tracker-frames", *FRAMES["tracker"]])
-    bag = _solve_json(capsys, tmp_path, "bag", "--bag", bag_path, *tracker,
-                      "--serial-frames", *FRAMES["serial"],
-                      "--parallel-frames", *FRAMES["parallel"])
+    tracker = (
+        ["--tracker-topic", tracker_topic]
+        if tracker_topic
+        else ["--tracker-frames", *FRAMES["tracker"]]
+    )
+    bag = _solve_json(
+        capsys,
+        tmp_path,
+        "bag",
+        "--bag",
+        bag_path,
+        *tracker,
+        "--serial-frames",
+        *FRAMES["serial"],
+        "--parallel-frames",
+        *FRAMES["parallel"],
+    )
     assert bag["n"] == tum["n"] == logs.n_measurements
     assert bag["association"]["skipped"] == tum["association"]["skipped"]
     assert bag["length_unit"] == "m"
@@ -134,8 +171,15 @@ def test_tf2_output_uses_the_bag_frame_names(capsys, tmp_path):
     logs = make_logs(32)
     bag_path = tmp_path / "data.bag"
     write_bag(bag_path, logs, ros1=True)
-    code, out, err = run(capsys, "solve", "--bag", bag_path, "--output-format", "tf2",
-                         *sum((["--" + n + "-frames", *FRAMES[n]] for n in FRAMES), []))
+    code, out, err = run(
+        capsys,
+        "solve",
+        "--bag",
+        bag_path,
+        "--output-format",
+        "tf2",
+        *sum((["--" + n + "-frames", *FRAMES[n]] for n in FRAMES), []),
+    )
     assert code == 0, err
     assert "--frame-id marker_link --child-frame-id platform" in out  # X
     assert "--frame-id camera --child-frame-id base_link" in out  # Y
@@ -146,9 +190,19 @@ def test_a_missing_tf_edge_names_the_edges_seen(capsys, tmp_path):
     logs = make_logs(33)
     bag_path = tmp_path / "data.bag"
     write_bag(bag_path, logs, ros1=True)
-    code, out, err = run(capsys, "solve", "--bag", bag_path, "--tracker-frames", "camera",
-                         "nope", "--serial-frames", *FRAMES["serial"], "--parallel-frames",
-                         *FRAMES["parallel"])
+    code, out, err = run(
+        capsys,
+        "solve",
+        "--bag",
+        bag_path,
+        "--tracker-frames",
+        "camera",
+        "nope",
+        "--serial-frames",
+        *FRAMES["serial"],
+        "--parallel-frames",
+        *FRAMES["parallel"],
+    )
     assert code == 2 and len(err.splitlines()) == 1
     assert "the tracker stream has no tf transform camera <- nope" in err
     assert "camera <- marker_link" in err
@@ -163,18 +217,24 @@ def test_a_stream_on_tf_static_joins_every_measurement(tmp_path):
     parent, child = FRAMES["parallel"]
     with Writer2(path, version=9) as writer:
         tf = writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=bag.store)
-        static = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage",
-                                       typestore=bag.store)
+        static = writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=bag.store)
         t0 = logs.times["serial"][0] - 1.0
-        writer.write(static, int(t0 * 1e9),
-                     bag.serialize(*bag.tf(t0, logs.poses["parallel"][0], parent, child)))
-        events = sorted((t, name, T) for name in ("tracker", "serial")
-                        for t, T in zip(logs.times[name], logs.poses[name]))
+        writer.write(
+            static,
+            int(t0 * 1e9),
+            bag.serialize(*bag.tf(t0, logs.poses["parallel"][0], parent, child)),
+        )
+        events = sorted(
+            (t, name, T)
+            for name in ("tracker", "serial")
+            for t, T in zip(logs.times[name], logs.poses[name])
+        )
         for t, name, T in events:
             writer.write(tf, int(t * 1e9), bag.serialize(*bag.tf(t, T, *FRAMES[name])))
     sources = {name: ("tf", *FRAMES[name]) for name in FRAMES}
     data = load_bag(path, sources)
     assert len(data) == logs.n_measurements
-    np.testing.assert_allclose(data.C, np.repeat(logs.poses["parallel"][:1], len(data), axis=0),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        data.C, np.repeat(logs.poses["parallel"][:1], len(data), axis=0), atol=1e-12
+    )
     np.testing.assert_allclose(data.B, logs.poses["serial"], atol=1e-12)

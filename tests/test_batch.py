@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import warnings
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 
 SEEDS = range(6)
 
@@ -65,8 +64,7 @@ def test_per_problem_labels(sims):
     A, B, C = stack(sims[:2])
     fixed = [sims[0].fixed, sims[1].fixed]
     batch = hybridreg.solve_dk_batch(A, B, C, fixed=fixed)
-    assert_same(batch[1], hybridreg.solve_dk(sims[1].A, sims[1].B, sims[1].C,
-                                             fixed=sims[1].fixed))
+    assert_same(batch[1], hybridreg.solve_dk(sims[1].A, sims[1].B, sims[1].C, fixed=sims[1].fixed))
 
 
 def test_batch_errors_name_the_problem(sims):

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import json
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from conftest import pose_errors
 from hybridreg import cli, io
 from hybridreg.checks import reorder_quaternions
@@ -48,8 +47,11 @@ def _triglide(tmp_path):
 
 
 CASES = {
-    "order": (_scalar_last_under_scalar_first_headers, [],
-              ["quaternion order", "--quat-order xyzw"]),
+    "order": (
+        _scalar_last_under_scalar_first_headers,
+        [],
+        ["quaternion order", "--quat-order xyzw"],
+    ),
     "label": (_swapped_labels, ["--method", "dk"], ["lock label", "#2", "#13"]),
     "gauge": (_triglide, [], ["undetermined", "tool gauge", "only translates"]),
 }
@@ -85,8 +87,9 @@ def test_without_strict_it_solves_and_warns_on_stderr(capsys, tmp_path, case):
 def test_the_named_fix_solves_the_swapped_order(capsys, tmp_path):
     path, sim = _scalar_last_under_scalar_first_headers(tmp_path)
     out_json = tmp_path / "out.json"
-    code, out, err = run(capsys, "solve", path, "--quat-order", "xyzw", "--strict",
-                         "--json", out_json)
+    code, out, err = run(
+        capsys, "solve", path, "--quat-order", "xyzw", "--strict", "--json", out_json
+    )
     assert code == 0, err
     report = json.loads(out_json.read_text())
     for key in "XYZ":
@@ -131,8 +134,17 @@ def test_a_scalar_first_tum_log_is_caught(capsys, tmp_path):
     for name in ("tracker", "serial", "parallel"):  # the quaternions written w, x, y, z
         logs.poses[name] = reorder_quaternions(logs.poses[name], "wxyz")
     paths = write_tum(tmp_path, logs)
-    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
-                         paths["serial"], "--parallel", paths["parallel"], "--strict")
+    code, out, err = run(
+        capsys,
+        "solve",
+        "--tracker",
+        paths["tracker"],
+        "--serial",
+        paths["serial"],
+        "--parallel",
+        paths["parallel"],
+        "--strict",
+    )
     assert code == cli.EXIT_STRICT and out == ""
     assert "read as xyzw (scalar last), but read as wxyz they fit" in err
     assert "use --format columns with a header naming qw first" in err

@@ -8,11 +8,10 @@ import re
 import subprocess
 import sys
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
-from hybridreg import cli, demo, io
+from hybridreg import cli, io
 from hybridreg.simulate import rotation_angles_deg
 
 # Round trip with absolute noise on A of NOISE_DEG / NOISE_MM: ground-truth
@@ -54,18 +53,35 @@ def truth_errors(report_path, truth_path):
     errors = {}
     for key in "XYZ":
         T = np.array(report[key]["matrix"])
-        errors[key] = (float(rotation_angles_deg(truth[key][:3, :3], T[:3, :3])),
-                       float(np.linalg.norm(truth[key][:3, 3] - T[:3, 3])))
+        errors[key] = (
+            float(rotation_angles_deg(truth[key][:3, :3], T[:3, :3])),
+            float(np.linalg.norm(truth[key][:3, 3] - T[:3, 3])),
+        )
     return report, errors
 
 
 # --- simulate -----------------------------------------------------------------
 
+
 @pytest.mark.parametrize("fmt", ["csv", "npz", "json"])
 def test_simulate_writes_data_and_truth(capsys, tmp_path, fmt):
     path = tmp_path / f"d.{fmt}"
-    code, out, err = run(capsys, "simulate", "--out", path, "--noise", "1%", "--seed", 4,
-                         "--outliers", 2, "--n-parallel-locked", 8, "--n-serial-locked", 6)
+    code, out, err = run(
+        capsys,
+        "simulate",
+        "--out",
+        path,
+        "--noise",
+        "1%",
+        "--seed",
+        4,
+        "--outliers",
+        2,
+        "--n-parallel-locked",
+        8,
+        "--n-serial-locked",
+        6,
+    )
     assert code == 0 and err == ""
     data = io.load(path)
     sim = hybridreg.simulate(8, 6, noise_percent=1.0, outliers=2, seed=4)
@@ -82,11 +98,11 @@ def test_simulate_records_a_fresh_seed(capsys, tmp_path):
     code, out, _ = run(capsys, "simulate", "--out", tmp_path / "d.npz")
     seed = int(re.search(r"seed (\d+)", out).group(1))
     assert json.loads((tmp_path / "d.truth.json").read_text())["settings"]["seed"] == seed
-    np.testing.assert_array_equal(io.load(tmp_path / "d.npz").B,
-                                  hybridreg.simulate(seed=seed).B)
+    np.testing.assert_array_equal(io.load(tmp_path / "d.npz").B, hybridreg.simulate(seed=seed).B)
 
 
 # --- solve: round trips -------------------------------------------------------
+
 
 @pytest.mark.parametrize("fmt", ["csv", "json"])
 def test_round_trip_noise_free_dk(capsys, tmp_path, fmt):
@@ -101,11 +117,21 @@ def test_round_trip_noise_free_dk(capsys, tmp_path, fmt):
 @pytest.mark.parametrize("seed", [1, 2])
 def test_round_trip_noisy_dk_recovers_truth_within_the_noise(capsys, tmp_path, seed):
     path = tmp_path / "d.csv"
-    code, _, err = run(capsys, "simulate", "--out", path, "--seed", seed,
-                       "--noise", f"{NOISE_DEG}deg,{NOISE_MM}mm")
+    code, _, err = run(
+        capsys, "simulate", "--out", path, "--seed", seed, "--noise", f"{NOISE_DEG}deg,{NOISE_MM}mm"
+    )
     assert code == 0, err
-    code, out, err = run(capsys, "solve", path, "--method", "dk", "--json", tmp_path / "r.json",
-                         "--truth", tmp_path / "d.truth.json")
+    code, out, err = run(
+        capsys,
+        "solve",
+        path,
+        "--method",
+        "dk",
+        "--json",
+        tmp_path / "r.json",
+        "--truth",
+        tmp_path / "d.truth.json",
+    )
     assert code == 0, err
     report, errors = truth_errors(tmp_path / "r.json", tmp_path / "d.truth.json")
     for rot, trans in errors.values():
@@ -120,8 +146,9 @@ def test_round_trip_noisy_dk_recovers_truth_within_the_noise(capsys, tmp_path, s
 @pytest.mark.parametrize("seed", [1, 2])
 def test_round_trip_noisy_pn(capsys, tmp_path, seed):
     path = tmp_path / "d.npz"
-    run(capsys, "simulate", "--out", path, "--seed", seed,
-        "--noise", f"{NOISE_DEG}deg,{NOISE_MM}mm")
+    run(
+        capsys, "simulate", "--out", path, "--seed", seed, "--noise", f"{NOISE_DEG}deg,{NOISE_MM}mm"
+    )
     code, out, err = run(capsys, "solve", path, "--json", tmp_path / "r.json")
     assert code == 0, err
     report, errors = truth_errors(tmp_path / "r.json", tmp_path / "d.truth.json")
@@ -132,8 +159,7 @@ def test_round_trip_noisy_pn(capsys, tmp_path, seed):
 
 def test_pn_with_a_robust_loss_flags_the_injected_outliers(capsys, tmp_path):
     path = tmp_path / "d.csv"
-    run(capsys, "simulate", "--out", path, "--seed", 5, "--noise", "0.05deg,0.2mm",
-        "--outliers", 2)
+    run(capsys, "simulate", "--out", path, "--seed", 5, "--noise", "0.05deg,0.2mm", "--outliers", 2)
     code, out, err = run(capsys, "solve", path, "--loss", "huber", "--json", tmp_path / "r.json")
     assert code == 0, err
     report = json.loads((tmp_path / "r.json").read_text())
@@ -144,26 +170,35 @@ def test_pn_with_a_robust_loss_flags_the_injected_outliers(capsys, tmp_path):
 
 # --- solve: what it prints and writes -----------------------------------------
 
+
 def test_solve_prints_poses_residuals_and_diagnostics(capsys, tmp_path):
     path = simulate_file(capsys, tmp_path, "d.csv", "--noise", "0.1deg,0.5mm")
     code, out, err = run(capsys, "solve", path, "--method", "dk", "--json", tmp_path / "r.json")
     assert code == 0 and err == ""
     report = json.loads((tmp_path / "r.json").read_text())
-    for header in ("X: tool -> tool marker", "Y: serial base -> tracker",
-                   "Z: parallel base -> serial flange", "quaternion (w, x, y, z)",
-                   "rotation (deg)", "translation (length unit of the input)",
-                   "Outliers: not assessed by D-K", f"D-K candidate {report['details']['choice']}"):
+    for header in (
+        "X: tool -> tool marker",
+        "Y: serial base -> tracker",
+        "Z: parallel base -> serial flange",
+        "quaternion (w, x, y, z)",
+        "rotation (deg)",
+        "translation (length unit of the input)",
+        "Outliers: not assessed by D-K",
+        f"D-K candidate {report['details']['choice']}",
+    ):
         assert header in out
     # The printed matrix is the JSON one; the quaternion encodes its rotation.
     printed = re.search(r"X: tool -> tool marker\n((?:.*\n){4})", out).group(1)
     np.testing.assert_allclose(np.loadtxt(printed.splitlines()), report["X"]["matrix"], atol=1e-6)
     for key in "XYZ":
         q = np.array(report[key]["quaternion_wxyz"])
-        np.testing.assert_allclose(io.quaternion_to_matrix(q),
-                                   np.array(report[key]["matrix"])[:3, :3], atol=1e-12)
+        np.testing.assert_allclose(
+            io.quaternion_to_matrix(q), np.array(report[key]["matrix"])[:3, :3], atol=1e-12
+        )
     summary = report["residuals"]["summary"]
     assert summary["translation"]["median"] == pytest.approx(
-        np.median(report["residuals"]["translation"]))
+        np.median(report["residuals"]["translation"])
+    )
     assert summary["rotation_deg"]["max"] == pytest.approx(max(report["residuals"]["rotation_deg"]))
     assert f"{summary['rotation_deg']['median']:.4g}" in out
     # Dataclasses in details became plain objects.
@@ -209,10 +244,20 @@ def test_solve_a_hand_written_csv_with_detected_groups(capsys, tmp_path):
 
 
 def test_gauge_warnings_are_reported_not_raised(capsys, tmp_path):
-    path = simulate_file(capsys, tmp_path, "d.csv", "--parallel", "translational",
-                         "--noise", "0.05deg,0.2mm")
-    code, out, err = run(capsys, "solve", path, "--method", "dk", "--json", tmp_path / "r.json",
-                         "--truth", tmp_path / "d.truth.json")
+    path = simulate_file(
+        capsys, tmp_path, "d.csv", "--parallel", "translational", "--noise", "0.05deg,0.2mm"
+    )
+    code, out, err = run(
+        capsys,
+        "solve",
+        path,
+        "--method",
+        "dk",
+        "--json",
+        tmp_path / "r.json",
+        "--truth",
+        tmp_path / "d.truth.json",
+    )
     assert code == 0, err
     assert "hybridreg: warning: undetermined" in err and "hybridreg: warning" not in out
     report = json.loads((tmp_path / "r.json").read_text())
@@ -222,13 +267,30 @@ def test_gauge_warnings_are_reported_not_raised(capsys, tmp_path):
 
 def test_python_dash_m_works(tmp_path):
     env = dict(os.environ, PYTHONWARNINGS="error")
-    result = subprocess.run([sys.executable, "-m", "hybridreg", "simulate", "--out",
-                             str(tmp_path / "d.csv"), "--seed", "1"],
-                            capture_output=True, text=True, env=env, timeout=60)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hybridreg",
+            "simulate",
+            "--out",
+            str(tmp_path / "d.csv"),
+            "--seed",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
     assert result.returncode == 0, result.stderr
-    result = subprocess.run([sys.executable, "-m", "hybridreg", "solve",
-                             str(tmp_path / "nope.csv")],
-                            capture_output=True, text=True, env=env, timeout=60)
+    result = subprocess.run(
+        [sys.executable, "-m", "hybridreg", "solve", str(tmp_path / "nope.csv")],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
     assert result.returncode == 2
     expected = f"hybridreg: error: {tmp_path / 'nope.csv'}: No such file or directory\n"
     assert result.stderr == expected
@@ -236,41 +298,59 @@ def test_python_dash_m_works(tmp_path):
 
 # --- errors -------------------------------------------------------------------
 
+
 def test_every_malformed_file_exits_2_with_one_line(capsys, tmp_path):
     from test_io import MALFORMED
 
-    for name, filename, content, regex in MALFORMED:
+    for _name, filename, content, regex in MALFORMED:
         path = tmp_path / filename
         path.write_bytes(content)
         code, out, err = run(capsys, "solve", path, "--method", "dk")
-        assert_one_line_error(code, out, err,
-                              regex.replace(r"\{f\}", re.escape(str(path))))
+        assert_one_line_error(code, out, err, regex.replace(r"\{f\}", re.escape(str(path))))
 
 
-@pytest.mark.parametrize("argv, pattern", [
-    ([], r"choose a command: demo, simulate, solve or plan"),
-    (["bogus"], r"argument COMMAND: invalid choice: 'bogus'"),
-    (["simulate"], r"the following arguments are required: --out"),
-    (["simulate", "--out", "d.csv", "--noise", "lots"],
-     r"--noise: expected a percentage like 1% or absolute levels like 0\.1deg,0\.5mm"),
-    (["simulate", "--out", "d.csv", "--noise", "1%", "--outliers", "-1"],
-     r"argument --outliers: expected an integer >= 0, got '-1'"),
-    (["simulate", "--out", "d.csv", "--outliers", "30"],
-     r"outliers must be at most the number of measurements \(20\), got 30"),
-    (["simulate", "--out", "d.txt"], r"d\.txt: unknown file type"),
-    (["simulate", "--out", "d.csv", "--truth", "d.csv"], r"--truth and --out name the same file"),
-    (["solve", "d.csv", "--method", "lm"], r"argument --method: invalid choice: 'lm'"),
-    (["solve", "d.csv", "--method", "dk", "--loss", "huber"],
-     r"--loss applies to --method pn only"),
-    (["solve", "d.csv", "--ax-yb", "li"], r"--ax-yb applies to --method dk only"),
-    (["solve", "d.csv", "--weighting", "heavy"],
-     r"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got 'heavy'"),
-    (["solve", "d.csv", "--method", "dk", "--json", "out.txt"],
-     r"--json: expected a file name ending in \.json, got 'out\.txt'"),
-    (["solve", "missing.csv", "--method", "dk"], r"missing\.csv: No such file or directory"),
-    (["demo", "--fast", "--trials", "3"], r"--fast and --trials exclude each other"),
-    (["demo", "--trials", "0"], r"argument --trials: expected an integer >= 1, got '0'"),
-])
+@pytest.mark.parametrize(
+    "argv, pattern",
+    [
+        ([], r"choose a command: demo, simulate, solve or plan"),
+        (["bogus"], r"argument COMMAND: invalid choice: 'bogus'"),
+        (["simulate"], r"the following arguments are required: --out"),
+        (
+            ["simulate", "--out", "d.csv", "--noise", "lots"],
+            r"--noise: expected a percentage like 1% or absolute levels like 0\.1deg,0\.5mm",
+        ),
+        (
+            ["simulate", "--out", "d.csv", "--noise", "1%", "--outliers", "-1"],
+            r"argument --outliers: expected an integer >= 0, got '-1'",
+        ),
+        (
+            ["simulate", "--out", "d.csv", "--outliers", "30"],
+            r"outliers must be at most the number of measurements \(20\), got 30",
+        ),
+        (["simulate", "--out", "d.txt"], r"d\.txt: unknown file type"),
+        (
+            ["simulate", "--out", "d.csv", "--truth", "d.csv"],
+            r"--truth and --out name the same file",
+        ),
+        (["solve", "d.csv", "--method", "lm"], r"argument --method: invalid choice: 'lm'"),
+        (
+            ["solve", "d.csv", "--method", "dk", "--loss", "huber"],
+            r"--loss applies to --method pn only",
+        ),
+        (["solve", "d.csv", "--ax-yb", "li"], r"--ax-yb applies to --method dk only"),
+        (
+            ["solve", "d.csv", "--weighting", "heavy"],
+            r"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got 'heavy'",
+        ),
+        (
+            ["solve", "d.csv", "--method", "dk", "--json", "out.txt"],
+            r"--json: expected a file name ending in \.json, got 'out\.txt'",
+        ),
+        (["solve", "missing.csv", "--method", "dk"], r"missing\.csv: No such file or directory"),
+        (["demo", "--fast", "--trials", "3"], r"--fast and --trials exclude each other"),
+        (["demo", "--trials", "0"], r"argument --trials: expected an integer >= 1, got '0'"),
+    ],
+)
 def test_bad_arguments_exit_2_with_one_line(capsys, tmp_path, monkeypatch, argv, pattern):
     monkeypatch.chdir(tmp_path)
     assert_one_line_error(*run(capsys, *argv), pattern)
@@ -281,8 +361,10 @@ def test_solver_refusals_exit_2(capsys, tmp_path):
     sim = hybridreg.simulate(seed=0)
     path = tmp_path / "d.npz"
     io.save(path, sim.A, sim.B, sim.C, ["C"] * 20)
-    assert_one_line_error(*run(capsys, "solve", path, "--method", "dk"),
-                          r"D-K needs lock groups of two different kinds")
+    assert_one_line_error(
+        *run(capsys, "solve", path, "--method", "dk"),
+        r"D-K needs lock groups of two different kinds",
+    )
 
 
 def test_a_failed_simulate_leaves_no_data_without_truth(capsys, tmp_path, monkeypatch):
@@ -290,16 +372,24 @@ def test_a_failed_simulate_leaves_no_data_without_truth(capsys, tmp_path, monkey
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(io, "save_truth", failing)
-    assert_one_line_error(*run(capsys, "simulate", "--out", tmp_path / "d.csv"),
-                          r"No space left on device")
+    assert_one_line_error(
+        *run(capsys, "simulate", "--out", tmp_path / "d.csv"), r"No space left on device"
+    )
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("1%", {"noise_percent": 1.0}), ("0.5 %", {"noise_percent": 0.5}),
-    ("0.1deg,0.5mm", {"noise_deg": 0.1, "noise_mm": 0.5}), ("2mm", {"noise_mm": 2.0}),
-    ("0.1 deg, 1e-1 mm", {"noise_deg": 0.1, "noise_mm": 0.1}), ("0", {}), ("none", {}),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("1%", {"noise_percent": 1.0}),
+        ("0.5 %", {"noise_percent": 0.5}),
+        ("0.1deg,0.5mm", {"noise_deg": 0.1, "noise_mm": 0.5}),
+        ("2mm", {"noise_mm": 2.0}),
+        ("0.1 deg, 1e-1 mm", {"noise_deg": 0.1, "noise_mm": 0.1}),
+        ("0", {}),
+        ("none", {}),
+    ],
+)
 def test_noise_spec(text, expected):
     assert cli.parse_noise(text) == expected
 
@@ -307,21 +397,36 @@ def test_noise_spec(text, expected):
 def test_to_jsonable_handles_numpy_dataclasses_and_nan():
     from hybridreg.registration import GroupMotion
 
-    value = {"a": np.float32(1.5), "b": np.array([[1, 2]]), "c": float("nan"),
-             "d": GroupMotion("C", (0, 1, 2), 0.5, 0.0, 3.0), 4: (np.int64(2),)}
+    value = {
+        "a": np.float32(1.5),
+        "b": np.array([[1, 2]]),
+        "c": float("nan"),
+        "d": GroupMotion("C", (0, 1, 2), 0.5, 0.0, 3.0),
+        4: (np.int64(2),),
+    }
     out = cli.to_jsonable(value)
-    assert out == {"a": 1.5, "b": [[1, 2]], "c": None,
-                   "d": {"kind": "C", "indices": [0, 1, 2], "max_rotation_deg": 0.5,
-                         "axis_spread_deg": 0.0, "translation_spread": 3.0,
-                         "pure_translation": True},
-                   "4": [2]}
+    assert out == {
+        "a": 1.5,
+        "b": [[1, 2]],
+        "c": None,
+        "d": {
+            "kind": "C",
+            "indices": [0, 1, 2],
+            "max_rotation_deg": 0.5,
+            "axis_spread_deg": 0.0,
+            "translation_spread": 3.0,
+            "pure_translation": True,
+        },
+        "4": [2],
+    }
     json.dumps(out, allow_nan=False)
 
 
 def test_missing_matplotlib_is_a_one_line_error(capsys, tmp_path, monkeypatch):
     path = simulate_file(capsys, tmp_path)
     monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
-    assert_one_line_error(*run(capsys, "solve", path, "--method", "dk", "--plot",
-                               tmp_path / "r.png"),
-                          r"plotting needs matplotlib, which is not installed")
+    assert_one_line_error(
+        *run(capsys, "solve", path, "--method", "dk", "--plot", tmp_path / "r.png"),
+        r"plotting needs matplotlib, which is not installed",
+    )
     assert not (tmp_path / "r.png").exists()

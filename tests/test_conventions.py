@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from hybridreg import reference
 
 IDENTITY_TOL = 1e-12
@@ -48,10 +47,12 @@ def test_equation_6_holds_for_the_true_solution(seed):
     unknowns = np.concatenate([vec(Xt[:3, :3]), vec(sim.Y[:3, :3]), Xt[:3, 3], sim.Y[:3, 3]])
     I3 = np.eye(3)
     for A, B in zip(sim.A[sim.fixed == "C"], sim.B[sim.fixed == "C"]):
-        J = np.block([
-            [np.kron(A[:3, :3], I3), -np.kron(I3, B[:3, :3].T), np.zeros((9, 6))],
-            [np.zeros((3, 9)), np.kron(I3, B[None, :3, 3]), -A[:3, :3], I3],
-        ])
+        J = np.block(
+            [
+                [np.kron(A[:3, :3], I3), -np.kron(I3, B[:3, :3].T), np.zeros((9, 6))],
+                [np.zeros((3, 9)), np.kron(I3, B[None, :3, 3]), -A[:3, :3], I3],
+            ]
+        )
         rhs = np.concatenate([np.zeros(9), A[:3, 3]])
         assert np.allclose(J @ unknowns, rhs, atol=1e-9)
 

@@ -7,10 +7,9 @@ import pathlib
 import subprocess
 import sys
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from hybridreg import _core
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -46,8 +45,7 @@ def sim():
 
 
 def test_the_counter_sees_core_calls(sim):
-    calls = core_calls(lambda: _core.compute_residuals(sim.A, sim.B, sim.C, sim.X, sim.Y,
-                                                       sim.Z))
+    calls = core_calls(lambda: _core.compute_residuals(sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z))
     assert calls == ["compute_residuals"]
 
 
@@ -62,16 +60,18 @@ def test_one_call_per_solve(sim, solve, detected):
 @pytest.mark.parametrize("init", ["multistart", "given"])
 def test_one_call_per_pn_start(sim, init):
     start = (sim.X, sim.Y, sim.Z) if init == "given" else init
-    calls = core_calls(lambda: hybridreg.solve_pn(sim.A, sim.B, sim.C, init=start, seed=1,
-                                                  multistart=5))
+    calls = core_calls(
+        lambda: hybridreg.solve_pn(sim.A, sim.B, sim.C, init=start, seed=1, multistart=5)
+    )
     assert calls == ["solve_pn"]
 
 
 def test_one_call_per_ax_yb_and_analysis(sim):
     c = sim.fixed == "C"
     assert core_calls(lambda: hybridreg.solve_ax_yb(sim.A[c], sim.B[c])) == ["solve_ax_yb"]
-    assert core_calls(lambda: hybridreg.analyze_solution(
-        sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z)) == ["analyze_solution"]
+    assert core_calls(
+        lambda: hybridreg.analyze_solution(sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z)
+    ) == ["analyze_solution"]
 
 
 def test_checked_in_stub_is_generated(tmp_path):
@@ -79,16 +79,28 @@ def test_checked_in_stub_is_generated(tmp_path):
     the build, which cross and sanitizer builds cannot do) and must equal a fresh one:
     regenerate it with the command below when the bindings change."""
     pytest.importorskip("pybind11_stubgen")
-    subprocess.run([sys.executable, "-m", "pybind11_stubgen", "hybridreg._core", "-o",
-                    str(tmp_path), "--numpy-array-remove-parameters"], check=True,
-                   capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pybind11_stubgen",
+            "hybridreg._core",
+            "-o",
+            str(tmp_path),
+            "--numpy-array-remove-parameters",
+        ],
+        check=True,
+        capture_output=True,
+    )
     fresh = tmp_path / "hybridreg" / "_core" / "__init__.pyi"
     assert fresh.read_text() == STUB.read_text(), (
-        "python/hybridreg/_core.pyi is stale: run tools/stubgen.sh")
+        "python/hybridreg/_core.pyi is stale: run tools/stubgen.sh"
+    )
 
 
 def test_one_call_per_batch(sim):
     A, B, C = (np.stack([getattr(sim, name)] * 3) for name in "ABC")
     assert core_calls(lambda: hybridreg.solve_dk_batch(A, B, C)) == ["solve_dk_batch"]
     assert core_calls(lambda: hybridreg.solve_pn_batch(A, B, C, fixed=sim.fixed)) == [
-        "solve_pn_batch"]
+        "solve_pn_batch"
+    ]

@@ -8,7 +8,6 @@ import os
 
 import numpy as np
 import pytest
-
 from hybridreg import cli, demo
 from hybridreg.dk import solve_dk
 
@@ -35,8 +34,11 @@ def check_outputs(out_dir, stdout):
     for name in demo.PLOT_FILES:
         assert (out_dir / name).read_bytes()[:8] == PNG_MAGIC, name
     tables = (out_dir / "tables.txt").read_text()
-    for heading in ("(a) Mean solve time per trial, ms (Table I",
-                    "(b) Residuals of all 20 x", "(c) Ground-truth errors"):
+    for heading in (
+        "(a) Mean solve time per trial, ms (Table I",
+        "(b) Residuals of all 20 x",
+        "(c) Ground-truth errors",
+    ):
         assert heading in tables and heading in stdout
     for paper_ms in ("629.6", "720.0", "668.2", "698.5", "409.0", "5404.9", "15112.2", "24880.6"):
         assert paper_ms in tables
@@ -54,8 +56,10 @@ def test_demo_plumbing_with_a_stand_in_solver(capsys, tmp_path, stub_pn):
     level = results["levels"][2]
     assert level["solutions"]["dk"]["solved"] == 2
     # The stand-in is D-K: identical residual statistics prove the bookkeeping.
-    assert level["solutions"]["pn_auto"]["rotation_residual"] == level["solutions"]["dk"][
-        "rotation_residual"]
+    assert (
+        level["solutions"]["pn_auto"]["rotation_residual"]
+        == level["solutions"]["dk"]["rotation_residual"]
+    )
 
 
 def test_demo_can_skip_the_plots(capsys, tmp_path, stub_pn):

@@ -3,10 +3,9 @@ threads, and for a seeded multistart (compared with ==, no tolerance)."""
 
 from __future__ import annotations
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 
 FIELDS = ("X", "Y", "Z", "rotation_residuals", "translation_residuals", "covariance")
 
@@ -25,8 +24,16 @@ def sim():
     return hybridreg.simulate(seed=11, noise_percent=1.0)
 
 
-@pytest.mark.parametrize("options", [{}, {"weighting": "paper"}, {"loss": "cauchy"},
-                                     {"weighting": "ml"}, {"weighting": "ml", "loss": "auto"}])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"weighting": "paper"},
+        {"loss": "cauchy"},
+        {"weighting": "ml"},
+        {"weighting": "ml", "loss": "auto"},
+    ],
+)
 def test_run_after_run(sim, options):
     first = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
     second = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
@@ -40,8 +47,9 @@ def test_seeded_multistart(sim):
 
 
 def test_batch_threads():
-    sims = [hybridreg.simulate(seed=s, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
-            for s in range(4)]
+    sims = [
+        hybridreg.simulate(seed=s, noise_deg=0.1, noise_mm=0.5, noise_on="ABC") for s in range(4)
+    ]
     A, B, C = (np.stack([getattr(s, k) for s in sims]) for k in "ABC")
     one = hybridreg.solve_pn_batch(A, B, C, num_threads=1)
     two = hybridreg.solve_pn_batch(A, B, C, num_threads=2)

@@ -5,20 +5,27 @@ from __future__ import annotations
 import re
 import warnings
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
+from conftest import core_options, rotation_error_deg
 from hybridreg import _core, reference
 from hybridreg._core import _testing
-from hybridreg.registration import (MIN_PLANE_FRACTION, WEAK_AXIS_SPREAD_DEG, WEAK_ROTATION_DEG,
-                                    WEAK_SECOND_AXIS_FRACTION, GroupDiversity)
 from hybridreg.errors import GaugeWarning, HybridregWarning
+from hybridreg.registration import (
+    MIN_PLANE_FRACTION,
+    WEAK_AXIS_SPREAD_DEG,
+    WEAK_ROTATION_DEG,
+    WEAK_SECOND_AXIS_FRACTION,
+    GroupDiversity,
+)
 from hybridreg.simulate import rotvec_to_matrix
-from hybridreg.uncertainty import (TANGENT_LABELS, UNOBSERVABLE_TOLERANCE, analyze_solution,
-                                   tangent_error)
-
-from conftest import core_options, rotation_error_deg
+from hybridreg.uncertainty import (
+    TANGENT_LABELS,
+    UNOBSERVABLE_TOLERANCE,
+    analyze_solution,
+    tangent_error,
+)
 
 # Finite-difference step and the agreement expected of the analytic Jacobian.
 FD_STEP = 1e-6
@@ -47,7 +54,7 @@ def solve_quietly(sim, **kwargs):
 def min_norm_residual(reg, C):
     """R_X^T t_X + (R_Z R_C0)^T t_Z, zero under the minimum-norm rule."""
     mean_c = np.array(_testing.detect_gauges(C, C, C)[0][2])
-    return (reg.X[:3, :3].T @ reg.X[:3, 3] + (reg.Z[:3, :3] @ mean_c).T @ reg.Z[:3, 3])
+    return reg.X[:3, :3].T @ reg.X[:3, 3] + (reg.Z[:3, :3] @ mean_c).T @ reg.Z[:3, 3]
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +64,16 @@ def general():
 
 @pytest.fixture(scope="module")
 def triglide():
-    return hybridreg.simulate(10, 10, parallel="translational", noise_deg=0.1, noise_mm=0.5,
-                              noise_on="ABC", seed=22)
+    return hybridreg.simulate(
+        10, 10, parallel="translational", noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=22
+    )
 
 
 # --- the Jacobian and its tangent space ---------------------------------------
 
+
 def test_tangent_labels_order():
-    assert TANGENT_LABELS[:6] == ("phi_X.x", "phi_X.y", "phi_X.z", "rho_X.x", "rho_X.y",
-                                  "rho_X.z")
+    assert TANGENT_LABELS[:6] == ("phi_X.x", "phi_X.y", "phi_X.z", "rho_X.x", "rho_X.y", "rho_X.z")
     assert TANGENT_LABELS[12] == "phi_Z.x" and len(TANGENT_LABELS) == 18
 
 
@@ -74,16 +82,32 @@ def test_jacobian_matches_finite_differences_of_the_numpy_reference(general, wei
     X, Y, Z = general.X, general.Y, general.Z
     r, J = _testing.linearize_hybrid(general.A, general.B, general.C, X, Y, Z, *weights)
     np.testing.assert_allclose(
-        r, reference.pn_residuals(general.A, general.B, general.C, X, Y, Z, *weights).ravel(),
-        atol=1e-10)
+        r,
+        reference.pn_residuals(general.A, general.B, general.C, X, Y, Z, *weights).ravel(),
+        atol=1e-10,
+    )
     numeric = np.zeros_like(J)
     for k in range(18):
         d = np.zeros(18)
         d[k] = FD_STEP
-        up = reference.pn_residuals(general.A, general.B, general.C, plus(X, d[:6]),
-                                    plus(Y, d[6:12]), plus(Z, d[12:]), *weights).ravel()
-        down = reference.pn_residuals(general.A, general.B, general.C, plus(X, -d[:6]),
-                                      plus(Y, -d[6:12]), plus(Z, -d[12:]), *weights).ravel()
+        up = reference.pn_residuals(
+            general.A,
+            general.B,
+            general.C,
+            plus(X, d[:6]),
+            plus(Y, d[6:12]),
+            plus(Z, d[12:]),
+            *weights,
+        ).ravel()
+        down = reference.pn_residuals(
+            general.A,
+            general.B,
+            general.C,
+            plus(X, -d[:6]),
+            plus(Y, -d[6:12]),
+            plus(Z, -d[12:]),
+            *weights,
+        ).ravel()
         numeric[:, k] = (up - down) / (2.0 * FD_STEP)
     assert np.abs(J - numeric).max() < FD_TOLERANCE * np.abs(J).max()
 
@@ -109,6 +133,7 @@ def test_tangent_error_inverts_plus():
 
 # --- observability ------------------------------------------------------------
 
+
 def test_general_data_determine_everything(general):
     reg = hybridreg.solve_pn(general.A, general.B, general.C, fixed=general.fixed)
     obs = reg.observability
@@ -123,13 +148,21 @@ def test_general_data_determine_everything(general):
 
 @pytest.mark.parametrize("noise", [0.0, 0.1])
 def test_triglide_gauge_detected_and_fixed_by_min_norm(noise):
-    sim = hybridreg.simulate(10, 10, parallel="translational", noise_deg=noise,
-                             noise_mm=5 * noise, noise_on="ABC", seed=23)
+    sim = hybridreg.simulate(
+        10,
+        10,
+        parallel="translational",
+        noise_deg=noise,
+        noise_mm=5 * noise,
+        noise_on="ABC",
+        seed=23,
+    )
     reg, caught = solve_quietly(sim)
     keep, _ = solve_quietly(sim, gauge="keep")
     obs = reg.observability
     assert [(u.kind, u.dimension, u.fixed_by_rule) for u in obs.unobservable] == [
-        ("tool gauge", 3, True)]
+        ("tool gauge", 3, True)
+    ]
     assert obs.rank_deficiency == 3 and obs.gauge_rule == "min_norm"
     assert len(caught) == 1
     assert "common shift in the tool frame" in caught[0] and "minimum-norm rule" in caught[0]
@@ -141,7 +174,8 @@ def test_triglide_gauge_detected_and_fixed_by_min_norm(noise):
     np.testing.assert_array_equal(reg.Y, keep.Y)
     assert np.isfinite(reg.translation_std).all()
     assert reg.details["gauge"]["objective"] >= reg.details["gauge"]["objective_before"] * (
-        1.0 - 1e-12)
+        1.0 - 1e-12
+    )
 
 
 def test_triglide_prior_recovers_the_truth_exactly():
@@ -158,8 +192,7 @@ def test_triglide_prior_recovers_the_truth_exactly():
 
 
 def test_triglide_prior_on_t_X():
-    sim = hybridreg.simulate(10, 10, parallel="translational", noise_deg=0.1, noise_mm=0.5,
-                             seed=25)
+    sim = hybridreg.simulate(10, 10, parallel="translational", noise_deg=0.1, noise_mm=0.5, seed=25)
     prior = sim.X[:3, 3] + [1.0, -2.0, 0.5]
     reg, _ = solve_quietly(sim, gauge=("t_X", prior))
     np.testing.assert_allclose(reg.X[:3, 3], prior, atol=1e-9)
@@ -178,11 +211,15 @@ def test_triglide_keep_reports_infinite_error_bars(triglide):
 
 def test_unknown_gauge_argument_is_refused(triglide):
     for gauge, message in [
-            ("minimum", "gauge must be 'min_norm', 'keep', ('t_X', [x, y, z]) or ('t_Z', "
-                        "[x, y, z]), got 'minimum'"),
-            (("t_Y", [0, 0, 0]), "gauge must be 'min_norm'"),
-            (("t_Z", [0, 0]), "gauge prior t_Z must be 3 finite numbers"),
-            (("t_Z", [0, np.nan, 0]), "gauge prior t_Z must be 3 finite numbers")]:
+        (
+            "minimum",
+            "gauge must be 'min_norm', 'keep', ('t_X', [x, y, z]) or ('t_Z', "
+            "[x, y, z]), got 'minimum'",
+        ),
+        (("t_Y", [0, 0, 0]), "gauge must be 'min_norm'"),
+        (("t_Z", [0, 0]), "gauge prior t_Z must be 3 finite numbers"),
+        (("t_Z", [0, np.nan, 0]), "gauge prior t_Z must be 3 finite numbers"),
+    ]:
         with pytest.raises(ValueError, match=re.escape(message)):
             hybridreg.solve_pn(triglide.A, triglide.B, triglide.C, gauge=gauge)
 
@@ -233,8 +270,9 @@ def test_single_axis_serial_rotation_named_in_words():
 def test_repeated_single_measurement_leaves_most_undetermined():
     sim = hybridreg.simulate(10, 10, seed=28)
     i = [0, 0, 0]
-    analysis = analyze_solution(sim.A[i], sim.B[i], sim.C[i], sim.X, sim.Y, sim.Z,
-                                weights=(1.0, 1.0))
+    analysis = analyze_solution(
+        sim.A[i], sim.B[i], sim.C[i], sim.X, sim.Y, sim.Z, weights=(1.0, 1.0)
+    )
     obs = analysis.observability
     # 12 residual rows of rank 6 fit 18 unknowns: 12 directions are free.
     assert obs.rank_deficiency == 12
@@ -248,26 +286,29 @@ def test_analyze_solution_at_a_dk_answer(general):
     at_dk = analyze_solution(general.A, general.B, general.C, dk.X, dk.Y, dk.Z)
     at_pn = analyze_solution(general.A, general.B, general.C, pn.X, pn.Y, pn.Z)
     # At PN's minimum, auto weights reproduce solve_pn's error bars.
-    np.testing.assert_allclose(at_pn.covariance, pn.covariance, rtol=5e-3,
-                               atol=1e-3 * np.abs(pn.covariance).max())
+    np.testing.assert_allclose(
+        at_pn.covariance, pn.covariance, rtol=5e-3, atol=1e-3 * np.abs(pn.covariance).max()
+    )
     assert at_pn.weights == pytest.approx(pn.weights, rel=5e-3)
     # D-K is not the minimum: larger residuals, larger sigmas.
     assert at_dk.sigma_trans > at_pn.sigma_trans
     assert at_dk.observability.rank_deficiency == 0
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(weights="equal"), "weights must be 'auto' or a pair (w_rot, w_trans)"),
-    (dict(weights=(1.0, -1.0)), "weights must be 'auto' or a pair (w_rot, w_trans)"),
-    (dict(loss="l1"), "loss must be None or one of 'huber', 'cauchy', 'soft_l1', got 'l1'"),
-    (dict(loss_scale=2.0), "loss_scale=2.0 given but loss is None"),
-    (dict(loss="huber", loss_scale=0.0), "loss_scale must be a positive finite number"),
-    (dict(gauge="none"), "gauge must be 'min_norm', 'keep'"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(weights="equal"), "weights must be 'auto' or a pair (w_rot, w_trans)"),
+        (dict(weights=(1.0, -1.0)), "weights must be 'auto' or a pair (w_rot, w_trans)"),
+        (dict(loss="l1"), "loss must be None or one of 'huber', 'cauchy', 'soft_l1', got 'l1'"),
+        (dict(loss_scale=2.0), "loss_scale=2.0 given but loss is None"),
+        (dict(loss="huber", loss_scale=0.0), "loss_scale must be a positive finite number"),
+        (dict(gauge="none"), "gauge must be 'min_norm', 'keep'"),
+    ],
+)
 def test_analyze_solution_argument_errors(general, kwargs, message):
     with pytest.raises(ValueError, match=re.escape(message)):
-        analyze_solution(general.A, general.B, general.C, general.X, general.Y, general.Z,
-                         **kwargs)
+        analyze_solution(general.A, general.B, general.C, general.X, general.Y, general.Z, **kwargs)
 
 
 def test_analyze_solution_data_errors(general):
@@ -290,8 +331,9 @@ def test_core_backstop_errors(general):
     g = general
     options = _core.AnalysisOptions()
     with pytest.raises(ValueError, match="w_rot and w_trans must be positive and finite"):
-        _testing.analyze_solution(g.A, g.B, g.C, g.X, g.Y, g.Z,
-                                  core_options(_core.AnalysisOptions, w_rot=0.0))
+        _testing.analyze_solution(
+            g.A, g.B, g.C, g.X, g.Y, g.Z, core_options(_core.AnalysisOptions, w_rot=0.0)
+        )
     with pytest.raises(ValueError, match=re.escape("X[0]: last row must be 0 0 0 1")):
         _testing.fix_tool_gauge(g.A, g.B, g.C, 2.0 * g.X, g.Y, g.Z, options)
     with pytest.raises(ValueError, match="at least one measurement"):
@@ -299,6 +341,7 @@ def test_core_backstop_errors(general):
 
 
 # --- motion diversity before solving -------------------------------------------
+
 
 def _with_serial_motion(sim, rotvecs):
     """Data whose 'C' group moves B by the given rotation vectors (noise-free)."""
@@ -328,8 +371,11 @@ def test_small_rotations_are_weak():
     sim = hybridreg.simulate(10, 10, seed=29)
     rng = np.random.default_rng(1)
     A, B = _with_serial_motion(sim, rng.normal(size=(10, 3)) * np.deg2rad(0.8))
-    with pytest.warns(HybridregWarning, match=r"group 'C' \(measurements 0-9\): weak motion "
-                                              r"\(largest relative rotation"):
+    with pytest.warns(
+        HybridregWarning,
+        match=r"group 'C' \(measurements 0-9\): weak motion "
+        r"\(largest relative rotation",
+    ):
         reg = hybridreg.solve_dk(A, B, sim.C, fixed=sim.fixed)
     assert reg.details["motion"]["C"].assessment == "weak"
 
@@ -360,8 +406,10 @@ def test_translations_on_a_line_are_refused():
     direction = np.array([0.6, 0.0, 0.8])
     C[b, :3, 3] = C[b[0], :3, 3] + np.outer(np.linspace(-30.0, 30.0, b.size), direction)
     A = sim.Y @ sim.B @ sim.Z @ C @ np.linalg.inv(sim.X)
-    message = (r"group 'B' \(measurements 10-19\): C only translates, and along one line "
-               r"\(principal extents")
+    message = (
+        r"group 'B' \(measurements 10-19\): C only translates, and along one line "
+        r"\(principal extents"
+    )
     with pytest.raises(ValueError, match=message):
         hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
     # Spread sideways in a plane it passes the motion check with a warning that it
@@ -370,8 +418,11 @@ def test_translations_on_a_line_are_refused():
     C[b, :3, 3] += np.outer(np.tile([-1.0, 1.0], b.size // 2), side) * 30.0 * 0.05
     A = sim.Y @ sim.B @ sim.Z @ C @ np.linalg.inv(sim.X)
     assert 0.05 > MIN_PLANE_FRACTION
-    with pytest.warns(HybridregWarning, match=r"group 'B' \(measurements 10-19\): weak motion "
-                                              r"\(translations nearly in a plane or on a line"):
+    with pytest.warns(
+        HybridregWarning,
+        match=r"group 'B' \(measurements 10-19\): weak motion "
+        r"\(translations nearly in a plane or on a line",
+    ):
         with pytest.raises(ValueError, match="group 'B'") as refusal:
             hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
     assert "only translates, and along one line" not in str(refusal.value)
@@ -382,7 +433,11 @@ def test_group_that_does_not_move_is_refused():
     B = sim.B.copy()
     c = np.flatnonzero(sim.fixed == "C")
     B[c] = B[c[0]]
-    with pytest.raises(ValueError, match=r"group 'C' \(measurements 0-9\): B neither rotates "
-                                         r"\(largest relative rotation 0 deg\) nor translates"):
-        hybridreg.solve_dk(sim.Y @ B @ sim.Z @ sim.C @ np.linalg.inv(sim.X), B, sim.C,
-                           fixed=sim.fixed)
+    with pytest.raises(
+        ValueError,
+        match=r"group 'C' \(measurements 0-9\): B neither rotates "
+        r"\(largest relative rotation 0 deg\) nor translates",
+    ):
+        hybridreg.solve_dk(
+            sim.Y @ B @ sim.Z @ sim.C @ np.linalg.inv(sim.X), B, sim.C, fixed=sim.fixed
+        )

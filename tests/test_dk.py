@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import warnings
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
-from hybridreg import reference
 from conftest import pose_errors, remove_tool_gauge
+from hybridreg import reference
 
 EXACT_DEG = 1e-8
 EXACT_MM = 1e-8
@@ -25,7 +24,7 @@ def simulate(pairing, parallel="general", **kwargs):
 
 
 def assert_recovers(reg, sim, gauge=False):
-    X, Z = (remove_tool_gauge(reg.X, reg.Z, sim.X) if gauge else (reg.X, reg.Z))
+    X, Z = remove_tool_gauge(reg.X, reg.Z, sim.X) if gauge else (reg.X, reg.Z)
     for name, got, true in (("X", X, sim.X), ("Y", reg.Y, sim.Y), ("Z", Z, sim.Z)):
         deg, mm = pose_errors(got, true)
         assert deg < EXACT_DEG and mm < EXACT_MM, f"{name}: {deg:.3g} deg, {mm:.3g} mm"
@@ -64,8 +63,9 @@ def test_every_method_recovers_noise_free_data(method, seed):
 @pytest.mark.parametrize("seed", range(3))
 def test_cpp_matches_numpy_reference_on_noisy_data(seed, pairing, method, translation):
     sim = simulate(pairing, seed=seed, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
-    reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed, method=method,
-                             translation=translation)
+    reg = hybridreg.solve_dk(
+        sim.A, sim.B, sim.C, fixed=sim.fixed, method=method, translation=translation
+    )
     X, Y, Z, info = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed, method, translation)
     assert reg.details["choice"] == info["choice"]
     for got, want in ((reg.X, X), (reg.Y, Y), (reg.Z, Z)):
@@ -82,8 +82,9 @@ def test_cpp_matches_numpy_reference_on_noisy_data(seed, pairing, method, transl
 
 @pytest.mark.parametrize("seed", range(3))
 def test_cpp_matches_numpy_reference_translational(seed):
-    sim = simulate("C+B", parallel="translational", seed=seed, noise_deg=0.1, noise_mm=0.5,
-                   noise_on="ABC")
+    sim = simulate(
+        "C+B", parallel="translational", seed=seed, noise_deg=0.1, noise_mm=0.5, noise_on="ABC"
+    )
     with pytest.warns(hybridreg.GaugeWarning):
         reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
     X, Y, Z, info = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed)
@@ -97,15 +98,18 @@ def test_residuals_match_their_definition():
     sim = simulate("C+B", seed=0, noise_deg=0.1, noise_mm=0.5)
     reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
     E = sim.A @ reg.X - reg.Y @ sim.B @ reg.Z @ sim.C
-    np.testing.assert_allclose(reg.rotation_residuals,
-                               np.linalg.norm(E[:, :3, :3], axis=(1, 2)), rtol=1e-12)
-    np.testing.assert_allclose(reg.translation_residuals,
-                               np.linalg.norm(E[:, :3, 3], axis=1), rtol=1e-12)
+    np.testing.assert_allclose(
+        reg.rotation_residuals, np.linalg.norm(E[:, :3, :3], axis=(1, 2)), rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        reg.translation_residuals, np.linalg.norm(E[:, :3, 3], axis=1), rtol=1e-12
+    )
     assert reg.cost == pytest.approx(np.sum(E[:, :3, :] ** 2), rel=1e-12)
     # ||dR||_F = 2 sqrt(2) sin(theta / 2) for a rotation misfit of angle theta.
     theta = np.radians(reg.rotation_residuals_deg)
-    np.testing.assert_allclose(reg.rotation_residuals, 2 * np.sqrt(2) * np.sin(theta / 2),
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        reg.rotation_residuals, 2 * np.sqrt(2) * np.sin(theta / 2), rtol=1e-6
+    )
 
 
 def test_detected_groups_match_the_simulation():
@@ -120,14 +124,20 @@ def test_resolved_translations_beat_the_paper_variant():
     for seed in range(30):
         sim = simulate("C+B", seed=seed, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
         for mode in errors:
-            reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed, method="li",
-                                     translation=mode)
-            errors[mode].append(sum(pose_errors(r, t)[1] for r, t in
-                                    ((reg.X, sim.X), (reg.Y, sim.Y), (reg.Z, sim.Z))))
+            reg = hybridreg.solve_dk(
+                sim.A, sim.B, sim.C, fixed=sim.fixed, method="li", translation=mode
+            )
+            errors[mode].append(
+                sum(
+                    pose_errors(r, t)[1]
+                    for r, t in ((reg.X, sim.X), (reg.Y, sim.Y), (reg.Z, sim.Z))
+                )
+            )
     assert np.median(errors["resolve"]) < np.median(errors["paper"])
 
 
 # --- AX = YB ----------------------------------------------------------------
+
 
 def ax_yb_data(seed, noise_mm=0.0, noise_deg=0.0):
     """The 'C' group of a simulation: A X_t = Y B."""
@@ -158,8 +168,12 @@ def test_ax_yb_matches_opencv(method, seed):
     A, B, X, Y = ax_yb_data(seed)
     flag = {"li": cv2.CALIB_ROBOT_WORLD_HAND_EYE_LI, "shah": cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH}
     R_x, t_x, R_y, t_y = cv2.calibrateRobotWorldHandEye(
-        list(A[:, :3, :3]), list(A[:, :3, 3:]), list(B[:, :3, :3]), list(B[:, :3, 3:]),
-        method=flag[method])
+        list(A[:, :3, :3]),
+        list(A[:, :3, 3:]),
+        list(B[:, :3, :3]),
+        list(B[:, :3, 3:]),
+        method=flag[method],
+    )
     sol = hybridreg.solve_ax_yb(A, B, method=method)
     cv_X, cv_Y = np.eye(4), np.eye(4)
     cv_X[:3, :3], cv_X[:3, 3] = R_x, t_x.ravel()
@@ -216,5 +230,7 @@ def test_forced_unreliable_method_warns():
         warnings.simplefilter("always")
         sol = hybridreg.solve_ax_yb(sim.A[b], sim.C[b], method="shah")
     assert sol.method == "shah" and not sol.shah_reliable
-    assert any("reliability test failed" in str(w.message) or "not determined" in str(w.message)
-               for w in caught)
+    assert any(
+        "reliability test failed" in str(w.message) or "not determined" in str(w.message)
+        for w in caught
+    )

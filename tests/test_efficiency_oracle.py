@@ -11,10 +11,9 @@ from __future__ import annotations
 import importlib.util
 import pathlib
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from hybridreg.simulate import perturb_relative
 
 _PATH = pathlib.Path(__file__).resolve().parents[1] / "bench" / "efficiency.py"
@@ -23,9 +22,9 @@ efficiency = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(efficiency)
 
 FD_STEP = 1e-6
-JACOBIAN_TOL = 1e-6       # relative to the largest entry
+JACOBIAN_TOL = 1e-6  # relative to the largest entry
 MC_SAMPLES = 20000
-MC_TOL = 0.05             # relative Frobenius error of a 20000-sample covariance
+MC_TOL = 0.05  # relative Frobenius error of a 20000-sample covariance
 
 
 def _poses(seed):
@@ -46,8 +45,10 @@ def test_reading_jacobians_match_finite_differences(seed):
             plus, minus = list(poses), list(poses)
             plus[index] = efficiency.oplus(poses[index], step)
             minus[index] = efficiency.oplus(poses[index], -step)
-            numeric[:, k] = (efficiency.chain_residual(*plus, X, Y, Z)
-                             - efficiency.chain_residual(*minus, X, Y, Z)) / (2 * FD_STEP)
+            numeric[:, k] = (
+                efficiency.chain_residual(*plus, X, Y, Z)
+                - efficiency.chain_residual(*minus, X, Y, Z)
+            ) / (2 * FD_STEP)
         scale = np.abs(numeric).max()
         assert np.abs(J[stream] - numeric).max() < JACOBIAN_TOL * scale, stream
 
@@ -80,8 +81,7 @@ def test_chain_covariance_matches_monte_carlo(lock):
     rng = np.random.default_rng(7)
     fraction = 0.005
     models = {s: efficiency.relative_covariance(fraction) for s in "ABC"}
-    stacks = {s: np.broadcast_to(T, (MC_SAMPLES, 4, 4)).copy()
-              for s, T in zip("ABC", (A, B, C))}
+    stacks = {s: np.broadcast_to(T, (MC_SAMPLES, 4, 4)).copy() for s, T in zip("ABC", (A, B, C))}
     for stream in "ABC":
         if stream != lock:
             stacks[stream] = perturb_relative(rng, stacks[stream], fraction)
@@ -96,8 +96,10 @@ def test_oracle_recovers_the_truth_from_noise_free_readings():
     tA, tB, tC = efficiency.true_readings(sim)
     models = efficiency.noise_models(sim.settings)
     # Started away from the truth: X, Y, Z and the group means moved by ~1 deg / 5 mm.
-    moved = [efficiency.oplus(T, np.r_[0.02, -0.01, 0.015, 5.0, -3.0, 2.0])
-             for T in (sim.X, sim.Y, sim.Z)]
+    moved = [
+        efficiency.oplus(T, np.r_[0.02, -0.01, 0.015, 5.0, -3.0, 2.0])
+        for T in (sim.X, sim.Y, sim.Z)
+    ]
     oracle = efficiency.Oracle(tA, tB, tC, sim.fixed, *moved, tA, tB, tC, models)
     X, _, Z = oracle.solve()
     assert max(efficiency.errors(X, Z, sim)) < 1e-8

@@ -8,12 +8,10 @@ from __future__ import annotations
 import gc
 import re
 import warnings
-import zipfile
-
-import numpy as np
-import pytest
 
 import hybridreg
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope="module")
@@ -48,8 +46,11 @@ def test_overflowing_rotation_vector_names_its_line(tmp_path):
     # Was a RuntimeWarning (overflow) and a NaN rotation handed on to the solvers.
     path = tmp_path / "parallel.csv"
     path.write_text("t,x,y,z,rx,ry,rz\n1,0,0,0,0.1,0,0\n2,0,0,0,1e200,0,0\n")
-    with pytest.raises(ValueError, match=r"parallel.csv: line 3: rotation vector \(1e\+200, "
-                                         r"0, 0\) is too large"):
+    with pytest.raises(
+        ValueError,
+        match=r"parallel.csv: line 3: rotation vector \(1e\+200, "
+        r"0, 0\) is too large",
+    ):
         hybridreg.load_streams(path, path, path, format="columns")
 
 
@@ -67,10 +68,9 @@ def test_unreadable_npz_closes_its_file(tmp_path):
 def test_a_bag_tf_with_a_zero_quaternion_names_the_message(tmp_path):
     # Was a RuntimeWarning (0 / 0) and a NaN pose handed on to the solvers.
     pytest.importorskip("rosbags")
+    from hybridreg.bags import load_bag
     from rosbags.rosbag2 import Writer
     from test_bags import FRAMES, _Bag
-
-    from hybridreg.bags import load_bag
 
     bag = _Bag(ros1=False)
     path = tmp_path / "zero_quaternion"
@@ -84,9 +84,12 @@ def test_a_bag_tf_with_a_zero_quaternion_names_the_message(tmp_path):
                     rotation.w = rotation.x = rotation.y = rotation.z = 0.0
                 writer.write(tf, int((10.0 + k) * 1e9), bag.serialize(message, typename))
     sources = {name: ("tf", *FRAMES[name]) for name in FRAMES}
-    with pytest.raises(ValueError, match=r"zero_quaternion: /tf base_link <- tool0 at "
-                                         r"12.000000000 s: expected a finite position and a "
-                                         r"unit quaternion"):
+    with pytest.raises(
+        ValueError,
+        match=r"zero_quaternion: /tf base_link <- tool0 at "
+        r"12.000000000 s: expected a finite position and a "
+        r"unit quaternion",
+    ):
         load_bag(path, sources)
 
 

@@ -8,16 +8,14 @@ import re
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 
+import hybridreg
 import numpy as np
 import pytest
+from hybridreg.simulate import rotvec_to_matrix
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import hybridreg
-from hybridreg.simulate import rotvec_to_matrix
-
-SETTINGS = settings(max_examples=60, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 BASE = hybridreg.simulate(seed=5, noise_deg=0.05, noise_mm=0.2)
 
 
@@ -46,9 +44,13 @@ def test_random_shapes(shape):
 
 
 @SETTINGS
-@given(i=st.integers(0, 19), r=st.integers(0, 3), c=st.integers(0, 3),
-       value=st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308, 1e-308, 0.0, 7.0]),
-       which=st.sampled_from("ABC"))
+@given(
+    i=st.integers(0, 19),
+    r=st.integers(0, 3),
+    c=st.integers(0, 3),
+    value=st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308, 1e-308, 0.0, 7.0]),
+    which=st.sampled_from("ABC"),
+)
 def test_single_entry_corruption(i, r, c, value, which):
     arrays = {"A": BASE.A.copy(), "B": BASE.B.copy(), "C": BASE.C.copy()}
     arrays[which][i, r, c] = value
@@ -73,8 +75,10 @@ def test_units_scale_the_answer(scale):
 
 
 @SETTINGS
-@given(dtype=st.sampled_from([np.float32, np.float64, np.int64, np.float16]),
-       order=st.sampled_from(["C", "F"]))
+@given(
+    dtype=st.sampled_from([np.float32, np.float64, np.int64, np.float16]),
+    order=st.sampled_from(["C", "F"]),
+)
 def test_dtypes_and_layouts(dtype, order):
     A = np.asarray(BASE.A, dtype=dtype, order=order)
     solve_or_value_error(A, BASE.B, BASE.C)
@@ -102,16 +106,16 @@ def test_threads_give_serial_results():
     sims = [hybridreg.simulate(seed=s, noise_deg=0.1, noise_mm=0.5) for s in range(16)]
     serial = [hybridreg.solve_dk(s.A, s.B, s.C, fixed=s.fixed).X for s in sims]
     with ThreadPoolExecutor(max_workers=4) as pool:
-        threaded = list(pool.map(lambda s: hybridreg.solve_dk(s.A, s.B, s.C, fixed=s.fixed).X,
-                                 sims * 4))
+        threaded = list(
+            pool.map(lambda s: hybridreg.solve_dk(s.A, s.B, s.C, fixed=s.fixed).X, sims * 4)
+        )
     for k, X in enumerate(threaded):
         assert np.array_equal(X, serial[k % len(sims)])
 
 
 # --- PN and the uncertainty analysis ------------------------------------------
 
-PN_SETTINGS = settings(max_examples=30, deadline=None,
-                       suppress_health_check=[HealthCheck.too_slow])
+PN_SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # A converged answer is a minimum: PN restarted from it lowers the objective
 # by at most this fraction.
 RESTART_SLACK = 1e-6
@@ -135,10 +139,13 @@ def pn_or_value_error(A, B, C, fixed=BASE.fixed, **options):
         for std in (reg.rotation_std_deg, reg.translation_std):
             assert not np.isnan(std).any() and (std >= 0.0).all()
         if reg.converged and "gauge" not in reg.details:
-            again = hybridreg.solve_pn(A, B, C, init=reg, weighting=reg.weights,
-                                       loss=options.get("loss"))
-            assert (again.details["objective"]
-                    >= reg.details["objective"] * (1.0 - RESTART_SLACK) - 1e-300)
+            again = hybridreg.solve_pn(
+                A, B, C, init=reg, weighting=reg.weights, loss=options.get("loss")
+            )
+            assert (
+                again.details["objective"]
+                >= reg.details["objective"] * (1.0 - RESTART_SLACK) - 1e-300
+            )
     return reg
 
 
@@ -154,9 +161,13 @@ def test_pn_random_shapes(shape, which):
 
 
 @PN_SETTINGS
-@given(i=st.integers(0, 19), r=st.integers(0, 3), c=st.integers(0, 3),
-       value=st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308, 1e99, 1e-300, 0.0, 7.0]),
-       which=st.sampled_from("ABC"))
+@given(
+    i=st.integers(0, 19),
+    r=st.integers(0, 3),
+    c=st.integers(0, 3),
+    value=st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308, 1e99, 1e-300, 0.0, 7.0]),
+    which=st.sampled_from("ABC"),
+)
 def test_pn_single_entry_corruption(i, r, c, value, which):
     arrays = {"A": BASE.A.copy(), "B": BASE.B.copy(), "C": BASE.C.copy()}
     arrays[which][i, r, c] = value
@@ -164,8 +175,12 @@ def test_pn_single_entry_corruption(i, r, c, value, which):
 
 
 @PN_SETTINGS
-@given(i=st.integers(0, 19), which=st.sampled_from("ABC"),
-       factor=st.sampled_from([0.5, 0.999, 1.0001, 2.0]), reflect=st.booleans())
+@given(
+    i=st.integers(0, 19),
+    which=st.sampled_from("ABC"),
+    factor=st.sampled_from([0.5, 0.999, 1.0001, 2.0]),
+    reflect=st.booleans(),
+)
 def test_pn_non_orthonormal_and_reflected_rotations(i, which, factor, reflect):
     arrays = {"A": BASE.A.copy(), "B": BASE.B.copy(), "C": BASE.C.copy()}
     if reflect:
@@ -201,8 +216,10 @@ def test_pn_layouts_give_the_float64_answer(layout, which, pn_base):
 
 
 @PN_SETTINGS
-@given(dtype=st.sampled_from([np.float32, np.int64, np.int32, np.float16]),
-       which=st.sampled_from("ABC"))
+@given(
+    dtype=st.sampled_from([np.float32, np.int64, np.int32, np.float16]),
+    which=st.sampled_from("ABC"),
+)
 def test_pn_dtypes(dtype, which):
     arrays = {"A": BASE.A, "B": BASE.B, "C": BASE.C}
     arrays[which] = np.asarray(arrays[which], dtype=dtype)
@@ -235,8 +252,11 @@ def test_pn_units_scale_the_answer(scale, pn_base):
 
 
 @PN_SETTINGS
-@given(max_iterations=st.integers(1, 4), weighting=st.sampled_from(["auto", "paper"]),
-       seed=st.integers(0, 3))
+@given(
+    max_iterations=st.integers(1, 4),
+    weighting=st.sampled_from(["auto", "paper"]),
+    seed=st.integers(0, 3),
+)
 def test_pn_iteration_cap_is_reported(max_iterations, weighting, seed):
     """From a start far off, a capped solve says it did not converge."""
     rng = np.random.default_rng(seed)
@@ -246,21 +266,30 @@ def test_pn_iteration_cap_is_reported(max_iterations, weighting, seed):
         S[:3, :3] = S[:3, :3] @ rotvec_to_matrix(rng.normal(scale=0.3, size=3))
         S[:3, 3] += rng.normal(scale=50.0, size=3)
         start.append(S)
-    reg = pn_or_value_error(BASE.A, BASE.B, BASE.C, init=tuple(start),
-                            max_iterations=max_iterations, weighting=weighting)
+    reg = pn_or_value_error(
+        BASE.A,
+        BASE.B,
+        BASE.C,
+        init=tuple(start),
+        max_iterations=max_iterations,
+        weighting=weighting,
+    )
     if "Maximum number of iterations" in reg.message:
         assert not reg.converged
 
 
 @PN_SETTINGS
-@given(which=st.sampled_from("XYZ"), value=st.sampled_from([np.nan, np.inf, 1e300, 2.0]),
-       r=st.integers(0, 3), c=st.integers(0, 3))
+@given(
+    which=st.sampled_from("XYZ"),
+    value=st.sampled_from([np.nan, np.inf, 1e300, 2.0]),
+    r=st.integers(0, 3),
+    c=st.integers(0, 3),
+)
 def test_analyze_solution_rejects_bad_poses(which, value, r, c):
     poses = {"X": BASE.X.copy(), "Y": BASE.Y.copy(), "Z": BASE.Z.copy()}
     poses[which][r, c] = value
     try:
-        u = hybridreg.analyze_solution(BASE.A, BASE.B, BASE.C, poses["X"], poses["Y"],
-                                       poses["Z"])
+        u = hybridreg.analyze_solution(BASE.A, BASE.B, BASE.C, poses["X"], poses["Y"], poses["Z"])
     except ValueError as exc:
         assert str(exc).startswith(which) or f"expected {which}" in str(exc)
     else:
@@ -270,19 +299,21 @@ def test_analyze_solution_rejects_bad_poses(which, value, r, c):
 # warnings.catch_warnings is not thread-safe: filter once, for the whole test.
 @pytest.mark.filterwarnings("ignore::hybridreg.GaugeWarning")
 def test_pn_threads_give_serial_results():
-    sims = [hybridreg.simulate(seed=s, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
-            for s in range(6)]
-    sims.append(hybridreg.simulate(seed=7, noise_deg=0.1, noise_mm=0.5,
-                                   parallel="translational"))
+    sims = [
+        hybridreg.simulate(seed=s, noise_deg=0.1, noise_mm=0.5, noise_on="ABC") for s in range(6)
+    ]
+    sims.append(hybridreg.simulate(seed=7, noise_deg=0.1, noise_mm=0.5, parallel="translational"))
 
     def run(k):
         s = sims[k % len(sims)]
         if k % 3 == 2:
-            reg = hybridreg.solve_pn(s.A, s.B, s.C, init="multistart", seed=k % len(sims),
-                                     multistart=10)
+            reg = hybridreg.solve_pn(
+                s.A, s.B, s.C, init="multistart", seed=k % len(sims), multistart=10
+            )
         else:
-            reg = hybridreg.solve_pn(s.A, s.B, s.C, fixed=s.fixed,
-                                     loss="huber" if k % 3 == 1 else None)
+            reg = hybridreg.solve_pn(
+                s.A, s.B, s.C, fixed=s.fixed, loss="huber" if k % 3 == 1 else None
+            )
         return reg.X, reg.Y, reg.Z, reg.covariance
 
     count = 3 * len(sims)

@@ -14,14 +14,21 @@ import hybridreg
 # Generous for a loaded CI machine; the core polls the flag in every loop step and Ceres
 # iteration, measured at ~30 ms.
 PROMPT_S = 2.0
-LONG_SOLVE = dict(n_parallel_locked=10000, n_serial_locked=10000, noise_deg=0.1, noise_mm=0.5,
-                  noise_on="ABC", seed=1)
+LONG_SOLVE = dict(
+    n_parallel_locked=10000,
+    n_serial_locked=10000,
+    noise_deg=0.1,
+    noise_mm=0.5,
+    noise_on="ABC",
+    seed=1,
+)
 
 
 def _interrupt(command, delay_s, **popen):
     """Start command, wait for its 'ready' line (or delay_s), send SIGINT; (rc, output, s)."""
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                               text=True, **popen)
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **popen
+    )
     time.sleep(delay_s)
     sent = time.perf_counter()
     process.send_signal(signal.SIGINT)
@@ -56,8 +63,17 @@ def test_cli_exits_130_and_writes_nothing(tmp_path):
     data = tmp_path / "big.npz"
     hybridreg.save(data, sim.A, sim.B, sim.C, fixed=sim.fixed)
     out = tmp_path / "result.json"
-    command = [sys.executable, "-m", "hybridreg", "solve", str(data), "--weighting", "ml",
-               "--json", str(out)]
+    command = [
+        sys.executable,
+        "-m",
+        "hybridreg",
+        "solve",
+        str(data),
+        "--weighting",
+        "ml",
+        "--json",
+        str(out),
+    ]
     rc, output, seconds = _interrupt(command, 1.5)
     assert rc == 130, output
     assert "interrupted" in output

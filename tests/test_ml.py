@@ -8,17 +8,16 @@ robustness in bench/ml_checks.py.
 
 from __future__ import annotations
 
+import hybridreg
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
-import hybridreg
 from hybridreg import _core
 from hybridreg.simulate import rotvec_to_matrix
+from scipy.spatial.transform import Rotation
 
 EXACT_DEG = 1e-9
 EXACT_LENGTH = 1e-8
-NOISE_TOLERANCE = 0.15   # relative error of a noise estimate from 200 measurements
+NOISE_TOLERANCE = 0.15  # relative error of a noise estimate from 200 measurements
 
 
 def _angle_deg(R1, R2):
@@ -27,9 +26,12 @@ def _angle_deg(R1, R2):
 
 
 def _errors(result, sim):
-    return [_angle_deg(result.X[:3, :3], sim.X[:3, :3]), _angle_deg(result.Z[:3, :3], sim.Z[:3, :3]),
-            float(np.linalg.norm(result.X[:3, 3] - sim.X[:3, 3])),
-            float(np.linalg.norm(result.Z[:3, 3] - sim.Z[:3, 3]))]
+    return [
+        _angle_deg(result.X[:3, :3], sim.X[:3, :3]),
+        _angle_deg(result.Z[:3, :3], sim.Z[:3, :3]),
+        float(np.linalg.norm(result.X[:3, 3] - sim.X[:3, 3])),
+        float(np.linalg.norm(result.Z[:3, 3] - sim.Z[:3, 3])),
+    ]
 
 
 def _solve(sim, A=None, **options):
@@ -119,16 +121,22 @@ def test_given_noise_is_used_as_given():
     sim = hybridreg.simulate(seed=10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
     noise = [_core.StreamNoise(0.1, 0.5), _core.StreamNoise(0.2, 0.3), _core.StreamNoise(0.05, 1.0)]
     result = _solve(sim, noise_given=True, noise=noise)
-    assert [(n.rotation_deg, n.translation) for n in result.noise] == [(0.1, 0.5), (0.2, 0.3),
-                                                                       (0.05, 1.0)]
+    assert [(n.rotation_deg, n.translation) for n in result.noise] == [
+        (0.1, 0.5),
+        (0.2, 0.3),
+        (0.05, 1.0),
+    ]
     assert "noise given" in result.message
 
 
-@pytest.mark.parametrize("options, words", [
-    (dict(noise_given=True, noise=[_core.StreamNoise(-0.1, 0.5)] * 3), "noise of stream A"),
-    (dict(noise_given=True, noise=[_core.StreamNoise(0.0, 0.5)] * 3), "zero for every stream"),
-    (dict(loss_scale=0.0), "loss_scale"),
-])
+@pytest.mark.parametrize(
+    "options, words",
+    [
+        (dict(noise_given=True, noise=[_core.StreamNoise(-0.1, 0.5)] * 3), "noise of stream A"),
+        (dict(noise_given=True, noise=[_core.StreamNoise(0.0, 0.5)] * 3), "zero for every stream"),
+        (dict(loss_scale=0.0), "loss_scale"),
+    ],
+)
 def test_bad_options_are_refused(options, words):
     sim = hybridreg.simulate(seed=11)
     with pytest.raises(ValueError, match=words):
@@ -138,7 +146,9 @@ def test_bad_options_are_refused(options, words):
 def test_bad_labels_are_refused():
     sim = hybridreg.simulate(seed=12)
     with pytest.raises(ValueError, match=r"fixed\[2\]: expected 'A', 'B', 'C' or ' ', got 'x'"):
-        _core.solve_ml(sim.A, sim.B, sim.C, "CCx" + "C" * 17, sim.X, sim.Y, sim.Z, _core.MlOptions())
+        _core.solve_ml(
+            sim.A, sim.B, sim.C, "CCx" + "C" * 17, sim.X, sim.Y, sim.Z, _core.MlOptions()
+        )
     with pytest.raises(ValueError, match="one lock label per measurement"):
         _core.solve_ml(sim.A, sim.B, sim.C, "CC", sim.X, sim.Y, sim.Z, _core.MlOptions())
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import json
 import re
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from conftest import pose_errors
 from hybridreg import cli, io
 
@@ -96,20 +95,32 @@ def _exported(kind, out):
     elif kind == "tf2":
         commands = [line for line in out.splitlines() if not line.startswith("#")]
         for key, line in zip("XYZ", commands):
-            values = [float(re.search(rf"--{n} (\S+)", line).group(1))
-                      for n in ("x", "y", "z", "qx", "qy", "qz", "qw")]
-            frames[key] = (re.search(r"--frame-id (\S+)", line).group(1),
-                           re.search(r"--child-frame-id (\S+)", line).group(1))
+            values = [
+                float(re.search(rf"--{n} (\S+)", line).group(1))
+                for n in ("x", "y", "z", "qx", "qy", "qz", "qw")
+            ]
+            frames[key] = (
+                re.search(r"--frame-id (\S+)", line).group(1),
+                re.search(r"--child-frame-id (\S+)", line).group(1),
+            )
             poses[key] = values
     else:
         for key in "XYZ":
             block = out.split(f"{key}:\n", 1)[1]
-            t = [float(v) for v in re.search(r"translation: \{x: (\S+), y: (\S+), z: (\S+)\}",
-                                             block).groups()]
-            q = [float(v) for v in re.search(
-                r"rotation: \{x: (\S+), y: (\S+), z: (\S+), w: (\S+)\}", block).groups()]
-            frames[key] = (re.search(r"parent_frame: (\S+)", block).group(1),
-                           re.search(r"child_frame: (\S+)", block).group(1))
+            t = [
+                float(v)
+                for v in re.search(r"translation: \{x: (\S+), y: (\S+), z: (\S+)\}", block).groups()
+            ]
+            q = [
+                float(v)
+                for v in re.search(
+                    r"rotation: \{x: (\S+), y: (\S+), z: (\S+), w: (\S+)\}", block
+                ).groups()
+            ]
+            frames[key] = (
+                re.search(r"parent_frame: (\S+)", block).group(1),
+                re.search(r"child_frame: (\S+)", block).group(1),
+            )
             poses[key] = t + q
     out_poses = {}
     for key, values in poses.items():
@@ -127,14 +138,20 @@ def test_output_formats_carry_x_y_z_with_frames(capsys, data_file, kind):
     code, out, err = run(capsys, "solve", data_file, "--output-format", kind)
     assert code == 0, err
     poses, frames = _exported(kind, out)
-    assert frames == {"X": ("marker", "tool"), "Y": ("tracker", "serial_base"),
-                      "Z": ("flange", "parallel_base")}
+    assert frames == {
+        "X": ("marker", "tool"),
+        "Y": ("tracker", "serial_base"),
+        "Z": ("flange", "parallel_base"),
+    }
     for key in "XYZ":
         rot, trans = pose_errors(poses[key], np.array(report[key]["matrix"]))
         assert rot < PRINTED and trans < PRINTED * 1e3
     if kind == "tf2":
-        assert all(line.startswith("ros2 run tf2_ros static_transform_publisher ")
-                   for line in out.splitlines() if not line.startswith("#"))
+        assert all(
+            line.startswith("ros2 run tf2_ros static_transform_publisher ")
+            for line in out.splitlines()
+            if not line.startswith("#")
+        )
 
 
 def test_output_format_and_json_to_stdout_exclude_each_other(capsys, data_file):
@@ -148,7 +165,18 @@ def test_simulate_with_an_empty_lock_group(capsys, tmp_path, counts):
     assert len(sim.fixed) == sum(counts)
     assert list(sim.fixed) == ["C"] * counts[0] + ["B"] * counts[1] + ["A"] * counts[2]
     np.testing.assert_allclose(sim.A @ sim.X, sim.Y @ sim.B @ sim.Z @ sim.C, atol=1e-9)
-    code, out, err = run(capsys, "simulate", "--out", tmp_path / "s.csv", "--seed", 2,
-                         "--n-parallel-locked", counts[0], "--n-serial-locked", counts[1],
-                         "--n-tracker-locked", counts[2])
+    code, out, err = run(
+        capsys,
+        "simulate",
+        "--out",
+        tmp_path / "s.csv",
+        "--seed",
+        2,
+        "--n-parallel-locked",
+        counts[0],
+        "--n-serial-locked",
+        counts[1],
+        "--n-tracker-locked",
+        counts[2],
+    )
     assert code == 0, err

@@ -5,10 +5,9 @@ from __future__ import annotations
 import csv
 import re
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from hybridreg import cli, io
 from hybridreg.plan import CRITERIA
 from hybridreg.simulate import rotvec_to_matrix
@@ -43,23 +42,29 @@ def _weak_start_and_pool(seed, n_useless=30):
     home = _rotations(rng, 1, 0.0, 180.0)[0]
 
     def serial(n, low, high):
-        return _poses(home @ _rotations(rng, n, low, high),
-                      rng.uniform(-300.0, 300.0, size=(n, 3)) + [0.0, 0.0, 500.0])
+        return _poses(
+            home @ _rotations(rng, n, low, high),
+            rng.uniform(-300.0, 300.0, size=(n, 3)) + [0.0, 0.0, 500.0],
+        )
 
     def parallel(n, low, high, half_mm):
-        return _poses(_rotations(rng, n, low, high),
-                      rng.uniform(-half_mm, half_mm, size=(n, 3)) + [0.0, 0.0, 80.0])
+        return _poses(
+            _rotations(rng, n, low, high),
+            rng.uniform(-half_mm, half_mm, size=(n, 3)) + [0.0, 0.0, 80.0],
+        )
 
     def measure(B, C):
         A = sim.Y @ B @ sim.Z @ C @ np.linalg.inv(sim.X)
         A[:, :3, :3] = A[:, :3, :3] @ rotvec_to_matrix(
-            rng.normal(scale=np.radians(NOISE["noise_deg"]), size=(len(A), 3)))
+            rng.normal(scale=np.radians(NOISE["noise_deg"]), size=(len(A), 3))
+        )
         A[:, :3, 3] += rng.normal(scale=NOISE["noise_mm"], size=(len(A), 3))
         return A
 
     B = np.concatenate([serial(6, 0.0, 12.0), np.repeat(serial(1, 0.0, 12.0), 6, axis=0)])
-    C = np.concatenate([np.repeat(parallel(1, 0.0, 4.0, 5.0), 6, axis=0),
-                        parallel(6, 0.0, 4.0, 5.0)])
+    C = np.concatenate(
+        [np.repeat(parallel(1, 0.0, 4.0, 5.0), 6, axis=0), parallel(6, 0.0, 4.0, 5.0)]
+    )
     pool_B = np.concatenate([serial(n_useless, 0.0, 3.0), serial(3, 60.0, 75.0)])
     pool_C = np.concatenate([parallel(n_useless, 0.0, 1.0, 1.0), parallel(3, 15.0, 20.0, 25.0)])
     fixed = np.array(["C"] * 6 + ["B"] * 6)
@@ -70,8 +75,9 @@ def _weak_start_and_pool(seed, n_useless=30):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_informative_candidates_are_picked(seed, criterion):
     _, data, fixed, pool_B, pool_C, n_useless = _weak_start_and_pool(seed)
-    picks = hybridreg.suggest_measurements(*data, pool_B, pool_C, fixed=fixed, k=3,
-                                           criterion=criterion)
+    picks = hybridreg.suggest_measurements(
+        *data, pool_B, pool_C, fixed=fixed, k=3, criterion=criterion
+    )
     assert sorted(picks.tolist()) == [n_useless, n_useless + 1, n_useless + 2]
 
 
@@ -90,8 +96,11 @@ def test_predicted_error_bars_match_those_after_measuring(seed):
 
 def test_bad_arguments_are_named():
     _, data, fixed, pool_B, pool_C, _ = _weak_start_and_pool(0, n_useless=3)
-    with pytest.raises(ValueError, match=r"k must be an integer from 1 to the number of "
-                                         r"candidates \(6\), got 7"):
+    with pytest.raises(
+        ValueError,
+        match=r"k must be an integer from 1 to the number of "
+        r"candidates \(6\), got 7",
+    ):
         hybridreg.suggest_measurements(*data, pool_B, pool_C, fixed=fixed, k=7)
     with pytest.raises(ValueError, match="criterion must be one of"):
         hybridreg.suggest_measurements(*data, pool_B, pool_C, criterion="e_optimal")
@@ -116,8 +125,9 @@ def test_plan_command_prints_picks_and_error_bars_before_and_after(capsys, tmp_p
     _, data, fixed, pool_B, pool_C, n_useless = _weak_start_and_pool(5)
     io.save(tmp_path / "d.csv", *data, fixed)
     _write_candidates(tmp_path / "cand.csv", pool_B, pool_C)
-    code = cli.main(["plan", str(tmp_path / "d.csv"), "--candidates", str(tmp_path / "cand.csv"),
-                     "-k", "3"])
+    code = cli.main(
+        ["plan", str(tmp_path / "d.csv"), "--candidates", str(tmp_path / "cand.csv"), "-k", "3"]
+    )
     out, err = capsys.readouterr()
     assert code == 0, err
     picked = sorted(int(i) for i in re.findall(r"#(\d+)", out.splitlines()[0]))

@@ -5,17 +5,15 @@ from __future__ import annotations
 import re
 import warnings
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
+from conftest import core_options
 from hybridreg import _core, reference
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning
 from hybridreg.pn import DEFAULT_LOSS_SCALE, OUTLIER_CHI_SQUARE, solve_pn
 from hybridreg.simulate import rotation_angles_deg, rotvec_to_matrix
-
-from conftest import core_options
 
 # Noise-free recovery (degrees, length units).
 RECOVERY_DEG = 1e-8
@@ -39,8 +37,7 @@ ROBUST_FACTOR = 2.0
 BOUNDED_INFLUENCE_FACTOR = 0.25
 
 WEIGHTING_SEEDS = range(12)
-WEIGHT_GRID = (1.0, 10.0, 30.0, 100.0, 150.0, 200.0, 250.0, 300.0, 400.0, 600.0, 1000.0,
-               3000.0)
+WEIGHT_GRID = (1.0, 10.0, 30.0, 100.0, 150.0, 200.0, 250.0, 300.0, 400.0, 600.0, 1000.0, 3000.0)
 ROBUST_SEEDS = range(8)
 
 
@@ -57,12 +54,15 @@ def max_errors(reg, X, Y, Z, translational=False):
     """Largest rotation error (deg) and translation error over X, Y, Z."""
     rot = max(rotation_error_deg(T0, T) for T0, T in ((X, reg[0]), (Y, reg[1]), (Z, reg[2])))
     if translational:
-        trans = max(np.linalg.norm(reg[1][:3, 3] - Y[:3, 3]),
-                    np.linalg.norm(gauge_free_translation(reg[0], reg[2])
-                                   - gauge_free_translation(X, Z)))
+        trans = max(
+            np.linalg.norm(reg[1][:3, 3] - Y[:3, 3]),
+            np.linalg.norm(gauge_free_translation(reg[0], reg[2]) - gauge_free_translation(X, Z)),
+        )
     else:
-        trans = max(np.linalg.norm(T[:3, 3] - T0[:3, 3])
-                    for T0, T in ((X, reg[0]), (Y, reg[1]), (Z, reg[2])))
+        trans = max(
+            np.linalg.norm(T[:3, 3] - T0[:3, 3])
+            for T0, T in ((X, reg[0]), (Y, reg[1]), (Z, reg[2]))
+        )
     return rot, float(trans)
 
 
@@ -80,13 +80,15 @@ def solve_quietly(*args, **kwargs):
 
 # --- noise-free recovery -----------------------------------------------------
 
+
 @pytest.mark.parametrize("parallel", ["general", "translational"])
 @pytest.mark.parametrize("init", ["dk", "multistart"])
 @pytest.mark.parametrize("weighting", ["auto", "paper"])
 def test_noise_free_recovery(parallel, init, weighting):
     sim = hybridreg.simulate(10, 10, parallel=parallel, seed=11)
-    reg, caught = solve_quietly(sim.A, sim.B, sim.C, fixed=sim.fixed, init=init,
-                                weighting=weighting, seed=5)
+    reg, caught = solve_quietly(
+        sim.A, sim.B, sim.C, fixed=sim.fixed, init=init, weighting=weighting, seed=5
+    )
     rot, trans = max_errors(xyz(reg), sim.X, sim.Y, sim.Z, parallel == "translational")
     assert rot < RECOVERY_DEG
     assert trans < RECOVERY_LENGTH
@@ -116,6 +118,7 @@ def test_translational_gauge_warning():
 
 # --- the cost never rises ----------------------------------------------------
 
+
 @pytest.mark.parametrize("weighting", ["paper", 300.0, (50.0, 0.5)])
 @pytest.mark.parametrize("max_iterations", [1, 3, 100])
 @pytest.mark.parametrize("seed", [0, 1])
@@ -129,8 +132,9 @@ def test_never_ends_above_start(weighting, max_iterations, seed):
         S[:3, :3] = S[:3, :3] @ rotvec_to_matrix(rng.normal(scale=0.2, size=3))
         S[:3, 3] += rng.normal(scale=30.0, size=3)
         start.append(S)
-    reg = solve_pn(sim.A, sim.B, sim.C, init=tuple(start), weighting=weighting,
-                   max_iterations=max_iterations)
+    reg = solve_pn(
+        sim.A, sim.B, sim.C, init=tuple(start), weighting=weighting, max_iterations=max_iterations
+    )
     d = reg.details
     assert d["objective"] <= d["initial_objective"] * (1.0 + COST_SLACK)
     assert d["objective"] < d["initial_objective"]
@@ -152,17 +156,18 @@ def test_auto_objective_below_start(loss):
 
 # --- C++ and SciPy parity ----------------------------------------------------
 
+
 @pytest.mark.parametrize("weights", [(1.0, 1.0), (300.0, 1.0), (1.0, 1e-3)])
 @pytest.mark.parametrize("parallel", ["general", "translational"])
 @pytest.mark.parametrize("seed", [0, 1])
 def test_cpp_scipy_parity(weights, parallel, seed):
-    sim = hybridreg.simulate(10, 10, parallel=parallel, noise_deg=0.1, noise_mm=0.5,
-                             noise_on="ABC", seed=seed)
+    sim = hybridreg.simulate(
+        10, 10, parallel=parallel, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=seed
+    )
     X0, Y0, Z0, _ = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed)
     # gauge="keep": the raw minimiser (the default shifts a triglide's t_X, t_Z
     # onto the minimum-norm rule after the solve).
-    reg, _ = solve_quietly(sim.A, sim.B, sim.C, init=(X0, Y0, Z0), weighting=weights,
-                           gauge="keep")
+    reg, _ = solve_quietly(sim.A, sim.B, sim.C, init=(X0, Y0, Z0), weighting=weights, gauge="keep")
     X, Y, Z, info = reference.solve_pn(sim.A, sim.B, sim.C, X0, Y0, Z0, *weights)
     rot, trans = max_errors(xyz(reg), X, Y, Z, parallel == "translational")
     assert rot < PARITY_DEG
@@ -190,6 +195,7 @@ def test_scipy_reference_residuals_match_core_cost():
 
 # --- weighting ---------------------------------------------------------------
 
+
 def _weighting_study():
     errors = {}
     same_minimum = []
@@ -200,8 +206,11 @@ def _weighting_study():
             reg = solve_pn(sim.A, sim.B, sim.C, init=dk, weighting=weighting)
             errors.setdefault(weighting, []).append(
                 [rotation_error_deg(sim.X, reg.X), rotation_error_deg(sim.Z, reg.Z)]
-                + [np.linalg.norm(T[:3, 3] - T0[:3, 3])
-                   for T0, T in ((sim.X, reg.X), (sim.Y, reg.Y), (sim.Z, reg.Z))])
+                + [
+                    np.linalg.norm(T[:3, 3] - T0[:3, 3])
+                    for T0, T in ((sim.X, reg.X), (sim.Y, reg.Y), (sim.Z, reg.Z))
+                ]
+            )
             if weighting == "auto" and seed < 4:
                 ms = solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=seed)
                 same_minimum.append(max_errors(xyz(ms), reg.X, reg.Y, reg.Z))
@@ -256,10 +265,12 @@ def test_paper_weighting_is_unit_weights():
 
 # --- robust losses -----------------------------------------------------------
 
+
 def _corrupt(sim, rng):
     """Gross errors in A for 20 % of the measurements (2 per lock group)."""
-    bad = np.sort(np.concatenate([rng.choice(10, 2, replace=False),
-                                  10 + rng.choice(10, 2, replace=False)]))
+    bad = np.sort(
+        np.concatenate([rng.choice(10, 2, replace=False), 10 + rng.choice(10, 2, replace=False)])
+    )
     A = sim.A.copy()
     for i in bad:
         axis = rng.normal(size=3)
@@ -283,8 +294,10 @@ def robust_study():
     for seed in ROBUST_SEEDS:
         sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=seed)
         A_bad, bad = _corrupt(sim, np.random.default_rng(1000 + seed))
-        runs = {"clean": solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed),
-                "none": solve_pn(A_bad, sim.B, sim.C, fixed=sim.fixed)}
+        runs = {
+            "clean": solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed),
+            "none": solve_pn(A_bad, sim.B, sim.C, fixed=sim.fixed),
+        }
         for loss in ("huber", "cauchy", "soft_l1"):
             runs[loss] = solve_pn(A_bad, sim.B, sim.C, fixed=sim.fixed, loss=loss)
         for name, reg in runs.items():
@@ -326,21 +339,25 @@ def test_clean_data_has_no_outliers_and_standardised_residuals():
 
 # --- seeding -----------------------------------------------------------------
 
+
 def test_multistart_is_seeded():
     sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, seed=9)
     a = solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=42)
     b = solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=42)
     assert np.array_equal(a.X, b.X) and np.array_equal(a.Z, b.Z)
-    assert np.array_equal(a.details["multistart"]["objectives"],
-                          b.details["multistart"]["objectives"])
+    assert np.array_equal(
+        a.details["multistart"]["objectives"], b.details["multistart"]["objectives"]
+    )
     drawn = solve_pn(sim.A, sim.B, sim.C, init="multistart")
-    again = solve_pn(sim.A, sim.B, sim.C, init="multistart",
-                     seed=drawn.details["multistart"]["seed"])
+    again = solve_pn(
+        sim.A, sim.B, sim.C, init="multistart", seed=drawn.details["multistart"]["seed"]
+    )
     assert np.array_equal(drawn.X, again.X)
     ms = a.details["multistart"]
     assert ms["agreeing"] >= 2 and ms["starts"] <= 50
     assert ms["translation_range"] == pytest.approx(
-        reference.length_scale(sim.A, sim.B, sim.C), rel=1e-12)
+        reference.length_scale(sim.A, sim.B, sim.C), rel=1e-12
+    )
 
 
 def test_init_accepts_registration_and_tuple():
@@ -357,37 +374,59 @@ def test_init_accepts_registration_and_tuple():
 
 # --- argument errors ---------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def data():
     return hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, seed=1)
 
 
 BAD_ARGUMENTS = [
-    (dict(weighting="equal"), "weighting must be 'auto', 'paper', 'ml', a positive rotation weight "
-                              "or a pair (w_rot, w_trans), got 'equal'"),
-    (dict(weighting=-2.0), "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
-                           "a pair (w_rot, w_trans), got -2.0"),
-    (dict(weighting=True), "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
-                           "a pair (w_rot, w_trans), got True"),
+    (
+        dict(weighting="equal"),
+        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight "
+        "or a pair (w_rot, w_trans), got 'equal'",
+    ),
+    (
+        dict(weighting=-2.0),
+        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
+        "a pair (w_rot, w_trans), got -2.0",
+    ),
+    (
+        dict(weighting=True),
+        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
+        "a pair (w_rot, w_trans), got True",
+    ),
     (dict(weighting=(1.0,)), "weighting must be 'auto', 'paper'"),
-    (dict(weighting=(1.0, 0.0)), "weighting (w_rot, w_trans) must be two positive finite "
-                                 "numbers, got (1.0, 0.0)"),
+    (
+        dict(weighting=(1.0, 0.0)),
+        "weighting (w_rot, w_trans) must be two positive finite numbers, got (1.0, 0.0)",
+    ),
     (dict(weighting=(np.inf, 1.0)), "weighting (w_rot, w_trans) must be two positive finite"),
     (dict(loss="l2"), "loss must be None or one of 'huber', 'cauchy', 'soft_l1', got 'l2'"),
     (dict(loss=1), "loss must be None or one of 'huber', 'cauchy', 'soft_l1', got 1"),
     (dict(loss="huber", loss_scale=-1.0), "loss_scale must be a positive finite number, got -1.0"),
     (dict(loss="cauchy", loss_scale=float("nan")), "loss_scale must be a positive finite number"),
     (dict(loss_scale=2.0), "loss_scale=2.0 given but loss is None"),
-    (dict(init="random"), "init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), "
-                          "got 'random'"),
-    (dict(init=42), "init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), "
-                    "got int"),
-    (dict(init=(np.eye(4), np.eye(4))), "init must be 'dk', 'multistart', a Registration or a "
-                                        "tuple (X, Y, Z), got tuple"),
-    (dict(init=(np.eye(3), np.eye(4), np.eye(4))), "expected init X to have shape (4, 4), "
-                                                   "got (3, 3)"),
-    (dict(init=(np.eye(4), np.diag([1.0, 1.0, -1.0, 1.0]), np.eye(4))),
-     "init Y[0]: rotation block has det -1 (a reflection)"),
+    (
+        dict(init="random"),
+        "init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), got 'random'",
+    ),
+    (
+        dict(init=42),
+        "init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), got int",
+    ),
+    (
+        dict(init=(np.eye(4), np.eye(4))),
+        "init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), got tuple",
+    ),
+    (
+        dict(init=(np.eye(3), np.eye(4), np.eye(4))),
+        "expected init X to have shape (4, 4), got (3, 3)",
+    ),
+    (
+        dict(init=(np.eye(4), np.diag([1.0, 1.0, -1.0, 1.0]), np.eye(4))),
+        "init Y[0]: rotation block has det -1 (a reflection)",
+    ),
     (dict(init=(np.eye(4), np.eye(4), "x")), "init Z: cannot convert to a float array"),
     (dict(max_iterations=0), "max_iterations must be a positive integer, got 0"),
     (dict(max_iterations=2.5), "max_iterations must be a positive integer, got 2.5"),
@@ -405,8 +444,9 @@ def test_argument_errors(data, kwargs, message):
 
 
 def test_data_errors(data):
-    with pytest.raises(ValueError, match=re.escape("expected A to have shape (n, 4, 4), "
-                                                   "got (20, 3, 4)")):
+    with pytest.raises(
+        ValueError, match=re.escape("expected A to have shape (n, 4, 4), got (20, 3, 4)")
+    ):
         solve_pn(data.A[:, :3], data.B, data.C)
     with pytest.raises(ValueError, match="PN needs at least 3 measurements, got 2"):
         solve_pn(data.A[:2], data.B[:2], data.C[:2], init="multistart")
@@ -420,23 +460,47 @@ def _pn_options(**fields):
     return core_options(_core.PnOptions, **fields)
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda d: _testing.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z,
-                                    _reg_options(weighting="fixed", solve__w_rot=-1.0)),
-     "w_rot must be positive and finite"),
-    (lambda d: _testing.register_pn(d.A, d.B, d.C, d.X, d.Y, d.Z,
-                                    _reg_options(solve__loss="huber", solve__loss_scale=0.0)),
-     "loss_scale must be positive and finite"),
-    (lambda d: _testing.solve_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, _pn_options(num_threads=0)),
-     "num_threads must be >= 1, got 0"),
-    (lambda d: _testing.register_pn_multistart(d.A, d.B, d.C,
-                                               _reg_options(multistart__max_starts=0)),
-     "max_starts must be >= 1, got 0"),
-    (lambda d: _testing.register_pn(d.A, d.B[:5], d.C, d.X, d.Y, d.Z, _reg_options()),
-     "A, B and C must have the same number of measurements, got 20, 5, 20"),
-    (lambda d: _testing.register_pn(d.A, d.B, d.C, 2.0 * d.X, d.Y, d.Z, _reg_options()),
-     "X0[0]: last row must be 0 0 0 1"),
-])
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (
+            lambda d: _testing.register_pn(
+                d.A, d.B, d.C, d.X, d.Y, d.Z, _reg_options(weighting="fixed", solve__w_rot=-1.0)
+            ),
+            "w_rot must be positive and finite",
+        ),
+        (
+            lambda d: _testing.register_pn(
+                d.A,
+                d.B,
+                d.C,
+                d.X,
+                d.Y,
+                d.Z,
+                _reg_options(solve__loss="huber", solve__loss_scale=0.0),
+            ),
+            "loss_scale must be positive and finite",
+        ),
+        (
+            lambda d: _testing.solve_pn(d.A, d.B, d.C, d.X, d.Y, d.Z, _pn_options(num_threads=0)),
+            "num_threads must be >= 1, got 0",
+        ),
+        (
+            lambda d: _testing.register_pn_multistart(
+                d.A, d.B, d.C, _reg_options(multistart__max_starts=0)
+            ),
+            "max_starts must be >= 1, got 0",
+        ),
+        (
+            lambda d: _testing.register_pn(d.A, d.B[:5], d.C, d.X, d.Y, d.Z, _reg_options()),
+            "A, B and C must have the same number of measurements, got 20, 5, 20",
+        ),
+        (
+            lambda d: _testing.register_pn(d.A, d.B, d.C, 2.0 * d.X, d.Y, d.Z, _reg_options()),
+            "X0[0]: last row must be 0 0 0 1",
+        ),
+    ],
+)
 def test_core_backstop_errors(data, call, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         call(data)
@@ -445,9 +509,11 @@ def test_core_backstop_errors(data, call, message):
 def test_both_linear_solvers_agree(data):
     dk = hybridreg.solve_dk(data.A, data.B, data.C, fixed=data.fixed)
     a = _testing.solve_pn(data.A, data.B, data.C, dk.X, dk.Y, dk.Z, _pn_options(w_rot=300.0))
-    b = _testing.solve_pn(data.A, data.B, data.C, dk.X, dk.Y, dk.Z,
-                          _pn_options(w_rot=300.0, linear_solver="dense_qr"))
-    rot, trans = max_errors((np.array(a.X), np.array(a.Y), np.array(a.Z)),
-                            np.array(b.X), np.array(b.Y), np.array(b.Z))
+    b = _testing.solve_pn(
+        data.A, data.B, data.C, dk.X, dk.Y, dk.Z, _pn_options(w_rot=300.0, linear_solver="dense_qr")
+    )
+    rot, trans = max_errors(
+        (np.array(a.X), np.array(a.Y), np.array(a.Z)), np.array(b.X), np.array(b.Y), np.array(b.Z)
+    )
     assert rot < PARITY_DEG and trans < PARITY_LENGTH
     assert a.converged and b.converged

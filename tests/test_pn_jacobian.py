@@ -3,15 +3,13 @@ curvature term against differences of the cost, and the Newton polish's zero gra
 
 from __future__ import annotations
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
+from conftest import core_options
 from hybridreg import _core, reference
 from hybridreg._core import _testing
 from hybridreg.simulate import rotvec_to_matrix
-
-from conftest import core_options
 
 # Analytic and autodiff Jacobians agree to rounding, relative to the largest
 # entry of each column.
@@ -43,8 +41,9 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot=1.0, w_trans=1.0, **fields):
 
 def off_minimum(seed, parallel="general"):
     """Noisy data and a point 3 deg / 20 mm off the truth (large residuals)."""
-    sim = hybridreg.simulate(10, 10, parallel=parallel, noise_deg=0.1, noise_mm=0.5,
-                             noise_on="ABC", seed=seed)
+    sim = hybridreg.simulate(
+        10, 10, parallel=parallel, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=seed
+    )
     rng = np.random.default_rng(100 + seed)
     point = []
     for T in (sim.X, sim.Y, sim.Z):
@@ -60,8 +59,8 @@ def plus(point, delta):
     moved = []
     for k, T in enumerate(point):
         S = T.copy()
-        S[:3, :3] = T[:3, :3] @ rotvec_to_matrix(delta[6 * k:6 * k + 3])
-        S[:3, 3] = T[:3, 3] + delta[6 * k + 3:6 * k + 6]
+        S[:3, :3] = T[:3, :3] @ rotvec_to_matrix(delta[6 * k : 6 * k + 3])
+        S[:3, 3] = T[:3, 3] + delta[6 * k + 3 : 6 * k + 6]
         moved.append(S)
     return moved
 
@@ -78,9 +77,12 @@ def test_analytic_jacobian_matches_autodiff(weights, parallel, seed):
     column_scale = np.abs(J_d).max(axis=0)
     assert np.all(np.abs(J_a - J_d) <= JACOBIAN_RELATIVE * column_scale)
     # The residuals are those of the NumPy reference.
-    np.testing.assert_allclose(r_a, reference.pn_residuals(sim.A, sim.B, sim.C, *point,
-                                                           *weights).ravel(),
-                               rtol=0, atol=1e-12 * np.abs(r_a).max())
+    np.testing.assert_allclose(
+        r_a,
+        reference.pn_residuals(sim.A, sim.B, sim.C, *point, *weights).ravel(),
+        rtol=0,
+        atol=1e-12 * np.abs(r_a).max(),
+    )
 
 
 @pytest.mark.parametrize("weights", WEIGHTS)

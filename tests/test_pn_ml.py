@@ -6,10 +6,9 @@ call reaches it, returns its answer, noise and error bars, and refuses bad argum
 
 from __future__ import annotations
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from conftest import rotation_error_deg
 
 EXACT_DEG = 1e-8
@@ -21,8 +20,9 @@ def _median_rotation_error(weighting, **options):
     errors = []
     for seed in SEEDS:
         sim = hybridreg.simulate(seed=seed, noise_percent=0.5)
-        reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=weighting,
-                                 **options)
+        reg = hybridreg.solve_pn(
+            sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=weighting, **options
+        )
         errors.append(rotation_error_deg(reg.X, sim.X) + rotation_error_deg(reg.Z, sim.Z))
     return float(np.median(errors))
 
@@ -65,12 +65,15 @@ def test_given_noise_is_used_and_reported():
         assert reg.noise[stream] == pytest.approx(value)
 
 
-@pytest.mark.parametrize("options, match", [
-    ({"noise_model": "percent"}, "noise_model must be 'absolute' or 'relative'"),
-    ({"loss": "huber"}, "with weighting='ml', loss must be None, 'auto' or 'cauchy'"),
-    ({"noise": {"A": (0.1, 0.5)}}, "noise must be a dict with the keys 'A', 'B' and 'C'"),
-    ({"noise": {"A": (0.1, -1), "B": (1, 1), "C": (1, 1)}}, r"noise\['A'\]: expected"),
-])
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"noise_model": "percent"}, "noise_model must be 'absolute' or 'relative'"),
+        ({"loss": "huber"}, "with weighting='ml', loss must be None, 'auto' or 'cauchy'"),
+        ({"noise": {"A": (0.1, 0.5)}}, "noise must be a dict with the keys 'A', 'B' and 'C'"),
+        ({"noise": {"A": (0.1, -1), "B": (1, 1), "C": (1, 1)}}, r"noise\['A'\]: expected"),
+    ],
+)
 def test_bad_ml_arguments_are_named(options, match):
     sim = hybridreg.simulate(seed=0)
     with pytest.raises(ValueError, match=match):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from hybridreg import reference
 from hybridreg._core import _testing
 from hybridreg.simulate import rotvec_to_matrix
@@ -33,12 +32,15 @@ def test_fast_path_equals_svd(scale):
         assert np.linalg.det(fast) == pytest.approx(1.0, abs=1e-14)
 
 
-@pytest.mark.parametrize("M", [
-    np.diag([1.0, 1.0, -1.0]),             # a reflection: det < 0 goes to the SVD
-    np.diag([1.0, 1e-12, 1e-12]),          # nearly singular
-    np.zeros((3, 3)),
-    np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 10.0]]),
-])
+@pytest.mark.parametrize(
+    "M",
+    [
+        np.diag([1.0, 1.0, -1.0]),  # a reflection: det < 0 goes to the SVD
+        np.diag([1.0, 1e-12, 1e-12]),  # nearly singular
+        np.zeros((3, 3)),
+        np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 10.0]]),
+    ],
+)
 def test_hard_cases_fall_back_to_svd(M):
     fast = _testing.project_to_rotation(M, svd=False)
     svd = _testing.project_to_rotation(M, svd=True)

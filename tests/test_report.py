@@ -10,10 +10,9 @@ import os
 import shutil
 import sys
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from hybridreg import cli, demo
 from hybridreg.report import RESIDUALS_ID, SCENE_ID
 from hybridreg.report_figures import chain_figure
@@ -50,8 +49,9 @@ class _References(html.parser.HTMLParser):
         self.refs = []
 
     def handle_starttag(self, tag, attrs):
-        self.refs += [(tag, v) for k, v in attrs
-                      if k in ("src", "href", "srcset", "data", "action") and v]
+        self.refs += [
+            (tag, v) for k, v in attrs if k in ("src", "href", "srcset", "data", "action") and v
+        ]
 
 
 def references(path) -> list:
@@ -93,8 +93,13 @@ def _gaps(reg, A, B, C, labels):
     gap = next(t for t in fig["data"] if t["name"].startswith("tool frame: A_i X"))
     xyz = np.array([gap[c] for c in "xyz"], dtype=float).T.reshape(-1, 3, 3)
     lengths = np.linalg.norm(xyz[:, 1] - xyz[:, 0], axis=1)
-    points = np.concatenate([np.array([t[c] for c in "xyz"], dtype=float).T
-                             for t in fig["data"] if t["type"] == "scatter3d"])
+    points = np.concatenate(
+        [
+            np.array([t[c] for c in "xyz"], dtype=float).T
+            for t in fig["data"]
+            if t["type"] == "scatter3d"
+        ]
+    )
     size = np.max(np.ptp(points[np.all(np.isfinite(points), axis=1)], axis=0))
     return lengths, size
 
@@ -124,11 +129,16 @@ def test_chain_figure_names_every_frame_and_colours_the_groups(sim):
     assert [t["line"]["color"] for t in axes] == list(AXIS_COLORS)
     # 2 big frames + 5 per measurement, each axis a segment of 3 points (start, end, gap).
     assert all(len(t["x"]) == 3 * (2 + len(FRAME_SYMBOLS) * len(labels)) for t in axes)
-    origins = {t["legendgroup"]: t for t in fig["data"]
-               if t.get("mode") == "markers" and "legendgroup" in t}
+    origins = {
+        t["legendgroup"]: t
+        for t in fig["data"]
+        if t.get("mode") == "markers" and "legendgroup" in t
+    }
     assert sorted(origins) == ["B", "C"]
-    assert {origins[k]["marker"]["color"] for k in origins} == {GROUP_COLORS["B"],
-                                                                 GROUP_COLORS["C"]}
+    assert {origins[k]["marker"]["color"] for k in origins} == {
+        GROUP_COLORS["B"],
+        GROUP_COLORS["C"],
+    }
     assert not set(AXIS_COLORS) & {GROUP_COLORS[k] for k in origins}
     hover = origins["C"]["hovertext"]
     for frame in FRAME_SYMBOLS:
@@ -154,12 +164,16 @@ def test_report_at_n_200_is_small_enough_to_mail(tmp_path):
 
 def test_report_names_what_it_was_given_wrong(sim, tmp_path):
     reg, _ = _solved(sim)
-    with pytest.raises(ValueError, match=r"expected B to have shape \(20, 4, 4\), the "
-                                         r"registration's 20 measurements, got \(19, 4, 4\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"expected B to have shape \(20, 4, 4\), the "
+        r"registration's 20 measurements, got \(19, 4, 4\)",
+    ):
         hybridreg.report(reg, sim.A, sim.B[:19], sim.C, tmp_path / "r.html")
     with pytest.raises(ValueError, match=r"fixed\[3\]: lock label must be"):
-        hybridreg.report(reg, sim.A, sim.B, sim.C, tmp_path / "r.html",
-                         fixed=["C"] * 3 + ["D"] + ["B"] * 16)
+        hybridreg.report(
+            reg, sim.A, sim.B, sim.C, tmp_path / "r.html", fixed=["C"] * 3 + ["D"] + ["B"] * 16
+        )
     assert not (tmp_path / "r.html").exists()
 
 
@@ -209,8 +223,10 @@ def test_cli_without_plotly_says_how_to_get_it(tmp_path, capsys, monkeypatch):
     assert cli.main(["solve", str(data), "--report", str(tmp_path / "r.html")]) == 2
     out, err = capsys.readouterr()
     assert out == ""  # refused before solving
-    assert err.strip() == ("hybridreg: error: the HTML report needs plotly, which is not "
-                           "installed: pip install 'hybridreg[report]' (or plotly)")
+    assert err.strip() == (
+        "hybridreg: error: the HTML report needs plotly, which is not "
+        "installed: pip install 'hybridreg[report]' (or plotly)"
+    )
 
 
 @pytest.fixture(scope="module")
@@ -232,6 +248,7 @@ def test_demo_report_embeds_the_figures(study_report):
 
 # --- in the browser -------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def browser():
     _chromium_or_skip()
@@ -252,9 +269,11 @@ def _count_color(rgb: np.ndarray, color) -> int:
 
 def test_browser_checks_catch_errors_and_outside_references(browser, tmp_path):
     page = tmp_path / "bad.html"
-    page.write_text('<div class="js-plotly-plot"></div><script src="https://example.org/x.js">'
-                    '</script><script>document.querySelector("div")._fullLayout = {};'
-                    'undefinedFunction();</script>')
+    page.write_text(
+        '<div class="js-plotly-plot"></div><script src="https://example.org/x.js">'
+        '</script><script>document.querySelector("div")._fullLayout = {};'
+        "undefinedFunction();</script>"
+    )
     result = browser.open(str(page))
     assert any("undefinedFunction" in e for e in result.errors)
     assert result.requests == ["https://example.org/x.js"]

@@ -5,15 +5,20 @@ from __future__ import annotations
 import math
 import re
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from hybridreg import _core
-from hybridreg.simulate import (OUTLIER_ROTATION_DEG, OUTLIER_TRANSLATION_MM, Simulation,
-                                matrix_to_angle_axis, perturb_relative,
-                                relative_angle_axis_noise, rotation_angles_deg,
-                                rotvec_to_matrix)
+from hybridreg.simulate import (
+    OUTLIER_ROTATION_DEG,
+    OUTLIER_TRANSLATION_MM,
+    Simulation,
+    matrix_to_angle_axis,
+    perturb_relative,
+    relative_angle_axis_noise,
+    rotation_angles_deg,
+    rotvec_to_matrix,
+)
 
 # A sample standard deviation s of N normal draws has relative standard error
 # about 1 / sqrt(2 N); the tests accept SAMPLING_SIGMAS of it.
@@ -48,8 +53,11 @@ def test_noise_is_drawn_after_the_data():
 @pytest.mark.parametrize("percent", [0.5, 1.0, 2.0])
 def test_relative_translation_noise_matches_the_percentage(percent):
     nominal, noisy = nominal_and_noisy(noise_percent=percent)
-    ratios = [(getattr(noisy, k)[:, :3, 3] - getattr(nominal, k)[:, :3, 3])
-              / getattr(nominal, k)[:, :3, 3] for k in "ABC"]
+    ratios = [
+        (getattr(noisy, k)[:, :3, 3] - getattr(nominal, k)[:, :3, 3])
+        / getattr(nominal, k)[:, :3, 3]
+        for k in "ABC"
+    ]
     assert_std(np.concatenate(ratios), percent / 100.0)
 
 
@@ -82,8 +90,7 @@ def test_relative_noise_renormalises_the_axis():
     T = sim.A
     noisy = perturb_relative(np.random.default_rng(7), T, 0.02)
     angle, axis = matrix_to_angle_axis(T[:, :3, :3])
-    noisy_angle, noisy_axis = relative_angle_axis_noise(np.random.default_rng(7), angle, axis,
-                                                        0.02)
+    noisy_angle, noisy_axis = relative_angle_axis_noise(np.random.default_rng(7), angle, axis, 0.02)
     unit = noisy_axis / np.linalg.norm(noisy_axis, axis=1, keepdims=True)
     expected = rotvec_to_matrix(unit * noisy_angle[:, None])
     np.testing.assert_allclose(noisy[:, :3, :3], expected, atol=ROUND_TRIP)
@@ -107,8 +114,9 @@ def test_relative_noise_defaults_to_every_pose_and_can_be_limited_to_A():
 
 
 def test_zero_percent_is_noise_free():
-    np.testing.assert_array_equal(hybridreg.simulate(seed=4, noise_percent=0.0).A,
-                                  hybridreg.simulate(seed=4).A)
+    np.testing.assert_array_equal(
+        hybridreg.simulate(seed=4, noise_percent=0.0).A, hybridreg.simulate(seed=4).A
+    )
 
 
 def test_absolute_noise_statistics():
@@ -149,10 +157,12 @@ def test_outliers_replace_k_readings_of_A_by_gross_errors(k):
     np.testing.assert_array_equal(sim.C, nominal.C)
     angles = rotation_angles_deg(nominal.A[sim.outliers, :3, :3], sim.A[sim.outliers, :3, :3])
     shifts = np.linalg.norm(sim.A[sim.outliers, :3, 3] - nominal.A[sim.outliers, :3, 3], axis=1)
-    assert np.all((angles >= OUTLIER_ROTATION_DEG[0] - 1e-9)
-                  & (angles <= OUTLIER_ROTATION_DEG[1] + 1e-9))
-    assert np.all((shifts >= OUTLIER_TRANSLATION_MM[0] - 1e-9)
-                  & (shifts <= OUTLIER_TRANSLATION_MM[1] + 1e-9))
+    assert np.all(
+        (angles >= OUTLIER_ROTATION_DEG[0] - 1e-9) & (angles <= OUTLIER_ROTATION_DEG[1] + 1e-9)
+    )
+    assert np.all(
+        (shifts >= OUTLIER_TRANSLATION_MM[0] - 1e-9) & (shifts <= OUTLIER_TRANSLATION_MM[1] + 1e-9)
+    )
     _core.check_poses("A", sim.A)
 
 
@@ -163,15 +173,20 @@ def test_outliers_come_after_the_noise():
     np.testing.assert_array_equal(with_outliers.A[clean], noisy.A[clean])
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"noise_percent": 1.0, "noise_deg": 0.1},
-     "noise_percent (the paper's relative model) cannot be combined with noise_deg/noise_mm"),
-    ({"noise_percent": -1.0}, "noise_percent must be a finite number >= 0, got -1.0"),
-    ({"noise_mm": float("nan")}, "noise_mm must be a finite number >= 0, got nan"),
-    ({"noise_on": "B"}, "noise_on must be 'A' or 'ABC', got 'B'"),
-    ({"outliers": 21}, "outliers must be at most the number of measurements (20), got 21"),
-    ({"outliers": -1}, "outliers must be an integer >= 0, got -1"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (
+            {"noise_percent": 1.0, "noise_deg": 0.1},
+            "noise_percent (the paper's relative model) cannot be combined with noise_deg/noise_mm",
+        ),
+        ({"noise_percent": -1.0}, "noise_percent must be a finite number >= 0, got -1.0"),
+        ({"noise_mm": float("nan")}, "noise_mm must be a finite number >= 0, got nan"),
+        ({"noise_on": "B"}, "noise_on must be 'A' or 'ABC', got 'B'"),
+        ({"outliers": 21}, "outliers must be at most the number of measurements (20), got 21"),
+        ({"outliers": -1}, "outliers must be an integer >= 0, got -1"),
+    ],
+)
 def test_bad_arguments(kwargs, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         hybridreg.simulate(seed=0, **kwargs)
@@ -181,8 +196,7 @@ def test_angle_axis_round_trip_over_the_whole_range():
     rng = np.random.default_rng(1)
     axis = rng.normal(size=(500, 3))
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-    angle = np.concatenate([rng.uniform(0.0, math.pi, 490), [math.pi] * 5,
-                            [math.pi - 1e-9] * 5])
+    angle = np.concatenate([rng.uniform(0.0, math.pi, 490), [math.pi] * 5, [math.pi - 1e-9] * 5])
     R = rotvec_to_matrix(axis * angle[:, None])
     got_angle, got_axis = matrix_to_angle_axis(R)
     np.testing.assert_allclose(got_angle, angle, atol=1e-9)

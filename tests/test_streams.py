@@ -5,10 +5,9 @@ from __future__ import annotations
 import json
 import re
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from conftest import pose_errors
 from hybridreg import cli
 from hybridreg.io import pose_to_translation_quaternion
@@ -33,14 +32,28 @@ def test_three_jittered_tum_logs_solve_to_the_truth(capsys, tmp_path, seed):
     logs = make_logs(seed, **NOISE)
     paths = write_tum(tmp_path, logs)
     out_json = tmp_path / "out.json"
-    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
-                         paths["serial"], "--parallel", paths["parallel"], "--format", "tum",
-                         "--json", out_json)
+    code, out, err = run(
+        capsys,
+        "solve",
+        "--tracker",
+        paths["tracker"],
+        "--serial",
+        paths["serial"],
+        "--parallel",
+        paths["parallel"],
+        "--format",
+        "tum",
+        "--json",
+        out_json,
+    )
     assert code == 0, err
     report = json.loads(out_json.read_text())
     assert report["n"] == logs.n_measurements
-    assert report["association"]["skipped"] == {"tracker": logs.n_extra_tracker, "serial": 0,
-                                                "parallel": 0}
+    assert report["association"]["skipped"] == {
+        "tracker": logs.n_extra_tracker,
+        "serial": 0,
+        "parallel": 0,
+    }
     assert report["length_unit"] == "m"
     for key in "XYZ":
         rot, trans = pose_errors(np.array(report[key]["matrix"]), logs.truth[key])
@@ -51,8 +64,9 @@ def test_three_jittered_tum_logs_solve_to_the_truth(capsys, tmp_path, seed):
 def test_load_streams_returns_a_dataset_in_measurement_order(tmp_path):
     logs = make_logs(3)
     paths = write_tum(tmp_path, logs)
-    data = hybridreg.load_streams(tracker=paths["tracker"], serial=paths["serial"],
-                                  parallel=paths["parallel"], format="tum")
+    data = hybridreg.load_streams(
+        tracker=paths["tracker"], serial=paths["serial"], parallel=paths["parallel"], format="tum"
+    )
     assert isinstance(data, hybridreg.Dataset) and data.fixed is None
     assert len(data) == logs.n_measurements and data.skipped["tracker"] == logs.n_extra_tracker
     np.testing.assert_allclose(data.B, logs.poses["serial"], atol=SAME_POSE)
@@ -74,8 +88,10 @@ def test_a_tight_max_dt_drops_jittered_readings(tmp_path):
 
 def _ethz(path, times, poses):
     t, q = pose_to_translation_quaternion(poses)
-    rows = [f"{s:.6f}, " + ", ".join(f"{v:.10f}" for v in (*p, *r[1:], r[0]))
-            for s, p, r in zip(times, t, q)]
+    rows = [
+        f"{s:.6f}, " + ", ".join(f"{v:.10f}" for v in (*p, *r[1:], r[0]))
+        for s, p, r in zip(times, t, q)
+    ]
     path.write_text("t, x, y, z, q_x, q_y, q_z, q_w\n" + "\n".join(rows) + "\n")
 
 
@@ -93,8 +109,9 @@ def _columns(path, times, poses, kind):
     else:
         header = "t,x,y,z,e1_deg,e2_deg,e3_deg"
         values = np.c_[times, t, R.as_euler(kind, degrees=True)]
-    path.write_text(header + "\n" + "\n".join(
-        ",".join(f"{v:.10f}" for v in row) for row in values) + "\n")
+    path.write_text(
+        header + "\n" + "\n".join(",".join(f"{v:.10f}" for v in row) for row in values) + "\n"
+    )
 
 
 @pytest.mark.parametrize("kind", ["ethz", "wxyz", "ns", "rotvec", "xyz", "ZYX"])
@@ -131,7 +148,7 @@ def _bad_logs(tmp_path, fault):
     paths = write_tum(tmp_path, logs)
     lines = paths["serial"].read_text().splitlines()
     if fault == "timestamp":
-        lines[4] = "12:30:01" + lines[4][lines[4].index(" "):]
+        lines[4] = "12:30:01" + lines[4][lines[4].index(" ") :]
     elif fault == "order":
         lines[5] = lines[3]
     elif fault == "columns":
@@ -147,28 +164,46 @@ def _bad_logs(tmp_path, fault):
     return paths
 
 
-@pytest.mark.parametrize("fault, pattern", [
-    ("timestamp", r"serial\.txt: line 5: timestamp '12:30:01' is not a number"),
-    ("order", r"serial\.txt: line 6: timestamp .* does not increase \(line 5 has"),
-    ("columns", r"serial\.txt: line 5: expected 8 fields .*got 7"),
-    ("quaternion", r"serial\.txt: line 5: quaternion has norm .* not 1"),
-    ("overlap", r"serial\.txt: the serial stream \(lines 2-21, .*\) does not overlap the "
-                r"tracker stream's times \(.*tracker\.txt: lines 2-21"),
-])
-def test_bad_stream_files_give_one_line_naming_file_line_and_fault(capsys, tmp_path, fault,
-                                                                  pattern):
+@pytest.mark.parametrize(
+    "fault, pattern",
+    [
+        ("timestamp", r"serial\.txt: line 5: timestamp '12:30:01' is not a number"),
+        ("order", r"serial\.txt: line 6: timestamp .* does not increase \(line 5 has"),
+        ("columns", r"serial\.txt: line 5: expected 8 fields .*got 7"),
+        ("quaternion", r"serial\.txt: line 5: quaternion has norm .* not 1"),
+        (
+            "overlap",
+            r"serial\.txt: the serial stream \(lines 2-21, .*\) does not overlap the "
+            r"tracker stream's times \(.*tracker\.txt: lines 2-21",
+        ),
+    ],
+)
+def test_bad_stream_files_give_one_line_naming_file_line_and_fault(
+    capsys, tmp_path, fault, pattern
+):
     paths = _bad_logs(tmp_path, fault)
-    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
-                         paths["serial"], "--parallel", paths["parallel"])
+    code, out, err = run(
+        capsys,
+        "solve",
+        "--tracker",
+        paths["tracker"],
+        "--serial",
+        paths["serial"],
+        "--parallel",
+        paths["parallel"],
+    )
     assert code == 2 and out == ""
     assert len(err.splitlines()) == 1 and err.startswith("hybridreg: error: "), err
     assert re.search(pattern, err), err
 
 
-@pytest.mark.parametrize("argv, pattern", [
-    (["--format", "tum"], r"--format applies to --tracker/--serial/--parallel logs"),
-    (["--tracker", "t.txt"], r"give one input"),
-])
+@pytest.mark.parametrize(
+    "argv, pattern",
+    [
+        (["--format", "tum"], r"--format applies to --tracker/--serial/--parallel logs"),
+        (["--tracker", "t.txt"], r"give one input"),
+    ],
+)
 def test_input_options_that_do_not_fit_are_refused(capsys, tmp_path, argv, pattern):
     data = tmp_path / "d.csv"
     hybridreg.save(data, *(getattr(hybridreg.simulate(seed=1), k) for k in "ABC"))
@@ -178,19 +213,23 @@ def test_input_options_that_do_not_fit_are_refused(capsys, tmp_path, argv, patte
 
 def test_missing_log_is_named(capsys, tmp_path):
     paths = write_tum(tmp_path, make_logs(7))
-    code, out, err = run(capsys, "solve", "--tracker", paths["tracker"], "--serial",
-                         paths["serial"])
+    code, out, err = run(
+        capsys, "solve", "--tracker", paths["tracker"], "--serial", paths["serial"]
+    )
     assert code == 2 and "missing --parallel" in err
 
 
-@pytest.mark.parametrize("header, euler, pattern", [
-    ("t,x,y,z,e1,e2,e3", None, r"line 1 \(header\): Euler angle columns need their convention"),
-    ("t,x,y,z,qw,qx,qy,qz", "xyz", r"euler='xyz' given but the file has no Euler angle"),
-    ("t,x,y,z,qw,qx,qy", None, r"expected one orientation: .* found none"),
-    ("t,x,y,z,qw,qx,qy,qz,rx,ry,rz", None, r"found quaternion and rotation vector"),
-    ("x,y,z,qw,qx,qy,qz", None, r"expected a time column"),
-    ("t,x,y,z,e1,e2,e3", "xxz", r"euler must be 3 axes"),
-])
+@pytest.mark.parametrize(
+    "header, euler, pattern",
+    [
+        ("t,x,y,z,e1,e2,e3", None, r"line 1 \(header\): Euler angle columns need their convention"),
+        ("t,x,y,z,qw,qx,qy,qz", "xyz", r"euler='xyz' given but the file has no Euler angle"),
+        ("t,x,y,z,qw,qx,qy", None, r"expected one orientation: .* found none"),
+        ("t,x,y,z,qw,qx,qy,qz,rx,ry,rz", None, r"found quaternion and rotation vector"),
+        ("x,y,z,qw,qx,qy,qz", None, r"expected a time column"),
+        ("t,x,y,z,e1,e2,e3", "xxz", r"euler must be 3 axes"),
+    ],
+)
 def test_columns_header_faults_are_named(tmp_path, header, euler, pattern):
     path = tmp_path / "log.csv"
     width = len(header.split(","))

@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import warnings
 
+import hybridreg
 import numpy as np
 import pytest
-from scipy.stats import chi2
-
-import hybridreg
+from conftest import core_options
 from hybridreg import _core, reference
 from hybridreg._core import _testing
 from hybridreg.simulate import rotvec_to_matrix
 from hybridreg.uncertainty import nees, tangent_error
-
-from conftest import core_options
+from scipy.stats import chi2
 
 CHI2_6_95 = chi2.ppf(0.95, 6)
 # Seeded Monte-Carlo (bench/covariance_check.py runs thousands of trials: the
@@ -24,9 +22,9 @@ CHI2_6_95 = chi2.ppf(0.95, 6)
 # for a covariance off by a factor of 1.5 either way (see
 # test_bounds_reject_a_wrong_covariance).
 MC_TRIALS = 150
-COVERAGE_BOUNDS = (0.87, 0.985)     # each of X, Y, Z
-POOLED_BOUNDS = (0.895, 0.975)      # X, Y and Z together
-MEAN_NEES_BOUNDS = (5.0, 7.6)       # chi-square(6) has mean 6
+COVERAGE_BOUNDS = (0.87, 0.985)  # each of X, Y, Z
+POOLED_BOUNDS = (0.895, 0.975)  # X, Y and Z together
+MEAN_NEES_BOUNDS = (5.0, 7.6)  # chi-square(6) has mean 6
 
 
 def solve(sim, **kwargs):
@@ -40,21 +38,25 @@ def monte_carlo(first_seed, trials=MC_TRIALS, scale=1.0, **kwargs):
     parallel = kwargs.pop("parallel", "general")
     out = []
     for seed in range(first_seed, first_seed + trials):
-        sim = hybridreg.simulate(10, 10, parallel=parallel, noise_deg=0.1, noise_mm=0.5,
-                                 noise_on="ABC", seed=seed)
+        sim = hybridreg.simulate(
+            10, 10, parallel=parallel, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=seed
+        )
         gauge = ("t_Z", sim.Z[:3, 3]) if parallel == "translational" else "min_norm"
         reg = solve(sim, gauge=gauge, **kwargs)
         values = nees(scale * reg.covariance, reg.X, reg.Y, reg.Z, sim.X, sim.Y, sim.Z)
-        out.append([values[k][0] <= chi2.ppf(0.95, values[k][1]) for k in "XYZ"]
-                   + [values[k][0] * 6.0 / values[k][1] for k in "XYZ"])
+        out.append(
+            [values[k][0] <= chi2.ppf(0.95, values[k][1]) for k in "XYZ"]
+            + [values[k][0] * 6.0 / values[k][1] for k in "XYZ"]
+        )
     out = np.array(out)
     return out[:, :3].astype(bool), out[:, 3:]
 
 
 def assert_calibrated(inside, values):
     coverage = inside.mean(axis=0)
-    assert np.all(coverage >= COVERAGE_BOUNDS[0]) and np.all(coverage <= COVERAGE_BOUNDS[1]), \
+    assert np.all(coverage >= COVERAGE_BOUNDS[0]) and np.all(coverage <= COVERAGE_BOUNDS[1]), (
         coverage
+    )
     assert POOLED_BOUNDS[0] <= inside.mean() <= POOLED_BOUNDS[1], inside.mean()
     means = values.mean(axis=0)
     assert np.all(means >= MEAN_NEES_BOUNDS[0]) and np.all(means <= MEAN_NEES_BOUNDS[1]), means
@@ -107,27 +109,50 @@ def test_covariance_is_the_inverse_normal_matrix_with_auto_weights():
     for k in range(18):
         d = np.zeros(18)
         d[k] = step
-        up = reference.pn_residuals(sim.A, sim.B, sim.C, plus(reg.X, d[:6]),
-                                    plus(reg.Y, d[6:12]), plus(reg.Z, d[12:]), w_rot, w_trans)
-        down = reference.pn_residuals(sim.A, sim.B, sim.C, plus(reg.X, -d[:6]),
-                                      plus(reg.Y, -d[6:12]), plus(reg.Z, -d[12:]), w_rot, w_trans)
+        up = reference.pn_residuals(
+            sim.A,
+            sim.B,
+            sim.C,
+            plus(reg.X, d[:6]),
+            plus(reg.Y, d[6:12]),
+            plus(reg.Z, d[12:]),
+            w_rot,
+            w_trans,
+        )
+        down = reference.pn_residuals(
+            sim.A,
+            sim.B,
+            sim.C,
+            plus(reg.X, -d[:6]),
+            plus(reg.Y, -d[6:12]),
+            plus(reg.Z, -d[12:]),
+            w_rot,
+            w_trans,
+        )
         J[:, k] = (up - down).ravel() / (2.0 * step)
     u = reg.details["uncertainty"]
     # The sigmas are re-estimated at the solution, the weights are PN's last:
     # equal to PN's reweighting tolerance (1e-3).
-    scale = np.diag(np.tile(np.r_[np.full(9, w_rot * u["sigma_rot"]),
-                                  np.full(3, w_trans * u["sigma_trans"])], 20))
+    scale = np.diag(
+        np.tile(
+            np.r_[np.full(9, w_rot * u["sigma_rot"]), np.full(3, w_trans * u["sigma_trans"])], 20
+        )
+    )
     N_inv = np.linalg.inv(J.T @ J)
     expected = N_inv @ (J.T @ scale**2 @ J) @ N_inv
-    np.testing.assert_allclose(reg.covariance, expected, rtol=1e-5,
-                               atol=1e-7 * np.abs(expected).max())
+    np.testing.assert_allclose(
+        reg.covariance, expected, rtol=1e-5, atol=1e-7 * np.abs(expected).max()
+    )
     assert w_rot * u["sigma_rot"] == pytest.approx(1.0, abs=2e-3)
     assert w_trans * u["sigma_trans"] == pytest.approx(1.0, abs=2e-3)
-    np.testing.assert_allclose(reg.rotation_std_deg,
-                               np.degrees(np.sqrt(np.diag(expected)).reshape(3, 2, 3)[:, 0]),
-                               rtol=1e-5)
-    np.testing.assert_allclose(reg.translation_std,
-                               np.sqrt(np.diag(expected)).reshape(3, 2, 3)[:, 1], rtol=1e-5)
+    np.testing.assert_allclose(
+        reg.rotation_std_deg,
+        np.degrees(np.sqrt(np.diag(expected)).reshape(3, 2, 3)[:, 0]),
+        rtol=1e-5,
+    )
+    np.testing.assert_allclose(
+        reg.translation_std, np.sqrt(np.diag(expected)).reshape(3, 2, 3)[:, 1], rtol=1e-5
+    )
 
 
 def test_error_bars_are_frozen_and_symmetric():
@@ -170,12 +195,14 @@ def test_noise_level_scales_the_error_bars():
 
 def test_robust_loss_error_bars_ignore_the_outliers():
     """Cauchy on data with gross errors: error bars like those of the clean data."""
-    sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", outliers=3,
-                             seed=46)
+    sim = hybridreg.simulate(
+        10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", outliers=3, seed=46
+    )
     clean = np.setdiff1d(np.arange(20), sim.outliers)
     robust = solve(sim, loss="cauchy")
-    reference_reg = hybridreg.solve_pn(sim.A[clean], sim.B[clean], sim.C[clean],
-                                       fixed=sim.fixed[clean])
+    reference_reg = hybridreg.solve_pn(
+        sim.A[clean], sim.B[clean], sim.C[clean], fixed=sim.fixed[clean]
+    )
     ratio = robust.translation_std / reference_reg.translation_std
     assert np.all((ratio > 0.7) & (ratio < 1.5)), ratio
     ratio = robust.rotation_std_deg / reference_reg.rotation_std_deg
@@ -199,10 +226,14 @@ def test_core_sigmas_can_be_given():
     w_rot, w_trans = reg.weights
 
     def analysis(noise):
-        options = core_options(_core.AnalysisOptions, w_rot=w_rot, w_trans=w_trans,
-                               sigma_rot=noise / w_rot, sigma_trans=noise / w_trans)
+        options = core_options(
+            _core.AnalysisOptions,
+            w_rot=w_rot,
+            w_trans=w_trans,
+            sigma_rot=noise / w_rot,
+            sigma_trans=noise / w_trans,
+        )
         return _testing.analyze_solution(sim.A, sim.B, sim.C, reg.X, reg.Y, reg.Z, options)
 
     # Twice the noise per unit weight: four times the covariance.
-    np.testing.assert_allclose(analysis(2.0).covariance, 4.0 * analysis(1.0).covariance,
-                               rtol=1e-9)
+    np.testing.assert_allclose(analysis(2.0).covariance, 4.0 * analysis(1.0).covariance, rtol=1e-9)

@@ -6,17 +6,19 @@ from __future__ import annotations
 
 import warnings
 
+import hybridreg
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
-import hybridreg
 from hybridreg import _core, reference
+from scipy.spatial.transform import Rotation
 
 MAX_ROTATION_DEG = 1e-6
 MAX_TRANSLATION_RELATIVE = 1e-6
-NOISES = [dict(noise_deg=0.1, noise_mm=0.5, noise_on="ABC"), dict(noise_percent=1.0),
-          dict(noise_deg=0.5, noise_mm=2.0)]
+NOISES = [
+    dict(noise_deg=0.1, noise_mm=0.5, noise_on="ABC"),
+    dict(noise_percent=1.0),
+    dict(noise_deg=0.5, noise_mm=2.0),
+]
 
 
 def _in_metres(*poses):
@@ -31,7 +33,9 @@ def _assert_same(mm, m):
         angle = np.degrees(Rotation.from_matrix(a[:3, :3].T @ b[:3, :3]).magnitude())
         assert angle < MAX_ROTATION_DEG
         scaled = a[:3, 3] * 1e-3
-        assert np.linalg.norm(scaled - b[:3, 3]) <= MAX_TRANSLATION_RELATIVE * np.linalg.norm(scaled)
+        assert np.linalg.norm(scaled - b[:3, 3]) <= MAX_TRANSLATION_RELATIVE * np.linalg.norm(
+            scaled
+        )
 
 
 def _ml(A, B, C, fixed):

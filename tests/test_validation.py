@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import re
 
+import hybridreg
 import numpy as np
 import pytest
-
-import hybridreg
 from hybridreg import _core
 
 
@@ -23,7 +22,9 @@ def solve_with(sim, **changes):
 
 
 def test_wrong_shape(sim):
-    with pytest.raises(ValueError, match=re.escape("expected B to have shape (n, 4, 4), got (20, 3, 4)")):
+    with pytest.raises(
+        ValueError, match=re.escape("expected B to have shape (n, 4, 4), got (20, 3, 4)")
+    ):
         solve_with(sim, B=sim.B[:, :3, :])
 
 
@@ -55,7 +56,10 @@ def test_last_row(sim):
 def test_not_orthonormal(sim):
     C = sim.C.copy()
     C[3, :3, :3] *= 1.01
-    with pytest.raises(ValueError, match=r"C\[3\]: rotation block is not orthonormal \(max \|R\^T R - I\| = 0.0201 > 1e-06\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"C\[3\]: rotation block is not orthonormal \(max \|R\^T R - I\| = 0.0201 > 1e-06\)",
+    ):
         solve_with(sim, C=C)
 
 
@@ -81,7 +85,11 @@ def test_label_count(sim):
 def test_small_group(sim):
     fixed = np.array(sim.fixed)
     fixed[2:10] = ""
-    with pytest.raises(ValueError, match=r"group 'C' \(measurements 0-1\) has 2 measurements; each lock group needs at least 3"):
+    with pytest.raises(
+        ValueError,
+        match=r"group 'C' \(measurements 0-1\) has 2 measurements; "
+        r"each lock group needs at least 3",
+    ):
         solve_with(sim, fixed=fixed)
 
 
@@ -100,9 +108,13 @@ def test_rotations_about_one_axis():
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     for k, i in enumerate(c):
         theta = 0.3 * k
-        B[i, :3, :3] = B[c[0], :3, :3] @ (np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K)
+        B[i, :3, :3] = B[c[0], :3, :3] @ (
+            np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
+        )
     A = sim.Y @ B @ sim.Z @ sim.C @ np.linalg.inv(sim.X)
-    with pytest.raises(ValueError, match=r"group 'C' \(measurements 0-9\): all relative rotations share one axis"):
+    with pytest.raises(
+        ValueError, match=r"group 'C' \(measurements 0-9\): all relative rotations share one axis"
+    ):
         hybridreg.solve_dk(A, B, sim.C, fixed=sim.fixed)
 
 
@@ -112,10 +124,13 @@ def test_every_group_translating_is_refused():
         hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
 
 
-@pytest.mark.parametrize("name,value,message", [
-    ("method", "svd", "method must be one of 'auto', 'li', 'shah', got 'svd'"),
-    ("translation", "keep", "translation must be one of 'resolve', 'paper', got 'keep'"),
-])
+@pytest.mark.parametrize(
+    "name,value,message",
+    [
+        ("method", "svd", "method must be one of 'auto', 'li', 'shah', got 'svd'"),
+        ("translation", "keep", "translation must be one of 'resolve', 'paper', got 'keep'"),
+    ],
+)
 def test_bad_options(sim, name, value, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         solve_with(sim, **{name: value})

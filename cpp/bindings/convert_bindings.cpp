@@ -31,7 +31,8 @@ RotationStack ToRotations(const Array& array, const char* name) {
 }
 
 py::array_t<double> FromRotations(const RotationStack& rotations) {
-  py::array_t<double> out({static_cast<py::ssize_t>(rotations.size()), py::ssize_t{3}, py::ssize_t{3}});
+  py::array_t<double> out(
+      {static_cast<py::ssize_t>(rotations.size()), py::ssize_t{3}, py::ssize_t{3}});
   double* data = out.mutable_data();
   for (std::size_t i = 0; i < rotations.size(); ++i) {
     Eigen::Map<RowMatrix3d>(data + 9 * i) = rotations[i];
@@ -89,7 +90,8 @@ void RegisterConvert(py::module_& m) {
           }
         }
         std::string labels(problem.fixed.size(), ' ');
-        for (std::size_t i = 0; i < labels.size(); ++i) labels[i] = static_cast<char>(problem.fixed[i]);
+        for (std::size_t i = 0; i < labels.size(); ++i)
+          labels[i] = static_cast<char>(problem.fixed[i]);
         return py::make_tuple(FromPoses(problem.A), FromPoses(problem.B), FromPoses(problem.C),
                               labels);
       },

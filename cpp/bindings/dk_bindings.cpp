@@ -48,9 +48,7 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def(py::init<>())
       .def_readwrite("method", &AxYbOptions::method)
       .def_readwrite("translation", &AxYbOptions::translation);
-  py::class_<DkOptions>(m, "DkOptions")
-      .def(py::init<>())
-      .def_readwrite("ax_yb", &DkOptions::ax_yb);
+  py::class_<DkOptions>(m, "DkOptions").def(py::init<>()).def_readwrite("ax_yb", &DkOptions::ax_yb);
 
   py::class_<Warning>(m, "Warning")
       .def_readonly("kind", &Warning::kind)
@@ -78,8 +76,8 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def_readonly("warnings", &AxYbOutcome::warnings)
       .def_readonly("solve_time_s", &AxYbOutcome::solve_time_s);
   py::class_<DkSubproblem>(m, "DkSubproblem")
-      .def_property_readonly("group",
-                             [](const DkSubproblem& s) { return std::string(1, static_cast<char>(s.group)); })
+      .def_property_readonly(
+          "group", [](const DkSubproblem& s) { return std::string(1, static_cast<char>(s.group)); })
       .def_property_readonly("indices", [](const DkSubproblem& s) { return IntArray(s.indices); })
       .def_readonly("solution", &DkSubproblem::solution);
   py::class_<DkResult>(m, "DkResult")
@@ -90,8 +88,8 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def_readonly("selection_cost", &DkResult::selection_cost)
       .def_readonly("subproblems", &DkResult::subproblems);
   py::class_<GroupMotion>(m, "GroupMotion")
-      .def_property_readonly("kind",
-                             [](const GroupMotion& g) { return std::string(1, static_cast<char>(g.kind)); })
+      .def_property_readonly(
+          "kind", [](const GroupMotion& g) { return std::string(1, static_cast<char>(g.kind)); })
       .def_property_readonly("indices", [](const GroupMotion& g) { return IntArray(g.indices); })
       .def_readonly("max_rotation_deg", &GroupMotion::max_rotation_deg)
       .def_readonly("axis_spread_deg", &GroupMotion::axis_spread_deg)
@@ -101,8 +99,9 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def_readonly("notes", &GroupMotion::notes);
   py::class_<DkOutcome>(m, "DkOutcome")
       .def_readonly("result", &DkOutcome::result)
-      .def_property_readonly("fixed", [](const DkOutcome& o) { return LockText(o.fixed); },
-                             "One character per measurement: 'A', 'B', 'C' or ' '.")
+      .def_property_readonly(
+          "fixed", [](const DkOutcome& o) { return LockText(o.fixed); },
+          "One character per measurement: 'A', 'B', 'C' or ' '.")
       .def_readonly("motions", &DkOutcome::motions)
       .def_readonly("groups", &DkOutcome::groups)
       .def_readonly("residuals", &DkOutcome::residuals)

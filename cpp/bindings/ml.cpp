@@ -37,10 +37,18 @@ std::vector<hybridreg::Lock> ToMlLocks(const std::string& fixed) {
   std::vector<hybridreg::Lock> locks;
   for (size_t i = 0; i < fixed.size(); ++i) {
     switch (fixed[i]) {
-      case 'A': locks.push_back(hybridreg::Lock::kA); break;
-      case 'B': locks.push_back(hybridreg::Lock::kB); break;
-      case 'C': locks.push_back(hybridreg::Lock::kC); break;
-      case ' ': locks.push_back(hybridreg::Lock::kNone); break;
+      case 'A':
+        locks.push_back(hybridreg::Lock::kA);
+        break;
+      case 'B':
+        locks.push_back(hybridreg::Lock::kB);
+        break;
+      case 'C':
+        locks.push_back(hybridreg::Lock::kC);
+        break;
+      case ' ':
+        locks.push_back(hybridreg::Lock::kNone);
+        break;
       default:
         throw std::invalid_argument("fixed[" + std::to_string(i) +
                                     "]: expected 'A', 'B', 'C' or ' ', got '" +
@@ -70,8 +78,7 @@ void register_ml(py::module_& m) {
       .def(py::init([](double rotation_deg, double translation, double proportion) {
              return StreamNoise{rotation_deg, translation, proportion};
            }),
-           py::arg("rotation_deg") = 0.0, py::arg("translation") = 0.0,
-           py::arg("proportion") = 0.0)
+           py::arg("rotation_deg") = 0.0, py::arg("translation") = 0.0, py::arg("proportion") = 0.0)
       .def_readwrite("rotation_deg", &StreamNoise::rotation_deg)
       .def_readwrite("translation", &StreamNoise::translation)
       .def_readwrite("proportion", &StreamNoise::proportion);
@@ -131,7 +138,8 @@ void register_ml(py::module_& m) {
         const hybridreg::Poses b = ToMlPoses(B, "B");
         const hybridreg::Poses c = ToMlPoses(C, "C");
         const std::vector<hybridreg::Lock> locks = ToMlLocks(fixed);
-        return hybridreg::bindings::Interruptible([&] { return hybridreg::SolveMl(a, b, c, locks, X0, Y0, Z0, options); });
+        return hybridreg::bindings::Interruptible(
+            [&] { return hybridreg::SolveMl(a, b, c, locks, X0, Y0, Z0, options); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("X0"), py::arg("Y0"),
       py::arg("Z0"), py::arg_v("options", MlOptions(), "MlOptions()"),

@@ -153,8 +153,10 @@ void RegisterPn(py::module_& m) {
         if (X0) x0 = View(*X0);
         if (Y0) y0 = View(*Y0);
         if (Z0) z0 = View(*Z0);
-        return Interruptible([&] { return RunPn(a, b, c, fixed ? &*fixed : nullptr, options, X0 ? &x0 : nullptr,
-                     Y0 ? &y0 : nullptr, Z0 ? &z0 : nullptr); });
+        return Interruptible([&] {
+          return RunPn(a, b, c, fixed ? &*fixed : nullptr, options, X0 ? &x0 : nullptr,
+                       Y0 ? &y0 : nullptr, Z0 ? &z0 : nullptr);
+        });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("options"),
       py::arg("X0") = py::none(), py::arg("Y0") = py::none(), py::arg("Z0") = py::none(),

@@ -20,7 +20,8 @@ Poses ToPoses(const Array& array, const char* name) {
   }
   Poses poses(static_cast<std::size_t>(array.shape(0)));
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    poses[i] = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(array.data() + 16 * i);
+    poses[i] =
+        Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(array.data() + 16 * i);
   }
   return poses;
 }

@@ -61,7 +61,8 @@ Pose ReadPose(Reader& in) {
   for (int k = 0; k < 3; ++k) {
     pose(k, 3) = kind == 1 ? in.Next<double>() : in.Next<std::int16_t>() / 10.0;
   }
-  if (kind == 2) pose(in.Next<std::uint8_t>() % 4, in.Next<std::uint8_t>() % 4) += in.Next<double>();
+  if (kind == 2)
+    pose(in.Next<std::uint8_t>() % 4, in.Next<std::uint8_t>() % 4) += in.Next<double>();
   return pose;
 }
 
@@ -94,8 +95,9 @@ Problem ReadProblem(Reader& in) {
     p.B.push_back(lock == Lock::kB ? locked_B : ReadPose(in));
     p.C.push_back(lock == Lock::kC ? locked_C : ReadPose(in));
     const bool consistent = (flags & 1) && lock != Lock::kA;
-    p.A.push_back(consistent ? Pose(Y * p.B.back() * Z * p.C.back() * hybridreg::Invert(X))
-                             : lock == Lock::kA ? locked_A : ReadPose(in));
+    p.A.push_back(consistent         ? Pose(Y * p.B.back() * Z * p.C.back() * hybridreg::Invert(X))
+                  : lock == Lock::kA ? locked_A
+                                     : ReadPose(in));
   }
   if ((flags & 2) && !p.A.empty()) p.A.pop_back();  // unequal lengths
   return p;

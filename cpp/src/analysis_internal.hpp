@@ -41,8 +41,8 @@ struct DeterminedSpace {
 // values, condition numbers, unobservable subspaces, weak directions,
 // rank_deficiency) from N = J^T J.
 DeterminedSpace AnalyzeObservability(const Matrix18d& normal, const std::vector<Gauge>& gauges,
-                                     const Pose& X, const Pose& Y, const Pose& Z,
-                                     GaugeRule rule, Analysis* analysis);
+                                     const Pose& X, const Pose& Y, const Pose& Z, GaugeRule rule,
+                                     Analysis* analysis);
 
 // Fills covariance and standard_deviation (needs the sigmas and the
 // observability fields).

@@ -14,8 +14,8 @@
 // step by step so the two agree to rounding. vec is row-major (the paper's
 // Vec(R) = [r1 ... r9]), so vec(M N P) = (M (x) P^T) vec(N).
 
-#include "hybridreg/config.hpp"
 #include "hybridreg/ax_yb.hpp"
+#include "hybridreg/config.hpp"
 #include "hybridreg/interrupt.hpp"
 
 #include <Eigen/Cholesky>
@@ -26,8 +26,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "hybridreg/validate.hpp"
 #include "hybridreg/model.hpp"
+#include "hybridreg/validate.hpp"
 #include "min_norm.hpp"
 
 namespace hybridreg {
@@ -52,15 +52,16 @@ Eigen::Matrix3d Unvec(const double* entries) {
 // Kronecker sum are assembled; one pass, no per-measurement 12 x 24 Jacobian.
 struct KroneckerSums {
   int count = 0;
-  Matrix9d kron_ab = Matrix9d::Zero();                        // sum R_A (x) R_B
-  Eigen::Matrix3d rat_ra = Eigen::Matrix3d::Zero();           // sum R_A^T R_A
-  Eigen::Matrix3d b_gram = Eigen::Matrix3d::Zero();           // sum R_B R_B^T + t_B t_B^T
-  Eigen::Matrix<double, 9, 3> tb_ra = Eigen::Matrix<double, 9, 3>::Zero();  // [3r+c, j]: t_B[c] R_A(r, j)
-  Eigen::Vector3d tb = Eigen::Vector3d::Zero();               // sum t_B
-  Eigen::Matrix3d ra = Eigen::Matrix3d::Zero();               // sum R_A
-  Eigen::Matrix3d ta_tb = Eigen::Matrix3d::Zero();            // sum t_A t_B^T
-  Eigen::Vector3d rat_ta = Eigen::Vector3d::Zero();           // sum R_A^T t_A
-  Eigen::Vector3d ta = Eigen::Vector3d::Zero();               // sum t_A
+  Matrix9d kron_ab = Matrix9d::Zero();               // sum R_A (x) R_B
+  Eigen::Matrix3d rat_ra = Eigen::Matrix3d::Zero();  // sum R_A^T R_A
+  Eigen::Matrix3d b_gram = Eigen::Matrix3d::Zero();  // sum R_B R_B^T + t_B t_B^T
+  Eigen::Matrix<double, 9, 3> tb_ra =
+      Eigen::Matrix<double, 9, 3>::Zero();           // [3r+c, j]: t_B[c] R_A(r, j)
+  Eigen::Vector3d tb = Eigen::Vector3d::Zero();      // sum t_B
+  Eigen::Matrix3d ra = Eigen::Matrix3d::Zero();      // sum R_A
+  Eigen::Matrix3d ta_tb = Eigen::Matrix3d::Zero();   // sum t_A t_B^T
+  Eigen::Vector3d rat_ta = Eigen::Vector3d::Zero();  // sum R_A^T t_A
+  Eigen::Vector3d ta = Eigen::Vector3d::Zero();      // sum t_A
 };
 
 // Translations are divided by `unit` (1: the input's length unit).
@@ -74,8 +75,7 @@ KroneckerSums AccumulateSums(const Poses& A, const Poses& B, double unit) {
     const Eigen::Matrix3d rb = B[i].topLeftCorner<3, 3>();
     const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>() / unit;
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c)
-        sums.kron_ab.block<3, 3>(3 * r, 3 * c) += ra(r, c) * rb;
+      for (int c = 0; c < 3; ++c) sums.kron_ab.block<3, 3>(3 * r, 3 * c) += ra(r, c) * rb;
     sums.rat_ra.noalias() += ra.transpose() * ra;
     sums.b_gram.noalias() += rb * rb.transpose() + tb * tb.transpose();
     for (int r = 0; r < 3; ++r)
@@ -195,8 +195,7 @@ Translations SolveTranslations(const Poses& A, const Poses& B, const Eigen::Matr
   Vector6d rhs = Vector6d::Zero();
   for (std::size_t i = 0; i < A.size(); ++i) {
     CheckInterrupt();
-    const Eigen::Vector3d residual =
-        ry * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
+    const Eigen::Vector3d residual = ry * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
     rhs.head<3>().noalias() += A[i].topLeftCorner<3, 3>().transpose() * residual;
     rhs.tail<3>() -= residual;
   }
@@ -227,9 +226,10 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
   return "neither Li's nor Shah's method determines the rotation: Li's raw rotation blocks "
          "have singular value ratios " +
          FormatG(SingularRatio(sv.head<3>()), 3) + " (R_X) and " +
-         FormatG(SingularRatio(sv.tail<3>()), 3) + " (R_Y), both must be >= " +
-         FormatG(kLiMinSingularRatio, 3) + "; Shah's Kronecker sum has a singular value gap of " +
-         FormatG(gap, 3) + ", must be >= " + FormatG(kShahMinGap, 3) +
+         FormatG(SingularRatio(sv.tail<3>()), 3) +
+         " (R_Y), both must be >= " + FormatG(kLiMinSingularRatio, 3) +
+         "; Shah's Kronecker sum has a singular value gap of " + FormatG(gap, 3) +
+         ", must be >= " + FormatG(kShahMinGap, 3) +
          " (are the rotations of the group too similar?)";
 }
 
@@ -237,7 +237,7 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
 HYBRIDREG_FLATTEN double SubproblemCost(const Poses& A, const Poses& B, const Pose& X,
-                                       const Pose& Y) {
+                                        const Pose& Y) {
   const double scale = LengthScale({&A, &B});
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
@@ -317,12 +317,10 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
       throw std::invalid_argument(UnreliableMessage(li.singular_values, shah.gap));
     }
     // The reliable method with the clearly smaller cost wins; a tie goes to "li".
-    const double li_cost = result.li_reliable
-                               ? SubproblemCost(A, B, li_candidate.X, li_candidate.Y)
-                               : 0.0;
-    const double shah_cost = result.shah_reliable
-                                 ? SubproblemCost(A, B, shah_candidate.X, shah_candidate.Y)
-                                 : 0.0;
+    const double li_cost =
+        result.li_reliable ? SubproblemCost(A, B, li_candidate.X, li_candidate.Y) : 0.0;
+    const double shah_cost =
+        result.shah_reliable ? SubproblemCost(A, B, shah_candidate.X, shah_candidate.Y) : 0.0;
     if (!result.shah_reliable ||
         (result.li_reliable && !ClearlyBetter(shah_cost, li_cost, A.size()))) {
       chosen = AxYbMethod::kLi;

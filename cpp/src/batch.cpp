@@ -21,8 +21,8 @@ int ThreadCount(int requested, std::size_t problems) {
 std::vector<ArrayView> Split(const std::string& name, const ArrayView& stack) {
   const auto& shape = stack.shape;
   if (shape.size() != 4 || shape[2] != 4 || shape[3] != 4 || shape[0] == 0) {
-    throw std::invalid_argument("expected " + name + " to have shape (k, n, 4, 4) with k >= 1, got " +
-                                ShapeRepr(shape));
+    throw std::invalid_argument("expected " + name +
+                                " to have shape (k, n, 4, 4) with k >= 1, got " + ShapeRepr(shape));
   }
   std::vector<ArrayView> problems(static_cast<std::size_t>(shape[0]));
   for (std::size_t k = 0; k < problems.size(); ++k) {
@@ -42,8 +42,8 @@ Stacks SplitAll(const ArrayView& A, const ArrayView& B, const ArrayView& C,
   const std::size_t k = stacks.a.size();
   if (stacks.b.size() != k || stacks.c.size() != k) {
     throw std::invalid_argument("A, B and C must hold the same number of problems, got " +
-                                std::to_string(k) + ", " + std::to_string(stacks.b.size()) +
-                                ", " + std::to_string(stacks.c.size()));
+                                std::to_string(k) + ", " + std::to_string(stacks.b.size()) + ", " +
+                                std::to_string(stacks.c.size()));
   }
   if (!labels.empty() && labels.size() != k) {
     throw std::invalid_argument("fixed: expected " + std::to_string(k) +

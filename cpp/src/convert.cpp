@@ -78,8 +78,8 @@ void MatrixToAngleAxis(const RotationStack& rotations, Eigen::VectorXd* angles, 
     const double cos = (R.trace() - 1.0) / 2.0;
     const double sin_norm = skew.norm();
     const double angle = std::atan2(sin_norm / 2.0, cos);
-    Eigen::Vector3d axis = sin_norm > 1e-300 ? Eigen::Vector3d(skew / sin_norm)
-                                             : Eigen::Vector3d::UnitX();
+    Eigen::Vector3d axis =
+        sin_norm > 1e-300 ? Eigen::Vector3d(skew / sin_norm) : Eigen::Vector3d::UnitX();
     if (angle > M_PI / 2.0) {
       // (R + R^T) / 2 = cos I + (1 - cos) k k^T: k from the column with the
       // largest diagonal, signed like the skew part.
@@ -104,8 +104,7 @@ Eigen::VectorXd RotationAnglesDeg(const RotationStack& a, const RotationStack& b
   const std::size_t n = std::max(a.size(), b.size());
   Eigen::VectorXd out(static_cast<Eigen::Index>(n));
   for (std::size_t k = 0; k < n; ++k) {
-    const Eigen::Matrix3d rel =
-        a[a.size() == 1 ? 0 : k].transpose() * b[b.size() == 1 ? 0 : k];
+    const Eigen::Matrix3d rel = a[a.size() == 1 ? 0 : k].transpose() * b[b.size() == 1 ? 0 : k];
     out(static_cast<Eigen::Index>(k)) =
         kDegPerRad * std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
   }

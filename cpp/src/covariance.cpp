@@ -39,9 +39,9 @@ void ComputeCovariance(const NormalEquations& equations, bool with_loss,
       inverse_scale.asDiagonal() *
       (noise_rot * noise_rot * meat_rot + noise_trans * noise_trans * meat_trans) *
       inverse_scale.asDiagonal();
-  const TangentMatrix normal_inverse =
-      determined.directions * determined.values.cwiseAbs2().cwiseInverse().asDiagonal() *
-      determined.directions.transpose();
+  const TangentMatrix normal_inverse = determined.directions *
+                                       determined.values.cwiseAbs2().cwiseInverse().asDiagonal() *
+                                       determined.directions.transpose();
   TangentMatrix covariance = normal_inverse * meat * normal_inverse;
   // Project the gauges out: a rule's oblique projector, else orthogonally.
   for (std::size_t g = 0; g < gauges.size(); ++g) {

@@ -11,8 +11,8 @@
 //
 // The specification is python/hybridreg/reference.py (solve_dk).
 
-#include "hybridreg/config.hpp"
 #include "hybridreg/dk.hpp"
+#include "hybridreg/config.hpp"
 #include "hybridreg/interrupt.hpp"
 
 #include <cmath>
@@ -59,9 +59,7 @@ struct GroupData {
   }
 
   // The poses of the transform the group held constant.
-  const Poses& Locked(Lock kind) const {
-    return kind == Lock::kC ? c : kind == Lock::kB ? b : a;
-  }
+  const Poses& Locked(Lock kind) const { return kind == Lock::kC ? c : kind == Lock::kB ? b : a; }
 };
 
 struct Candidate {
@@ -72,8 +70,8 @@ struct Candidate {
 }  // namespace
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
-HYBRIDREG_FLATTEN double HybridCost(const Poses& A, const Poses& B, const Poses& C,
-                  const Pose& X, const Pose& Y, const Pose& Z) {
+HYBRIDREG_FLATTEN double HybridCost(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
+                                    const Pose& Y, const Pose& Z) {
   const double scale = LengthScale({&A, &B, &C});
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
@@ -88,8 +86,8 @@ HYBRIDREG_FLATTEN double HybridCost(const Poses& A, const Poses& B, const Poses&
   return rotation_sq + translation_sq / (scale * scale);
 }
 
-DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C,
-                 const std::vector<Lock>& fixed, const DkOptions& options) {
+DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& fixed,
+                 const DkOptions& options) {
   ValidateSameLength(A, B, C);
   if (options.validate_poses) {
     ValidatePoses("A", A);
@@ -149,7 +147,8 @@ DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C,
   if (static_cast<int>(has_c) + static_cast<int>(has_b) + static_cast<int>(has_a) < 2) {
     throw std::invalid_argument(
         "D-K needs lock groups of two different kinds ('C' and 'B', 'A' and 'C', or 'A' and "
-        "'B'); got " + (present.empty() ? std::string("none") : present));
+        "'B'); got " +
+        (present.empty() ? std::string("none") : present));
   }
 
   // Steps 1 and 2: eqs. (4) and (5), one A X = Y B problem per lock group.
@@ -207,8 +206,7 @@ DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C,
   std::size_t best = 0;
   double best_cost = 0.0;
   for (std::size_t k = 0; k < candidates.size(); ++k) {
-    const double cost =
-        HybridCost(A, B, C, candidates[k].X, candidates[k].Y, candidates[k].Z);
+    const double cost = HybridCost(A, B, C, candidates[k].X, candidates[k].Y, candidates[k].Z);
     if (k == 0 || std::isnan(best_cost) || ClearlyBetter(cost, best_cost, A.size())) {
       best = k;
       best_cost = cost;

@@ -20,10 +20,14 @@ Eigen::Vector3d RuleShift(const AnalysisOptions& options, const Eigen::Matrix3d&
   const Eigen::Vector3d t_x = X.topRightCorner<3, 1>();
   const Eigen::Vector3d t_z = Z.topRightCorner<3, 1>();
   switch (options.rule) {
-    case GaugeRule::kKeep: return Eigen::Vector3d::Zero();
-    case GaugeRule::kMinimumNorm: return -0.5 * (r_x.transpose() * t_x + m.transpose() * t_z);
-    case GaugeRule::kPriorX: return r_x.transpose() * (options.prior - t_x);
-    case GaugeRule::kPriorZ: return m.transpose() * (options.prior - t_z);
+    case GaugeRule::kKeep:
+      return Eigen::Vector3d::Zero();
+    case GaugeRule::kMinimumNorm:
+      return -0.5 * (r_x.transpose() * t_x + m.transpose() * t_z);
+    case GaugeRule::kPriorX:
+      return r_x.transpose() * (options.prior - t_x);
+    case GaugeRule::kPriorZ:
+      return m.transpose() * (options.prior - t_z);
   }
   throw std::invalid_argument("unknown gauge rule");
 }
@@ -51,7 +55,8 @@ Eigen::Matrix<double, 3, kTangentSize> RuleConstraint(const AnalysisOptions& opt
   const Eigen::Matrix3d r_x = X.topLeftCorner<3, 3>();
   const Eigen::Matrix3d r_z = Z.topLeftCorner<3, 3>();
   switch (options.rule) {
-    case GaugeRule::kKeep: break;
+    case GaugeRule::kKeep:
+      break;
     case GaugeRule::kMinimumNorm: {
       // c = R_X^T t_X + (R_Z R_C0)^T t_Z; with R Exp(phi),
       // d(R^T t) = [R^T t]x phi.
@@ -63,17 +68,24 @@ Eigen::Matrix<double, 3, kTangentSize> RuleConstraint(const AnalysisOptions& opt
       d.block<3, 3>(0, 15) = (r_z * mean_rotation_c).transpose();
       break;
     }
-    case GaugeRule::kPriorX: d.block<3, 3>(0, 3).setIdentity(); break;
-    case GaugeRule::kPriorZ: d.block<3, 3>(0, 15).setIdentity(); break;
+    case GaugeRule::kPriorX:
+      d.block<3, 3>(0, 3).setIdentity();
+      break;
+    case GaugeRule::kPriorZ:
+      d.block<3, 3>(0, 15).setIdentity();
+      break;
   }
   return d;
 }
 
 std::string GaugeName(GaugeKind kind) {
   switch (kind) {
-    case GaugeKind::kTool: return "tool";
-    case GaugeKind::kBase: return "base";
-    case GaugeKind::kTracker: return "tracker";
+    case GaugeKind::kTool:
+      return "tool";
+    case GaugeKind::kBase:
+      return "base";
+    case GaugeKind::kTracker:
+      return "tracker";
   }
   return "unknown";
 }
@@ -96,8 +108,8 @@ std::vector<Gauge> DetectGauges(const Poses& A, const Poses& B, const Poses& C,
   return gauges;
 }
 
-Eigen::Matrix<double, kTangentSize, 3> GaugeBasis(const Gauge& gauge, const Pose& X,
-                                                  const Pose& Y, const Pose& Z) {
+Eigen::Matrix<double, kTangentSize, 3> GaugeBasis(const Gauge& gauge, const Pose& X, const Pose& Y,
+                                                  const Pose& Z) {
   Eigen::Matrix<double, kTangentSize, 3> basis = Eigen::Matrix<double, kTangentSize, 3>::Zero();
   switch (gauge.kind) {
     case GaugeKind::kTool:  // X Trans(s), Z Trans(R_C0 s)
@@ -116,8 +128,8 @@ Eigen::Matrix<double, kTangentSize, 3> GaugeBasis(const Gauge& gauge, const Pose
   return basis;
 }
 
-GaugeFix FixToolGauge(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
-                      const Pose& Y, const Pose& Z, const AnalysisOptions& options) {
+GaugeFix FixToolGauge(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
+                      const Pose& Z, const AnalysisOptions& options) {
   CheckAnalysisInputs(A, B, C, X, Y, Z, options.w_rot, options.w_trans);
   CheckAnalysisOptions(options);
   GaugeFix fix;

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "hybridreg/validate.hpp"
 #include "hybridreg/interrupt.hpp"
+#include "hybridreg/validate.hpp"
 
 namespace hybridreg {
 namespace {
@@ -24,7 +24,8 @@ Eigen::Vector3d SkewPart(const Eigen::Matrix3d& rel) {
 Eigen::Matrix3d Relative(const Eigen::Matrix3d& r0, const Eigen::Matrix3d& r) {
   Eigen::Matrix3d rel;
   for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) rel(i, j) = r0(0, i) * r(0, j) + r0(1, i) * r(1, j) + r0(2, i) * r(2, j);
+    for (int j = 0; j < 3; ++j)
+      rel(i, j) = r0(0, i) * r(0, j) + r0(1, i) * r(1, j) + r0(2, i) * r(2, j);
   }
   return rel;
 }
@@ -43,8 +44,7 @@ Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rel) {
   const double angle = std::atan2(norm / 2.0, cos);
   Eigen::Vector3d axis = norm > 1e-300 ? Eigen::Vector3d(skew / norm) : Eigen::Vector3d::Zero();
   if (angle > M_PI / 2.0) {
-    const Eigen::Matrix3d S =
-        (rel + rel.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d S = (rel + rel.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity();
     Eigen::Index column = 0;
     S.diagonal().maxCoeff(&column);
     const Eigen::Vector3d k = S.col(column).normalized();
@@ -76,8 +76,7 @@ std::vector<int> LargestCluster(const Poses& poses) {
   std::vector<bool> visited(n, false);
   std::vector<int> best, members;
   const auto agrees = [&](int i, int j) {
-    return (poses[j].topRightCorner<3, 1>() - poses[i].topRightCorner<3, 1>()).norm() <
-               tolerance &&
+    return (poses[j].topRightCorner<3, 1>() - poses[i].topRightCorner<3, 1>()).norm() < tolerance &&
            AngleDeg(Relative(poses[i].topLeftCorner<3, 3>(), poses[j].topLeftCorner<3, 3>())) <
                kDetectRotationDeg;
   };
@@ -186,9 +185,10 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
       motion.notes.push_back("rotation axes within " + FormatG(motion.axis_spread_deg, 3) +
                              " deg of one line (< " + FormatG(kWeakAxisSpreadDeg) + " deg)");
     } else if (rot(1) < kWeakSecondAxisFraction * rot(0)) {
-      motion.notes.push_back("rotation mostly about one axis (RMS rotation about the principal "
-                             "axes " + FormatG(rot(0), 3) + ", " + FormatG(rot(1), 3) + ", " +
-                             FormatG(rot(2), 3) + " deg)");
+      motion.notes.push_back(
+          "rotation mostly about one axis (RMS rotation about the principal "
+          "axes " +
+          FormatG(rot(0), 3) + ", " + FormatG(rot(1), 3) + ", " + FormatG(rot(2), 3) + " deg)");
     }
   } else if (ext(0) > 0.0 && ext(2) < kWeakPlaneFraction * ext(0)) {
     motion.notes.push_back("translations nearly in a plane or on a line (principal extents " +
@@ -255,7 +255,8 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
         motions.empty() ? "none" : std::string("'") + static_cast<char>(motions[0].kind) + "'";
     throw std::invalid_argument(
         "D-K needs lock groups of two different kinds ('C' and 'B', 'A' and 'C', or 'A' and "
-        "'B'); got " + got);
+        "'B'); got " +
+        got);
   }
   bool all_translating = true;
   double largest = 0.0;

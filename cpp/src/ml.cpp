@@ -11,9 +11,9 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
+#include "hybridreg/interrupt.hpp"
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
-#include "hybridreg/interrupt.hpp"
 #include "interrupt_callback.hpp"
 #include "ml_cost.hpp"
 #include "ml_noise.hpp"
@@ -125,11 +125,14 @@ class MlProblem {
   // Per stream: one of its lock groups repeats exactly.
   std::array<bool, kStreams> repeated() const {
     std::array<bool, kStreams> out{};
-    for (const Group& group : layout_.groups) out[group.stream] = out[group.stream] || group.repeated;
+    for (const Group& group : layout_.groups)
+      out[group.stream] = out[group.stream] || group.repeated;
     return out;
   }
   int GroupCount() const { return static_cast<int>(layout_.groups.size()); }
-  int ActiveCount() const { return static_cast<int>(std::count(active_.begin(), active_.end(), true)); }
+  int ActiveCount() const {
+    return static_cast<int>(std::count(active_.begin(), active_.end(), true));
+  }
   void SetActive(std::vector<bool> active) { active_ = std::move(active); }
 
   // The residual blocks at the given unknowns: per active measurement its
@@ -144,11 +147,11 @@ class MlProblem {
       if (!active_[i]) continue;
       const int g = layout_.group_of[i];
       const Pose group = g >= 0 ? ToPose(unknowns[3 + g]) : Pose::Identity();
-      BlockLinearization block =
-          ml::LinearizeChain(Reading(0, i), Reading(1, i), Reading(2, i), locks_[i], X, Y, Z, group);
+      BlockLinearization block = ml::LinearizeChain(Reading(0, i), Reading(1, i), Reading(2, i),
+                                                    locks_[i], X, Y, Z, group);
       block.group = g;
-      ml::AddComponents(options_.noise_model, scales_, {&Reading(0, i), &Reading(1, i), &Reading(2, i)},
-                        &block);
+      ml::AddComponents(options_.noise_model, scales_,
+                        {&Reading(0, i), &Reading(1, i), &Reading(2, i)}, &block);
       blocks.push_back(block);
       measurement_of_.push_back(static_cast<int>(i));
     }
@@ -157,7 +160,8 @@ class MlProblem {
       for (int i : group.members) {
         if (!active_[i]) continue;
         const Pose& reading = Reading(group.stream, i);
-        BlockLinearization block = ml::LinearizePrior(reading, group.stream, ToPose(unknowns[3 + g]));
+        BlockLinearization block =
+            ml::LinearizePrior(reading, group.stream, ToPose(unknowns[3 + g]));
         block.group = g;
         ml::AddComponents(options_.noise_model, scales_, {&reading, &reading, &reading}, &block);
         blocks.push_back(block);
@@ -190,15 +194,16 @@ class MlProblem {
       if (is_chain) {
         auto& u = *unknowns;
         if (g < 0) {
-          problem.AddResidualBlock(
-              ml::MlChainResidual::Create(Reading(0, i), Reading(1, i), Reading(2, i), Lock::kNone, W),
-              loss, u[0].q.data(), u[0].t.data(), u[1].q.data(), u[1].t.data(), u[2].q.data(),
-              u[2].t.data());
+          problem.AddResidualBlock(ml::MlChainResidual::Create(Reading(0, i), Reading(1, i),
+                                                               Reading(2, i), Lock::kNone, W),
+                                   loss, u[0].q.data(), u[0].t.data(), u[1].q.data(), u[1].t.data(),
+                                   u[2].q.data(), u[2].t.data());
         } else {
-          problem.AddResidualBlock(
-              ml::MlChainResidual::Create(Reading(0, i), Reading(1, i), Reading(2, i), locks_[i], W),
-              loss, u[0].q.data(), u[0].t.data(), u[1].q.data(), u[1].t.data(), u[2].q.data(),
-              u[2].t.data(), u[3 + g].q.data(), u[3 + g].t.data());
+          problem.AddResidualBlock(ml::MlChainResidual::Create(Reading(0, i), Reading(1, i),
+                                                               Reading(2, i), locks_[i], W),
+                                   loss, u[0].q.data(), u[0].t.data(), u[1].q.data(), u[1].t.data(),
+                                   u[2].q.data(), u[2].t.data(), u[3 + g].q.data(),
+                                   u[3 + g].t.data());
         }
       } else {
         const Group& group = layout_.groups[g];
@@ -400,9 +405,9 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds,
 MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
                                       const Pose& X, const Pose& Y, const Pose& Z,
                                       const Pose& group, bool autodiff) {
-  const BlockLinearization block =
-      autodiff ? ml::LinearizeChainAutodiff(A, B, C, locked, X, Y, Z, group)
-               : ml::LinearizeChain(A, B, C, locked, X, Y, Z, group);
+  const BlockLinearization block = autodiff
+                                       ? ml::LinearizeChainAutodiff(A, B, C, locked, X, Y, Z, group)
+                                       : ml::LinearizeChain(A, B, C, locked, X, Y, Z, group);
   return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
 }
 
@@ -448,7 +453,8 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
   auto fails = [&](const TestStatistics& test, double scale) {
     std::vector<int> failing;
     for (int i = 0; i < n; ++i) {
-      if (test.dof(i) > 0 && test.statistic(i) / scale > critical[test.dof(i)]) failing.push_back(i);
+      if (test.dof(i) > 0 && test.statistic(i) / scale > critical[test.dof(i)])
+        failing.push_back(i);
     }
     return failing;
   };
@@ -485,7 +491,8 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       result.iterations += fit.iterations;
       result.solves += fit.solves;
       result.noise_iterations += fit.noise_iterations;
-      TestStatistics screen = Standardize(fit.blocks, problem.measurement_of(), n, groups, theta, {});
+      TestStatistics screen =
+          Standardize(fit.blocks, problem.measurement_of(), n, groups, theta, {});
       problem.SetActive(std::vector<bool>(n, true));
       const std::vector<BlockLinearization> all = problem.Linearize(unknowns);
       for (size_t b = 0; b < all.size(); ++b) {
@@ -521,13 +528,15 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
   for (int g = 0; g < groups; ++g) {
     result.group_labels += static_cast<char>(problem.layout().groups[g].lock);
     result.group_poses.push_back(ToPose(unknowns[3 + g]));
-    if (problem.layout().groups[g].repeated) result.repeated[problem.layout().groups[g].stream] = true;
+    if (problem.layout().groups[g].repeated)
+      result.repeated[problem.layout().groups[g].stream] = true;
   }
   result.noise = ml::NoiseFromTheta(options.noise_model, theta);
   if (estimate) result.noise_floored = ml::AtFloor(options.noise_model, theta);
 
   std::string message = "ML (lock structure";
-  message += options.noise_model == MlNoiseModel::kAbsolute ? ", absolute noise" : ", relative noise";
+  message +=
+      options.noise_model == MlNoiseModel::kAbsolute ? ", absolute noise" : ", relative noise";
   message += estimate ? " estimated: " : " given: ";
   message += FormatNoise(options.noise_model, result.noise) + ")";
   message += "; " + std::to_string(result.solves) + " solves, " +

@@ -46,10 +46,14 @@ void Unpack(const ceres::Jet<double, N>* jets, int offset, int columns, Vector6*
 
 int StreamOf(Lock lock) {
   switch (lock) {
-    case Lock::kA: return 0;
-    case Lock::kB: return 1;
-    case Lock::kC: return 2;
-    case Lock::kNone: return -1;
+    case Lock::kA:
+      return 0;
+    case Lock::kB:
+      return 1;
+    case Lock::kC:
+      return 2;
+    case Lock::kNone:
+      return -1;
   }
   return -1;
 }
@@ -66,15 +70,14 @@ ceres::CostFunction* MlChainResidual::Create(const Pose& tracker_from_marker,
   return new ceres::AutoDiffCostFunction<MlChainResidual, 6, 4, 3, 4, 3, 4, 3, 4, 3>(functor);
 }
 
-ceres::CostFunction* MlPriorResidual::Create(const Pose& reading,
-                                             const Matrix6& sqrt_information) {
+ceres::CostFunction* MlPriorResidual::Create(const Pose& reading, const Matrix6& sqrt_information) {
   return new ceres::AutoDiffCostFunction<MlPriorResidual, 6, 4, 3>(
       new MlPriorResidual(reading, sqrt_information));
 }
 
 BlockLinearization LinearizeChainAutodiff(const Pose& A, const Pose& B, const Pose& C, Lock locked,
-                                  const Pose& X, const Pose& Y, const Pose& Z,
-                                  const Pose& group) {
+                                          const Pose& X, const Pose& Y, const Pose& Z,
+                                          const Pose& group) {
   const int stream = StreamOf(locked);
   const std::array<const Pose*, 3> readings{&A, &B, &C};
   std::array<Rigid<Jet>, 3> factors;
@@ -124,8 +127,7 @@ Eigen::Matrix3d InverseRightJacobian(const Eigen::Vector3d& r) {
 }  // namespace
 
 BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
-                                  const Pose& X, const Pose& Y, const Pose& Z,
-                                  const Pose& group) {
+                                  const Pose& X, const Pose& Y, const Pose& Z, const Pose& group) {
   const int stream = StreamOf(locked);
   const Pose& a = stream == 0 ? group : A;
   const Pose& b = stream == 1 ? group : B;

@@ -41,21 +41,21 @@ class MlChainResidual {
         sqrt_information_(sqrt_information) {}
 
   template <typename T>
-  bool operator()(const T* const q_x, const T* const t_x, const T* const q_y,
-                  const T* const t_y, const T* const q_z, const T* const t_z,
-                  const T* const q_g, const T* const t_g, T* residual) const {
+  bool operator()(const T* const q_x, const T* const t_x, const T* const q_y, const T* const t_y,
+                  const T* const q_z, const T* const t_z, const T* const q_g, const T* const t_g,
+                  T* residual) const {
     const Rigid<T> x = RigidFromBlocks(q_x, t_x);
     const Rigid<T> y = RigidFromBlocks(q_y, t_y);
     const Rigid<T> z = RigidFromBlocks(q_z, t_z);
     T raw[6];
     if (locked_ == Lock::kNone) {
-      MinimalResidual6(ChainMeasurement(tracker_from_marker_, base_from_flange_,
-                                        platform_from_tool_, x, y, z), raw);
+      MinimalResidual6(
+          ChainMeasurement(tracker_from_marker_, base_from_flange_, platform_from_tool_, x, y, z),
+          raw);
     } else {
       const Rigid<T> g = RigidFromBlocks(q_g, t_g);
       if (locked_ == Lock::kA) {
-        MinimalResidual6(ChainMeasurement(g, base_from_flange_, platform_from_tool_, x, y, z),
-                         raw);
+        MinimalResidual6(ChainMeasurement(g, base_from_flange_, platform_from_tool_, x, y, z), raw);
       } else if (locked_ == Lock::kB) {
         MinimalResidual6(ChainMeasurement(tracker_from_marker_, g, platform_from_tool_, x, y, z),
                          raw);
@@ -70,17 +70,15 @@ class MlChainResidual {
 
   // Without a group pose (locked == Lock::kNone).
   template <typename T>
-  bool operator()(const T* const q_x, const T* const t_x, const T* const q_y,
-                  const T* const t_y, const T* const q_z, const T* const t_z,
-                  T* residual) const {
+  bool operator()(const T* const q_x, const T* const t_x, const T* const q_y, const T* const t_y,
+                  const T* const q_z, const T* const t_z, T* residual) const {
     return (*this)(q_x, t_x, q_y, t_y, q_z, t_z, static_cast<const T*>(nullptr),
                    static_cast<const T*>(nullptr), residual);
   }
 
   // Blocks q_x, t_x, q_y, t_y, q_z, t_z (4, 3, 4, 3, 4, 3), then q_g, t_g
   // (4, 3) unless locked is Lock::kNone.
-  static ceres::CostFunction* Create(const Pose& tracker_from_marker,
-                                     const Pose& base_from_flange,
+  static ceres::CostFunction* Create(const Pose& tracker_from_marker, const Pose& base_from_flange,
                                      const Pose& platform_from_tool, Lock locked,
                                      const Matrix6& sqrt_information);
 
@@ -149,9 +147,9 @@ struct BlockLinearization {
 // for Lock::kNone). Hand-derived Jacobians (docs/ml.md) for speed;
 // LinearizeChainAutodiff is the same by forward-mode Jets of model.hpp's
 // chain, and tests/test_ml.py checks that they agree.
-BlockLinearization LinearizeChainAutodiff(const Pose& A, const Pose& B, const Pose& C,
-                                          Lock locked, const Pose& X, const Pose& Y,
-                                          const Pose& Z, const Pose& group);
+BlockLinearization LinearizeChainAutodiff(const Pose& A, const Pose& B, const Pose& C, Lock locked,
+                                          const Pose& X, const Pose& Y, const Pose& Z,
+                                          const Pose& group);
 BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
                                   const Pose& X, const Pose& Y, const Pose& Z, const Pose& group);
 

@@ -261,8 +261,8 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   for (int k = 0; k < columns; ++k) {
     if (!(scale(k) > 0.0)) scale(k) = 1.0;
   }
-  const Eigen::MatrixXd scaled = scale.cwiseInverse().asDiagonal() * normal *
-                                 scale.cwiseInverse().asDiagonal();
+  const Eigen::MatrixXd scaled =
+      scale.cwiseInverse().asDiagonal() * normal * scale.cwiseInverse().asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
   const Eigen::VectorXd& values = eigen.eigenvalues();
   Eigen::VectorXd inverse_values = Eigen::VectorXd::Zero(columns);

@@ -13,9 +13,9 @@ using RowMatrix34 = Eigen::Matrix<double, 3, 4, Eigen::RowMajor>;
 RowMatrix43 RightPlusJacobian(const double* x) {
   const double v0 = x[0], v1 = x[1], v2 = x[2], w = x[3];
   RowMatrix43 jacobian;
-  jacobian << w, -v2, v1,   //
-      v2, w, -v0,           //
-      -v1, v0, w,           //
+  jacobian << w, -v2, v1,  //
+      v2, w, -v0,          //
+      -v1, v0, w,          //
       -v0, -v1, -v2;
   return 0.5 * jacobian;
 }

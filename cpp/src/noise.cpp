@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "hybridreg/config.hpp"
-#include "hybridreg/model.hpp"
 #include "hybridreg/interrupt.hpp"
+#include "hybridreg/model.hpp"
 #include "pn_internal.hpp"
 #include "stats.hpp"
 
@@ -15,8 +15,8 @@ namespace hybridreg {
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
 HYBRIDREG_FLATTEN void ComputeSquaredParts(const Poses& A, const Poses& B, const Poses& C,
-                                          const Pose& X, const Pose& Y, const Pose& Z,
-                                          Eigen::VectorXd* rot, Eigen::VectorXd* trans) {
+                                           const Pose& X, const Pose& Y, const Pose& Z,
+                                           Eigen::VectorXd* rot, Eigen::VectorXd* trans) {
   const Eigen::Index n = static_cast<Eigen::Index>(A.size());
   rot->resize(n);
   trans->resize(n);
@@ -45,8 +45,8 @@ HatTraces ComputeHatTraces(const Matrix18d& normal_rot, const Matrix18d& normal_
   HatTraces traces;
   Matrix18d scaled_inverse;
   const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
-  const Eigen::LLT<Matrix18d> shifted(
-      scaled - (1.5 * kHatRankTolerance * gershgorin) * Matrix18d::Identity());
+  const Eigen::LLT<Matrix18d> shifted(scaled - (1.5 * kHatRankTolerance * gershgorin) *
+                                                   Matrix18d::Identity());
   const Eigen::LLT<Matrix18d> cholesky(scaled);
   if (shifted.info() == Eigen::Success && cholesky.info() == Eigen::Success) {
     scaled_inverse = cholesky.solve(Matrix18d::Identity());
@@ -85,8 +85,8 @@ VarianceComponents EstimateNoise(const HatTraces& traces, const Eigen::VectorXd&
   double variance_rot = 0.0;
   double variance_trans = 0.0;
   if (robust) {
-    variance_rot = Median(rot) / kChiSquare3Median * kDofPerMeasurementRotation * n /
-                   sigmas.redundancy_rot;
+    variance_rot =
+        Median(rot) / kChiSquare3Median * kDofPerMeasurementRotation * n / sigmas.redundancy_rot;
     variance_trans = Median(trans) / kChiSquare3Median * kDofPerMeasurementTranslation * n /
                      sigmas.redundancy_trans;
   } else {
@@ -94,40 +94,36 @@ VarianceComponents EstimateNoise(const HatTraces& traces, const Eigen::VectorXd&
     variance_trans = trans.sum() / sigmas.redundancy_trans;
   }
   sigmas.sigma_rot = std::max(std::sqrt(variance_rot), kMinSigmaRotation);
-  sigmas.sigma_trans =
-      std::max(std::sqrt(variance_trans), kMinSigmaTranslationRelative * length);
+  sigmas.sigma_trans = std::max(std::sqrt(variance_trans), kMinSigmaTranslationRelative * length);
   return sigmas;
 }
 
 VarianceComponents EstimateVarianceComponentsUnchecked(const Poses& A, const Poses& B,
-                                                       const Poses& C, const Pose& X,
-                                                       const Pose& Y, const Pose& Z,
-                                                       double w_rot, double w_trans,
+                                                       const Poses& C, const Pose& X, const Pose& Y,
+                                                       const Pose& Z, double w_rot, double w_trans,
                                                        bool robust) {
   // The normal matrices of the weighted Jacobian, without any loss.
   const NormalEquations equations =
       Linearize(MakeTangentResiduals(A, B, C, w_rot, w_trans), MakeParameters(X, Y, Z));
   Eigen::VectorXd rot, trans;
   ComputeSquaredParts(A, B, C, X, Y, Z, &rot, &trans);
-  return EstimateNoise(ComputeHatTraces(equations.normal_rot, equations.normal_trans), rot,
-                       trans, robust, LengthScale({&A, &B, &C}));
+  return EstimateNoise(ComputeHatTraces(equations.normal_rot, equations.normal_trans), rot, trans,
+                       robust, LengthScale({&A, &B, &C}));
 }
 
 double WeightedScale(const Eigen::VectorXd& rot, const Eigen::VectorXd& trans, double w_rot,
                      double w_trans, const VarianceComponents& sigmas) {
   const Eigen::VectorXd weighted = w_rot * w_rot * rot + w_trans * w_trans * trans;
-  const Eigen::VectorXd standardized =
-      rot / (sigmas.sigma_rot * sigmas.sigma_rot) +
-      trans / (sigmas.sigma_trans * sigmas.sigma_trans);
+  const Eigen::VectorXd standardized = rot / (sigmas.sigma_rot * sigmas.sigma_rot) +
+                                       trans / (sigmas.sigma_trans * sigmas.sigma_trans);
   const double denominator = Median(standardized);
   if (!(denominator > 0.0)) return 1.0;
   return std::sqrt(Median(weighted) / denominator);
 }
 
-VarianceComponents EstimateVarianceComponents(const Poses& A, const Poses& B,
-                                              const Poses& C, const Pose& X, const Pose& Y,
-                                              const Pose& Z, double w_rot, double w_trans,
-                                              bool robust) {
+VarianceComponents EstimateVarianceComponents(const Poses& A, const Poses& B, const Poses& C,
+                                              const Pose& X, const Pose& Y, const Pose& Z,
+                                              double w_rot, double w_trans, bool robust) {
   CheckData(A, B, C);
   PnOptions options;
   options.w_rot = w_rot;
@@ -135,6 +131,5 @@ VarianceComponents EstimateVarianceComponents(const Poses& A, const Poses& B,
   CheckOptions(options, /*check_weights=*/true);
   return EstimateVarianceComponentsUnchecked(A, B, C, X, Y, Z, w_rot, w_trans, robust);
 }
-
 
 }  // namespace hybridreg

@@ -40,9 +40,8 @@ VarianceComponents EstimateNoise(const HatTraces& traces, const Eigen::VectorXd&
 
 // The same from the data at X, Y, Z with the given weights (inputs checked).
 VarianceComponents EstimateVarianceComponentsUnchecked(const Poses& A, const Poses& B,
-                                                       const Poses& C, const Pose& X,
-                                                       const Pose& Y, const Pose& Z,
-                                                       double w_rot, double w_trans,
+                                                       const Poses& C, const Pose& X, const Pose& Y,
+                                                       const Pose& Z, double w_rot, double w_trans,
                                                        bool robust);
 
 // The factor that turns standardised block norms into weighted ones:

@@ -3,8 +3,8 @@
 #include <Eigen/Geometry>
 #include <stdexcept>
 
-#include "hybridreg/model.hpp"
 #include "hybridreg/interrupt.hpp"
+#include "hybridreg/model.hpp"
 
 namespace hybridreg {
 namespace {
@@ -51,8 +51,8 @@ Parameters Plus(const Parameters& p, const Vector18d& step) {
 }
 
 std::vector<HybridTangentResidual> MakeTangentResiduals(const Poses& A, const Poses& B,
-                                                       const Poses& C, double w_rot,
-                                                       double w_trans) {
+                                                        const Poses& C, double w_rot,
+                                                        double w_trans) {
   std::vector<HybridTangentResidual> residuals;
   residuals.reserve(A.size());
   for (std::size_t i = 0; i < A.size(); ++i) {
@@ -63,16 +63,20 @@ std::vector<HybridTangentResidual> MakeTangentResiduals(const Poses& A, const Po
 
 ceres::LossFunction* MakeLoss(PnLoss loss, double scale) {
   switch (loss) {
-    case PnLoss::kNone: return nullptr;
-    case PnLoss::kHuber: return new ceres::HuberLoss(scale);
-    case PnLoss::kCauchy: return new ceres::CauchyLoss(scale);
-    case PnLoss::kSoftL1: return new ceres::SoftLOneLoss(scale);
+    case PnLoss::kNone:
+      return nullptr;
+    case PnLoss::kHuber:
+      return new ceres::HuberLoss(scale);
+    case PnLoss::kCauchy:
+      return new ceres::CauchyLoss(scale);
+    case PnLoss::kSoftL1:
+      return new ceres::SoftLOneLoss(scale);
   }
   throw std::invalid_argument("unknown PnLoss");
 }
 
-NormalEquations Linearize(const std::vector<HybridTangentResidual>& residuals,
-                          const Parameters& p, const LinearizeOptions& options) {
+NormalEquations Linearize(const std::vector<HybridTangentResidual>& residuals, const Parameters& p,
+                          const LinearizeOptions& options) {
   // Sums over the measurements in compact form; small lazy products keep
   // Eigen off its general (blocked) matrix product, which costs more than
   // the arithmetic at these sizes.
@@ -94,7 +98,8 @@ NormalEquations Linearize(const std::vector<HybridTangentResidual>& residuals,
     const auto translation_rows = jacobian.bottomRows<3>();
     if (options.loss == nullptr) {
       normal_rot.noalias() += rotation_rows.transpose().lazyProduct(rotation_rows);
-      equations.normal_trans.noalias() += translation_rows.transpose().lazyProduct(translation_rows);
+      equations.normal_trans.noalias() +=
+          translation_rows.transpose().lazyProduct(translation_rows);
       equations.gradient.noalias() += jacobian.transpose().lazyProduct(residual);
       equations.cost += squared;
       if (options.curvature) equations.curvature += curvature;

@@ -29,8 +29,8 @@ Pose FromBlocks(const double* q, const double* t);
 Parameters Plus(const Parameters& p, const Vector18d& step);
 
 std::vector<HybridTangentResidual> MakeTangentResiduals(const Poses& A, const Poses& B,
-                                                       const Poses& C, double w_rot,
-                                                       double w_trans);
+                                                        const Poses& C, double w_rot,
+                                                        double w_trans);
 
 // A new loss for Ceres to own; nullptr for plain least squares.
 ceres::LossFunction* MakeLoss(PnLoss loss, double scale);
@@ -57,7 +57,7 @@ struct NormalEquations {
   double cost = 0.0;
 };
 
-NormalEquations Linearize(const std::vector<HybridTangentResidual>& residuals,
-                          const Parameters& p, const LinearizeOptions& options = {});
+NormalEquations Linearize(const std::vector<HybridTangentResidual>& residuals, const Parameters& p,
+                          const LinearizeOptions& options = {});
 
 }  // namespace hybridreg

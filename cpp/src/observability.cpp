@@ -64,8 +64,8 @@ Eigen::MatrixXd Columns(const Eigen::MatrixXd& directions, const std::vector<Eig
 }  // namespace
 
 DeterminedSpace AnalyzeObservability(const Matrix18d& normal, const std::vector<Gauge>& gauges,
-                                     const Pose& X, const Pose& Y, const Pose& Z,
-                                     GaugeRule rule, Analysis* analysis) {
+                                     const Pose& X, const Pose& Y, const Pose& Z, GaugeRule rule,
+                                     Analysis* analysis) {
   analysis->column_scale = ColumnScale(normal);
   const TangentVector inverse_scale = analysis->column_scale.cwiseInverse();
   const Eigen::MatrixXd scaled = inverse_scale.asDiagonal() * normal * inverse_scale.asDiagonal();
@@ -143,9 +143,9 @@ DeterminedSpace AnalyzeObservability(const Matrix18d& normal, const std::vector<
     }
   }
   analysis->determined_singular_values = values / reference;
-  analysis->determined_condition_number =
-      values.size() > 0 ? values(0) / values(values.size() - 1)
-                        : std::numeric_limits<double>::infinity();
+  analysis->determined_condition_number = values.size() > 0
+                                              ? values(0) / values(values.size() - 1)
+                                              : std::numeric_limits<double>::infinity();
   return determined;
 }
 

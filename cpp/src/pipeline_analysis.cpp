@@ -14,11 +14,10 @@ namespace {
 // A block of a direction is named in its description when it carries at
 // least this share of the direction (column-scaled).
 constexpr double kDescribeShare = 0.01;
-constexpr const char* kBlockNames[] = {"rotation of X", "translation of X", "rotation of Y",
-                                       "translation of Y", "rotation of Z", "translation of Z"};
-constexpr const char* kBlockFrames[] = {"tool frame",         "marker frame",
-                                        "serial-base frame",  "tracker frame",
-                                        "parallel-base frame", "flange frame"};
+constexpr const char* kBlockNames[] = {"rotation of X",    "translation of X", "rotation of Y",
+                                       "translation of Y", "rotation of Z",    "translation of Z"};
+constexpr const char* kBlockFrames[] = {"tool frame",    "marker frame",        "serial-base frame",
+                                        "tracker frame", "parallel-base frame", "flange frame"};
 
 std::string FormatVector(const Eigen::Vector3d& v) {
   return "(" + FormatG(v(0), 3) + ", " + FormatG(v(1), 3) + ", " + FormatG(v(2), 3) + ")";
@@ -52,18 +51,23 @@ std::string GaugeText(const std::string& kind, double spread) {
   if (kind == "tool") {
     return "t_X and t_Z shift together: X -> X Trans(s), Z -> Z Trans(R_C0 s) fit every "
            "measurement equally well for any s, a common shift in the tool frame (every "
-           "rotation of C is within " + s + " deg of one rotation R_C0: the parallel "
+           "rotation of C is within " +
+           s +
+           " deg of one rotation R_C0: the parallel "
            "manipulator only translates, or it was locked in every measurement)";
   }
   if (kind == "base") {
     return "t_Y and t_Z shift together: Y -> Y Trans(s), Z -> Trans(-R_B0^T s) Z fit every "
            "measurement equally well for any s in the serial-base frame (every rotation of B "
-           "is within " + s + " deg of one rotation R_B0: the serial robot only translates, or "
+           "is within " +
+           s +
+           " deg of one rotation R_B0: the serial robot only translates, or "
            "it was locked in every measurement)";
   }
   return "t_X and t_Y shift together: X -> Trans(s) X, Y -> Trans(R_A0 s) Y fit every "
          "measurement equally well for any s in the marker frame (every rotation of A is "
-         "within " + s + " deg of one rotation R_A0: the marker never turns in the tracker)";
+         "within " +
+         s + " deg of one rotation R_A0: the marker never turns in the tracker)";
 }
 
 std::string RuleText(GaugeRule rule, const Eigen::Vector3d& prior) {
@@ -103,8 +107,8 @@ ObservabilityReport DescribeObservability(const Analysis& analysis, GaugeRule ru
                         " (singular value " + FormatG(sub.singular_values(j), 2) + ")");
       }
       text = std::to_string(sub.directions.cols()) +
-             " direction(s) with relative singular value below " +
-             FormatG(kUnobservableTolerance) + ": " + Join(words, "; ");
+             " direction(s) with relative singular value below " + FormatG(kUnobservableTolerance) +
+             ": " + Join(words, "; ");
     } else {
       text = GaugeText(sub.kind, sub.rotation_spread_deg);
       if (sub.fixed_by_rule) text += "; fixed by " + RuleText(rule, prior);
@@ -112,12 +116,14 @@ ObservabilityReport DescribeObservability(const Analysis& analysis, GaugeRule ru
     report.tool_gauge = report.tool_gauge || sub.kind == "tool";
     report.descriptions.push_back(text);
     warned.push_back(sub.fixed_by_rule ? text
-                                       : text + "; these values are not determined by the data "
-                                                "(their standard deviations are inf)");
+                                       : text +
+                                             "; these values are not determined by the data "
+                                             "(their standard deviations are inf)");
   }
   for (Eigen::Index j = 0; j < analysis.weak_directions.cols(); ++j) {
-    report.weak.push_back(DescribeDirection(analysis.weak_directions.col(j), analysis.column_scale) +
-                          " (singular value " + FormatG(analysis.weak_singular_values(j), 2) + ")");
+    report.weak.push_back(
+        DescribeDirection(analysis.weak_directions.col(j), analysis.column_scale) +
+        " (singular value " + FormatG(analysis.weak_singular_values(j), 2) + ")");
   }
   const int rank = analysis.rank_deficiency;
   const std::string cond = FormatG(analysis.determined_condition_number, 3);

@@ -18,10 +18,14 @@ double SecondsSince(Clock::time_point start) {
 
 std::string RuleName(GaugeRule rule) {
   switch (rule) {
-    case GaugeRule::kKeep: return "keep";
-    case GaugeRule::kMinimumNorm: return "min_norm";
-    case GaugeRule::kPriorX: return "prior_t_X";
-    case GaugeRule::kPriorZ: return "prior_t_Z";
+    case GaugeRule::kKeep:
+      return "keep";
+    case GaugeRule::kMinimumNorm:
+      return "min_norm";
+    case GaugeRule::kPriorX:
+      return "prior_t_X";
+    case GaugeRule::kPriorZ:
+      return "prior_t_Z";
   }
   return "";
 }
@@ -153,8 +157,8 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
       y0 = outcome.registration.Y;
       z0 = outcome.registration.Z;
     }
-    outcome.ml = SolveMl(problem.A, problem.B, problem.C, problem.fixed, x0, y0, z0,
-                         options.ml_options);
+    outcome.ml =
+        SolveMl(problem.A, problem.B, problem.C, problem.fixed, x0, y0, z0, options.ml_options);
     outcome.has_ml = true;
     PnRegistration ml = MlRegistration(problem, x0, y0, z0, outcome.ml);
     // The multistart's record stays with the answer it started.

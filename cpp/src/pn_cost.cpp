@@ -5,9 +5,8 @@
 namespace hybridreg {
 
 ceres::CostFunction* HybridResidual::Create(const PnMeasurement& measurement) {
-  return new ceres::AutoDiffCostFunction<HybridResidual, HybridResidual::kNumResiduals, 4, 3,
-                                         4, 3, 4, 3>(
-      new HybridResidual(measurement));
+  return new ceres::AutoDiffCostFunction<HybridResidual, HybridResidual::kNumResiduals, 4, 3, 4, 3,
+                                         4, 3>(new HybridResidual(measurement));
 }
 
 }  // namespace hybridreg

@@ -3,8 +3,8 @@
 
 #include <Eigen/Geometry>
 
-#include "hybridreg/model.hpp"
 #include "hybridreg/config.hpp"
+#include "hybridreg/model.hpp"
 #include "hybridreg/pn_cost.hpp"
 
 namespace hybridreg {
@@ -27,25 +27,25 @@ void CrossColumn(const Eigen::Vector3d& a, const Eigen::Matrix3d& m, double s, B
 }  // namespace
 
 // flatten: inlines Eigen's 3 x 3 products, which GCC leaves as calls at -O2.
-HYBRIDREG_FLATTEN void HybridTangentResidual::Evaluate(
-    const double* q_x, const double* t_x, const double* q_y, const double* t_y,
-    const double* q_z, const double* t_z, double* residual, TangentJacobian* jacobian,
-    TangentMatrix* curvature) const {
+HYBRIDREG_FLATTEN void HybridTangentResidual::Evaluate(const double* q_x, const double* t_x,
+                                                       const double* q_y, const double* t_y,
+                                                       const double* q_z, const double* t_z,
+                                                       double* residual, TangentJacobian* jacobian,
+                                                       TangentMatrix* curvature) const {
   const Rigid<double> marker_from_tool = RigidFromBlocks(q_x, t_x);
   const Rigid<double> tracker_from_base = RigidFromBlocks(q_y, t_y);
   const Rigid<double> flange_from_platform = RigidFromBlocks(q_z, t_z);
-  const MeasurementSides<double> sides =
-      ChainMeasurement(measurement_.tracker_from_marker, measurement_.base_from_flange,
-                       measurement_.platform_from_tool, marker_from_tool, tracker_from_base,
-                       flange_from_platform);
+  const MeasurementSides<double> sides = ChainMeasurement(
+      measurement_.tracker_from_marker, measurement_.base_from_flange,
+      measurement_.platform_from_tool, marker_from_tool, tracker_from_base, flange_from_platform);
   const double w_rot = measurement_.w_rot;
   const double w_trans = measurement_.w_trans;
   HybridResidual12(sides, w_rot, w_trans, residual);
   if (jacobian == nullptr && curvature == nullptr) return;
 
   const Eigen::Matrix3d& r_y = tracker_from_base.rotation;
-  const Eigen::Matrix3d& left_rotation = sides.lhs_rotation;    // L
-  const Eigen::Matrix3d& right_rotation = sides.rhs_rotation;   // Rr
+  const Eigen::Matrix3d& left_rotation = sides.lhs_rotation;                                   // L
+  const Eigen::Matrix3d& right_rotation = sides.rhs_rotation;                                  // Rr
   const Eigen::Matrix3d tracker_from_flange_r = r_y * measurement_.base_from_flange.rotation;  // G
   const Eigen::Matrix3d tracker_from_platform_r =
       tracker_from_flange_r * flange_from_platform.rotation;  // H
@@ -66,9 +66,9 @@ HYBRIDREG_FLATTEN void HybridTangentResidual::Evaluate(
     const Eigen::Matrix3d ev = e * v.transpose();
     TangentMatrix& s = *curvature;
     s.setZero();
-    s.block<3, 3>(0, 0) = rot2 * (0.5 * left_rotation.transpose() * (p + p.transpose()) *
-                                      left_rotation -
-                                  p.trace() * identity);
+    s.block<3, 3>(0, 0) =
+        rot2 * (0.5 * left_rotation.transpose() * (p + p.transpose()) * left_rotation -
+                p.trace() * identity);
     s.block<3, 3>(6, 6) =
         -rot2 * (0.5 * r_y.transpose() * q_sym * r_y - q.trace() * identity) -
         trans2 * (0.5 * r_y.transpose() * (eu + eu.transpose()) * r_y - e.dot(u) * identity);
@@ -92,23 +92,23 @@ HYBRIDREG_FLATTEN void HybridTangentResidual::Evaluate(
     const Eigen::Vector3d l_k = left_rotation.col(k);
     const Eigen::Vector3d y_k = r_y.col(k);
     const Eigen::Vector3d h_k = tracker_from_platform_r.col(k);
-    CrossColumn(l_k, left_rotation, w_rot, j, k);  // phi_x: columns 0-2
+    CrossColumn(l_k, left_rotation, w_rot, j, k);        // phi_x: columns 0-2
     CrossColumn(y_k, right_rotation, -w_rot, j, 6 + k);  // phi_y: columns 6-8
     j.block<3, 1>(9, 6 + k) = -w_trans * y_k.cross(u);
     CrossColumn(h_k, right_rotation, -w_rot, j, 12 + k);  // phi_z: columns 12-14
     j.block<3, 1>(9, 12 + k) = -w_trans * h_k.cross(v);
   }
   j.block<3, 3>(9, 3) = w_trans * measurement_.tracker_from_marker.rotation;  // rho_x
-  j.block<3, 3>(9, 9) = -w_trans * Eigen::Matrix3d::Identity();   // rho_y
-  j.block<3, 3>(9, 15) = -w_trans * tracker_from_flange_r;        // rho_z
+  j.block<3, 3>(9, 9) = -w_trans * Eigen::Matrix3d::Identity();               // rho_y
+  j.block<3, 3>(9, 15) = -w_trans * tracker_from_flange_r;                    // rho_z
 }
 
 HYBRIDREG_FLATTEN bool HybridResidualAnalytic::Evaluate(double const* const* parameters,
-                                                       double* residuals,
-                                                       double** jacobians) const {
+                                                        double* residuals,
+                                                        double** jacobians) const {
   if (jacobians == nullptr) {
-    residual_.Evaluate(parameters[0], parameters[1], parameters[2], parameters[3],
-                       parameters[4], parameters[5], residuals, nullptr);
+    residual_.Evaluate(parameters[0], parameters[1], parameters[2], parameters[3], parameters[4],
+                       parameters[5], residuals, nullptr);
     return true;
   }
   HybridTangentResidual::TangentJacobian tangent;

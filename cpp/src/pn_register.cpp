@@ -26,8 +26,7 @@ double RelativeChange(double updated, double current) {
 }  // namespace
 
 PnRegistration RegisterPn(const Poses& A, const Poses& B, const Poses& C, const Pose& X0,
-                          const Pose& Y0, const Pose& Z0,
-                          const PnRegistrationOptions& options) {
+                          const Pose& Y0, const Pose& Z0, const PnRegistrationOptions& options) {
   CheckData(A, B, C);
   CheckStart(X0, Y0, Z0);
   const bool automatic = options.weighting == PnWeighting::kAuto;
@@ -79,14 +78,14 @@ PnRegistration RegisterPn(const Poses& A, const Poses& B, const Poses& C, const 
     reg.iterations += last.iterations;
     reg.polish_steps += last.polish_steps;
     ++reg.solves;
-    sigmas = EstimateVarianceComponentsUnchecked(A, B, C, X, Y, Z, solve.w_rot, solve.w_trans,
-                                                 robust);
+    sigmas =
+        EstimateVarianceComponentsUnchecked(A, B, C, X, Y, Z, solve.w_rot, solve.w_trans, robust);
     if (!iterate) break;
 
     const double w_rot = automatic ? 1.0 / sigmas.sigma_rot : solve.w_rot;
     const double w_trans = automatic ? 1.0 / sigmas.sigma_trans : solve.w_trans;
-    double change = std::max(RelativeChange(w_rot, solve.w_rot),
-                             RelativeChange(w_trans, solve.w_trans));
+    double change =
+        std::max(RelativeChange(w_rot, solve.w_rot), RelativeChange(w_trans, solve.w_trans));
     double loss_scale = solve.loss_scale;
     if (robust) {
       ComputeSquaredParts(A, B, C, X, Y, Z, &rot, &trans);
@@ -119,8 +118,9 @@ PnRegistration RegisterPn(const Poses& A, const Poses& B, const Poses& C, const 
   ComputeSquaredParts(A, B, C, X, Y, Z, &rot, &trans);
   reg.standardized_rotation = rot.cwiseSqrt() / sigmas.sigma_rot;
   reg.standardized_translation = trans.cwiseSqrt() / sigmas.sigma_trans;
-  reg.standardized = (reg.standardized_rotation.cwiseAbs2() +
-                      reg.standardized_translation.cwiseAbs2()).cwiseSqrt();
+  reg.standardized =
+      (reg.standardized_rotation.cwiseAbs2() + reg.standardized_translation.cwiseAbs2())
+          .cwiseSqrt();
   for (Eigen::Index i = 0; i < reg.standardized.size(); ++i) {
     if (reg.standardized(i) * reg.standardized(i) > kOutlierChiSquare) {
       reg.outliers.push_back(static_cast<int>(i));
@@ -153,8 +153,7 @@ PnRegistration RegisterPnMultistart(const Poses& A, const Poses& B, const Poses&
                                 std::to_string(ms.min_agreeing));
   }
   if (!(ms.agreement_tolerance >= 0.0) || !std::isfinite(ms.translation_range)) {
-    throw std::invalid_argument(
-        "agreement_tolerance must be >= 0 and translation_range finite");
+    throw std::invalid_argument("agreement_tolerance must be >= 0 and translation_range finite");
   }
 
   const double length = LengthScale({&A, &B, &C});
@@ -165,8 +164,8 @@ PnRegistration RegisterPnMultistart(const Poses& A, const Poses& B, const Poses&
     solve.w_rot = 1.0;
     solve.w_trans = 1.0 / length;
   }
-  const double floor = 1e-9 * std::sqrt(static_cast<double>(A.size())) *
-                       (solve.w_rot + solve.w_trans * length);
+  const double floor =
+      1e-9 * std::sqrt(static_cast<double>(A.size())) * (solve.w_rot + solve.w_trans * length);
 
   std::mt19937_64 engine(ms.seed);
   std::normal_distribution<double> normal(0.0, 1.0);

@@ -168,10 +168,14 @@ void CheckOptions(const PnOptions& options, bool check_weights) {
 
 std::string LossName(PnLoss loss) {
   switch (loss) {
-    case PnLoss::kNone: return "none";
-    case PnLoss::kHuber: return "huber";
-    case PnLoss::kCauchy: return "cauchy";
-    case PnLoss::kSoftL1: return "soft_l1";
+    case PnLoss::kNone:
+      return "none";
+    case PnLoss::kHuber:
+      return "huber";
+    case PnLoss::kCauchy:
+      return "cauchy";
+    case PnLoss::kSoftL1:
+      return "soft_l1";
   }
   return "unknown";
 }
@@ -185,9 +189,9 @@ PnResult SolvePnUnchecked(const Poses& A, const Poses& B, const Poses& C, const 
   ceres::Solver::Options solver_options;
   solver_options.minimizer_type = ceres::TRUST_REGION;
   solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  solver_options.linear_solver_type =
-      options.linear_solver == PnLinearSolver::kDenseQr ? ceres::DENSE_QR
-                                                        : ceres::DENSE_NORMAL_CHOLESKY;
+  solver_options.linear_solver_type = options.linear_solver == PnLinearSolver::kDenseQr
+                                          ? ceres::DENSE_QR
+                                          : ceres::DENSE_NORMAL_CHOLESKY;
   solver_options.logging_type = ceres::SILENT;
   solver_options.minimizer_progress_to_stdout = false;
   solver_options.num_threads = options.num_threads;
@@ -244,8 +248,8 @@ PnResult SolvePnUnchecked(const Poses& A, const Poses& B, const Poses& C, const 
     result.gradient_after_polish = outcome.gradient_after;
     if (outcome.steps > 0) result.final_cost = outcome.cost;
     result.message += "; Newton polish" + resumed + ": " + std::to_string(outcome.steps) +
-                      " step(s), scaled gradient " + FormatG(outcome.gradient_before, 3) +
-                      " -> " + FormatG(outcome.gradient_after, 3);
+                      " step(s), scaled gradient " + FormatG(outcome.gradient_before, 3) + " -> " +
+                      FormatG(outcome.gradient_after, 3);
   }
   result.X = FromBlocks(p.q_x, p.t_x);
   result.Y = FromBlocks(p.q_y, p.t_y);
@@ -274,8 +278,8 @@ double PnObjectiveUnchecked(const Poses& A, const Poses& B, const Poses& C, cons
   return objective;
 }
 
-PnResult SolvePn(const Poses& A, const Poses& B, const Poses& C, const Pose& X0,
-                 const Pose& Y0, const Pose& Z0, const PnOptions& options) {
+PnResult SolvePn(const Poses& A, const Poses& B, const Poses& C, const Pose& X0, const Pose& Y0,
+                 const Pose& Z0, const PnOptions& options) {
   CheckData(A, B, C);
   CheckStart(X0, Y0, Z0);
   CheckOptions(options, /*check_weights=*/true);
@@ -304,14 +308,13 @@ PnLinearization LinearizePn(const Poses& A, const Poses& B, const Poses& C, cons
     }
   }
   linearization.curvature =
-      Linearize(MakeTangentResiduals(A, B, C, options.w_rot, options.w_trans), p,
-                kWithCurvature)
+      Linearize(MakeTangentResiduals(A, B, C, options.w_rot, options.w_trans), p, kWithCurvature)
           .curvature;
   return linearization;
 }
 
-double PnObjective(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
-                   const Pose& Y, const Pose& Z, const PnOptions& options) {
+double PnObjective(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
+                   const Pose& Z, const PnOptions& options) {
   CheckData(A, B, C);
   CheckOptions(options, /*check_weights=*/true);
   return PnObjectiveUnchecked(A, B, C, X, Y, Z, options);

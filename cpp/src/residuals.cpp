@@ -11,7 +11,7 @@ namespace hybridreg {
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
 HYBRIDREG_FLATTEN Residuals ComputeResiduals(const Poses& A, const Poses& B, const Poses& C,
-                           const Pose& X, const Pose& Y, const Pose& Z) {
+                                             const Pose& X, const Pose& Y, const Pose& Z) {
   ValidateSameLength(A, B, C);
   const Eigen::Index n = static_cast<Eigen::Index>(A.size());
   Residuals residuals;

@@ -87,9 +87,8 @@ Analysis AnalyzeSolution(const Poses& A, const Poses& B, const Poses& C, const P
   analysis.objective = equations.cost;
 
   const std::vector<Gauge> gauges = DetectGauges(A, B, C);
-  const DeterminedSpace determined =
-      AnalyzeObservability(equations.normal_rot + equations.normal_trans, gauges, X, Y, Z,
-                           options.rule, &analysis);
+  const DeterminedSpace determined = AnalyzeObservability(
+      equations.normal_rot + equations.normal_trans, gauges, X, Y, Z, options.rule, &analysis);
 
   // Noise: redundancies from the hat matrix as PN's variance components;
   // the sigmas as given, or estimated (robust, from medians, with a loss).

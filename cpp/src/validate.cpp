@@ -132,9 +132,9 @@ void ValidatePoses(const std::string& name, const Poses& poses) {
   worst = ArgMax(row);
   if (n > 0 && row[worst] > kLastRowTolerance) {
     const Eigen::RowVector4d last = poses[worst].row(3);
-    throw std::invalid_argument(where(worst) + "last row must be 0 0 0 1, got " +
-                                FormatG(last(0)) + " " + FormatG(last(1)) + " " +
-                                FormatG(last(2)) + " " + FormatG(last(3)));
+    throw std::invalid_argument(where(worst) + "last row must be 0 0 0 1, got " + FormatG(last(0)) +
+                                " " + FormatG(last(1)) + " " + FormatG(last(2)) + " " +
+                                FormatG(last(3)));
   }
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Matrix3d rotation = poses[i].topLeftCorner<3, 3>();
@@ -144,10 +144,9 @@ void ValidatePoses(const std::string& name, const Poses& poses) {
   }
   worst = ArgMax(ortho);
   if (n > 0 && ortho[worst] > kOrthonormalTolerance) {
-    throw std::invalid_argument(where(worst) +
-                                "rotation block is not orthonormal (max |R^T R - I| = " +
-                                FormatG(ortho[worst], 3) + " > " +
-                                FormatG(kOrthonormalTolerance) + ")");
+    throw std::invalid_argument(
+        where(worst) + "rotation block is not orthonormal (max |R^T R - I| = " +
+        FormatG(ortho[worst], 3) + " > " + FormatG(kOrthonormalTolerance) + ")");
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (poses[i].topLeftCorner<3, 3>().determinant() < 0.0) {
@@ -188,8 +187,8 @@ Pose CheckPose(const std::string& name, const ArrayView& array) {
 void ValidateSameLength(const Poses& A, const Poses& B, const Poses& C) {
   if (A.size() != B.size() || A.size() != C.size()) {
     throw std::invalid_argument("A, B and C must have the same number of measurements, got " +
-                                std::to_string(A.size()) + ", " + std::to_string(B.size()) +
-                                ", " + std::to_string(C.size()));
+                                std::to_string(A.size()) + ", " + std::to_string(B.size()) + ", " +
+                                std::to_string(C.size()));
   }
 }
 

@@ -19,16 +19,16 @@ Frames, units and conventions are in the README. Public API:
   :class:`Observability`: result types.
 """
 
+from hybridreg.association import StreamDataset
 from hybridreg.batch import solve_dk_batch, solve_pn_batch
 from hybridreg.dk import solve_ax_yb, solve_dk
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.io import Dataset, load, save
 from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measurements
 from hybridreg.pn import solve_pn
-from hybridreg.report import report
 from hybridreg.registration import AxYbSolution, Registration
+from hybridreg.report import report
 from hybridreg.simulate import Simulation, simulate
-from hybridreg.association import StreamDataset
 from hybridreg.streams import load_streams
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
 

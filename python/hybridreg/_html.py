@@ -15,8 +15,11 @@ import numpy as np
 from hybridreg.io import atomic_write
 
 # The figures' interactive tool bar, without the links to plotly's web site.
-PLOTLY_CONFIG = {"displaylogo": False, "responsive": True,
-                 "modeBarButtonsToRemove": ["sendDataToCloud"]}
+PLOTLY_CONFIG = {
+    "displaylogo": False,
+    "responsive": True,
+    "modeBarButtonsToRemove": ["sendDataToCloud"],
+}
 CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif;
        margin: 0 auto; max-width: 1280px; padding: 0 16px 32px; color: #222; }
@@ -42,8 +45,10 @@ def plotly_io():
     try:
         import plotly.io as pio
     except ImportError:
-        raise ValueError("the HTML report needs plotly, which is not installed: "
-                         "pip install 'hybridreg[report]' (or plotly)") from None
+        raise ValueError(
+            "the HTML report needs plotly, which is not installed: "
+            "pip install 'hybridreg[report]' (or plotly)"
+        ) from None
     return pio
 
 
@@ -63,13 +68,21 @@ class Page:
         """The markup of one figure (a dict of data and layout)."""
         first = self._figures == 0
         self._figures += 1
-        return self._pio.to_html(fig, include_plotlyjs=first, full_html=False,
-                                 div_id=div_id, config=PLOTLY_CONFIG, validate=True)
+        return self._pio.to_html(
+            fig,
+            include_plotlyjs=first,
+            full_html=False,
+            div_id=div_id,
+            config=PLOTLY_CONFIG,
+            validate=True,
+        )
 
     def write(self, path: str) -> None:
-        text = ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-                f"<title>{html.escape(self.title)}</title>\n<style>{CSS}</style>\n</head>\n"
-                "<body>\n" + "\n".join(self.parts) + "\n</body>\n</html>\n")
+        text = (
+            '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+            f"<title>{html.escape(self.title)}</title>\n<style>{CSS}</style>\n</head>\n"
+            "<body>\n" + "\n".join(self.parts) + "\n</body>\n</html>\n"
+        )
         atomic_write(path, lambda f: f.write(text))
 
 
@@ -79,6 +92,7 @@ def esc(value: Any) -> str:
 
 def table(head: Sequence[str], rows: Iterable[Sequence[Any]], left: int = 1) -> str:
     """An HTML table; the first ``left`` columns are left-aligned. Cells are escaped."""
+
     def cell(tag, i, value):
         cls = ' class="l"' if i < left else ""
         return f"<{tag}{cls}>{esc(value)}</{tag}>"

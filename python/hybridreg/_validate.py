@@ -30,8 +30,10 @@ def as_labels(fixed) -> Optional[List[str]]:
     try:
         return ["" if label is None else str(label) for label in fixed]
     except TypeError:
-        raise ValueError("fixed must be a sequence of lock labels ('A', 'B', 'C' or ''), "
-                         f"got {type(fixed).__name__}") from None
+        raise ValueError(
+            "fixed must be a sequence of lock labels ('A', 'B', 'C' or ''), "
+            f"got {type(fixed).__name__}"
+        ) from None
 
 
 def check_choice(name: str, value, allowed: Sequence[str]) -> None:
@@ -41,13 +43,16 @@ def check_choice(name: str, value, allowed: Sequence[str]) -> None:
 
 
 def is_positive(value) -> bool:
-    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
-            and math.isfinite(float(value)) and float(value) > 0.0)
+    return (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+        and float(value) > 0.0
+    )
 
 
 def parse_count(name: str, value) -> int:
-    if (not isinstance(value, numbers.Integral) or isinstance(value, bool)
-            or int(value) < 1):
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or int(value) < 1:
         raise ValueError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
 

@@ -77,7 +77,7 @@ class StreamDataset(Dataset):
 
 
 def _span(stream: Stream) -> str:
-    lines = (f"lines {stream.lines[0]}-{stream.lines[-1]}, " if stream.lines[-1] else "")
+    lines = f"lines {stream.lines[0]}-{stream.lines[-1]}, " if stream.lines[-1] else ""
     return f"{lines}times {stream.times[0]:.6f}-{stream.times[-1]:.6f} s"
 
 
@@ -85,9 +85,11 @@ def _check_overlap(streams: Dict[str, Stream]) -> None:
     for a, b in (("serial", "tracker"), ("parallel", "tracker"), ("parallel", "serial")):
         sa, sb = streams[a], streams[b]
         if sa.times[-1] < sb.times[0] or sb.times[-1] < sa.times[0]:
-            raise ValueError(f"{sa.path}: the {a} stream ({_span(sa)}) does not overlap the "
-                             f"{b} stream's times ({sb.path}: {_span(sb)}); are both clocks "
-                             "the same?")
+            raise ValueError(
+                f"{sa.path}: the {a} stream ({_span(sa)}) does not overlap the "
+                f"{b} stream's times ({sb.path}: {_span(sb)}); are both clocks "
+                "the same?"
+            )
 
 
 def _nearest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -97,8 +99,9 @@ def _nearest(times: np.ndarray, at: np.ndarray) -> np.ndarray:
     return np.where(np.abs(times[left] - at) <= np.abs(times[right] - at), left, right)
 
 
-def associate(streams: Dict[str, Stream], max_dt: float) -> Tuple[Dict[str, np.ndarray],
-                                                                  Dict[str, int]]:
+def associate(
+    streams: Dict[str, Stream], max_dt: float
+) -> Tuple[Dict[str, np.ndarray], Dict[str, int]]:
     """Indices into each stream of the associated measurements, and the skipped counts.
 
     The stream with the fewest readings leads: each of its readings takes the
@@ -126,23 +129,37 @@ def associate(streams: Dict[str, Stream], max_dt: float) -> Tuple[Dict[str, np.n
     picks = {name: idx[keep] for name, idx in picks.items()}
     if not keep.any():
         shown = ", ".join(f"{streams[n].path} ({_span(streams[n])})" for n in STREAM_NAMES)
-        raise ValueError(f"{streams[lead].path}: no reading of the {lead} stream has readings "
-                         f"of the other two within max_dt = {max_dt:g} s ({shown}); raise "
-                         "--max-dt or check the clocks")
+        raise ValueError(
+            f"{streams[lead].path}: no reading of the {lead} stream has readings "
+            f"of the other two within max_dt = {max_dt:g} s ({shown}); raise "
+            "--max-dt or check the clocks"
+        )
     skipped = {name: int(streams[name].times.size - picks[name].size) for name in STREAM_NAMES}
     return picks, skipped
 
 
 def combine(streams: Dict[str, Stream], max_dt: float = DEFAULT_MAX_DT) -> StreamDataset:
     """Associate three streams into a StreamDataset (A tracker, B serial, C parallel)."""
-    if not (isinstance(max_dt, (int, float)) and not isinstance(max_dt, bool)
-            and math.isfinite(max_dt) and max_dt > 0.0):
+    if not (
+        isinstance(max_dt, (int, float))
+        and not isinstance(max_dt, bool)
+        and math.isfinite(max_dt)
+        and max_dt > 0.0
+    ):
         raise ValueError(f"max_dt must be a positive number of seconds, got {max_dt!r}")
     picks, skipped = associate(streams, float(max_dt))
     A, B, C = (streams[name].poses[picks[name]] for name in STREAM_NAMES)
     units = {streams[name].length_unit for name in STREAM_NAMES}
     sources = {name: streams[name].path for name in STREAM_NAMES}
-    return StreamDataset(A=A, B=B, C=C, fixed=None, path=sources["tracker"],
-                         length_unit=units.pop() if len(units) == 1 else "",
-                         times=streams["tracker"].times[picks["tracker"]], skipped=skipped,
-                         sources=sources, max_dt=float(max_dt))
+    return StreamDataset(
+        A=A,
+        B=B,
+        C=C,
+        fixed=None,
+        path=sources["tracker"],
+        length_unit=units.pop() if len(units) == 1 else "",
+        times=streams["tracker"].times[picks["tracker"]],
+        skipped=skipped,
+        sources=sources,
+        max_dt=float(max_dt),
+    )

@@ -15,8 +15,8 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
 from hybridreg.association import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
+from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
 
 TF_TOPICS = ("/tf", "/tf_static")
 
@@ -26,8 +26,9 @@ def _reader(path: str):
         from rosbags.highlevel import AnyReader
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
-        raise ValueError("reading bags needs the rosbags package: pip install "
-                         "'hybridreg[ros]'") from None
+        raise ValueError(
+            "reading bags needs the rosbags package: pip install 'hybridreg[ros]'"
+        ) from None
     if not os.path.exists(path):
         raise ValueError(f"{path}: no such bag (a .bag file or a ROS 2 bag folder)")
     store = Stores.ROS1_NOETIC if path.endswith(".bag") else Stores.ROS2_HUMBLE
@@ -42,8 +43,10 @@ def _pose(translation, rotation, where: str) -> np.ndarray:
     t = np.array([translation.x, translation.y, translation.z], dtype=float)
     norm = float(np.linalg.norm(q))
     if not (np.isfinite(t).all() and abs(norm - 1.0) <= QUATERNION_TOLERANCE):
-        raise ValueError(f"{where}: expected a finite position and a unit quaternion, got "
-                         f"position {t.tolist()}, quaternion (w, x, y, z) {q.tolist()}")
+        raise ValueError(
+            f"{where}: expected a finite position and a unit quaternion, got "
+            f"position {t.tolist()}, quaternion (w, x, y, z) {q.tolist()}"
+        )
     T[:3, :3] = quaternion_to_matrix(q / norm)
     T[:3, 3] = t
     return T
@@ -53,8 +56,9 @@ def _stamp(header) -> float:
     return header.stamp.sec + 1e-9 * header.stamp.nanosec
 
 
-def _collect(path: str, sources: Dict[str, tuple]) -> Dict[str, List[Tuple[float, np.ndarray,
-                                                                         bool]]]:
+def _collect(
+    path: str, sources: Dict[str, tuple]
+) -> Dict[str, List[Tuple[float, np.ndarray, bool]]]:
     """Per stream: (time, pose, from /tf_static) of every reading in the bag."""
     found: Dict[str, list] = {name: [] for name in STREAM_NAMES}
     edges = set()
@@ -64,18 +68,22 @@ def _collect(path: str, sources: Dict[str, tuple]) -> Dict[str, List[Tuple[float
             wanted = [s[1] for s in sources.values() if s[0] == "topic"]
             for topic in wanted:
                 if topic not in topics:
-                    raise ValueError(f"{path}: no topic {topic} in the bag (topics: "
-                                     f"{', '.join(sorted(topics))})")
-            connections = [c for c in reader.connections
-                           if c.topic in TF_TOPICS or c.topic in wanted]
+                    raise ValueError(
+                        f"{path}: no topic {topic} in the bag (topics: {', '.join(sorted(topics))})"
+                    )
+            connections = [
+                c for c in reader.connections if c.topic in TF_TOPICS or c.topic in wanted
+            ]
             for connection, _, raw in reader.messages(connections=connections):
                 message = reader.deserialize(raw, connection.msgtype)
                 if connection.topic in TF_TOPICS:
                     for tf in message.transforms:
                         edge = (tf.header.frame_id.lstrip("/"), tf.child_frame_id.lstrip("/"))
                         edges.add(edge)
-                        where = (f"{path}: {connection.topic} {edge[0]} <- {edge[1]} at "
-                                 f"{_stamp(tf.header):.9f} s")
+                        where = (
+                            f"{path}: {connection.topic} {edge[0]} <- {edge[1]} at "
+                            f"{_stamp(tf.header):.9f} s"
+                        )
                         pose = _pose(tf.transform.translation, tf.transform.rotation, where)
                         for name, source in sources.items():
                             if source[0] != "tf":
@@ -84,24 +92,31 @@ def _collect(path: str, sources: Dict[str, tuple]) -> Dict[str, List[Tuple[float
                             if edge == source[1:]:
                                 found[name].append((_stamp(tf.header), pose, static))
                             elif edge == source[:0:-1]:
-                                found[name].append((_stamp(tf.header), np.linalg.inv(pose),
-                                                    static))
+                                found[name].append((_stamp(tf.header), np.linalg.inv(pose), static))
                 for name, source in sources.items():
                     if source == ("topic", connection.topic):
                         stamp = _stamp(message.header)
                         where = f"{path}: {connection.topic} at {stamp:.9f} s"
-                        found[name].append((stamp, _pose(message.pose.position,
-                                                         message.pose.orientation, where),
-                                            False))
+                        found[name].append(
+                            (
+                                stamp,
+                                _pose(message.pose.position, message.pose.orientation, where),
+                                False,
+                            )
+                        )
     except ValueError:
         raise
     except Exception as exc:  # rosbags' own errors: unreadable or unknown bag
         raise ValueError(f"{path}: cannot read the bag ({type(exc).__name__}: {exc})") from None
     for name, source in sources.items():
         if not found[name]:
-            what = (f"tf transform {source[1]} <- {source[2]} on /tf or /tf_static (edges: "
-                    + ", ".join(f"{p} <- {c}" for p, c in sorted(edges)) + ")"
-                    if source[0] == "tf" else f"message on {source[1]}")
+            what = (
+                f"tf transform {source[1]} <- {source[2]} on /tf or /tf_static (edges: "
+                + ", ".join(f"{p} <- {c}" for p, c in sorted(edges))
+                + ")"
+                if source[0] == "tf"
+                else f"message on {source[1]}"
+            )
             raise ValueError(f"{path}: the {name} stream has no {what}")
     return found
 
@@ -138,7 +153,8 @@ def load_bag(path, sources: Dict[str, tuple], max_dt: float = DEFAULT_MAX_DT) ->
             poses = np.array([r[1] for r in readings])
             repeated = np.flatnonzero(np.diff(times) <= 0.0)
             if repeated.size:
-                raise ValueError(f"{label}: header stamp {times[repeated[0] + 1]:.9f} s does "
-                                 "not increase")
+                raise ValueError(
+                    f"{label}: header stamp {times[repeated[0] + 1]:.9f} s does not increase"
+                )
         streams[name] = Stream(label, times, poses, np.zeros(times.size, dtype=int), "m")
     return combine(streams, max_dt)

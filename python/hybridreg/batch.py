@@ -37,9 +37,16 @@ def _run(core_batch, A, B, C, fixed, options, num_threads):
     return outcomes
 
 
-def solve_dk_batch(A, B, C, *, fixed: Optional[Sequence] = None, method: str = "auto",
-                   translation: str = "resolve",
-                   num_threads: Optional[int] = None) -> List[Registration]:
+def solve_dk_batch(
+    A,
+    B,
+    C,
+    *,
+    fixed: Optional[Sequence] = None,
+    method: str = "auto",
+    translation: str = "resolve",
+    num_threads: Optional[int] = None,
+) -> List[Registration]:
     """:func:`hybridreg.solve_dk` for each of k problems, solved in parallel.
 
     Parameters
@@ -71,11 +78,19 @@ def solve_dk_batch(A, B, C, *, fixed: Optional[Sequence] = None, method: str = "
     return [dk_registration(outcome) for outcome in outcomes]
 
 
-def solve_pn_batch(A, B, C, *, fixed: Optional[Sequence] = None,
-                   weighting: _pn.Weighting = "auto", loss: Optional[str] = None,
-                   loss_scale: Optional[float] = None, max_iterations: int = 100,
-                   gauge: _uncertainty.Gauge = "min_norm",
-                   num_threads: Optional[int] = None) -> List[Registration]:
+def solve_pn_batch(
+    A,
+    B,
+    C,
+    *,
+    fixed: Optional[Sequence] = None,
+    weighting: _pn.Weighting = "auto",
+    loss: Optional[str] = None,
+    loss_scale: Optional[float] = None,
+    max_iterations: int = 100,
+    gauge: _uncertainty.Gauge = "min_norm",
+    num_threads: Optional[int] = None,
+) -> List[Registration]:
     """:func:`hybridreg.solve_pn` (started from D-K) for each of k problems, in parallel.
 
     Each problem runs through the whole PN pipeline (checks, D-K start, PN,

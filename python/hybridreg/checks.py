@@ -27,8 +27,11 @@ ORDER_FIT_RATIO = 10.0
 # Fewer measurements than this are named as the cause of numerically
 # undetermined directions (two lock groups of MIN_GROUP_SIZE = 3 each).
 TOO_FEW_MEASUREMENTS = 6
-_LOCKED = {"C": "the parallel manipulator (C)", "B": "the serial robot (B)",
-           "A": "the marker in the tracker (A)"}
+_LOCKED = {
+    "C": "the parallel manipulator (C)",
+    "B": "the serial robot (B)",
+    "A": "the marker in the tracker (A)",
+}
 
 
 def _quiet(solve, *args, **kwargs):
@@ -67,11 +70,13 @@ def quaternion_order(A, B, C, fixed, read_as: str, fix: str) -> Optional[str]:
         return None
     ratios = as_read / np.maximum(swapped, 1e-300)
     if ratios.max() >= ORDER_FIT_RATIO and ratios.min() >= 1.0:
-        return (f"quaternion order: the quaternions were read as {read_as} (scalar "
-                f"{'first' if read_as == 'wxyz' else 'last'}), but read as {other} they fit "
-                f"{ratios.max():.3g}x better (median residuals "
-                f"{as_read[0]:.3g} deg, {as_read[1]:.3g} as read; {swapped[0]:.3g} deg, "
-                f"{swapped[1]:.3g} as {other}); {fix}")
+        return (
+            f"quaternion order: the quaternions were read as {read_as} (scalar "
+            f"{'first' if read_as == 'wxyz' else 'last'}), but read as {other} they fit "
+            f"{ratios.max():.3g}x better (median residuals "
+            f"{as_read[0]:.3g} deg, {as_read[1]:.3g} as read; {swapped[0]:.3g} deg, "
+            f"{swapped[1]:.3g} as {other}); {fix}"
+        )
     return None
 
 
@@ -99,29 +104,47 @@ def lock_labels(A, B, C, fixed) -> Optional[str]:
     except ValueError:  # the data admit no solve at all: nothing to compare with
         return None
     found = set(detected) - {""}
-    wrong = [i for i in range(given.size) if given[i] and given[i] != detected[i]
-             and (detected[i] or given[i] in found)]
+    wrong = [
+        i
+        for i in range(given.size)
+        if given[i] and given[i] != detected[i] and (detected[i] or given[i] in found)
+    ]
     if not wrong:
         return None
-    parts = [f"#{i} is labelled '{given[i]}' but "
-             + (f"the data say '{detected[i]}'" if detected[i]
-                else f"its {given[i]} differs from group '{given[i]}'") for i in wrong]
-    return (f"lock label: {len(wrong)} measurement(s) disagree with the lock groups detected "
-            f"in the data ({'; '.join(parts)}); correct the labels of {_indices(wrong)} in the "
-            "file, or clear the fixed column to let the solver detect the groups")
+    parts = [
+        f"#{i} is labelled '{given[i]}' but "
+        + (
+            f"the data say '{detected[i]}'"
+            if detected[i]
+            else f"its {given[i]} differs from group '{given[i]}'"
+        )
+        for i in wrong
+    ]
+    return (
+        f"lock label: {len(wrong)} measurement(s) disagree with the lock groups detected "
+        f"in the data ({'; '.join(parts)}); correct the labels of {_indices(wrong)} in the "
+        "file, or clear the fixed column to let the solver detect the groups"
+    )
 
 
 def _gauge_cause(kind: str, labels: np.ndarray) -> str:
     stream = {"tool gauge": "C", "base gauge": "B", "tracker gauge": "A"}[kind]
     if labels.size and np.all(labels == stream):
-        return (f"a locked stream: {_LOCKED[stream]} was locked in every measurement; "
-                "measure with it moving too")
-    moves = {"C": "the parallel manipulator only translates (a triglide-like gauge)",
-             "B": "the serial robot only translates", "A": "the marker never turns"}
-    fixes = {"C": "rotate the parallel manipulator in some measurements, or set t_X or t_Z "
-                  "from CAD (solve_pn(gauge=('t_Z', xyz)))",
-             "B": "rotate the serial robot in some measurements",
-             "A": "turn the marker in some measurements"}
+        return (
+            f"a locked stream: {_LOCKED[stream]} was locked in every measurement; "
+            "measure with it moving too"
+        )
+    moves = {
+        "C": "the parallel manipulator only translates (a triglide-like gauge)",
+        "B": "the serial robot only translates",
+        "A": "the marker never turns",
+    }
+    fixes = {
+        "C": "rotate the parallel manipulator in some measurements, or set t_X or t_Z "
+        "from CAD (solve_pn(gauge=('t_Z', xyz)))",
+        "B": "rotate the serial robot in some measurements",
+        "A": "turn the marker in some measurements",
+    }
     return f"a stream that only translates: {moves[stream]}; {fixes[stream]}"
 
 
@@ -133,14 +156,19 @@ def undetermined(observability, A, B, C, fixed) -> Optional[str]:
     labels = np.asarray(fixed) if fixed is not None else detected_lock_groups(A, B, C)
     parts = []
     for sub in observability.unobservable:
-        rule = " (reported under the minimum-norm gauge rule)" if sub.fixed_by_rule else \
-            " (their values are arbitrary: std inf)"
+        rule = (
+            " (reported under the minimum-norm gauge rule)"
+            if sub.fixed_by_rule
+            else " (their values are arbitrary: std inf)"
+        )
         if sub.kind == "numerical":
-            cause = (f"too few measurements ({n}; measure at least {TOO_FEW_MEASUREMENTS} in "
-                     "two lock groups)" if n < TOO_FEW_MEASUREMENTS else
-                     f"the motions do not constrain them ({sub.description}); vary the poses")
+            cause = (
+                f"too few measurements ({n}; measure at least {TOO_FEW_MEASUREMENTS} in "
+                "two lock groups)"
+                if n < TOO_FEW_MEASUREMENTS
+                else f"the motions do not constrain them ({sub.description}); vary the poses"
+            )
         else:
             cause = _gauge_cause(sub.kind, labels)
         parts.append(f"{sub.dimension} direction(s), {sub.kind}{rule}: {cause}")
-    return (f"undetermined: {observability.rank_deficiency} of 18 directions: "
-            + "; ".join(parts))
+    return f"undetermined: {observability.rank_deficiency} of 18 directions: " + "; ".join(parts)

@@ -22,42 +22,78 @@ def add_stream_arguments(solve) -> None:
     from hybridreg.streams import DEFAULT_MAX_DT, STREAM_FORMATS
 
     logs = solve.add_argument_group(
-        "one log per device", "instead of FILE: pair the readings of three logs by time")
-    for name, what in (("tracker", "A: marker -> tracker"), ("serial", "B: flange -> serial base"),
-                       ("parallel", "C: tool -> parallel base")):
+        "one log per device", "instead of FILE: pair the readings of three logs by time"
+    )
+    for name, what in (
+        ("tracker", "A: marker -> tracker"),
+        ("serial", "B: flange -> serial base"),
+        ("parallel", "C: tool -> parallel base"),
+    ):
         logs.add_argument(f"--{name}", metavar="FILE", help=f"log of {what}")
-    logs.add_argument("--format", choices=STREAM_FORMATS, default=None,
-                      help="tum (default; t x y z qx qy qz qw, metres), ethz (ethz-asl CSV) or "
-                           "columns (a CSV whose header names the columns)")
-    logs.add_argument("--euler", metavar="SEQ", default=None,
-                      help="columns with Euler angles: their sequence, e.g. xyz (extrinsic) or "
-                           "ZYX (intrinsic)")
-    logs.add_argument("--max-dt", type=_positive_float, default=None, metavar="S",
-                      help=f"seconds within which one measurement's readings lie "
-                           f"(default {DEFAULT_MAX_DT:g})")
-    bag = solve.add_argument_group("ROS bag", "instead of FILE: read /tf and /tf_static, or "
-                                              "PoseStamped topics, from a ROS 1 or ROS 2 bag")
+    logs.add_argument(
+        "--format",
+        choices=STREAM_FORMATS,
+        default=None,
+        help="tum (default; t x y z qx qy qz qw, metres), ethz (ethz-asl CSV) or "
+        "columns (a CSV whose header names the columns)",
+    )
+    logs.add_argument(
+        "--euler",
+        metavar="SEQ",
+        default=None,
+        help="columns with Euler angles: their sequence, e.g. xyz (extrinsic) or ZYX (intrinsic)",
+    )
+    logs.add_argument(
+        "--max-dt",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help=f"seconds within which one measurement's readings lie (default {DEFAULT_MAX_DT:g})",
+    )
+    bag = solve.add_argument_group(
+        "ROS bag",
+        "instead of FILE: read /tf and /tf_static, or "
+        "PoseStamped topics, from a ROS 1 or ROS 2 bag",
+    )
     bag.add_argument("--bag", metavar="BAG", help="a .bag file or a ROS 2 bag folder")
     for name in ("tracker", "serial", "parallel"):
-        bag.add_argument(f"--{name}-frames", nargs=2, metavar=("PARENT", "CHILD"),
-                         help=f"the {name} pose as the tf transform PARENT <- CHILD")
-        bag.add_argument(f"--{name}-topic", metavar="TOPIC",
-                         help=f"the {name} pose as a geometry_msgs/PoseStamped topic")
-    solve.add_argument("--output-format", choices=OUTPUT_FORMATS, default=None,
-                       help="print X, Y, Z for robot software instead of the report: a TUM "
-                            "line, ROS 2 static_transform_publisher commands, or YAML")
+        bag.add_argument(
+            f"--{name}-frames",
+            nargs=2,
+            metavar=("PARENT", "CHILD"),
+            help=f"the {name} pose as the tf transform PARENT <- CHILD",
+        )
+        bag.add_argument(
+            f"--{name}-topic",
+            metavar="TOPIC",
+            help=f"the {name} pose as a geometry_msgs/PoseStamped topic",
+        )
+    solve.add_argument(
+        "--output-format",
+        choices=OUTPUT_FORMATS,
+        default=None,
+        help="print X, Y, Z for robot software instead of the report: a TUM "
+        "line, ROS 2 static_transform_publisher commands, or YAML",
+    )
 
 
 def add_check_arguments(solve) -> None:
     from hybridreg.checks import QUAT_ORDERS
 
     checks = solve.add_argument_group("checks against silent failure")
-    checks.add_argument("--strict", action="store_true",
-                        help=f"exit {EXIT_STRICT}, writing nothing, when any warning fires "
-                             "(quaternion order, lock labels, undetermined directions, ...)")
-    checks.add_argument("--quat-order", choices=QUAT_ORDERS, default="wxyz",
-                        help="quaternion order of the combined CSV's A_qw..A_qz columns, "
-                             "i.e. what the headers qw, qx, qy, qz hold (default wxyz)")
+    checks.add_argument(
+        "--strict",
+        action="store_true",
+        help=f"exit {EXIT_STRICT}, writing nothing, when any warning fires "
+        "(quaternion order, lock labels, undetermined directions, ...)",
+    )
+    checks.add_argument(
+        "--quat-order",
+        choices=QUAT_ORDERS,
+        default="wxyz",
+        help="quaternion order of the combined CSV's A_qw..A_qz columns, "
+        "i.e. what the headers qw, qx, qy, qz hold (default wxyz)",
+    )
 
 
 class _Input(NamedTuple):
@@ -81,8 +117,9 @@ def _check_input_choice(args) -> None:
                 raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
     if args.bag is None:
         _no_bag_options(args)
-    if args.quat_order != "wxyz" and (args.file is None or
-                                      os.path.splitext(args.file)[1].lower() != ".csv"):
+    if args.quat_order != "wxyz" and (
+        args.file is None or os.path.splitext(args.file)[1].lower() != ".csv"
+    ):
         raise ValueError("--quat-order applies to the combined CSV only")
 
 
@@ -96,8 +133,9 @@ def load_input(args) -> _Input:
     if args.bag is not None:
         from hybridreg.bags import load_bag
 
-        return _Input(load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None,
-                      _bag_frames(args))
+        return _Input(
+            load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None, _bag_frames(args)
+        )
     if args.file is None:
         logs = [getattr(args, n) for n in _LOGS]
         missing = [f"--{n}" for n, p in zip(_LOGS, logs) if not p]
@@ -107,15 +145,23 @@ def load_input(args) -> _Input:
         data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler)
         if kind == "columns":  # the header names each quaternion component
             return _Input(data, None, None, None)
-        return _Input(data, "xyzw", f"the {kind} format is scalar last (qx qy qz qw); for a "
-                      "file that is scalar first, use --format columns with a header naming qw "
-                      "first", None)
+        return _Input(
+            data,
+            "xyzw",
+            f"the {kind} format is scalar last (qx qy qz qw); for a "
+            "file that is scalar first, use --format columns with a header naming qw "
+            "first",
+            None,
+        )
     data = io.load(args.file)
     if io.file_format(args.file) != "csv":
         return _Input(data, None, None, None)
     if args.quat_order == "xyzw":
-        data = io.Dataset(*(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
-                          data.fixed, data.path)
+        data = io.Dataset(
+            *(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
+            data.fixed,
+            data.path,
+        )
     other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
     return _Input(data, args.quat_order, f"rerun with --quat-order {other}", None)
 
@@ -133,8 +179,9 @@ def _bag_sources(args) -> Dict[str, Any]:
     for name in _LOGS:
         frames, topic = getattr(args, f"{name}_frames"), getattr(args, f"{name}_topic")
         if (frames is None) == (topic is None):
-            raise ValueError(f"--bag: give --{name}-frames PARENT CHILD or --{name}-topic "
-                             "TOPIC (one of them)")
+            raise ValueError(
+                f"--bag: give --{name}-frames PARENT CHILD or --{name}-topic TOPIC (one of them)"
+            )
         out[name] = ("tf", *frames) if frames else ("topic", topic)
     return out
 
@@ -142,8 +189,11 @@ def _bag_sources(args) -> Dict[str, Any]:
 def _bag_frames(args) -> Optional[Dict[str, str]]:
     """Frame names for --output-format, from the tf frames the bag was read with."""
     names = {}
-    roles = {"tracker": ("tracker", "marker"), "serial": ("serial_base", "flange"),
-             "parallel": ("parallel_base", "tool")}
+    roles = {
+        "tracker": ("tracker", "marker"),
+        "serial": ("serial_base", "flange"),
+        "parallel": ("parallel_base", "tool"),
+    }
     for name, (parent, child) in roles.items():
         frames = getattr(args, f"{name}_frames")
         if frames:
@@ -180,13 +230,17 @@ def check_messages(data, reg, bars, read_as, fix, caught) -> List[str]:
     from hybridreg import checks
     from hybridreg.errors import GaugeWarning
 
-    found = [checks.lock_labels(data.A, data.B, data.C, data.fixed),
-             checks.undetermined(bars and bars.observability, data.A, data.B,
-                                 data.C, data.fixed)]
+    found = [
+        checks.lock_labels(data.A, data.B, data.C, data.fixed),
+        checks.undetermined(bars and bars.observability, data.A, data.B, data.C, data.fixed),
+    ]
     if read_as is not None:
         found.insert(0, checks.quaternion_order(data.A, data.B, data.C, data.fixed, read_as, fix))
     found = [m for m in found if m]
     gauge_explained = any(m.startswith("undetermined") for m in found)
-    solver = [f"{w.category.__name__}: {_one_line(w.message)}" for w in caught
-              if not (gauge_explained and issubclass(w.category, GaugeWarning))]
+    solver = [
+        f"{w.category.__name__}: {_one_line(w.message)}"
+        for w in caught
+        if not (gauge_explained and issubclass(w.category, GaugeWarning))
+    ]
     return solver + found

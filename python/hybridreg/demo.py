@@ -18,7 +18,6 @@ and draws box plots in the style of Figs. 4 and 5.
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
@@ -35,8 +34,7 @@ from hybridreg.simulate import rotation_angles_deg, simulate
 NOISE_PERCENTS = (0.0, 0.5, 1.0, 2.0)
 # Table I of the paper: average computation time (ms), MATLAB on a 3.2 GHz
 # Core i5-650, 100 runs per noise level.
-PAPER_TIME_MS = {"dk": (629.6, 720.0, 668.2, 698.5),
-                 "pn": (409.0, 5404.9, 15112.2, 24880.6)}
+PAPER_TIME_MS = {"dk": (629.6, 720.0, 668.2, 698.5), "pn": (409.0, 5404.9, 15112.2, 24880.6)}
 DEFAULT_TRIALS = 100
 FAST_TRIALS = 4
 DEFAULT_OUT = "hybridreg-demo"
@@ -53,16 +51,32 @@ MULTISTART = "pn_multistart"
 # fraction (plus MINIMUM_AGREEMENT_ABS for noise-free data at round-off).
 MINIMUM_AGREEMENT = 1e-6
 MINIMUM_AGREEMENT_ABS = 1e-12
-LABELS = {"nominal": "Nominal", "dk": "D-K", "pn_paper": "PN (paper)", "pn_auto": "PN (auto)",
-          "pn_ml": "PN (ml)", MULTISTART: "PN (paper), multistart"}
+LABELS = {
+    "nominal": "Nominal",
+    "dk": "D-K",
+    "pn_paper": "PN (paper)",
+    "pn_auto": "PN (auto)",
+    "pn_ml": "PN (ml)",
+    MULTISTART: "PN (paper), multistart",
+}
 # What the "Nominal" box is, printed under Figs. 4 and 5.
-NOMINAL_NOTE = ("Nominal: the residuals of the true X, Y, Z on the noisy data, i.e. what the "
-                "noise alone leaves; a solution below it fits the noise. ")
+NOMINAL_NOTE = (
+    "Nominal: the residuals of the true X, Y, Z on the noisy data, i.e. what the "
+    "noise alone leaves; a solution below it fits the noise. "
+)
 OFF_SCALE_NOTE = "Red ^n: n points above the top of the axis (clipped to keep the boxes readable)."
-COLORS = {"nominal": "#9e9e9e", "dk": "#1f77b4", "pn_paper": "#d62728", "pn_auto": "#2ca02c",
-          "pn_ml": "#9467bd"}
-PLOT_FILES = ("fig4_rotation_residuals.png", "fig5_translation_residuals.png",
-              "ground_truth_errors.png")
+COLORS = {
+    "nominal": "#9e9e9e",
+    "dk": "#1f77b4",
+    "pn_paper": "#d62728",
+    "pn_auto": "#2ca02c",
+    "pn_ml": "#9467bd",
+}
+PLOT_FILES = (
+    "fig4_rotation_residuals.png",
+    "fig5_translation_residuals.png",
+    "ground_truth_errors.png",
+)
 REPORT_FILE = "report.html"
 
 
@@ -81,8 +95,9 @@ def deg_to_frobenius(deg):
     return _core.deg_to_frobenius(deg.reshape(-1)).reshape(deg.shape)
 
 
-def ground_truth_errors(X, Y, Z, X_true, Y_true, Z_true, translational: bool = False
-                        ) -> Dict[str, Tuple[float, float]]:
+def ground_truth_errors(
+    X, Y, Z, X_true, Y_true, Z_true, translational: bool = False
+) -> Dict[str, Tuple[float, float]]:
     """Rotation (deg) and translation (length unit) error of X, Y and Z.
 
     With a purely translational parallel manipulator ``X Trans(g)``,
@@ -154,8 +169,9 @@ class Progress:
         elapsed = time.perf_counter() - self.began
         eta = elapsed / self.done * (self.total - self.done)
         bar = "#" * filled + "-" * (width - filled)
-        self.stream.write(f"\r  [{bar}] {self.done}/{self.total} {label:<12}"
-                          f"{elapsed:4.0f} s, ~{eta:3.0f} s left ")
+        self.stream.write(
+            f"\r  [{bar}] {self.done}/{self.total} {label:<12}{elapsed:4.0f} s, ~{eta:3.0f} s left "
+        )
         self.stream.flush()
 
     def close(self) -> None:
@@ -185,9 +201,12 @@ def _solve(run: Runs, solver: Callable, errors_of: Callable) -> None:
         run.not_converged += 1
 
 
-def run_study(trials: int = DEFAULT_TRIALS, seed: int = 0,
-              noise_percents: Sequence[float] = NOISE_PERCENTS,
-              progress: Optional[Progress] = None) -> Study:
+def run_study(
+    trials: int = DEFAULT_TRIALS,
+    seed: int = 0,
+    noise_percents: Sequence[float] = NOISE_PERCENTS,
+    progress: Optional[Progress] = None,
+) -> Study:
     """Run the study: ``trials`` seeded simulations per noise level.
 
     Trial ``t`` uses ``seed + t`` at every noise level, so the levels share
@@ -200,8 +219,9 @@ def run_study(trials: int = DEFAULT_TRIALS, seed: int = 0,
     began = time.perf_counter()
     for p in noise_percents:
         for t in range(trials):
-            sim = simulate(N_PARALLEL_LOCKED, N_SERIAL_LOCKED, noise_percent=p,
-                           noise_on="ABC", seed=seed + t)
+            sim = simulate(
+                N_PARALLEL_LOCKED, N_SERIAL_LOCKED, noise_percent=p, noise_on="ABC", seed=seed + t
+            )
 
             def errors_of(X, Y, Z, sim=sim):
                 e = ground_truth_errors(X, Y, Z, sim.X, sim.Y, sim.Z)
@@ -215,23 +235,37 @@ def run_study(trials: int = DEFAULT_TRIALS, seed: int = 0,
             nominal.errors.append(np.zeros((3, 2)))
             args = (sim.A, sim.B, sim.C)
             _solve(runs[(p, "dk")], lambda: solve_dk(*args, fixed=sim.fixed), errors_of)
-            _solve(runs[(p, "pn_paper")],
-                   lambda: solve_pn(*args, fixed=sim.fixed, weighting="paper", seed=seed + t),
-                   errors_of)
-            _solve(runs[(p, "pn_auto")],
-                   lambda: solve_pn(*args, fixed=sim.fixed, seed=seed + t), errors_of)
-            _solve(runs[(p, "pn_ml")],
-                   lambda: solve_pn(*args, fixed=sim.fixed, weighting="ml",
-                                    noise_model="relative", seed=seed + t), errors_of)
-            _solve(runs[(p, MULTISTART)],
-                   lambda: solve_pn(*args, fixed=sim.fixed, init="multistart",
-                                    weighting="paper", seed=seed + t), errors_of)
+            _solve(
+                runs[(p, "pn_paper")],
+                lambda: solve_pn(*args, fixed=sim.fixed, weighting="paper", seed=seed + t),
+                errors_of,
+            )
+            _solve(
+                runs[(p, "pn_auto")],
+                lambda: solve_pn(*args, fixed=sim.fixed, seed=seed + t),
+                errors_of,
+            )
+            _solve(
+                runs[(p, "pn_ml")],
+                lambda: solve_pn(
+                    *args, fixed=sim.fixed, weighting="ml", noise_model="relative", seed=seed + t
+                ),
+                errors_of,
+            )
+            _solve(
+                runs[(p, MULTISTART)],
+                lambda: solve_pn(
+                    *args, fixed=sim.fixed, init="multistart", weighting="paper", seed=seed + t
+                ),
+                errors_of,
+            )
             if progress is not None:
                 progress.step(f"noise {p:g} %")
     return Study(trials, seed, tuple(noise_percents), runs, time.perf_counter() - began)
 
 
 # --- tables ---------------------------------------------------------------------
+
 
 def _noise_header(noise_percents) -> List[str]:
     return ["No noise" if p == 0 else f"{p:g} %" for p in noise_percents]
@@ -256,8 +290,10 @@ def _multistart_agreement(study: Study, noise: float) -> Tuple[int, int]:
     ms, dk = study.get(noise, MULTISTART), study.get(noise, "pn_paper")
     if len(ms.costs) != len(dk.costs):  # a failure somewhere: no pairing
         return 0, 0
-    agree = sum(abs(a - b) <= MINIMUM_AGREEMENT * max(a, b) + MINIMUM_AGREEMENT_ABS
-                for a, b in zip(ms.costs, dk.costs))
+    agree = sum(
+        abs(a - b) <= MINIMUM_AGREEMENT * max(a, b) + MINIMUM_AGREEMENT_ABS
+        for a, b in zip(ms.costs, dk.costs)
+    )
     return int(agree), len(ms.costs)
 
 
@@ -266,42 +302,66 @@ def format_report(study: Study) -> str:
     P = study.noise_percents
     lines = []
     n = N_PARALLEL_LOCKED + N_SERIAL_LOCKED
-    lines.append(f"hybridreg demo: the paper's Section 5 study, {study.trials} trials per noise "
-                 f"level, seeds {study.seed}..{study.seed + study.trials - 1}")
-    lines.append(f"  {n} measurements per trial ({N_PARALLEL_LOCKED} with the parallel manipulator "
-                 f"locked, {N_SERIAL_LOCKED} with the serial robot locked), 6-DOF parallel "
-                 "manipulator, mm")
-    lines.append("  noise: normal, std = 0.5/1/2 % of each nominal value (rotation angle, axis "
-                 "components, translation components) on A, B and C")
-    lines.append("  PN (paper): the paper's unweighted cost, eq. (10); PN (auto): hybridreg's "
-                 "default weighting; PN (ml): lock-structure maximum likelihood with the "
-                 "relative noise model; all start from D-K;")
-    lines.append("  PN (paper), multistart: the paper's cost from the paper's random starts "
-                 "(its Table I protocol)")
+    lines.append(
+        f"hybridreg demo: the paper's Section 5 study, {study.trials} trials per noise "
+        f"level, seeds {study.seed}..{study.seed + study.trials - 1}"
+    )
+    lines.append(
+        f"  {n} measurements per trial ({N_PARALLEL_LOCKED} with the parallel manipulator "
+        f"locked, {N_SERIAL_LOCKED} with the serial robot locked), 6-DOF parallel "
+        "manipulator, mm"
+    )
+    lines.append(
+        "  noise: normal, std = 0.5/1/2 % of each nominal value (rotation angle, axis "
+        "components, translation components) on A, B and C"
+    )
+    lines.append(
+        "  PN (paper): the paper's unweighted cost, eq. (10); PN (auto): hybridreg's "
+        "default weighting; PN (ml): lock-structure maximum likelihood with the "
+        "relative noise model; all start from D-K;"
+    )
+    lines.append(
+        "  PN (paper), multistart: the paper's cost from the paper's random starts "
+        "(its Table I protocol)"
+    )
     lines.append("")
     head = "".join(f"{h:>11}" for h in _noise_header(P))
-    lines.append("(a) Mean solve time per trial, ms (Table I): wall time of the Python call "
-                 "(\"from D-K\" includes the D-K solve);")
+    lines.append(
+        "(a) Mean solve time per trial, ms (Table I): wall time of the Python call "
+        '("from D-K" includes the D-K solve);'
+    )
     lines.append("    the paper's: MATLAB on a 3.2 GHz Core i5-650 (2010)")
     lines.append(f"  {'':34}{head}")
-    rows = [("D-K", "dk", "dk", "D-K"), ("PN (paper) from D-K", "pn_paper", None, None),
-            ("PN (paper) multistart", MULTISTART, "pn", "PN multistart"),
-            ("PN (auto) from D-K", "pn_auto", None, None),
-            ("PN (ml) from D-K", "pn_ml", None, None)]
+    rows = [
+        ("D-K", "dk", "dk", "D-K"),
+        ("PN (paper) from D-K", "pn_paper", None, None),
+        ("PN (paper) multistart", MULTISTART, "pn", "PN multistart"),
+        ("PN (auto) from D-K", "pn_auto", None, None),
+        ("PN (ml) from D-K", "pn_ml", None, None),
+    ]
     for label, key, paper, paper_label in rows:
-        ours = [np.mean(study.get(p, key).times_s) * 1e3 if study.get(p, key).times_s else np.nan
-                for p in P]
+        ours = [
+            np.mean(study.get(p, key).times_s) * 1e3 if study.get(p, key).times_s else np.nan
+            for p in P
+        ]
         lines.append(f"  {label + ', hybridreg':34}" + "".join(_fmt_ms(v) for v in ours))
         if paper is not None:
-            theirs = [PAPER_TIME_MS[paper][NOISE_PERCENTS.index(p)] if p in NOISE_PERCENTS
-                      else np.nan for p in P]
-            lines.append(f"  {paper_label + ', paper (MATLAB)':34}"
-                         + "".join(_fmt_ms(v) for v in theirs))
+            theirs = [
+                PAPER_TIME_MS[paper][NOISE_PERCENTS.index(p)] if p in NOISE_PERCENTS else np.nan
+                for p in P
+            ]
+            lines.append(
+                f"  {paper_label + ', paper (MATLAB)':34}" + "".join(_fmt_ms(v) for v in theirs)
+            )
     lines.append("")
-    lines.append(f"(b) Residuals of all {n} x {study.trials} measurements per noise level "
-                 "(Figs. 4 and 5): mean, min, max")
-    lines.append(f"  {'noise':>8}  {'solution':<11}{'||R|| mean':>11}{'min':>10}{'max':>10}"
-                 f"{'(deg mean)':>11}{'|T| mean':>11}{'min':>10}{'max':>10}  mm")
+    lines.append(
+        f"(b) Residuals of all {n} x {study.trials} measurements per noise level "
+        "(Figs. 4 and 5): mean, min, max"
+    )
+    lines.append(
+        f"  {'noise':>8}  {'solution':<11}{'||R|| mean':>11}{'min':>10}{'max':>10}"
+        f"{'(deg mean)':>11}{'|T| mean':>11}{'min':>10}{'max':>10}  mm"
+    )
     for p in P:
         for s in SOLUTIONS:
             run = study.get(p, s)
@@ -310,13 +370,17 @@ def format_report(study: Study) -> str:
             if rot.size == 0:
                 lines.append(f"  {label:>8}  {LABELS[s]:<11}  (no solution)")
                 continue
-            lines.append(f"  {label:>8}  {LABELS[s]:<11}{_fmt(rot.mean(), 11)}{_fmt(rot.min(), 10)}"
-                         f"{_fmt(rot.max(), 10)}{_fmt(float(frobenius_to_deg(rot).mean()), 11)}"
-                         f"{_fmt(trans.mean(), 11)}{_fmt(trans.min(), 10)}{_fmt(trans.max(), 10)}")
+            lines.append(
+                f"  {label:>8}  {LABELS[s]:<11}{_fmt(rot.mean(), 11)}{_fmt(rot.min(), 10)}"
+                f"{_fmt(rot.max(), 10)}{_fmt(float(frobenius_to_deg(rot).mean()), 11)}"
+                f"{_fmt(trans.mean(), 11)}{_fmt(trans.min(), 10)}{_fmt(trans.max(), 10)}"
+            )
     lines.append("")
     lines.append(f"(c) Ground-truth errors, median over {study.trials} trials (not in the paper)")
-    lines.append(f"  {'noise':>8}  {'method':<11}" + "".join(
-        f"{name + ' ' + unit:>9}" for name in "XYZ" for unit in ("deg", "mm")))
+    lines.append(
+        f"  {'noise':>8}  {'method':<11}"
+        + "".join(f"{name + ' ' + unit:>9}" for name in "XYZ" for unit in ("deg", "mm"))
+    )
     for p in P:
         for s in METHODS:
             run = study.get(p, s)
@@ -325,24 +389,33 @@ def format_report(study: Study) -> str:
                 lines.append(f"  {label:>8}  {LABELS[s]:<11}  (no solution)")
                 continue
             med = np.median(np.stack(run.errors), axis=0)
-            lines.append(f"  {label:>8}  {LABELS[s]:<11}" + "".join(
-                _fmt(med[k, u]) for k in range(3) for u in range(2)))
+            lines.append(
+                f"  {label:>8}  {LABELS[s]:<11}"
+                + "".join(_fmt(med[k, u]) for k in range(3) for u in range(2))
+            )
     notes = []
     agreement = [(_noise_header([p])[0], *_multistart_agreement(study, p)) for p in P]
     agreement = [(name, a, t) for name, a, t in agreement if t]
     if agreement:
-        notes.append("PN (paper) from the paper's random multistart reached the D-K-started "
-                     f"minimum (eq. 10 within {MINIMUM_AGREEMENT:g}) in "
-                     + ", ".join(f"{a}/{t} ({name})" for name, a, t in agreement) + " trials")
+        notes.append(
+            "PN (paper) from the paper's random multistart reached the D-K-started "
+            f"minimum (eq. 10 within {MINIMUM_AGREEMENT:g}) in "
+            + ", ".join(f"{a}/{t} ({name})" for name, a, t in agreement)
+            + " trials"
+        )
     for p in P:
         for s in METHODS + (MULTISTART,):
             run = study.get(p, s)
             if run.failures:
-                notes.append(f"{LABELS[s]} at {_noise_header([p])[0]}: {len(run.failures)} "
-                             f"trial(s) failed, e.g. {run.failures[0]}")
+                notes.append(
+                    f"{LABELS[s]} at {_noise_header([p])[0]}: {len(run.failures)} "
+                    f"trial(s) failed, e.g. {run.failures[0]}"
+                )
             if run.not_converged:
-                notes.append(f"{LABELS[s]} at {_noise_header([p])[0]}: {run.not_converged} "
-                             "trial(s) stopped without converging")
+                notes.append(
+                    f"{LABELS[s]} at {_noise_header([p])[0]}: {run.not_converged} "
+                    "trial(s) stopped without converging"
+                )
             for category, count in sorted(run.warnings.items()):
                 notes.append(f"{LABELS[s]} at {_noise_header([p])[0]}: {count} {category}(s)")
     if notes:
@@ -354,29 +427,51 @@ def format_report(study: Study) -> str:
 
 def study_to_json(study: Study) -> dict:
     """Summary numbers for programs (what the tables show, per noise level)."""
-    out = {"trials": study.trials, "seed": study.seed, "wall_time_s": study.wall_time_s,
-           "paper_time_ms": PAPER_TIME_MS, "levels": []}
+    out = {
+        "trials": study.trials,
+        "seed": study.seed,
+        "wall_time_s": study.wall_time_s,
+        "paper_time_ms": PAPER_TIME_MS,
+        "levels": [],
+    }
     for p in study.noise_percents:
         agree, total = _multistart_agreement(study, p)
-        level = {"noise_percent": p, "multistart_agrees": {"trials": total, "agree": agree},
-                 "solutions": {}}
+        level = {
+            "noise_percent": p,
+            "multistart_agrees": {"trials": total, "agree": agree},
+            "solutions": {},
+        }
         for s in SOLUTIONS + (MULTISTART,):
             run = study.get(p, s)
             rot, trans = run.pooled("rotation"), run.pooled("translation")
-            entry = {"solved": len(run.rotation), "failures": run.failures,
-                     "not_converged": run.not_converged, "warnings": dict(run.warnings)}
+            entry = {
+                "solved": len(run.rotation),
+                "failures": run.failures,
+                "not_converged": run.not_converged,
+                "warnings": dict(run.warnings),
+            }
             if rot.size:
-                entry.update({
-                    "rotation_residual": {"mean": float(rot.mean()), "min": float(rot.min()),
-                                          "max": float(rot.max())},
-                    "translation_residual": {"mean": float(trans.mean()),
-                                             "min": float(trans.min()),
-                                             "max": float(trans.max())}})
+                entry.update(
+                    {
+                        "rotation_residual": {
+                            "mean": float(rot.mean()),
+                            "min": float(rot.min()),
+                            "max": float(rot.max()),
+                        },
+                        "translation_residual": {
+                            "mean": float(trans.mean()),
+                            "min": float(trans.min()),
+                            "max": float(trans.max()),
+                        },
+                    }
+                )
             if s != "nominal" and run.times_s:
                 med = np.median(np.stack(run.errors), axis=0)
                 entry["mean_time_ms"] = float(np.mean(run.times_s) * 1e3)
-                entry["median_errors"] = {k: {"deg": float(med[i, 0]), "mm": float(med[i, 1])}
-                                          for i, k in enumerate("XYZ")}
+                entry["median_errors"] = {
+                    k: {"deg": float(med[i, 0]), "mm": float(med[i, 1])}
+                    for i, k in enumerate("XYZ")
+                }
             level["solutions"][s] = entry
         out["levels"].append(level)
     return out
@@ -390,11 +485,21 @@ CLIP_FACTOR = 2.0
 
 def _styled_boxplot(ax, data, positions, width: float, colors, mean_size: float) -> dict:
     """Box plots in the study's colours, the mean as a white diamond."""
-    parts = ax.boxplot(data, positions=positions, widths=width, patch_artist=True,
-                       showmeans=True, flierprops=FLIERS,
-                       meanprops={"marker": "D", "markerfacecolor": "white",
-                                  "markeredgecolor": "black", "markersize": mean_size},
-                       medianprops={"color": "black"})
+    parts = ax.boxplot(
+        data,
+        positions=positions,
+        widths=width,
+        patch_artist=True,
+        showmeans=True,
+        flierprops=FLIERS,
+        meanprops={
+            "marker": "D",
+            "markerfacecolor": "white",
+            "markeredgecolor": "black",
+            "markersize": mean_size,
+        },
+        medianprops={"color": "black"},
+    )
     for patch, color in zip(parts["boxes"], colors):
         patch.set_facecolor(color)
         patch.set_alpha(0.85)
@@ -426,9 +531,16 @@ def _clip_far_points(ax, parts, data: List[np.ndarray]) -> None:
         positions = [float(np.mean(box.get_xdata())) for box in parts["medians"]]
         for x, count in zip(positions, counts):
             if count:  # a mark at the top edge for the points off scale, with their number
-                ax.annotate(f"^{count}", (x, top), xytext=(0, -2), textcoords="offset points",
-                            ha="center", va="top", fontsize=7, color="red")
-
+                ax.annotate(
+                    f"^{count}",
+                    (x, top),
+                    xytext=(0, -2),
+                    textcoords="offset points",
+                    ha="center",
+                    va="top",
+                    fontsize=7,
+                    color="red",
+                )
 
 
 def pyplot():
@@ -436,8 +548,10 @@ def pyplot():
     try:
         import matplotlib
     except ImportError:
-        message = ("plotting needs matplotlib, which is not installed: "
-                   "pip install 'hybridreg[demo]' (or matplotlib)")
+        message = (
+            "plotting needs matplotlib, which is not installed: "
+            "pip install 'hybridreg[demo]' (or matplotlib)"
+        )
         raise ValueError(message) from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -463,8 +577,9 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
         written.append(path)
 
     for name, what, ylabel, figure in (
-            (PLOT_FILES[0], "rotation", "rotation residual ||R||", "Fig. 4"),
-            (PLOT_FILES[1], "translation", "translation residual ||T|| (mm)", "Fig. 5")):
+        (PLOT_FILES[0], "rotation", "rotation residual ||R||", "Fig. 4"),
+        (PLOT_FILES[1], "translation", "translation residual ||T|| (mm)", "Fig. 5"),
+    ):
         fig, axes = plt.subplots(1, len(P), figsize=(3.2 * len(P), 4.2), squeeze=False)
         for ax, p in zip(axes[0], P):
             _boxes(ax, [study.get(p, s).pooled(what) for s in SOLUTIONS], SOLUTIONS)
@@ -475,10 +590,21 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
             if what == "rotation":
                 sec = ax.secondary_yaxis("right", functions=(frobenius_to_deg, deg_to_frobenius))
                 sec.set_ylabel("angle (deg)")
-        fig.suptitle(f"{what.capitalize()} residuals of the nominal values and the D-K and PN "
-                     f"solutions ({figure} style; {n} measurements x {study.trials} trials; "
-                     "box: quartiles, whiskers: 1.5 IQR, diamond: mean)", fontsize=10)
-        fig.text(0.5, 0.01, NOMINAL_NOTE + OFF_SCALE_NOTE, ha="center", va="bottom", fontsize=8, color="0.25")
+        fig.suptitle(
+            f"{what.capitalize()} residuals of the nominal values and the D-K and PN "
+            f"solutions ({figure} style; {n} measurements x {study.trials} trials; "
+            "box: quartiles, whiskers: 1.5 IQR, diamond: mean)",
+            fontsize=10,
+        )
+        fig.text(
+            0.5,
+            0.01,
+            NOMINAL_NOTE + OFF_SCALE_NOTE,
+            ha="center",
+            va="bottom",
+            fontsize=8,
+            color="0.25",
+        )
         fig.tight_layout(rect=(0, 0.05, 1, 1))
         save(fig, name)
 
@@ -498,26 +624,35 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
                         colors.append(COLORS[s])
                 parts = _styled_boxplot(ax, data, positions, 0.7, colors, 3)
                 _clip_far_points(ax, parts, data)
-                ax.set_xticks([i * group_width + (len(METHODS) - 1) / 2
-                               for i in range(len(noisy))])
+                ax.set_xticks([i * group_width + (len(METHODS) - 1) / 2 for i in range(len(noisy))])
                 ax.set_xticklabels(_noise_header(noisy))
                 ax.set_ylim(bottom=0.0)
                 kind = "rotation" if unit == "deg" else "translation"
                 ax.set_title(f"{target} {kind} error ({unit})")
                 ax.grid(axis="y", alpha=0.3)
         handles = [plt.Rectangle((0, 0), 1, 1, color=COLORS[s], alpha=0.85) for s in METHODS]
-        fig.legend(handles, [LABELS[s] for s in METHODS], loc="upper right",
-                   ncol=len(METHODS))
-        fig.suptitle(f"Ground-truth errors of X, Y, Z over {study.trials} trials (not in the "
-                     "paper; without noise they are round-off)", fontsize=10, x=0.35)
+        fig.legend(handles, [LABELS[s] for s in METHODS], loc="upper right", ncol=len(METHODS))
+        fig.suptitle(
+            f"Ground-truth errors of X, Y, Z over {study.trials} trials (not in the "
+            "paper; without noise they are round-off)",
+            fontsize=10,
+            x=0.35,
+        )
         fig.text(0.5, 0.01, OFF_SCALE_NOTE, ha="center", va="bottom", fontsize=8, color="0.25")
         fig.tight_layout(rect=(0, 0.03, 1, 0.95))
         save(fig, PLOT_FILES[2])
     return written
 
 
-def run(trials: int = DEFAULT_TRIALS, seed: int = 0, out_dir: str = DEFAULT_OUT,
-        plots: bool = True, stream=None, progress_stream=None, html: bool = False) -> Study:
+def run(
+    trials: int = DEFAULT_TRIALS,
+    seed: int = 0,
+    out_dir: str = DEFAULT_OUT,
+    plots: bool = True,
+    stream=None,
+    progress_stream=None,
+    html: bool = False,
+) -> Study:
     """The whole demo: study, tables on ``stream``, files into ``out_dir``
     (with ``html``, also the whole study as one HTML page, REPORT_FILE)."""
     stream = sys.stdout if stream is None else stream
@@ -548,6 +683,8 @@ def run(trials: int = DEFAULT_TRIALS, seed: int = 0, out_dir: str = DEFAULT_OUT,
         write_study_report(study, os.path.join(out_dir, REPORT_FILE), written)
         written.append(os.path.join(out_dir, REPORT_FILE))
     stream.write(report + "\n\n")
-    stream.write(f"Wrote {', '.join(os.path.basename(w) for w in written)} to "
-                 f"{os.path.abspath(out_dir)}/ ({study.wall_time_s:.1f} s of solving)\n")
+    stream.write(
+        f"Wrote {', '.join(os.path.basename(w) for w in written)} to "
+        f"{os.path.abspath(out_dir)}/ ({study.wall_time_s:.1f} s of solving)\n"
+    )
     return study

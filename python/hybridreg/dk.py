@@ -61,8 +61,15 @@ def solve_ax_yb(A, B, *, method: str = "auto", translation: str = "resolve") -> 
     return ax_yb_solution(outcome.report)
 
 
-def solve_dk(A, B, C, *, fixed: Optional[Sequence[str]] = None, method: str = "auto",
-             translation: str = "resolve") -> Registration:
+def solve_dk(
+    A,
+    B,
+    C,
+    *,
+    fixed: Optional[Sequence[str]] = None,
+    method: str = "auto",
+    translation: str = "resolve",
+) -> Registration:
     """Degradation-Kronecker solve of ``A_i X = Y B_i Z C_i`` (paper, Section 3).
 
     Each lock group reduces the problem to ``AX = YB``: 'C' (parallel
@@ -98,7 +105,8 @@ def solve_dk(A, B, C, *, fixed: Optional[Sequence[str]] = None, method: str = "a
         When a group's translations leave directions undetermined.
     """
     options = dk_options(method, translation)
-    outcome = _core.solve_dk(as_array("A", A), as_array("B", B), as_array("C", C),
-                             as_labels(fixed), options)
+    outcome = _core.solve_dk(
+        as_array("A", A), as_array("B", B), as_array("C", C), as_labels(fixed), options
+    )
     emit(outcome.warnings, stacklevel=2)
     return dk_registration(outcome)

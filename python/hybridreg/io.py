@@ -78,6 +78,7 @@ class Dataset:
 
 # --- quaternions --------------------------------------------------------------
 
+
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
     """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix or a stack."""
     R = np.asarray(R, dtype=float)
@@ -97,6 +98,7 @@ def pose_to_translation_quaternion(T: np.ndarray) -> Tuple[np.ndarray, np.ndarra
 
 
 # --- atomic writes --------------------------------------------------------------
+
 
 def _current_umask() -> int:
     mask = os.umask(0)
@@ -132,6 +134,7 @@ def atomic_write(path: str, write: Callable[[Any], None], binary: bool = False) 
 
 # --- format detection -----------------------------------------------------------
 
+
 def file_format(path: str, format: Optional[str] = None) -> str:
     """'csv', 'npz' or 'json', from ``format`` or the file name's extension."""
     if format is not None:
@@ -146,12 +149,14 @@ def file_format(path: str, format: Optional[str] = None) -> str:
     return ext
 
 
-def _checked(path: str, A, B, C, fixed) -> Tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                 Optional[np.ndarray]]:
+def _checked(
+    path: str, A, B, C, fixed
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray, Optional[np.ndarray]]:
     """The core's checks of every solve, with the file name in front of their messages."""
     try:
-        A, B, C, text = _core.check_measurements(as_array("A", A), as_array("B", B),
-                                                 as_array("C", C), as_labels(fixed), False)
+        A, B, C, text = _core.check_measurements(
+            as_array("A", A), as_array("B", B), as_array("C", C), as_labels(fixed), False
+        )
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
     labels = labels_array(text)
@@ -159,6 +164,7 @@ def _checked(path: str, A, B, C, fixed) -> Tuple[np.ndarray, np.ndarray, np.ndar
 
 
 # --- load ---------------------------------------------------------------------
+
 
 def load(path, format: Optional[str] = None) -> Dataset:
     """Read measurements from a CSV, NPZ or JSON file (see the module docstring).
@@ -191,8 +197,11 @@ def _read_text(path: str) -> str:
 
 def _load_csv(path: str):
     text = _read_text(path)
-    lines = [(number, line) for number, line in enumerate(text.splitlines(), start=1)
-             if line.strip() and not line.lstrip().startswith("#")]
+    lines = [
+        (number, line)
+        for number, line in enumerate(text.splitlines(), start=1)
+        if line.strip() and not line.lstrip().startswith("#")
+    ]
     if not lines:
         header = ",".join(CSV_COLUMNS[:2]) + ",...," + CSV_COLUMNS[-1]
         raise ValueError(f"{path}: file is empty (expected a header line {header})")
@@ -201,16 +210,19 @@ def _load_csv(path: str):
     where = f"{path}: line {header_line} (header)"
     if not any(name in CSV_COLUMNS for name in header):
         shown = header_text if len(header_text) <= 40 else header_text[:37] + "..."
-        message = (f"{where}: no column names in {shown!r}; the first line must be the "
-                   f"header {','.join(CSV_COLUMNS)}")
+        message = (
+            f"{where}: no column names in {shown!r}; the first line must be the "
+            f"header {','.join(CSV_COLUMNS)}"
+        )
         raise ValueError(message)
     seen: Dict[str, int] = {}
     for j, name in enumerate(header):
         if name in seen:
             raise ValueError(f"{where}: column {name!r} appears twice")
         if name not in CSV_COLUMNS:
-            message = (f"{where}: unknown column {name!r}; expected the columns "
-                       f"{','.join(CSV_COLUMNS)}")
+            message = (
+                f"{where}: unknown column {name!r}; expected the columns {','.join(CSV_COLUMNS)}"
+            )
             raise ValueError(message)
         seen[name] = j
     missing = [name for name in CSV_COLUMNS[1:] if name not in seen]
@@ -226,8 +238,7 @@ def _load_csv(path: str):
         fields = [f.strip() for f in next(csv.reader([line]))]
         where = f"{path}: line {number} (measurement {i})"
         if len(fields) != len(header):
-            message = (f"{where}: expected {len(header)} fields like the header, "
-                       f"got {len(fields)}")
+            message = f"{where}: expected {len(header)} fields like the header, got {len(fields)}"
             raise ValueError(message)
         for k, name in enumerate(CSV_COLUMNS[1:]):
             text = fields[seen[name]]
@@ -242,22 +253,26 @@ def _load_csv(path: str):
         if labels is not None:
             label = fields[seen["fixed"]].upper()
             if label not in ("", "A", "B", "C"):
-                message = (f"{where}, column fixed: expected A, B, C or empty, "
-                           f"got {fields[seen['fixed']]!r}")
+                message = (
+                    f"{where}, column fixed: expected A, B, C or empty, "
+                    f"got {fields[seen['fixed']]!r}"
+                )
                 raise ValueError(message)
             labels.append(label)
         for p, key in enumerate(POSE_KEYS):
-            q = values[i, 7 * p + 3: 7 * p + 7]
+            q = values[i, 7 * p + 3 : 7 * p + 7]
             with np.errstate(over="ignore"):  # a huge entry: norm inf, refused below
                 norm = float(np.linalg.norm(q))
             if abs(norm - 1.0) > QUATERNION_TOLERANCE:
                 shown = ", ".join(f"{v:g}" for v in q)
-                message = (f"{where}, columns {key}_qw..{key}_qz: quaternion ({shown}) "
-                           f"has norm {norm:.6g}, not 1 within {QUATERNION_TOLERANCE:g}")
+                message = (
+                    f"{where}, columns {key}_qw..{key}_qz: quaternion ({shown}) "
+                    f"has norm {norm:.6g}, not 1 within {QUATERNION_TOLERANCE:g}"
+                )
                 raise ValueError(message)
     poses = []
     for p in range(3):
-        block = values[:, 7 * p: 7 * p + 7]
+        block = values[:, 7 * p : 7 * p + 7]
         q = block[:, 3:] / np.linalg.norm(block[:, 3:], axis=1, keepdims=True)
         T = np.zeros((n, 4, 4))
         T[:, :3, :3] = quaternion_to_matrix(q)
@@ -271,20 +286,24 @@ def _check_keys(path: str, keys: Sequence[str], kind: str) -> None:
     missing = [k for k in POSE_KEYS if k not in keys]
     if missing:
         present = ", ".join(repr(k) for k in keys) or "none"
-        raise ValueError(f"{path}: missing key(s) {', '.join(map(repr, missing))} "
-                         f"(the {kind} has {present})")
+        raise ValueError(
+            f"{path}: missing key(s) {', '.join(map(repr, missing))} (the {kind} has {present})"
+        )
     unknown = [k for k in keys if k not in POSE_KEYS + ("fixed",)]
     if unknown:
-        raise ValueError(f"{path}: unknown key {unknown[0]!r}; expected 'A', 'B', 'C' "
-                         "and optionally 'fixed'")
+        raise ValueError(
+            f"{path}: unknown key {unknown[0]!r}; expected 'A', 'B', 'C' and optionally 'fixed'"
+        )
 
 
 def _npz_member(path: str, archive, key: str) -> np.ndarray:
     try:
         return archive[key]
     except ValueError:
-        message = (f"{path}: key {key!r}: stored as Python objects, which are not "
-                   "loaded; save numbers (A, B, C) or strings (fixed)")
+        message = (
+            f"{path}: key {key!r}: stored as Python objects, which are not "
+            "loaded; save numbers (A, B, C) or strings (fixed)"
+        )
         raise ValueError(message) from None
     except (zipfile.BadZipFile, zlib.error, OSError, EOFError) as exc:
         raise ValueError(f"{path}: key {key!r}: damaged archive member ({exc})") from None
@@ -353,20 +372,29 @@ def _load_json(path: str):
     for key in POSE_KEYS:
         value = data[key]
         if not isinstance(value, list):
-            message = (f"{path}: key {key!r}: expected a list of 4x4 matrices, "
-                       f"got a {type(value).__name__}")
+            message = (
+                f"{path}: key {key!r}: expected a list of 4x4 matrices, "
+                f"got a {type(value).__name__}"
+            )
             raise ValueError(message)
         if not value:
             raise ValueError(f"{path}: key {key!r}: no measurements (empty list)")
         for i, matrix in enumerate(value):
-            ok = (isinstance(matrix, list) and len(matrix) == 4
-                  and all(isinstance(row, list) and len(row) == 4
-                          and all(_is_number(v) for v in row) for row in matrix))
+            ok = (
+                isinstance(matrix, list)
+                and len(matrix) == 4
+                and all(
+                    isinstance(row, list) and len(row) == 4 and all(_is_number(v) for v in row)
+                    for row in matrix
+                )
+            )
             if not ok:
                 shown = json.dumps(matrix)
                 shown = shown if len(shown) <= 60 else shown[:57] + "..."
-                message = (f"{path}: key {key!r}, measurement {i}: expected a 4x4 matrix "
-                           f"(4 lists of 4 numbers), got {shown}")
+                message = (
+                    f"{path}: key {key!r}, measurement {i}: expected a 4x4 matrix "
+                    f"(4 lists of 4 numbers), got {shown}"
+                )
                 raise ValueError(message)
         try:
             poses.append(np.array(value, dtype=float))
@@ -376,13 +404,16 @@ def _load_json(path: str):
     if "fixed" in data:
         value = data["fixed"]
         if not isinstance(value, list):
-            message = (f"{path}: key 'fixed': expected a list of strings, "
-                       f"got a {type(value).__name__}")
+            message = (
+                f"{path}: key 'fixed': expected a list of strings, got a {type(value).__name__}"
+            )
             raise ValueError(message)
         for i, label in enumerate(value):
             if not isinstance(label, str):
-                message = (f"{path}: key 'fixed', measurement {i}: expected 'A', 'B', 'C' "
-                           f"or '', got {json.dumps(label)}")
+                message = (
+                    f"{path}: key 'fixed', measurement {i}: expected 'A', 'B', 'C' "
+                    f"or '', got {json.dumps(label)}"
+                )
                 raise ValueError(message)
         fixed = value
     return poses[0], poses[1], poses[2], fixed
@@ -390,8 +421,10 @@ def _load_json(path: str):
 
 # --- save ---------------------------------------------------------------------
 
-def save(path, A, B, C, fixed: Optional[Sequence[str]] = None,
-         format: Optional[str] = None) -> None:
+
+def save(
+    path, A, B, C, fixed: Optional[Sequence[str]] = None, format: Optional[str] = None
+) -> None:
     """Write measurements to a CSV, NPZ or JSON file, atomically.
 
     The poses are checked (``ValueError`` as for the solvers) before anything
@@ -400,8 +433,9 @@ def save(path, A, B, C, fixed: Optional[Sequence[str]] = None,
     """
     path = os.fspath(path)
     kind = file_format(path, format)
-    A, B, C, text = _core.check_measurements(as_array("A", A), as_array("B", B),
-                                             as_array("C", C), as_labels(fixed), False)
+    A, B, C, text = _core.check_measurements(
+        as_array("A", A), as_array("B", B), as_array("C", C), as_labels(fixed), False
+    )
     labels = None if fixed is None else labels_array(text)
     if kind == "csv":
         atomic_write(path, lambda f: _write_csv(f, A, B, C, labels))
@@ -430,7 +464,7 @@ def _write_csv(handle, A, B, C, labels) -> None:
 def _write_json(handle, A, B, C, labels) -> None:
     handle.write("{\n")
     if labels is not None:
-        handle.write(f'  "fixed": {json.dumps([str(l) for l in labels])},\n')
+        handle.write(f'  "fixed": {json.dumps([str(label) for label in labels])},\n')
     for j, (key, T) in enumerate(zip(POSE_KEYS, (A, B, C))):
         rows = ",\n".join("    " + json.dumps(M.tolist()) for M in T)
         comma = "," if j < 2 else ""
@@ -447,11 +481,16 @@ _JSON_FLAT_LIST = re.compile(rf"\[\s*(?:{_JSON_SCALAR})(?:,\s*(?:{_JSON_SCALAR})
 def dumps_json(document: Any) -> str:
     """Strict JSON (no NaN), indented, each list of plain values on one line."""
     text = json.dumps(document, indent=2, allow_nan=False)
-    return _JSON_FLAT_LIST.sub(
-        lambda m: "[" + ", ".join(re.findall(_JSON_SCALAR, m.group(0))) + "]", text) + "\n"
+    return (
+        _JSON_FLAT_LIST.sub(
+            lambda m: "[" + ", ".join(re.findall(_JSON_SCALAR, m.group(0))) + "]", text
+        )
+        + "\n"
+    )
 
 
 # --- ground truth -------------------------------------------------------------
+
 
 def truth_path(data_path: str) -> str:
     """Default ground-truth file next to a data file: data.csv -> data.truth.json."""
@@ -462,7 +501,9 @@ def truth_path(data_path: str) -> str:
 def save_truth(path, simulation, data_path: Optional[str] = None) -> None:
     """Write a Simulation's ground truth X, Y, Z, outliers and settings (JSON)."""
     document = {
-        "X": simulation.X.tolist(), "Y": simulation.Y.tolist(), "Z": simulation.Z.tolist(),
+        "X": simulation.X.tolist(),
+        "Y": simulation.Y.tolist(),
+        "Z": simulation.Z.tolist(),
         "outliers": [int(i) for i in simulation.outliers],
         "settings": simulation.settings,
     }

@@ -72,8 +72,11 @@ def _analysis(A, B, C, estimate, weights, noise):
         warnings.simplefilter("ignore")
         u = analyze_solution(A, B, C, *estimate, weights=weights)
     factor = (noise[0] / u.sigma_rot) * (noise[1] / u.sigma_trans)
-    return (u.covariance * factor, u.rotation_std_deg * math.sqrt(factor),
-            u.translation_std * math.sqrt(factor))
+    return (
+        u.covariance * factor,
+        u.rotation_std_deg * math.sqrt(factor),
+        u.translation_std * math.sqrt(factor),
+    )
 
 
 def _score(covariance: np.ndarray, criterion: str) -> float:
@@ -91,21 +94,33 @@ def _as_candidates(name: str, value) -> np.ndarray:
     return poses
 
 
-def plan_measurements(A, B, C, candidates_B, candidates_C, *,
-                      fixed: Optional[Sequence[str]] = None, k: int = 5,
-                      criterion: str = DEFAULT_CRITERION) -> MeasurementPlan:
+def plan_measurements(
+    A,
+    B,
+    C,
+    candidates_B,
+    candidates_C,
+    *,
+    fixed: Optional[Sequence[str]] = None,
+    k: int = 5,
+    criterion: str = DEFAULT_CRITERION,
+) -> MeasurementPlan:
     """Pick ``k`` of the candidate (B, C) pairs greedily; see :func:`suggest_measurements`."""
     if criterion not in CRITERIA:
-        raise ValueError(f"criterion must be one of {', '.join(map(repr, CRITERIA))}, "
-                         f"got {criterion!r}")
+        raise ValueError(
+            f"criterion must be one of {', '.join(map(repr, CRITERIA))}, got {criterion!r}"
+        )
     cand_B = _as_candidates("candidates_B", candidates_B)
     cand_C = _as_candidates("candidates_C", candidates_C)
     if cand_B.shape[0] != cand_C.shape[0]:
-        raise ValueError("candidates_B and candidates_C must have the same number of poses, "
-                         f"got {cand_B.shape[0]}, {cand_C.shape[0]}")
+        raise ValueError(
+            "candidates_B and candidates_C must have the same number of poses, "
+            f"got {cand_B.shape[0]}, {cand_C.shape[0]}"
+        )
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= len(cand_B):
-        raise ValueError(f"k must be an integer from 1 to the number of candidates "
-                         f"({len(cand_B)}), got {k!r}")
+        raise ValueError(
+            f"k must be an integer from 1 to the number of candidates ({len(cand_B)}), got {k!r}"
+        )
     reg = solve_pn(A, B, C, fixed=fixed)
     estimate = (reg.X, reg.Y, reg.Z)
     noise = (1.0 / reg.weights[0], 1.0 / reg.weights[1])
@@ -120,24 +135,34 @@ def plan_measurements(A, B, C, candidates_B, candidates_C, *,
             if j in chosen:
                 continue
             picks = chosen + [j]
-            augmented = [np.concatenate([T, cand[picks]])
-                         for T, cand in zip(data, (cand_A, cand_B, cand_C))]
+            augmented = [
+                np.concatenate([T, cand[picks]]) for T, cand in zip(data, (cand_A, cand_B, cand_C))
+            ]
             covariance, _, _ = _analysis(*augmented, estimate, reg.weights, noise)
             score = _score(covariance, criterion)
             if score < best_score:
                 best, best_score = j, score
-        chosen.append(best if best >= 0 else next(j for j in range(len(cand_B))
-                                                  if j not in chosen))
-    augmented = [np.concatenate([T, cand[chosen]]) for T, cand in zip(data, (cand_A, cand_B,
-                                                                            cand_C))]
+        chosen.append(best if best >= 0 else next(j for j in range(len(cand_B)) if j not in chosen))
+    augmented = [
+        np.concatenate([T, cand[chosen]]) for T, cand in zip(data, (cand_A, cand_B, cand_C))
+    ]
     _, rot_after, trans_after = _analysis(*augmented, estimate, reg.weights, noise)
-    return MeasurementPlan(np.array(chosen), criterion, rot_before, trans_before, rot_after,
-                           trans_after)
+    return MeasurementPlan(
+        np.array(chosen), criterion, rot_before, trans_before, rot_after, trans_after
+    )
 
 
-def suggest_measurements(A, B, C, candidates_B, candidates_C, *,
-                         fixed: Optional[Sequence[str]] = None, k: int = 5,
-                         criterion: str = DEFAULT_CRITERION) -> np.ndarray:
+def suggest_measurements(
+    A,
+    B,
+    C,
+    candidates_B,
+    candidates_C,
+    *,
+    fixed: Optional[Sequence[str]] = None,
+    k: int = 5,
+    criterion: str = DEFAULT_CRITERION,
+) -> np.ndarray:
     """The ``k`` candidate (B, C) poses to measure next, most informative first.
 
     Parameters
@@ -162,48 +187,59 @@ def suggest_measurements(A, B, C, candidates_B, candidates_C, *,
         Candidate indices in the order picked. :func:`plan_measurements`
         returns them with the error bars before and after.
     """
-    return plan_measurements(A, B, C, candidates_B, candidates_C, fixed=fixed, k=k,
-                             criterion=criterion).indices
+    return plan_measurements(
+        A, B, C, candidates_B, candidates_C, fixed=fixed, k=k, criterion=criterion
+    ).indices
 
 
 def load_candidates(path) -> Tuple[np.ndarray, np.ndarray]:
     """Candidate B and C poses from a combined CSV without the A columns."""
     path = os.fspath(path)
     with open(path, encoding="utf-8-sig") as handle:
-        rows = [(n, line) for n, line in enumerate(handle.read().splitlines(), start=1)
-                if line.strip() and not line.lstrip().startswith("#")]
+        rows = [
+            (n, line)
+            for n, line in enumerate(handle.read().splitlines(), start=1)
+            if line.strip() and not line.lstrip().startswith("#")
+        ]
     if len(rows) < 2:
         raise ValueError(f"{path}: expected a header line and at least one candidate")
     header = [h.strip() for h in next(csv.reader([rows[0][1]]))]
     names = [f"{key}_{f}" for key in "BC" for f in ("x", "y", "z", "qw", "qx", "qy", "qz")]
     missing = [name for name in names if name not in header]
     if missing:
-        raise ValueError(f"{path}: line {rows[0][0]} (header): missing column(s) "
-                         f"{', '.join(missing)}")
+        raise ValueError(
+            f"{path}: line {rows[0][0]} (header): missing column(s) {', '.join(missing)}"
+        )
     columns = [header.index(name) for name in names]
     values = np.empty((len(rows) - 1, 14))
     for i, (number, line) in enumerate(rows[1:]):
         fields = [f.strip() for f in next(csv.reader([line]))]
         if len(fields) != len(header):
-            raise ValueError(f"{path}: line {number}: expected {len(header)} fields like the "
-                             f"header, got {len(fields)}")
+            raise ValueError(
+                f"{path}: line {number}: expected {len(header)} fields like the "
+                f"header, got {len(fields)}"
+            )
         for j, col in enumerate(columns):
             try:
                 values[i, j] = float(fields[col])
             except ValueError:
-                raise ValueError(f"{path}: line {number}, column {names[j]}: "
-                                 f"{fields[col]!r} is not a number") from None
+                raise ValueError(
+                    f"{path}: line {number}, column {names[j]}: {fields[col]!r} is not a number"
+                ) from None
         for p, key in enumerate("BC"):
-            norm = float(np.linalg.norm(values[i, 7 * p + 3:7 * p + 7]))
+            norm = float(np.linalg.norm(values[i, 7 * p + 3 : 7 * p + 7]))
             if not abs(norm - 1.0) <= QUATERNION_TOLERANCE:
-                raise ValueError(f"{path}: line {number}, columns {key}_qw..{key}_qz: "
-                                 f"quaternion has norm {norm:.6g}, not 1")
+                raise ValueError(
+                    f"{path}: line {number}, columns {key}_qw..{key}_qz: "
+                    f"quaternion has norm {norm:.6g}, not 1"
+                )
     poses = []
     for p in range(2):
-        block = values[:, 7 * p:7 * p + 7]
+        block = values[:, 7 * p : 7 * p + 7]
         T = np.zeros((len(block), 4, 4))
-        T[:, :3, :3] = quaternion_to_matrix(block[:, 3:] / np.linalg.norm(block[:, 3:], axis=1,
-                                                                          keepdims=True))
+        T[:, :3, :3] = quaternion_to_matrix(
+            block[:, 3:] / np.linalg.norm(block[:, 3:], axis=1, keepdims=True)
+        )
         T[:, :3, 3] = block[:, :3]
         T[:, 3, 3] = 1.0
         poses.append(T)
@@ -212,15 +248,22 @@ def load_candidates(path) -> Tuple[np.ndarray, np.ndarray]:
 
 def format_plan(plan: MeasurementPlan, source: str) -> str:
     """The picks and the error bars before and after, as text."""
-    lines = [f"Measure next ({plan.criterion}), candidates of {source} by index, new "
-             "measurements unlocked (label ''): " + ", ".join(f"#{i}" for i in plan.indices),
-             "Predicted one-sigma error bars   before -> after",
-             "  rotation (deg, RMS over axes)    translation (input unit, RMS)"]
+    lines = [
+        f"Measure next ({plan.criterion}), candidates of {source} by index, new "
+        "measurements unlocked (label ''): " + ", ".join(f"#{i}" for i in plan.indices),
+        "Predicted one-sigma error bars   before -> after",
+        "  rotation (deg, RMS over axes)    translation (input unit, RMS)",
+    ]
     for row, key in enumerate("XYZ"):
-        rot = [float(np.sqrt(np.mean(s[row] ** 2))) for s in
-               (plan.rotation_std_deg_before, plan.rotation_std_deg_after)]
-        trans = [float(np.sqrt(np.mean(s[row] ** 2))) for s in
-                 (plan.translation_std_before, plan.translation_std_after)]
-        lines.append(f"  {key}: {rot[0]:.3g} -> {rot[1]:.3g}".ljust(36)
-                     + f"{trans[0]:.3g} -> {trans[1]:.3g}")
+        rot = [
+            float(np.sqrt(np.mean(s[row] ** 2)))
+            for s in (plan.rotation_std_deg_before, plan.rotation_std_deg_after)
+        ]
+        trans = [
+            float(np.sqrt(np.mean(s[row] ** 2)))
+            for s in (plan.translation_std_before, plan.translation_std_after)
+        ]
+        lines.append(
+            f"  {key}: {rot[0]:.3g} -> {rot[1]:.3g}".ljust(36) + f"{trans[0]:.3g} -> {trans[1]:.3g}"
+        )
     return "\n".join(lines)

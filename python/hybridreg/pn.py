@@ -9,9 +9,9 @@ import numpy as np
 
 from hybridreg import _core
 from hybridreg import uncertainty as _uncertainty
-from hybridreg._validate import as_array, as_labels, is_positive as _positive, parse_count
-from hybridreg.registration import (Registration, dk_registration, emit, labels_array,
-                                    warning_texts)
+from hybridreg._validate import as_array, as_labels, parse_count
+from hybridreg._validate import is_positive as _positive
+from hybridreg.registration import Registration, dk_registration, emit, labels_array, warning_texts
 
 LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 INITS = ("dk", "multistart")
@@ -44,18 +44,24 @@ def _parse_weighting(weighting) -> Tuple[str, float, float]:
             return weighting, 1.0, 1.0
         if weighting == "paper":
             return "fixed", 1.0, 1.0
-        message = ("weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a "
-                   f"pair (w_rot, w_trans), got {weighting!r}")
+        message = (
+            "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a "
+            f"pair (w_rot, w_trans), got {weighting!r}"
+        )
         raise ValueError(message)
     if _positive(weighting):
         return "fixed", float(weighting), 1.0
     if isinstance(weighting, (tuple, list)) and len(weighting) == 2:
         if all(_positive(w) for w in weighting):
             return "fixed", float(weighting[0]), float(weighting[1])
-        message = f"weighting (w_rot, w_trans) must be two positive finite numbers, got {weighting!r}"
+        message = (
+            f"weighting (w_rot, w_trans) must be two positive finite numbers, got {weighting!r}"
+        )
         raise ValueError(message)
-    message = ("weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a pair "
-               f"(w_rot, w_trans), got {weighting!r}")
+    message = (
+        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a pair "
+        f"(w_rot, w_trans), got {weighting!r}"
+    )
     raise ValueError(message)
 
 
@@ -64,8 +70,9 @@ def _ml_options(noise, noise_model, loss, loss_scale):
     if noise_model not in NOISE_MODELS:
         raise ValueError(f"noise_model must be 'absolute' or 'relative', got {noise_model!r}")
     if loss not in ML_LOSSES:
-        raise ValueError("with weighting='ml', loss must be None, 'auto' or 'cauchy', "
-                         f"got {loss!r}")
+        raise ValueError(
+            f"with weighting='ml', loss must be None, 'auto' or 'cauchy', got {loss!r}"
+        )
     options = _core.MlOptions()
     options.noise_model = getattr(_core.MlNoiseModel, noise_model)
     options.loss = getattr(_core.MlLoss, ML_LOSSES[loss])
@@ -88,14 +95,21 @@ def _stream_noise(noise, noise_model):
         value = noise[stream]
         if noise_model == "relative":
             if not _positive(value):
-                raise ValueError(f"noise[{stream!r}]: a relative noise is one positive "
-                                 f"proportion (0.005 for 0.5 %), got {value!r}")
+                raise ValueError(
+                    f"noise[{stream!r}]: a relative noise is one positive "
+                    f"proportion (0.005 for 0.5 %), got {value!r}"
+                )
             out.append(_core.StreamNoise(proportion=float(value)))
             continue
-        if not (isinstance(value, (tuple, list)) and len(value) == 2
-                and all(_positive(v) for v in value)):
-            raise ValueError(f"noise[{stream!r}]: expected (rotation deg, translation), two "
-                             f"positive numbers, got {value!r}")
+        if not (
+            isinstance(value, (tuple, list))
+            and len(value) == 2
+            and all(_positive(v) for v in value)
+        ):
+            raise ValueError(
+                f"noise[{stream!r}]: expected (rotation deg, translation), two "
+                f"positive numbers, got {value!r}"
+            )
         out.append(_core.StreamNoise(rotation_deg=float(value[0]), translation=float(value[1])))
     return out
 
@@ -110,8 +124,10 @@ def _noise_dict(ml, noise_model) -> dict:
 def _parse_loss(loss, loss_scale) -> Tuple[str, float]:
     if loss is None:
         if loss_scale is not None:
-            raise ValueError(f"loss_scale={loss_scale!r} given but loss is None; "
-                             f"choose a loss from {', '.join(map(repr, LOSSES))}")
+            raise ValueError(
+                f"loss_scale={loss_scale!r} given but loss is None; "
+                f"choose a loss from {', '.join(map(repr, LOSSES))}"
+            )
         return "none", DEFAULT_LOSS_SCALE
     if not isinstance(loss, str) or loss not in LOSSES:
         options = ", ".join(repr(name) for name in LOSSES)
@@ -127,18 +143,23 @@ def _parse_seed(seed) -> Optional[int]:
     """The seed, or None: the core draws one (reported in details["multistart"]["seed"])."""
     if seed is None:
         return None
-    if (not isinstance(seed, numbers.Integral) or isinstance(seed, bool)
-            or not 0 <= int(seed) < 2**64):
+    if (
+        not isinstance(seed, numbers.Integral)
+        or isinstance(seed, bool)
+        or not 0 <= int(seed) < 2**64
+    ):
         raise ValueError(f"seed must be None or an integer in [0, 2**64), got {seed!r}")
     return int(seed)
 
 
 def _parse_init(init):
-    """"dk", "multistart" or (X, Y, Z) as float arrays (the core checks them)."""
+    """ "dk", "multistart" or (X, Y, Z) as float arrays (the core checks them)."""
     if isinstance(init, str):
         if init not in INITS:
-            message = ("init must be 'dk', 'multistart', a Registration or a tuple "
-                       f"(X, Y, Z), got {init!r}")
+            message = (
+                "init must be 'dk', 'multistart', a Registration or a tuple "
+                f"(X, Y, Z), got {init!r}"
+            )
             raise ValueError(message)
         return init
     if isinstance(init, Registration):
@@ -151,13 +172,25 @@ def _parse_init(init):
             except (TypeError, ValueError):
                 raise ValueError(f"init {name}: cannot convert to a float array") from None
         return tuple(start)
-    message = ("init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), "
-               f"got {type(init).__name__}")
+    message = (
+        "init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), "
+        f"got {type(init).__name__}"
+    )
     raise ValueError(message)
 
 
-def pn_options(weighting, loss, loss_scale, max_iterations, gauge, init="dk", multistart=1,
-               seed: Optional[int] = 0, noise=None, noise_model="absolute"):
+def pn_options(
+    weighting,
+    loss,
+    loss_scale,
+    max_iterations,
+    gauge,
+    init="dk",
+    multistart=1,
+    seed: Optional[int] = 0,
+    noise=None,
+    noise_model="absolute",
+):
     """The core's PN pipeline options from solve_pn's arguments."""
     mode, w_rot, w_trans = _parse_weighting(weighting)
     options = _core.PnPipelineOptions()
@@ -188,58 +221,80 @@ def pn_details(outcome, weighting, loss, options) -> dict:
     """details of a PN Registration (the README lists the keys)."""
     result = outcome.registration
     sigmas = result.sigmas
-    details = {"weighting": weighting if isinstance(weighting, str) else "fixed",
-               "loss": loss, "loss_scale": options.registration.solve.loss_scale,
-               "init": _INIT_NAMES[outcome.init], "init_time_s": outcome.init_time_s}
+    details = {
+        "weighting": weighting if isinstance(weighting, str) else "fixed",
+        "loss": loss,
+        "loss_scale": options.registration.solve.loss_scale,
+        "init": _INIT_NAMES[outcome.init],
+        "init_time_s": outcome.init_time_s,
+    }
     if outcome.init_reason:
         details["init_reason"] = outcome.init_reason
     if outcome.has_dk:
         details["dk"] = dk_registration(outcome.dk)
         details["init_warnings"] = warning_texts(outcome.dk.warnings)
-    details["fixed"] = (details["dk"].details["fixed"] if outcome.has_dk
-                        else labels_array(outcome.fixed))
+    details["fixed"] = (
+        details["dk"].details["fixed"] if outcome.has_dk else labels_array(outcome.fixed)
+    )
     if result.starts:
         details["multistart"] = {
-            "seed": outcome.seed, "starts": result.starts,
-            "agreeing": result.agreeing, "objectives": np.array(result.start_objectives),
+            "seed": outcome.seed,
+            "starts": result.starts,
+            "agreeing": result.agreeing,
+            "objectives": np.array(result.start_objectives),
             "translation_range": result.translation_range,
-            "iterations": result.multistart_iterations}
-    details.update({
-        "objective": outcome.objective,
-        "initial_objective": result.initial_objective,
-        "solves": result.solves,
-        "polish_steps": result.polish_steps,
-        "reweightings": result.reweightings,
-        "weights_converged": result.weights_converged,
-        "sigma_rot": sigmas.sigma_rot,
-        "sigma_trans": sigmas.sigma_trans,
-        "redundancy": (sigmas.redundancy_rot, sigmas.redundancy_trans),
-        "rank_deficiency": sigmas.rank_deficiency,
-        "loss_scale_weighted": result.loss_scale,
-        "standardized_rotation": result.standardized_rotation,
-        "standardized_translation": result.standardized_translation,
-        "outlier_chi_square": OUTLIER_CHI_SQUARE,
-    })
+            "iterations": result.multistart_iterations,
+        }
+    details.update(
+        {
+            "objective": outcome.objective,
+            "initial_objective": result.initial_objective,
+            "solves": result.solves,
+            "polish_steps": result.polish_steps,
+            "reweightings": result.reweightings,
+            "weights_converged": result.weights_converged,
+            "sigma_rot": sigmas.sigma_rot,
+            "sigma_trans": sigmas.sigma_trans,
+            "redundancy": (sigmas.redundancy_rot, sigmas.redundancy_trans),
+            "rank_deficiency": sigmas.rank_deficiency,
+            "loss_scale_weighted": result.loss_scale,
+            "standardized_rotation": result.standardized_rotation,
+            "standardized_translation": result.standardized_translation,
+            "outlier_chi_square": OUTLIER_CHI_SQUARE,
+        }
+    )
     fix = outcome.gauge
     if fix.applied:
         rule = _RULE_NAMES[options.gauge_rule]
         details["gauge"] = {
-            "rule": rule, "prior": np.array(options.gauge_prior) if rule.startswith("prior") else None,
-            "shift": fix.shift, "mean_rotation_c": fix.mean_rotation_c,
-            "objective_before": fix.initial_objective, "objective": fix.objective}
+            "rule": rule,
+            "prior": np.array(options.gauge_prior) if rule.startswith("prior") else None,
+            "shift": fix.shift,
+            "mean_rotation_c": fix.mean_rotation_c,
+            "objective_before": fix.initial_objective,
+            "objective": fix.objective,
+        }
     uncertainty = outcome.analysis.analysis
     details["uncertainty"] = {
-        "sigma_rot": uncertainty.sigma_rot, "sigma_trans": uncertainty.sigma_trans,
+        "sigma_rot": uncertainty.sigma_rot,
+        "sigma_trans": uncertainty.sigma_trans,
         "redundancy": (uncertainty.redundancy_rot, uncertainty.redundancy_trans),
         "weights": (outcome.analysis.w_rot, outcome.analysis.w_trans),
-        "objective": uncertainty.objective}
+        "objective": uncertainty.objective,
+    }
     if outcome.has_ml:
         ml = outcome.ml
         details["ml"] = {
-            "group_labels": ml.group_labels, "group_poses": np.array(ml.group_poses),
-            "noise_floored": tuple(ml.noise_floored), "repeated": tuple(ml.repeated),
-            "test_statistic": ml.test_statistic, "test_dof": ml.test_dof,
-            "robust": ml.robust, "solves": ml.solves, "noise_iterations": ml.noise_iterations}
+            "group_labels": ml.group_labels,
+            "group_poses": np.array(ml.group_poses),
+            "noise_floored": tuple(ml.noise_floored),
+            "repeated": tuple(ml.repeated),
+            "test_statistic": ml.test_statistic,
+            "test_dof": ml.test_dof,
+            "robust": ml.robust,
+            "solves": ml.solves,
+            "noise_iterations": ml.noise_iterations,
+        }
     details["analysis_time_s"] = outcome.analysis_time_s
     details["core_time_s"] = outcome.pipeline_time_s
     return details
@@ -249,29 +304,53 @@ def pn_registration(outcome, weighting, loss, options, noise_model="absolute") -
     """The Registration of a core PN outcome."""
     result = outcome.registration
     details = pn_details(outcome, weighting, loss, options)
-    error_bars = _uncertainty.make_uncertainty(outcome.analysis, _RULE_NAMES[options.gauge_rule],
-                                               np.array(options.gauge_prior))
+    error_bars = _uncertainty.make_uncertainty(
+        outcome.analysis, _RULE_NAMES[options.gauge_rule], np.array(options.gauge_prior)
+    )
     residuals = outcome.residuals
     return Registration(
-        X=np.array(outcome.X), Y=np.array(outcome.Y), Z=np.array(outcome.Z),
-        rotation_residuals=residuals.rotation, rotation_residuals_deg=residuals.rotation_deg,
-        translation_residuals=residuals.translation, cost=residuals.cost, method="pn",
-        message=outcome.message, solve_time_s=outcome.solve_time_s,
-        converged=result.converged, iterations=result.iterations,
-        initial_cost=result.initial_cost, weights=(result.w_rot, result.w_trans),
-        standardized_residuals=result.standardized, outliers=tuple(result.outliers),
-        details=details, covariance=error_bars.covariance,
+        X=np.array(outcome.X),
+        Y=np.array(outcome.Y),
+        Z=np.array(outcome.Z),
+        rotation_residuals=residuals.rotation,
+        rotation_residuals_deg=residuals.rotation_deg,
+        translation_residuals=residuals.translation,
+        cost=residuals.cost,
+        method="pn",
+        message=outcome.message,
+        solve_time_s=outcome.solve_time_s,
+        converged=result.converged,
+        iterations=result.iterations,
+        initial_cost=result.initial_cost,
+        weights=(result.w_rot, result.w_trans),
+        standardized_residuals=result.standardized,
+        outliers=tuple(result.outliers),
+        details=details,
+        covariance=error_bars.covariance,
         rotation_std_deg=error_bars.rotation_std_deg,
-        translation_std=error_bars.translation_std, observability=error_bars.observability,
-        noise=_noise_dict(outcome.ml, noise_model) if outcome.has_ml else None)
+        translation_std=error_bars.translation_std,
+        observability=error_bars.observability,
+        noise=_noise_dict(outcome.ml, noise_model) if outcome.has_ml else None,
+    )
 
 
-def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
-             weighting: Weighting = "auto", loss: Optional[str] = None,
-             loss_scale: Optional[float] = None, max_iterations: int = 100,
-             multistart: int = DEFAULT_MULTISTART, seed: Optional[int] = None,
-             gauge: _uncertainty.Gauge = "min_norm", noise: Optional[dict] = None,
-             noise_model: str = "absolute") -> Registration:
+def solve_pn(
+    A,
+    B,
+    C,
+    *,
+    fixed: Optional[Sequence[str]] = None,
+    init="dk",
+    weighting: Weighting = "auto",
+    loss: Optional[str] = None,
+    loss_scale: Optional[float] = None,
+    max_iterations: int = 100,
+    multistart: int = DEFAULT_MULTISTART,
+    seed: Optional[int] = None,
+    gauge: _uncertainty.Gauge = "min_norm",
+    noise: Optional[dict] = None,
+    noise_model: str = "absolute",
+) -> Registration:
     """PN solve of ``A_i X = Y B_i Z C_i`` (paper, Section 4).
 
     Minimises ``sum_i rho(||r_i||^2)`` over X, Y, Z, where ``r_i`` holds the 12
@@ -383,9 +462,18 @@ def solve_pn(A, B, C, *, fixed: Optional[Sequence[str]] = None, init="dk",
         that fixed them, or says that they were kept (inf std).
     """
     start = _parse_init(init)
-    options = pn_options(weighting, loss, loss_scale, max_iterations, gauge, init=start,
-                         multistart=multistart, seed=_parse_seed(seed), noise=noise,
-                         noise_model=noise_model)
+    options = pn_options(
+        weighting,
+        loss,
+        loss_scale,
+        max_iterations,
+        gauge,
+        init=start,
+        multistart=multistart,
+        seed=_parse_seed(seed),
+        noise=noise,
+        noise_model=noise_model,
+    )
     A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
     if isinstance(start, str):
         outcome = _core.solve_pn(A, B, C, as_labels(fixed), options)

@@ -74,8 +74,7 @@ def length_scale(*streams: np.ndarray) -> float:
 
 def chordal_mean(T: np.ndarray) -> np.ndarray:
     """Mean pose: projected mean rotation, arithmetic mean translation."""
-    return make_transform(project_to_rotation(T[:, :3, :3].mean(axis=0)),
-                          T[:, :3, 3].mean(axis=0))
+    return make_transform(project_to_rotation(T[:, :3, :3].mean(axis=0)), T[:, :3, 3].mean(axis=0))
 
 
 def solve_min_norm(N: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
@@ -137,8 +136,9 @@ def _li_rotations(A, B, unit: float = 1.0):
         b += J.T @ r
     x, deficiency = solve_min_norm(N, b)
     RX_raw, RY_raw = x[:9].reshape(3, 3), x[9:18].reshape(3, 3)
-    sv = np.concatenate([np.linalg.svd(RX_raw, compute_uv=False),
-                         np.linalg.svd(RY_raw, compute_uv=False)])
+    sv = np.concatenate(
+        [np.linalg.svd(RX_raw, compute_uv=False), np.linalg.svd(RY_raw, compute_uv=False)]
+    )
     return RX_raw, RY_raw, unit * x[18:21], unit * x[21:24], sv, deficiency
 
 
@@ -150,8 +150,11 @@ def _shah_rotations(A, B):
     if np.linalg.det(vx.reshape(3, 3)) < 0.0:
         vx, vy = -vx, -vy
     gap = (s[0] - s[1]) / s[0] if s[0] > 0.0 else 0.0
-    return (project_to_rotation(vx.reshape(3, 3)),
-            project_to_rotation(vy.reshape(3, 3)), float(gap))
+    return (
+        project_to_rotation(vx.reshape(3, 3)),
+        project_to_rotation(vy.reshape(3, 3)),
+        float(gap),
+    )
 
 
 def _translations(A, B, RY):
@@ -181,9 +184,12 @@ def solve_ax_yb(A, B, method: str = "auto", translation: str = "resolve") -> AxY
     unit = length_scale(A, B) if method == "auto" else 1.0
     RXl_raw, RYl_raw, tXl, tYl, li_sv, li_def = _li_rotations(A, B, unit)
     RXs, RYs, gap = _shah_rotations(A, B)
-    li_ok = bool(li_sv[:3].max() > 0.0 and li_sv[3:].max() > 0.0
-                 and li_sv[:3].min() >= LI_MIN_SINGULAR_RATIO * li_sv[:3].max()
-                 and li_sv[3:].min() >= LI_MIN_SINGULAR_RATIO * li_sv[3:].max())
+    li_ok = bool(
+        li_sv[:3].max() > 0.0
+        and li_sv[3:].max() > 0.0
+        and li_sv[:3].min() >= LI_MIN_SINGULAR_RATIO * li_sv[:3].max()
+        and li_sv[3:].min() >= LI_MIN_SINGULAR_RATIO * li_sv[3:].max()
+    )
     shah_ok = bool(gap >= SHAH_MIN_GAP)
 
     candidates = {}
@@ -205,11 +211,13 @@ def solve_ax_yb(A, B, method: str = "auto", translation: str = "resolve") -> AxY
         costs = [subproblem_cost(A, B, *candidates[m][:2]) for m in usable]
         method = usable[first_minimum(costs, A.shape[0])]
     X, Y, deficiency = candidates[method]
-    return AxYbSolution(X, Y, method, li_sv, gap, deficiency,
-                        subproblem_cost(A, B, X, Y), li_ok, shah_ok)
+    return AxYbSolution(
+        X, Y, method, li_sv, gap, deficiency, subproblem_cost(A, B, X, Y), li_ok, shah_ok
+    )
 
 
 # --- D-K --------------------------------------------------------------------
+
 
 def hybrid_cost(A, B, C, X, Y, Z) -> float:
     """Dimensionless selection cost on all measurements (see README)."""
@@ -328,8 +336,7 @@ def _exp_so3(phi: np.ndarray) -> np.ndarray:
     K = _hat(phi)
     if theta < 1e-8:
         return np.eye(3) + K + 0.5 * K @ K
-    return (np.eye(3) + np.sin(theta) / theta * K
-            + (1.0 - np.cos(theta)) / theta**2 * K @ K)
+    return np.eye(3) + np.sin(theta) / theta * K + (1.0 - np.cos(theta)) / theta**2 * K @ K
 
 
 def _right_jacobian_so3(phi: np.ndarray) -> np.ndarray:
@@ -338,8 +345,11 @@ def _right_jacobian_so3(phi: np.ndarray) -> np.ndarray:
     K = _hat(phi)
     if theta < 1e-6:
         return np.eye(3) - 0.5 * K + K @ K / 6.0
-    return (np.eye(3) - (1.0 - np.cos(theta)) / theta**2 * K
-            + (theta - np.sin(theta)) / theta**3 * K @ K)
+    return (
+        np.eye(3)
+        - (1.0 - np.cos(theta)) / theta**2 * K
+        + (theta - np.sin(theta)) / theta**3 * K @ K
+    )
 
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
@@ -350,8 +360,12 @@ def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
     keep their axis signs.
     """
     t = np.trace(R)
-    squares = [1.0 + t, 1.0 + R[0, 0] - R[1, 1] - R[2, 2],
-               1.0 - R[0, 0] + R[1, 1] - R[2, 2], 1.0 - R[0, 0] - R[1, 1] + R[2, 2]]
+    squares = [
+        1.0 + t,
+        1.0 + R[0, 0] - R[1, 1] - R[2, 2],
+        1.0 - R[0, 0] + R[1, 1] - R[2, 2],
+        1.0 - R[0, 0] - R[1, 1] + R[2, 2],
+    ]
     k = int(np.argmax(squares))
     s = 2.0 * np.sqrt(squares[k])  # 4 times the chosen component
     if k == 0:
@@ -371,11 +385,13 @@ def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
 def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a quaternion (w, x, y, z), normalised first."""
     w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def pn_residuals(A, B, C, X, Y, Z, w_rot: float = 1.0, w_trans: float = 1.0) -> np.ndarray:
@@ -387,8 +403,18 @@ def pn_residuals(A, B, C, X, Y, Z, w_rot: float = 1.0, w_trans: float = 1.0) -> 
     return np.concatenate([w_rot * E[:, :3, :3].reshape(n, 9), w_trans * E[:, :3, 3]], axis=1)
 
 
-def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
-             tolerance: float = PN_TOLERANCE, max_nfev: int = 2000):
+def solve_pn(
+    A,
+    B,
+    C,
+    X0,
+    Y0,
+    Z0,
+    w_rot: float = 1.0,
+    w_trans: float = 1.0,
+    tolerance: float = PN_TOLERANCE,
+    max_nfev: int = 2000,
+):
     """PN by SciPy's MINPACK LM from (X0, Y0, Z0); returns (X, Y, Z, info).
 
     Minimises sum_i ||pn_residuals_i||^2 over X, Y, Z. info holds the cost at
@@ -410,10 +436,10 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
     def unpack(x, bases):
         Rs, Jr = [], []
         for k in range(3):
-            phi = x[6 * k:6 * k + 3]
+            phi = x[6 * k : 6 * k + 3]
             Rs.append(bases[k] @ _exp_so3(phi))
             Jr.append(_right_jacobian_so3(phi))
-        ts = [x[6 * k + 3:6 * k + 6] for k in range(3)]
+        ts = [x[6 * k + 3 : 6 * k + 6] for k in range(3)]
         return Rs, ts, Jr
 
     def residual(x, bases):
@@ -446,17 +472,26 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
     x0 = np.concatenate([np.concatenate([np.zeros(3), t]) for t in trans])
     initial_cost = float(np.sum(residual(x0, state()) ** 2))
     nfev, runs, message = 0, 0, ""
-    for runs in range(1, PN_MAX_RECENTERINGS + 1):
+    for runs in range(1, PN_MAX_RECENTERINGS + 1):  # noqa: B007 (reported after the loop)
         bases = state()
         x0 = np.concatenate([np.concatenate([np.zeros(3), t]) for t in trans])
-        sol = least_squares(residual, x0, jac=jacobian, method="lm", args=(bases,),
-                            xtol=tolerance, ftol=tolerance, gtol=tolerance, max_nfev=max_nfev)
+        sol = least_squares(
+            residual,
+            x0,
+            jac=jacobian,
+            method="lm",
+            args=(bases,),
+            xtol=tolerance,
+            ftol=tolerance,
+            gtol=tolerance,
+            max_nfev=max_nfev,
+        )
         nfev += int(sol.nfev)
         message = sol.message
         Rs, ts, _ = unpack(sol.x, bases)
         quats = [rotation_to_quaternion(R) for R in Rs]
         trans = [np.array(t) for t in ts]
-        step = max(float(np.linalg.norm(sol.x[6 * k:6 * k + 3])) for k in range(3))
+        step = max(float(np.linalg.norm(sol.x[6 * k : 6 * k + 3])) for k in range(3))
         if step < PN_RECENTER_TOLERANCE:
             break
     # Newton polish around the current estimate (x = 0 is the estimate).
@@ -481,17 +516,21 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
         for k in range(18):
             h = np.zeros(18)
             h[k] = PN_POLISH_DIFFERENCE_STEP / scale[k]
-            H[:, k] = (gradient_at(x + h)[0] - gradient_at(x - h)[0]) / scale / (
-                2.0 * PN_POLISH_DIFFERENCE_STEP)
+            H[:, k] = (
+                (gradient_at(x + h)[0] - gradient_at(x - h)[0])
+                / scale
+                / (2.0 * PN_POLISH_DIFFERENCE_STEP)
+            )
         H = 0.5 * (H + H.T)
         values, vectors = np.linalg.eigh(H)
         keep = np.abs(values) > PN_POLISH_RANK_TOLERANCE * np.abs(values).max()
         y = -vectors[:, keep] @ ((vectors[:, keep].T @ (g / scale)) / values[keep])
         step = y / scale
-        rotation_step = max(float(np.linalg.norm(step[6 * k:6 * k + 3])) for k in range(3))
-        translation_step = max(float(np.linalg.norm(step[6 * k + 3:6 * k + 6])) for k in range(3))
-        if not (rotation_step <= PN_POLISH_MAX_STEP
-                and translation_step <= PN_POLISH_MAX_STEP * length):
+        rotation_step = max(float(np.linalg.norm(step[6 * k : 6 * k + 3])) for k in range(3))
+        translation_step = max(float(np.linalg.norm(step[6 * k + 3 : 6 * k + 6])) for k in range(3))
+        if not (
+            rotation_step <= PN_POLISH_MAX_STEP and translation_step <= PN_POLISH_MAX_STEP * length
+        ):
             break
         g_trial, cost_trial = gradient_at(x + step)
         g_norm = float(np.linalg.norm(g_trial / scale))
@@ -505,7 +544,14 @@ def solve_pn(A, B, C, X0, Y0, Z0, w_rot: float = 1.0, w_trans: float = 1.0,
 
     X, Y, Z = (make_transform(quaternion_to_rotation(q), t) for q, t in zip(quats, trans))
     final_cost = float(np.sum(pn_residuals(A, B, C, X, Y, Z, w_rot, w_trans) ** 2))
-    info = {"initial_cost": initial_cost, "cost": final_cost, "nfev": nfev,
-            "runs": runs, "message": message, "polish_steps": polish_steps,
-            "gradient_before_polish": gradient_before, "gradient_after_polish": gradient}
+    info = {
+        "initial_cost": initial_cost,
+        "cost": final_cost,
+        "nfev": nfev,
+        "runs": runs,
+        "message": message,
+        "polish_steps": polish_steps,
+        "gradient_before_polish": gradient_before,
+        "gradient_after_polish": gradient,
+    }
     return X, Y, Z, info

@@ -23,8 +23,10 @@ WEAK_SECOND_AXIS_FRACTION = float(_core.WEAK_SECOND_AXIS_FRACTION)
 MIN_PLANE_FRACTION = float(_core.MIN_PLANE_FRACTION)
 WEAK_PLANE_FRACTION = float(_core.WEAK_PLANE_FRACTION)
 
-_WARNING_CLASSES = {_core.WarningKind.hybridreg: HybridregWarning,
-                    _core.WarningKind.gauge: GaugeWarning}
+_WARNING_CLASSES = {
+    _core.WarningKind.hybridreg: HybridregWarning,
+    _core.WarningKind.gauge: GaugeWarning,
+}
 # Enum value -> name (pybind11's .name is a slow lookup).
 _AX_YB_METHOD_NAMES = {value: name for name, value in _core.AxYbMethod.__members__.items()}
 
@@ -123,10 +125,18 @@ class Registration:
 
     def __post_init__(self) -> None:
         # Results are values: freeze the arrays too.
-        for name in ("X", "Y", "Z", "rotation_residuals",
-                     "rotation_residuals_deg", "translation_residuals",
-                     "standardized_residuals", "covariance", "rotation_std_deg",
-                     "translation_std"):
+        for name in (
+            "X",
+            "Y",
+            "Z",
+            "rotation_residuals",
+            "rotation_residuals_deg",
+            "translation_residuals",
+            "standardized_residuals",
+            "covariance",
+            "rotation_std_deg",
+            "translation_std",
+        ):
             value = getattr(self, name)
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
@@ -223,19 +233,31 @@ def warning_texts(core_warnings) -> list:
 def ax_yb_solution(report) -> AxYbSolution:
     sol = report.solution
     return AxYbSolution(
-        X=sol.X, Y=sol.Y, method=_AX_YB_METHOD_NAMES[sol.method],
+        X=sol.X,
+        Y=sol.Y,
+        method=_AX_YB_METHOD_NAMES[sol.method],
         li_singular_values=sol.li_singular_values,
-        shah_gap=sol.shah_gap, rank_deficiency=sol.rank_deficiency, cost=sol.cost,
-        li_reliable=sol.li_reliable, shah_reliable=sol.shah_reliable, message=report.message)
+        shah_gap=sol.shah_gap,
+        rank_deficiency=sol.rank_deficiency,
+        cost=sol.cost,
+        li_reliable=sol.li_reliable,
+        shah_reliable=sol.shah_reliable,
+        message=report.message,
+    )
 
 
 def group_diversity(motion) -> GroupDiversity:
     return GroupDiversity(
-        motion.kind, tuple(motion.indices.tolist()), motion.max_rotation_deg,
-        motion.axis_spread_deg, motion.translation_spread,
+        motion.kind,
+        tuple(motion.indices.tolist()),
+        motion.max_rotation_deg,
+        motion.axis_spread_deg,
+        motion.translation_spread,
         rotation_extent_deg=tuple(motion.rotation_extent_deg.tolist()),
         translation_extent=tuple(motion.translation_extent.tolist()),
-        assessment="weak" if motion.notes else "ok", notes=tuple(motion.notes))
+        assessment="weak" if motion.notes else "ok",
+        notes=tuple(motion.notes),
+    )
 
 
 def labels_array(text: str) -> np.ndarray:
@@ -247,15 +269,28 @@ def labels_array(text: str) -> np.ndarray:
 def dk_registration(outcome) -> Registration:
     """The Registration of a core D-K outcome."""
     result = outcome.result
-    groups = {sub.group: ax_yb_solution(report)
-              for sub, report in zip(result.subproblems, outcome.groups)}
-    details = {"choice": result.choice, "selection_cost": result.selection_cost,
-               "groups": groups, "fixed": labels_array(outcome.fixed),
-               "motion": {m.kind: group_diversity(m) for m in outcome.motions}}
+    groups = {
+        sub.group: ax_yb_solution(report) for sub, report in zip(result.subproblems, outcome.groups)
+    }
+    details = {
+        "choice": result.choice,
+        "selection_cost": result.selection_cost,
+        "groups": groups,
+        "fixed": labels_array(outcome.fixed),
+        "motion": {m.kind: group_diversity(m) for m in outcome.motions},
+    }
     residuals = outcome.residuals
     return Registration(
-        X=np.array(result.X), Y=np.array(result.Y), Z=np.array(result.Z),
-        rotation_residuals=residuals.rotation, rotation_residuals_deg=residuals.rotation_deg,
-        translation_residuals=residuals.translation, cost=residuals.cost, method="dk",
-        message=outcome.message, solve_time_s=outcome.solve_time_s,
-        initial_cost=residuals.cost, details=details)
+        X=np.array(result.X),
+        Y=np.array(result.Y),
+        Z=np.array(result.Z),
+        rotation_residuals=residuals.rotation,
+        rotation_residuals_deg=residuals.rotation_deg,
+        translation_residuals=residuals.translation,
+        cost=residuals.cost,
+        method="dk",
+        message=outcome.message,
+        solve_time_s=outcome.solve_time_s,
+        initial_cost=residuals.cost,
+        details=details,
+    )

@@ -21,16 +21,31 @@ import numpy as np
 
 from hybridreg._html import Page, decimals_for, esc, fmt, table
 from hybridreg.io import pose_to_translation_quaternion
-from hybridreg.report_figures import (AXIS_COLORS, LOCK_KINDS, LOCK_NAMES, chain_figure,
-                                      residual_figure)
+from hybridreg.report_figures import (
+    AXIS_COLORS,
+    LOCK_KINDS,
+    LOCK_NAMES,
+    chain_figure,
+    residual_figure,
+)
 
 SCENE_ID = "chain3d"
 RESIDUALS_ID = "residuals"
 PAIR_CHUNK = 1024  # rows per block of the pairwise rotation-angle search
 
 
-def report(registration, A, B, C, path, *, fixed=None, warnings: Sequence[str] = (),
-           title: Optional[str] = None, length_unit: str = "length unit") -> None:
+def report(
+    registration,
+    A,
+    B,
+    C,
+    path,
+    *,
+    fixed=None,
+    warnings: Sequence[str] = (),
+    title: Optional[str] = None,
+    length_unit: str = "length unit",
+) -> None:
     """Write the HTML report of ``registration`` for the data ``A``, ``B``, ``C``.
 
     Parameters
@@ -64,15 +79,14 @@ def report(registration, A, B, C, path, *, fixed=None, warnings: Sequence[str] =
     n = len(registration.rotation_residuals)
     A, B, C = (_poses(name, value, n) for name, value in (("A", A), ("B", B), ("C", C)))
     labels = _labels(registration, fixed, n)
-    page = Page(title or f"hybridreg: {_method_name(registration)} registration, "
-                         f"{n} measurements")
+    page = Page(title or f"hybridreg: {_method_name(registration)} registration, {n} measurements")
     page.add(f"<h1>{esc(page.title)}</h1>")
     page.add(_verdict(registration, length_unit))
     page.add(_answer(registration, warnings, length_unit))
-    page.add("<h2 id=\"chain\">The chain in 3D (tracker frame)</h2>")
+    page.add('<h2 id="chain">The chain in 3D (tracker frame)</h2>')
     page.add(_chain_caption(length_unit))
     page.add(page.figure(chain_figure(registration, A, B, C, labels, length_unit), SCENE_ID))
-    page.add("<h2 id=\"residuals-section\">Residuals per measurement</h2>")
+    page.add('<h2 id="residuals-section">Residuals per measurement</h2>')
     page.add(page.figure(residual_figure(registration, labels, length_unit), RESIDUALS_ID))
     page.add(_input_summary(A, B, C, labels, length_unit))
     page.write(path)
@@ -81,8 +95,10 @@ def report(registration, A, B, C, path, *, fixed=None, warnings: Sequence[str] =
 def _poses(name: str, value, n: int) -> np.ndarray:
     array = np.asarray(value, dtype=float)
     if array.shape != (n, 4, 4):
-        raise ValueError(f"expected {name} to have shape ({n}, 4, 4), the registration's "
-                         f"{n} measurements, got {array.shape}")
+        raise ValueError(
+            f"expected {name} to have shape ({n}, 4, 4), the registration's "
+            f"{n} measurements, got {array.shape}"
+        )
     return array
 
 
@@ -96,8 +112,9 @@ def _labels(registration, fixed, n: int) -> np.ndarray:
         raise ValueError(f"expected {n} lock labels in fixed, got {labels.size}")
     bad = [i for i, f in enumerate(labels) if f not in LOCK_KINDS]
     if bad:
-        raise ValueError(f"fixed[{bad[0]}]: lock label must be 'A', 'B', 'C' or '', got "
-                         f"{labels[bad[0]]!r}")
+        raise ValueError(
+            f"fixed[{bad[0]}]: lock label must be 'A', 'B', 'C' or '', got {labels[bad[0]]!r}"
+        )
     return labels
 
 
@@ -107,28 +124,39 @@ def _method_name(registration) -> str:
 
 # --- the answer ------------------------------------------------------------------
 
-_UNKNOWNS = (("X", "tool", "marker"), ("Y", "serial base", "tracker"),
-             ("Z", "parallel base", "flange"))
+_UNKNOWNS = (
+    ("X", "tool", "marker"),
+    ("Y", "serial base", "tracker"),
+    ("Z", "parallel base", "flange"),
+)
 
 
 def _verdict(reg, unit: str) -> str:
     rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
-    parts = [f"{_method_name(reg)} "
-             + ("converged" if reg.converged else "did NOT converge")
-             + (f" in {reg.iterations} iterations" if reg.method == "pn" else " (closed form)"),
-             f"median residual {fmt(float(np.median(rot)), 3)} deg and "
-             f"{fmt(float(np.median(trans)), 3)} {unit}, largest {fmt(float(rot.max()), 3)} deg "
-             f"and {fmt(float(trans.max()), 3)} {unit}"]
+    parts = [
+        f"{_method_name(reg)} "
+        + ("converged" if reg.converged else "did NOT converge")
+        + (f" in {reg.iterations} iterations" if reg.method == "pn" else " (closed form)"),
+        f"median residual {fmt(float(np.median(rot)), 3)} deg and "
+        f"{fmt(float(np.median(trans)), 3)} {unit}, largest {fmt(float(rot.max()), 3)} deg "
+        f"and {fmt(float(trans.max()), 3)} {unit}",
+    ]
     if reg.standardized_residuals is not None:
-        parts.append(f"{len(reg.outliers)} measurement(s) flagged as outliers"
-                     if reg.outliers else "no outliers flagged")
+        parts.append(
+            f"{len(reg.outliers)} measurement(s) flagged as outliers"
+            if reg.outliers
+            else "no outliers flagged"
+        )
     bad = not reg.converged or bool(reg.outliers)
     obs = reg.observability
     if obs is not None:
-        parts.append(f"{obs.rank_deficiency} parameter direction(s) undetermined"
-                     if obs.rank_deficiency else "the data determine all 18 parameters")
+        parts.append(
+            f"{obs.rank_deficiency} parameter direction(s) undetermined"
+            if obs.rank_deficiency
+            else "the data determine all 18 parameters"
+        )
         bad = bad or bool(obs.rank_deficiency)
-    return f"<p class=\"verdict{' bad' if bad else ''}\">" + esc("; ".join(parts)) + ".</p>"
+    return f'<p class="verdict{" bad" if bad else ""}">' + esc("; ".join(parts)) + ".</p>"
 
 
 def _pm(values, stds) -> str:
@@ -153,18 +181,33 @@ def _answer(reg, warnings: Sequence[str], unit: str) -> str:
         axis = q[1:] / np.linalg.norm(q[1:]) if angle > 0.0 else np.array([0.0, 0.0, 1.0])
         t_std = None if reg.translation_std is None else reg.translation_std[k]
         r_std = None if reg.rotation_std_deg is None else reg.rotation_std_deg[k]
-        rows.append((f"{name}: {source} → {target}", _pm(t, t_std),
-                     f"{fmt(angle, 6)} deg about ({', '.join(f'{a:.4f}' for a in axis)})",
-                     "n/a" if r_std is None else ", ".join(f"± {fmt(float(v), 2)}"
-                                                           for v in r_std),
-                     " ".join(f"{v:.6f}" for v in q)))
-    out = ["<h2 id=\"answer\">The answer</h2>",
-           table(["unknown", f"translation x, y, z ({unit}) ± 1 std",
-                  "rotation", "rotation ± 1 std about the source frame's x, y, z (deg)",
-                  "quaternion w x y z"], rows)]
+        rows.append(
+            (
+                f"{name}: {source} → {target}",
+                _pm(t, t_std),
+                f"{fmt(angle, 6)} deg about ({', '.join(f'{a:.4f}' for a in axis)})",
+                "n/a" if r_std is None else ", ".join(f"± {fmt(float(v), 2)}" for v in r_std),
+                " ".join(f"{v:.6f}" for v in q),
+            )
+        )
+    out = [
+        '<h2 id="answer">The answer</h2>',
+        table(
+            [
+                "unknown",
+                f"translation x, y, z ({unit}) ± 1 std",
+                "rotation",
+                "rotation ± 1 std about the source frame's x, y, z (deg)",
+                "quaternion w x y z",
+            ],
+            rows,
+        ),
+    ]
     if reg.translation_std is None:
-        out.append("<p class=\"muted\">No error bars: the D-K method does not estimate them "
-                   "(solve with PN).</p>")
+        out.append(
+            '<p class="muted">No error bars: the D-K method does not estimate them '
+            "(solve with PN).</p>"
+        )
     out.append(_noise(reg, unit))
     out.append(_observability(reg))
     out.append(_messages(reg, warnings))
@@ -175,31 +218,39 @@ def _noise(reg, unit: str) -> str:
     sigma_rot, sigma_trans = reg.details.get("sigma_rot"), reg.details.get("sigma_trans")
     if sigma_rot is None or sigma_trans is None:
         return "<p>Estimated sensor noise: not estimated by this method.</p>"
-    return (f"<p>Estimated noise, from the residuals: {esc(fmt(sigma_rot, 3))} per rotation-"
-            f"matrix entry (dimensionless), {esc(fmt(sigma_trans, 3))} {esc(unit)} per "
-            f"translation component; weights w_rot {esc(fmt(reg.weights[0], 4))}, w_trans "
-            f"{esc(fmt(reg.weights[1], 4))}.</p>")
+    return (
+        f"<p>Estimated noise, from the residuals: {esc(fmt(sigma_rot, 3))} per rotation-"
+        f"matrix entry (dimensionless), {esc(fmt(sigma_trans, 3))} {esc(unit)} per "
+        f"translation component; weights w_rot {esc(fmt(reg.weights[0], 4))}, w_trans "
+        f"{esc(fmt(reg.weights[1], 4))}.</p>"
+    )
 
 
 def _observability(reg) -> str:
     obs = reg.observability
     if obs is None:
-        return ("<p>Observability: not analysed by this method (PN reports which "
-                "directions the data determine).</p>")
-    items = [f"<li>{esc(sub.dimension)} undetermined ({esc(sub.kind)}): "
-             f"{esc(sub.description)}"
-             + (" — fixed by the gauge rule." if sub.fixed_by_rule else
-                " — not determined by the data.") + "</li>" for sub in obs.unobservable]
+        return (
+            "<p>Observability: not analysed by this method (PN reports which "
+            "directions the data determine).</p>"
+        )
+    items = [
+        f"<li>{esc(sub.dimension)} undetermined ({esc(sub.kind)}): "
+        f"{esc(sub.description)}"
+        + (" — fixed by the gauge rule." if sub.fixed_by_rule else " — not determined by the data.")
+        + "</li>"
+        for sub in obs.unobservable
+    ]
     items += [f"<li>weak: {esc(w)}</li>" for w in obs.weak]
-    return (f"<p>Observability: {esc(obs.message)}.</p>"
-            + (f"<ul>{''.join(items)}</ul>" if items else ""))
+    return f"<p>Observability: {esc(obs.message)}.</p>" + (
+        f"<ul>{''.join(items)}</ul>" if items else ""
+    )
 
 
 def _messages(reg, warnings: Sequence[str]) -> str:
     caught = [str(w) for w in warnings]
     caught += [f"D-K start: {w}" for w in reg.details.get("init_warnings") or []]
     parts = [p for p in str(reg.message).split("; ") if p and not any(p in w for w in caught)]
-    items = [f"<li class=\"warn\">warning: {esc(w)}</li>" for w in caught]
+    items = [f'<li class="warn">warning: {esc(w)}</li>' for w in caught]
     items += [f"<li>{esc(p)}</li>" for p in parts]
     head = (f"{len(caught)} warning(s)" if caught else "No warnings") + "; messages of the solve"
     return f"<p>{head}:</p><ul>" + "".join(items) + "</ul>"
@@ -207,22 +258,28 @@ def _messages(reg, warnings: Sequence[str]) -> str:
 
 # --- the chain in 3D -------------------------------------------------------------
 
+
 def _chain_caption(unit: str) -> str:
-    swatches = " ".join(f"<span class=\"swatch\" style=\"background:{c}\"></span>{esc(n)}"
-                        for n, c in zip(("x", "y", "z"), AXIS_COLORS))
-    return ("<p>Every frame is drawn with its axes " + swatches + " in the tracker frame "
-            f"({esc(unit)}). Per measurement i the robot side (solid lines: serial base "
-            "Y → flange Y·B<sub>i</sub> ■ → parallel base Y·B<sub>i</sub>·Z ◆ → tool "
-            "Y·B<sub>i</sub>·Z·C<sub>i</sub> ●) and the tracker side (dotted lines: tracker → "
-            "marker A<sub>i</sub> ✚ → tool A<sub>i</sub>·X ○) must meet at the same tool frame. "
-            "A black line joins the two tool frames where they do not: a long black line, or "
-            "two tool frames turned against each other, is where to look (a bad measurement, "
-            "or for all of them a stream given inverted or in the wrong frame). The colour of "
-            "the origins and chain lines is the lock group. Hover a frame for its name and "
-            "measurement; drag to turn, scroll to zoom, click a legend entry to hide it.</p>")
+    swatches = " ".join(
+        f'<span class="swatch" style="background:{c}"></span>{esc(n)}'
+        for n, c in zip(("x", "y", "z"), AXIS_COLORS)
+    )
+    return (
+        "<p>Every frame is drawn with its axes " + swatches + " in the tracker frame "
+        f"({esc(unit)}). Per measurement i the robot side (solid lines: serial base "
+        "Y → flange Y·B<sub>i</sub> ■ → parallel base Y·B<sub>i</sub>·Z ◆ → tool "
+        "Y·B<sub>i</sub>·Z·C<sub>i</sub> ●) and the tracker side (dotted lines: tracker → "
+        "marker A<sub>i</sub> ✚ → tool A<sub>i</sub>·X ○) must meet at the same tool frame. "
+        "A black line joins the two tool frames where they do not: a long black line, or "
+        "two tool frames turned against each other, is where to look (a bad measurement, "
+        "or for all of them a stream given inverted or in the wrong frame). The colour of "
+        "the origins and chain lines is the lock group. Hover a frame for its name and "
+        "measurement; drag to turn, scroll to zoom, click a legend entry to hide it.</p>"
+    )
 
 
 # --- the input ---------------------------------------------------------------------
+
 
 def motion_ranges(T: np.ndarray) -> Tuple[float, np.ndarray]:
     """Largest rotation between any two of the poses (deg) and the translations'
@@ -233,16 +290,20 @@ def motion_ranges(T: np.ndarray) -> Tuple[float, np.ndarray]:
     smallest_trace = 3.0
     for start in range(0, len(T), PAIR_CHUNK):
         # trace(R_i^T R_j) = 1 + 2 cos(angle between R_i and R_j)
-        smallest_trace = min(smallest_trace, float(np.min(flat[start:start + PAIR_CHUNK]
-                                                          @ flat.T)))
+        smallest_trace = min(
+            smallest_trace, float(np.min(flat[start : start + PAIR_CHUNK] @ flat.T))
+        )
     angle = math.degrees(math.acos(max(-1.0, min(1.0, (smallest_trace - 1.0) / 2.0))))
     return angle, np.ptp(T[:, :3, 3], axis=0)
 
 
 def _input_summary(A, B, C, labels, unit: str) -> str:
     groups = [k for k in LOCK_KINDS if np.any(labels == k)]
-    streams = (("A", "marker in the tracker", A), ("B", "serial flange in its base", B),
-               ("C", "tool in the parallel base", C))
+    streams = (
+        ("A", "marker in the tracker", A),
+        ("B", "serial flange in its base", B),
+        ("C", "tool in the parallel base", C),
+    )
     head = ["stream"] + [f"{LOCK_NAMES[k]}" for k in groups] + ["all measurements"]
     rows = []
     for name, what, T in streams:
@@ -252,10 +313,11 @@ def _input_summary(A, B, C, labels, unit: str) -> str:
             cells.append(f"{angle:.3g} deg; " + " x ".join(f"{e:.4g}" for e in extent))
         rows.append(cells)
     members = "; ".join(f"{LOCK_NAMES[k]}: {int(np.sum(labels == k))}" for k in groups)
-    return ("<h2 id=\"input\">The input</h2>"
-            f"<p>{len(labels)} measurements; lock groups: {esc(members)}; lengths in "
-            f"{esc(unit)}.</p><p>Motion of each stream: the largest rotation between any two "
-            f"of its readings, and the extent of its translations along x, y and z "
-            f"({esc(unit)}). A lock group needs both moving streams to rotate about varied "
-            f"axes; the locked stream should barely move.</p>"
-            + table(head, rows))
+    return (
+        '<h2 id="input">The input</h2>'
+        f"<p>{len(labels)} measurements; lock groups: {esc(members)}; lengths in "
+        f"{esc(unit)}.</p><p>Motion of each stream: the largest rotation between any two "
+        f"of its readings, and the extent of its translations along x, y and z "
+        f"({esc(unit)}). A lock group needs both moving streams to rotate about varied "
+        f"axes; the locked stream should barely move.</p>" + table(head, rows)
+    )

@@ -15,8 +15,12 @@ import numpy as np
 from hybridreg._html import decimals_for, rounded
 
 LOCK_KINDS = ("C", "B", "A", "")
-LOCK_NAMES = {"C": "parallel manipulator locked (C)", "B": "serial robot locked (B)",
-              "A": "tool held still in the tracker (A)", "": "nothing locked"}
+LOCK_NAMES = {
+    "C": "parallel manipulator locked (C)",
+    "B": "serial robot locked (B)",
+    "A": "tool held still in the tracker (A)",
+    "": "nothing locked",
+}
 # Lock groups: colours far from the axes' red, green and blue.
 GROUP_COLORS = {"C": "#8e44ad", "B": "#e67e22", "A": "#8c564b", "": "#555555"}
 AXIS_COLORS = ("#e8000b", "#00a050", "#0040ff")
@@ -26,10 +30,20 @@ GAP_COLOR = "#000000"
 AXIS_SHARE = 0.035
 BIG_AXES = 3.0
 # The frames drawn per measurement: the symbol of their origin and their legend text.
-FRAME_SYMBOLS = {"flange": "square", "parallel base": "diamond", "tool": "circle",
-                 "marker": "cross", "tool (tracker side)": "circle-open"}
-FRAME_FORMULA = {"flange": "Y B_i", "parallel base": "Y B_i Z", "tool": "Y B_i Z C_i",
-                 "marker": "A_i", "tool (tracker side)": "A_i X"}
+FRAME_SYMBOLS = {
+    "flange": "square",
+    "parallel base": "diamond",
+    "tool": "circle",
+    "marker": "cross",
+    "tool (tracker side)": "circle-open",
+}
+FRAME_FORMULA = {
+    "flange": "Y B_i",
+    "parallel base": "Y B_i Z",
+    "tool": "Y B_i Z C_i",
+    "marker": "A_i",
+    "tool (tracker side)": "A_i X",
+}
 # Further out and lower than plotly's default view (1.25, 1.25, 1.25): nothing cut off.
 CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
 # Residual panels: log scale when the largest exceeds this multiple of the median
@@ -44,47 +58,78 @@ def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
     parallel_base = flange @ Z
     tool = parallel_base @ C
     tool_tracked = A @ X
-    frames = {"flange": flange, "parallel base": parallel_base, "tool": tool,
-              "marker": A, "tool (tracker side)": tool_tracked}
-    origins = np.concatenate([np.zeros((1, 3)), Y[None, :3, 3]]
-                             + [F[:, :3, 3] for F in frames.values()])
+    frames = {
+        "flange": flange,
+        "parallel base": parallel_base,
+        "tool": tool,
+        "marker": A,
+        "tool (tracker side)": tool_tracked,
+    }
+    origins = np.concatenate(
+        [np.zeros((1, 3)), Y[None, :3, 3]] + [F[:, :3, 3] for F in frames.values()]
+    )
     size = float(np.max(np.ptp(origins, axis=0))) or 1.0
     digits = decimals_for(size, 5)
     length = AXIS_SHARE * size
-    traces = _axes_traces([np.eye(4), Y], BIG_AXES * length, list(frames.values()), length,
-                          digits)
-    traces += [_legend_only("robot side Y B_i Z C_i (solid)", line="solid"),
-               _legend_only("tracker side A_i X (dotted)", line="dot")]
-    traces += [_legend_only(f"{name.split(' (')[0]} {FRAME_FORMULA[name]}", symbol=symbol)
-               for name, symbol in FRAME_SYMBOLS.items()]
+    traces = _axes_traces([np.eye(4), Y], BIG_AXES * length, list(frames.values()), length, digits)
+    traces += [
+        _legend_only("robot side Y B_i Z C_i (solid)", line="solid"),
+        _legend_only("tracker side A_i X (dotted)", line="dot"),
+    ]
+    traces += [
+        _legend_only(f"{name.split(' (')[0]} {FRAME_FORMULA[name]}", symbol=symbol)
+        for name, symbol in FRAME_SYMBOLS.items()
+    ]
     rot, trans = reg.rotation_residuals_deg, reg.translation_residuals
     for kind in LOCK_KINDS:
         idx = np.flatnonzero(labels == kind)
         if idx.size:
             traces += _group_traces(kind, idx, Y, frames, rot, trans, unit, digits)
     traces.append(_gap_trace(tool[:, :3, 3], tool_tracked[:, :3, 3], rot, trans, unit, digits))
-    traces.append({"type": "scatter3d", "mode": "markers+text", "name": "tracker, serial base",
-                   "x": rounded([0.0, Y[0, 3]], digits), "y": rounded([0.0, Y[1, 3]], digits),
-                   "z": rounded([0.0, Y[2, 3]], digits), "text": ["  tracker", "  serial base (Y)"],
-                   "textposition": "middle right", "hoverinfo": "text",
-                   "hovertext": ["tracker frame (origin of the picture)",
-                                 "serial base: Y (serial base -> tracker)"],
-                   "marker": {"size": 6, "color": "#000000", "symbol": "square"},
-                   "showlegend": False})
+    traces.append(
+        {
+            "type": "scatter3d",
+            "mode": "markers+text",
+            "name": "tracker, serial base",
+            "x": rounded([0.0, Y[0, 3]], digits),
+            "y": rounded([0.0, Y[1, 3]], digits),
+            "z": rounded([0.0, Y[2, 3]], digits),
+            "text": ["  tracker", "  serial base (Y)"],
+            "textposition": "middle right",
+            "hoverinfo": "text",
+            "hovertext": [
+                "tracker frame (origin of the picture)",
+                "serial base: Y (serial base -> tracker)",
+            ],
+            "marker": {"size": 6, "color": "#000000", "symbol": "square"},
+            "showlegend": False,
+        }
+    )
     axis = {"showbackground": True, "backgroundcolor": "#f6f6f6"}
-    misfit = (f"median misfit of the tool frame {np.median(rot):.3g} deg, "
-              f"{np.median(trans):.3g} {unit}; largest {np.max(rot):.3g} deg, "
-              f"{np.max(trans):.3g} {unit}")
-    layout = {"height": 720, "margin": {"l": 0, "r": 0, "t": 50, "b": 0},
-              "legend": {"bgcolor": "rgba(255,255,255,0.8)"},
-              "scene": {"aspectmode": "data", "camera": {"eye": CAMERA_EYE},
-                        "xaxis": dict(axis, title={"text": f"x ({unit})"}),
-                        "yaxis": dict(axis, title={"text": f"y ({unit})"}),
-                        "zaxis": dict(axis, title={"text": f"z ({unit})"})},
-              "title": {"text": "Tool frame from the tracker (A<sub>i</sub>X, dotted lines) "
-                                "and from the robots (YB<sub>i</sub>ZC<sub>i</sub>, solid); "
-                                f"black: their misfit<br><sup>{misfit}</sup>",
-                        "x": 0.01, "xanchor": "left"}}
+    misfit = (
+        f"median misfit of the tool frame {np.median(rot):.3g} deg, "
+        f"{np.median(trans):.3g} {unit}; largest {np.max(rot):.3g} deg, "
+        f"{np.max(trans):.3g} {unit}"
+    )
+    layout = {
+        "height": 720,
+        "margin": {"l": 0, "r": 0, "t": 50, "b": 0},
+        "legend": {"bgcolor": "rgba(255,255,255,0.8)"},
+        "scene": {
+            "aspectmode": "data",
+            "camera": {"eye": CAMERA_EYE},
+            "xaxis": dict(axis, title={"text": f"x ({unit})"}),
+            "yaxis": dict(axis, title={"text": f"y ({unit})"}),
+            "zaxis": dict(axis, title={"text": f"z ({unit})"}),
+        },
+        "title": {
+            "text": "Tool frame from the tracker (A<sub>i</sub>X, dotted lines) "
+            "and from the robots (YB<sub>i</sub>ZC<sub>i</sub>, solid); "
+            f"black: their misfit<br><sup>{misfit}</sup>",
+            "x": 0.01,
+            "xanchor": "left",
+        },
+    }
     return {"data": traces, "layout": layout}
 
 
@@ -97,18 +142,31 @@ def _segments(starts: np.ndarray, ends: np.ndarray, digits: int) -> Dict[str, Li
     return {c: rounded(flat[:, j], digits) for j, c in enumerate("xyz")}
 
 
-def _axes_traces(big: List[np.ndarray], big_length: float, per_measurement: List[np.ndarray],
-                 length: float, digits: int) -> List[Dict]:
+def _axes_traces(
+    big: List[np.ndarray],
+    big_length: float,
+    per_measurement: List[np.ndarray],
+    length: float,
+    digits: int,
+) -> List[Dict]:
     """One line trace per axis direction (x red, y green, z blue) for every frame."""
     poses = np.concatenate([np.stack(big)] + per_measurement)
-    lengths = np.concatenate([np.full(len(big), big_length),
-                              np.full(len(poses) - len(big), length)])
+    lengths = np.concatenate(
+        [np.full(len(big), big_length), np.full(len(poses) - len(big), length)]
+    )
     traces = []
     for j, (name, color) in enumerate(zip(("x axis", "y axis", "z axis"), AXIS_COLORS)):
         ends = poses[:, :3, 3] + poses[:, :3, j] * lengths[:, None]
-        traces.append(dict(type="scatter3d", mode="lines", name=name, hoverinfo="skip",
-                           line={"color": color, "width": 3},
-                           **_segments(poses[:, :3, 3], ends, digits)))
+        traces.append(
+            dict(
+                type="scatter3d",
+                mode="lines",
+                name=name,
+                hoverinfo="skip",
+                line={"color": color, "width": 3},
+                **_segments(poses[:, :3, 3], ends, digits),
+            )
+        )
     return traces
 
 
@@ -119,20 +177,38 @@ def _group_traces(kind, idx, Y, frames, rot, trans, unit, digits) -> List[Dict]:
     robot = np.stack([base, o["flange"], o["parallel base"], o["tool"]], axis=1)
     tracker = np.stack([np.zeros_like(base), o["marker"], o["tool (tracker side)"]], axis=1)
     legend = f"{group}: {idx.size} measurement(s)"
-    traces = [_polyline(robot, color, "solid", legend, kind, digits, True),
-              _polyline(tracker, color, "dot", legend, kind, digits, False)]
+    traces = [
+        _polyline(robot, color, "solid", legend, kind, digits, True),
+        _polyline(tracker, color, "dot", legend, kind, digits, False),
+    ]
     names = list(frames)
     points = np.concatenate([o[name] for name in names])
-    hover = [f"{name} frame, measurement {i}<br>{FRAME_FORMULA[name].replace('_i', f'_{i}')}"
-             f"<br>{group}<br>residual {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
-             for name in names for i in idx]
-    traces.append({"type": "scatter3d", "mode": "markers", "name": legend, "legendgroup": kind,
-                   "showlegend": False, "hoverinfo": "text", "hovertext": hover,
-                   "x": rounded(points[:, 0], digits), "y": rounded(points[:, 1], digits),
-                   "z": rounded(points[:, 2], digits),
-                   "marker": {"size": 4, "color": color, "line": {"color": color, "width": 2},
-                              "symbol": [FRAME_SYMBOLS[name] for name in names
-                                         for _ in idx]}})
+    hover = [
+        f"{name} frame, measurement {i}<br>{FRAME_FORMULA[name].replace('_i', f'_{i}')}"
+        f"<br>{group}<br>residual {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
+        for name in names
+        for i in idx
+    ]
+    traces.append(
+        {
+            "type": "scatter3d",
+            "mode": "markers",
+            "name": legend,
+            "legendgroup": kind,
+            "showlegend": False,
+            "hoverinfo": "text",
+            "hovertext": hover,
+            "x": rounded(points[:, 0], digits),
+            "y": rounded(points[:, 1], digits),
+            "z": rounded(points[:, 2], digits),
+            "marker": {
+                "size": 4,
+                "color": color,
+                "line": {"color": color, "width": 2},
+                "symbol": [FRAME_SYMBOLS[name] for name in names for _ in idx],
+            },
+        }
+    )
     return traces
 
 
@@ -142,26 +218,46 @@ def _polyline(points: np.ndarray, color, dash, name, group, digits, legend) -> D
     padded = np.full((k, m + 1, 3), np.nan)
     padded[:, :m] = points
     flat = padded.reshape(-1, 3)
-    return {"type": "scatter3d", "mode": "lines", "name": name, "legendgroup": group,
-            "showlegend": legend, "hoverinfo": "skip", "opacity": 0.7,
-            "line": {"color": color, "width": 2, "dash": dash},
-            **{c: rounded(flat[:, j], digits) for j, c in enumerate("xyz")}}
+    return {
+        "type": "scatter3d",
+        "mode": "lines",
+        "name": name,
+        "legendgroup": group,
+        "showlegend": legend,
+        "hoverinfo": "skip",
+        "opacity": 0.7,
+        "line": {"color": color, "width": 2, "dash": dash},
+        **{c: rounded(flat[:, j], digits) for j, c in enumerate("xyz")},
+    }
 
 
 def _gap_trace(robot_tool, tracked_tool, rot, trans, unit, digits) -> Dict:
     segments = _segments(robot_tool, tracked_tool, digits)
-    hover = [f"measurement {i}: the two tool frames differ by {rot[i]:.3g} deg, "
-             f"{trans[i]:.3g} {unit}" for i in range(len(rot))]
-    return {"type": "scatter3d", "mode": "lines", "hoverinfo": "text",
-            "hovertext": [h for h in hover for _ in range(3)],
-            "name": "tool frame: A_i X vs Y B_i Z C_i (the misfit)",
-            "line": {"color": GAP_COLOR, "width": 9}, **segments}
+    hover = [
+        f"measurement {i}: the two tool frames differ by {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
+        for i in range(len(rot))
+    ]
+    return {
+        "type": "scatter3d",
+        "mode": "lines",
+        "hoverinfo": "text",
+        "hovertext": [h for h in hover for _ in range(3)],
+        "name": "tool frame: A_i X vs Y B_i Z C_i (the misfit)",
+        "line": {"color": GAP_COLOR, "width": 9},
+        **segments,
+    }
 
 
 def _legend_only(name: str, line: Optional[str] = None, symbol: Optional[str] = None) -> Dict:
     """A legend entry explaining a line style or an origin symbol (no data)."""
-    trace = {"type": "scatter3d", "name": name, "x": [None], "y": [None], "z": [None],
-             "hoverinfo": "skip"}
+    trace = {
+        "type": "scatter3d",
+        "name": name,
+        "x": [None],
+        "y": [None],
+        "z": [None],
+        "hoverinfo": "skip",
+    }
     if line is not None:
         trace.update(mode="lines", line={"color": "#777777", "width": 2, "dash": line})
     else:
@@ -170,6 +266,7 @@ def _legend_only(name: str, line: Optional[str] = None, symbol: Optional[str] = 
 
 
 # --- residuals ---------------------------------------------------------------------
+
 
 def residual_figure(reg, labels, unit: str) -> Dict:
     """Bars per measurement: rotation (deg), translation, and the outlier statistic."""
@@ -180,16 +277,24 @@ def residual_figure(reg, labels, unit: str) -> Dict:
     if std is not None:
         panels.append(("standardised residual (noise sigmas)", np.asarray(std)))
     rows = len(panels)
-    traces, layout = [], {"height": 240 * rows + 80, "barmode": "overlay", "bargap": 0.15,
-                          "margin": {"t": 60, "l": 70, "r": 20, "b": 50},
-                          "legend": {"orientation": "h", "y": 1.0, "yanchor": "bottom",
-                                     "x": 0.0}}
+    traces, layout = (
+        [],
+        {
+            "height": 240 * rows + 80,
+            "barmode": "overlay",
+            "bargap": 0.15,
+            "margin": {"t": 60, "l": 70, "r": 20, "b": 50},
+            "legend": {"orientation": "h", "y": 1.0, "yanchor": "bottom", "x": 0.0},
+        },
+    )
     measurements = np.arange(n)
     for r, (title, values) in enumerate(panels):
         axis = "" if r == 0 else str(r + 1)
         top = 1.0 - r / rows
-        layout[f"yaxis{axis}"] = {"title": {"text": title}, "domain": [top - 1.0 / rows + 0.06,
-                                                                        top]}
+        layout[f"yaxis{axis}"] = {
+            "title": {"text": title},
+            "domain": [top - 1.0 / rows + 0.06, top],
+        }
         median = float(np.median(values))
         if median > 0.0 and values.min() > 0.0 and values.max() > LOG_SCALE_RATIO * median:
             layout[f"yaxis{axis}"]["type"] = "log"  # a few gross errors would flatten the rest
@@ -202,23 +307,38 @@ def residual_figure(reg, labels, unit: str) -> Dict:
         for kind in LOCK_KINDS:
             idx = measurements[labels == kind]
             if idx.size:
-                traces.append({"type": "bar", "x": idx.tolist(),
-                               "y": rounded(values[idx], digits),
-                               "marker": {"color": GROUP_COLORS[kind]}, "name": LOCK_NAMES[kind],
-                               "legendgroup": kind, "showlegend": r == 0,
-                               "xaxis": f"x{axis}", "yaxis": f"y{axis}",
-                               "hovertemplate": f"measurement %{{x}}<br>{title}: %{{y}}"
-                                                f"<extra>{LOCK_NAMES[kind]}</extra>"})
+                traces.append(
+                    {
+                        "type": "bar",
+                        "x": idx.tolist(),
+                        "y": rounded(values[idx], digits),
+                        "marker": {"color": GROUP_COLORS[kind]},
+                        "name": LOCK_NAMES[kind],
+                        "legendgroup": kind,
+                        "showlegend": r == 0,
+                        "xaxis": f"x{axis}",
+                        "yaxis": f"y{axis}",
+                        "hovertemplate": f"measurement %{{x}}<br>{title}: %{{y}}"
+                        f"<extra>{LOCK_NAMES[kind]}</extra>",
+                    }
+                )
         if reg.outliers:
             out = list(reg.outliers)
-            traces.append({"type": "scatter", "mode": "markers", "x": out,
-                           "y": rounded(values[out], digits), "name": "flagged outlier",
-                           "legendgroup": "outliers", "showlegend": r == 0,
-                           "marker": {"symbol": "x", "size": 11, "color": "#d00000",
-                                      "line": {"width": 1}},
-                           "xaxis": f"x{axis}", "yaxis": f"y{axis}",
-                           "hovertemplate": "measurement %{x}: flagged as an outlier"
-                                            "<extra></extra>"})
+            traces.append(
+                {
+                    "type": "scatter",
+                    "mode": "markers",
+                    "x": out,
+                    "y": rounded(values[out], digits),
+                    "name": "flagged outlier",
+                    "legendgroup": "outliers",
+                    "showlegend": r == 0,
+                    "marker": {"symbol": "x", "size": 11, "color": "#d00000", "line": {"width": 1}},
+                    "xaxis": f"x{axis}",
+                    "yaxis": f"y{axis}",
+                    "hovertemplate": "measurement %{x}: flagged as an outlier<extra></extra>",
+                }
+            )
     layout["xaxis" + ("" if rows == 1 else str(rows))]["title"] = {"text": "measurement"}
     chi_square = reg.details.get("outlier_chi_square")
     if std is not None and chi_square is not None:
@@ -226,9 +346,17 @@ def residual_figure(reg, labels, unit: str) -> Dict:
         # chi_square; on the plotted norm the threshold is its square root.
         threshold = math.sqrt(float(chi_square))
         axis = str(rows)
-        traces.append({"type": "scatter", "mode": "lines", "x": [-0.5, n - 0.5],
-                       "y": [threshold] * 2, "name": f"outlier threshold {threshold:.3g} "
-                       "(chi-square, 6 dof, 99.9 %)",
-                       "line": {"color": "#d00000", "dash": "dash", "width": 1.5},
-                       "xaxis": f"x{axis}", "yaxis": f"y{axis}", "hoverinfo": "name"})
+        traces.append(
+            {
+                "type": "scatter",
+                "mode": "lines",
+                "x": [-0.5, n - 0.5],
+                "y": [threshold] * 2,
+                "name": f"outlier threshold {threshold:.3g} (chi-square, 6 dof, 99.9 %)",
+                "line": {"color": "#d00000", "dash": "dash", "width": 1.5},
+                "xaxis": f"x{axis}",
+                "yaxis": f"y{axis}",
+                "hoverinfo": "name",
+            }
+        )
     return {"data": traces, "layout": layout}

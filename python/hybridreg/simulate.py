@@ -186,8 +186,12 @@ def _gross_errors(rng, T: np.ndarray) -> np.ndarray:
 
 
 def _check_noise(name: str, value) -> float:
-    if (not isinstance(value, numbers.Real) or isinstance(value, bool)
-            or not math.isfinite(float(value)) or float(value) < 0.0):
+    if (
+        not isinstance(value, numbers.Real)
+        or isinstance(value, bool)
+        or not math.isfinite(float(value))
+        or float(value) < 0.0
+    ):
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return float(value)
 
@@ -259,9 +263,11 @@ def simulate(
     if noise_on is not None and noise_on not in NOISE_ON:
         raise ValueError(f"noise_on must be 'A' or 'ABC', got {noise_on!r}")
     if noise_percent is not None and (noise_deg is not None or noise_mm is not None):
-        message = ("noise_percent (the paper's relative model) cannot be combined with "
-                   f"noise_deg/noise_mm (the absolute model); got noise_percent={noise_percent!r}, "
-                   f"noise_deg={noise_deg!r}, noise_mm={noise_mm!r}")
+        message = (
+            "noise_percent (the paper's relative model) cannot be combined with "
+            f"noise_deg/noise_mm (the absolute model); got noise_percent={noise_percent!r}, "
+            f"noise_deg={noise_deg!r}, noise_mm={noise_mm!r}"
+        )
         raise ValueError(message)
     rot_deg = _check_noise("noise_deg", 0.0 if noise_deg is None else noise_deg)
     trans_mm = _check_noise("noise_mm", 0.0 if noise_mm is None else noise_mm)
@@ -290,8 +296,10 @@ def simulate(
     # Serial flange: rotations up to 75 degrees about varied axes around a
     # home orientation, positions in a 600 mm workspace.
     home = _random_rotation(rng)
-    B = _pose(home @ _random_rotation(rng, n, 75.0),
-              rng.uniform(-300.0, 300.0, size=(n, 3)) + [0.0, 0.0, 500.0])
+    B = _pose(
+        home @ _random_rotation(rng, n, 75.0),
+        rng.uniform(-300.0, 300.0, size=(n, 3)) + [0.0, 0.0, 500.0],
+    )
     # Parallel platform: +-40 mm, rotations up to 25 degrees when general.
     if parallel == "general":
         RC = _random_rotation(rng, n, 25.0)
@@ -300,12 +308,12 @@ def simulate(
     C = _pose(RC, rng.uniform(-40.0, 40.0, size=(n, 3)) + [0.0, 0.0, 80.0])
     C[:n_c] = C[0]  # parallel manipulator locked
     if n_b:
-        B[n_c:n_c + n_b] = B[n_c]  # serial robot locked
+        B[n_c : n_c + n_b] = B[n_c]  # serial robot locked
     fixed = np.array(["C"] * n_c + ["B"] * n_b + ["A"] * n_a)
 
     A = Y @ B @ Z @ C @ np.linalg.inv(X)
     if n_a:  # tool held still in the tracker: B = Y^-1 A0 X C^-1 Z^-1
-        A[n_c + n_b:] = A[n_c + n_b]
+        A[n_c + n_b :] = A[n_c + n_b]
         locked = slice(n_c + n_b, n)
         B[locked] = np.linalg.inv(Y) @ A[locked] @ X @ np.linalg.inv(C[locked]) @ np.linalg.inv(Z)
 
@@ -331,7 +339,14 @@ def simulate(
         noise = {"model": "absolute", "deg": rot_deg, "mm": trans_mm, "on": noise_on}
     else:
         noise = {"model": "none"}
-    settings = {"n_parallel_locked": n_c, "n_serial_locked": n_b, "n_tracker_locked": n_a,
-                "parallel": parallel, "noise": noise, "outliers": n_out,
-                "seed": seed, "length_unit": "mm"}
+    settings = {
+        "n_parallel_locked": n_c,
+        "n_serial_locked": n_b,
+        "n_tracker_locked": n_a,
+        "parallel": parallel,
+        "noise": noise,
+        "outliers": n_out,
+        "seed": seed,
+        "length_unit": "mm",
+    }
     return Simulation(A, B, C, fixed, X, Y, Z, outliers=outlier_idx, settings=settings)

@@ -30,12 +30,11 @@ from __future__ import annotations
 import csv
 import math
 import os
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg.association import (DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset,
-                                   combine)
+from hybridreg.association import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
 from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
 from hybridreg.simulate import rotvec_to_matrix
 
@@ -43,13 +42,22 @@ STREAM_FORMATS = ("tum", "ethz", "columns")
 _TIME_NAMES = ("t", "time", "timestamp", "stamp")
 _SECONDS_PER = {"": 1.0, "_ns": 1e-9}  # time column suffix -> its unit
 _POSITION_NAMES = (("x", "y", "z"), ("tx", "ty", "tz"))
-_QUATERNION_NAMES = {"qw": "w", "qx": "x", "qy": "y", "qz": "z",
-                     "q_w": "w", "q_x": "x", "q_y": "y", "q_z": "z"}
+_QUATERNION_NAMES = {
+    "qw": "w",
+    "qx": "x",
+    "qy": "y",
+    "qz": "z",
+    "q_w": "w",
+    "q_x": "x",
+    "q_y": "y",
+    "q_z": "z",
+}
 _ROTVEC_NAMES = ("rx", "ry", "rz")
 _EULER_NAMES = {("e1", "e2", "e3"): 1.0, ("e1_deg", "e2_deg", "e3_deg"): math.pi / 180.0}
 
 
 # --- rotations ----------------------------------------------------------------
+
 
 def _axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
@@ -63,13 +71,18 @@ def _axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
 
 def check_euler(sequence: str) -> str:
     """The Euler sequence if valid: 3 of x, y, z (extrinsic) or X, Y, Z (intrinsic)."""
-    ok = (isinstance(sequence, str) and len(sequence) == 3
-          and (set(sequence) <= set("xyz") or set(sequence) <= set("XYZ"))
-          and sequence[0].lower() != sequence[1].lower() != sequence[2].lower())
+    ok = (
+        isinstance(sequence, str)
+        and len(sequence) == 3
+        and (set(sequence) <= set("xyz") or set(sequence) <= set("XYZ"))
+        and sequence[0].lower() != sequence[1].lower() != sequence[2].lower()
+    )
     if not ok:
-        raise ValueError("euler must be 3 axes, all lower case (extrinsic, e.g. 'xyz') or all "
-                         f"upper case (intrinsic, e.g. 'ZYX'), no axis twice in a row; got "
-                         f"{sequence!r}")
+        raise ValueError(
+            "euler must be 3 axes, all lower case (extrinsic, e.g. 'xyz') or all "
+            f"upper case (intrinsic, e.g. 'ZYX'), no axis twice in a row; got "
+            f"{sequence!r}"
+        )
     return sequence
 
 
@@ -82,6 +95,7 @@ def euler_to_matrix(angles: np.ndarray, sequence: str) -> np.ndarray:
 
 
 # --- reading ------------------------------------------------------------------
+
 
 def _rows(path: str, delimiter: Optional[str]) -> List[Tuple[int, List[str]]]:
     """(line number, fields) of each line that is not blank or a # comment."""
@@ -125,14 +139,17 @@ def _is_header(fields: Sequence[str]) -> bool:
     return False
 
 
-def _stream(path: str, numbers: List[int], times: List[float], R: np.ndarray,
-            t: np.ndarray, unit: str) -> Stream:
+def _stream(
+    path: str, numbers: List[int], times: List[float], R: np.ndarray, t: np.ndarray, unit: str
+) -> Stream:
     times_array = np.array(times)
     steps = np.flatnonzero(np.diff(times_array) <= 0.0)
     if steps.size:
         k = int(steps[0])
-        message = (f"{path}: line {numbers[k + 1]}: timestamp {times[k + 1]!r} does not "
-                   f"increase (line {numbers[k]} has {times[k]!r})")
+        message = (
+            f"{path}: line {numbers[k + 1]}: timestamp {times[k + 1]!r} does not "
+            f"increase (line {numbers[k]} has {times[k]!r})"
+        )
         raise ValueError(message)
     poses = np.zeros((len(times), 4, 4))
     poses[:, :3, :3] = R
@@ -148,8 +165,10 @@ def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarra
     bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
     if bad.size:
         k = int(bad[0])
-        message = (f"{path}: line {numbers[k]}: quaternion has norm {norms[k]:.6g}, not 1 "
-                   f"within {QUATERNION_TOLERANCE:g}")
+        message = (
+            f"{path}: line {numbers[k]}: quaternion has norm {norms[k]:.6g}, not 1 "
+            f"within {QUATERNION_TOLERANCE:g}"
+        )
         raise ValueError(message)
     return quaternion_to_matrix(q_wxyz / norms[:, None])
 
@@ -162,8 +181,10 @@ def _rotation_vectors(path: str, numbers: List[int], v: np.ndarray) -> np.ndarra
     if bad.size:
         k = int(bad[0])
         shown = ", ".join(f"{x:g}" for x in v[k])
-        raise ValueError(f"{path}: line {numbers[k]}: rotation vector ({shown}) is too large "
-                         "to be an angle in radians")
+        raise ValueError(
+            f"{path}: line {numbers[k]}: rotation vector ({shown}) is too large "
+            "to be an angle in radians"
+        )
     return R
 
 
@@ -177,8 +198,7 @@ def _read_fixed(path: str, delimiter: Optional[str], names: str) -> Stream:
     numbers, times, values = [], [], []
     for number, fields in rows:
         if len(fields) != 8:
-            message = (f"{path}: line {number}: expected 8 fields ({names}), "
-                       f"got {len(fields)}")
+            message = f"{path}: line {number}: expected 8 fields ({names}), got {len(fields)}"
             raise ValueError(message)
         times.append(_number(path, number, "timestamp", fields[0]))
         values.append([_number(path, number, "value", f) for f in fields[1:]])
@@ -225,32 +245,49 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
     euler_cols = _pick(header, list(_EULER_NAMES))
     where = f"{path}: line {head_line} (header)"
     if time_col is None or position is None:
-        raise ValueError(f"{where}: expected a time column ({', '.join(_TIME_NAMES)}, in "
-                         "seconds, or with the suffix _ns in nanoseconds) and position columns "
-                         "x, y, z (or tx, ty, tz)")
-    kinds = [k for k, v in (("quaternion", len(quat) == 4), ("rotation vector", rotvec),
-                            ("Euler angles", euler_cols)) if v]
+        raise ValueError(
+            f"{where}: expected a time column ({', '.join(_TIME_NAMES)}, in "
+            "seconds, or with the suffix _ns in nanoseconds) and position columns "
+            "x, y, z (or tx, ty, tz)"
+        )
+    kinds = [
+        k
+        for k, v in (
+            ("quaternion", len(quat) == 4),
+            ("rotation vector", rotvec),
+            ("Euler angles", euler_cols),
+        )
+        if v
+    ]
     if len(kinds) != 1:
         found = " and ".join(kinds) or "none"
-        raise ValueError(f"{where}: expected one orientation: a quaternion qw, qx, qy, qz, a "
-                         f"rotation vector rx, ry, rz or Euler angles e1, e2, e3 (radians) or "
-                         f"e1_deg, e2_deg, e3_deg; found {found}")
+        raise ValueError(
+            f"{where}: expected one orientation: a quaternion qw, qx, qy, qz, a "
+            f"rotation vector rx, ry, rz or Euler angles e1, e2, e3 (radians) or "
+            f"e1_deg, e2_deg, e3_deg; found {found}"
+        )
     if euler_cols and euler is None:
-        raise ValueError(f"{where}: Euler angle columns need their convention: give "
-                         "euler='xyz' (--euler xyz) or the sequence the file uses")
+        raise ValueError(
+            f"{where}: Euler angle columns need their convention: give "
+            "euler='xyz' (--euler xyz) or the sequence the file uses"
+        )
     if euler is not None and not euler_cols:
-        raise ValueError(f"{where}: euler={euler!r} given but the file has no Euler angle "
-                         "columns (e1, e2, e3 or e1_deg, e2_deg, e3_deg)")
-    orientation = ([quat[k] for k in "wxyz"] if quat else rotvec or euler_cols)
+        raise ValueError(
+            f"{where}: euler={euler!r} given but the file has no Euler angle "
+            "columns (e1, e2, e3 or e1_deg, e2_deg, e3_deg)"
+        )
+    orientation = [quat[k] for k in "wxyz"] if quat else rotvec or euler_cols
     numbers, times, values = [], [], []
     for number, fields in rows[1:]:
         if len(fields) != len(head):
-            raise ValueError(f"{path}: line {number}: expected {len(head)} fields like the "
-                             f"header, got {len(fields)}")
-        times.append(_number(path, number, f"timestamp ({head[time_col[0]]})",
-                             fields[time_col[0]]))
-        values.append([_number(path, number, f"column {head[j]}", fields[j])
-                       for j in position + orientation])
+            raise ValueError(
+                f"{path}: line {number}: expected {len(head)} fields like the "
+                f"header, got {len(fields)}"
+            )
+        times.append(_number(path, number, f"timestamp ({head[time_col[0]]})", fields[time_col[0]]))
+        values.append(
+            [_number(path, number, f"column {head[j]}", fields[j]) for j in position + orientation]
+        )
         numbers.append(number)
     if not numbers:
         raise ValueError(f"{path}: no readings after the header (line {head_line})")
@@ -280,8 +317,14 @@ def read_stream(path, format: str = "tum", euler: Optional[str] = None) -> Strea
     return read_columns(path, euler)
 
 
-def load_streams(tracker, serial, parallel, format: str = "tum", max_dt: float = DEFAULT_MAX_DT,
-                 euler: Optional[str] = None) -> StreamDataset:
+def load_streams(
+    tracker,
+    serial,
+    parallel,
+    format: str = "tum",
+    max_dt: float = DEFAULT_MAX_DT,
+    euler: Optional[str] = None,
+) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
 
     Parameters

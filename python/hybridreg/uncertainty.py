@@ -27,8 +27,9 @@ import numpy as np
 from hybridreg import _core
 from hybridreg._validate import as_array, is_positive
 
-TANGENT_LABELS = tuple(f"{kind}_{T}.{axis}" for T in "XYZ" for kind in ("phi", "rho")
-                       for axis in "xyz")
+TANGENT_LABELS = tuple(
+    f"{kind}_{T}.{axis}" for T in "XYZ" for kind in ("phi", "rho") for axis in "xyz"
+)
 # Relative singular value (column-scaled Jacobian) below which a direction is
 # not determined, and below which it is reported as weak.
 UNOBSERVABLE_TOLERANCE = float(_core.UNOBSERVABLE_TOLERANCE)
@@ -176,12 +177,15 @@ def parse_gauge(gauge):
         except (TypeError, ValueError):
             prior = None
         if prior is None or prior.shape != (3,) or not np.isfinite(prior).all():
-            message = (f"gauge prior {gauge[0]} must be 3 finite numbers (a translation in the "
-                       f"input's length unit), got {gauge[1]!r}")
+            message = (
+                f"gauge prior {gauge[0]} must be 3 finite numbers (a translation in the "
+                f"input's length unit), got {gauge[1]!r}"
+            )
             raise ValueError(message)
         return _RULES[f"prior_{gauge[0]}"], prior
-    message = ("gauge must be 'min_norm', 'keep', ('t_X', [x, y, z]) or ('t_Z', [x, y, z]), "
-               f"got {gauge!r}")
+    message = (
+        f"gauge must be 'min_norm', 'keep', ('t_X', [x, y, z]) or ('t_Z', [x, y, z]), got {gauge!r}"
+    )
     raise ValueError(message)
 
 
@@ -191,19 +195,28 @@ def make_observability(outcome, rule: str) -> Observability:
     subspaces = []
     for sub, description in zip(analysis.unobservable, words.descriptions):
         numerical = sub.kind == "numerical"
-        subspaces.append(UnobservableDirection(
-            kind="numerical" if numerical else f"{sub.kind} gauge",
-            dimension=sub.directions.shape[1], directions=sub.directions,
-            description=description, fixed_by_rule=sub.fixed_by_rule,
-            singular_values=sub.singular_values if numerical else np.zeros(0)))
+        subspaces.append(
+            UnobservableDirection(
+                kind="numerical" if numerical else f"{sub.kind} gauge",
+                dimension=sub.directions.shape[1],
+                directions=sub.directions,
+                description=description,
+                fixed_by_rule=sub.fixed_by_rule,
+                singular_values=sub.singular_values if numerical else np.zeros(0),
+            )
+        )
     return Observability(
         singular_values=analysis.singular_values.ravel(),
         condition_number=analysis.condition_number,
         determined_singular_values=analysis.determined_singular_values.ravel(),
         determined_condition_number=analysis.determined_condition_number,
-        column_scale=analysis.column_scale.ravel(), unobservable=tuple(subspaces),
-        weak=tuple(words.weak), rank_deficiency=analysis.rank_deficiency,
-        gauge_rule=rule if words.tool_gauge else None, message=words.message)
+        column_scale=analysis.column_scale.ravel(),
+        unobservable=tuple(subspaces),
+        weak=tuple(words.weak),
+        rank_deficiency=analysis.rank_deficiency,
+        gauge_rule=rule if words.tool_gauge else None,
+        message=words.message,
+    )
 
 
 def make_uncertainty(outcome, rule: str, prior: np.ndarray) -> Uncertainty:
@@ -212,16 +225,30 @@ def make_uncertainty(outcome, rule: str, prior: np.ndarray) -> Uncertainty:
     std = analysis.standard_deviation.reshape(3, 2, 3)
     return Uncertainty(
         covariance=np.array(analysis.covariance),
-        rotation_std_deg=np.degrees(std[:, 0, :]), translation_std=std[:, 1, :].copy(),
+        rotation_std_deg=np.degrees(std[:, 0, :]),
+        translation_std=std[:, 1, :].copy(),
         observability=make_observability(outcome, rule),
-        sigma_rot=analysis.sigma_rot, sigma_trans=analysis.sigma_trans,
+        sigma_rot=analysis.sigma_rot,
+        sigma_trans=analysis.sigma_trans,
         redundancy=(analysis.redundancy_rot, analysis.redundancy_trans),
-        weights=(outcome.w_rot, outcome.w_trans), objective=analysis.objective)
+        weights=(outcome.w_rot, outcome.w_trans),
+        objective=analysis.objective,
+    )
 
 
-def analyze_solution(A, B, C, X, Y, Z, *, weights="auto", loss: Optional[str] = None,
-                     loss_scale: Optional[float] = None, gauge: Gauge = "min_norm"
-                     ) -> Uncertainty:
+def analyze_solution(
+    A,
+    B,
+    C,
+    X,
+    Y,
+    Z,
+    *,
+    weights="auto",
+    loss: Optional[str] = None,
+    loss_scale: Optional[float] = None,
+    gauge: Gauge = "min_norm",
+) -> Uncertainty:
     """Observability and covariance of a registration at any X, Y, Z.
 
     Linearises PN's weighted residual of ``A_i X = Y B_i Z C_i`` at the given
@@ -271,16 +298,27 @@ def analyze_solution(A, B, C, X, Y, Z, *, weights="auto", loss: Optional[str] = 
         options.loss_scale = float(scale)
     if isinstance(weights, str) and weights == "auto":
         options.automatic_weights = True
-    elif (isinstance(weights, (tuple, list)) and len(weights) == 2
-          and all(is_positive(v) for v in weights)):
+    elif (
+        isinstance(weights, (tuple, list))
+        and len(weights) == 2
+        and all(is_positive(v) for v in weights)
+    ):
         options.automatic_weights = False
         options.w_rot, options.w_trans = float(weights[0]), float(weights[1])
     else:
-        raise ValueError("weights must be 'auto' or a pair (w_rot, w_trans) of positive finite "
-                         f"numbers, got {weights!r}")
+        raise ValueError(
+            "weights must be 'auto' or a pair (w_rot, w_trans) of positive finite "
+            f"numbers, got {weights!r}"
+        )
     outcome = _core.analyze_solution(
-        as_array("A", A), as_array("B", B), as_array("C", C), as_array("X", X),
-        as_array("Y", Y), as_array("Z", Z), options)
+        as_array("A", A),
+        as_array("B", B),
+        as_array("C", C),
+        as_array("X", X),
+        as_array("Y", Y),
+        as_array("Z", Z),
+        options,
+    )
     return make_uncertainty(outcome, rule.name, prior)
 
 
@@ -317,8 +355,7 @@ def tangent_error(T: np.ndarray, T_true: np.ndarray) -> np.ndarray:
     return np.concatenate([rotation_log(T_true[:3, :3].T @ T[:3, :3]), T[:3, 3] - T_true[:3, 3]])
 
 
-def nees(covariance: np.ndarray, X, Y, Z, X_true, Y_true, Z_true
-         ) -> Dict[str, Tuple[float, int]]:
+def nees(covariance: np.ndarray, X, Y, Z, X_true, Y_true, Z_true) -> Dict[str, Tuple[float, int]]:
     """Normalised estimation error squared of X, Y and Z, with its degrees of freedom.
 
     ``e^T P^+ e`` per transform, ``e`` its :func:`tangent_error` and ``P``
@@ -330,14 +367,15 @@ def nees(covariance: np.ndarray, X, Y, Z, X_true, Y_true, Z_true
     """
     covariance = np.asarray(covariance, dtype=float)
     if covariance.shape != (18, 18) or not np.isfinite(covariance).all():
-        raise ValueError("covariance must be a finite (18, 18) array, got "
-                         f"shape {covariance.shape}")
+        raise ValueError(
+            f"covariance must be a finite (18, 18) array, got shape {covariance.shape}"
+        )
     out = {}
     for k, (name, T, T0) in enumerate(zip("XYZ", (X, Y, Z), (X_true, Y_true, Z_true))):
         e = tangent_error(T, T0)
-        block = covariance[6 * k:6 * k + 6, 6 * k:6 * k + 6]
+        block = covariance[6 * k : 6 * k + 6, 6 * k : 6 * k + 6]
         values, vectors = np.linalg.eigh(block)
         keep = values > 1e-12 * max(values.max(), 0.0)
         projected = vectors[:, keep].T @ e
-        out[name] = (float(np.sum(projected ** 2 / values[keep])), int(keep.sum()))
+        out[name] = (float(np.sum(projected**2 / values[keep])), int(keep.sum()))
     return out

@@ -10,15 +10,28 @@ from __future__ import annotations
 import os
 import tempfile
 
+import fuzzing
+import hybridreg
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-import fuzzing
-import hybridreg
-
-SPECIAL = [np.nan, np.inf, -np.inf, 0.0, -0.0, 1e300, -1e300, 1e-300, 5e-324, 1e150, 1.0 + 1e-7,
-           1.0 + 1e-5, 2.0, -1.0]
+SPECIAL = [
+    np.nan,
+    np.inf,
+    -np.inf,
+    0.0,
+    -0.0,
+    1e300,
+    -1e300,
+    1e-300,
+    5e-324,
+    1e150,
+    1.0 + 1e-7,
+    1.0 + 1e-5,
+    2.0,
+    -1.0,
+]
 SCALES = [0.0, 1e-300, 1e-12, 1e-3, 1.0, 1e3, 1e12, 1e150, 1e300]
 MOTIONS = ("general", "one_axis", "translation", "identical", "small")
 LABEL_VALUES = ["A", "B", "C", "", " ", "a", "b", "c", "D", "AB", "x", "\0", "é", "None", "1"]
@@ -77,12 +90,13 @@ def problems(draw):
             i, r, c = (draw(st.integers(0, m - 1)) for m in (n, 4, 4))
             value = draw(st.sampled_from(SPECIAL) | st.floats(allow_nan=True))
             with np.errstate(all="ignore"):
-                arrays[key][i, r, c] = value * (arrays[key][i, r, c] if draw(st.booleans())
-                                                else 1.0)
+                arrays[key][i, r, c] = value * (
+                    arrays[key][i, r, c] if draw(st.booleans()) else 1.0
+                )
     if n and draw(st.booleans()):  # duplicate measurements
         k = draw(st.integers(0, n - 1))
         for key in "ABC":
-            arrays[key] = np.concatenate([arrays[key], arrays[key][k:k + 1]])
+            arrays[key] = np.concatenate([arrays[key], arrays[key][k : k + 1]])
         labels.append(labels[k])
     fixed = draw(st.sampled_from(["given", "none", "wrong", "short", "string", "odd"]))
     if fixed == "none":
@@ -105,8 +119,21 @@ def _reshaped(draw, T):
     """The array as it is, or in another shape, dtype or container."""
     how = draw(st.sampled_from(["same"] * 6 + ["dtype", "shape", "list", "scalar", "transpose"]))
     if how == "dtype":
-        dtype = draw(st.sampled_from([np.float32, np.float16, np.int64, np.uint8, bool,
-                                      np.complex128, object, str, np.longdouble]))
+        dtype = draw(
+            st.sampled_from(
+                [
+                    np.float32,
+                    np.float16,
+                    np.int64,
+                    np.uint8,
+                    bool,
+                    np.complex128,
+                    object,
+                    str,
+                    np.longdouble,
+                ]
+            )
+        )
         with np.errstate(all="ignore"):
             return T.astype(dtype)
     if how == "shape":
@@ -132,8 +159,11 @@ def test_solve_dk(problem):
         fuzzing.check_registration(hybridreg.solve_dk(A, B, C, fixed=fixed), _length(A))
 
 
-@given(problems(), st.sampled_from(["auto", "paper", (1.0, 0.001)]),
-       st.sampled_from([None, "huber", "cauchy", "soft_l1"]))
+@given(
+    problems(),
+    st.sampled_from(["auto", "paper", (1.0, 0.001)]),
+    st.sampled_from([None, "huber", "cauchy", "soft_l1"]),
+)
 def test_solve_pn(problem, weighting, loss):
     A, B, C, fixed = problem
     with fuzzing.guarded(), fuzzing.refusal_allowed():

@@ -13,18 +13,47 @@ import io as _io
 import os
 import tempfile
 
+import fuzzing
+import hybridreg
 import numpy as np
 import pytest
+from hybridreg.cli import main
 from hypothesis import given
 from hypothesis import strategies as st
 
-import fuzzing
-import hybridreg
-from hybridreg.cli import main
-
-TOKENS = [b"nan", b"inf", b"-inf", b"1e999", b"", b"-0", b"0x10", b"1_0", b"\xef\xbc\x91",
-          b"1e-320", b"1e308", b"9" * 400, b",", b" ", b"\t", b"\n", b"\r", b"#", b"\"",
-          b"\x00", b"\xff", b"A", b"e", b".", b"-", b"{", b"}", b"[", b"]", b"null", b"true"]
+TOKENS = [
+    b"nan",
+    b"inf",
+    b"-inf",
+    b"1e999",
+    b"",
+    b"-0",
+    b"0x10",
+    b"1_0",
+    b"\xef\xbc\x91",
+    b"1e-320",
+    b"1e308",
+    b"9" * 400,
+    b",",
+    b" ",
+    b"\t",
+    b"\n",
+    b"\r",
+    b"#",
+    b'"',
+    b"\x00",
+    b"\xff",
+    b"A",
+    b"e",
+    b".",
+    b"-",
+    b"{",
+    b"}",
+    b"[",
+    b"]",
+    b"null",
+    b"true",
+]
 
 
 def _simulation():
@@ -48,17 +77,21 @@ def _stream_lines(kind: str, T: np.ndarray, times: np.ndarray) -> bytes:
     t = t / 1000.0  # TUM and ethz are metres
     rows = []
     if kind == "tum":
-        rows = [f"{s!r} {a[0]!r} {a[1]!r} {a[2]!r} {b[1]!r} {b[2]!r} {b[3]!r} {b[0]!r}"
-                for s, a, b in zip(times, t, q)]
+        rows = [
+            f"{s!r} {a[0]!r} {a[1]!r} {a[2]!r} {b[1]!r} {b[2]!r} {b[3]!r} {b[0]!r}"
+            for s, a, b in zip(times, t, q)
+        ]
         rows.insert(0, "# timestamp tx ty tz qx qy qz qw")
     elif kind == "ethz":
         rows = ["t, x, y, z, q_x, q_y, q_z, q_w"] + [
             f"{s!r}, {a[0]!r}, {a[1]!r}, {a[2]!r}, {b[1]!r}, {b[2]!r}, {b[3]!r}, {b[0]!r}"
-            for s, a, b in zip(times, t, q)]
+            for s, a, b in zip(times, t, q)
+        ]
     else:
         rows = ["time_ns,x,y,z,qw,qx,qy,qz"] + [
             f"{int(s * 1e9)},{a[0]!r},{a[1]!r},{a[2]!r},{b[0]!r},{b[1]!r},{b[2]!r},{b[3]!r}"
-            for s, a, b in zip(times, t, q)]
+            for s, a, b in zip(times, t, q)
+        ]
     return ("\n".join(rows) + "\n").encode()
 
 
@@ -90,9 +123,9 @@ def mutated(draw, data: bytes):
             end = at + draw(st.integers(0, 8))
             data[at:end] = draw(st.sampled_from(TOKENS))
         elif how == "delete":
-            del data[at:at + draw(st.integers(1, 64))]
+            del data[at : at + draw(st.integers(1, 64))]
         elif how == "repeat":
-            piece = data[at:at + draw(st.integers(1, 200))]
+            piece = data[at : at + draw(st.integers(1, 200))]
             data[at:at] = piece
         else:
             del data[at:]
@@ -131,8 +164,10 @@ def test_load_streams(kind, which, data):
     contents = list(VALID_STREAMS[kind])
     contents[which] = data.draw(mutated(contents[which]))
     with tempfile.TemporaryDirectory() as folder, fuzzing.guarded():
-        paths = [_write(folder, f"{name}.txt", c)
-                 for name, c in zip(("tracker", "serial", "parallel"), contents)]
+        paths = [
+            _write(folder, f"{name}.txt", c)
+            for name, c in zip(("tracker", "serial", "parallel"), contents)
+        ]
         with fuzzing.refusal_allowed():
             loaded = hybridreg.load_streams(*paths, format=kind)
             _check_dataset(loaded)
@@ -146,8 +181,12 @@ def _run(argv):
     return code, out.getvalue(), err.getvalue()
 
 
-@given(st.sampled_from(["csv", "npz", "json", "tum", "ethz", "columns"]),
-       st.sampled_from(["dk", "pn"]), st.booleans(), st.data())
+@given(
+    st.sampled_from(["csv", "npz", "json", "tum", "ethz", "columns"]),
+    st.sampled_from(["dk", "pn"]),
+    st.booleans(),
+    st.data(),
+)
 def test_cli_solve(kind, method, strict, data):
     with tempfile.TemporaryDirectory() as folder, fuzzing.guarded():
         out = os.path.join(folder, "out", "result.json")

@@ -18,14 +18,11 @@ import os
 import re
 import sys
 import warnings
-import zipfile
-import zlib
 from datetime import timedelta
 
 import numpy as np
-from hypothesis import HealthCheck, settings
-
 from hybridreg import HybridregWarning
+from hypothesis import HealthCheck, settings
 
 EXAMPLES = int(os.environ.get("HYBRIDREG_FUZZ_EXAMPLES", "10000"))
 DEADLINE_S = 20.0  # a loaded 2-core machine: generous, a true hang is far longer
@@ -34,8 +31,12 @@ HANG_S = 120.0
 ROTATION_TOLERANCE = 1e-6
 
 settings.register_profile(
-    "fuzz", max_examples=EXAMPLES, deadline=timedelta(seconds=DEADLINE_S),
-    suppress_health_check=list(HealthCheck), print_blob=True)
+    "fuzz",
+    max_examples=EXAMPLES,
+    deadline=timedelta(seconds=DEADLINE_S),
+    suppress_health_check=list(HealthCheck),
+    print_blob=True,
+)
 settings.load_profile("fuzz")
 
 
@@ -60,8 +61,11 @@ def is_rigid(T) -> bool:
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         return False
     R = T[:3, :3]
-    return (np.abs(R.T @ R - np.eye(3)).max() < ROTATION_TOLERANCE and np.linalg.det(R) > 0
-            and np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0]))
+    return (
+        np.abs(R.T @ R - np.eye(3)).max() < ROTATION_TOLERANCE
+        and np.linalg.det(R) > 0
+        and np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0])
+    )
 
 
 def check_registration(reg, n: int) -> None:

@@ -25,21 +25,21 @@ struct DkResult {
   Pose X = Pose::Identity();
   Pose Y = Pose::Identity();
   Pose Z = Pose::Identity();
-  std::string choice;            // e.g. "CB:Z1", which candidate won
-  double selection_cost = 0.0;   // HybridCost of the answer
+  std::string choice;           // e.g. "CB:Z1", which candidate won
+  double selection_cost = 0.0;  // HybridCost of the answer
   std::vector<DkSubproblem> subproblems;
 };
 
 // fixed[i] says which transform measurement i held constant. Throws
 // std::invalid_argument for inconsistent input or when no two lock groups of
 // different kinds (each of >= 3 measurements) are present.
-DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C,
-                 const std::vector<Lock>& fixed, const DkOptions& options = {});
+DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& fixed,
+                 const DkOptions& options = {});
 
 // Dimensionless selection cost on all measurements:
 // sum_i ||dR_i||_F^2 + ||dt_i||^2 / L^2, L = LengthScale({A, B, C}),
 // with dR, dt the blocks of A_i X - Y B_i Z C_i.
-double HybridCost(const Poses& A, const Poses& B, const Poses& C,
-                  const Pose& X, const Pose& Y, const Pose& Z);
+double HybridCost(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
+                  const Pose& Z);
 
 }  // namespace hybridreg

@@ -76,17 +76,17 @@ struct MlOptions {
   MlLoss loss = MlLoss::kAuto;
   // Cauchy scale in whitened units (chain residual of 6 dof).
   double loss_scale = 3.5484810269778;  // sqrt(chi-square(6) 95 %)
-  int max_iterations = 100;              // Levenberg-Marquardt, per solve
-  int max_relinearizations = 8;          // outer solve / re-linearise rounds
+  int max_iterations = 100;             // Levenberg-Marquardt, per solve
+  int max_relinearizations = 8;         // outer solve / re-linearise rounds
 };
 
 struct MlResult {
   Pose X = Pose::Identity();
   Pose Y = Pose::Identity();
   Pose Z = Pose::Identity();
-  std::string group_labels;     // one character per group pose, e.g. "CB"
-  Poses group_poses;            // C0 / B0 / A0 as estimated
-  std::array<StreamNoise, kStreams> noise{};  // estimated (or given)
+  std::string group_labels;                    // one character per group pose, e.g. "CB"
+  Poses group_poses;                           // C0 / B0 / A0 as estimated
+  std::array<StreamNoise, kStreams> noise{};   // estimated (or given)
   std::array<bool, kStreams> noise_floored{};  // estimate held at kMlNoiseFloor
   std::array<bool, kStreams> repeated{};       // a lock group of it repeats exactly
   // 18 x 18 of [phi_X, rho_X, phi_Y, rho_Y, phi_Z, rho_Z] (uncertainty.hpp's
@@ -100,10 +100,10 @@ struct MlResult {
   std::vector<int> outliers;  // rejected by the final test (down-weighted)
   bool robust = false;        // the Cauchy re-solve ran
   bool converged = false;
-  int iterations = 0;         // LM iterations over every solve
+  int iterations = 0;  // LM iterations over every solve
   int solves = 0;
-  int noise_iterations = 0;   // variance-component updates
-  double objective = 0.0;     // sum of squared whitened residuals (with loss)
+  int noise_iterations = 0;  // variance-component updates
+  double objective = 0.0;    // sum of squared whitened residuals (with loss)
   std::string message;
 };
 

@@ -63,8 +63,8 @@ Rigid<S> RigidFromBlocks(const S* quaternion_xyzw, const S* translation) {
 // The scalar of a product of factors: a Jet as soon as one factor is.
 template <typename S, typename... Rest>
 struct PromoteScalar {
-  using Type = typename Eigen::ScalarBinaryOpTraits<
-      S, typename PromoteScalar<Rest...>::Type>::ReturnType;
+  using Type =
+      typename Eigen::ScalarBinaryOpTraits<S, typename PromoteScalar<Rest...>::Type>::ReturnType;
 };
 template <typename S>
 struct PromoteScalar<S> {
@@ -111,8 +111,7 @@ MeasurementSides<Promoted<SA, SB, SC, SX, SY, SZ>> ChainMeasurement(
 // The same for six known 4x4 poses.
 inline MeasurementSides<double> ChainMeasurement(const Pose& A, const Pose& B, const Pose& C,
                                                  const Pose& X, const Pose& Y, const Pose& Z) {
-  return ChainMeasurement(ToRigid(A), ToRigid(B), ToRigid(C), ToRigid(X), ToRigid(Y),
-                          ToRigid(Z));
+  return ChainMeasurement(ToRigid(A), ToRigid(B), ToRigid(C), ToRigid(X), ToRigid(Y), ToRigid(Z));
 }
 
 inline constexpr int kHybridResidualSize = 12;
@@ -120,8 +119,7 @@ inline constexpr int kMinimalResidualSize = 6;
 
 // eq. (9), see the top of this file; residual has 12 entries.
 template <typename S>
-void HybridResidual12(const MeasurementSides<S>& sides, double w_rot, double w_trans,
-                      S* residual) {
+void HybridResidual12(const MeasurementSides<S>& sides, double w_rot, double w_trans, S* residual) {
   for (int row = 0; row < 3; ++row) {
     for (int col = 0; col < 3; ++col) {
       residual[3 * row + col] =

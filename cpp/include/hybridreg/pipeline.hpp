@@ -139,7 +139,7 @@ struct PnOutcome {
   PnInit init = PnInit::kDk;  // the start used
   std::string init_reason;    // why D-K could not start (empty otherwise)
   bool has_dk = false;
-  DkOutcome dk;  // the D-K start, when init is kDk
+  DkOutcome dk;            // the D-K start, when init is kDk
   std::uint64_t seed = 0;  // the multistart's seed, when it ran
   bool has_ml = false;
   MlResult ml;  // the ML estimate, when options.ml

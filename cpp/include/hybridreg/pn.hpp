@@ -115,11 +115,11 @@ struct PnResult {
 // so flat near the minimum that its changes fall to the rounding floor while
 // the gradient is still far from zero, so a cost-based LM stops anywhere in
 // that flat region; the polish goes on to the point of zero gradient. (Plain
-// Gauss-Newton, without S, diverges along weakly determined directions.) Throws std::invalid_argument for inconsistent input (sizes,
-// non-positive weights or loss scale, max_iterations < 0, num_threads < 1,
-// max_polish_steps < 0).
-PnResult SolvePn(const Poses& A, const Poses& B, const Poses& C, const Pose& X0,
-                 const Pose& Y0, const Pose& Z0, const PnOptions& options = {});
+// Gauss-Newton, without S, diverges along weakly determined directions.) Throws
+// std::invalid_argument for inconsistent input (sizes, non-positive weights or loss scale,
+// max_iterations < 0, num_threads < 1, max_polish_steps < 0).
+PnResult SolvePn(const Poses& A, const Poses& B, const Poses& C, const Pose& X0, const Pose& Y0,
+                 const Pose& Z0, const PnOptions& options = {});
 
 // The stacked weighted residuals (12 per measurement) and their Jacobian in
 // the tangent space of the quaternion manifolds (columns dx, t_x, dy, t_y,
@@ -136,8 +136,8 @@ PnLinearization LinearizePn(const Poses& A, const Poses& B, const Poses& C, cons
                             const Pose& Y, const Pose& Z, const PnOptions& options);
 
 // The minimised objective of PnResult at X, Y, Z.
-double PnObjective(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
-                   const Pose& Y, const Pose& Z, const PnOptions& options);
+double PnObjective(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
+                   const Pose& Z, const PnOptions& options);
 
 // Noise levels of the rotation and translation rows at a solution.
 //   sigma_k^2 = sum_i ||r_k,i||^2 / redundancy_k                (least squares)
@@ -157,10 +157,9 @@ struct VarianceComponents {
   int rank_deficiency = 0;
 };
 
-VarianceComponents EstimateVarianceComponents(const Poses& A, const Poses& B,
-                                              const Poses& C, const Pose& X, const Pose& Y,
-                                              const Pose& Z, double w_rot, double w_trans,
-                                              bool robust);
+VarianceComponents EstimateVarianceComponents(const Poses& A, const Poses& B, const Poses& C,
+                                              const Pose& X, const Pose& Y, const Pose& Z,
+                                              double w_rot, double w_trans, bool robust);
 
 struct PnMultistartOptions {
   int max_starts = 50;
@@ -199,14 +198,14 @@ struct PnRegistration {
   // starting point and at the solution.
   double initial_objective = 0.0;
   double objective = 0.0;
-  int iterations = 0;  // LM iterations of all solves after the start
+  int iterations = 0;    // LM iterations of all solves after the start
   int polish_steps = 0;  // Newton polish steps of all those solves
   int solves = 0;
   bool converged = false;  // last solve converged and the weights are stable
   std::string message;
   double w_rot = 1.0;
   double w_trans = 1.0;
-  double loss_scale = 0.0;  // Ceres' scale a in weighted units (0: no loss)
+  double loss_scale = 0.0;    // Ceres' scale a in weighted units (0: no loss)
   VarianceComponents sigmas;  // at the solution
   int reweightings = 0;
   bool weights_converged = true;

@@ -45,12 +45,12 @@ class HybridResidual {
   // calls; inlining them into the functor speeds the Jacobian up.
   template <typename T>
   HYBRIDREG_FLATTEN bool operator()(const T* const q_x, const T* const t_x, const T* const q_y,
-                                   const T* const t_y, const T* const q_z, const T* const t_z,
-                                   T* residual) const {
-    const MeasurementSides<T> sides = ChainMeasurement(
-        measurement_.tracker_from_marker, measurement_.base_from_flange,
-        measurement_.platform_from_tool, RigidFromBlocks(q_x, t_x), RigidFromBlocks(q_y, t_y),
-        RigidFromBlocks(q_z, t_z));
+                                    const T* const t_y, const T* const q_z, const T* const t_z,
+                                    T* residual) const {
+    const MeasurementSides<T> sides =
+        ChainMeasurement(measurement_.tracker_from_marker, measurement_.base_from_flange,
+                         measurement_.platform_from_tool, RigidFromBlocks(q_x, t_x),
+                         RigidFromBlocks(q_y, t_y), RigidFromBlocks(q_z, t_z));
     HybridResidual12(sides, measurement_.w_rot, measurement_.w_trans, residual);
     return true;
   }
@@ -95,16 +95,15 @@ class HybridTangentResidual {
   using TangentJacobian = Eigen::Matrix<double, 12, 18, Eigen::RowMajor>;
   using TangentMatrix = Eigen::Matrix<double, 18, 18>;
 
-  explicit HybridTangentResidual(const PnMeasurement& measurement)
-      : measurement_(measurement) {}
+  explicit HybridTangentResidual(const PnMeasurement& measurement) : measurement_(measurement) {}
 
   // The residual (12) and, when jacobian is not null, its Jacobian in the
   // tangent space: columns phi_x, rho_x, phi_y, rho_y, phi_z, rho_z (3 each);
   // when curvature is not null, the curvature term S above (overwritten).
   // Quaternions in Eigen's order (x, y, z, w).
   void Evaluate(const double* q_x, const double* t_x, const double* q_y, const double* t_y,
-                const double* q_z, const double* t_z, double* residual,
-                TangentJacobian* jacobian, TangentMatrix* curvature = nullptr) const;
+                const double* q_z, const double* t_z, double* residual, TangentJacobian* jacobian,
+                TangentMatrix* curvature = nullptr) const;
 
  private:
   const PnMeasurement measurement_;

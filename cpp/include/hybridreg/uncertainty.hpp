@@ -83,8 +83,8 @@ std::vector<Gauge> DetectGauges(const Poses& A, const Poses& B, const Poses& C,
                                 double tolerance_deg = kGaugeRotationDeg);
 
 // Tangent vectors (18 x 3, column k for s = e_k) of a gauge at X, Y, Z.
-Eigen::Matrix<double, kTangentSize, 3> GaugeBasis(const Gauge& gauge, const Pose& X,
-                                                  const Pose& Y, const Pose& Z);
+Eigen::Matrix<double, kTangentSize, 3> GaugeBasis(const Gauge& gauge, const Pose& X, const Pose& Y,
+                                                  const Pose& Z);
 
 // How the tool gauge (kTool) is fixed.
 //   kKeep         leave the solver's values (they are then set by the start
@@ -117,26 +117,26 @@ struct AnalysisOptions {
 // objective is not exactly flat along the gauge (the solver fits s to the
 // lever arms of the rotation noise), so the objective rises a little; a
 // re-minimisation with the rule held would drag the rotations after the
-// rule's lever arm instead (README, "Diagnostics and uncertainty"). No tool gauge in C, or kKeep: X, Y, Z unchanged
-// (applied = false).
+// rule's lever arm instead (README, "Diagnostics and uncertainty"). No tool gauge in C, or kKeep:
+// X, Y, Z unchanged (applied = false).
 struct GaugeFix {
   Pose X = Pose::Identity();
   Pose Y = Pose::Identity();
   Pose Z = Pose::Identity();
   bool applied = false;
-  Eigen::Vector3d shift = Eigen::Vector3d::Zero();  // s (tool frame)
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();                // s (tool frame)
   Eigen::Matrix3d mean_rotation_c = Eigen::Matrix3d::Identity();  // R_C0
   double initial_objective = 0.0;  // sum_i rho(|r_i|^2) at the given X, Y, Z
   double objective = 0.0;          // at the returned X, Y, Z
 };
-GaugeFix FixToolGauge(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
-                      const Pose& Y, const Pose& Z, const AnalysisOptions& options);
+GaugeFix FixToolGauge(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
+                      const Pose& Z, const AnalysisOptions& options);
 
 // One undetermined subspace: a declared gauge or directions the singular
 // values find.
 struct UnobservableSubspace {
-  std::string kind;  // "tool", "base", "tracker" (gauges) or "numerical"
-  bool fixed_by_rule = false;  // the tool gauge with a rule other than kKeep
+  std::string kind;                  // "tool", "base", "tracker" (gauges) or "numerical"
+  bool fixed_by_rule = false;        // the tool gauge with a rule other than kKeep
   double rotation_spread_deg = 0.0;  // gauges: of the translating stream
   // Unit columns (column-scaled coordinates) mapped back to natural units.
   Eigen::Matrix<double, kTangentSize, Eigen::Dynamic> directions;
@@ -175,7 +175,7 @@ struct Analysis {
   double sigma_trans = 0.0;
   double redundancy_rot = 0.0;
   double redundancy_trans = 0.0;
-  double objective = 0.0;  // sum_i rho(|r_i|^2)
+  double objective = 0.0;   // sum_i rho(|r_i|^2)
   int rank_deficiency = 0;  // undetermined directions, all subspaces
 };
 
