@@ -11,7 +11,14 @@ from hybridreg import _core
 from hybridreg import uncertainty as _uncertainty
 from hybridreg._validate import as_array, as_labels, parse_count
 from hybridreg._validate import is_positive as _positive
-from hybridreg.registration import Registration, dk_registration, emit, labels_array, warning_texts
+from hybridreg.registration import (
+    Registration,
+    chain_fields,
+    dk_registration,
+    emit,
+    labels_array,
+    warning_texts,
+)
 
 LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 INITS = ("dk", "multistart")
@@ -307,15 +314,8 @@ def pn_registration(outcome, weighting, loss, options, noise_model="absolute") -
     error_bars = _uncertainty.make_uncertainty(
         outcome.analysis, _RULE_NAMES[options.gauge_rule], np.array(options.gauge_prior)
     )
-    residuals = outcome.residuals
     return Registration(
-        X=np.array(outcome.X),
-        Y=np.array(outcome.Y),
-        Z=np.array(outcome.Z),
-        rotation_residuals=residuals.rotation,
-        rotation_residuals_deg=residuals.rotation_deg,
-        translation_residuals=residuals.translation,
-        cost=residuals.cost,
+        **chain_fields(outcome, outcome.residuals),
         method="pn",
         message=outcome.message,
         solve_time_s=outcome.solve_time_s,

@@ -220,6 +220,20 @@ class GroupDiversity(GroupMotion):
     notes: Tuple[str, ...] = ()
 
 
+def chain_fields(solution, residuals) -> dict:
+    """The fields every solver's Registration takes from the core: the answer's X, Y, Z and
+    its per-measurement residuals (eqs. 7 and 10)."""
+    return {
+        "X": np.array(solution.X),
+        "Y": np.array(solution.Y),
+        "Z": np.array(solution.Z),
+        "rotation_residuals": residuals.rotation,
+        "rotation_residuals_deg": residuals.rotation_deg,
+        "translation_residuals": residuals.translation,
+        "cost": residuals.cost,
+    }
+
+
 def emit(core_warnings, stacklevel: int) -> None:
     """Warn with the core's warnings (stacklevel counted from the caller)."""
     for warning in core_warnings:
@@ -279,18 +293,11 @@ def dk_registration(outcome) -> Registration:
         "fixed": labels_array(outcome.fixed),
         "motion": {m.kind: group_diversity(m) for m in outcome.motions},
     }
-    residuals = outcome.residuals
     return Registration(
-        X=np.array(result.X),
-        Y=np.array(result.Y),
-        Z=np.array(result.Z),
-        rotation_residuals=residuals.rotation,
-        rotation_residuals_deg=residuals.rotation_deg,
-        translation_residuals=residuals.translation,
-        cost=residuals.cost,
+        **chain_fields(result, outcome.residuals),
         method="dk",
         message=outcome.message,
         solve_time_s=outcome.solve_time_s,
-        initial_cost=residuals.cost,
+        initial_cost=outcome.residuals.cost,
         details=details,
     )
