@@ -83,3 +83,15 @@ def write_tum(folder, logs: Logs) -> dict:
         )
         paths[name] = path
     return paths
+
+
+def log_options(paths: dict) -> list:
+    """The command-line options that give the three logs of write_tum (or any such dict)."""
+    return [
+        "--tracker",
+        paths["tracker"],
+        "--serial",
+        paths["serial"],
+        "--parallel",
+        paths["parallel"],
+    ]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hybridreg import cli
 from hybridreg.io import pose_to_translation_quaternion
-from stream_data import make_logs, write_tum
+from stream_data import log_options, make_logs, write_tum
 
 rosbags = pytest.importorskip("rosbags")
 from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
@@ -134,12 +134,7 @@ def test_a_bag_solves_like_the_same_data_in_tum_files(
         capsys,
         tmp_path,
         "tum",
-        "--tracker",
-        paths["tracker"],
-        "--serial",
-        paths["serial"],
-        "--parallel",
-        paths["parallel"],
+        *log_options(paths),
     )
     bag_path = tmp_path / ("data.bag" if ros1 else "data_ros2")
     write_bag(bag_path, logs, ros1, tracker_topic, reverse_serial)

@@ -128,7 +128,7 @@ def test_three_locked_measurements_name_both_causes(capsys, tmp_path):
 
 
 def test_a_scalar_first_tum_log_is_caught(capsys, tmp_path):
-    from stream_data import make_logs, write_tum
+    from stream_data import log_options, make_logs, write_tum
 
     logs = make_logs(17, noise_deg=0.02, noise_mm=0.1)
     for name in ("tracker", "serial", "parallel"):  # the quaternions written w, x, y, z
@@ -137,12 +137,7 @@ def test_a_scalar_first_tum_log_is_caught(capsys, tmp_path):
     code, out, err = run(
         capsys,
         "solve",
-        "--tracker",
-        paths["tracker"],
-        "--serial",
-        paths["serial"],
-        "--parallel",
-        paths["parallel"],
+        *log_options(paths),
         "--strict",
     )
     assert code == cli.EXIT_STRICT and out == ""

@@ -12,7 +12,7 @@ from conftest import pose_errors
 from hybridreg import cli
 from hybridreg.io import pose_to_translation_quaternion
 from hybridreg.streams import euler_to_matrix
-from stream_data import MM_PER_M, make_logs, tum_lines, write_tum
+from stream_data import MM_PER_M, log_options, make_logs, tum_lines, write_tum
 
 # The bar for three jittered logs: X, Y, Z within these of the truth.
 TRUTH_DEG, TRUTH_M = 0.5, 5.0 / MM_PER_M
@@ -35,12 +35,7 @@ def test_three_jittered_tum_logs_solve_to_the_truth(capsys, tmp_path, seed):
     code, out, err = run(
         capsys,
         "solve",
-        "--tracker",
-        paths["tracker"],
-        "--serial",
-        paths["serial"],
-        "--parallel",
-        paths["parallel"],
+        *log_options(paths),
         "--format",
         "tum",
         "--json",
@@ -185,12 +180,7 @@ def test_bad_stream_files_give_one_line_naming_file_line_and_fault(
     code, out, err = run(
         capsys,
         "solve",
-        "--tracker",
-        paths["tracker"],
-        "--serial",
-        paths["serial"],
-        "--parallel",
-        paths["parallel"],
+        *log_options(paths),
     )
     assert code == 2 and out == ""
     assert len(err.splitlines()) == 1 and err.startswith("hybridreg: error: "), err
