@@ -14,9 +14,11 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from hybridreg import _core
 from hybridreg.dk import solve_dk
 from hybridreg.io import matrix_to_quaternion, quaternion_to_matrix
 from hybridreg.pn import solve_pn
+from hybridreg.registration import labels_array
 
 QUAT_ORDERS = ("wxyz", "xyzw")
 # The other quaternion order is reported when it fits at least this many
@@ -81,13 +83,9 @@ def quaternion_order(A, B, C, fixed, read_as: str, fix: str) -> Optional[str]:
 
 
 def detected_lock_groups(A, B, C) -> np.ndarray:
-    """The lock labels the solvers detect from the data ('' where none).
-
-    The only place that reads the solver's detected groups (PN records the
-    labels it used in ``details['fixed']``); one iteration suffices.
-    """
-    reg = _quiet(solve_pn, A, B, C, max_iterations=1, multistart=1, seed=0)
-    return np.asarray(reg.details["fixed"])
+    """The lock labels the core detects from the data ('' where none)."""
+    *_, text = _core.check_measurements(A, B, C, None, True)
+    return labels_array(text)
 
 
 def _indices(values: Sequence[int]) -> str:
