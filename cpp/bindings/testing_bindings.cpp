@@ -26,19 +26,31 @@ Poses ToPoses(const Array& array, const char* name) {
   return poses;
 }
 
+// Binds name(A, B, C, X, Y, Z, options) (the poses named by `poses`, e.g.
+// X0, Y0, Z0 for a start) as part(a, b, c, X, Y, Z, options), GIL released.
+template <typename Options, typename Part>
+void DefOnPoses(py::module_& m, const char* name, const char* const (&poses)[3], Part part,
+                const char* doc) {
+  m.def(
+      name,
+      [part](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
+             const Pose& Z, const Options& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        py::gil_scoped_release release;
+        return part(a, b, c, X, Y, Z, options);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg(poses[0]), py::arg(poses[1]),
+      py::arg(poses[2]), py::arg("options"), doc);
+}
+
+constexpr const char* kStart[3] = {"X0", "Y0", "Z0"};
+constexpr const char* kSolution[3] = {"X", "Y", "Z"};
+
 }  // namespace
 
 void RegisterTesting(py::module_& m) {
-  m.def(
-      "solve_pn",
-      [](const Array& A, const Array& B, const Array& C, const Pose& X0, const Pose& Y0,
-         const Pose& Z0, const PnOptions& options) {
-        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
-        py::gil_scoped_release release;
-        return SolvePn(a, b, c, X0, Y0, Z0, options);
-      },
-      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X0"), py::arg("Y0"), py::arg("Z0"),
-      py::arg("options"), "One Levenberg-Marquardt PN solve (SolvePn).");
+  DefOnPoses<PnOptions>(m, "solve_pn", kStart, SolvePn,
+                        "One Levenberg-Marquardt PN solve (SolvePn).");
   m.def(
       "linearize_pn",
       [](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
@@ -55,16 +67,8 @@ void RegisterTesting(py::module_& m) {
       py::arg("options"),
       "PN residuals (12 n), their Jacobian (12 n x 18) as Ceres evaluates it, and the "
       "curvature term S (18 x 18).");
-  m.def(
-      "register_pn",
-      [](const Array& A, const Array& B, const Array& C, const Pose& X0, const Pose& Y0,
-         const Pose& Z0, const PnRegistrationOptions& options) {
-        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
-        py::gil_scoped_release release;
-        return RegisterPn(a, b, c, X0, Y0, Z0, options);
-      },
-      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X0"), py::arg("Y0"), py::arg("Z0"),
-      py::arg("options"), "RegisterPn from (X0, Y0, Z0).");
+  DefOnPoses<PnRegistrationOptions>(m, "register_pn", kStart, hybridreg::RegisterPn,
+                                    "RegisterPn from (X0, Y0, Z0).");
   m.def(
       "register_pn_multistart",
       [](const Array& A, const Array& B, const Array& C, const PnRegistrationOptions& options) {
@@ -103,26 +107,9 @@ void RegisterTesting(py::module_& m) {
       },
       py::arg("A"), py::arg("B"), py::arg("C"),
       "(kind, rotation spread in degrees, mean rotation) of each purely translating stream.");
-  m.def(
-      "fix_tool_gauge",
-      [](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
-         const Pose& Z, const AnalysisOptions& options) {
-        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
-        py::gil_scoped_release release;
-        return FixToolGauge(a, b, c, X, Y, Z, options);
-      },
-      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
-      py::arg("options"), "FixToolGauge.");
-  m.def(
-      "analyze_solution",
-      [](const Array& A, const Array& B, const Array& C, const Pose& X, const Pose& Y,
-         const Pose& Z, const AnalysisOptions& options) {
-        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
-        py::gil_scoped_release release;
-        return AnalyzeSolution(a, b, c, X, Y, Z, options);
-      },
-      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
-      py::arg("options"), "AnalyzeSolution with the weights and sigmas given.");
+  DefOnPoses<AnalysisOptions>(m, "fix_tool_gauge", kSolution, FixToolGauge, "FixToolGauge.");
+  DefOnPoses<AnalysisOptions>(m, "analyze_solution", kSolution, AnalyzeSolution,
+                              "AnalyzeSolution with the weights and sigmas given.");
   m.def(
       "project_to_rotation",
       [](const Eigen::Matrix3d& M, bool svd) {
