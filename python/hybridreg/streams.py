@@ -139,18 +139,28 @@ def _is_header(fields: Sequence[str]) -> bool:
     return False
 
 
+def _refuse_first(path: str, numbers: List[int], bad: np.ndarray, fault) -> None:
+    """ValueError naming the line of the first reading marked bad; fault(k) says what is
+    wrong with reading k."""
+    marked = np.flatnonzero(bad)
+    if marked.size:
+        k = int(marked[0])
+        raise ValueError(f"{path}: line {numbers[k]}: {fault(k)}")
+
+
 def _stream(
     path: str, numbers: List[int], times: List[float], R: np.ndarray, t: np.ndarray, unit: str
 ) -> Stream:
     times_array = np.array(times)
-    steps = np.flatnonzero(np.diff(times_array) <= 0.0)
-    if steps.size:
-        k = int(steps[0])
-        message = (
-            f"{path}: line {numbers[k + 1]}: timestamp {times[k + 1]!r} does not "
-            f"increase (line {numbers[k]} has {times[k]!r})"
-        )
-        raise ValueError(message)
+    # Entry k of the difference belongs to line k + 1.
+    _refuse_first(
+        path,
+        numbers[1:],
+        np.diff(times_array) <= 0.0,
+        lambda k: (
+            f"timestamp {times[k + 1]!r} does not increase (line {numbers[k]} has {times[k]!r})"
+        ),
+    )
     poses = np.zeros((len(times), 4, 4))
     poses[:, :3, :3] = R
     poses[:, :3, 3] = t
@@ -162,14 +172,12 @@ def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarra
     """Rotation matrices of quaternions (w, x, y, z), refusing non-unit ones."""
     with np.errstate(over="ignore"):  # an infinite norm is refused just below
         norms = np.linalg.norm(q_wxyz, axis=1)
-    bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_TOLERANCE)
-    if bad.size:
-        k = int(bad[0])
-        message = (
-            f"{path}: line {numbers[k]}: quaternion has norm {norms[k]:.6g}, not 1 "
-            f"within {QUATERNION_TOLERANCE:g}"
-        )
-        raise ValueError(message)
+    _refuse_first(
+        path,
+        numbers,
+        np.abs(norms - 1.0) > QUATERNION_TOLERANCE,
+        lambda k: f"quaternion has norm {norms[k]:.6g}, not 1 within {QUATERNION_TOLERANCE:g}",
+    )
     return quaternion_to_matrix(q_wxyz / norms[:, None])
 
 
@@ -177,14 +185,15 @@ def _rotation_vectors(path: str, numbers: List[int], v: np.ndarray) -> np.ndarra
     """Rotation matrices of rotation vectors, refusing one whose angle overflows."""
     with np.errstate(over="ignore", invalid="ignore"):  # refused just below
         R = rotvec_to_matrix(v)
-    bad = np.flatnonzero(~np.isfinite(R).all(axis=(1, 2)))
-    if bad.size:
-        k = int(bad[0])
-        shown = ", ".join(f"{x:g}" for x in v[k])
-        raise ValueError(
-            f"{path}: line {numbers[k]}: rotation vector ({shown}) is too large "
+    _refuse_first(
+        path,
+        numbers,
+        ~np.isfinite(R).all(axis=(1, 2)),
+        lambda k: (
+            f"rotation vector ({', '.join(f'{x:g}' for x in v[k])}) is too large "
             "to be an angle in radians"
-        )
+        ),
+    )
     return R
 
 
