@@ -76,23 +76,18 @@ HatTraces ComputeHatTraces(const Matrix18d& normal_rot, const Matrix18d& normal_
 
 VarianceComponents EstimateNoise(const HatTraces& traces, const Eigen::VectorXd& rot,
                                  const Eigen::VectorXd& trans, bool robust, double length) {
-  const double n = static_cast<double>(rot.size());
+  const double dof = kDofPerPart * static_cast<double>(rot.size());
+  // One part's variance from its squared residuals; a redundancy below 1
+  // (n <= 3: no redundancy at all) would divide by ~0.
+  const auto variance = [&](const Eigen::VectorXd& squared, double trace, double* redundancy) {
+    *redundancy = std::max(dof - trace, 1.0);
+    return robust ? Median(squared) / kChiSquare3Median * dof / *redundancy
+                  : squared.sum() / *redundancy;
+  };
   VarianceComponents sigmas;
   sigmas.rank_deficiency = traces.rank_deficiency;
-  // A redundancy below 1 (n <= 3: no redundancy at all) would divide by ~0.
-  sigmas.redundancy_rot = std::max(kDofPerMeasurementRotation * n - traces.rot, 1.0);
-  sigmas.redundancy_trans = std::max(kDofPerMeasurementTranslation * n - traces.trans, 1.0);
-  double variance_rot = 0.0;
-  double variance_trans = 0.0;
-  if (robust) {
-    variance_rot =
-        Median(rot) / kChiSquare3Median * kDofPerMeasurementRotation * n / sigmas.redundancy_rot;
-    variance_trans = Median(trans) / kChiSquare3Median * kDofPerMeasurementTranslation * n /
-                     sigmas.redundancy_trans;
-  } else {
-    variance_rot = rot.sum() / sigmas.redundancy_rot;
-    variance_trans = trans.sum() / sigmas.redundancy_trans;
-  }
+  const double variance_rot = variance(rot, traces.rot, &sigmas.redundancy_rot);
+  const double variance_trans = variance(trans, traces.trans, &sigmas.redundancy_trans);
   sigmas.sigma_rot = std::max(std::sqrt(variance_rot), kMinSigmaRotation);
   sigmas.sigma_trans = std::max(std::sqrt(variance_trans), kMinSigmaTranslationRelative * length);
   return sigmas;

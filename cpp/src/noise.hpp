@@ -16,6 +16,16 @@ namespace hybridreg {
 // translational parallel manipulator: a common shift of t_X and t_Z); the
 // analysis' kUnobservableTolerance is its square root on singular values.
 inline constexpr double kHatRankTolerance = 1e-10;
+// A small rotation error dR gives ||R_A R_X - R_Y R_B R_Z R_C||_F^2 = 2 |dR|^2:
+// the 9 rotation entries of a measurement carry 3 degrees of freedom, as do
+// its 3 translation entries. Each part's standardised squared residuals are
+// thus about chi-square(3), whose median sets the robust scale estimates.
+inline constexpr int kDofPerPart = 3;
+inline constexpr double kChiSquare3Median = 2.365973884375338;
+// Smallest estimated sigmas (noise-free data): rotation entries, and
+// translations relative to LengthScale(A, B, C).
+inline constexpr double kMinSigmaRotation = 1e-12;
+inline constexpr double kMinSigmaTranslationRelative = 1e-12;
 
 // Unweighted squared rotation (9 entries) and translation (3) residual norms
 // of every measurement.

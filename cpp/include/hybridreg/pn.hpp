@@ -29,26 +29,14 @@ enum class PnWeighting {
   kAuto,   // variance-component estimation, see RegisterPn
 };
 
-// A small rotation error dR gives ||R_A R_X - R_Y R_B R_Z R_C||_F^2 = 2 |dR|^2:
-// the 9 rotation entries of a measurement carry 3 degrees of freedom, as do
-// its 3 translation entries. Standardised squared residuals are thus about
-// chi-square with 3 + 3 degrees of freedom.
-inline constexpr int kDofPerMeasurementRotation = 3;
-inline constexpr int kDofPerMeasurementTranslation = 3;
-// Median of chi-square(3) and chi-square(6), for the robust scale estimates.
-inline constexpr double kChiSquare3Median = 2.365973884375338;
-inline constexpr double kChiSquare6Median = 5.348120627447122;
-// A measurement is an outlier when its standardised squared residual exceeds
-// the 99.9 % quantile of chi-square(6).
+// A measurement is an outlier when its standardised squared residual (about
+// chi-square with 3 + 3 degrees of freedom, see noise.cpp) exceeds the 99.9 %
+// quantile of chi-square(6).
 inline constexpr double kOutlierChiSquare = 22.457744484825323;
 // Default robust-loss scale in standardised units: sqrt of the 95 % quantile
 // of chi-square(6), so that 95 % of good measurements stay in the quadratic
 // part of the loss.
 inline constexpr double kDefaultLossScale = 3.5484810269778;
-// Smallest estimated sigmas (noise-free data): rotation entries, and
-// translations relative to LengthScale(A, B, C).
-inline constexpr double kMinSigmaRotation = 1e-12;
-inline constexpr double kMinSigmaTranslationRelative = 1e-12;
 // Newton polish after a converged LM solve without loss (SolvePn): at
 // most kMaxPolishSteps steps, each taken only while it is small (rotation
 // tangent step, radians, and translation step relative to LengthScale(A, B, C)
