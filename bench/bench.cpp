@@ -27,6 +27,7 @@
 
 #include "hybridreg/dk.hpp"
 #include "hybridreg/model.hpp"
+#include "hybridreg/pipeline.hpp"
 #include "hybridreg/pn.hpp"
 #include "hybridreg/pn_cost.hpp"
 #include "hybridreg/residuals.hpp"
@@ -35,18 +36,21 @@
 
 namespace {
 
+// The simulation of the bench: --n measurements per lock group, seed 1 and the
+// paper's relative protocol (1 % on A, B and C) by default.
+hybridreg::SimulationOptions DefaultSimulation() {
+  hybridreg::SimulationOptions simulation;
+  simulation.noise_percent = 1.0;
+  simulation.noise_on = hybridreg::NoiseOn::kABC;
+  simulation.seed = 1;
+  return simulation;
+}
+
 struct BenchConfig {
-  int n_per_group = 10;
-  // The paper's relative protocol by default (1 % on A, B and C).
-  double noise_percent = 1.0;
-  double noise_deg = 0.0;
-  double noise_mm = 0.0;
-  hybridreg::NoiseOn noise_on = hybridreg::NoiseOn::kABC;
+  hybridreg::SimulationOptions simulation = DefaultSimulation();
   bool noise_on_given = false;
-  hybridreg::ParallelKind parallel = hybridreg::ParallelKind::kGeneral;
   std::string input;  // CSV file instead of simulated data
   int repeats = 200;
-  std::uint64_t seed = 1;
   bool csv = false;
   // dk, pn-paper, pn-auto, all; or analysis, ceres-covariance (only when named)
   std::string method = "all";
@@ -68,7 +72,8 @@ struct BenchRow {
 constexpr const char* kUsage =
     "usage: hybridreg-bench [--n N] [--noise SPEC] [--noise-on A|ABC]\n"
     "                       [--parallel general|translational] [--input FILE.csv]\n"
-    "                       [--method dk|pn-paper|pn-auto|all|analysis|ceres-covariance]\n"
+    "                       [--method dk|dk-pipeline|pn-paper|pn-auto|all|analysis|\n"
+    "                                 ceres-covariance]\n"
     "                       [--repeats R] [--seed S] [--csv]\n"
     "  --n N         measurements per lock group (C locked, then B locked), >= 3; default 10\n"
     "  --noise SPEC  P% (the paper's relative protocol), Ddeg,Mmm (absolute, per axis) or 0;\n"
@@ -82,7 +87,9 @@ constexpr const char* kUsage =
     "  --repeats R   timed solves per method after a warm-up, >= 1; default 200\n"
     "  --seed S      simulation seed (unsigned 64-bit); default 1\n"
     "  --csv         print CSV instead of a table\n"
-    "Methods: dk (closed form), pn-paper (PN, eq. (10) unweighted) and pn-auto (PN, the\n"
+    "Methods: dk (closed form), dk-pipeline (what hybridreg.solve_dk runs in the core: checks,\n"
+    "lock groups and their motion, D-K, residuals, messages), pn-paper (PN, eq. (10) unweighted) "
+    "and pn-auto (PN, the\n"
     "default variance-component weighting), both PN from the D-K answer (not timed).\n";
 
 // Thrown for a bad command line or input file; main() prints it as one line and exits 2.
@@ -114,23 +121,23 @@ bool EndsWith(const std::string& text, const std::string& suffix) {
 }
 
 // "1%", "0.1deg,0.5mm" or "0".
-void ParseNoise(const std::string& text, BenchConfig* config) {
+void ParseNoise(const std::string& text, hybridreg::SimulationOptions* simulation) {
   const std::string bad = "--noise expects P%, Ddeg,Mmm or 0, got '" + text + "'";
-  config->noise_percent = config->noise_deg = config->noise_mm = 0.0;
+  simulation->noise_percent = simulation->noise_deg = simulation->noise_mm = 0.0;
   if (text == "0") return;
   if (EndsWith(text, "%")) {
     const double percent = ParseDouble("--noise", text.substr(0, text.size() - 1));
     if (percent < 0.0) throw UsageError{bad};
-    config->noise_percent = percent;
+    simulation->noise_percent = percent;
     return;
   }
   const std::size_t comma = text.find(',');
   if (comma == std::string::npos) throw UsageError{bad};
   const std::string deg = text.substr(0, comma), mm = text.substr(comma + 1);
   if (!EndsWith(deg, "deg") || !EndsWith(mm, "mm")) throw UsageError{bad};
-  config->noise_deg = ParseDouble("--noise", deg.substr(0, deg.size() - 3));
-  config->noise_mm = ParseDouble("--noise", mm.substr(0, mm.size() - 2));
-  if (config->noise_deg < 0.0 || config->noise_mm < 0.0) throw UsageError{bad};
+  simulation->noise_deg = ParseDouble("--noise", deg.substr(0, deg.size() - 3));
+  simulation->noise_mm = ParseDouble("--noise", mm.substr(0, mm.size() - 2));
+  if (simulation->noise_deg < 0.0 || simulation->noise_mm < 0.0) throw UsageError{bad};
 }
 
 // Returns false when --help was given.
@@ -151,23 +158,24 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
     if (flag == "--n") {
       const long long n = ParseInteger(flag, text);
       if (n < 3 || n > 1000000) throw UsageError{"--n must be in [3, 1000000], got " + text};
-      config->n_per_group = static_cast<int>(n);
+      config->simulation.n_parallel_locked = config->simulation.n_serial_locked =
+          static_cast<int>(n);
     } else if (flag == "--noise") {
-      ParseNoise(text, config);
+      ParseNoise(text, &config->simulation);
     } else if (flag == "--noise-on") {
       if (text == "A") {
-        config->noise_on = hybridreg::NoiseOn::kA;
+        config->simulation.noise_on = hybridreg::NoiseOn::kA;
       } else if (text == "ABC") {
-        config->noise_on = hybridreg::NoiseOn::kABC;
+        config->simulation.noise_on = hybridreg::NoiseOn::kABC;
       } else {
         throw UsageError{"--noise-on must be A or ABC, got '" + text + "'"};
       }
       config->noise_on_given = true;
     } else if (flag == "--parallel") {
       if (text == "general") {
-        config->parallel = hybridreg::ParallelKind::kGeneral;
+        config->simulation.parallel = hybridreg::ParallelKind::kGeneral;
       } else if (text == "translational") {
-        config->parallel = hybridreg::ParallelKind::kTranslational;
+        config->simulation.parallel = hybridreg::ParallelKind::kTranslational;
       } else {
         throw UsageError{"--parallel must be general or translational, got '" + text + "'"};
       }
@@ -177,10 +185,10 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
       }
       config->input = text;
     } else if (flag == "--method") {
-      if (text != "dk" && text != "pn-paper" && text != "pn-auto" && text != "all" &&
-          text != "analysis" && text != "ceres-covariance") {
+      if (text != "dk" && text != "dk-pipeline" && text != "pn-paper" && text != "pn-auto" &&
+          text != "all" && text != "analysis" && text != "ceres-covariance") {
         throw UsageError{
-            "--method must be dk, pn-paper, pn-auto, all, analysis or "
+            "--method must be dk, dk-pipeline, pn-paper, pn-auto, all, analysis or "
             "ceres-covariance, got '" +
             text + "'"};
       }
@@ -197,27 +205,18 @@ bool ParseArgs(int argc, char** argv, BenchConfig* config) {
       if (text.empty() || text[0] == '-' || *end != '\0') {
         throw UsageError{"--seed expects an unsigned integer, got '" + text + "'"};
       }
-      config->seed = seed;
+      config->simulation.seed = seed;
     }
   }
   if (!config->noise_on_given) {
-    config->noise_on =
-        config->noise_percent > 0.0 ? hybridreg::NoiseOn::kABC : hybridreg::NoiseOn::kA;
+    config->simulation.noise_on =
+        config->simulation.noise_percent > 0.0 ? hybridreg::NoiseOn::kABC : hybridreg::NoiseOn::kA;
   }
   return true;
 }
 
 Data Simulated(const BenchConfig& config) {
-  hybridreg::SimulationOptions options;
-  options.n_parallel_locked = config.n_per_group;
-  options.n_serial_locked = config.n_per_group;
-  options.parallel = config.parallel;
-  options.noise_percent = config.noise_percent;
-  options.noise_deg = config.noise_deg;
-  options.noise_mm = config.noise_mm;
-  options.noise_on = config.noise_on;
-  options.seed = config.seed;
-  hybridreg::Simulation sim = hybridreg::Simulate(options);
+  hybridreg::Simulation sim = hybridreg::Simulate(config.simulation);
   return {std::move(sim.A), std::move(sim.B), std::move(sim.C), std::move(sim.fixed)};
 }
 
@@ -325,13 +324,14 @@ BenchRow TimeSolves(const std::string& method, int repeats, Solve solve) {
 
 void PrintRows(const BenchConfig& config, const Data& data, const std::vector<BenchRow>& rows) {
   const char* parallel =
-      config.parallel == hybridreg::ParallelKind::kGeneral ? "general" : "translational";
-  const char* noise_on = config.noise_on == hybridreg::NoiseOn::kA ? "A" : "ABC";
+      config.simulation.parallel == hybridreg::ParallelKind::kGeneral ? "general" : "translational";
+  const char* noise_on = config.simulation.noise_on == hybridreg::NoiseOn::kA ? "A" : "ABC";
   char noise[64];
-  if (config.noise_percent > 0.0) {
-    std::snprintf(noise, sizeof(noise), "%g%%", config.noise_percent);
+  if (config.simulation.noise_percent > 0.0) {
+    std::snprintf(noise, sizeof(noise), "%g%%", config.simulation.noise_percent);
   } else {
-    std::snprintf(noise, sizeof(noise), "%gdeg,%gmm", config.noise_deg, config.noise_mm);
+    std::snprintf(noise, sizeof(noise), "%gdeg,%gmm", config.simulation.noise_deg,
+                  config.simulation.noise_mm);
   }
   const std::string source = config.input.empty() ? "simulated" : config.input;
   if (config.csv) {
@@ -341,15 +341,16 @@ void PrintRows(const BenchConfig& config, const Data& data, const std::vector<Be
     for (const BenchRow& row : rows) {
       std::printf("%s,%zu,%s,%s,%s,%s,%llu,%d,%.3f,%.3f,%d,%.17g\n", row.method.c_str(),
                   data.A.size(), source.c_str(), parallel, noise, noise_on,
-                  static_cast<unsigned long long>(config.seed), config.repeats, row.median_us,
-                  row.min_us, row.iterations, row.cost);
+                  static_cast<unsigned long long>(config.simulation.seed), config.repeats,
+                  row.median_us, row.min_us, row.iterations, row.cost);
     }
     return;
   }
   if (config.input.empty()) {
     std::printf("n = %d + %d, parallel %s, noise %s on %s, seed %llu, %d repeats\n",
-                config.n_per_group, config.n_per_group, parallel, noise, noise_on,
-                static_cast<unsigned long long>(config.seed), config.repeats);
+                config.simulation.n_parallel_locked, config.simulation.n_serial_locked, parallel,
+                noise, noise_on, static_cast<unsigned long long>(config.simulation.seed),
+                config.repeats);
   } else {
     std::printf("%s: n = %zu, %d repeats\n", config.input.c_str(), data.A.size(), config.repeats);
   }
@@ -413,6 +414,31 @@ std::vector<BenchRow> Run(const BenchConfig& config, const Data& data) {
     rows.push_back(row);
   } else {
     solve_dk();
+  }
+  if (timed("dk-pipeline")) {
+    // The arrays and labels as they cross from Python: row-major (n, 4, 4).
+    std::vector<double> arrays[3];
+    const hybridreg::Poses* streams[3] = {&data.A, &data.B, &data.C};
+    hybridreg::ArrayView views[3];
+    for (int k = 0; k < 3; ++k) {
+      for (const hybridreg::Pose& pose : *streams[k]) {
+        const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> row_major = pose;
+        arrays[k].insert(arrays[k].end(), row_major.data(), row_major.data() + 16);
+      }
+      views[k] = {arrays[k].data(), {static_cast<std::ptrdiff_t>(streams[k]->size()), 4, 4}};
+    }
+    std::vector<std::string> labels;
+    for (hybridreg::Lock lock : data.fixed) {
+      labels.push_back(lock == hybridreg::Lock::kNone ? ""
+                                                      : std::string(1, static_cast<char>(lock)));
+    }
+    hybridreg::DkOutcome outcome;
+    row = TimeSolves("dk-pipe", config.repeats, [&]() {
+      outcome = hybridreg::RunDk(views[0], views[1], views[2], &labels, {});
+      return 0;
+    });
+    row.cost = outcome.residuals.cost;
+    rows.push_back(row);
   }
   if (config.method == "analysis") {
     row = TimeSolves("analysis", config.repeats, [&]() {
