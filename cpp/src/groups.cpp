@@ -1,6 +1,6 @@
 #include "hybridreg/groups.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -98,12 +98,14 @@ std::vector<int> LargestCluster(const Poses& poses) {
   return best;
 }
 
-// Singular values of the rows (m x 3) over sqrt(m), padded with zeros.
-Eigen::Vector3d PrincipalExtents(const Eigen::MatrixX3d& rows) {
-  Eigen::Vector3d out = Eigen::Vector3d::Zero();
-  const Eigen::VectorXd values = Eigen::JacobiSVD<Eigen::MatrixX3d>(rows).singularValues();
-  out.head(values.size()) = values / std::sqrt(static_cast<double>(rows.rows()));
-  return out;
+// RMS extents of m points along their principal axes, descending, from the
+// sum of their outer products p p^T: the singular values of the m x 3 matrix
+// of the points over sqrt(m), by the 3 x 3 eigenproblem in closed form (an
+// m x 3 JacobiSVD allocates and took most of the motion check's time).
+Eigen::Vector3d PrincipalExtents(const Eigen::Matrix3d& outer_sum, std::size_t m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(outer_sum, Eigen::EigenvaluesOnly);
+  return (eigen.eigenvalues().reverse().cwiseMax(0.0) / static_cast<double>(m)).cwiseSqrt();
 }
 
 }  // namespace
@@ -139,7 +141,9 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
   motion.indices = indices;
   const Eigen::Matrix3d r0 = stream[indices[0]].topLeftCorner<3, 3>();
   std::vector<Eigen::Vector3d> axes;
-  Eigen::MatrixX3d rotvecs(m, 3), translations(m, 3);
+  axes.reserve(m);
+  Eigen::Matrix3d rotvec_outer = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (std::size_t k = 0; k < m; ++k) {
     CheckInterrupt();
     const Pose& pose = stream[indices[k]];
@@ -147,8 +151,16 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
     const double angle = AngleDeg(rel);
     motion.max_rotation_deg = std::max(motion.max_rotation_deg, angle);
     if (angle >= kMinRotationDeg) axes.push_back(SkewPart(rel).normalized());
-    rotvecs.row(k) = RotationVectorDeg(rel).transpose();
-    translations.row(k) = pose.topRightCorner<3, 1>().transpose();
+    const Eigen::Vector3d rotvec = RotationVectorDeg(rel);
+    rotvec_outer.noalias() += rotvec * rotvec.transpose();
+    mean += pose.topRightCorner<3, 1>();
+  }
+  mean /= static_cast<double>(m);
+  // Centred first: the outer products of the raw translations would cancel.
+  Eigen::Matrix3d centred_outer = Eigen::Matrix3d::Zero();
+  for (int i : indices) {
+    const Eigen::Vector3d centred = stream[i].topRightCorner<3, 1>() - mean;
+    centred_outer.noalias() += centred * centred.transpose();
   }
   if (axes.size() >= 2) {
     // Pairwise angles are O(m^2): an evenly spaced subset, as numpy's
@@ -168,11 +180,9 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
     }
     motion.axis_spread_deg = kDegPerRad * std::acos(std::clamp(min_cos, 0.0, 1.0));
   }
-  motion.rotation_extent_deg = PrincipalExtents(rotvecs);
-  const Eigen::MatrixX3d centred = translations.rowwise() - translations.colwise().mean();
-  motion.translation_spread =
-      std::sqrt(centred.rowwise().squaredNorm().sum() / static_cast<double>(m));
-  motion.translation_extent = PrincipalExtents(centred);
+  motion.rotation_extent_deg = PrincipalExtents(rotvec_outer, m);
+  motion.translation_spread = std::sqrt(centred_outer.trace() / static_cast<double>(m));
+  motion.translation_extent = PrincipalExtents(centred_outer, m);
 
   const Eigen::Vector3d& rot = motion.rotation_extent_deg;
   const Eigen::Vector3d& ext = motion.translation_extent;

@@ -2,6 +2,7 @@
 #include "hybridreg/interrupt.hpp"
 
 #include <Eigen/LU>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,16 +10,6 @@
 
 namespace hybridreg {
 namespace {
-
-// Index of the largest value (the first on ties), as numpy's argmax.
-template <typename Value>
-std::size_t ArgMax(const std::vector<Value>& values) {
-  std::size_t best = 0;
-  for (std::size_t i = 1; i < values.size(); ++i) {
-    if (values[i] > values[best]) best = i;
-  }
-  return best;
-}
 
 std::string ListRepr(const double* values, int count) {
   std::string out = "[";
@@ -82,13 +73,12 @@ std::string ShapeRepr(const std::vector<std::ptrdiff_t>& shape) {
 }
 
 std::string FormatG(double value, int precision) {
+  // std::to_chars writes what printf's %.*g would (C++17 [charconv]), several
+  // times faster; the D-K messages format a dozen numbers per solve.
   char buffer[40];
-  if (precision < 0) {
-    std::snprintf(buffer, sizeof(buffer), "%g", value);
-  } else {
-    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, value);
-  }
-  return buffer;
+  const auto end = std::to_chars(buffer, buffer + sizeof(buffer), value, std::chars_format::general,
+                                 precision < 0 ? 6 : precision);
+  return std::string(buffer, end.ptr);
 }
 
 std::string FormatIndices(const std::vector<int>& indices) {
@@ -115,43 +105,48 @@ void ValidatePoses(const std::string& name, const Poses& poses) {
       throw std::invalid_argument(where(i) + "entries must be finite, got " + PoseRepr(poses[i]));
     }
   }
-  const std::size_t n = poses.size();
-  std::vector<double> size(n), row(n), ortho(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    size[i] = poses[i].topRightCorner<3, 1>().cwiseAbs().maxCoeff();
-  }
-  std::size_t worst = ArgMax(size);
-  if (n > 0 && size[worst] > kMaxTranslation) {
-    const Eigen::Vector3d t = poses[worst].topRightCorner<3, 1>();
-    throw std::invalid_argument(where(worst) + "translation " + ListRepr(t.data(), 3) +
-                                " exceeds " + FormatG(kMaxTranslation) + " in magnitude");
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    row[i] = (poses[i].row(3) - Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)).cwiseAbs().maxCoeff();
-  }
-  worst = ArgMax(row);
-  if (n > 0 && row[worst] > kLastRowTolerance) {
-    const Eigen::RowVector4d last = poses[worst].row(3);
-    throw std::invalid_argument(where(worst) + "last row must be 0 0 0 1, got " + FormatG(last(0)) +
-                                " " + FormatG(last(1)) + " " + FormatG(last(2)) + " " +
-                                FormatG(last(3)));
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Matrix3d rotation = poses[i].topLeftCorner<3, 3>();
+  // One pass measures every test; they are then judged in order. The worst
+  // pose is the first with the largest value, as numpy's argmax picks it.
+  struct Worst {
+    std::size_t index = 0;
+    double value = -1.0;
+    void Update(std::size_t i, double v) {
+      if (i == 0 || v > value) {
+        index = i;
+        value = v;
+      }
+    }
+  } size, row, ortho;
+  std::size_t reflection = poses.size();
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Pose& pose = poses[i];
+    size.Update(i, pose.topRightCorner<3, 1>().cwiseAbs().maxCoeff());
+    row.Update(i, (pose.row(3) - Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)).cwiseAbs().maxCoeff());
+    const Eigen::Matrix3d rotation = pose.topLeftCorner<3, 3>();
     const double deviation =
         (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-    ortho[i] = std::isfinite(deviation) ? deviation : HUGE_VAL;  // huge entries overflow
+    ortho.Update(i, std::isfinite(deviation) ? deviation : HUGE_VAL);  // huge entries overflow
+    if (reflection == poses.size() && rotation.determinant() < 0.0) reflection = i;
   }
-  worst = ArgMax(ortho);
-  if (n > 0 && ortho[worst] > kOrthonormalTolerance) {
+  if (poses.empty()) return;
+  if (size.value > kMaxTranslation) {
+    const Eigen::Vector3d t = poses[size.index].topRightCorner<3, 1>();
+    throw std::invalid_argument(where(size.index) + "translation " + ListRepr(t.data(), 3) +
+                                " exceeds " + FormatG(kMaxTranslation) + " in magnitude");
+  }
+  if (row.value > kLastRowTolerance) {
+    const Eigen::RowVector4d last = poses[row.index].row(3);
+    throw std::invalid_argument(where(row.index) + "last row must be 0 0 0 1, got " +
+                                FormatG(last(0)) + " " + FormatG(last(1)) + " " + FormatG(last(2)) +
+                                " " + FormatG(last(3)));
+  }
+  if (ortho.value > kOrthonormalTolerance) {
     throw std::invalid_argument(
-        where(worst) + "rotation block is not orthonormal (max |R^T R - I| = " +
-        FormatG(ortho[worst], 3) + " > " + FormatG(kOrthonormalTolerance) + ")");
+        where(ortho.index) + "rotation block is not orthonormal (max |R^T R - I| = " +
+        FormatG(ortho.value, 3) + " > " + FormatG(kOrthonormalTolerance) + ")");
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (poses[i].topLeftCorner<3, 3>().determinant() < 0.0) {
-      throw std::invalid_argument(where(i) + "rotation block has det -1 (a reflection)");
-    }
+  if (reflection < poses.size()) {
+    throw std::invalid_argument(where(reflection) + "rotation block has det -1 (a reflection)");
   }
 }
 
