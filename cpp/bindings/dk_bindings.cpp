@@ -1,6 +1,7 @@
 // The AX=YB and D-K pipelines, their options, results and the warnings type.
 
 #include <string>
+#include <tuple>
 
 #include "common.hpp"
 #include "hybridreg/batch.hpp"
@@ -18,6 +19,8 @@ std::string LockText(const std::vector<Lock>& locks) {
 py::array_t<int> IntArray(const std::vector<int>& values) {
   return py::array_t<int>(static_cast<py::ssize_t>(values.size()), values.data());
 }
+
+std::tuple<double, double, double> Triple(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
 
 }  // namespace
 
@@ -90,13 +93,18 @@ void RegisterAxYbAndDk(py::module_& m) {
   py::class_<GroupMotion>(m, "GroupMotion")
       .def_property_readonly(
           "kind", [](const GroupMotion& g) { return std::string(1, static_cast<char>(g.kind)); })
-      .def_property_readonly("indices", [](const GroupMotion& g) { return IntArray(g.indices); })
+      // Tuples, as hybridreg.GroupDiversity holds them (no array to convert).
+      .def_property_readonly("indices",
+                             [](const GroupMotion& g) { return py::tuple(py::cast(g.indices)); })
       .def_readonly("max_rotation_deg", &GroupMotion::max_rotation_deg)
       .def_readonly("axis_spread_deg", &GroupMotion::axis_spread_deg)
       .def_readonly("translation_spread", &GroupMotion::translation_spread)
-      .def_readonly("rotation_extent_deg", &GroupMotion::rotation_extent_deg)
-      .def_readonly("translation_extent", &GroupMotion::translation_extent)
-      .def_readonly("notes", &GroupMotion::notes);
+      .def_property_readonly("rotation_extent_deg",
+                             [](const GroupMotion& g) { return Triple(g.rotation_extent_deg); })
+      .def_property_readonly("translation_extent",
+                             [](const GroupMotion& g) { return Triple(g.translation_extent); })
+      .def_property_readonly("notes",
+                             [](const GroupMotion& g) { return py::tuple(py::cast(g.notes)); });
   py::class_<DkOutcome>(m, "DkOutcome")
       .def_readonly("result", &DkOutcome::result)
       .def_property_readonly(

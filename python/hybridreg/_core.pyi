@@ -254,7 +254,7 @@ class GroupMotion:
     def axis_spread_deg(self) -> float:
         ...
     @property
-    def indices(self) -> numpy.typing.NDArray[numpy.int32]:
+    def indices(self) -> tuple:
         ...
     @property
     def kind(self) -> str:
@@ -263,13 +263,13 @@ class GroupMotion:
     def max_rotation_deg(self) -> float:
         ...
     @property
-    def notes(self) -> list[str]:
+    def notes(self) -> tuple:
         ...
     @property
-    def rotation_extent_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+    def rotation_extent_deg(self) -> tuple[float, float, float]:
         ...
     @property
-    def translation_extent(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+    def translation_extent(self) -> tuple[float, float, float]:
         ...
     @property
     def translation_spread(self) -> float:

@@ -125,19 +125,18 @@ class Registration:
 
     def __post_init__(self) -> None:
         # Results are values: freeze the arrays too.
-        for name in (
-            "X",
-            "Y",
-            "Z",
-            "rotation_residuals",
-            "rotation_residuals_deg",
-            "translation_residuals",
-            "standardized_residuals",
-            "covariance",
-            "rotation_std_deg",
-            "translation_std",
+        for value in (
+            self.X,
+            self.Y,
+            self.Z,
+            self.rotation_residuals,
+            self.rotation_residuals_deg,
+            self.translation_residuals,
+            self.standardized_residuals,
+            self.covariance,
+            self.rotation_std_deg,
+            self.translation_std,
         ):
-            value = getattr(self, name)
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
 
@@ -261,16 +260,17 @@ def ax_yb_solution(report) -> AxYbSolution:
 
 
 def group_diversity(motion) -> GroupDiversity:
+    notes = motion.notes
     return GroupDiversity(
         motion.kind,
-        tuple(motion.indices.tolist()),
+        motion.indices,
         motion.max_rotation_deg,
         motion.axis_spread_deg,
         motion.translation_spread,
-        rotation_extent_deg=tuple(motion.rotation_extent_deg.tolist()),
-        translation_extent=tuple(motion.translation_extent.tolist()),
-        assessment="weak" if motion.notes else "ok",
-        notes=tuple(motion.notes),
+        motion.rotation_extent_deg,
+        motion.translation_extent,
+        "weak" if notes else "ok",
+        notes,
     )
 
 
