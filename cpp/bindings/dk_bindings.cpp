@@ -73,7 +73,32 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def_readonly("shah_reliable", &AxYbResult::shah_reliable);
   py::class_<AxYbReport>(m, "AxYbReport")
       .def_readonly("solution", &AxYbReport::solution)
-      .def_readonly("message", &AxYbReport::message);
+      .def_readonly("message", &AxYbReport::message)
+      .def_property_readonly(
+          "fields",
+          [](const py::object& self) {
+            // One crossing instead of ten attribute reads (D-K builds one per
+            // group); the arrays are read-only views, as def_readonly gives them.
+            const AxYbReport& report = self.cast<const AxYbReport&>();
+            const AxYbResult& s = report.solution;
+            const auto view = [&self](const auto& matrix) {
+              return py::cast(matrix, py::return_value_policy::reference_internal, self);
+            };
+            py::dict fields;
+            fields["X"] = view(s.X);
+            fields["Y"] = view(s.Y);
+            fields["method"] = static_cast<int>(s.method);  // hashing the enum is slow
+            fields["li_singular_values"] = view(s.li_singular_values);
+            fields["shah_gap"] = s.shah_gap;
+            fields["rank_deficiency"] = s.rank_deficiency;
+            fields["cost"] = s.cost;
+            fields["li_reliable"] = s.li_reliable;
+            fields["shah_reliable"] = s.shah_reliable;
+            fields["message"] = report.message;
+            return fields;
+          },
+          "The solution and message as a dict, keys as hybridreg.AxYbSolution's fields "
+          "(method as the enum's int value).");
   py::class_<AxYbOutcome>(m, "AxYbOutcome")
       .def_readonly("report", &AxYbOutcome::report)
       .def_readonly("warnings", &AxYbOutcome::warnings)

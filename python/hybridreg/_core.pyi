@@ -205,6 +205,11 @@ class AxYbResult:
         ...
 class AxYbReport:
     @property
+    def fields(self) -> dict:
+        """
+        The solution and message as a dict, keys as hybridreg.AxYbSolution's fields (method as the enum's int value).
+        """
+    @property
     def message(self) -> str:
         ...
     @property

@@ -27,8 +27,8 @@ _WARNING_CLASSES = {
     _core.WarningKind.hybridreg: HybridregWarning,
     _core.WarningKind.gauge: GaugeWarning,
 }
-# Enum value -> name (pybind11's .name is a slow lookup).
-_AX_YB_METHOD_NAMES = {value: name for name, value in _core.AxYbMethod.__members__.items()}
+# Enum int value -> name (pybind11's .name and enum hashing are slow lookups).
+_AX_YB_METHOD_NAMES = {int(value): name for name, value in _core.AxYbMethod.__members__.items()}
 
 
 @dataclass(frozen=True)
@@ -244,19 +244,9 @@ def warning_texts(core_warnings) -> list:
 
 
 def ax_yb_solution(report) -> AxYbSolution:
-    sol = report.solution
-    return AxYbSolution(
-        X=sol.X,
-        Y=sol.Y,
-        method=_AX_YB_METHOD_NAMES[sol.method],
-        li_singular_values=sol.li_singular_values,
-        shah_gap=sol.shah_gap,
-        rank_deficiency=sol.rank_deficiency,
-        cost=sol.cost,
-        li_reliable=sol.li_reliable,
-        shah_reliable=sol.shah_reliable,
-        message=report.message,
-    )
+    fields = report.fields
+    fields["method"] = _AX_YB_METHOD_NAMES[fields["method"]]
+    return AxYbSolution(**fields)
 
 
 def group_diversity(motion) -> GroupDiversity:
