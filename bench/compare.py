@@ -244,6 +244,10 @@ RATIOS = [
 # Absolute targets at the largest size: (row, seconds).
 LARGE_N = 20000
 LARGE_TARGETS = [("D-K: hybridreg", 0.025), ("PN paper: hybridreg", 0.6)]
+# The core's own D-K time at n = 20 (seconds), and the batch's speed-up on all threads.
+SMALL_N = 20
+CORE_DK_TARGET = 20e-6
+BATCH_SPEEDUP_TARGET = 1.7
 
 
 def main(argv=None) -> int:
@@ -290,6 +294,12 @@ def main(argv=None) -> int:
             value = None if a is None or b is None else a / b
             cells.append(ratio(a, b) + (verdict(value, target, at_least) if n == sizes[0] else ""))
         print(f"| {label} | {goal} (n = {sizes[0]}) | " + " | ".join(cells) + " |")
+    core_dk = row("D-K: core's own time").get(SMALL_N)
+    if core_dk is not None:
+        print(
+            f"\n- n = {SMALL_N}, D-K: core's own time: {fmt(core_dk)} "
+            f"(target <= {fmt(CORE_DK_TARGET)})" + verdict(core_dk, CORE_DK_TARGET, False)
+        )
     if LARGE_N in sizes:
         print()
         for name, limit in LARGE_TARGETS:
@@ -310,14 +320,18 @@ def main(argv=None) -> int:
             "and run once at n > 200."
         )
 
+    load = os.getloadavg()[0]
     throughput = batch_throughput(args.budget)
     (dk1, pn1), threads = throughput[1], max(throughput)
     dkN, pnN = throughput[threads]
+    speedup = pnN / pn1
     print(
         f"\nPublic batch of {BATCH_PROBLEMS} problems (n = 20), whole pipeline per problem on "
         f"C++ threads, problems per second: solve_dk_batch {dk1:.0f} on 1 thread, {dkN:.0f} "
         f"on {threads} ({dkN / dk1:.2f}x); solve_pn_batch {pn1:.0f} on 1 thread, {pnN:.0f} "
-        f"on {threads} ({pnN / pn1:.2f}x)."
+        f"on {threads} ({speedup:.2f}x, target >= {BATCH_SPEEDUP_TARGET:g}x on an idle machine"
+        + (verdict(speedup, BATCH_SPEEDUP_TARGET, True) if threads > 1 else "")
+        + f"). Load average before the batch: {load:.2f} (1 min)."
     )
     return 0
 
