@@ -21,7 +21,9 @@ def dk_options(method: str, translation: str):
     """The core's D-K options from the method and translation arguments (shared: the core
     only reads them)."""
     key = (method, translation)
-    options = _OPTIONS.get(key) if all(isinstance(k, str) for k in key) else None
+    options = (
+        _OPTIONS.get(key) if isinstance(method, str) and isinstance(translation, str) else None
+    )
     if options is None:
         check_choice("method", method, AX_YB_METHODS)
         check_choice("translation", translation, TRANSLATION_MODES)
