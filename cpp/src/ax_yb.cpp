@@ -276,8 +276,7 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
 HYBRIDREG_FLATTEN double SubproblemCost(const Poses& A, const Poses& B, const Pose& X,
-                                        const Pose& Y) {
-  const double scale = LengthScale({&A, &B});
+                                        const Pose& Y, double scale) {
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
   const Rigid<double> identity = ToRigid(Pose::Identity());
@@ -316,7 +315,8 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
   // For kAuto, Li's rows are made dimensionless (translations in units of L)
   // so that its candidate and its reliability do not depend on the length
   // unit; kLi keeps the paper's rows in the input unit.
-  const double unit = method == AxYbMethod::kAuto ? LengthScale({&A, &B}) : 1.0;
+  const double scale = LengthScale({&A, &B});
+  const double unit = method == AxYbMethod::kAuto ? scale : 1.0;
   const KroneckerSums sums = AccumulateSums(A, B, unit);
   LiRaw li = LiRotations(sums);
   li.tx *= unit;
@@ -357,9 +357,10 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
     }
     // The reliable method with the clearly smaller cost wins; a tie goes to "li".
     const double li_cost =
-        result.li_reliable ? SubproblemCost(A, B, li_candidate.X, li_candidate.Y) : 0.0;
-    const double shah_cost =
-        result.shah_reliable ? SubproblemCost(A, B, shah_candidate.X, shah_candidate.Y) : 0.0;
+        result.li_reliable ? SubproblemCost(A, B, li_candidate.X, li_candidate.Y, scale) : 0.0;
+    const double shah_cost = result.shah_reliable
+                                 ? SubproblemCost(A, B, shah_candidate.X, shah_candidate.Y, scale)
+                                 : 0.0;
     if (!result.shah_reliable ||
         (result.li_reliable && !ClearlyBetter(shah_cost, li_cost, A.size()))) {
       chosen = AxYbMethod::kLi;
@@ -370,7 +371,7 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
     }
   }
   const Candidate& winner = chosen == AxYbMethod::kLi ? li_candidate : shah_candidate;
-  if (method != AxYbMethod::kAuto) cost = SubproblemCost(A, B, winner.X, winner.Y);
+  if (method != AxYbMethod::kAuto) cost = SubproblemCost(A, B, winner.X, winner.Y, scale);
   result.X = winner.X;
   result.Y = winner.Y;
   result.method = chosen;

@@ -71,8 +71,7 @@ struct Candidate {
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
 HYBRIDREG_FLATTEN double HybridCost(const Poses& A, const Poses& B, const Poses& C, const Pose& X,
-                                    const Pose& Y, const Pose& Z) {
-  const double scale = LengthScale({&A, &B, &C});
+                                    const Pose& Y, const Pose& Z, double scale) {
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
   const Rigid<double> x = ToRigid(X), y = ToRigid(Y), z = ToRigid(Z);
@@ -205,8 +204,10 @@ DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C, const std::vect
   // The first of the (near-)minimal candidates wins; a NaN cost never does.
   std::size_t best = 0;
   double best_cost = 0.0;
+  const double scale = LengthScale({&A, &B, &C});
   for (std::size_t k = 0; k < candidates.size(); ++k) {
-    const double cost = HybridCost(A, B, C, candidates[k].X, candidates[k].Y, candidates[k].Z);
+    const double cost =
+        HybridCost(A, B, C, candidates[k].X, candidates[k].Y, candidates[k].Z, scale);
     if (k == 0 || std::isnan(best_cost) || ClearlyBetter(cost, best_cost, A.size())) {
       best = k;
       best_cost = cost;

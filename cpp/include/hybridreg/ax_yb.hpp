@@ -49,7 +49,7 @@ inline bool ClearlyBetter(double cost, double best, std::size_t n) {
 AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options = {});
 
 // sum_i ||R_A R_X - R_Y R_B||_F^2 + ||R_A t_X + t_A - R_Y t_B - t_Y||^2 / L^2,
-// L = LengthScale({A, B}).
-double SubproblemCost(const Poses& A, const Poses& B, const Pose& X, const Pose& Y);
+// L = scale = LengthScale({A, B}) (passed in: the candidates share it).
+double SubproblemCost(const Poses& A, const Poses& B, const Pose& X, const Pose& Y, double scale);
 
 }  // namespace hybridreg

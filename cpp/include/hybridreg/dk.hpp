@@ -37,9 +37,10 @@ DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C, const std::vect
                  const DkOptions& options = {});
 
 // Dimensionless selection cost on all measurements:
-// sum_i ||dR_i||_F^2 + ||dt_i||^2 / L^2, L = LengthScale({A, B, C}),
-// with dR, dt the blocks of A_i X - Y B_i Z C_i.
+// sum_i ||dR_i||_F^2 + ||dt_i||^2 / L^2, L = scale = LengthScale({A, B, C})
+// (passed in: the candidates share it), with dR, dt the blocks of
+// A_i X - Y B_i Z C_i.
 double HybridCost(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
-                  const Pose& Z);
+                  const Pose& Z, double scale);
 
 }  // namespace hybridreg
