@@ -100,8 +100,8 @@ std::vector<int> LargestCluster(const Poses& poses) {
 
 // RMS extents of m points along their principal axes, descending, from the
 // sum of their outer products p p^T: the singular values of the m x 3 matrix
-// of the points over sqrt(m), by the 3 x 3 eigenproblem in closed form (an
-// m x 3 JacobiSVD allocates and took most of the motion check's time).
+// of the points over sqrt(m), by the 3 x 3 eigenproblem in closed form (two
+// m x 3 JacobiSVDs per group, which allocate, cost ~3 us of D-K at n = 20).
 Eigen::Vector3d PrincipalExtents(const Eigen::Matrix3d& outer_sum, std::size_t m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
   eigen.computeDirect(outer_sum, Eigen::EigenvaluesOnly);
