@@ -1,6 +1,7 @@
 // The AX=YB and D-K pipelines, their options, results and the warnings type.
 
 #include <string>
+#include <tuple>
 
 #include "common.hpp"
 #include "hybridreg/batch.hpp"
@@ -18,6 +19,8 @@ std::string LockText(const std::vector<Lock>& locks) {
 py::array_t<int> IntArray(const std::vector<int>& values) {
   return py::array_t<int>(static_cast<py::ssize_t>(values.size()), values.data());
 }
+
+std::tuple<double, double, double> Triple(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
 
 }  // namespace
 
@@ -70,7 +73,32 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def_readonly("shah_reliable", &AxYbResult::shah_reliable);
   py::class_<AxYbReport>(m, "AxYbReport")
       .def_readonly("solution", &AxYbReport::solution)
-      .def_readonly("message", &AxYbReport::message);
+      .def_readonly("message", &AxYbReport::message)
+      .def_property_readonly(
+          "fields",
+          [](const py::object& self) {
+            // One crossing instead of ten attribute reads (D-K builds one per
+            // group); the arrays are read-only views, as def_readonly gives them.
+            const AxYbReport& report = self.cast<const AxYbReport&>();
+            const AxYbResult& s = report.solution;
+            const auto view = [&self](const auto& matrix) {
+              return py::cast(matrix, py::return_value_policy::reference_internal, self);
+            };
+            py::dict fields;
+            fields["X"] = view(s.X);
+            fields["Y"] = view(s.Y);
+            fields["method"] = static_cast<int>(s.method);  // hashing the enum is slow
+            fields["li_singular_values"] = view(s.li_singular_values);
+            fields["shah_gap"] = s.shah_gap;
+            fields["rank_deficiency"] = s.rank_deficiency;
+            fields["cost"] = s.cost;
+            fields["li_reliable"] = s.li_reliable;
+            fields["shah_reliable"] = s.shah_reliable;
+            fields["message"] = report.message;
+            return fields;
+          },
+          "The solution and message as a dict, keys as hybridreg.AxYbSolution's fields "
+          "(method as the enum's int value).");
   py::class_<AxYbOutcome>(m, "AxYbOutcome")
       .def_readonly("report", &AxYbOutcome::report)
       .def_readonly("warnings", &AxYbOutcome::warnings)
@@ -90,13 +118,18 @@ void RegisterAxYbAndDk(py::module_& m) {
   py::class_<GroupMotion>(m, "GroupMotion")
       .def_property_readonly(
           "kind", [](const GroupMotion& g) { return std::string(1, static_cast<char>(g.kind)); })
-      .def_property_readonly("indices", [](const GroupMotion& g) { return IntArray(g.indices); })
+      // Tuples, as hybridreg.GroupDiversity holds them (no array to convert).
+      .def_property_readonly("indices",
+                             [](const GroupMotion& g) { return py::tuple(py::cast(g.indices)); })
       .def_readonly("max_rotation_deg", &GroupMotion::max_rotation_deg)
       .def_readonly("axis_spread_deg", &GroupMotion::axis_spread_deg)
       .def_readonly("translation_spread", &GroupMotion::translation_spread)
-      .def_readonly("rotation_extent_deg", &GroupMotion::rotation_extent_deg)
-      .def_readonly("translation_extent", &GroupMotion::translation_extent)
-      .def_readonly("notes", &GroupMotion::notes);
+      .def_property_readonly("rotation_extent_deg",
+                             [](const GroupMotion& g) { return Triple(g.rotation_extent_deg); })
+      .def_property_readonly("translation_extent",
+                             [](const GroupMotion& g) { return Triple(g.translation_extent); })
+      .def_property_readonly("notes",
+                             [](const GroupMotion& g) { return py::tuple(py::cast(g.notes)); });
   py::class_<DkOutcome>(m, "DkOutcome")
       .def_readonly("result", &DkOutcome::result)
       .def_property_readonly(

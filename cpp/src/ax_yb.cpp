@@ -89,6 +89,16 @@ KroneckerSums AccumulateSums(const Poses& A, const Poses& B, double unit) {
   return sums;
 }
 
+// Singular values of a 3 x 3 matrix, descending, as the square roots of the
+// eigenvalues of m^T m in closed form (accurate to ~1e-16 s_1^2 / s_i; ~0.1 us
+// against ~1.3 us for a 3 x 3 JacobiSVD with U, V; the projection goes by the
+// polar iteration of ProjectToRotation).
+Eigen::Vector3d SingularValues(const Eigen::Matrix3d& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(m.transpose() * m, Eigen::EigenvaluesOnly);
+  return eigen.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt();
+}
+
 struct LiRaw {
   Eigen::Matrix3d rx, ry;  // the raw blocks projected to rotations
   Eigen::Vector3d tx, ty;
@@ -136,10 +146,10 @@ LiRaw LiRotations(const KroneckerSums& s) {
   raw.rank_deficiency = SolveMinNorm<24>(normal, rhs, kRankTolerance, &x);
   // eq. (6) does not keep the blocks orthogonal; their singular values say how
   // far from a (scaled) rotation they came out.
-  Eigen::Vector3d sv_x, sv_y;
-  raw.rx = ProjectToRotation(Unvec(x.data()), &sv_x);
-  raw.ry = ProjectToRotation(Unvec(x.data() + 9), &sv_y);
-  raw.singular_values << sv_x, sv_y;
+  const Eigen::Matrix3d block_x = Unvec(x.data()), block_y = Unvec(x.data() + 9);
+  raw.rx = ProjectToRotation(block_x);
+  raw.ry = ProjectToRotation(block_y);
+  raw.singular_values << SingularValues(block_x), SingularValues(block_y);
   raw.tx = x.segment<3>(18);
   raw.ty = x.segment<3>(21);
   return raw;
@@ -150,18 +160,48 @@ struct ShahRotations {
   double gap = 0.0;
 };
 
+// The eigenvector of a symmetric positive semi-definite `gram` for its
+// largest eigenvalue `largest`, by inverse iteration shifted just above it:
+// sigma I - gram is positive definite, and each step shrinks the other
+// eigen-directions by (sigma - largest) / (sigma - lambda_2). False (the
+// caller takes the full eigen-decomposition) when the factorisation fails or
+// the vector does not reach an eigen-residual of kEigenResidual * largest.
+constexpr double kInverseIterationShift = 1e-10;
+constexpr int kInverseIterations = 3;
+constexpr double kEigenResidual = 1e-12;
+
+bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) {
+  if (!(largest > 0.0) || !std::isfinite(largest)) return false;
+  const Eigen::LLT<Matrix9d> shifted(
+      (largest * (1.0 + kInverseIterationShift)) * Matrix9d::Identity() - gram);
+  if (shifted.info() != Eigen::Success) return false;
+  Eigen::Index start = 0;
+  gram.diagonal().maxCoeff(&start);  // a column with weight on the leading direction
+  Vector9d v = gram.col(start).normalized();
+  for (int k = 0; k < kInverseIterations; ++k) v = shifted.solve(v).normalized();
+  if (!v.allFinite() || (gram * v - largest * v).norm() > kEigenResidual * largest) return false;
+  *vector = v;
+  return true;
+}
+
 // Shah: R_A R_X = R_Y R_B gives (R_A (x) R_B) vec R_X = vec R_Y, so the sum K
 // has vec R_X, vec R_Y (scaled) as its leading right/left singular pair.
-// The pair comes from the eigen-decomposition of K^T K (~6 us against ~20 us
-// for a 9 x 9 JacobiSVD): its leading eigenvector is the right singular
-// vector, at least as accurately as the SVD gives it (the eigenvalue gap is
-// about twice the singular value gap), and u_1 = K v_1 / s_1.
+// The pair comes from the eigenvalues of K^T K and its leading eigenvector by
+// inverse iteration: its right singular vector, at least as accurately as a
+// 9 x 9 JacobiSVD gives it (the eigenvalue gap is about twice the singular
+// value gap), and u_1 = K v_1 / s_1. Eigen's solver without the
+// eigenvectors plus the iteration: ~5 us against ~6 us with the eigenvectors
+// and ~35 us for a 9 x 9 JacobiSVD (its tridiagonal QR steps dominate).
 ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
-  const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(kron_ab.transpose() * kron_ab);
+  const Matrix9d gram = kron_ab.transpose() * kron_ab;
+  const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram, Eigen::EigenvaluesOnly);
   const auto& values = eigen.eigenvalues();  // ascending: squared singular values
   const double s1 = std::sqrt(std::max(values(8), 0.0));
   const double s2 = std::sqrt(std::max(values(7), 0.0));
-  Vector9d vx = eigen.eigenvectors().col(8);
+  Vector9d vx;
+  if (!LeadingEigenvector(gram, values(8), &vx)) {
+    vx = Eigen::SelfAdjointEigenSolver<Matrix9d>(gram).eigenvectors().col(8);
+  }
   Vector9d vy = kron_ab * vx;
   const double vy_norm = vy.norm();
   if (vy_norm > 0.0) vy /= vy_norm;
@@ -237,8 +277,7 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
 HYBRIDREG_FLATTEN double SubproblemCost(const Poses& A, const Poses& B, const Pose& X,
-                                        const Pose& Y) {
-  const double scale = LengthScale({&A, &B});
+                                        const Pose& Y, double scale) {
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
   const Rigid<double> identity = ToRigid(Pose::Identity());
@@ -277,7 +316,8 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
   // For kAuto, Li's rows are made dimensionless (translations in units of L)
   // so that its candidate and its reliability do not depend on the length
   // unit; kLi keeps the paper's rows in the input unit.
-  const double unit = method == AxYbMethod::kAuto ? LengthScale({&A, &B}) : 1.0;
+  const double scale = LengthScale({&A, &B});
+  const double unit = method == AxYbMethod::kAuto ? scale : 1.0;
   const KroneckerSums sums = AccumulateSums(A, B, unit);
   LiRaw li = LiRotations(sums);
   li.tx *= unit;
@@ -318,9 +358,10 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
     }
     // The reliable method with the clearly smaller cost wins; a tie goes to "li".
     const double li_cost =
-        result.li_reliable ? SubproblemCost(A, B, li_candidate.X, li_candidate.Y) : 0.0;
-    const double shah_cost =
-        result.shah_reliable ? SubproblemCost(A, B, shah_candidate.X, shah_candidate.Y) : 0.0;
+        result.li_reliable ? SubproblemCost(A, B, li_candidate.X, li_candidate.Y, scale) : 0.0;
+    const double shah_cost = result.shah_reliable
+                                 ? SubproblemCost(A, B, shah_candidate.X, shah_candidate.Y, scale)
+                                 : 0.0;
     if (!result.shah_reliable ||
         (result.li_reliable && !ClearlyBetter(shah_cost, li_cost, A.size()))) {
       chosen = AxYbMethod::kLi;
@@ -331,7 +372,7 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
     }
   }
   const Candidate& winner = chosen == AxYbMethod::kLi ? li_candidate : shah_candidate;
-  if (method != AxYbMethod::kAuto) cost = SubproblemCost(A, B, winner.X, winner.Y);
+  if (method != AxYbMethod::kAuto) cost = SubproblemCost(A, B, winner.X, winner.Y, scale);
   result.X = winner.X;
   result.Y = winner.Y;
   result.method = chosen;

@@ -205,6 +205,11 @@ class AxYbResult:
         ...
 class AxYbReport:
     @property
+    def fields(self) -> dict:
+        """
+        The solution and message as a dict, keys as hybridreg.AxYbSolution's fields (method as the enum's int value).
+        """
+    @property
     def message(self) -> str:
         ...
     @property
@@ -254,7 +259,7 @@ class GroupMotion:
     def axis_spread_deg(self) -> float:
         ...
     @property
-    def indices(self) -> numpy.typing.NDArray[numpy.int32]:
+    def indices(self) -> tuple:
         ...
     @property
     def kind(self) -> str:
@@ -263,13 +268,13 @@ class GroupMotion:
     def max_rotation_deg(self) -> float:
         ...
     @property
-    def notes(self) -> list[str]:
+    def notes(self) -> tuple:
         ...
     @property
-    def rotation_extent_deg(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+    def rotation_extent_deg(self) -> tuple[float, float, float]:
         ...
     @property
-    def translation_extent(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+    def translation_extent(self) -> tuple[float, float, float]:
         ...
     @property
     def translation_spread(self) -> float:

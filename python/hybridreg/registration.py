@@ -27,8 +27,8 @@ _WARNING_CLASSES = {
     _core.WarningKind.hybridreg: HybridregWarning,
     _core.WarningKind.gauge: GaugeWarning,
 }
-# Enum value -> name (pybind11's .name is a slow lookup).
-_AX_YB_METHOD_NAMES = {value: name for name, value in _core.AxYbMethod.__members__.items()}
+# Enum int value -> name (pybind11's .name and enum hashing are slow lookups).
+_AX_YB_METHOD_NAMES = {int(value): name for name, value in _core.AxYbMethod.__members__.items()}
 
 
 @dataclass(frozen=True)
@@ -125,19 +125,18 @@ class Registration:
 
     def __post_init__(self) -> None:
         # Results are values: freeze the arrays too.
-        for name in (
-            "X",
-            "Y",
-            "Z",
-            "rotation_residuals",
-            "rotation_residuals_deg",
-            "translation_residuals",
-            "standardized_residuals",
-            "covariance",
-            "rotation_std_deg",
-            "translation_std",
+        for value in (
+            self.X,
+            self.Y,
+            self.Z,
+            self.rotation_residuals,
+            self.rotation_residuals_deg,
+            self.translation_residuals,
+            self.standardized_residuals,
+            self.covariance,
+            self.rotation_std_deg,
+            self.translation_std,
         ):
-            value = getattr(self, name)
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
 
@@ -245,32 +244,23 @@ def warning_texts(core_warnings) -> list:
 
 
 def ax_yb_solution(report) -> AxYbSolution:
-    sol = report.solution
-    return AxYbSolution(
-        X=sol.X,
-        Y=sol.Y,
-        method=_AX_YB_METHOD_NAMES[sol.method],
-        li_singular_values=sol.li_singular_values,
-        shah_gap=sol.shah_gap,
-        rank_deficiency=sol.rank_deficiency,
-        cost=sol.cost,
-        li_reliable=sol.li_reliable,
-        shah_reliable=sol.shah_reliable,
-        message=report.message,
-    )
+    fields = report.fields
+    fields["method"] = _AX_YB_METHOD_NAMES[fields["method"]]
+    return AxYbSolution(**fields)
 
 
 def group_diversity(motion) -> GroupDiversity:
+    notes = motion.notes
     return GroupDiversity(
         motion.kind,
-        tuple(motion.indices.tolist()),
+        motion.indices,
         motion.max_rotation_deg,
         motion.axis_spread_deg,
         motion.translation_spread,
-        rotation_extent_deg=tuple(motion.rotation_extent_deg.tolist()),
-        translation_extent=tuple(motion.translation_extent.tolist()),
-        assessment="weak" if motion.notes else "ok",
-        notes=tuple(motion.notes),
+        motion.rotation_extent_deg,
+        motion.translation_extent,
+        "weak" if notes else "ok",
+        notes,
     )
 
 
