@@ -2,7 +2,9 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 #include "hybridreg/interrupt.hpp"
@@ -60,19 +62,48 @@ double StreamLength(const Poses& poses) {
   return length > 0.0 ? length : 1.0;
 }
 
+// Grid cell of a reading: its translation in cells of side `tolerance` and its
+// geodesic angles from two reference rotations (R0 and R0 turned 90 deg about
+// x, so that the two angles vary along different directions) in cells of
+// kDetectRotationDeg. Two readings within the tolerances of each other lie in
+// neighbouring cells (the angles by the triangle inequality:
+// |d(Q, Ri) - d(Q, Rj)| <= d(Ri, Rj)).
+using Cell = std::array<std::int64_t, 5>;
+
+Cell CellOf(const Pose& pose, double tolerance, const Eigen::Matrix3d& r0) {
+  static const Eigen::Matrix3d kQuarterTurnX =
+      (Eigen::Matrix3d() << 1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0).finished();
+  const Eigen::Matrix3d rotation = pose.topLeftCorner<3, 3>();
+  Cell cell;
+  for (int k = 0; k < 3; ++k)
+    cell[k] = static_cast<std::int64_t>(std::floor(pose(k, 3) / tolerance));
+  const Eigen::Matrix3d references[2] = {r0, r0 * kQuarterTurnX};
+  for (int k = 0; k < 2; ++k) {
+    cell[3 + k] = static_cast<std::int64_t>(
+        std::floor(AngleDeg(Relative(references[k], rotation)) / kDetectRotationDeg));
+  }
+  return cell;
+}
+
 // Largest set of readings that agree with one of them: for each reading not
 // yet in a set (in index order), the readings within the tolerances of it.
-// Candidates come from a window of the readings sorted by x translation
-// (|t_j - t_i| < tol needs |x_j - x_i| < tol), so a stream of distinct
-// readings costs O(n log n), not O(n^2).
+// Candidates come from the 243 neighbouring grid cells, found by 81 binary searches
+// in the readings sorted by cell (the 3 cells along the last angle are one run),
+// so a lock group is not rescanned for every moving reading that is near it
+// in one coordinate (that made detection quadratic at large n). |t| /
+// tolerance <= 50 sqrt(n), so the cell indices cannot overflow.
 std::vector<int> LargestCluster(const Poses& poses) {
   const double tolerance = kDetectTranslationFraction * StreamLength(poses);
   const int n = static_cast<int>(poses.size());
-  std::vector<int> order(n), rank(n);
-  for (int i = 0; i < n; ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int a, int b) { return poses[a](0, 3) < poses[b](0, 3); });
-  for (int k = 0; k < n; ++k) rank[order[k]] = k;
+  std::vector<Cell> cells(n);
+  std::vector<int> order(n);
+  for (int i = 0; i < n; ++i) {
+    cells[i] = CellOf(poses[i], tolerance, poses[0].topLeftCorner<3, 3>());
+    order[i] = i;
+  }
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return cells[a] < cells[b]; });
+  std::vector<Cell> sorted(n);
+  for (int k = 0; k < n; ++k) sorted[k] = cells[order[k]];
   std::vector<bool> visited(n, false);
   std::vector<int> best, members;
   const auto agrees = [&](int i, int j) {
@@ -84,12 +115,19 @@ std::vector<int> LargestCluster(const Poses& poses) {
     CheckInterrupt();
     if (visited[i]) continue;
     members.clear();
-    const double x = poses[i](0, 3);
-    for (int k = rank[i]; k >= 0 && x - poses[order[k]](0, 3) < tolerance; --k) {
-      if (agrees(i, order[k])) members.push_back(order[k]);
-    }
-    for (int k = rank[i] + 1; k < n && poses[order[k]](0, 3) - x < tolerance; ++k) {
-      if (agrees(i, order[k])) members.push_back(order[k]);
+    const Cell& c = cells[i];
+    for (int d = 0; d < 81; ++d) {
+      Cell low = c;
+      for (int k = 0, rest = d; k < 4; ++k, rest /= 3) low[k] += rest % 3 - 1;
+      Cell high = low;
+      low[4] -= 1;
+      high[4] += 1;
+      const auto first = std::lower_bound(sorted.begin(), sorted.end(), low);
+      const auto last = std::upper_bound(first, sorted.end(), high);
+      for (auto k = first; k != last; ++k) {
+        const int j = order[k - sorted.begin()];
+        if (agrees(i, j)) members.push_back(j);
+      }
     }
     std::sort(members.begin(), members.end());
     for (int j : members) visited[j] = true;
