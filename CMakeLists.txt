@@ -33,6 +33,7 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/ml_cost.cpp
   cpp/src/ml_noise.cpp
   cpp/src/interrupt.cpp
+  cpp/src/memory.cpp
 )
 
 option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python and pybind11)" ON)

@@ -2,11 +2,16 @@
 
     .venv/bin/python bench/scale.py                       # n = 2e3 ... 2e5
     .venv/bin/python bench/scale.py --sizes 2000,1000000  # any sizes
+    .venv/bin/python bench/scale.py --methods dk,pn-ml    # dk, pn, pn-paper, pn-ml
+
+Methods: dk is solve_dk; pn, pn-paper and pn-ml are solve_pn with weighting "auto", "paper"
+and "ml", named in the header.
 
 Each (n, method) runs in a fresh process that loads the data from an NPZ file (made once per n
 under --cache, noise 0.1 deg / 0.5 mm on A, B and C, half the measurements per lock group) and
 then solves. "Peak above baseline" is the largest resident set during the solve minus the
-resident set once the inputs are loaded: the kernel's high-water mark (VmHWM) is reset through
+resident set once the inputs are loaded, also given per measurement (the constants of
+cpp/include/hybridreg/memory.hpp): the kernel's high-water mark (VmHWM) is reset through
 /proc/self/clear_refs after loading, so it measures the solve alone.
 """
 
@@ -23,7 +28,10 @@ from pathlib import Path
 import numpy as np
 
 DEFAULT_SIZES = (2_000, 20_000, 200_000)
-METHODS = ("dk", "pn", "pn-paper")
+# solve_pn's weighting per method name (given explicitly, so a change of solve_pn's default
+# does not change what a row measures).
+PN_WEIGHTING = {"pn": "auto", "pn-paper": "paper", "pn-ml": "ml"}
+METHODS = ("dk", "pn", "pn-paper", "pn-ml")
 
 
 def _status_kib(field: str) -> int:
@@ -48,8 +56,7 @@ def _child(path: str, method: str) -> None:
     if method == "dk":
         reg = hybridreg.solve_dk(*arrays, fixed=data.fixed)
     else:
-        weighting = "paper" if method == "pn-paper" else "auto"
-        reg = hybridreg.solve_pn(*arrays, fixed=data.fixed, weighting=weighting)
+        reg = hybridreg.solve_pn(*arrays, fixed=data.fixed, weighting=PN_WEIGHTING[method])
     seconds = time.perf_counter() - start
     peak = _status_kib("VmHWM")
     print(
@@ -90,8 +97,9 @@ def main() -> None:
     cache.mkdir(parents=True, exist_ok=True)
     sizes = [int(float(s)) for s in args.sizes.split(",")]
     methods = args.methods.split(",")
+    names = [f"pn weighting={PN_WEIGHTING[m]}" if m in PN_WEIGHTING else m for m in methods]
     print(
-        "| n | input MiB | " + " | ".join(f"{m} s | {m} MiB above baseline" for m in methods) + " |"
+        "| n | input MiB | " + " | ".join(f"{m} s | {m} MiB above baseline" for m in names) + " |"
     )
     print("|---" * (2 + 2 * len(methods)) + "|")
     for n in sizes:
@@ -110,7 +118,12 @@ def main() -> None:
                 continue
             result = json.loads(out.stdout.strip().splitlines()[-1])
             flag = "" if result["converged"] else " (not converged)"
-            cells += [f"{result['seconds']:.2f}{flag}", f"{result['peak_above_baseline_mib']:.0f}"]
+            peak = result["peak_above_baseline_mib"]
+            per_measurement = peak * 2**20 / n
+            cells += [
+                f"{result['seconds']:.2f}{flag}",
+                f"{peak:.0f} ({per_measurement:.0f} B each)",
+            ]
         print(f"| {n} | {input_mib:.1f} | " + " | ".join(cells) + " |", flush=True)
 
 

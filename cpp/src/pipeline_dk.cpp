@@ -3,6 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "hybridreg/memory.hpp"
 #include "hybridreg/pipeline.hpp"
 
 namespace hybridreg {
@@ -96,6 +97,7 @@ DkOutcome RunDk(const Problem& problem, const DkOptions& options) {
 DkOutcome RunDk(const ArrayView& A, const ArrayView& B, const ArrayView& C,
                 const std::vector<std::string>* labels, const DkOptions& options) {
   const auto start = std::chrono::steady_clock::now();
+  CheckMemoryFits("D-K", A, kDkBytesPerMeasurement);
   DkOutcome outcome = RunDk(CheckProblem(A, B, C, labels), options);
   outcome.solve_time_s = SecondsSince(start);
   return outcome;

@@ -5,6 +5,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "hybridreg/memory.hpp"
 #include "hybridreg/pipeline.hpp"
 
 namespace hybridreg {
@@ -178,6 +179,8 @@ PnOutcome RunPn(const ArrayView& A, const ArrayView& B, const ArrayView& C,
                 const std::vector<std::string>* labels, const PnPipelineOptions& options,
                 const ArrayView* X0, const ArrayView* Y0, const ArrayView* Z0) {
   const auto start = Clock::now();
+  CheckMemoryFits(options.ml ? "PN (ML)" : "PN", A,
+                  options.ml ? kMlBytesPerMeasurement : kPnBytesPerMeasurement);
   Pose x0 = Pose::Identity(), y0 = Pose::Identity(), z0 = Pose::Identity();
   if (options.init == PnInit::kGiven) {
     if (X0 == nullptr || Y0 == nullptr || Z0 == nullptr) {
