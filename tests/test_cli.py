@@ -11,7 +11,7 @@ import sys
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import cli, io
+from hybridreg import cli, cli_solve, io
 from hybridreg.simulate import rotation_angles_deg
 
 # Round trip with absolute noise on A of NOISE_DEG / NOISE_MM: ground-truth
@@ -404,7 +404,7 @@ def test_to_jsonable_handles_numpy_dataclasses_and_nan():
         "d": GroupMotion("C", (0, 1, 2), 0.5, 0.0, 3.0),
         4: (np.int64(2),),
     }
-    out = cli.to_jsonable(value)
+    out = cli_solve.to_jsonable(value)
     assert out == {
         "a": 1.5,
         "b": [[1, 2]],

@@ -1,0 +1,260 @@
+"""``hybridreg solve``'s report as text, and its residual plot."""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, Dict, List
+
+import numpy as np
+
+# --plot: log scale when the largest residual exceeds this multiple of the median.
+LOG_SCALE_RATIO = 30.0
+
+
+def _lock_groups(fixed) -> str:
+    from hybridreg import _core
+
+    names = {"C": "C", "B": "B", "A": "A", "": "unlocked"}
+    return ", ".join(
+        f"{names[kind]}: {_core.format_indices(np.flatnonzero(fixed == kind))}"
+        for kind in names
+        if np.any(fixed == kind)
+    )
+
+
+def _matrix_lines(T: np.ndarray) -> List[str]:
+    return ["    " + " ".join(f"{v:>14.6f}" for v in row) for row in np.asarray(T)]
+
+
+_SOURCE_FRAMES = {"X": "tool", "Y": "serial-base", "Z": "parallel-base"}
+
+
+def _pm(value: float, std, digits: int) -> str:
+    spread = "inf (undetermined)" if std is None or not math.isfinite(std) else f"{std:.2g}"
+    return f"{value:.{digits}f} ± {spread}"
+
+
+def _pose_with_error_bars(pose: Dict[str, Any], key: str, unit: str) -> List[str]:
+    """Translation and rotation (angle about an axis) with ± one std."""
+    t, (w, *v) = pose["translation"], pose["quaternion_wxyz"]
+    angle = 2.0 * math.degrees(math.atan2(float(np.linalg.norm(v)), w))
+    axis = np.asarray(v) / (np.linalg.norm(v) or 1.0)
+    t_std = pose.get("translation_std") or [None] * 3
+    r_std = pose.get("rotation_std_deg")
+    lines = [
+        "    translation ("
+        + unit
+        + ")  "
+        + ", ".join(f"{a} {_pm(x, sx, 6)}" for a, x, sx in zip("xyz", t, t_std))
+    ]
+    text = f"    rotation  {angle:.6f} deg about ({', '.join(f'{a:.6f}' for a in axis)})"
+    if r_std is not None:
+        spreads = ", ".join(
+            "inf" if s is None or not math.isfinite(s) else f"{s:.2g}" for s in r_std
+        )
+        text += f"; ± ({spreads}) deg about the {_SOURCE_FRAMES[key]} frame's x, y, z"
+    lines.append(text)
+    q = pose["quaternion_wxyz"]
+    lines.append("    quaternion (w, x, y, z)  " + " ".join(f"{x:.9f}" for x in q))
+    return lines
+
+
+def _diagnostics(report: Dict[str, Any]) -> List[str]:
+    """The short facts behind the answer; every counter stays in the JSON's details."""
+    details = report["details"]
+    lines = []
+    uncertainty = details.get("uncertainty")
+    if isinstance(uncertainty, dict):
+        lines.append(
+            f"  noise estimated from the residuals: {uncertainty['sigma_rot']:.3g} per "
+            f"rotation entry, {uncertainty['sigma_trans']:.3g} per translation "
+            "component"
+        )
+    bars = report.get("error_bars")
+    if bars:
+        cond = bars["condition_number"]
+        shown = f"{cond:.3g}" if isinstance(cond, (int, float)) else "inf"
+        lines.append(f"  error bars: {bars['from']}; condition number {shown}")
+    association = report.get("association")
+    if association:
+        skipped = ", ".join(f"{k} {v}" for k, v in association["skipped"].items())
+        lines.append(
+            f"  {report['n']} measurements associated within "
+            f"{association['max_dt_s'] * 1e3:g} ms; readings skipped: {skipped}"
+        )
+    return lines
+
+
+def format_solve(report: Dict[str, Any]) -> str:
+    lines = []
+    lines.append(
+        f"{report['input']}: {report['n']} measurements; lock groups "
+        f"({report['fixed_from']}) {_lock_groups(np.asarray(report['fixed']))}"
+    )
+    method = {"dk": "D-K (closed form)", "pn": "PN (nonlinear least squares)"}[report["method"]]
+    ml = report["details"].get("weighting") == "ml"
+    if ml:
+        method = "PN ml (lock-structure maximum likelihood)"
+    status = "converged" if report["converged"] else "NOT CONVERGED"
+    extra = f", {report['iterations']} iterations, {status}" if report["method"] == "pn" else ""
+    lines.append(
+        f"Method: {method}{extra}; solve time {report['solve_time_s'] * 1e3:.3g} ms (core)"
+    )
+    lines.append("")
+    names = {
+        "X": "X: tool -> tool marker",
+        "Y": "Y: serial base -> tracker",
+        "Z": "Z: parallel base -> serial flange",
+    }
+    unit = report.get("length_unit") or "length unit of the input"
+    for key in "XYZ":
+        lines.append(names[key])
+        lines.extend(_matrix_lines(np.array(report[key]["matrix"])))
+        lines.extend(_pose_with_error_bars(report[key], key, unit))
+    lines.append("")
+    if "noise" in report:
+        lines.append("Sensor noise (estimated unless given):")
+        for stream, value in report["noise"].items():
+            text = (
+                f"{100 * value:.3g} % of each nominal value"
+                if np.isscalar(value)
+                else f"{value[0]:.3g} deg about each axis, {value[1]:.3g} {unit} per component"
+            )
+            lines.append(f"  {stream}: {text}")
+        lines.append("")
+    res = report["residuals"]
+    s = res["summary"]
+    lines.append("Residuals per measurement, A_i X vs Y B_i Z C_i:   median        max")
+    lines.append(
+        f"  rotation (deg)                                  "
+        f"{s['rotation_deg']['median']:>9.4g}  {s['rotation_deg']['max']:>9.4g}"
+    )
+    lines.append(
+        f"  translation ({unit})".ljust(50)
+        + f"{s['translation']['median']:>9.4g}  {s['translation']['max']:>9.4g}"
+    )
+    order = np.argsort(-np.asarray(res["translation"]))[:5]
+    worst = ", ".join(
+        f"#{i} ({res['rotation_deg'][i]:.3g} deg, {res['translation'][i]:.3g})" for i in order
+    )
+    lines.append(f"  largest translation residuals: {worst}")
+    if report["method"] == "pn":
+        flagged = report["outliers"]
+        threshold = report["details"].get("outlier_chi_square")
+        rule = (
+            f"standardised squared residual > {threshold:.4g}, chi-square(6) 99.9 %"
+            if isinstance(threshold, (int, float))
+            else "the solver's test"
+        )
+        if ml:
+            rule = "chi-square test of each measurement, family-wise 5 %"
+        lines.append(
+            f"Outliers ({rule}): "
+            + (", ".join(f"#{i}" for i in flagged) if flagged else "none flagged")
+        )
+    else:
+        lines.append(
+            "Outliers: not assessed by D-K (use --method pn, optionally with --loss huber)"
+        )
+    if "truth" in report:
+        errs = report["truth"]["errors"]
+        note = (
+            " (translational gauge removed: X's translation matched to the truth, Z shifted alike)"
+            if report["truth"]["gauge_removed"]
+            else ""
+        )
+        lines.append(
+            "Errors against the ground truth"
+            + note
+            + ": "
+            + "; ".join(
+                f"{k} {errs[k]['rotation_deg']:.4g} deg, {errs[k]['translation']:.4g}"
+                for k in "XYZ"
+            )
+        )
+    lines.append("")
+    lines.append("Diagnostics")
+    for part in str(report["message"]).split("; "):
+        if part:
+            lines.append(f"  {part}")
+    start = report["details"].get("dk")
+    if isinstance(start, dict) and start.get("message"):
+        lines.append(f"  D-K start: {str(start['message']).split('; ')[0]}")
+    cost = report["cost"]
+    initial = report["initial_cost"]
+    if report["method"] == "pn":
+        w_rot, w_trans = report["weights"]
+        lines.append(
+            f"  cost (eq. 10) {cost:.6g} (start {initial:.6g}); weights w_rot "
+            f"{w_rot:.6g}, w_trans {w_trans:.6g}"
+        )
+    else:
+        lines.append(f"  cost (eq. 10) {cost:.6g}")
+    lines.extend(_diagnostics(report))
+    return "\n".join(lines)
+
+
+def plot_residuals(path: str, report: Dict[str, Any]) -> None:
+    """Per-measurement residual bars, coloured by lock group, outliers marked."""
+    from hybridreg.demo import pyplot
+    from hybridreg.io import atomic_write
+
+    plt = pyplot()
+
+    res = report["residuals"]
+    rot, trans = np.asarray(res["rotation_deg"]), np.asarray(res["translation"])
+    fixed = np.asarray(report["fixed"])
+    idx = np.arange(rot.size)
+    colors = {"C": "#1f77b4", "B": "#ff7f0e", "A": "#2ca02c", "": "#7f7f7f"}
+    names = {
+        "C": "parallel locked (C)",
+        "B": "serial locked (B)",
+        "A": "tool still (A)",
+        "": "unlocked",
+    }
+    fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.25 * rot.size + 2.0), 5.5), sharex=True)
+    for ax, values, label in (
+        (axes[0], rot, "rotation (deg)"),
+        (axes[1], trans, "translation (input unit)"),
+    ):
+        bars = ax.bar(idx, values, color=[colors.get(str(f), "#7f7f7f") for f in fixed])
+        for i in report["outliers"]:
+            bars[i].set_hatch("//")
+            bars[i].set_edgecolor("red")
+        median = float(np.median(values))
+        ax.axhline(median, color="black", lw=0.8, ls="--")
+        if median > 0.0 and values.min() > 0.0 and values.max() > LOG_SCALE_RATIO * median:
+            ax.set_yscale("log")  # a few gross errors would flatten the rest
+            ax.text(
+                0.01, 0.97, "log scale", transform=ax.transAxes, va="top", fontsize=7, color="0.3"
+            )
+        ax.set_ylabel(label)
+        ax.grid(axis="y", alpha=0.3)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[k]) for k in colors if np.any(fixed == k)]
+    labels = [names[k] for k in colors if np.any(fixed == k)]
+    if report["outliers"]:
+        handles.append(plt.Rectangle((0, 0), 1, 1, facecolor="white", edgecolor="red", hatch="//"))
+        labels.append("flagged outlier")
+    handles.append(plt.Line2D([], [], color="black", lw=0.8, ls="--"))
+    labels.append("median")
+    axes[1].set_xlabel("measurement")
+    axes[1].set_xticks(idx if rot.size <= 60 else idx[:: max(1, rot.size // 30)])
+    method = {"dk": "D-K", "pn": "PN"}.get(report["method"], report["method"])
+    fig.suptitle(
+        f"{os.path.basename(report['input'])}: {method} residuals per measurement", fontsize=11
+    )
+    fig.legend(
+        handles,
+        labels,
+        fontsize=8,
+        loc="upper center",
+        ncol=len(labels),
+        bbox_to_anchor=(0.5, 0.955),
+        frameon=False,
+    )
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
+    try:
+        atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
+    finally:
+        plt.close(fig)

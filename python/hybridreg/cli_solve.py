@@ -1,0 +1,245 @@
+"""``hybridreg solve``: its options, the solve, the report as a dict and the outputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import warnings
+from typing import Any, Dict, List
+
+import numpy as np
+
+from hybridreg.cli import EXIT_STRICT, PROG, _option, parse_weighting
+from hybridreg.cli_format import format_solve, plot_residuals
+
+_PN_ONLY = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
+
+
+_DK_ONLY = ("ax_yb", "translation")
+
+
+def _check_method_options(args) -> None:
+    wrong = _DK_ONLY if args.method == "pn" else _PN_ONLY
+    for name in wrong:
+        if getattr(args, name) is not None:
+            other = "dk" if args.method == "pn" else "pn"
+            raise ValueError(f"{_option(name)} applies to --method {other} only")
+    if args.seed is not None and args.init != "multistart":
+        raise ValueError("--seed applies to --init multistart only (the D-K start is not random)")
+
+
+def _solve(args, data):
+    from hybridreg.dk import solve_dk
+
+    if args.method == "dk":
+        return solve_dk(
+            data.A,
+            data.B,
+            data.C,
+            fixed=data.fixed,
+            method=args.ax_yb or "auto",
+            translation=args.translation or "resolve",
+        )
+    from hybridreg.pn import solve_pn
+
+    weighting = parse_weighting(args.weighting) if args.weighting is not None else "auto"
+    return solve_pn(
+        data.A,
+        data.B,
+        data.C,
+        fixed=data.fixed,
+        init=args.init or "dk",
+        weighting=weighting,
+        loss=args.loss,
+        loss_scale=args.loss_scale,
+        seed=args.seed,
+        noise_model=args.noise_model or "absolute",
+    )
+
+
+def to_jsonable(value: Any) -> Any:
+    """Plain JSON types: arrays as lists, dataclasses as dicts, NaN/inf as None."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        out = {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        for name in ("pure_translation",):  # GroupMotion's property
+            if hasattr(value, name) and name not in out:
+                out[name] = to_jsonable(getattr(value, name))
+        return out
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return to_jsonable(value.item())
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    return str(value)
+
+
+def _pose_summary(T: np.ndarray, error_bars=None, row: int = 0) -> Dict[str, Any]:
+    from hybridreg.io import pose_to_translation_quaternion
+
+    t, q = pose_to_translation_quaternion(T)
+    summary = {"matrix": T.tolist(), "translation": t.tolist(), "quaternion_wxyz": q.tolist()}
+    if error_bars is not None:
+        summary["rotation_std_deg"] = error_bars.rotation_std_deg[row]
+        summary["translation_std"] = error_bars.translation_std[row]
+    return summary
+
+
+def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None) -> Dict[str, Any]:
+    """Everything ``solve`` prints, as a JSON-ready dict."""
+    rot_deg = np.asarray(reg.rotation_residuals_deg)
+    trans = np.asarray(reg.translation_residuals)
+    labels = reg.details.get("fixed")
+    if labels is None:
+        labels = data.fixed if data.fixed is not None else np.full(len(data), "")
+    report: Dict[str, Any] = {
+        "input": os.path.abspath(data.path),
+        "n": len(data),
+        "fixed": labels,
+        "fixed_from": "file" if data.fixed is not None else "detected",
+        "method": reg.method,
+        "converged": reg.converged,
+        "iterations": reg.iterations,
+        "length_unit": getattr(data, "length_unit", ""),
+        "X": _pose_summary(reg.X, error_bars, 0),
+        "Y": _pose_summary(reg.Y, error_bars, 1),
+        "Z": _pose_summary(reg.Z, error_bars, 2),
+        "residuals": {
+            "rotation_deg": rot_deg,
+            "rotation_frobenius": reg.rotation_residuals,
+            "translation": trans,
+            "summary": {
+                "rotation_deg": {
+                    "median": float(np.median(rot_deg)),
+                    "max": float(np.max(rot_deg)),
+                },
+                "translation": {"median": float(np.median(trans)), "max": float(np.max(trans))},
+            },
+        },
+        "standardized_residuals": reg.standardized_residuals,
+        "outliers": list(reg.outliers),
+        "cost": reg.cost,
+        "initial_cost": reg.initial_cost,
+        "weights": reg.weights,
+        "solve_time_s": reg.solve_time_s,
+        "message": reg.message,
+        "warnings": caught,
+        "details": reg.details,
+    }
+    if reg.noise is not None:
+        report["noise"] = reg.noise
+    if error_bars is not None:
+        report["error_bars"] = {
+            "from": "solve" if reg.method == "pn" else "analysis at the D-K answer (indicative)",
+            "condition_number": error_bars.observability.determined_condition_number,
+        }
+    if hasattr(data, "skipped"):
+        report["association"] = {
+            "sources": data.sources,
+            "max_dt_s": data.max_dt,
+            "skipped": data.skipped,
+            "times": data.times,
+        }
+    if truth is not None:
+        from hybridreg.demo import ground_truth_errors
+
+        translational = truth.get("settings", {}).get("parallel") == "translational"
+        errors = ground_truth_errors(
+            reg.X, reg.Y, reg.Z, truth["X"], truth["Y"], truth["Z"], translational=translational
+        )
+        report["truth"] = {
+            "file": os.path.abspath(args.truth),
+            "gauge_removed": translational,
+            "errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in errors.items()},
+        }
+    return to_jsonable(report)
+
+
+def _check_outputs(args) -> None:
+    """Fail before solving on an output that cannot be written."""
+    for option, path, kind in (
+        ("--json", args.json, ".json"),
+        ("--plot", args.plot, ".png"),
+        ("--report", args.report, ".html"),
+    ):
+        if path is None or (option == "--json" and path == "-"):
+            continue
+        if not path.lower().endswith(kind):
+            raise ValueError(f"{option}: expected a file name ending in {kind}, got {path!r}")
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise ValueError(f"{option}: the folder {folder} does not exist")
+    if args.json == "-" and args.output_format:
+        raise ValueError("--json - and --output-format both write to stdout; choose one")
+
+
+def run_solve(args) -> int:
+    from hybridreg import io
+    from hybridreg.cli_inputs import check_messages, error_bars, load_input
+
+    _check_method_options(args)
+    if args.weighting is not None:
+        parse_weighting(args.weighting)
+    _check_outputs(args)
+    if args.plot:
+        from hybridreg.demo import pyplot
+
+        pyplot()  # fail before solving, not after it
+    if args.report:
+        from hybridreg._html import plotly_io
+
+        plotly_io()  # fail before solving, not after it
+    data, read_as, fix, frames = load_input(args)
+    truth = io.load_truth(args.truth) if args.truth else None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reg = _solve(args, data)
+    bars = error_bars(data, reg)
+    messages = check_messages(data, reg, bars, read_as, fix, caught)
+    tag = "strict" if args.strict else "warning"
+    for message in messages:
+        print(f"{PROG}: {tag}: {message}", file=sys.stderr)
+    if args.strict and messages:
+        return EXIT_STRICT
+    report = solve_report(args, data, reg, messages, truth, bars)
+    if args.json:
+        text = io.dumps_json(report)
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            io.atomic_write(args.json, lambda f: f.write(text))
+    if args.plot:
+        plot_residuals(args.plot, report)
+    if args.report:
+        from hybridreg.report import report as html_report
+
+        source = args.file or args.bag or args.tracker
+        html_report(
+            reg,
+            data.A,
+            data.B,
+            data.C,
+            args.report,
+            fixed=data.fixed,
+            warnings=messages,
+            title=f"hybridreg solve {os.path.basename(source)}",
+            length_unit=getattr(data, "length_unit", None) or "length unit",
+        )
+    if args.output_format:
+        from hybridreg.export import format_output
+
+        print(format_output(report, args.output_format, frames))
+    elif args.json != "-":
+        print(format_solve(report))
+        for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):
+            if path:
+                print(f"Wrote the {option} to {path}")
+    return 0
