@@ -71,7 +71,7 @@ def _child(path: str, method: str) -> None:
     )
 
 
-def _make_data(n: int, cache: Path) -> Path:
+def make_data(n: int, cache: Path) -> Path:
     import hybridreg
 
     path = cache / f"scale_{n}.npz"
@@ -103,7 +103,7 @@ def main() -> None:
     )
     print("|---" * (2 + 2 * len(methods)) + "|")
     for n in sizes:
-        path = _make_data(n, cache)
+        path = make_data(n, cache)
         input_mib = 3 * n * 16 * 8 / 2**20
         cells = []
         for method in methods:

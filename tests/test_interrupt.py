@@ -10,6 +10,7 @@ import textwrap
 import time
 
 import hybridreg
+import pytest
 
 # Generous for a loaded CI machine; the core polls the flag in every loop step and Ceres
 # iteration, measured at ~30 ms.
@@ -24,12 +25,12 @@ LONG_SOLVE = dict(
 )
 
 
-def _interrupt(command, delay_s, **popen):
-    """Start command, wait for its 'ready' line (or delay_s), send SIGINT; (rc, output, s)."""
-    process = subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, **popen
-    )
+def _interrupt(command, delay_s):
+    """Start command, wait for its 'ready' line and delay_s, send SIGINT; (rc, output, s)."""
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert process.stdout.readline().strip() == "ready"
     time.sleep(delay_s)
+    assert process.poll() is None, "the command ended before the signal: make LONG_SOLVE longer"
     sent = time.perf_counter()
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=60)
@@ -58,24 +59,25 @@ def test_api_raises_keyboard_interrupt_promptly():
     assert time.perf_counter() - sent < PROMPT_S
 
 
-def test_cli_exits_130_and_writes_nothing(tmp_path):
+# From the moment main() starts (a SIGINT during the interpreter's start-up, while it imports
+# NumPy and the core, ends Python by the signal, as any Python program): while parsing,
+# reading and checking the file, detecting the groups, and solving. bench/sigint_scale.py
+# does the same from outside at n = 200,000.
+@pytest.mark.parametrize("delay_s", [0.0, 0.3, 1.0])
+def test_cli_exits_130_and_writes_nothing(tmp_path, delay_s):
     sim = hybridreg.simulate(**LONG_SOLVE)
     data = tmp_path / "big.npz"
     hybridreg.save(data, sim.A, sim.B, sim.C, fixed=sim.fixed)
     out = tmp_path / "result.json"
-    command = [
-        sys.executable,
-        "-m",
-        "hybridreg",
-        "solve",
-        str(data),
-        "--weighting",
-        "ml",
-        "--json",
-        str(out),
-    ]
-    rc, output, seconds = _interrupt(command, 1.5)
+    argv = ["solve", str(data), "--weighting", "ml", "--json", str(out)]
+    child = f"""
+import sys
+from hybridreg.cli import main
+print("ready", flush=True)
+sys.exit(main({argv!r}))
+"""
+    rc, output, seconds = _interrupt([sys.executable, "-c", child], delay_s)
     assert rc == 130, output
-    assert "interrupted" in output
+    assert output.strip().splitlines()[-1] == "hybridreg: interrupted"
     assert seconds < PROMPT_S
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.npz"]
