@@ -12,7 +12,10 @@ under --cache, noise 0.1 deg / 0.5 mm on A, B and C, half the measurements per l
 then solves. "Peak above baseline" is the largest resident set during the solve minus the
 resident set once the inputs are loaded, also given per measurement (the constants of
 cpp/include/hybridreg/memory.hpp): the kernel's high-water mark (VmHWM) is reset through
-/proc/self/clear_refs after loading, so it measures the solve alone.
+/proc/self/clear_refs after loading, so it measures the solve alone. Times are wall-clock
+seconds with the process' CPU seconds in brackets: on a shared machine the CPU time is what
+the solve costs (one thread) and the wall time includes waiting for a core; the load average
+at the start is printed first.
 """
 
 from __future__ import annotations
@@ -52,17 +55,19 @@ def _child(path: str, method: str) -> None:
     )
     baseline = _status_kib("VmRSS")
     Path("/proc/self/clear_refs").write_text("5")  # reset VmHWM to the current RSS
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     if method == "dk":
         reg = hybridreg.solve_dk(*arrays, fixed=data.fixed)
     else:
         reg = hybridreg.solve_pn(*arrays, fixed=data.fixed, weighting=PN_WEIGHTING[method])
     seconds = time.perf_counter() - start
+    cpu_seconds = time.process_time() - cpu_start
     peak = _status_kib("VmHWM")
     print(
         json.dumps(
             {
                 "seconds": seconds,
+                "cpu_seconds": cpu_seconds,
                 "peak_above_baseline_mib": (peak - baseline) / 1024,
                 "baseline_mib": baseline / 1024,
                 "converged": bool(reg.converged),
@@ -98,6 +103,7 @@ def main() -> None:
     sizes = [int(float(s)) for s in args.sizes.split(",")]
     methods = args.methods.split(",")
     names = [f"pn weighting={PN_WEIGHTING[m]}" if m in PN_WEIGHTING else m for m in methods]
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(
         "| n | input MiB | " + " | ".join(f"{m} s | {m} MiB above baseline" for m in names) + " |"
     )
@@ -121,7 +127,7 @@ def main() -> None:
             peak = result["peak_above_baseline_mib"]
             per_measurement = peak * 2**20 / n
             cells += [
-                f"{result['seconds']:.2f}{flag}",
+                f"{result['seconds']:.2f} (CPU {result['cpu_seconds']:.2f}){flag}",
                 f"{peak:.0f} ({per_measurement:.0f} B each)",
             ]
         print(f"| {n} | {input_mib:.1f} | " + " | ".join(cells) + " |", flush=True)
