@@ -77,18 +77,15 @@ void RegisterConvert(py::module_& m) {
       "check_measurements",
       [](const Array& A, const Array& B, const Array& C,
          const std::optional<std::vector<std::string>>& fixed, bool detect) {
-        Problem problem;
-        {
-          const ArrayView a = View(A), b = View(B), c = View(C);
-          py::gil_scoped_release release;
-          if (fixed || detect) {
-            problem = CheckProblem(a, b, c, fixed ? &*fixed : nullptr);
-          } else {
-            problem = {CheckPoses("A", a), CheckPoses("B", b), CheckPoses("C", c), {}};
-            ValidateSameLength(problem.A, problem.B, problem.C);
-            problem.fixed.assign(problem.A.size(), Lock::kNone);
-          }
-        }
+        const ArrayView a = View(A), b = View(B), c = View(C);
+        // Interruptible: the checks and the group detection of a large file take seconds.
+        const Problem problem = Interruptible([&] {
+          if (fixed || detect) return CheckProblem(a, b, c, fixed ? &*fixed : nullptr);
+          Problem checked{CheckPoses("A", a), CheckPoses("B", b), CheckPoses("C", c), {}};
+          ValidateSameLength(checked.A, checked.B, checked.C);
+          checked.fixed.assign(checked.A.size(), Lock::kNone);
+          return checked;
+        });
         std::string labels(problem.fixed.size(), ' ');
         for (std::size_t i = 0; i < labels.size(); ++i)
           labels[i] = static_cast<char>(problem.fixed[i]);
