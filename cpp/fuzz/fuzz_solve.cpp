@@ -1,11 +1,12 @@
 // libFuzzer target of the core's entry point: bytes -> (A, B, C, locks, options) ->
-// validation, D-K, PN. The promise under test: bad input throws std::invalid_argument;
-// anything else ends in finite X, Y, Z (PN: or converged == false). A crash, a sanitizer
+// the pipelines RunDk and RunPn (validation, groups, D-K, PN or ML, gauge, analysis).
+// The promise under test: bad input throws std::invalid_argument; anything else ends in
+// finite X, Y, Z (PN: or converged == false). A crash, a sanitizer
 // report, another exception type or a non-finite answer is a finding (__builtin_trap).
 //
 // Built by CMake with -DHYBRIDREG_FUZZ=ON and clang (`make fuzz`). Only Solve() below
 // names the solvers, so switching to another entry point touches that function alone.
-// cpp/fuzz/make_seeds.py writes inputs in the byte layout of ConsumeProblem.
+// cpp/fuzz/make_seeds.py writes inputs in the byte layout of ReadProblem.
 
 #include <glog/logging.h>
 
@@ -13,11 +14,10 @@
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
-#include "hybridreg/dk.hpp"
-#include "hybridreg/pn.hpp"
-#include "hybridreg/validate.hpp"
+#include "hybridreg/pipeline.hpp"
 
 namespace {
 
@@ -69,7 +69,8 @@ Pose ReadPose(Reader& in) {
 struct Problem {
   Poses A, B, C;
   std::vector<Lock> locks;
-  hybridreg::PnRegistrationOptions pn;
+  bool detect_groups = false;
+  hybridreg::PnPipelineOptions pipeline;
 };
 
 // Measurements of a lock group repeat the locked pose, and A can be made consistent with a
@@ -79,13 +80,24 @@ Problem ReadProblem(Reader& in) {
   const int n = in.Next<std::uint8_t>() % (kMaxMeasurements + 1);
   const std::uint8_t flags = in.Next<std::uint8_t>();
   const std::uint8_t options = in.Next<std::uint8_t>();
-  hybridreg::PnRegistrationOptions& o = p.pn;
+  p.detect_groups = flags & 4;
+  p.pipeline.ml = flags & 8;
+  p.pipeline.init = flags & 16 ? hybridreg::PnInit::kMultistart : hybridreg::PnInit::kDk;
+  // Few starts and iterations keep one execution short; the code paths are the same.
+  p.pipeline.registration.multistart.max_starts = 4;
+  p.pipeline.ml_options.max_iterations = 10;
+  p.pipeline.ml_options.max_relinearizations = 2;
+  constexpr hybridreg::GaugeRule kRules[] = {
+      hybridreg::GaugeRule::kMinimumNorm, hybridreg::GaugeRule::kKeep,
+      hybridreg::GaugeRule::kPriorX, hybridreg::GaugeRule::kPriorZ};
+  p.pipeline.gauge_rule = kRules[(flags >> 5) % 4];
+  hybridreg::PnRegistrationOptions& o = p.pipeline.registration;
   o.weighting = options & 1 ? hybridreg::PnWeighting::kFixed : hybridreg::PnWeighting::kAuto;
   constexpr hybridreg::PnLoss kLosses[] = {hybridreg::PnLoss::kNone, hybridreg::PnLoss::kHuber,
                                            hybridreg::PnLoss::kCauchy, hybridreg::PnLoss::kSoftL1};
   o.solve.loss = kLosses[(options >> 1) % 4];
   o.solve.max_iterations = (options >> 3) % 8;
-  o.max_reweightings = options >> 7;
+  o.max_reweightings = options >> 7;  // 0 or 1
   const Pose X = ReadPose(in), Y = ReadPose(in), Z = ReadPose(in);
   const Pose locked_A = ReadPose(in), locked_B = ReadPose(in), locked_C = ReadPose(in);
   constexpr Lock kLocks[] = {Lock::kNone, Lock::kA, Lock::kB, Lock::kC};
@@ -107,26 +119,39 @@ bool Finite(const Pose& X, const Pose& Y, const Pose& Z) {
   return X.allFinite() && Y.allFinite() && Z.allFinite();
 }
 
+// The poses as the caller's C-contiguous (n, 4, 4) float64 array.
+struct Array {
+  std::vector<double> values;
+  hybridreg::ArrayView view;
+  explicit Array(const Poses& poses) {
+    for (const Pose& pose : poses) {
+      for (int k = 0; k < 16; ++k) values.push_back(pose(k / 4, k % 4));
+    }
+    view = {values.data(), {static_cast<std::ptrdiff_t>(poses.size()), 4, 4}};
+  }
+};
+
+std::vector<std::string> Labels(const std::vector<Lock>& locks) {
+  std::vector<std::string> labels;
+  for (const Lock lock : locks) {
+    labels.push_back(lock == Lock::kA ? "A" : lock == Lock::kB ? "B" : lock == Lock::kC ? "C" : "");
+  }
+  return labels;
+}
+
+// The pipelines behind solve_dk and solve_pn, as the bindings call them.
 void Solve(const Problem& p) {
+  const Array A(p.A), B(p.B), C(p.C);
+  const std::vector<std::string> labels = Labels(p.locks);
+  const std::vector<std::string>* given = p.detect_groups ? nullptr : &labels;
   try {
-    hybridreg::ValidateSameLength(p.A, p.B, p.C);
-    hybridreg::ValidatePoses("A", p.A);
-    hybridreg::ValidatePoses("B", p.B);
-    hybridreg::ValidatePoses("C", p.C);
+    const hybridreg::DkOutcome dk = hybridreg::RunDk(A.view, B.view, C.view, given, {});
+    if (!Finite(dk.result.X, dk.result.Y, dk.result.Z)) __builtin_trap();
   } catch (const std::invalid_argument&) {
-    return;
-  }
-  Pose X0 = Pose::Identity(), Y0 = Pose::Identity(), Z0 = Pose::Identity();
-  try {
-    const hybridreg::DkResult dk = hybridreg::SolveDk(p.A, p.B, p.C, p.locks);
-    if (!Finite(dk.X, dk.Y, dk.Z)) __builtin_trap();
-    X0 = dk.X, Y0 = dk.Y, Z0 = dk.Z;
-  } catch (const std::invalid_argument&) {
-    // No D-K answer (too few or degenerate groups): PN from the identity.
   }
   try {
-    const hybridreg::PnRegistration pn = hybridreg::RegisterPn(p.A, p.B, p.C, X0, Y0, Z0, p.pn);
-    if (pn.converged && !Finite(pn.X, pn.Y, pn.Z)) __builtin_trap();
+    const hybridreg::PnOutcome pn = hybridreg::RunPn(A.view, B.view, C.view, given, p.pipeline);
+    if (pn.registration.converged && !Finite(pn.X, pn.Y, pn.Z)) __builtin_trap();
   } catch (const std::invalid_argument&) {
   }
 }

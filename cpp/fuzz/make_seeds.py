@@ -15,6 +15,9 @@ import sys
 import numpy as np
 
 LOCKS = {" ": 0, "A": 1, "B": 2, "C": 3}
+# Bits of the flags byte besides 1 (consistent A) and 2 (unequal lengths); bits 5-6 pick the
+# gauge rule.
+FLAG_DETECT, FLAG_ML, FLAG_MULTISTART = 4, 8, 16
 
 
 def pose(rng) -> bytes:
@@ -28,10 +31,11 @@ def raw_pose(rng) -> bytes:
     return struct.pack("<B16d", 0, *rng.normal(size=16))
 
 
-def problem(rng, labels: str, consistent: bool = True, options: int = 0, raw: bool = False
-            ) -> bytes:
+def problem(
+    rng, labels: str, consistent: bool = True, options: int = 0, raw: bool = False, flags: int = 0
+) -> bytes:
     make = raw_pose if raw else pose
-    out = struct.pack("<BBB", len(labels), int(consistent), options)
+    out = struct.pack("<BBB", len(labels), int(consistent) | flags, options)
     out += b"".join(make(rng) for _ in range(6))  # X, Y, Z, locked A, B, C
     for label in labels:
         out += struct.pack("<B", LOCKS[label])
@@ -49,6 +53,8 @@ def main(folder: str) -> None:
         "pn_unlabelled_fixed": problem(rng, " " * 8, options=1 | (7 << 3) | 128),
         "inconsistent": problem(rng, "B" * 5 + "C" * 5, consistent=False),
         "raw": problem(rng, "BC" * 3, consistent=False, raw=True),
+        "detected_ml": problem(rng, "B" * 8 + "C" * 8, flags=FLAG_DETECT | FLAG_ML),
+        "multistart_prior_x": problem(rng, "B" * 6 + "C" * 6, flags=FLAG_MULTISTART | 2 << 5),
     }
     os.makedirs(folder, exist_ok=True)
     for name, data in seeds.items():
