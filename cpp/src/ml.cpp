@@ -184,13 +184,14 @@ class MlProblem {
       problem.AddParameterBlock(block.q.data(), 4, manifold);
       problem.AddParameterBlock(block.t.data(), 3);
     }
+    const size_t chains = ActiveCount();  // the chain blocks come first
     for (size_t b = 0; b < blocks.size(); ++b) {
       CheckInterrupt();
       const Matrix6 W = ml::SqrtInformation(blocks[b], theta);
       ceres::LossFunction* loss = robust ? new ceres::CauchyLoss(options_.loss_scale) : nullptr;
       const int i = measurement_of_[b];
       const int g = blocks[b].group;
-      const bool is_chain = b < static_cast<size_t>(ActiveCount());
+      const bool is_chain = b < chains;
       if (is_chain) {
         auto& u = *unknowns;
         if (g < 0) {
