@@ -32,6 +32,8 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/ml.cpp
   cpp/src/ml_cost.cpp
   cpp/src/ml_noise.cpp
+  cpp/src/ml_problem.cpp
+  cpp/src/ml_screen.cpp
   cpp/src/interrupt.cpp
 )
 

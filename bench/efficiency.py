@@ -6,7 +6,7 @@ For three noise settings (absolute 0.1 deg / 0.5 mm on A, B and C; the paper's
 relative model at 0.5 % and 1 %, ``hybridreg.simulate(noise_percent=...)``),
 10 + 10 measurements of a general parallel manipulator, it prints the median
 ground-truth errors of X and Z (rotation deg, translation mm) of D-K, PN paper,
-PN auto, PN ml (when the core has it) and of the oracle below, with each
+PN auto, the default solve_pn (PN ml) and of the oracle below, with each
 method's ratio to the oracle.
 
 The oracle
@@ -331,51 +331,31 @@ def errors(X, Z, sim):
 
 
 def solve_ml(sim, noise_model: str = "absolute"):
-    """PN ml with every default: solve_pn(weighting="ml") once the API has it,
-    until then the core's entry point from the D-K start."""
-    try:
-        return hybridreg.solve_pn(
-            sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml", noise_model=noise_model
-        )
-    except (TypeError, ValueError):
-        from hybridreg import _core
-
-        dk = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
-        options = _core.MlOptions()
-        options.noise_model = getattr(_core.MlNoiseModel, noise_model)
-        fixed = "".join(label or " " for label in sim.fixed)
-        return _core.solve_ml(sim.A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, options)
+    """solve_pn with every default (weighting "ml", noise estimated, loss "auto")."""
+    return hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, noise_model=noise_model)
 
 
-def estimators(sim, with_ml: bool) -> dict:
+def estimators(sim) -> dict:
     args = (sim.A, sim.B, sim.C)
     out = {
         "D-K": hybridreg.solve_dk(*args, fixed=sim.fixed),
         "PN paper": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="paper"),
         "PN auto": hybridreg.solve_pn(*args, fixed=sim.fixed, weighting="auto"),
     }
-    if with_ml:
-        model = sim.settings["noise"]["model"]
-        out["PN ml"] = solve_ml(sim)
-        if model == "relative":
-            out["PN ml, noise_model=relative"] = solve_ml(sim, "relative")
+    out["PN default (ml)"] = solve_ml(sim)
+    if sim.settings["noise"]["model"] == "relative":
+        out["PN default, noise_model=relative"] = solve_ml(sim, "relative")
     return {name: (reg.X, reg.Z) for name, reg in out.items()}
 
 
-def ml_available() -> bool:
-    from hybridreg import _core
-
-    return hasattr(_core, "solve_ml")
-
-
-def run(label: str, kwargs: dict, trials: int, seed: int, with_ml: bool) -> None:
+def run(label: str, kwargs: dict, trials: int, seed: int) -> None:
     table = {}
     began = time.perf_counter()
     for trial in range(trials):
         sim = hybridreg.simulate(seed=seed + trial, **kwargs)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            rows = estimators(sim, with_ml)
+            rows = estimators(sim)
         rows["oracle (known noise)"] = tuple(oracle_solve(sim)[0::2])
         for name, (X, Z) in rows.items():
             table.setdefault(name, []).append(errors(X, Z, sim))
@@ -398,11 +378,8 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    with_ml = ml_available()
-    if not with_ml:
-        print("PN ml: not in this build (no _core.solve_ml), rows left out")
     for label, kwargs in SETTINGS:
-        run(label, kwargs, args.trials, args.seed, with_ml)
+        run(label, kwargs, args.trials, args.seed)
 
 
 if __name__ == "__main__":

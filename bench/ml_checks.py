@@ -3,7 +3,7 @@
     .venv/bin/python bench/ml_checks.py [--trials 100] [--seed 0] [--only NAME]
 
 Each check simulates 10 + 10 measurements of a general parallel manipulator
-and solves with PN ml's defaults (``efficiency.solve_ml``), seeded:
+and solves with solve_pn's defaults (``efficiency.solve_ml``), seeded:
 
 - ``noise``: the estimated noise over the truth, per stream and part (median
   over trials), absolute 0.1 deg / 0.5 mm on A, B, C and relative 0.5 %;
@@ -15,7 +15,8 @@ and solves with PN ml's defaults (``efficiency.solve_ml``), seeded:
 - ``coverage``: how often the truth lies in the 95 % ellipsoid of X, Y and Z
   (chi-square(6) 12.59) of the ML covariance, both noise models;
 - ``oracle-coverage``: the same for the oracle of bench/efficiency.py;
-- ``speed``: median time of the core call at n = 20, 200, 2000.
+- ``speed``: median time of the public ``solve_pn``, default and ``"auto"``, at
+  n = 20, 2000, 20000.
 """
 
 from __future__ import annotations
@@ -182,27 +183,20 @@ def check_oracle_coverage(trials: int, seed: int) -> None:
 
 
 def check_speed(trials: int, seed: int) -> None:
-    """Median wall time of _core.solve_ml from the D-K start (noise estimated, loss auto, and
-    noise given), absolute noise on A, B, C."""
+    """Median wall time of the public solve_pn, default (ml) and weighting="auto", in one run,
+    simulate(n/2, n/2, noise 0.1 deg / 0.5 mm on A only, the simulator's default)."""
     import time
 
-    from hybridreg import _core
-
-    print("\nspeed of _core.solve_ml from the D-K start, median ms (D-K not included)")
-    print("| n | noise estimated | noise given |\n|---|---|---|")
-    given = _core.MlOptions()
-    given.noise_given = True
-    given.noise = [_core.StreamNoise(0.1, 0.5)] * 3
-    for half in (10, 100, 1000):
-        sim = hybridreg.simulate(half, half, seed=seed, **ABSOLUTE)
-        dk = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
-        fixed = "".join(sim.fixed)
+    print("\nspeed of the public solve_pn, median ms (D-K start and error bars included)")
+    print("| n | default (ml) | weighting auto |\n|---|---|---|")
+    for half in (10, 1000, 10000):
+        sim = hybridreg.simulate(half, half, noise_deg=0.1, noise_mm=0.5, seed=seed + 1)
         times = []
-        for options in (_core.MlOptions(), given):
+        for weighting in ("ml", "auto"):
             runs = []
             for _ in range(max(1, min(trials, 2000 // half))):
                 began = time.perf_counter()
-                _core.solve_ml(sim.A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, options)
+                hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=weighting)
                 runs.append(time.perf_counter() - began)
             times.append(1e3 * float(np.median(runs)))
         print(f"| {2 * half} | {times[0]:.2f} | {times[1]:.2f} |")
@@ -224,8 +218,6 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--only", choices=sorted(CHECKS))
     args = parser.parse_args()
-    if not efficiency.ml_available():
-        sys.exit("ml_checks: this build has no _core.solve_ml")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for name, check in CHECKS.items():

@@ -83,7 +83,9 @@ def test_bad_ml_arguments_are_named(options, match):
 def test_noise_without_ml_is_refused():
     sim = hybridreg.simulate(seed=0)
     with pytest.raises(ValueError, match="noise and noise_model are for weighting='ml'"):
-        hybridreg.solve_pn(sim.A, sim.B, sim.C, noise={"A": (1, 1), "B": (1, 1), "C": (1, 1)})
+        hybridreg.solve_pn(
+            sim.A, sim.B, sim.C, weighting="auto", noise={"A": (1, 1), "B": (1, 1), "C": (1, 1)}
+        )
 
 
 def test_cli_solves_with_ml_and_reports_the_noise(tmp_path, capsys):

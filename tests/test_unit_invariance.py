@@ -9,7 +9,7 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import _core, reference
+from hybridreg import reference
 from scipy.spatial.transform import Rotation
 
 MAX_ROTATION_DEG = 1e-6
@@ -38,24 +38,22 @@ def _assert_same(mm, m):
         )
 
 
-def _ml(A, B, C, fixed):
-    dk = hybridreg.solve_dk(A, B, C, fixed=fixed)
-    return _core.solve_ml(A, B, C, "".join(fixed), dk.X, dk.Y, dk.Z, _core.MlOptions())
+def _pn_auto(A, B, C, fixed):
+    return hybridreg.solve_pn(A, B, C, fixed=fixed, weighting="auto")
 
 
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("noise", NOISES)
 def test_default_solvers_are_unit_invariant(seed, noise):
+    """solve_dk, solve_pn (ML, noise estimated, loss auto) with every default, and PN auto."""
     sim = hybridreg.simulate(seed=seed, **noise)
     metres = _in_metres(sim.A, sim.B, sim.C)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for solve in (hybridreg.solve_dk, hybridreg.solve_pn):
+        for solve in (hybridreg.solve_dk, hybridreg.solve_pn, _pn_auto):
             mm = solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
             m = solve(*metres, fixed=sim.fixed)
             _assert_same((mm.X, mm.Y, mm.Z), (m.X, m.Y, m.Z))
-    mm, m = _ml(sim.A, sim.B, sim.C, sim.fixed), _ml(*metres, sim.fixed)
-    _assert_same((mm.X, mm.Y, mm.Z), (m.X, m.Y, m.Z))
 
 
 @pytest.mark.parametrize("seed", range(4))

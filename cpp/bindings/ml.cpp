@@ -90,8 +90,7 @@ void register_ml(py::module_& m) {
       .def_readwrite("noise", &MlOptions::noise)
       .def_readwrite("loss", &MlOptions::loss)
       .def_readwrite("loss_scale", &MlOptions::loss_scale)
-      .def_readwrite("max_iterations", &MlOptions::max_iterations)
-      .def_readwrite("max_relinearizations", &MlOptions::max_relinearizations);
+      .def_readwrite("max_iterations", &MlOptions::max_iterations);
 
   py::class_<MlResult>(m, "MlResult")
       .def_readonly("X", &MlResult::X)

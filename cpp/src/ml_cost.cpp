@@ -58,23 +58,6 @@ int StreamOf(Lock lock) {
   return -1;
 }
 
-ceres::CostFunction* MlChainResidual::Create(const Pose& tracker_from_marker,
-                                             const Pose& base_from_flange,
-                                             const Pose& platform_from_tool, Lock locked,
-                                             const Matrix6& sqrt_information) {
-  auto* functor = new MlChainResidual(tracker_from_marker, base_from_flange, platform_from_tool,
-                                      locked, sqrt_information);
-  if (locked == Lock::kNone) {
-    return new ceres::AutoDiffCostFunction<MlChainResidual, 6, 4, 3, 4, 3, 4, 3>(functor);
-  }
-  return new ceres::AutoDiffCostFunction<MlChainResidual, 6, 4, 3, 4, 3, 4, 3, 4, 3>(functor);
-}
-
-ceres::CostFunction* MlPriorResidual::Create(const Pose& reading, const Matrix6& sqrt_information) {
-  return new ceres::AutoDiffCostFunction<MlPriorResidual, 6, 4, 3>(
-      new MlPriorResidual(reading, sqrt_information));
-}
-
 BlockLinearization LinearizeChainAutodiff(const Pose& A, const Pose& B, const Pose& C, Lock locked,
                                           const Pose& X, const Pose& Y, const Pose& Z,
                                           const Pose& group) {
@@ -106,26 +89,6 @@ BlockLinearization LinearizeChainAutodiff(const Pose& A, const Pose& B, const Po
   return block;
 }
 
-namespace {
-
-Eigen::Matrix3d Hat(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
-  return m;
-}
-
-// J_r(r)^-1: log(Exp(r) Exp(d)) = r + J_r(r)^-1 d to first order.
-Eigen::Matrix3d InverseRightJacobian(const Eigen::Vector3d& r) {
-  const double theta = r.norm();
-  const Eigen::Matrix3d K = Hat(r);
-  const double c = theta < 1e-6 ? 1.0 / 12.0
-                                : 1.0 / (theta * theta) -
-                                      (1.0 + std::cos(theta)) / (2.0 * theta * std::sin(theta));
-  return Eigen::Matrix3d::Identity() + 0.5 * K + c * K * K;
-}
-
-}  // namespace
-
 BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
                                   const Pose& X, const Pose& Y, const Pose& Z, const Pose& group) {
   const int stream = StreamOf(locked);
@@ -149,20 +112,20 @@ BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, L
   std::array<Matrix6, 3> factor;
   for (Matrix6& f : factor) f.setZero();
   factor[0].topLeftCorner<3, 3>() = jinv * rx.transpose();
-  factor[0].bottomLeftCorner<3, 3>() = -ra * Hat(tx);
+  factor[0].bottomLeftCorner<3, 3>() = -ra * Skew(tx);
   factor[0].bottomRightCorner<3, 3>().setIdentity();
   factor[1].topLeftCorner<3, 3>() = right * (rz * rc).transpose();
-  factor[1].bottomLeftCorner<3, 3>() = ryrb * Hat(u);
+  factor[1].bottomLeftCorner<3, 3>() = ryrb * Skew(u);
   factor[1].bottomRightCorner<3, 3>() = -ry;
   factor[2].topLeftCorner<3, 3>() = right;
   factor[2].bottomRightCorner<3, 3>() = -ryrb * rz;
   block.jacobian_xyz.block<3, 3>(0, 0) = jinv;
   block.jacobian_xyz.block<3, 3>(3, 3) = ra;
   block.jacobian_xyz.block<3, 3>(0, 6) = right * (rb * rz * rc).transpose();
-  block.jacobian_xyz.block<3, 3>(3, 6) = ry * Hat(p);
+  block.jacobian_xyz.block<3, 3>(3, 6) = ry * Skew(p);
   block.jacobian_xyz.block<3, 3>(3, 9) = -Eigen::Matrix3d::Identity();
   block.jacobian_xyz.block<3, 3>(0, 12) = right * rc.transpose();
-  block.jacobian_xyz.block<3, 3>(3, 12) = ryrb * rz * Hat(tc);
+  block.jacobian_xyz.block<3, 3>(3, 12) = ryrb * rz * Skew(tc);
   block.jacobian_xyz.block<3, 3>(3, 15) = -ryrb;
   for (int s = 0; s < 3; ++s) {
     if (s == stream) {
@@ -190,6 +153,25 @@ BlockLinearization LinearizePrior(const Pose& reading, int stream, const Pose& g
   block.reading[stream] = derivative;
   block.noisy[stream] = true;
   return block;
+}
+
+Vector6 ChainResidual(const Pose& A, const Pose& B, const Pose& C, Lock locked, const Pose& X,
+                      const Pose& Y, const Pose& Z, const Pose& group) {
+  const int stream = StreamOf(locked);
+  Vector6 residual;
+  MinimalResidual6(ChainMeasurement(stream == 0 ? group : A, stream == 1 ? group : B,
+                                    stream == 2 ? group : C, X, Y, Z),
+                   residual.data());
+  return residual;
+}
+
+Vector6 PriorResidual(const Pose& reading, const Pose& group) {
+  const Eigen::Matrix3d difference =
+      reading.topLeftCorner<3, 3>().transpose() * group.topLeftCorner<3, 3>();
+  Vector6 residual;
+  ceres::RotationMatrixToAngleAxis(difference.data(), residual.data());
+  residual.tail<3>() = group.topRightCorner<3, 1>() - reading.topRightCorner<3, 1>();
+  return residual;
 }
 
 }  // namespace hybridreg::ml

@@ -19,27 +19,15 @@ constexpr double kRelativeFloor = 1e-4;
 // Pseudo-inverse of the Jacobi-scaled normal matrix: eigenvalues below this
 // fraction of the largest are dropped (a gauge, e.g. a translating C).
 constexpr double kNormalTolerance = 1e-10;
+// Smallest Cholesky pivot of the scaled normal matrix (diagonal 1) for which
+// its eigenvalues are taken to be clear of kNormalTolerance.
+constexpr double kCholeskyPivot = 1e-6;
 constexpr double kVarianceTolerance = 1e-3;
 constexpr int kMaxTiedIterations = 30;
 constexpr int kMaxFreeIterations = 30;
 // Below this the denominator of a component holds no information.
 constexpr double kMinRedundancy = 1e-9;
 constexpr double kMinVariance = 1e-300;
-
-Eigen::Matrix3d Hat(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
-  return m;
-}
-
-// J_r(v): Exp(v + dv) = Exp(v) Exp(J_r(v) dv) to first order.
-Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& v) {
-  const double theta = v.norm();
-  const Eigen::Matrix3d K = Hat(v);
-  if (theta < 1e-8) return Eigen::Matrix3d::Identity() - 0.5 * K;
-  return Eigen::Matrix3d::Identity() - (1.0 - std::cos(theta)) / (theta * theta) * K +
-         (theta - std::sin(theta)) / (theta * theta * theta) * K * K;
-}
 
 // The relative model's covariance of a reading at p = 1 (ml.hpp), no floor.
 Matrix6 RelativeUnitCovariance(const Pose& reading) {
@@ -191,6 +179,17 @@ double FloorOf(MlNoiseModel model, const std::vector<double>& theta, int compone
   return std::max(kMlNoiseFloor * kMlNoiseFloor * largest, kMinVariance);
 }
 
+// sum_k share_k |after_k - before_k| / before_k: how much the covariances
+// move, not the small components that barely enter them.
+double WeightedChange(const std::vector<double>& share, const std::vector<double>& before,
+                      const std::vector<double>& after) {
+  double change = 0.0;
+  for (size_t k = 0; k < before.size(); ++k) {
+    change += share[k] * std::abs(after[k] - before[k]) / before[k];
+  }
+  return change;
+}
+
 }  // namespace
 
 void ApplyFloor(MlNoiseModel model, std::vector<double>* theta) {
@@ -219,19 +218,24 @@ Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<doubl
 
 Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLinearization& b,
                  const Matrix6& wb, const Eigen::MatrixXd& normal_inverse) {
-  // Fixed-size blocks: a block touches X, Y, Z (18 columns) and at most one group (6).
-  const Matrix6x18 ax = wa * a.jacobian_xyz;
-  const Matrix6x18 bx = wb * b.jacobian_xyz;
-  Matrix6 hat = ax * normal_inverse.topLeftCorner<18, 18>() * bx.transpose();
-  const Matrix6 bg = wb * b.jacobian_group;
-  if (b.group >= 0) hat += ax * normal_inverse.block<18, 6>(0, 18 + 6 * b.group) * bg.transpose();
+  // Fixed-size blocks: a block touches X, Y, Z (18 columns) and at most one
+  // group (6). lazyProduct: Eigen would otherwise run its general matrix
+  // product (packing, blocking) on these small sizes, most of the time.
+  const Matrix6x18 ax = wa.lazyProduct(a.jacobian_xyz);
+  const Matrix6x18 bx = wb.lazyProduct(b.jacobian_xyz);
+  Matrix6x18 left = ax.lazyProduct(normal_inverse.topLeftCorner<18, 18>());
+  Matrix6 left_group = Matrix6::Zero();
+  if (b.group >= 0) left_group = ax.lazyProduct(normal_inverse.block<18, 6>(0, 18 + 6 * b.group));
   if (a.group >= 0) {
-    const Matrix6 ag = wa * a.jacobian_group;
-    hat += ag * normal_inverse.block<6, 18>(18 + 6 * a.group, 0) * bx.transpose();
+    const Matrix6 ag = wa.lazyProduct(a.jacobian_group);
+    left += ag.lazyProduct(normal_inverse.block<6, 18>(18 + 6 * a.group, 0));
     if (b.group >= 0) {
-      hat += ag * normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group) * bg.transpose();
+      left_group +=
+          ag.lazyProduct(normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group));
     }
   }
+  Matrix6 hat = left.lazyProduct(bx.transpose());
+  if (b.group >= 0) hat += left_group.lazyProduct((wb * b.jacobian_group).transpose());
   return hat;
 }
 
@@ -241,18 +245,23 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   WhitenedSystem system;
   system.sqrt_information.reserve(blocks.size());
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(columns, columns);
+  system.gradient = Eigen::VectorXd::Zero(columns);
   for (size_t b = 0; b < blocks.size(); ++b) {
     CheckInterrupt();
     system.sqrt_information.push_back(SqrtInformation(blocks[b], theta));
     const Matrix6& W = system.sqrt_information.back();
     const double weight = weights.empty() ? 1.0 : weights[b];
-    const Matrix6x18 jx = W * blocks[b].jacobian_xyz;
-    normal.topLeftCorner<18, 18>().noalias() += weight * jx.transpose() * jx;
+    const Matrix6x18 jx = W.lazyProduct(blocks[b].jacobian_xyz);
+    const Matrix6x18 weighted = weight * jx;
+    const Vector6 r = W * blocks[b].residual;
+    normal.topLeftCorner<18, 18>() += weighted.transpose().lazyProduct(jx);
+    system.gradient.head<18>().noalias() += weighted.transpose() * r;
     if (blocks[b].group >= 0) {
       const int c = 18 + 6 * blocks[b].group;
-      const Matrix6 jg = W * blocks[b].jacobian_group;
-      normal.block<18, 6>(0, c).noalias() += weight * jx.transpose() * jg;
-      normal.block<6, 6>(c, c).noalias() += weight * jg.transpose() * jg;
+      const Matrix6 jg = W.lazyProduct(blocks[b].jacobian_group);
+      system.gradient.segment<6>(c).noalias() += weight * (jg.transpose() * r);
+      normal.block<18, 6>(0, c) += weighted.transpose().lazyProduct(jg);
+      normal.block<6, 6>(c, c) += weight * jg.transpose().lazyProduct(jg);
     }
   }
   normal = normal.selfadjointView<Eigen::Upper>();
@@ -263,6 +272,16 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   }
   const Eigen::MatrixXd scaled =
       scale.cwiseInverse().asDiagonal() * normal * scale.cwiseInverse().asDiagonal();
+  // Cholesky when every pivot is clear of the tolerance (no gauge), else the
+  // eigen-decomposition's pseudo-inverse.
+  const Eigen::LLT<Eigen::MatrixXd> llt(scaled);
+  if (llt.info() == Eigen::Success &&
+      llt.matrixLLT().diagonal().cwiseAbs2().minCoeff() > kCholeskyPivot) {
+    system.normal_inverse = scale.cwiseInverse().asDiagonal() *
+                            llt.solve(Eigen::MatrixXd::Identity(columns, columns)) *
+                            scale.cwiseInverse().asDiagonal();
+    return system;
+  }
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
   const Eigen::VectorXd& values = eigen.eigenvalues();
   Eigen::VectorXd inverse_values = Eigen::VectorXd::Zero(columns);
@@ -276,13 +295,16 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   return system;
 }
 
-int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
-                               int groups, const std::array<bool, kStreams>& start_low,
-                               std::vector<double>* theta) {
+VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
+                                          const std::vector<BlockLinearization>& blocks,
+                                          int groups, const std::array<bool, kStreams>& start_low,
+                                          int max_updates, std::vector<double>* theta) {
   const int count = ComponentCount(model);
   const bool tie_first = theta->empty();
   if (tie_first) theta->assign(count, 1.0);
-  int updates = 0;
+  const std::vector<double> start = *theta;
+  VarianceUpdate update;
+  std::vector<double> share(count, 0.0);
   for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
     const bool tied = stage == 0;
     if (stage == 1 && tie_first) {
@@ -291,19 +313,24 @@ int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinear
         if (start_low[StreamOfComponent(model, k)]) (*theta)[k] = FloorOf(model, tied_theta, k);
       }
     }
-    const int max_iterations = tied ? kMaxTiedIterations : kMaxFreeIterations;
+    const int max_iterations = tied ? kMaxTiedIterations : std::min(kMaxFreeIterations, max_updates);
     for (int iteration = 0; iteration < max_iterations; ++iteration) {
       const WhitenedSystem system = Whiten(blocks, groups, *theta, {});
-      std::vector<double> numerator(count, 0.0), denominator(count, 0.0);
+      std::vector<double> numerator(count, 0.0), denominator(count, 0.0), trace(count, 0.0);
       for (size_t b = 0; b < blocks.size(); ++b) {
         CheckInterrupt();
+        // With B_k = W Q_k W^T: r^T W^T B_k W r = u^T Q_k u (u = W^T W r),
+        // tr(B_k) = tr(W^T W Q_k), tr(H B_k) = tr(W^T H W Q_k).
         const Matrix6& W = system.sqrt_information[b];
         const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
-        const Vector6 whitened = W * blocks[b].residual;
+        const Matrix6 information = W.transpose().lazyProduct(W);
+        const Matrix6 projected = W.transpose().lazyProduct(hat.lazyProduct(W));
+        const Vector6 u = information * blocks[b].residual;
         for (const auto& [k, Q] : blocks[b].components) {
-          const Matrix6 BQ = W * Q * W.transpose();
-          numerator[k] += whitened.dot(BQ * whitened);
-          denominator[k] += BQ.trace() - (hat * BQ).trace();
+          numerator[k] += u.dot(Q * u);
+          const double t = information.cwiseProduct(Q).sum();  // Q symmetric
+          trace[k] += t;
+          denominator[k] += t - projected.cwiseProduct(Q).sum();
         }
       }
       std::vector<double> next = *theta;
@@ -321,16 +348,17 @@ int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinear
         if (den > kMinRedundancy) next[k] = (*theta)[k] * num / den;
       }
       ApplyFloor(model, &next);
-      double change = 0.0;
-      for (int k = 0; k < count; ++k) {
-        change = std::max(change, std::abs(next[k] - (*theta)[k]) / (*theta)[k]);
-      }
+      // Each component's share of the whitened variance (they sum to 1).
+      const double total = 6.0 * static_cast<double>(blocks.size());
+      for (int k = 0; k < count; ++k) share[k] = (*theta)[k] * trace[k] / total;
+      const double change = WeightedChange(share, *theta, next);
       *theta = next;
-      ++updates;
+      ++update.updates;
       if (change < kVarianceTolerance) break;
     }
   }
-  return updates;
+  update.change = WeightedChange(share, start, *theta);
+  return update;
 }
 
 double ChiSquareUpperQuantile(int dof, double tail) {

@@ -45,12 +45,14 @@ void ApplyFloor(MlNoiseModel model, std::vector<double>* theta);
 // W with W S W^T = I for the block's covariance S = sum theta_k Q_k.
 Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<double>& theta);
 
-// The whitened system at theta: per block W, and the pseudo-inverse of the
-// normal matrix N = sum (W J)^T (W J) (weights: IRLS weights per block, or
-// empty for 1), P = 18 + 6 groups columns.
+// The whitened system at theta: per block W, the pseudo-inverse of the
+// normal matrix N = sum (W J)^T (W J) and the gradient (weights: IRLS weights
+// per block, or empty for 1), P = 18 + 6 groups columns. The normal equations
+// are accumulated block by block: no 6n-row matrix.
 struct WhitenedSystem {
   std::vector<Matrix6> sqrt_information;
   Eigen::MatrixXd normal_inverse;
+  Eigen::VectorXd gradient;  // sum weight (W J)^T W r
 };
 WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
                       const std::vector<double>& theta, const std::vector<double>& weights);
@@ -63,14 +65,23 @@ Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLine
 // Foerstner's iteration at a fixed linearisation: theta_k <- theta_k
 // (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
 // with the components of each part tied (a common start), then free, floored
-// (ApplyFloor) after each update, until they change by less than 1e-3
-// relative. Components no block depends on keep their value. The free stage
+// (ApplyFloor) after each update, until the covariances move by less than
+// 1e-3 (VarianceUpdate::change of one update) or for max_updates updates of
+// the free stage. Components no block
+// depends on keep their value. The free stage
 // starts the streams marked in start_low at the floor (see SolveMl: streams
 // whose locked readings repeat, weakly determined by the chain residuals
 // alone). Returns the number of updates.
-int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
-                               int groups, const std::array<bool, kStreams>& start_low,
-                               std::vector<double>* theta);
+struct VarianceUpdate {
+  int updates = 0;
+  // How much the covariances moved from the theta given to the one returned:
+  // sum over k of (k's share of the whitened variance) |d theta_k| / theta_k.
+  double change = 0.0;
+};
+VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
+                                          const std::vector<BlockLinearization>& blocks,
+                                          int groups, const std::array<bool, kStreams>& start_low,
+                                          int max_updates, std::vector<double>* theta);
 
 // Upper quantile x of chi-square(dof) with P(chi2 > x) = tail.
 double ChiSquareUpperQuantile(int dof, double tail);

@@ -263,8 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=str,
         default=None,
         metavar="W",
-        help="PN: auto (default), paper, ml (lock-structure maximum "
-        "likelihood), W_ROT or W_ROT,W_TRANS",
+        help="PN: ml (lock-structure maximum likelihood, default), auto, paper, "
+        "W_ROT or W_ROT,W_TRANS",
     )
     solve.add_argument(
         "--noise-model",
@@ -276,7 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--loss",
         choices=("huber", "cauchy", "soft_l1", "auto"),
         default=None,
-        help="PN: robust loss (default none; auto: PN ml's outlier screen)",
+        help="PN: robust loss (default auto: PN ml's outlier screen; none for the other "
+        "weightings)",
     )
     solve.add_argument(
         "--loss-scale",
@@ -484,7 +485,7 @@ def _solve(args, data):
         )
     from hybridreg.pn import solve_pn
 
-    weighting = parse_weighting(args.weighting) if args.weighting is not None else "auto"
+    weighting = parse_weighting(args.weighting) if args.weighting is not None else "ml"
     return solve_pn(
         data.A,
         data.B,
@@ -492,7 +493,7 @@ def _solve(args, data):
         fixed=data.fixed,
         init=args.init or "dk",
         weighting=weighting,
-        loss=args.loss,
+        loss=args.loss or "auto",
         loss_scale=args.loss_scale,
         seed=args.seed,
         noise_model=args.noise_model or "absolute",

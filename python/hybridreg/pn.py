@@ -200,6 +200,8 @@ def pn_options(
 ):
     """The core's PN pipeline options from solve_pn's arguments."""
     mode, w_rot, w_trans = _parse_weighting(weighting)
+    if mode != "ml" and loss == "auto":
+        loss = None  # "auto" is the ML screen; the other weightings stay plain least squares
     options = _core.PnPipelineOptions()
     if mode == "ml":
         options.ml = True
@@ -341,8 +343,8 @@ def solve_pn(
     *,
     fixed: Optional[Sequence[str]] = None,
     init="dk",
-    weighting: Weighting = "auto",
-    loss: Optional[str] = None,
+    weighting: Weighting = "ml",
+    loss: Optional[str] = "auto",
     loss_scale: Optional[float] = None,
     max_iterations: int = 100,
     multistart: int = DEFAULT_MULTISTART,
@@ -375,15 +377,17 @@ def solve_pn(
         (about 1000 for the paper's mm data), repeated until two starts reach
         the best residual norm to 1e-6 relative, at most ``multistart``
         starts. Or an explicit start: a Registration or X, Y, Z (4x4 each).
-    weighting : "auto", "paper", "ml", float or (float, float)
-        ``"ml"``: the lock-structure maximum-likelihood estimator (README,
-        "Maximum-likelihood PN"): the locked poses C0, B0, A0 are unknowns,
-        each locked reading an observation of its group's pose, and each
-        chain residual is whitened by the covariance propagated from the
-        noise of the streams that moved; the noise of A, B and C is
-        estimated (or given by ``noise``). Its ``loss`` is None, ``"auto"``
-        (test for outliers at a family-wise 5 %, re-solve with a Cauchy loss
-        when some fail) or ``"cauchy"``.
+    weighting : "ml", "auto", "paper", float or (float, float)
+        ``"ml"`` (default): the lock-structure maximum-likelihood estimator
+        (README, "Maximum-likelihood PN"): the locked poses C0, B0, A0 are
+        unknowns, each locked reading an observation of its group's pose,
+        and each chain residual is whitened by the covariance propagated
+        from the noise of the streams that moved; the noise of A, B and C is
+        estimated (or given by ``noise``). It is the default because it is
+        the most accurate (within a few % of a known-noise oracle in
+        ``bench/efficiency.py``) and dimensionless. Its ``loss`` is None,
+        ``"auto"`` (test for outliers at a family-wise 5 %, re-solve with a
+        Cauchy loss when some fail) or ``"cauchy"``.
         ``"paper"``: ``w_rot = w_trans = 1`` (the paper's eq. 10; it mixes
         dimensionless rotation entries with lengths, so the rotations are
         fitted poorly). A float: ``w_rot`` with ``w_trans = 1``; a pair:
@@ -393,9 +397,12 @@ def solve_pn(
         freedom (3 + 3 per measurement less the parameters' share, from the
         hat matrix), ``w = 1 / sigma``, and PN is re-solved until the weights
         change by less than 1e-3.
-    loss : None, "huber", "cauchy" or "soft_l1"
-        Robust loss on each measurement's standardised residual norm (Ceres'
-        loss functions). With a loss, the sigmas are estimated robustly (from
+    loss : "auto", None, "huber", "cauchy" or "soft_l1"
+        ``"auto"`` (default): with ``weighting="ml"`` the outlier test and
+        Cauchy re-solve above; with the other weightings plain least squares
+        (so ``"paper"`` reproduces the paper). Otherwise a robust loss on
+        each measurement's standardised residual norm (Ceres' loss
+        functions); with a loss, the sigmas are estimated robustly (from
         medians).
     loss_scale : float, optional
         Where the loss leaves the quadratic regime, in standardised units

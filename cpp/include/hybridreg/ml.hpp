@@ -24,14 +24,16 @@
 // commanded pose) carry one prior, not one per copy: their scatter is zero
 // and says nothing about the stream's noise.
 //
-// Pipeline (SolveMl): solve with the covariances propagated at the start;
-// re-linearise at the estimate, re-estimate the noise by variance components
-// (Foerstner's iteration on the whitened residuals, with the redundancy of
-// each residual block from the hat matrix; the locked readings' priors carry
-// their scatter), re-solve, until the noise and the estimate settle. Then a
-// chi-square test per measurement (chain + its prior) at a family-wise level;
-// when some fail (loss kAuto), re-solve without them, then with a Cauchy
-// loss on all from there, and flag the measurements the final test rejects.
+// Pipeline (SolveMl): Gauss-Newton on the accumulated normal equations
+// (18 + 6 per group unknowns, linear in n), each step re-linearising the
+// residuals and their covariances at the estimate and re-estimating the noise
+// by variance components (Foerstner's iteration on the whitened residuals,
+// with the redundancy of each residual block from the hat matrix; the locked
+// readings' priors carry their scatter), until the step and the noise settle.
+// Then a chi-square test per measurement (chain + its prior) at a family-wise
+// level; when some fail (loss kAuto), re-solve without them, then with a
+// Cauchy loss on all from there, and flag the measurements the final test
+// rejects.
 // Single-threaded and deterministic.
 
 #include <array>
@@ -76,8 +78,7 @@ struct MlOptions {
   MlLoss loss = MlLoss::kAuto;
   // Cauchy scale in whitened units (chain residual of 6 dof).
   double loss_scale = 3.5484810269778;  // sqrt(chi-square(6) 95 %)
-  int max_iterations = 100;             // Levenberg-Marquardt, per solve
-  int max_relinearizations = 8;         // outer solve / re-linearise rounds
+  int max_iterations = 100;             // Gauss-Newton steps per fit, each re-linearising
 };
 
 struct MlResult {
@@ -100,8 +101,8 @@ struct MlResult {
   std::vector<int> outliers;  // rejected by the final test (down-weighted)
   bool robust = false;        // the Cauchy re-solve ran
   bool converged = false;
-  int iterations = 0;  // LM iterations over every solve
-  int solves = 0;
+  int iterations = 0;  // Gauss-Newton steps over every fit
+  int solves = 0;      // fits: the first, the screen's without the outliers, the robust one
   int noise_iterations = 0;  // variance-component updates
   double objective = 0.0;    // sum of squared whitened residuals (with loss)
   std::string message;

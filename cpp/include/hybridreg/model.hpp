@@ -28,6 +28,8 @@
 #include <ceres/manifold.h>
 #include <ceres/rotation.h>
 
+#include <cmath>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -46,6 +48,25 @@ inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
   m << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
   return m;
+}
+
+// J_r(v): Exp(v + dv) = Exp(v) Exp(J_r(v) dv) to first order.
+inline Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& v) {
+  const double theta = v.norm();
+  const Eigen::Matrix3d K = Skew(v);
+  if (theta < 1e-8) return Eigen::Matrix3d::Identity() - 0.5 * K;
+  return Eigen::Matrix3d::Identity() - (1.0 - std::cos(theta)) / (theta * theta) * K +
+         (theta - std::sin(theta)) / (theta * theta * theta) * K * K;
+}
+
+// J_r(v)^-1: log(Exp(v) Exp(d)) = v + J_r(v)^-1 d to first order.
+inline Eigen::Matrix3d InverseRightJacobian(const Eigen::Vector3d& v) {
+  const double theta = v.norm();
+  const Eigen::Matrix3d K = Skew(v);
+  const double c = theta < 1e-6 ? 1.0 / 12.0
+                                : 1.0 / (theta * theta) -
+                                      (1.0 + std::cos(theta)) / (2.0 * theta * std::sin(theta));
+  return Eigen::Matrix3d::Identity() + 0.5 * K + c * K * K;
 }
 
 inline Rigid<double> ToRigid(const Pose& pose) {
