@@ -120,7 +120,8 @@ def test_three_locked_measurements_name_both_causes(capsys, tmp_path):
     sim = hybridreg.simulate(3, 0, seed=16, **NOISE)
     path = tmp_path / "three.csv"
     io.save(path, sim.A, sim.B, sim.C, sim.fixed)
-    code, out, err = run(capsys, "solve", path)
+    # The count is the auto weights' warning (3 measurements leave them no redundancy).
+    code, out, err = run(capsys, "solve", path, "--weighting", "auto")
     assert code == 0
     line = err.strip()
     assert len(err.splitlines()) == 1 and line.startswith("hybridreg: warning: undetermined")

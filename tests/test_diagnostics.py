@@ -173,7 +173,10 @@ def test_triglide_gauge_detected_and_fixed_by_min_norm(noise):
         np.testing.assert_array_equal(got[:3, :3], want[:3, :3])
     np.testing.assert_array_equal(reg.Y, keep.Y)
     assert np.isfinite(reg.translation_std).all()
-    assert reg.details["gauge"]["objective"] >= reg.details["gauge"]["objective_before"] * (
+    # At PN auto's minimum the shift cannot lower its objective (the default ML
+    # minimises another one).
+    auto, _ = solve_quietly(sim, weighting="auto")
+    assert auto.details["gauge"]["objective"] >= auto.details["gauge"]["objective_before"] * (
         1.0 - 1e-12
     )
 
@@ -282,7 +285,7 @@ def test_repeated_single_measurement_leaves_most_undetermined():
 
 def test_analyze_solution_at_a_dk_answer(general):
     dk = hybridreg.solve_dk(general.A, general.B, general.C, fixed=general.fixed)
-    pn = hybridreg.solve_pn(general.A, general.B, general.C, init=dk)
+    pn = hybridreg.solve_pn(general.A, general.B, general.C, init=dk, weighting="auto")
     at_dk = analyze_solution(general.A, general.B, general.C, dk.X, dk.Y, dk.Z)
     at_pn = analyze_solution(general.A, general.B, general.C, pn.X, pn.Y, pn.Z)
     # At PN's minimum, auto weights reproduce solve_pn's error bars.

@@ -138,7 +138,8 @@ def pn_or_value_error(A, B, C, fixed=BASE.fixed, **options):
         assert np.isfinite(reg.covariance).all()
         for std in (reg.rotation_std_deg, reg.translation_std):
             assert not np.isnan(std).any() and (std >= 0.0).all()
-        if reg.converged and "gauge" not in reg.details:
+        # A converged PN auto answer is a minimum of its weighted objective.
+        if reg.converged and "gauge" not in reg.details and reg.details["weighting"] != "ml":
             again = hybridreg.solve_pn(
                 A, B, C, init=reg, weighting=reg.weights, loss=options.get("loss")
             )
@@ -238,13 +239,14 @@ def test_pn_duplicated_measurements(copies, start):
 
 @PN_SETTINGS
 @given(scale=st.sampled_from([1e-9, 1e-3, 1e3, 1e9]))
-def test_pn_units_scale_the_answer(scale, pn_base):
+def test_pn_units_scale_the_answer(scale):
     """PN with auto weighting is unit-free: translations and their error bars
     scale, rotations stay (to the reweighting tolerance)."""
     A, B, C = BASE.A.copy(), BASE.B.copy(), BASE.C.copy()
     for T in (A, B, C):
         T[:, :3, 3] *= scale
-    reg = pn_or_value_error(A, B, C)
+    reg = pn_or_value_error(A, B, C, weighting="auto")
+    pn_base = hybridreg.solve_pn(BASE.A, BASE.B, BASE.C, fixed=BASE.fixed, weighting="auto")
     for got, want in ((reg.X, pn_base.X), (reg.Y, pn_base.Y), (reg.Z, pn_base.Z)):
         np.testing.assert_allclose(got[:3, :3], want[:3, :3], atol=1e-6)
         np.testing.assert_allclose(got[:3, 3], want[:3, 3] * scale, atol=1e-3 * scale)
@@ -311,9 +313,8 @@ def test_pn_threads_give_serial_results():
                 s.A, s.B, s.C, init="multistart", seed=k % len(sims), multistart=10
             )
         else:
-            reg = hybridreg.solve_pn(
-                s.A, s.B, s.C, fixed=s.fixed, loss="huber" if k % 3 == 1 else None
-            )
+            robust = {"weighting": "auto", "loss": "huber"} if k % 3 == 1 else {}
+            reg = hybridreg.solve_pn(s.A, s.B, s.C, fixed=s.fixed, **robust)
         return reg.X, reg.Y, reg.Z, reg.covariance
 
     count = 3 * len(sims)

@@ -12,7 +12,8 @@ from conftest import core_options
 from hybridreg import _core, reference
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning
-from hybridreg.pn import DEFAULT_LOSS_SCALE, OUTLIER_CHI_SQUARE, solve_pn
+from hybridreg.pn import DEFAULT_LOSS_SCALE, OUTLIER_CHI_SQUARE
+from hybridreg.pn import solve_pn as _solve_pn
 from hybridreg.simulate import rotation_angles_deg, rotvec_to_matrix
 
 # Noise-free recovery (degrees, length units).
@@ -68,6 +69,13 @@ def max_errors(reg, X, Y, Z, translational=False):
 
 def xyz(r):
     return (r.X, r.Y, r.Z)
+
+
+def solve_pn(*args, **kwargs):
+    """PN on Ceres over eqs. 7-10, this file's subject: weighting "auto" unless the test asks
+    for another (the default, weighting "ml", is tested in test_ml.py and test_pn_ml.py)."""
+    kwargs.setdefault("weighting", "auto")
+    return _solve_pn(*args, **kwargs)
 
 
 def solve_quietly(*args, **kwargs):

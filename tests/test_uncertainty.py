@@ -28,6 +28,9 @@ MEAN_NEES_BOUNDS = (5.0, 7.6)  # chi-square(6) has mean 6
 
 
 def solve(sim, **kwargs):
+    """solve_pn with weighting "auto" unless asked otherwise: the error bars of PN on
+    eqs. 7-10 (the default ML's coverage is bench/covariance_check.py's)."""
+    kwargs.setdefault("weighting", "auto")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", hybridreg.GaugeWarning)
         return hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **kwargs)
@@ -178,7 +181,7 @@ def test_length_unit_scales_translation_error_bars_only(unit):
     for T in (A, B, C):
         T[:, :3, 3] *= unit
     base = solve(sim)
-    scaled = hybridreg.solve_pn(A, B, C, fixed=sim.fixed)
+    scaled = hybridreg.solve_pn(A, B, C, fixed=sim.fixed, weighting="auto")
     np.testing.assert_allclose(scaled.rotation_std_deg, base.rotation_std_deg, rtol=1e-4)
     np.testing.assert_allclose(scaled.translation_std, base.translation_std * unit, rtol=1e-4)
 
@@ -201,7 +204,7 @@ def test_robust_loss_error_bars_ignore_the_outliers():
     clean = np.setdiff1d(np.arange(20), sim.outliers)
     robust = solve(sim, loss="cauchy")
     reference_reg = hybridreg.solve_pn(
-        sim.A[clean], sim.B[clean], sim.C[clean], fixed=sim.fixed[clean]
+        sim.A[clean], sim.B[clean], sim.C[clean], fixed=sim.fixed[clean], weighting="auto"
     )
     ratio = robust.translation_std / reference_reg.translation_std
     assert np.all((ratio > 0.7) & (ratio < 1.5)), ratio

@@ -212,8 +212,15 @@ std::array<bool, kStreams> AtFloor(MlNoiseModel model, const std::vector<double>
 Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<double>& theta) {
   Matrix6 S = Matrix6::Zero();
   for (const auto& [k, Q] : block.components) S += theta[k] * Q;
-  const Eigen::LLT<Matrix6> llt(S);
-  return llt.matrixL().solve(Matrix6::Identity());
+  // Jacobi scaling: the rotation rows are O(rad^2), the translation rows
+  // O(length^2); unscaled, data in a large unit exhaust Cholesky's precision.
+  Vector6 scale = S.diagonal().cwiseSqrt();
+  for (int k = 0; k < 6; ++k) {
+    if (!(scale(k) > 0.0)) scale(k) = 1.0;
+  }
+  const Vector6 inverse_scale = scale.cwiseInverse();
+  const Eigen::LLT<Matrix6> llt(inverse_scale.asDiagonal() * S * inverse_scale.asDiagonal());
+  return llt.matrixL().solve(Matrix6::Identity()) * inverse_scale.asDiagonal();
 }
 
 Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLinearization& b,
@@ -298,10 +305,16 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
 VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
                                           const std::vector<BlockLinearization>& blocks,
                                           int groups, const std::array<bool, kStreams>& start_low,
-                                          int max_updates, std::vector<double>* theta) {
+                                          int max_updates, double length_scale,
+                                          std::vector<double>* theta) {
   const int count = ComponentCount(model);
   const bool tie_first = theta->empty();
-  if (tie_first) theta->assign(count, 1.0);
+  if (tie_first) {
+    theta->assign(count, 1.0);
+    for (int k = 0; k < count; ++k) {
+      if (ComponentPart(model, k) == 1) (*theta)[k] = length_scale * length_scale;
+    }
+  }
   const std::vector<double> start = *theta;
   VarianceUpdate update;
   std::vector<double> share(count, 0.0);

@@ -62,7 +62,8 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
 Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLinearization& b,
                  const Matrix6& wb, const Eigen::MatrixXd& normal_inverse);
 
-// Foerstner's iteration at a fixed linearisation: theta_k <- theta_k
+// Foerstner's iteration at a fixed linearisation (from an empty theta: 1 rad^2
+// and length_scale^2 per component, a start that scales with the unit): theta_k <- theta_k
 // (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
 // with the components of each part tied (a common start), then free, floored
 // (ApplyFloor) after each update, until the covariances move by less than
@@ -81,7 +82,8 @@ struct VarianceUpdate {
 VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
                                           const std::vector<BlockLinearization>& blocks,
                                           int groups, const std::array<bool, kStreams>& start_low,
-                                          int max_updates, std::vector<double>* theta);
+                                          int max_updates, double length_scale,
+                                          std::vector<double>* theta);
 
 // Upper quantile x of chi-square(dof) with P(chi2 > x) = tail.
 double ChiSquareUpperQuantile(int dof, double tail);

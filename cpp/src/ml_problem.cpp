@@ -104,6 +104,7 @@ MlProblem::MlProblem(const Poses& A, const Poses& B, const Poses& C,
       options_(options),
       group_of_(locks.size(), -1),
       scales_(ComputeRelativeScales(streams_)),
+      length_scale_(LengthScale({&A, &B, &C})),
       active_(locks.size(), true) {
   for (Lock lock : {Lock::kC, Lock::kB, Lock::kA}) {
     Group group;
@@ -216,7 +217,8 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
   if (estimate && theta->empty()) {
     report.noise_iterations +=
         EstimateVarianceComponents(problem->noise_model(), report.blocks, groups,
-                                   problem->repeated(), kNoiseUpdatesPerStep, theta)
+                                   problem->repeated(), kNoiseUpdatesPerStep,
+                                   problem->length_scale(), theta)
             .updates;
   }
   // A weakly determined component (a stream seen only through the chain
@@ -248,7 +250,8 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     if (!noise_settled) {
       const VarianceUpdate update =
           EstimateVarianceComponents(problem->noise_model(), report.blocks, groups,
-                                     problem->repeated(), kNoiseUpdatesPerStep, theta);
+                                     problem->repeated(), kNoiseUpdatesPerStep,
+                                     problem->length_scale(), theta);
       report.noise_iterations += update.updates;
       noise_settled = update.change < kNoiseSettled;
     }

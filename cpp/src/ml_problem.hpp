@@ -34,6 +34,7 @@ class MlProblem {
   int MeasurementCount() const { return static_cast<int>(locks_.size()); }
   MlNoiseModel noise_model() const { return options_.noise_model; }
   double loss_scale() const { return options_.loss_scale; }
+  double length_scale() const { return length_scale_; }
   const Pose& Reading(int stream, int i) const { return (*streams_[stream])[i]; }
   // Per stream: one of its lock groups repeats exactly.
   std::array<bool, kStreams> repeated() const;
@@ -58,6 +59,7 @@ class MlProblem {
   std::vector<Group> groups_;
   std::vector<int> group_of_;  // per measurement, -1 for none
   const RelativeScales scales_;
+  const double length_scale_;  // se3.hpp's LengthScale of A, B, C
   std::vector<bool> active_;
   std::vector<int> measurement_of_;
   std::vector<int> reading_of_;  // per block: -1 for a chain, the reading's measurement for a prior
