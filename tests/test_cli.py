@@ -161,7 +161,15 @@ def test_pn_with_a_robust_loss_flags_the_injected_outliers(capsys, tmp_path):
     path = tmp_path / "d.csv"
     run(capsys, "simulate", "--out", path, "--seed", 5, "--noise", "0.05deg,0.2mm", "--outliers", 2)
     code, out, err = run(
-        capsys, "solve", path, "--weighting", "auto", "--loss", "huber", "--json", tmp_path / "r.json"
+        capsys,
+        "solve",
+        path,
+        "--weighting",
+        "auto",
+        "--loss",
+        "huber",
+        "--json",
+        tmp_path / "r.json",
     )
     assert code == 0, err
     report = json.loads((tmp_path / "r.json").read_text())

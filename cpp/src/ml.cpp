@@ -114,8 +114,7 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
     ml::ApplyFloor(options.noise_model, &theta);
   }
   MlResult result;
-  ml::FitReport fit =
-      ml::Fit(&problem, estimate, false, options.max_iterations, &unknowns, &theta);
+  ml::FitReport fit = ml::Fit(&problem, estimate, false, options.max_iterations, &unknowns, &theta);
   result.iterations = fit.iterations;
   result.solves = 1;
   result.noise_iterations = fit.noise_iterations;

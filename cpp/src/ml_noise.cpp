@@ -22,7 +22,9 @@ constexpr double kNormalTolerance = 1e-10;
 // Smallest Cholesky pivot of the scaled normal matrix (diagonal 1) for which
 // its eigenvalues are taken to be clear of kNormalTolerance.
 constexpr double kCholeskyPivot = 1e-6;
-constexpr double kVarianceTolerance = 1e-3;
+// An update that moves the covariances by less than this ends the iteration
+// (as in the fit, ml_problem.cpp: the estimate barely depends on the rest).
+constexpr double kVarianceTolerance = 1e-2;
 constexpr int kMaxTiedIterations = 30;
 constexpr int kMaxFreeIterations = 30;
 // Below this the denominator of a component holds no information.
@@ -237,8 +239,7 @@ Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLine
     const Matrix6 ag = wa.lazyProduct(a.jacobian_group);
     left += ag.lazyProduct(normal_inverse.block<6, 18>(18 + 6 * a.group, 0));
     if (b.group >= 0) {
-      left_group +=
-          ag.lazyProduct(normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group));
+      left_group += ag.lazyProduct(normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group));
     }
   }
   Matrix6 hat = left.lazyProduct(bx.transpose());
@@ -303,8 +304,8 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
 }
 
 VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
-                                          const std::vector<BlockLinearization>& blocks,
-                                          int groups, const std::array<bool, kStreams>& start_low,
+                                          const std::vector<BlockLinearization>& blocks, int groups,
+                                          const std::array<bool, kStreams>& start_low,
                                           int max_updates, double length_scale,
                                           std::vector<double>* theta) {
   const int count = ComponentCount(model);
@@ -326,7 +327,8 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
         if (start_low[StreamOfComponent(model, k)]) (*theta)[k] = FloorOf(model, tied_theta, k);
       }
     }
-    const int max_iterations = tied ? kMaxTiedIterations : std::min(kMaxFreeIterations, max_updates);
+    const int max_iterations =
+        tied ? kMaxTiedIterations : std::min(kMaxFreeIterations, max_updates);
     for (int iteration = 0; iteration < max_iterations; ++iteration) {
       const WhitenedSystem system = Whiten(blocks, groups, *theta, {});
       std::vector<double> numerator(count, 0.0), denominator(count, 0.0), trace(count, 0.0);

@@ -67,7 +67,7 @@ Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLine
 // (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
 // with the components of each part tied (a common start), then free, floored
 // (ApplyFloor) after each update, until the covariances move by less than
-// 1e-3 (VarianceUpdate::change of one update) or for max_updates updates of
+// 1e-2 (VarianceUpdate::change of one update) or for max_updates updates of
 // the free stage. Components no block
 // depends on keep their value. The free stage
 // starts the streams marked in start_low at the floor (see SolveMl: streams
@@ -80,8 +80,8 @@ struct VarianceUpdate {
   double change = 0.0;
 };
 VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
-                                          const std::vector<BlockLinearization>& blocks,
-                                          int groups, const std::array<bool, kStreams>& start_low,
+                                          const std::vector<BlockLinearization>& blocks, int groups,
+                                          const std::array<bool, kStreams>& start_low,
                                           int max_updates, double length_scale,
                                           std::vector<double>* theta);
 

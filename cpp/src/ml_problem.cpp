@@ -69,8 +69,8 @@ Unknowns Moved(const Unknowns& unknowns, const Eigen::VectorXd& step) {
 }
 
 // sum of rho(|W r|^2): the plain square, or Cauchy's c^2 log(1 + s / c^2).
-double Objective(const std::vector<Vector6>& residuals, const std::vector<Matrix6>& W,
-                 bool robust, double scale) {
+double Objective(const std::vector<Vector6>& residuals, const std::vector<Matrix6>& W, bool robust,
+                 double scale) {
   const double c2 = scale * scale;
   double sum = 0.0;
   for (size_t b = 0; b < residuals.size(); ++b) {
@@ -97,8 +97,8 @@ std::vector<Matrix6> SqrtInformations(const std::vector<BlockLinearization>& blo
 
 }  // namespace
 
-MlProblem::MlProblem(const Poses& A, const Poses& B, const Poses& C,
-                     const std::vector<Lock>& locks, const MlOptions& options)
+MlProblem::MlProblem(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& locks,
+                     const MlOptions& options)
     : streams_{&A, &B, &C},
       locks_(locks),
       options_(options),
@@ -151,8 +151,8 @@ std::vector<BlockLinearization> MlProblem::Linearize(const Unknowns& unknowns) {
     if (!active_[i]) continue;
     const int g = group_of_[i];
     const Pose& group = g >= 0 ? unknowns[3 + g] : X;  // X: unused for Lock::kNone
-    BlockLinearization block = LinearizeChain(Reading(0, i), Reading(1, i), Reading(2, i),
-                                              locks_[i], X, Y, Z, group);
+    BlockLinearization block =
+        LinearizeChain(Reading(0, i), Reading(1, i), Reading(2, i), locks_[i], X, Y, Z, group);
     block.group = g;
     AddComponents(options_.noise_model, scales_, {&Reading(0, i), &Reading(1, i), &Reading(2, i)},
                   &block);
@@ -248,17 +248,16 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     ++report.iterations;
     report.blocks = problem->Linearize(*unknowns);
     if (!noise_settled) {
-      const VarianceUpdate update =
-          EstimateVarianceComponents(problem->noise_model(), report.blocks, groups,
-                                     problem->repeated(), kNoiseUpdatesPerStep,
-                                     problem->length_scale(), theta);
+      const VarianceUpdate update = EstimateVarianceComponents(
+          problem->noise_model(), report.blocks, groups, problem->repeated(), kNoiseUpdatesPerStep,
+          problem->length_scale(), theta);
       report.noise_iterations += update.updates;
       noise_settled = update.change < kNoiseSettled;
     }
     report.converged = noise_settled && step_size < kStepSettled;
   }
-  report.objective = Objective(ResidualsOf(report.blocks), SqrtInformations(report.blocks, *theta),
-                               robust, scale);
+  report.objective =
+      Objective(ResidualsOf(report.blocks), SqrtInformations(report.blocks, *theta), robust, scale);
   return report;
 }
 

@@ -39,8 +39,8 @@ TestStatistics Standardize(const std::vector<BlockLinearization>& blocks,
       r.segment<6>(6 * k) = W * blocks[b].residual;
       for (int l = 0; l < count; ++l) {
         const int c = rows_of[i][l];
-        residual_projector.block<6, 6>(6 * k, 6 * l) -= HatCross(
-            blocks[b], W, blocks[c], system.sqrt_information[c], system.normal_inverse);
+        residual_projector.block<6, 6>(6 * k, 6 * l) -=
+            HatCross(blocks[b], W, blocks[c], system.sqrt_information[c], system.normal_inverse);
       }
     }
     // H's block has eigenvalues in [0, 1], the largest at most its trace: below

@@ -101,8 +101,8 @@ struct MlResult {
   std::vector<int> outliers;  // rejected by the final test (down-weighted)
   bool robust = false;        // the Cauchy re-solve ran
   bool converged = false;
-  int iterations = 0;  // Gauss-Newton steps over every fit
-  int solves = 0;      // fits: the first, the screen's without the outliers, the robust one
+  int iterations = 0;        // Gauss-Newton steps over every fit
+  int solves = 0;            // fits: the first, the screen's without the outliers, the robust one
   int noise_iterations = 0;  // variance-component updates
   double objective = 0.0;    // sum of squared whitened residuals (with loss)
   std::string message;
