@@ -3,8 +3,8 @@
 For noise of 0, 0.5, 1 and 2 % (the paper's relative protocol, see
 :func:`hybridreg.simulate`), many seeded trials of 20 measurements (10 with
 the parallel manipulator locked, 10 with the serial robot locked), each solved
-by D-K, by PN with the paper's unweighted cost (eq. 10) and by PN with
-hybridreg's default variance-component weighting. Reports
+by D-K, by PN with the paper's unweighted cost (eq. 10), by PN with
+variance-component weighting and by PN ml (the default). Reports
 
 (a) the mean solve time per method and noise level beside the paper's
     MATLAB figures (Table I),
@@ -242,7 +242,7 @@ def run_study(
             )
             _solve(
                 runs[(p, "pn_auto")],
-                lambda: solve_pn(*args, fixed=sim.fixed, seed=seed + t),
+                lambda: solve_pn(*args, fixed=sim.fixed, weighting="auto", seed=seed + t),
                 errors_of,
             )
             _solve(
@@ -316,9 +316,9 @@ def format_report(study: Study) -> str:
         "components, translation components) on A, B and C"
     )
     lines.append(
-        "  PN (paper): the paper's unweighted cost, eq. (10); PN (auto): hybridreg's "
-        "default weighting; PN (ml): lock-structure maximum likelihood with the "
-        "relative noise model; all start from D-K;"
+        "  PN (paper): the paper's unweighted cost, eq. (10); PN (auto): variance-"
+        "component weighting; PN (ml): hybridreg's default, lock-structure maximum "
+        "likelihood, here with the relative noise model; all start from D-K;"
     )
     lines.append(
         "  PN (paper), multistart: the paper's cost from the paper's random starts "
