@@ -246,6 +246,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     }
     *unknowns = trial;
     ++report.iterations;
+    report.blocks = {};  // freed first: two sets of blocks would double the peak memory
     report.blocks = problem->Linearize(*unknowns);
     if (!noise_settled) {
       const VarianceUpdate update = EstimateVarianceComponents(
