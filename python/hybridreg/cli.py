@@ -262,8 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=str,
         default=None,
         metavar="W",
-        help="PN: auto (default), paper, ml (lock-structure maximum "
-        "likelihood), W_ROT or W_ROT,W_TRANS",
+        help="PN: ml (lock-structure maximum likelihood, default), auto, paper, "
+        "W_ROT or W_ROT,W_TRANS",
     )
     solve.add_argument(
         "--noise-model",
@@ -275,7 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--loss",
         choices=("huber", "cauchy", "soft_l1", "auto"),
         default=None,
-        help="PN: robust loss (default none; auto: PN ml's outlier screen)",
+        help="PN: robust loss (default auto: PN ml's outlier screen; none for the other "
+        "weightings)",
     )
     solve.add_argument(
         "--loss-scale",

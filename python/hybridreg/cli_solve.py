@@ -44,7 +44,7 @@ def _solve(args, data):
         )
     from hybridreg.pn import solve_pn
 
-    weighting = parse_weighting(args.weighting) if args.weighting is not None else "auto"
+    weighting = parse_weighting(args.weighting) if args.weighting is not None else "ml"
     return solve_pn(
         data.A,
         data.B,
@@ -52,7 +52,7 @@ def _solve(args, data):
         fixed=data.fixed,
         init=args.init or "dk",
         weighting=weighting,
-        loss=args.loss,
+        loss=args.loss or "auto",
         loss_scale=args.loss_scale,
         seed=args.seed,
         noise_model=args.noise_model or "absolute",
