@@ -1,22 +1,24 @@
 """Is PN's covariance calibrated? Monte-Carlo coverage of the 95 % ellipsoids.
 
 Each trial simulates data with known noise (by default 0.1 deg / 0.5 mm on A,
-B and C, a 6-DOF parallel manipulator, 10 + 10 measurements), solves PN and
-computes, for each of X, Y and Z, the normalised estimation error squared
+B and C, or the paper's relative 0.5 %; a 6-DOF parallel manipulator, 10 + 10
+measurements), solves PN (by default ``weighting="ml"``) and computes, for
+each of X, Y and Z, the normalised estimation error squared
 ``NEES = e^T P^-1 e`` of the noise-free truth (e: tangent error, P: the 6x6
 block of ``Registration.covariance``). For a calibrated covariance NEES is
 chi-square(6): the truth is inside the 95 % ellipsoid (NEES <= 12.59) in
-95 % of the trials. The sigmas behind P are estimated from nu residual
-degrees of freedom (about 50 per part here), so NEES is closer to
-6 F(6, nu) and the expected chi-square coverage a little lower (~93 %);
-the script prints that reference too.
+95 % of the trials. The coverage is printed with its 95 % Clopper-Pearson
+interval. PN ml's covariance includes the uncertainty of its estimated noise;
+PN auto's does not: its sigmas come from nu residual degrees of freedom, so
+its NEES is closer to 6 F(6, nu), and the script prints that reference too.
 
 With ``--parallel translational`` (the triglide, a tool gauge) the truth is
 compared in the gauge the solver used: ``--gauge min_norm`` moves the truth
 by the same rule, ``--gauge prior`` gives the solver the true t_Z.
 
-    .venv/bin/python bench/covariance_check.py                     # 2000 trials
-    .venv/bin/python bench/covariance_check.py --trials 200 --noise-on A
+    .venv/bin/python bench/covariance_check.py                     # 2000 trials, both models
+    .venv/bin/python bench/covariance_check.py --trials 400 --noise-model relative
+    .venv/bin/python bench/covariance_check.py --weighting auto --noise-on A
     .venv/bin/python bench/covariance_check.py --parallel translational --gauge prior
 """
 
@@ -31,7 +33,7 @@ from concurrent.futures import ThreadPoolExecutor
 import hybridreg
 import numpy as np
 from hybridreg.uncertainty import nees
-from scipy.stats import chi2, f
+from scipy.stats import beta, chi2, f
 
 
 def min_norm_truth(X: np.ndarray, Z: np.ndarray, C: np.ndarray):
@@ -51,21 +53,25 @@ def min_norm_truth(X: np.ndarray, Z: np.ndarray, C: np.ndarray):
     return X, Z
 
 
-def trial(seed: int, args) -> dict:
+def trial(seed: int, noise_model: str, args) -> dict:
+    if noise_model == "relative":
+        noise = {"noise_percent": args.noise_percent}
+    else:
+        noise = {"noise_deg": args.noise_deg, "noise_mm": args.noise_mm}
     sim = hybridreg.simulate(
         args.n_parallel_locked,
         args.n_serial_locked,
         parallel=args.parallel,
-        noise_deg=args.noise_deg,
-        noise_mm=args.noise_mm,
         noise_on=args.noise_on,
         seed=seed,
+        **noise,
     )
     gauge = "min_norm"
     if args.gauge == "prior":
         gauge = ("t_Z", sim.Z[:3, 3])
+    model = {"noise_model": noise_model} if args.weighting == "ml" else {}
     reg = hybridreg.solve_pn(
-        sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=args.weighting, gauge=gauge
+        sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=args.weighting, gauge=gauge, **model
     )
     X_true, Z_true = sim.X, sim.Z
     if args.parallel == "translational" and args.gauge == "min_norm":
@@ -77,55 +83,79 @@ def trial(seed: int, args) -> dict:
     return {"nees": values, "nu": nu, "converged": reg.converged}
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=2000)
-    parser.add_argument("--seed", type=int, default=0, help="first seed (trial t uses seed + t)")
-    parser.add_argument("--noise-deg", type=float, default=0.1)
-    parser.add_argument("--noise-mm", type=float, default=0.5)
-    parser.add_argument("--noise-on", choices=("A", "ABC"), default="ABC")
-    parser.add_argument("--parallel", choices=("general", "translational"), default="general")
-    parser.add_argument("--gauge", choices=("min_norm", "prior"), default="min_norm")
-    parser.add_argument(
-        "--weighting", default="auto", help="auto, paper, or W (w_rot with w_trans = 1)"
-    )
-    parser.add_argument("--n-parallel-locked", type=int, default=10)
-    parser.add_argument("--n-serial-locked", type=int, default=10)
-    parser.add_argument("--threads", type=int, default=2)
-    args = parser.parse_args(argv)
-    if args.weighting not in ("auto", "paper"):
-        args.weighting = float(args.weighting)
+def clopper_pearson(inside: int, trials: int, level: float = 0.95):
+    """Exact binomial interval of a coverage (fractions)."""
+    tail = (1.0 - level) / 2.0
+    low = beta.ppf(tail, inside, trials - inside + 1) if inside > 0 else 0.0
+    high = beta.ppf(1.0 - tail, inside + 1, trials - inside) if inside < trials else 1.0
+    return float(low), float(high)
 
-    # The triglide's GaugeWarning is expected; filtered once for all threads
-    # (warnings.catch_warnings is not thread-safe).
-    warnings.simplefilter("ignore", hybridreg.GaugeWarning)
+
+def report(noise_model: str, args) -> None:
     began = time.perf_counter()
     with ThreadPoolExecutor(max_workers=args.threads) as pool:
-        results = list(pool.map(lambda t: trial(args.seed + t, args), range(args.trials)))
+        results = list(
+            pool.map(lambda t: trial(args.seed + t, noise_model, args), range(args.trials))
+        )
     elapsed = time.perf_counter() - began
-
+    if noise_model == "relative":
+        level = f"relative {args.noise_percent} %"
+    else:
+        level = f"absolute {args.noise_deg} deg / {args.noise_mm} mm"
     print(
-        f"{args.trials} trials, noise {args.noise_deg} deg / {args.noise_mm} mm on "
-        f"{args.noise_on}, {args.parallel} parallel manipulator, "
-        f"{args.n_parallel_locked}+{args.n_serial_locked} measurements, weighting "
-        f"{args.weighting}, seeds {args.seed}..{args.seed + args.trials - 1} "
-        f"({elapsed:.1f} s)"
+        f"{args.trials} trials, noise {level} on {args.noise_on}, {args.parallel} parallel "
+        f"manipulator, {args.n_parallel_locked}+{args.n_serial_locked} measurements, weighting "
+        f"{args.weighting}, seeds {args.seed}..{args.seed + args.trials - 1} ({elapsed:.1f} s)"
     )
     nu = float(np.median([r["nu"] for r in results]))
     print("truth inside the chi-square 95 % ellipsoid (NEES <= chi2(dof).ppf(0.95)):")
     for name in "XYZ":
         values = np.array([r["nees"][name][0] for r in results])
         dof = np.array([r["nees"][name][1] for r in results])
-        inside = values <= chi2.ppf(0.95, dof)
-        coverage = float(np.mean(inside))
-        stderr = float(np.sqrt(coverage * (1.0 - coverage) / len(values)))
-        reference = float(np.mean(f.cdf(chi2.ppf(0.95, dof) / dof, dof, nu)))
-        print(
-            f"  {name}: {100.0 * coverage:5.1f} % (+- {100.0 * stderr:.1f}), mean NEES "
-            f"{values.mean():.2f} (dof {int(np.median(dof))}); expected with sigmas from "
-            f"nu = {nu:.0f} dof (NEES ~ dof F(dof, nu)): {100.0 * reference:.1f} %"
+        inside = int(np.sum(values <= chi2.ppf(0.95, dof)))
+        low, high = clopper_pearson(inside, len(values))
+        line = (
+            f"  {name}: {100.0 * inside / len(values):5.1f} % (95 % interval "
+            f"{100.0 * low:.1f}-{100.0 * high:.1f}), mean NEES {values.mean():.2f} "
+            f"(dof {int(np.median(dof))})"
         )
+        if args.weighting != "ml":
+            reference = float(np.mean(f.cdf(chi2.ppf(0.95, dof) / dof, dof, nu)))
+            line += (
+                f"; expected with sigmas from nu = {nu:.0f} dof (NEES ~ dof F(dof, nu)): "
+                f"{100.0 * reference:.1f} %"
+            )
+        print(line)
     print(f"converged: {sum(r['converged'] for r in results)} of {len(results)}")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=2000)
+    parser.add_argument("--seed", type=int, default=0, help="first seed (trial t uses seed + t)")
+    parser.add_argument("--noise-deg", type=float, default=0.1)
+    parser.add_argument("--noise-mm", type=float, default=0.5)
+    parser.add_argument("--noise-percent", type=float, default=0.5, help="relative model")
+    parser.add_argument("--noise-model", choices=("absolute", "relative", "both"), default="both")
+    parser.add_argument("--noise-on", choices=("A", "ABC"), default="ABC")
+    parser.add_argument("--parallel", choices=("general", "translational"), default="general")
+    parser.add_argument("--gauge", choices=("min_norm", "prior"), default="min_norm")
+    parser.add_argument(
+        "--weighting", default="ml", help="ml, auto, paper, or W (w_rot with w_trans = 1)"
+    )
+    parser.add_argument("--n-parallel-locked", type=int, default=10)
+    parser.add_argument("--n-serial-locked", type=int, default=10)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args(argv)
+    if args.weighting not in ("ml", "auto", "paper"):
+        args.weighting = float(args.weighting)
+
+    # The triglide's GaugeWarning is expected; filtered once for all threads
+    # (warnings.catch_warnings is not thread-safe).
+    warnings.simplefilter("ignore", hybridreg.GaugeWarning)
+    models = ("absolute", "relative") if args.noise_model == "both" else (args.noise_model,)
+    for noise_model in models:
+        report(noise_model, args)
     return 0
 
 

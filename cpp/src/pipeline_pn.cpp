@@ -96,6 +96,7 @@ void Finish(const Problem& problem, const PnPipelineOptions& options, PnOutcome*
   }
   outcome->analysis =
       AnalyzeAt(problem.A, problem.B, problem.C, outcome->X, outcome->Y, outcome->Z, analysis);
+  if (outcome->has_ml) UseMlCovariance(outcome->ml, &outcome->analysis.analysis);
   outcome->analysis_time_s = SecondsSince(start);
   const std::string& warning = outcome->analysis.observability.gauge_warning;
   if (!warning.empty()) {
