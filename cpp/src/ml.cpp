@@ -521,7 +521,13 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
   result.objective = fit.objective;
 
   const ml::WhitenedSystem system = ml::Whiten(fit.blocks, groups, theta, weights);
-  result.covariance = system.normal_inverse.topLeftCorner<kMlTangentSize, kMlTangentSize>();
+  // With the noise estimated, the covariance includes that estimate's uncertainty.
+  result.covariance =
+      (estimate ? ml::NoiseAwareCovariance(fit.blocks, system, theta, weights,
+                                           ml::VarianceComponentCovariance(
+                                               options.noise_model, fit.blocks, system, theta))
+                : system.normal_inverse)
+          .topLeftCorner<kMlTangentSize, kMlTangentSize>();
   result.X = ToPose(unknowns[0]);
   result.Y = ToPose(unknowns[1]);
   result.Z = ToPose(unknowns[2]);

@@ -22,6 +22,9 @@ constexpr double kNormalTolerance = 1e-10;
 constexpr double kVarianceTolerance = 1e-3;
 constexpr int kMaxTiedIterations = 30;
 constexpr int kMaxFreeIterations = 30;
+// A variance component of a stream whose locked readings repeat is kept
+// only when it exceeds this many of its standard errors (one-sided 5 %).
+constexpr double kSignificance = 1.645;
 // Below this the denominator of a component holds no information.
 constexpr double kMinRedundancy = 1e-9;
 constexpr double kMinVariance = 1e-300;
@@ -276,61 +279,224 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   return system;
 }
 
+namespace {
+
+bool IsFloored(MlNoiseModel model, const std::vector<double>& theta, int component) {
+  return theta[component] <= FloorOf(model, theta, component) * (1.0 + 1e-9);
+}
+
+// Foerstner's updates until theta settles; tied: one factor per part; held
+// components stay at the floor. Returns the number of updates.
+int IterateComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks, int groups,
+                      bool tied, const std::vector<bool>& held, std::vector<double>* theta) {
+  const int count = ComponentCount(model);
+  const int max_iterations = tied ? kMaxTiedIterations : kMaxFreeIterations;
+  int updates = 0;
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    const WhitenedSystem system = Whiten(blocks, groups, *theta, {});
+    std::vector<double> numerator(count, 0.0), denominator(count, 0.0);
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      CheckInterrupt();
+      const Matrix6& W = system.sqrt_information[b];
+      const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
+      const Vector6 whitened = W * blocks[b].residual;
+      for (const auto& [k, Q] : blocks[b].components) {
+        const Matrix6 BQ = W * Q * W.transpose();
+        numerator[k] += whitened.dot(BQ * whitened);
+        denominator[k] += BQ.trace() - (hat * BQ).trace();
+      }
+    }
+    std::vector<double> next = *theta;
+    for (int k = 0; k < count; ++k) {
+      double num = numerator[k], den = denominator[k];
+      if (tied) {  // one factor per part: sum the part's components
+        num = den = 0.0;
+        for (int j = 0; j < count; ++j) {
+          if (ComponentPart(model, j) == ComponentPart(model, k)) {
+            num += numerator[j];
+            den += denominator[j];
+          }
+        }
+      }
+      if (den > kMinRedundancy) next[k] = (*theta)[k] * num / den;
+    }
+    ApplyFloor(model, &next);
+    const std::vector<double> floored = next;
+    for (int k = 0; k < count; ++k) {
+      if (held[k]) next[k] = FloorOf(model, floored, k);
+    }
+    double change = 0.0;
+    for (int k = 0; k < count; ++k) {
+      change = std::max(change, std::abs(next[k] - (*theta)[k]) / (*theta)[k]);
+    }
+    *theta = next;
+    ++updates;
+    if (change < kVarianceTolerance) break;
+  }
+  return updates;
+}
+
+}  // namespace
+
 int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
                                int groups, const std::array<bool, kStreams>& start_low,
                                std::vector<double>* theta) {
   const int count = ComponentCount(model);
-  const bool tie_first = theta->empty();
-  if (tie_first) theta->assign(count, 1.0);
+  std::vector<bool> held(count, false);
   int updates = 0;
-  for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
-    const bool tied = stage == 0;
-    if (stage == 1 && tie_first) {
-      const std::vector<double> tied_theta = *theta;
-      for (int k = 0; k < count; ++k) {
-        if (start_low[StreamOfComponent(model, k)]) (*theta)[k] = FloorOf(model, tied_theta, k);
-      }
-    }
-    const int max_iterations = tied ? kMaxTiedIterations : kMaxFreeIterations;
-    for (int iteration = 0; iteration < max_iterations; ++iteration) {
-      const WhitenedSystem system = Whiten(blocks, groups, *theta, {});
-      std::vector<double> numerator(count, 0.0), denominator(count, 0.0);
-      for (size_t b = 0; b < blocks.size(); ++b) {
-        CheckInterrupt();
-        const Matrix6& W = system.sqrt_information[b];
-        const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
-        const Vector6 whitened = W * blocks[b].residual;
-        for (const auto& [k, Q] : blocks[b].components) {
-          const Matrix6 BQ = W * Q * W.transpose();
-          numerator[k] += whitened.dot(BQ * whitened);
-          denominator[k] += BQ.trace() - (hat * BQ).trace();
-        }
-      }
-      std::vector<double> next = *theta;
-      for (int k = 0; k < count; ++k) {
-        double num = numerator[k], den = denominator[k];
-        if (tied) {  // one factor per part: sum the part's components
-          num = den = 0.0;
-          for (int j = 0; j < count; ++j) {
-            if (ComponentPart(model, j) == ComponentPart(model, k)) {
-              num += numerator[j];
-              den += denominator[j];
-            }
-          }
-        }
-        if (den > kMinRedundancy) next[k] = (*theta)[k] * num / den;
-      }
-      ApplyFloor(model, &next);
-      double change = 0.0;
-      for (int k = 0; k < count; ++k) {
-        change = std::max(change, std::abs(next[k] - (*theta)[k]) / (*theta)[k]);
-      }
-      *theta = next;
-      ++updates;
-      if (change < kVarianceTolerance) break;
+  if (theta->empty()) {
+    theta->assign(count, 1.0);
+    updates += IterateComponents(model, blocks, groups, true, held, theta);
+    const std::vector<double> tied_theta = *theta;
+    for (int k = 0; k < count; ++k) {
+      if (start_low[StreamOfComponent(model, k)]) (*theta)[k] = FloorOf(model, tied_theta, k);
     }
   }
-  return updates;
+  updates += IterateComponents(model, blocks, groups, false, held, theta);
+  // A stream marked start_low is seen only through the chain residuals, where
+  // its noise and that of the others are hard to tell apart: an estimate
+  // within kSignificance standard errors of zero is noise of the others
+  // assigned to it, and costs them weight. Such components are held at the floor.
+  const Eigen::MatrixXd covariance =
+      VarianceComponentCovariance(model, blocks, Whiten(blocks, groups, *theta, {}), *theta);
+  bool any = false;
+  for (int k = 0; k < count; ++k) {
+    if (!start_low[StreamOfComponent(model, k)] || IsFloored(model, *theta, k)) continue;
+    held[k] = 1.0 < kSignificance * std::sqrt(covariance(k, k));
+    any = any || held[k];
+  }
+  if (!any) return updates;
+  const std::vector<double> before = *theta;
+  for (int k = 0; k < count; ++k) {
+    if (held[k]) (*theta)[k] = FloorOf(model, before, k);
+  }
+  return updates + IterateComponents(model, blocks, groups, false, held, theta);
+}
+
+namespace {
+
+// out += (W J)^T M (W J) of one block (M symmetric), in the columns of the
+// unknowns it touches.
+void AddCongruence(const BlockLinearization& block, const Matrix6& W, const Matrix6& M,
+                   double weight, Eigen::MatrixXd* out) {
+  const Matrix6x18 jx = W * block.jacobian_xyz;
+  const Matrix6x18 mjx = M * jx;
+  out->topLeftCorner<18, 18>().noalias() += weight * jx.transpose() * mjx;
+  if (block.group < 0) return;
+  const int c = 18 + 6 * block.group;
+  const Matrix6 jg = W * block.jacobian_group;
+  out->block<18, 6>(0, c).noalias() += weight * mjx.transpose() * jg;
+  out->block<6, 18>(c, 0).noalias() += weight * jg.transpose() * mjx;
+  out->block<6, 6>(c, c).noalias() += weight * jg.transpose() * M * jg;
+}
+
+// The whitened components theta_k W Q_k W^T (at most I) of one block whose k
+// has `use`.
+std::vector<std::pair<int, Matrix6>> WhitenedComponents(const BlockLinearization& block,
+                                                        const Matrix6& W,
+                                                        const std::vector<double>& theta,
+                                                        const std::vector<bool>& use) {
+  std::vector<std::pair<int, Matrix6>> out;
+  for (const auto& [k, Q] : block.components) {
+    if (use[k]) out.emplace_back(k, theta[k] * W * Q * W.transpose());
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
+                                            const std::vector<BlockLinearization>& blocks,
+                                            const WhitenedSystem& system,
+                                            const std::vector<double>& theta) {
+  const int count = ComponentCount(model);
+  const int columns = static_cast<int>(system.normal_inverse.rows());
+  std::vector<bool> estimated(count);
+  for (int k = 0; k < count; ++k) estimated[k] = !IsFloored(model, theta, k);
+  // tr((I - H) A (I - H) B) = tr(A B) - 2 tr(H A B) + tr(H A H B) for A, B
+  // block diagonal; the last term is tr(N^+ G_k N^+ G_l), G_k = J~^T Q~_k J~.
+  Eigen::MatrixXd fisher = Eigen::MatrixXd::Zero(count, count);
+  std::vector<Eigen::MatrixXd> gram(count, Eigen::MatrixXd::Zero(columns, columns));
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    CheckInterrupt();
+    const Matrix6& W = system.sqrt_information[b];
+    const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
+    const auto whitened = WhitenedComponents(blocks[b], W, theta, estimated);
+    for (const auto& [k, Qk] : whitened) {
+      AddCongruence(blocks[b], W, Qk, 1.0, &gram[k]);
+      for (const auto& [l, Ql] : whitened) {
+        const Matrix6 product = Qk * Ql;
+        fisher(k, l) += product.trace() - 2.0 * (hat * product).trace();
+      }
+    }
+  }
+  std::vector<Eigen::MatrixXd> projected(count);
+  for (int k = 0; k < count; ++k) {
+    if (estimated[k]) projected[k] = system.normal_inverse * gram[k];
+  }
+  std::vector<int> used;
+  for (int k = 0; k < count; ++k) {
+    if (!estimated[k]) continue;
+    for (int l = 0; l < count; ++l) {
+      if (estimated[l]) fisher(k, l) += (projected[k].cwiseProduct(projected[l].transpose())).sum();
+    }
+    if (fisher(k, k) > 0.0) used.push_back(k);
+  }
+  const int m = static_cast<int>(used.size());
+  Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(count, count);
+  if (m == 0) return covariance;
+  Eigen::MatrixXd sub(m, m);
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < m; ++j) sub(i, j) = 0.5 * fisher(used[i], used[j]);
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(sub);
+  if (eigen.info() != Eigen::Success ||
+      !(eigen.eigenvalues()(0) > kNormalTolerance * eigen.eigenvalues()(m - 1)))
+    return covariance;  // components not separable: no second-order term
+  const Eigen::MatrixXd inverse = eigen.eigenvectors() *
+                                  eigen.eigenvalues().cwiseInverse().asDiagonal() *
+                                  eigen.eigenvectors().transpose();
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < m; ++j) covariance(used[i], used[j]) = inverse(i, j);
+  }
+  return covariance;
+}
+
+Eigen::MatrixXd NoiseAwareCovariance(const std::vector<BlockLinearization>& blocks,
+                                     const WhitenedSystem& system, const std::vector<double>& theta,
+                                     const std::vector<double>& weights,
+                                     const Eigen::MatrixXd& component_covariance) {
+  const int count = static_cast<int>(component_covariance.rows());
+  const int columns = static_cast<int>(system.normal_inverse.rows());
+  std::vector<bool> use(count);
+  for (int k = 0; k < count; ++k) use[k] = component_covariance(k, k) > 0.0;
+  Eigen::MatrixXd bias = Eigen::MatrixXd::Zero(columns, columns);
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    CheckInterrupt();
+    const Matrix6& W = system.sqrt_information[b];
+    const auto whitened = WhitenedComponents(blocks[b], W, theta, use);
+    Matrix6 M = Matrix6::Zero();
+    for (const auto& [k, Qk] : whitened) {
+      for (const auto& [l, Ql] : whitened) M += component_covariance(k, l) * Qk * Ql;
+    }
+    if (whitened.empty()) continue;
+    AddCongruence(blocks[b], W, 0.5 * (M + M.transpose()), weights.empty() ? 1.0 : weights[b],
+                  &bias);
+  }
+  const Eigen::MatrixXd& P = system.normal_inverse;
+  // (I - P D)^-1 P = (N - D)^-1 for an invertible N.
+  Eigen::MatrixXd corrected =
+      (Eigen::MatrixXd::Identity(columns, columns) - P * bias).partialPivLu().solve(P);
+  corrected = 0.5 * (corrected + corrected.transpose()).eval();
+  const Eigen::VectorXd scale = corrected.diagonal().cwiseMax(0.0).cwiseSqrt();
+  bool definite = (scale.array() > 0.0).all();
+  if (definite) {
+    const Eigen::MatrixXd scaled =
+        scale.cwiseInverse().asDiagonal() * corrected * scale.cwiseInverse().asDiagonal();
+    definite = Eigen::LLT<Eigen::MatrixXd>(scaled).info() == Eigen::Success;
+  }
+  if (definite) return corrected;
+  return P + P * bias * P;
 }
 
 double ChiSquareUpperQuantile(int dof, double tail) {

@@ -72,6 +72,29 @@ int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinear
                                int groups, const std::array<bool, kStreams>& start_low,
                                std::vector<double>* theta);
 
+// Relative covariance of the estimated variance components, Cov(theta^_k /
+// theta_k, theta^_l / theta_l): the inverse of their REML Fisher information
+// F_kl = 1/2 tr((I - H) Q~_k (I - H) Q~_l), Q~_k = theta_k W Q_k W^T, over
+// every row of the whitened system at theta (2 / (n - p) for one component).
+// Components held at the floor are not estimates: their rows and columns are
+// zero, as are all when the components cannot be told apart.
+Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
+                                            const std::vector<BlockLinearization>& blocks,
+                                            const WhitenedSystem& system,
+                                            const std::vector<double>& theta);
+
+// The covariance of the unknowns with the uncertainty of the estimated noise
+// (C, from VarianceComponentCovariance): N^+ is only the conditional
+// covariance given theta, and its inverse at an estimated theta is biased
+// upwards, E[N(theta^)] = N(theta) + D to second order with
+// D = sum_b (W J)_b^T sym(sum_kl C_kl Q~_k Q~_l) (W J)_b, Q~_k as there.
+// Returns (N - D)^-1 (for one component P nu / (nu - 2), the covariance of
+// Student's t), or N^+ + N^+ D N^+ where N - D is not positive definite.
+Eigen::MatrixXd NoiseAwareCovariance(const std::vector<BlockLinearization>& blocks,
+                                     const WhitenedSystem& system, const std::vector<double>& theta,
+                                     const std::vector<double>& weights,
+                                     const Eigen::MatrixXd& component_covariance);
+
 // Upper quantile x of chi-square(dof) with P(chi2 > x) = tail.
 double ChiSquareUpperQuantile(int dof, double tail);
 

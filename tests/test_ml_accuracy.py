@@ -1,0 +1,74 @@
+"""Accuracy properties of the ML estimator: its covariance and the repeated-readings case.
+
+The coverage itself is measured in bench/covariance_check.py (both noise models, >= 400
+trials); here, fast seeded properties that fail when the covariance or the noise
+estimate of an exact stream is wrong.
+"""
+
+from __future__ import annotations
+
+import hybridreg
+import numpy as np
+import pytest
+from hybridreg import _core
+from hybridreg.uncertainty import nees
+
+# Mean NEES of X, Y, Z over the seeds below is 6 for a calibrated covariance; its
+# standard error here is about 0.2 (chi-square(6), 3 x 60 values).
+NEES_SEEDS = range(60)
+NEES_RANGE = (5.0, 7.0)
+
+
+def _core_ml(sim, **options):
+    dk = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    opts = _core.MlOptions()
+    for name, value in options.items():
+        setattr(opts, name, value)
+    return _core.solve_ml(sim.A, sim.B, sim.C, "".join(sim.fixed), dk.X, dk.Y, dk.Z, opts)
+
+
+def _mean_nees(noise_model, **simulation):
+    values = []
+    for seed in NEES_SEEDS:
+        sim = hybridreg.simulate(seed=seed, **simulation)
+        reg = hybridreg.solve_pn(
+            sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml", noise_model=noise_model
+        )
+        for value, dof in nees(reg.covariance, reg.X, reg.Y, reg.Z, sim.X, sim.Y, sim.Z).values():
+            assert dof == 6
+            values.append(value)
+    return float(np.mean(values))
+
+
+def test_registration_covariance_is_the_ml_covariance():
+    sim = hybridreg.simulate(seed=3, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+    core = np.asarray(_core_ml(sim).covariance)
+    np.testing.assert_allclose(reg.covariance, core, rtol=1e-6, atol=1e-12 * np.abs(core).max())
+    np.testing.assert_allclose(reg.translation_std[1], np.sqrt(np.diag(core)[9:12]), rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "noise_model, simulation",
+    [
+        ("absolute", {"noise_deg": 0.1, "noise_mm": 0.5, "noise_on": "ABC"}),
+        ("relative", {"noise_percent": 0.5}),
+    ],
+)
+def test_covariance_is_calibrated_on_average(noise_model, simulation):
+    assert NEES_RANGE[0] < _mean_nees(noise_model, **simulation) < NEES_RANGE[1]
+
+
+def test_estimated_noise_widens_the_covariance_by_its_own_uncertainty():
+    """With the noise estimated, the covariance is that at the estimated noise plus a
+    positive semi-definite term for the estimate's uncertainty (it vanishes when the
+    noise is given)."""
+    sim = hybridreg.simulate(seed=4, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
+    estimated = _core_ml(sim, loss=_core.MlLoss.none)
+    given = _core_ml(sim, loss=_core.MlLoss.none, noise_given=True, noise=list(estimated.noise))
+    difference = np.asarray(estimated.covariance) - np.asarray(given.covariance)
+    scale = np.sqrt(np.outer(np.diag(given.covariance), np.diag(given.covariance)))
+    eigenvalues = np.linalg.eigvalsh(difference / scale)
+    assert eigenvalues.min() > -1e-6
+    # About 2 / nu of the covariance with nu ~ 10-60 residual degrees of freedom per component.
+    assert 0.01 < np.trace(difference / scale) / 18.0 < 0.5
