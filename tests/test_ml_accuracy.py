@@ -17,6 +17,8 @@ from hybridreg.uncertainty import nees
 # standard error here is about 0.2 (chi-square(6), 3 x 60 values).
 NEES_SEEDS = range(60)
 NEES_RANGE = (5.0, 7.0)
+# The floor of an exact stream's noise (ml.hpp's kMlNoiseFloor), with rounding.
+FLOOR = 1.001e-2
 
 
 def _core_ml(sim, **options):
@@ -72,3 +74,36 @@ def test_estimated_noise_widens_the_covariance_by_its_own_uncertainty():
     assert eigenvalues.min() > -1e-6
     # About 2 / nu of the covariance with nu ~ 10-60 residual degrees of freedom per component.
     assert 0.01 < np.trace(difference / scale) / 18.0 < 0.5
+
+
+def test_exact_streams_keep_the_floor_so_a_keeps_its_noise():
+    """Noise on A only: the locked readings of B and C repeat, and the chain residuals alone
+    cannot tell A's noise from theirs. Without evidence B and C stay at the floor and A gets
+    its noise, so that ML weights A as given noise would."""
+    floored = 0
+    seeds = range(20)
+    for seed in seeds:
+        sim = hybridreg.simulate(seed=seed, noise_deg=0.1, noise_mm=0.5)
+        result = _core_ml(sim, loss=_core.MlLoss.none)
+        a = result.noise[0]
+        floored += all(
+            n.rotation_deg <= FLOOR * a.rotation_deg and n.translation <= FLOOR * a.translation
+            for n in result.noise[1:]
+        )
+        assert result.noise[0].rotation_deg == pytest.approx(0.1, rel=0.4)
+    assert floored >= 18
+
+
+def test_a_repeated_stream_with_real_noise_keeps_it():
+    """Readings of C that repeat (a controller reporting its command) while its moving readings
+    carry noise well above A's: C's noise is estimated from the chain residuals."""
+    sim = hybridreg.simulate(20, 20, seed=2, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
+    rng = np.random.default_rng(2)
+    C = sim.C.copy()
+    locked = np.flatnonzero(sim.fixed == "C")
+    C[locked] = C[locked[0]]
+    moving = np.flatnonzero(sim.fixed == "B")
+    C[moving, :3, 3] += rng.normal(scale=2.0, size=(len(moving), 3))
+    reg = hybridreg.solve_pn(sim.A, sim.B, C, fixed=sim.fixed, weighting="ml", loss=None)
+    assert reg.details["ml"]["repeated"] == (False, False, True)
+    assert reg.noise["C"][1] == pytest.approx(2.0, rel=0.4)
