@@ -353,6 +353,8 @@ int EstimateVarianceComponents(MlNoiseModel model, const std::vector<BlockLinear
     }
   }
   updates += IterateComponents(model, blocks, groups, false, held, theta);
+  if (std::none_of(start_low.begin(), start_low.end(), [](bool low) { return low; }))
+    return updates;
   // A stream marked start_low is seen only through the chain residuals, where
   // its noise and that of the others are hard to tell apart: an estimate
   // within kSignificance standard errors of zero is noise of the others
