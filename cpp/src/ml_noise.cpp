@@ -27,6 +27,9 @@ constexpr double kCholeskyPivot = 1e-6;
 constexpr double kVarianceTolerance = 1e-2;
 constexpr int kMaxTiedIterations = 30;
 constexpr int kMaxFreeIterations = 30;
+// A variance component of a stream whose locked readings repeat is kept
+// only when it exceeds this many of its standard errors (one-sided 5 %).
+constexpr double kSignificance = 1.645;
 // Below this the denominator of a component holds no information.
 constexpr double kMinRedundancy = 1e-9;
 constexpr double kMinVariance = 1e-300;
@@ -181,13 +184,17 @@ double FloorOf(MlNoiseModel model, const std::vector<double>& theta, int compone
   return std::max(kMlNoiseFloor * kMlNoiseFloor * largest, kMinVariance);
 }
 
-// sum_k share_k |after_k - before_k| / before_k: how much the covariances
-// move, not the small components that barely enter them.
+// sum_k s_k |after_k - before_k| / before_k, s_k the larger of k's share
+// of the whitened variance before and after (share_k max(1, after_k /
+// before_k)): how much the covariances move, not the small components that
+// barely enter them, unless a small one grows into a large one (a stream
+// started at the floor whose readings carry real noise).
 double WeightedChange(const std::vector<double>& share, const std::vector<double>& before,
                       const std::vector<double>& after) {
   double change = 0.0;
   for (size_t k = 0; k < before.size(); ++k) {
-    change += share[k] * std::abs(after[k] - before[k]) / before[k];
+    const double ratio = after[k] / before[k];
+    change += share[k] * std::max(1.0, ratio) * std::abs(ratio - 1.0);
   }
   return change;
 }
@@ -303,11 +310,20 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   return system;
 }
 
-VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
-                                          const std::vector<BlockLinearization>& blocks, int groups,
-                                          const std::array<bool, kStreams>& start_low,
-                                          int max_updates, double length_scale,
-                                          std::vector<double>* theta) {
+namespace {
+
+bool IsFloored(MlNoiseModel model, const std::vector<double>& theta, int component) {
+  return theta[component] <= FloorOf(model, theta, component) * (1.0 + 1e-9);
+}
+
+// Foerstner's updates until theta settles (tied first when theta is empty:
+// one factor per part); components marked `held` stay at the floor. `shares`
+// gets each component's share of the whitened variance.
+VarianceUpdate IterateComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
+                                 int groups, const std::array<bool, kStreams>& start_low,
+                                 int max_updates, double length_scale,
+                                 const std::vector<bool>& held, std::vector<double>* theta,
+                                 std::vector<double>* shares) {
   const int count = ComponentCount(model);
   const bool tie_first = theta->empty();
   if (tie_first) {
@@ -318,7 +334,8 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
   }
   const std::vector<double> start = *theta;
   VarianceUpdate update;
-  std::vector<double> share(count, 0.0);
+  std::vector<double>& share = *shares;
+  share.assign(count, 0.0);
   for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
     const bool tied = stage == 0;
     if (stage == 1 && tie_first) {
@@ -363,6 +380,10 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
         if (den > kMinRedundancy) next[k] = (*theta)[k] * num / den;
       }
       ApplyFloor(model, &next);
+      const std::vector<double> floored = next;
+      for (int k = 0; k < count; ++k) {
+        if (held[k]) next[k] = FloorOf(model, floored, k);
+      }
       // Each component's share of the whitened variance (they sum to 1).
       const double total = 6.0 * static_cast<double>(blocks.size());
       for (int k = 0; k < count; ++k) share[k] = (*theta)[k] * trace[k] / total;
@@ -374,6 +395,174 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
   }
   update.change = WeightedChange(share, start, *theta);
   return update;
+}
+
+}  // namespace
+
+VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
+                                          const std::vector<BlockLinearization>& blocks, int groups,
+                                          const std::array<bool, kStreams>& start_low,
+                                          int max_updates, double length_scale,
+                                          std::vector<double>* theta) {
+  const int count = ComponentCount(model);
+  const std::vector<double> start = theta->empty() ? std::vector<double>{} : *theta;
+  std::vector<bool> held(count, false);
+  std::vector<double> shares;
+  // The first estimate starts every stream at the tied value, so that a
+  // repeating stream whose moving readings are noisy can show it (from the
+  // floor, the others absorb its noise and it never rises); the test below
+  // then holds the repeating streams whose estimate is not significant.
+  VarianceUpdate update =
+      IterateComponents(model, blocks, groups, {}, max_updates, length_scale, held, theta, &shares);
+  if (std::none_of(start_low.begin(), start_low.end(), [](bool low) { return low; })) return update;
+  // A stream marked start_low is seen only through the chain residuals, where
+  // its noise and that of the others are hard to tell apart: an estimate
+  // within kSignificance standard errors of zero is noise of the others
+  // assigned to it, and costs them weight. Such components are held at the floor.
+  const Eigen::MatrixXd covariance =
+      VarianceComponentCovariance(model, blocks, Whiten(blocks, groups, *theta, {}), *theta);
+  bool any = false;
+  for (int k = 0; k < count; ++k) {
+    if (!start_low[StreamOfComponent(model, k)] || IsFloored(model, *theta, k)) continue;
+    held[k] = 1.0 < kSignificance * std::sqrt(covariance(k, k));
+    any = any || held[k];
+  }
+  if (!any) return update;
+  const std::vector<double> before = *theta;
+  for (int k = 0; k < count; ++k) {
+    if (held[k]) (*theta)[k] = FloorOf(model, before, k);
+  }
+  const VarianceUpdate again = IterateComponents(model, blocks, groups, start_low, max_updates,
+                                                 length_scale, held, theta, &shares);
+  update.updates += again.updates;
+  if (!start.empty()) update.change = WeightedChange(shares, start, *theta);
+  return update;
+}
+
+namespace {
+
+// out += (W J)^T M (W J) of one block (M symmetric), in the columns of the
+// unknowns it touches.
+void AddCongruence(const BlockLinearization& block, const Matrix6& W, const Matrix6& M,
+                   double weight, Eigen::MatrixXd* out) {
+  const Matrix6x18 jx = W * block.jacobian_xyz;
+  const Matrix6x18 mjx = M * jx;
+  out->topLeftCorner<18, 18>().noalias() += weight * jx.transpose() * mjx;
+  if (block.group < 0) return;
+  const int c = 18 + 6 * block.group;
+  const Matrix6 jg = W * block.jacobian_group;
+  out->block<18, 6>(0, c).noalias() += weight * mjx.transpose() * jg;
+  out->block<6, 18>(c, 0).noalias() += weight * jg.transpose() * mjx;
+  out->block<6, 6>(c, c).noalias() += weight * jg.transpose() * M * jg;
+}
+
+// The whitened components theta_k W Q_k W^T (at most I) of one block whose k
+// has `use`.
+std::vector<std::pair<int, Matrix6>> WhitenedComponents(const BlockLinearization& block,
+                                                        const Matrix6& W,
+                                                        const std::vector<double>& theta,
+                                                        const std::vector<bool>& use) {
+  std::vector<std::pair<int, Matrix6>> out;
+  for (const auto& [k, Q] : block.components) {
+    if (use[k]) out.emplace_back(k, theta[k] * W * Q * W.transpose());
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
+                                            const std::vector<BlockLinearization>& blocks,
+                                            const WhitenedSystem& system,
+                                            const std::vector<double>& theta) {
+  const int count = ComponentCount(model);
+  const int columns = static_cast<int>(system.normal_inverse.rows());
+  std::vector<bool> estimated(count);
+  for (int k = 0; k < count; ++k) estimated[k] = !IsFloored(model, theta, k);
+  // tr((I - H) A (I - H) B) = tr(A B) - 2 tr(H A B) + tr(H A H B) for A, B
+  // block diagonal; the last term is tr(N^+ G_k N^+ G_l), G_k = J~^T Q~_k J~.
+  Eigen::MatrixXd fisher = Eigen::MatrixXd::Zero(count, count);
+  std::vector<Eigen::MatrixXd> gram(count, Eigen::MatrixXd::Zero(columns, columns));
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    CheckInterrupt();
+    const Matrix6& W = system.sqrt_information[b];
+    const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
+    const auto whitened = WhitenedComponents(blocks[b], W, theta, estimated);
+    for (const auto& [k, Qk] : whitened) {
+      AddCongruence(blocks[b], W, Qk, 1.0, &gram[k]);
+      for (const auto& [l, Ql] : whitened) {
+        const Matrix6 product = Qk * Ql;
+        fisher(k, l) += product.trace() - 2.0 * (hat * product).trace();
+      }
+    }
+  }
+  std::vector<Eigen::MatrixXd> projected(count);
+  for (int k = 0; k < count; ++k) {
+    if (estimated[k]) projected[k] = system.normal_inverse * gram[k];
+  }
+  std::vector<int> used;
+  for (int k = 0; k < count; ++k) {
+    if (!estimated[k]) continue;
+    for (int l = 0; l < count; ++l) {
+      if (estimated[l]) fisher(k, l) += (projected[k].cwiseProduct(projected[l].transpose())).sum();
+    }
+    if (fisher(k, k) > 0.0) used.push_back(k);
+  }
+  const int m = static_cast<int>(used.size());
+  Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(count, count);
+  if (m == 0) return covariance;
+  Eigen::MatrixXd sub(m, m);
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < m; ++j) sub(i, j) = 0.5 * fisher(used[i], used[j]);
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(sub);
+  if (eigen.info() != Eigen::Success ||
+      !(eigen.eigenvalues()(0) > kNormalTolerance * eigen.eigenvalues()(m - 1)))
+    return covariance;  // components not separable: no second-order term
+  const Eigen::MatrixXd inverse = eigen.eigenvectors() *
+                                  eigen.eigenvalues().cwiseInverse().asDiagonal() *
+                                  eigen.eigenvectors().transpose();
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < m; ++j) covariance(used[i], used[j]) = inverse(i, j);
+  }
+  return covariance;
+}
+
+Eigen::MatrixXd NoiseAwareCovariance(const std::vector<BlockLinearization>& blocks,
+                                     const WhitenedSystem& system, const std::vector<double>& theta,
+                                     const std::vector<double>& weights,
+                                     const Eigen::MatrixXd& component_covariance) {
+  const int count = static_cast<int>(component_covariance.rows());
+  const int columns = static_cast<int>(system.normal_inverse.rows());
+  std::vector<bool> use(count);
+  for (int k = 0; k < count; ++k) use[k] = component_covariance(k, k) > 0.0;
+  Eigen::MatrixXd bias = Eigen::MatrixXd::Zero(columns, columns);
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    CheckInterrupt();
+    const Matrix6& W = system.sqrt_information[b];
+    const auto whitened = WhitenedComponents(blocks[b], W, theta, use);
+    Matrix6 M = Matrix6::Zero();
+    for (const auto& [k, Qk] : whitened) {
+      for (const auto& [l, Ql] : whitened) M += component_covariance(k, l) * Qk * Ql;
+    }
+    if (whitened.empty()) continue;
+    AddCongruence(blocks[b], W, 0.5 * (M + M.transpose()), weights.empty() ? 1.0 : weights[b],
+                  &bias);
+  }
+  const Eigen::MatrixXd& P = system.normal_inverse;
+  // (I - P D)^-1 P = (N - D)^-1 for an invertible N.
+  Eigen::MatrixXd corrected =
+      (Eigen::MatrixXd::Identity(columns, columns) - P * bias).partialPivLu().solve(P);
+  corrected = 0.5 * (corrected + corrected.transpose()).eval();
+  const Eigen::VectorXd scale = corrected.diagonal().cwiseMax(0.0).cwiseSqrt();
+  bool definite = (scale.array() > 0.0).all();
+  if (definite) {
+    const Eigen::MatrixXd scaled =
+        scale.cwiseInverse().asDiagonal() * corrected * scale.cwiseInverse().asDiagonal();
+    definite = Eigen::LLT<Eigen::MatrixXd>(scaled).info() == Eigen::Success;
+  }
+  if (definite) return corrected;
+  return P + P * bias * P;
 }
 
 double ChiSquareUpperQuantile(int dof, double tail) {
