@@ -85,25 +85,29 @@ Cell CellOf(const Pose& pose, double tolerance, const Eigen::Matrix3d& r0) {
   return cell;
 }
 
+// Below this many readings every pair is tested: cheaper than the grid's 81
+// binary searches per reading (they made D-K at n = 20 2.5x slower).
+constexpr int kGridMinReadings = 256;
+
 // Largest set of readings that agree with one of them: for each reading not
 // yet in a set (in index order), the readings within the tolerances of it.
-// Candidates come from the 243 neighbouring grid cells, found by 81 binary searches
-// in the readings sorted by cell (the 3 cells along the last angle are one run),
-// so a lock group is not rescanned for every moving reading that is near it
-// in one coordinate (that made detection quadratic at large n). |t| /
-// tolerance <= 50 sqrt(n), so the cell indices cannot overflow.
+// From kGridMinReadings on, candidates come from the 243 neighbouring grid cells, found by 81
+// binary searches in the readings sorted by cell (the 3 cells along the last angle are one run), so
+// a lock group is not rescanned for every moving reading that is near it in one coordinate (that
+// made detection quadratic at large n). |t| / tolerance <= 50 sqrt(n), so the cell indices cannot
+// overflow.
 std::vector<int> LargestCluster(const Poses& poses) {
   const double tolerance = kDetectTranslationFraction * StreamLength(poses);
   const int n = static_cast<int>(poses.size());
-  std::vector<Cell> cells(n);
-  std::vector<int> order(n);
-  for (int i = 0; i < n; ++i) {
+  const bool grid = n >= kGridMinReadings;
+  std::vector<Cell> cells(grid ? n : 0), sorted(grid ? n : 0);
+  std::vector<int> order(grid ? n : 0);
+  for (int i = 0; grid && i < n; ++i) {
     cells[i] = CellOf(poses[i], tolerance, poses[0].topLeftCorner<3, 3>());
     order[i] = i;
   }
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return cells[a] < cells[b]; });
-  std::vector<Cell> sorted(n);
-  for (int k = 0; k < n; ++k) sorted[k] = cells[order[k]];
+  for (int k = 0; grid && k < n; ++k) sorted[k] = cells[order[k]];
   std::vector<bool> visited(n, false);
   std::vector<int> best, members;
   const auto agrees = [&](int i, int j) {
@@ -115,8 +119,11 @@ std::vector<int> LargestCluster(const Poses& poses) {
     CheckInterrupt();
     if (visited[i]) continue;
     members.clear();
-    const Cell& c = cells[i];
-    for (int d = 0; d < 81; ++d) {
+    for (int j = 0; !grid && j < n; ++j) {
+      if (agrees(i, j)) members.push_back(j);
+    }
+    for (int d = 0; grid && d < 81; ++d) {
+      const Cell& c = cells[i];
       Cell low = c;
       for (int k = 0, rest = d; k < 4; ++k, rest /= 3) low[k] += rest % 3 - 1;
       Cell high = low;

@@ -96,15 +96,17 @@ std::string FormatBytes(double bytes) {
 
 }  // namespace
 
-MemoryLimit AvailableMemory() {
+MemoryLimit AvailableMemory(bool read_system) {
   MemoryLimit limit{std::numeric_limits<std::size_t>::max(), "no known limit"};
   const auto lower = [&limit](Bytes bytes, const std::string& source) {
     if (bytes < limit.bytes) limit = {static_cast<std::size_t>(bytes), source};
   };
-  if (const auto kib = ReadField("/proc/meminfo", "MemAvailable:")) {
-    lower(*kib * 1024, "MemAvailable");
+  if (read_system) {
+    if (const auto kib = ReadField("/proc/meminfo", "MemAvailable:")) {
+      lower(*kib * 1024, "MemAvailable");
+    }
+    if (const auto room = CgroupHeadroom()) lower(*room, "the cgroup memory limit");
   }
-  if (const auto room = CgroupHeadroom()) lower(*room, "the cgroup memory limit");
   if (const char* value = std::getenv(kMemoryLimitVariable)) {
     char* end = nullptr;
     const double mib = std::strtod(value, &end);
@@ -122,7 +124,7 @@ void CheckMemoryFits(const std::string& method, const ArrayView& A,
   if (A.shape.size() != 3 || A.shape[0] <= 0) return;
   const auto n = static_cast<std::size_t>(A.shape[0]);
   const double needed = static_cast<double>(n) * static_cast<double>(bytes_per_measurement);
-  const MemoryLimit limit = AvailableMemory();
+  const MemoryLimit limit = AvailableMemory(needed >= static_cast<double>(kSystemCheckBytes));
   if (needed <= static_cast<double>(limit.bytes)) return;
   throw std::invalid_argument(method + ": " + std::to_string(n) + " measurements need about " +
                               FormatBytes(needed) + " (" + std::to_string(bytes_per_measurement) +

@@ -26,12 +26,19 @@ struct MemoryLimit {
   std::string source;  // "MemAvailable", "the cgroup limit", or the variable
 };
 
-// The smallest of MemAvailable (/proc/meminfo), the free room under every
-// cgroup (v2 or v1) memory limit of this process, and kMemoryLimitVariable.
-MemoryLimit AvailableMemory();
+// Smaller estimates are checked against kMemoryLimitVariable only: they
+// cannot exhaust a working machine, and reading /proc and the cgroup files
+// costs ~55 us, more than the whole D-K pipeline at n = 20.
+inline constexpr std::size_t kSystemCheckBytes = std::size_t{64} << 20;
+
+// The smallest of kMemoryLimitVariable and, when read_system, MemAvailable
+// (/proc/meminfo) and the free room under every cgroup (v2 or v1) memory
+// limit of this process.
+MemoryLimit AvailableMemory(bool read_system);
 
 // Throws std::invalid_argument naming n, the estimate and the limit when
-// n * bytes_per_measurement exceeds AvailableMemory(); n is the first
+// n * bytes_per_measurement exceeds AvailableMemory() (the system's read from
+// kSystemCheckBytes on); n is the first
 // dimension of A (other shapes are left to CheckPoses).
 void CheckMemoryFits(const std::string& method, const ArrayView& A,
                      std::size_t bytes_per_measurement);
