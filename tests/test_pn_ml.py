@@ -27,9 +27,12 @@ def _median_rotation_error(weighting, **options):
     return float(np.median(errors))
 
 
-def test_exact_data_give_the_truth_and_a_noise_estimate():
-    sim = hybridreg.simulate(seed=3)
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_exact_data_give_the_truth_and_a_noise_estimate(seed):
+    """On exact data the estimated noise is round-off: the fit must still say it converged."""
+    sim = hybridreg.simulate(seed=seed)
     reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+    assert reg.converged, reg.message
     for T, truth in ((reg.X, sim.X), (reg.Y, sim.Y), (reg.Z, sim.Z)):
         assert rotation_error_deg(T, truth) < EXACT_DEG
         assert np.linalg.norm(T[:3, 3] - truth[:3, 3]) < EXACT_LENGTH

@@ -30,6 +30,10 @@ constexpr double kRepeatTranslation = 1e-12;
 constexpr double kStepSettled = 1e-6;
 constexpr double kNoiseSettled = 1e-2;
 constexpr int kMaxHalvings = 30;
+// Or settled: no unknown moves by more than this (radians, and lengths in
+// units of the data's length scale), as Ceres' parameter tolerance. On exact
+// data the estimated noise is round-off, and so are the steps in its units.
+constexpr double kStepPrecision = 1e-10;
 // Variance-component updates per step (the first estimate runs to the end).
 constexpr int kNoiseUpdatesPerStep = 30;
 
@@ -66,6 +70,15 @@ Unknowns Moved(const Unknowns& unknowns, const Eigen::VectorXd& step) {
     out[k] = Moved(unknowns[k], step.segment<6>(6 * k));
   }
   return out;
+}
+
+// Largest move of the step: radians for the rotations, lengths over `length`.
+double LargestMove(const Eigen::VectorXd& step, double length) {
+  double largest = 0.0;
+  for (Eigen::Index k = 0; k < step.size(); ++k) {
+    largest = std::max(largest, std::abs(step(k)) / (k % 6 < 3 ? 1.0 : length));
+  }
+  return largest;
 }
 
 // sum of rho(|W r|^2): the plain square, or Cauchy's c^2 log(1 + s / c^2).
@@ -255,7 +268,9 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
       report.noise_iterations += update.updates;
       noise_settled = update.change < kNoiseSettled;
     }
-    report.converged = noise_settled && step_size < kStepSettled;
+    report.converged =
+        noise_settled &&
+        (step_size < kStepSettled || LargestMove(step, problem->length_scale()) < kStepPrecision);
   }
   report.objective =
       Objective(ResidualsOf(report.blocks), SqrtInformations(report.blocks, *theta), robust, scale);
