@@ -184,17 +184,13 @@ double FloorOf(MlNoiseModel model, const std::vector<double>& theta, int compone
   return std::max(kMlNoiseFloor * kMlNoiseFloor * largest, kMinVariance);
 }
 
-// sum_k s_k |after_k - before_k| / before_k, s_k the larger of k's share
-// of the whitened variance before and after (share_k max(1, after_k /
-// before_k)): how much the covariances move, not the small components that
-// barely enter them, unless a small one grows into a large one (a stream
-// started at the floor whose readings carry real noise).
+// sum_k share_k |after_k - before_k| / before_k: how much the covariances
+// move, not the small components that barely enter them.
 double WeightedChange(const std::vector<double>& share, const std::vector<double>& before,
                       const std::vector<double>& after) {
   double change = 0.0;
   for (size_t k = 0; k < before.size(); ++k) {
-    const double ratio = after[k] / before[k];
-    change += share[k] * std::max(1.0, ratio) * std::abs(ratio - 1.0);
+    change += share[k] * std::abs(after[k] - before[k]) / before[k];
   }
   return change;
 }
