@@ -316,8 +316,7 @@ bool IsFloored(MlNoiseModel model, const std::vector<double>& theta, int compone
 // one factor per part); components marked `held` stay at the floor. `shares`
 // gets each component's share of the whitened variance.
 VarianceUpdate IterateComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
-                                 int groups, const std::array<bool, kStreams>& start_low,
-                                 int max_updates, double length_scale,
+                                 int groups, int max_updates, double length_scale,
                                  const std::vector<bool>& held, std::vector<double>* theta,
                                  std::vector<double>* shares) {
   const int count = ComponentCount(model);
@@ -334,12 +333,6 @@ VarianceUpdate IterateComponents(MlNoiseModel model, const std::vector<BlockLine
   share.assign(count, 0.0);
   for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
     const bool tied = stage == 0;
-    if (stage == 1 && tie_first) {
-      const std::vector<double> tied_theta = *theta;
-      for (int k = 0; k < count; ++k) {
-        if (start_low[StreamOfComponent(model, k)]) (*theta)[k] = FloorOf(model, tied_theta, k);
-      }
-    }
     const int max_iterations =
         tied ? kMaxTiedIterations : std::min(kMaxFreeIterations, max_updates);
     for (int iteration = 0; iteration < max_iterations; ++iteration) {
@@ -397,7 +390,7 @@ VarianceUpdate IterateComponents(MlNoiseModel model, const std::vector<BlockLine
 
 VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
                                           const std::vector<BlockLinearization>& blocks, int groups,
-                                          const std::array<bool, kStreams>& start_low,
+                                          const std::array<bool, kStreams>& repeated,
                                           int max_updates, double length_scale,
                                           std::vector<double>* theta) {
   const int count = ComponentCount(model);
@@ -409,9 +402,9 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
   // floor, the others absorb its noise and it never rises); the test below
   // then holds the repeating streams whose estimate is not significant.
   VarianceUpdate update =
-      IterateComponents(model, blocks, groups, {}, max_updates, length_scale, held, theta, &shares);
-  if (std::none_of(start_low.begin(), start_low.end(), [](bool low) { return low; })) return update;
-  // A stream marked start_low is seen only through the chain residuals, where
+      IterateComponents(model, blocks, groups, max_updates, length_scale, held, theta, &shares);
+  if (std::none_of(repeated.begin(), repeated.end(), [](bool r) { return r; })) return update;
+  // A repeating stream is seen only through the chain residuals, where
   // its noise and that of the others are hard to tell apart: an estimate
   // within kSignificance standard errors of zero is noise of the others
   // assigned to it, and costs them weight. Such components are held at the floor.
@@ -419,7 +412,7 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
       VarianceComponentCovariance(model, blocks, Whiten(blocks, groups, *theta, {}), *theta);
   bool any = false;
   for (int k = 0; k < count; ++k) {
-    if (!start_low[StreamOfComponent(model, k)] || IsFloored(model, *theta, k)) continue;
+    if (!repeated[StreamOfComponent(model, k)] || IsFloored(model, *theta, k)) continue;
     held[k] = 1.0 < kSignificance * std::sqrt(covariance(k, k));
     any = any || held[k];
   }
@@ -428,8 +421,8 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
   for (int k = 0; k < count; ++k) {
     if (held[k]) (*theta)[k] = FloorOf(model, before, k);
   }
-  const VarianceUpdate again = IterateComponents(model, blocks, groups, start_low, max_updates,
-                                                 length_scale, held, theta, &shares);
+  const VarianceUpdate again =
+      IterateComponents(model, blocks, groups, max_updates, length_scale, held, theta, &shares);
   update.updates += again.updates;
   if (!start.empty()) update.change = WeightedChange(shares, start, *theta);
   return update;

@@ -68,11 +68,11 @@ Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLine
 // with the components of each part tied (a common start), then free, floored
 // (ApplyFloor) after each update, until the covariances move by less than
 // 1e-2 (VarianceUpdate::change of one update) or for max_updates updates of
-// the free stage. Components no block
-// depends on keep their value. The free stage
-// starts the streams marked in start_low at the floor (see SolveMl: streams
-// whose locked readings repeat, weakly determined by the chain residuals
-// alone). Returns the number of updates.
+// the free stage. Components no block depends on keep their value. A
+// component of a stream marked in `repeated` (its locked readings repeat, so
+// only the chain residuals see its noise) is then held at the floor unless it
+// exceeds 1.645 of its standard errors, and the rest re-estimated. Returns
+// the number of updates.
 struct VarianceUpdate {
   int updates = 0;
   // How much the covariances moved from the theta given to the one returned:
@@ -81,7 +81,7 @@ struct VarianceUpdate {
 };
 VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
                                           const std::vector<BlockLinearization>& blocks, int groups,
-                                          const std::array<bool, kStreams>& start_low,
+                                          const std::array<bool, kStreams>& repeated,
                                           int max_updates, double length_scale,
                                           std::vector<double>* theta);
 
