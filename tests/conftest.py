@@ -47,3 +47,12 @@ def core_options(cls, **fields):
             value = type(current).__members__[value]
         setattr(owner, target, value)
     return options
+
+
+def run(capsys, *argv):
+    """The command line in-process, main(argv): (exit code, stdout, stderr)."""
+    from hybridreg import cli
+
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hybridreg import cli
+from conftest import run
 from hybridreg.io import pose_to_translation_quaternion
 from stream_data import log_options, make_logs, write_tum
 
@@ -24,12 +24,6 @@ FRAMES = {
     "serial": ("base_link", "tool0"),
     "parallel": ("hexapod_base", "platform"),
 }
-
-
-def run(capsys, *argv):
-    code = cli.main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 class _Bag:

@@ -7,19 +7,13 @@ import json
 import hybridreg
 import numpy as np
 import pytest
-from conftest import pose_errors
+from conftest import pose_errors, run
 from hybridreg import cli, io
 from hybridreg.checks import reorder_quaternions
 
 NOISE = dict(noise_deg=0.05, noise_mm=0.2)
 # Round trip bars for 0.05 deg / 0.2 mm noise on A (errors are a few times the noise).
 TRUTH_DEG, TRUTH_MM = 0.5, 2.0
-
-
-def run(capsys, *argv):
-    code = cli.main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def _scalar_last_under_scalar_first_headers(tmp_path):

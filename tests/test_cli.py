@@ -11,6 +11,7 @@ import sys
 import hybridreg
 import numpy as np
 import pytest
+from conftest import run
 from hybridreg import cli, cli_solve, io
 from hybridreg.simulate import rotation_angles_deg
 
@@ -21,13 +22,6 @@ NOISE_DEG, NOISE_MM = 0.01, 0.05
 ERROR_FACTOR = 15.0
 # Noise-free data: recovered to round-off (CSV goes through quaternions).
 EXACT_DEG, EXACT_MM = 1e-6, 1e-6
-
-
-def run(capsys, *argv):
-    """main(argv) in-process: (exit code, stdout, stderr)."""
-    code = cli.main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def assert_one_line_error(code, out, err, pattern):

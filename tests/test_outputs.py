@@ -8,18 +8,12 @@ import re
 import hybridreg
 import numpy as np
 import pytest
-from conftest import pose_errors
-from hybridreg import cli, io
+from conftest import pose_errors, run
+from hybridreg import io
 
 NOISE = dict(noise_deg=0.05, noise_mm=0.2)
 # Printed with 9 significant digits: the exported poses match the JSON to this.
 PRINTED = 1e-6
-
-
-def run(capsys, *argv):
-    code = cli.main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture

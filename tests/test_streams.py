@@ -8,8 +8,7 @@ import re
 import hybridreg
 import numpy as np
 import pytest
-from conftest import pose_errors
-from hybridreg import cli
+from conftest import pose_errors, run
 from hybridreg.io import pose_to_translation_quaternion
 from hybridreg.streams import euler_to_matrix
 from stream_data import MM_PER_M, log_options, make_logs, tum_lines, write_tum
@@ -19,12 +18,6 @@ TRUTH_DEG, TRUTH_M = 0.5, 5.0 / MM_PER_M
 NOISE = dict(noise_deg=0.02, noise_mm=0.1)
 # Readers of one data set in different formats agree to the printed digits.
 SAME_POSE = 1e-8
-
-
-def run(capsys, *argv):
-    code = cli.main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
