@@ -112,8 +112,13 @@ def test_residuals_match_their_definition():
     )
 
 
-def test_detected_groups_match_the_simulation():
-    sim = simulate("A+B+C", seed=4, noise_deg=0.05, noise_mm=0.2, noise_on="ABC")
+@pytest.mark.parametrize("sizes", [None, (200, 200, 200)])
+def test_detected_groups_match_the_simulation(sizes):
+    """Small and large (from 256 readings the core finds candidates on a grid) data sets."""
+    if sizes is None:
+        sim = simulate("A+B+C", seed=4, noise_deg=0.05, noise_mm=0.2, noise_on="ABC")
+    else:
+        sim = hybridreg.simulate(*sizes, seed=4, noise_deg=0.05, noise_mm=0.2, noise_on="ABC")
     reg = hybridreg.solve_dk(sim.A, sim.B, sim.C)
     assert list(reg.details["fixed"]) == list(sim.fixed)
 

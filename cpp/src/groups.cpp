@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 
 #include "hybridreg/interrupt.hpp"
@@ -85,56 +86,73 @@ Cell CellOf(const Pose& pose, double tolerance, const Eigen::Matrix3d& r0) {
   return cell;
 }
 
+// The readings sorted by grid cell, to find those near one of them: the 3
+// cells along the last angle are one run, so the 243 neighbouring cells take
+// 81 binary searches. |t| / tolerance <= 50 sqrt(n): the cell indices cannot
+// overflow.
+class CellIndex {
+ public:
+  CellIndex(const Poses& poses, double tolerance) : cells_(poses.size()), order_(poses.size()) {
+    for (size_t i = 0; i < poses.size(); ++i) {
+      cells_[i] = CellOf(poses[i], tolerance, poses[0].topLeftCorner<3, 3>());
+      order_[i] = static_cast<int>(i);
+    }
+    std::stable_sort(order_.begin(), order_.end(),
+                     [&](int a, int b) { return cells_[a] < cells_[b]; });
+    sorted_.reserve(poses.size());
+    for (int i : order_) sorted_.push_back(cells_[i]);
+  }
+
+  // Calls visit(j) for every reading j in the cells around reading i's.
+  template <class Visit>
+  void ForNeighbours(int i, const Visit& visit) const {
+    for (int d = 0; d < 81; ++d) {
+      Cell low = cells_[i];
+      for (int k = 0, rest = d; k < 4; ++k, rest /= 3) low[k] += rest % 3 - 1;
+      Cell high = low;
+      low[4] -= 1;
+      high[4] += 1;
+      const auto first = std::lower_bound(sorted_.begin(), sorted_.end(), low);
+      const auto last = std::upper_bound(first, sorted_.end(), high);
+      for (auto k = first; k != last; ++k) visit(order_[k - sorted_.begin()]);
+    }
+  }
+
+ private:
+  std::vector<Cell> cells_, sorted_;
+  std::vector<int> order_;
+};
+
 // Below this many readings every pair is tested: cheaper than the grid's 81
 // binary searches per reading (they made D-K at n = 20 2.5x slower).
 constexpr int kGridMinReadings = 256;
 
 // Largest set of readings that agree with one of them: for each reading not
 // yet in a set (in index order), the readings within the tolerances of it.
-// From kGridMinReadings on, candidates come from the 243 neighbouring grid cells, found by 81
-// binary searches in the readings sorted by cell (the 3 cells along the last angle are one run), so
-// a lock group is not rescanned for every moving reading that is near it in one coordinate (that
-// made detection quadratic at large n). |t| / tolerance <= 50 sqrt(n), so the cell indices cannot
-// overflow.
+// From kGridMinReadings on, the candidates come from the CellIndex, so that a
+// lock group is not rescanned for every moving reading that is near it in one
+// coordinate (that made detection quadratic at large n).
 std::vector<int> LargestCluster(const Poses& poses) {
   const double tolerance = kDetectTranslationFraction * StreamLength(poses);
   const int n = static_cast<int>(poses.size());
-  const bool grid = n >= kGridMinReadings;
-  std::vector<Cell> cells(grid ? n : 0), sorted(grid ? n : 0);
-  std::vector<int> order(grid ? n : 0);
-  for (int i = 0; grid && i < n; ++i) {
-    cells[i] = CellOf(poses[i], tolerance, poses[0].topLeftCorner<3, 3>());
-    order[i] = i;
-  }
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return cells[a] < cells[b]; });
-  for (int k = 0; grid && k < n; ++k) sorted[k] = cells[order[k]];
+  std::optional<CellIndex> index;
+  if (n >= kGridMinReadings) index.emplace(poses, tolerance);
   std::vector<bool> visited(n, false);
   std::vector<int> best, members;
-  const auto agrees = [&](int i, int j) {
-    return (poses[j].topRightCorner<3, 1>() - poses[i].topRightCorner<3, 1>()).norm() < tolerance &&
-           AngleDeg(Relative(poses[i].topLeftCorner<3, 3>(), poses[j].topLeftCorner<3, 3>())) <
-               kDetectRotationDeg;
-  };
   for (int i = 0; i < n; ++i) {
     CheckInterrupt();
     if (visited[i]) continue;
     members.clear();
-    for (int j = 0; !grid && j < n; ++j) {
-      if (agrees(i, j)) members.push_back(j);
-    }
-    for (int d = 0; grid && d < 81; ++d) {
-      const Cell& c = cells[i];
-      Cell low = c;
-      for (int k = 0, rest = d; k < 4; ++k, rest /= 3) low[k] += rest % 3 - 1;
-      Cell high = low;
-      low[4] -= 1;
-      high[4] += 1;
-      const auto first = std::lower_bound(sorted.begin(), sorted.end(), low);
-      const auto last = std::upper_bound(first, sorted.end(), high);
-      for (auto k = first; k != last; ++k) {
-        const int j = order[k - sorted.begin()];
-        if (agrees(i, j)) members.push_back(j);
-      }
+    const auto collect = [&](int j) {
+      if ((poses[j].topRightCorner<3, 1>() - poses[i].topRightCorner<3, 1>()).norm() < tolerance &&
+          AngleDeg(Relative(poses[i].topLeftCorner<3, 3>(), poses[j].topLeftCorner<3, 3>())) <
+              kDetectRotationDeg)
+        members.push_back(j);
+    };
+    if (index) {
+      index->ForNeighbours(i, collect);
+    } else {
+      for (int j = 0; j < n; ++j) collect(j);
     }
     std::sort(members.begin(), members.end());
     for (int j : members) visited[j] = true;
