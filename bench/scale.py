@@ -2,10 +2,10 @@
 
     .venv/bin/python bench/scale.py                       # n = 2e3 ... 2e5
     .venv/bin/python bench/scale.py --sizes 2000,1000000  # any sizes
-    .venv/bin/python bench/scale.py --methods dk,pn-ml    # dk, pn, pn-paper, pn-ml
+    .venv/bin/python bench/scale.py --methods dk,pn-ml    # dk, dk-detect, pn, pn-paper, pn-ml
 
-Methods: dk is solve_dk; pn, pn-paper and pn-ml are solve_pn with weighting "auto", "paper"
-and "ml", named in the header.
+Methods: dk is solve_dk with the lock labels given, dk-detect without them (detected); pn,
+pn-paper and pn-ml are solve_pn with weighting "auto", "paper" and "ml", named in the header.
 
 Each (n, method) runs in a fresh process that loads the data from an NPZ file (made once per n
 under --cache, noise 0.1 deg / 0.5 mm on A, B and C, half the measurements per lock group) and
@@ -34,7 +34,7 @@ DEFAULT_SIZES = (2_000, 20_000, 200_000)
 # solve_pn's weighting per method name (given explicitly, so a change of solve_pn's default
 # does not change what a row measures).
 PN_WEIGHTING = {"pn": "auto", "pn-paper": "paper", "pn-ml": "ml"}
-METHODS = ("dk", "pn", "pn-paper", "pn-ml")
+METHODS = ("dk", "dk-detect", "pn", "pn-paper", "pn-ml")
 
 
 def _status_kib(field: str) -> int:
@@ -56,8 +56,8 @@ def _child(path: str, method: str) -> None:
     baseline = _status_kib("VmRSS")
     Path("/proc/self/clear_refs").write_text("5")  # reset VmHWM to the current RSS
     start, cpu_start = time.perf_counter(), time.process_time()
-    if method == "dk":
-        reg = hybridreg.solve_dk(*arrays, fixed=data.fixed)
+    if method in ("dk", "dk-detect"):  # dk-detect: the lock groups detected from the data
+        reg = hybridreg.solve_dk(*arrays, fixed=data.fixed if method == "dk" else None)
     else:
         reg = hybridreg.solve_pn(*arrays, fixed=data.fixed, weighting=PN_WEIGHTING[method])
     seconds = time.perf_counter() - start
