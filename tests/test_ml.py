@@ -171,3 +171,20 @@ def test_hand_derived_chain_jacobians_match_autodiff(lock, seed):
     assert np.abs(analytic[0]).max() > 1e-2  # a non-trivial residual
     for got, want in zip(analytic[:3] + tuple(analytic[3]), autodiff[:3] + tuple(autodiff[3])):
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(want).max()))
+
+
+@pytest.mark.parametrize("stream", [0, 1, 2])
+def test_hand_derived_prior_jacobians_match_autodiff(stream):
+    # A reading 0.3 rad and 10 length units away from its group pose.
+    rng = np.random.default_rng(stream)
+    reading = np.eye(4)
+    reading[:3, :3] = rotvec_to_matrix(rng.normal(size=3))
+    reading[:3, 3] = rng.normal(scale=100.0, size=3)
+    group = reading.copy()
+    group[:3, :3] = group[:3, :3] @ rotvec_to_matrix(rng.normal(scale=0.3, size=3))
+    group[:3, 3] += rng.normal(scale=10.0, size=3)
+    analytic = _core.linearize_ml_prior(reading, stream, group, autodiff=False)
+    autodiff = _core.linearize_ml_prior(reading, stream, group, autodiff=True)
+    assert np.abs(analytic[0]).max() > 1e-1
+    for got, want in zip(analytic, autodiff):
+        assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(want).max()))

@@ -129,6 +129,16 @@ void register_ml(py::module_& m) {
       "(residual, d/dXYZ, d/dgroup, [d/dA, d/dB, d/dC]) of one ML chain residual.");
 
   m.def(
+      "linearize_ml_prior",
+      [](const Eigen::Matrix4d& reading, int stream, const Eigen::Matrix4d& group, bool autodiff) {
+        const hybridreg::MlChainLinearization l =
+            hybridreg::LinearizeMlPrior(reading, stream, group, autodiff);
+        return py::make_tuple(l.residual, l.jacobian_group, l.reading[stream]);
+      },
+      py::arg("reading"), py::arg("stream"), py::arg("group"), py::arg("autodiff"),
+      "(residual, d/dgroup, d/dreading) of the ML prior of a locked reading of stream 0, 1 or 2.");
+
+  m.def(
       "solve_ml",
       [](const PoseArray& A, const PoseArray& B, const PoseArray& C, const std::string& fixed,
          const Eigen::Matrix4d& X0, const Eigen::Matrix4d& Y0, const Eigen::Matrix4d& Z0,

@@ -99,6 +99,14 @@ MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& 
   return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
 }
 
+MlChainLinearization LinearizeMlPrior(const Pose& reading, int stream, const Pose& group,
+                                      bool autodiff) {
+  if (stream < 0 || stream >= kStreams) throw std::invalid_argument("stream must be 0, 1 or 2");
+  const BlockLinearization block = autodiff ? ml::LinearizePriorAutodiff(reading, stream, group)
+                                            : ml::LinearizePrior(reading, stream, group);
+  return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
+}
+
 MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& locks,
                  const Pose& X0, const Pose& Y0, const Pose& Z0, const MlOptions& options) {
   Validate(A, B, C, locks, options);
@@ -121,21 +129,24 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
 
   // Sidak: P(no clean measurement fails) = 1 - kMlFamilyLevel for any n.
   const double family_tail = -std::expm1(std::log1p(-kMlFamilyLevel) / n);
-  std::vector<double> critical(13, 0.0), median(13, 0.0);  // by dof (at most 12)
-  for (int dof = 1; dof <= 12; ++dof) {
-    critical[dof] = ml::ChiSquareUpperQuantile(dof, family_tail);
-    median[dof] = ml::ChiSquareUpperQuantile(dof, 0.5);
-  }
+  // Quantiles by dof (at most 12), computed when a dof first occurs.
+  std::vector<double> critical(13, -1.0), median(13, -1.0);
+  auto quantile = [](std::vector<double>* table, int dof, double tail) {
+    if ((*table)[dof] < 0.0) (*table)[dof] = ml::ChiSquareUpperQuantile(dof, tail);
+    return (*table)[dof];
+  };
   auto fails = [&](const TestStatistics& test, double scale) {
     std::vector<int> failing;
     for (int i = 0; i < n; ++i) {
-      if (test.dof(i) > 0 && test.statistic(i) / scale > critical[test.dof(i)])
+      if (test.dof(i) > 0 &&
+          test.statistic(i) / scale > quantile(&critical, test.dof(i), family_tail))
         failing.push_back(i);
     }
     return failing;
   };
-  TestStatistics test = ml::Standardize(fit.blocks, problem.measurement_of(), n, groups, theta);
-  std::vector<double> weights;
+  // The plain fit's system, for its test and (without a re-solve) its covariance.
+  ml::WhitenedSystem system = ml::Whiten(problem.Blocks(unknowns), groups, theta, 0.0);
+  TestStatistics test = ml::Standardize(problem.Blocks(unknowns), system, n, theta);
   std::vector<int> failing;
   if (options.loss != MlLoss::kNone) {
     // The first solve is dragged by any outliers and its noise inflated by
@@ -143,7 +154,9 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
     // statistics against chi-square's median, when that is below 1.
     std::vector<double> ratios;
     for (int i = 0; i < n; ++i) {
-      if (test.dof(i) > 0) ratios.push_back(test.statistic(i) / median[test.dof(i)]);
+      if (test.dof(i) > 0) {
+        ratios.push_back(test.statistic(i) / quantile(&median, test.dof(i), 0.5));
+      }
     }
     std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
     const double scale = ratios.empty() ? 1.0 : std::min(1.0, ratios[ratios.size() / 2]);
@@ -168,17 +181,17 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       result.iterations += fit.iterations;
       ++result.solves;
       result.noise_iterations += fit.noise_iterations;
-      TestStatistics screen =
-          ml::Standardize(fit.blocks, problem.measurement_of(), n, groups, theta);
+      const ml::BlockSource kept = problem.Blocks(unknowns);
+      TestStatistics screen = ml::Standardize(kept, ml::Whiten(kept, groups, theta, 0.0), n, theta);
       problem.SetActive(std::vector<bool>(n, true));
-      const std::vector<BlockLinearization> all = problem.Linearize(unknowns);
-      for (size_t b = 0; b < all.size(); ++b) {
+      problem.Blocks(unknowns)([&](int i, const BlockLinearization* blocks, int count) {
         CheckInterrupt();
-        const int i = problem.measurement_of()[b];
-        if (i < 0 || active[i]) continue;
-        screen.statistic(i) += (ml::SqrtInformation(all[b], theta) * all[b].residual).squaredNorm();
-        screen.dof(i) += 6;
-      }
+        if (i < 0 || active[i]) return;
+        for (int j = 0; j < count; ++j) {
+          screen.statistic(i) += ml::WhitenBlock(blocks[j], theta).residual.squaredNorm();
+          screen.dof(i) += 6;
+        }
+      });
       failing = fails(screen, 1.0);
       test = screen;
     }
@@ -187,7 +200,6 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
     result.iterations += fit.iterations;
     ++result.solves;
     result.robust = true;
-    weights = ml::CauchyWeights(fit.blocks, theta, options.loss_scale);
   }
   // The measurements that fail against the fit without them (or, without a
   // re-solve, against the plain fit).
@@ -195,14 +207,16 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
   result.test_statistic = test.statistic;
   result.test_dof = test.dof;
   result.converged = fit.converged;
-  result.objective = fit.objective;
 
-  const ml::WhitenedSystem system = ml::Whiten(fit.blocks, groups, theta, weights);
+  const ml::BlockSource blocks = problem.Blocks(unknowns);
+  const double robust_scale = result.robust ? options.loss_scale : 0.0;
+  if (result.robust) system = ml::Whiten(blocks, groups, theta, robust_scale);
+  result.objective = system.objective;
   // With the noise estimated, the covariance includes that estimate's uncertainty.
   result.covariance =
-      (estimate ? ml::NoiseAwareCovariance(fit.blocks, system, theta, weights,
-                                           ml::VarianceComponentCovariance(
-                                               options.noise_model, fit.blocks, system, theta))
+      (estimate ? ml::NoiseAwareCovariance(
+                      blocks, system, theta, robust_scale,
+                      ml::VarianceComponentCovariance(options.noise_model, blocks, system, theta))
                 : system.normal_inverse)
           .topLeftCorner<kMlTangentSize, kMlTangentSize>();
   result.X = unknowns[0];

@@ -139,6 +139,22 @@ BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, L
 }
 
 BlockLinearization LinearizePrior(const Pose& reading, int stream, const Pose& group) {
+  BlockLinearization block;
+  block.prior = true;
+  block.residual = PriorResidual(reading, group);
+  // E = R_M^T R_G = Exp(r): G (+) phi moves r by Jr^-1 phi, M (+) phi by
+  // -Jr^-1 E^T phi (E Exp(d) = Exp(E d) E); translations by +-I.
+  const Eigen::Matrix3d jinv = InverseRightJacobian(block.residual.head<3>());
+  const Eigen::Matrix3d E = reading.topLeftCorner<3, 3>().transpose() * group.topLeftCorner<3, 3>();
+  block.jacobian_group.topLeftCorner<3, 3>() = jinv;
+  block.jacobian_group.bottomRightCorner<3, 3>().setIdentity();
+  block.reading[stream].topLeftCorner<3, 3>() = -jinv * E.transpose();
+  block.reading[stream].bottomRightCorner<3, 3>() = -Eigen::Matrix3d::Identity();
+  block.noisy[stream] = true;
+  return block;
+}
+
+BlockLinearization LinearizePriorAutodiff(const Pose& reading, int stream, const Pose& group) {
   const Rigid<JetPrior> g = Perturbed<JetPrior>(group, 0);
   const Rigid<JetPrior> m = Perturbed<JetPrior>(reading, 6);
   const Eigen::Matrix<JetPrior, 3, 3> difference = m.rotation.transpose() * g.rotation;
@@ -146,6 +162,7 @@ BlockLinearization LinearizePrior(const Pose& reading, int stream, const Pose& g
   ceres::RotationMatrixToAngleAxis(difference.data(), jets);
   for (int k = 0; k < 3; ++k) jets[3 + k] = g.translation(k) - m.translation(k);
   BlockLinearization block;
+  block.prior = true;
   Eigen::Matrix<double, 6, Eigen::Dynamic> derivative;
   Unpack(jets, 0, 6, &block.residual, &derivative);
   block.jacobian_group = derivative;

@@ -4,8 +4,6 @@
 // covariance share. Only ml_cost.cpp instantiates the Jet code.
 
 #include <array>
-#include <utility>
-#include <vector>
 
 #include <Eigen/Core>
 
@@ -17,6 +15,13 @@ namespace hybridreg::ml {
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
 using Matrix6x18 = Eigen::Matrix<double, 6, 18>;
+using Matrix6x3 = Eigen::Matrix<double, 6, 3>;
+
+// One term of a block's noise: theta[component] factor factor^T.
+struct NoiseFactor {
+  int component = 0;
+  Matrix6x3 factor;  // set with factor_count (not zeroed: a block is built per visit)
+};
 
 // Stream index of a lock (A 0, B 1, C 2), -1 for Lock::kNone.
 int StreamOf(Lock lock);
@@ -27,14 +32,18 @@ int StreamOf(Lock lock);
 // of jacobian_group [phi_G, rho_G]; reading[s] = d r / d (phi, rho) of the
 // reading of stream s (A, B, C), zero for the locked stream.
 struct BlockLinearization {
+  bool prior = false;    // a locked reading's prior (no X, Y, Z columns), else a chain block
+  int measurement = -1;  // whose reading(s) it holds
   Vector6 residual = Vector6::Zero();
   Matrix6x18 jacobian_xyz = Matrix6x18::Zero();
   Matrix6 jacobian_group = Matrix6::Zero();
   int group = -1;  // index of the group pose, -1 for none
   std::array<Matrix6, 3> reading{Matrix6::Zero(), Matrix6::Zero(), Matrix6::Zero()};
   std::array<bool, 3> noisy{};  // which readings' noise enters the residual
-  // Covariance of the raw residual: sum over k of theta_k Q_k (ml_noise.cpp).
-  std::vector<std::pair<int, Matrix6>> components;
+  // Covariance of the raw residual: the sum of its noise factors' terms
+  // (ml_noise.cpp's AddNoiseFactors; at most 2 per stream).
+  std::array<NoiseFactor, 6> factors;
+  int factor_count = 0;
 };
 
 // The chain block of one measurement; group is the G of `locked` (ignored
@@ -48,8 +57,10 @@ BlockLinearization LinearizeChain(const Pose& A, const Pose& B, const Pose& C, L
                                   const Pose& X, const Pose& Y, const Pose& Z, const Pose& group);
 
 // The prior block of a locked reading of stream `stream` on group pose G:
-// [log(R_M^T R_G), t_G - t_M] for the reading M.
+// [log(R_M^T R_G), t_G - t_M] for the reading M. Hand-derived; the Autodiff
+// one by Jets, and tests/test_ml.py checks that they agree.
 BlockLinearization LinearizePrior(const Pose& reading, int stream, const Pose& group);
+BlockLinearization LinearizePriorAutodiff(const Pose& reading, int stream, const Pose& group);
 
 // The raw residuals alone (no Jacobians), as the line search needs them.
 Vector6 ChainResidual(const Pose& A, const Pose& B, const Pose& C, Lock locked, const Pose& X,

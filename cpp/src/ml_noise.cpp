@@ -19,9 +19,6 @@ constexpr double kRelativeFloor = 1e-4;
 // Pseudo-inverse of the Jacobi-scaled normal matrix: eigenvalues below this
 // fraction of the largest are dropped (a gauge, e.g. a translating C).
 constexpr double kNormalTolerance = 1e-10;
-// Smallest Cholesky pivot of the scaled normal matrix (diagonal 1) for which
-// its eigenvalues are taken to be clear of kNormalTolerance.
-constexpr double kCholeskyPivot = 1e-6;
 // An update that moves the covariances by less than this ends the iteration
 // (as in the fit, ml_problem.cpp: the estimate barely depends on the rest).
 constexpr double kVarianceTolerance = 1e-2;
@@ -33,6 +30,9 @@ constexpr double kSignificance = 1.645;
 // Below this the denominator of a component holds no information.
 constexpr double kMinRedundancy = 1e-9;
 constexpr double kMinVariance = 1e-300;
+// Fisher scoring is used where Foerstner's update moves no component by
+// more than this factor, and moves none by more than it either.
+constexpr double kScoringRange = 2.0;
 
 // The relative model's covariance of a reading at p = 1 (ml.hpp), no floor.
 Matrix6 RelativeUnitCovariance(const Pose& reading) {
@@ -50,16 +50,10 @@ Matrix6 RelativeUnitCovariance(const Pose& reading) {
   return S;
 }
 
-// Unit covariance of component `part` (0 rotation, 1 translation, -1 both)
-// of a reading of stream s.
-Matrix6 UnitCovariance(MlNoiseModel model, const RelativeScales& scales, int s, int part,
-                       const Pose& reading) {
-  Matrix6 Q = Matrix6::Zero();
-  if (model == MlNoiseModel::kAbsolute) {
-    Q.block<3, 3>(3 * part, 3 * part).setIdentity();
-    return Q;
-  }
-  Q = RelativeUnitCovariance(reading);
+// The relative model's covariance of a reading of stream s at p = 1, with
+// its floor (so positive definite).
+Matrix6 RelativeCovariance(const RelativeScales& scales, int s, const Pose& reading) {
+  Matrix6 Q = RelativeUnitCovariance(reading);
   for (int p = 0; p < 2; ++p) {
     Q.block<3, 3>(3 * p, 3 * p).diagonal().array() += kRelativeFloor * scales[s](p);
   }
@@ -124,20 +118,23 @@ RelativeScales ComputeRelativeScales(const std::array<const Poses*, 3>& streams)
   return scales;
 }
 
-void AddComponents(MlNoiseModel model, const RelativeScales& scales,
-                   const std::array<const Pose*, 3>& readings, BlockLinearization* block) {
-  block->components.clear();
+void AddNoiseFactors(MlNoiseModel model, const RelativeScales& scales,
+                     const std::array<const Pose*, 3>& readings, BlockLinearization* block) {
+  block->factor_count = 0;
+  auto add = [block](int component, const Matrix6x3& factor) {
+    block->factors[block->factor_count++] = {component, factor};
+  };
   for (int s = 0; s < 3; ++s) {
     if (!block->noisy[s]) continue;
     const Matrix6& J = block->reading[s];
-    if (model == MlNoiseModel::kAbsolute) {
-      for (int part = 0; part < 2; ++part) {
-        const Matrix6 Q = UnitCovariance(model, scales, s, part, *readings[s]);
-        block->components.emplace_back(2 * s + part, J * Q * J.transpose());
-      }
+    if (model == MlNoiseModel::kAbsolute) {  // S_s = I per part
+      add(2 * s, J.leftCols<3>());
+      add(2 * s + 1, J.rightCols<3>());
     } else {
-      const Matrix6 Q = UnitCovariance(model, scales, s, -1, *readings[s]);
-      block->components.emplace_back(s, J * Q * J.transpose());
+      const Matrix6 L = RelativeCovariance(scales, s, *readings[s]).llt().matrixL();
+      const Matrix6 F = J * L;
+      add(s, F.leftCols<3>());
+      add(s, F.rightCols<3>());
     }
   }
 }
@@ -214,9 +211,12 @@ std::array<bool, kStreams> AtFloor(MlNoiseModel model, const std::vector<double>
   return floored;
 }
 
-Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<double>& theta) {
+WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<double>& theta) {
   Matrix6 S = Matrix6::Zero();
-  for (const auto& [k, Q] : block.components) S += theta[k] * Q;
+  for (int f = 0; f < block.factor_count; ++f) {
+    const NoiseFactor& term = block.factors[f];
+    S.noalias() += theta[term.component] * term.factor.lazyProduct(term.factor.transpose());
+  }
   // Jacobi scaling: the rotation rows are O(rad^2), the translation rows
   // O(length^2); unscaled, data in a large unit exhaust Cholesky's precision.
   Vector6 scale = S.diagonal().cwiseSqrt();
@@ -225,57 +225,166 @@ Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<doubl
   }
   const Vector6 inverse_scale = scale.cwiseInverse();
   const Eigen::LLT<Matrix6> llt(inverse_scale.asDiagonal() * S * inverse_scale.asDiagonal());
-  return llt.matrixL().solve(Matrix6::Identity()) * inverse_scale.asDiagonal();
+  WhitenedBlock out;
+  out.W = llt.matrixL().solve(Matrix6::Identity()) * inverse_scale.asDiagonal();
+  out.residual = out.W * block.residual;
+  if (block.prior) {
+    out.xyz.setZero();
+  } else {
+    out.xyz = out.W.lazyProduct(block.jacobian_xyz);
+  }
+  if (block.group >= 0) {
+    out.group = out.W.lazyProduct(block.jacobian_group);
+  } else {
+    out.group.setZero();
+  }
+  return out;
 }
 
-Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLinearization& b,
-                 const Matrix6& wb, const Eigen::MatrixXd& normal_inverse) {
-  // Fixed-size blocks: a block touches X, Y, Z (18 columns) and at most one
-  // group (6). lazyProduct: Eigen would otherwise run its general matrix
-  // product (packing, blocking) on these small sizes, most of the time.
-  const Matrix6x18 ax = wa.lazyProduct(a.jacobian_xyz);
-  const Matrix6x18 bx = wb.lazyProduct(b.jacobian_xyz);
-  Matrix6x18 left = ax.lazyProduct(normal_inverse.topLeftCorner<18, 18>());
-  Matrix6 left_group = Matrix6::Zero();
-  if (b.group >= 0) left_group = ax.lazyProduct(normal_inverse.block<18, 6>(0, 18 + 6 * b.group));
-  if (a.group >= 0) {
-    const Matrix6 ag = wa.lazyProduct(a.jacobian_group);
-    left += ag.lazyProduct(normal_inverse.block<6, 18>(18 + 6 * a.group, 0));
+Matrix6 HatCross(const BlockLinearization& a, const WhitenedBlock& wa, const BlockLinearization& b,
+                 const WhitenedBlock& wb, const Eigen::MatrixXd& normal_inverse) {
+  // Fixed-size blocks: a block touches X, Y, Z (18 columns, none for a
+  // prior) and at most one group (6). lazyProduct: Eigen would otherwise run
+  // its general matrix product (packing, blocking) on these small sizes.
+  Matrix6x18 left = Matrix6x18::Zero();  // row a of H's factor: (W_a J_a) N^+, X Y Z columns
+  Matrix6 left_group = Matrix6::Zero();  // the same, b's group columns
+  if (!a.prior) {
+    left = wa.xyz.lazyProduct(normal_inverse.topLeftCorner<18, 18>());
     if (b.group >= 0) {
-      left_group += ag.lazyProduct(normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group));
+      left_group = wa.xyz.lazyProduct(normal_inverse.block<18, 6>(0, 18 + 6 * b.group));
     }
   }
-  Matrix6 hat = left.lazyProduct(bx.transpose());
-  if (b.group >= 0) hat += left_group.lazyProduct((wb * b.jacobian_group).transpose());
+  if (a.group >= 0) {
+    left += wa.group.lazyProduct(normal_inverse.block<6, 18>(18 + 6 * a.group, 0));
+    if (b.group >= 0) {
+      left_group +=
+          wa.group.lazyProduct(normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group));
+    }
+  }
+  Matrix6 hat = Matrix6::Zero();
+  if (!b.prior) hat = left.lazyProduct(wb.xyz.transpose());
+  if (b.group >= 0) hat += left_group.lazyProduct(wb.group.transpose());
   return hat;
 }
 
-WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
-                      const std::vector<double>& theta, const std::vector<double>& weights) {
-  const int columns = 18 + 6 * groups;
-  WhitenedSystem system;
-  system.sqrt_information.reserve(blocks.size());
-  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(columns, columns);
-  system.gradient = Eigen::VectorXd::Zero(columns);
-  for (size_t b = 0; b < blocks.size(); ++b) {
-    CheckInterrupt();
-    system.sqrt_information.push_back(SqrtInformation(blocks[b], theta));
-    const Matrix6& W = system.sqrt_information.back();
-    const double weight = weights.empty() ? 1.0 : weights[b];
-    const Matrix6x18 jx = W.lazyProduct(blocks[b].jacobian_xyz);
-    const Matrix6x18 weighted = weight * jx;
-    const Vector6 r = W * blocks[b].residual;
-    normal.topLeftCorner<18, 18>() += weighted.transpose().lazyProduct(jx);
-    system.gradient.head<18>().noalias() += weighted.transpose() * r;
-    if (blocks[b].group >= 0) {
-      const int c = 18 + 6 * blocks[b].group;
-      const Matrix6 jg = W.lazyProduct(blocks[b].jacobian_group);
-      system.gradient.segment<6>(c).noalias() += weight * (jg.transpose() * r);
-      normal.block<18, 6>(0, c) += weighted.transpose().lazyProduct(jg);
-      normal.block<6, 6>(c, c) += weight * jg.transpose().lazyProduct(jg);
-    }
+namespace {
+
+// Cauchy's IRLS weight rho'(s) at s = |W r|^2 (1 without a robust loss).
+double RobustWeight(const WhitenedBlock& block, double robust_scale) {
+  if (!(robust_scale > 0.0)) return 1.0;
+  return 1.0 / (1.0 + block.residual.squaredNorm() / (robust_scale * robust_scale));
+}
+
+// A symmetric matrix over the unknowns' columns (X, Y, Z, then 6 per
+// group) summed from blocks in fixed-size pieces, which Eigen unrolls and
+// vectorises (+= on blocks of a dynamic matrix was a third of the time): the
+// X, Y, Z block, and per group its cross and diagonal blocks (no residual
+// block touches two groups, so the rest is zero).
+class PieceSums {
+ public:
+  explicit PieceSums(int groups)
+      : xyz_(Matrix18::Zero()),
+        cross_(groups, Matrix18x6::Zero()),
+        group_(groups, Matrix6::Zero()) {}
+
+  // += weight M^T M for M = [x | g], the rows of one whitened block in the
+  // X, Y, Z columns (x, none for a prior) and in its group's (g, none for
+  // group < 0).
+  template <int K>
+  void AddOuter(const Eigen::Matrix<double, K, 18>& x, const Eigen::Matrix<double, K, 6>& g,
+                bool prior, int group, double weight) {
+    if (!prior) xyz_.noalias() += weight * x.transpose().lazyProduct(x);
+    if (group < 0) return;
+    if (!prior) cross_[group].noalias() += weight * x.transpose().lazyProduct(g);
+    group_[group].noalias() += weight * g.transpose().lazyProduct(g);
   }
-  normal = normal.selfadjointView<Eigen::Upper>();
+
+  Eigen::MatrixXd Full() const {
+    const int groups = static_cast<int>(group_.size());
+    Eigen::MatrixXd out = Eigen::MatrixXd::Zero(18 + 6 * groups, 18 + 6 * groups);
+    out.topLeftCorner<18, 18>() = xyz_;
+    for (int g = 0; g < groups; ++g) {
+      const int c = 18 + 6 * g;
+      out.block<18, 6>(0, c) = cross_[g];
+      out.block<6, 18>(c, 0) = cross_[g].transpose();
+      out.block<6, 6>(c, c) = group_[g];
+    }
+    return out;
+  }
+
+ private:
+  using Matrix18 = Eigen::Matrix<double, 18, 18>;
+  using Matrix18x6 = Eigen::Matrix<double, 18, 6>;
+  Matrix18 xyz_;
+  std::vector<Matrix18x6> cross_;
+  std::vector<Matrix6> group_;
+};
+
+int GroupColumn(const BlockLinearization& block) {
+  return block.group >= 0 ? 18 + 6 * block.group : -1;
+}
+
+// Foerstner's sums of one pass, per component k: sum u^T Q_k u (u = W^T W r),
+// sum tr(W^T W Q_k), and G_k = sum J^T W^T W Q_k W^T W J, from which
+// tr(H W Q_k W^T) = tr(N^+ G_k) once N is complete: one pass per update.
+// And the Fisher information of theta without the hat terms,
+// 1/2 sum tr(B_k B_l) (B_k = W Q_k W^T): the scoring step's metric.
+struct ComponentSums {
+  ComponentSums(int count, int groups)
+      : numerator(count, 0.0),
+        trace(count, 0.0),
+        gram(count, PieceSums(groups)),
+        information(Eigen::MatrixXd::Zero(count, count)) {}
+  std::vector<double> numerator, trace;
+  std::vector<PieceSums> gram;
+  Eigen::MatrixXd information;
+  double blocks = 0.0;
+};
+
+// One pass: the normal equations at theta and, when sums is set, Foerstner's sums.
+WhitenedSystem Accumulate(const BlockSource& source, int groups, const std::vector<double>& theta,
+                          double robust_scale, ComponentSums* sums) {
+  const int columns = 18 + 6 * groups;
+  PieceSums normal_sums(groups);
+  WhitenedSystem system;
+  system.gradient = Eigen::VectorXd::Zero(columns);
+  const double c2 = robust_scale * robust_scale;
+  source([&](int, const BlockLinearization* blocks, int count) {
+    CheckInterrupt();
+    for (int j = 0; j < count; ++j) {
+      const BlockLinearization& block = blocks[j];
+      const WhitenedBlock w = WhitenBlock(block, theta);
+      const double s = w.residual.squaredNorm();
+      system.objective += robust_scale > 0.0 ? c2 * std::log1p(s / c2) : s;
+      const double weight = RobustWeight(w, robust_scale);
+      const int c = GroupColumn(block);
+      normal_sums.AddOuter<6>(w.xyz, w.group, block.prior, block.group, weight);
+      if (!block.prior)
+        system.gradient.head<18>().noalias() += weight * w.xyz.transpose() * w.residual;
+      if (c >= 0)
+        system.gradient.segment<6>(c).noalias() += weight * w.group.transpose() * w.residual;
+      if (sums == nullptr) continue;
+      sums->blocks += 1.0;
+      std::array<Matrix6x3, 6> whitened;  // W F per factor
+      for (int f = 0; f < block.factor_count; ++f) {
+        const int k = block.factors[f].component;
+        whitened[f] = w.W.lazyProduct(block.factors[f].factor);
+        sums->numerator[k] += (whitened[f].transpose() * w.residual).squaredNorm();
+        sums->trace[k] += whitened[f].squaredNorm();
+        const Eigen::Matrix<double, 3, 18> x = whitened[f].transpose().lazyProduct(w.xyz);
+        const Eigen::Matrix<double, 3, 6> g = whitened[f].transpose().lazyProduct(w.group);
+        sums->gram[k].AddOuter<3>(x, g, block.prior, block.group, 1.0);
+        // tr(B_k B_l) with B_k = W Q_k W^T, over the factor pairs.
+        for (int h = 0; h <= f; ++h) {
+          const double t = (whitened[f].transpose() * whitened[h]).squaredNorm();
+          const int l = block.factors[h].component;
+          sums->information(k, l) += 0.5 * t;
+          if (h != f) sums->information(l, k) += 0.5 * t;
+        }
+      }
+    }
+  });
+  const Eigen::MatrixXd normal = normal_sums.Full();
   // Jacobi scaling, so that the tolerance does not depend on the units.
   Eigen::VectorXd scale = normal.diagonal().cwiseSqrt();
   for (int k = 0; k < columns; ++k) {
@@ -283,15 +392,17 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   }
   const Eigen::MatrixXd scaled =
       scale.cwiseInverse().asDiagonal() * normal * scale.cwiseInverse().asDiagonal();
-  // Cholesky when every pivot is clear of the tolerance (no gauge), else the
-  // eigen-decomposition's pseudo-inverse.
+  // Cholesky's inverse when it is the pseudo-inverse, no eigenvalue below the
+  // tolerance (lambda_min >= 1 / tr(inverse), lambda_max <= tr = columns);
+  // else the eigen-decomposition's pseudo-inverse (a gauge).
   const Eigen::LLT<Eigen::MatrixXd> llt(scaled);
-  if (llt.info() == Eigen::Success &&
-      llt.matrixLLT().diagonal().cwiseAbs2().minCoeff() > kCholeskyPivot) {
-    system.normal_inverse = scale.cwiseInverse().asDiagonal() *
-                            llt.solve(Eigen::MatrixXd::Identity(columns, columns)) *
-                            scale.cwiseInverse().asDiagonal();
-    return system;
+  if (llt.info() == Eigen::Success) {
+    const Eigen::MatrixXd inverse = llt.solve(Eigen::MatrixXd::Identity(columns, columns));
+    if (1.0 / inverse.trace() > kNormalTolerance * columns) {
+      system.normal_inverse =
+          scale.cwiseInverse().asDiagonal() * inverse * scale.cwiseInverse().asDiagonal();
+      return system;
+    }
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
   const Eigen::VectorXd& values = eigen.eigenvalues();
@@ -306,17 +417,119 @@ WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
   return system;
 }
 
+}  // namespace
+
+WhitenedSystem Whiten(const BlockSource& blocks, int groups, const std::vector<double>& theta,
+                      double robust_scale) {
+  return Accumulate(blocks, groups, theta, robust_scale, nullptr);
+}
+
 namespace {
 
 bool IsFloored(MlNoiseModel model, const std::vector<double>& theta, int component) {
   return theta[component] <= FloorOf(model, theta, component) * (1.0 + 1e-9);
 }
 
-// Foerstner's updates until theta settles (tied first when theta is empty:
-// one factor per part); components marked `held` stay at the floor. `shares`
-// gets each component's share of the whitened variance.
-VarianceUpdate IterateComponents(MlNoiseModel model, const std::vector<BlockLinearization>& blocks,
-                                 int groups, int max_updates, double length_scale,
+// Fisher scoring on the REML likelihood: theta + F^-1 s over the free
+// components, with the score s_k = (num_k - den_k) / 2 of Foerstner's sums
+// and F without its hat terms (a metric only: the fixed point s = 0 is
+// Foerstner's). It takes a few updates where Foerstner's takes tens (its
+// convergence is linear, slow for components that are hard to tell apart).
+// Each component moves by at most a factor kScoringRange; empty when F is
+// singular.
+std::vector<double> ScoringStep(const Eigen::MatrixXd& information,
+                                const std::vector<double>& numerator,
+                                const std::vector<double>& denominator,
+                                const std::vector<bool>& held, const std::vector<double>& theta) {
+  std::vector<int> free;
+  for (size_t k = 0; k < theta.size(); ++k) {
+    if (!held[k] && denominator[k] > kMinRedundancy && information(k, k) > 0.0) {
+      free.push_back(static_cast<int>(k));
+    }
+  }
+  const int m = static_cast<int>(free.size());
+  Eigen::MatrixXd F(m, m);
+  Eigen::VectorXd score(m);
+  for (int i = 0; i < m; ++i) {
+    score(i) = 0.5 * (numerator[free[i]] - denominator[free[i]]);
+    for (int j = 0; j < m; ++j) F(i, j) = information(free[i], free[j]);
+  }
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(F);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return {};
+  const Eigen::VectorXd step = ldlt.solve(score);
+  std::vector<double> next = theta;
+  for (int i = 0; i < m; ++i) {
+    const double value = theta[free[i]];
+    next[free[i]] = std::clamp(value + step(i), value / kScoringRange, value * kScoringRange);
+  }
+  return next;
+}
+
+// Foerstner's update theta_k num_k / den_k (tied: the sums of each part).
+std::vector<double> FoerstnerStep(MlNoiseModel model, const std::vector<double>& numerator,
+                                  const std::vector<double>& denominator, bool tied,
+                                  const std::vector<double>& theta) {
+  const int count = static_cast<int>(theta.size());
+  std::vector<double> next = theta;
+  for (int k = 0; k < count; ++k) {
+    double num = numerator[k], den = denominator[k];
+    if (tied) {
+      num = den = 0.0;
+      for (int j = 0; j < count; ++j) {
+        if (ComponentPart(model, j) == ComponentPart(model, k)) {
+          num += numerator[j];
+          den += denominator[j];
+        }
+      }
+    }
+    if (den > kMinRedundancy) next[k] = theta[k] * num / den;
+  }
+  return next;
+}
+
+// One update from the sums of a pass at theta: a scoring step (Foerstner's
+// when tied, or when scoring fails), floored, `held` components at the
+// floor. share gets each component's share of the whitened variance, change
+// how much the update moves the covariances.
+std::vector<double> NextTheta(MlNoiseModel model, const ComponentSums& sums,
+                              const WhitenedSystem& system, bool tied,
+                              const std::vector<bool>& held, const std::vector<double>& theta,
+                              std::vector<double>* share, double* change) {
+  const int count = ComponentCount(model);
+  std::vector<double> denominator(count, 0.0);
+  for (int k = 0; k < count; ++k) {
+    denominator[k] = sums.trace[k] - system.normal_inverse.cwiseProduct(sums.gram[k].Full()).sum();
+  }
+  // Scoring near the fixed point only (Foerstner's ratios within a factor
+  // kScoringRange): far from it, Newton's step in theta is no guide, and
+  // Foerstner's multiplicative one stays positive and robust.
+  std::vector<double> next = FoerstnerStep(model, sums.numerator, denominator, tied, theta);
+  bool near = !tied;
+  for (int k = 0; k < count; ++k) {
+    near = near && next[k] <= theta[k] * kScoringRange && next[k] >= theta[k] / kScoringRange;
+  }
+  if (near) {
+    std::vector<double> scored =
+        ScoringStep(sums.information, sums.numerator, denominator, held, theta);
+    if (!scored.empty()) next = scored;
+  }
+  ApplyFloor(model, &next);
+  const std::vector<double> floored = next;
+  for (int k = 0; k < count; ++k) {
+    if (held[k]) next[k] = FloorOf(model, floored, k);
+  }
+  // They sum to 1.
+  share->assign(count, 0.0);
+  for (int k = 0; k < count; ++k) (*share)[k] = theta[k] * sums.trace[k] / (6.0 * sums.blocks);
+  *change = WeightedChange(*share, theta, next);
+  return next;
+}
+
+// Updates until theta settles (tied first when theta is empty: one factor
+// per part); components marked `held` stay at the floor. `shares` gets each
+// component's share of the whitened variance.
+VarianceUpdate IterateComponents(MlNoiseModel model, const BlockSource& blocks, int groups,
+                                 int max_updates, double length_scale,
                                  const std::vector<bool>& held, std::vector<double>* theta,
                                  std::vector<double>* shares) {
   const int count = ComponentCount(model);
@@ -329,74 +542,33 @@ VarianceUpdate IterateComponents(MlNoiseModel model, const std::vector<BlockLine
   }
   const std::vector<double> start = *theta;
   VarianceUpdate update;
-  std::vector<double>& share = *shares;
-  share.assign(count, 0.0);
   for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
     const bool tied = stage == 0;
     const int max_iterations =
         tied ? kMaxTiedIterations : std::min(kMaxFreeIterations, max_updates);
     for (int iteration = 0; iteration < max_iterations; ++iteration) {
-      const WhitenedSystem system = Whiten(blocks, groups, *theta, {});
-      std::vector<double> numerator(count, 0.0), denominator(count, 0.0), trace(count, 0.0);
-      for (size_t b = 0; b < blocks.size(); ++b) {
-        CheckInterrupt();
-        // With B_k = W Q_k W^T: r^T W^T B_k W r = u^T Q_k u (u = W^T W r),
-        // tr(B_k) = tr(W^T W Q_k), tr(H B_k) = tr(W^T H W Q_k).
-        const Matrix6& W = system.sqrt_information[b];
-        const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
-        const Matrix6 information = W.transpose().lazyProduct(W);
-        const Matrix6 projected = W.transpose().lazyProduct(hat.lazyProduct(W));
-        const Vector6 u = information * blocks[b].residual;
-        for (const auto& [k, Q] : blocks[b].components) {
-          numerator[k] += u.dot(Q * u);
-          const double t = information.cwiseProduct(Q).sum();  // Q symmetric
-          trace[k] += t;
-          denominator[k] += t - projected.cwiseProduct(Q).sum();
-        }
-      }
-      std::vector<double> next = *theta;
-      for (int k = 0; k < count; ++k) {
-        double num = numerator[k], den = denominator[k];
-        if (tied) {  // one factor per part: sum the part's components
-          num = den = 0.0;
-          for (int j = 0; j < count; ++j) {
-            if (ComponentPart(model, j) == ComponentPart(model, k)) {
-              num += numerator[j];
-              den += denominator[j];
-            }
-          }
-        }
-        if (den > kMinRedundancy) next[k] = (*theta)[k] * num / den;
-      }
-      ApplyFloor(model, &next);
-      const std::vector<double> floored = next;
-      for (int k = 0; k < count; ++k) {
-        if (held[k]) next[k] = FloorOf(model, floored, k);
-      }
-      // Each component's share of the whitened variance (they sum to 1).
-      const double total = 6.0 * static_cast<double>(blocks.size());
-      for (int k = 0; k < count; ++k) share[k] = (*theta)[k] * trace[k] / total;
-      const double change = WeightedChange(share, *theta, next);
-      *theta = next;
+      ComponentSums sums(count, groups);
+      const WhitenedSystem system = Accumulate(blocks, groups, *theta, 0.0, &sums);
+      double change = 0.0;
+      *theta = NextTheta(model, sums, system, tied, held, *theta, shares, &change);
       ++update.updates;
       if (change < kVarianceTolerance) break;
     }
   }
-  update.change = WeightedChange(share, start, *theta);
+  update.change = WeightedChange(*shares, start, *theta);
   return update;
 }
 
 }  // namespace
 
-VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
-                                          const std::vector<BlockLinearization>& blocks, int groups,
+VarianceUpdate EstimateVarianceComponents(MlNoiseModel model, const BlockSource& blocks, int groups,
                                           const std::array<bool, kStreams>& repeated,
                                           int max_updates, double length_scale,
                                           std::vector<double>* theta) {
   const int count = ComponentCount(model);
   const std::vector<double> start = theta->empty() ? std::vector<double>{} : *theta;
-  std::vector<bool> held(count, false);
   std::vector<double> shares;
+  std::vector<bool> held(count, false);
   // The first estimate starts every stream at the tied value, so that a
   // repeating stream whose moving readings are noisy can show it (from the
   // floor, the others absorb its noise and it never rises); the test below
@@ -409,7 +581,7 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
   // within kSignificance standard errors of zero is noise of the others
   // assigned to it, and costs them weight. Such components are held at the floor.
   const Eigen::MatrixXd covariance =
-      VarianceComponentCovariance(model, blocks, Whiten(blocks, groups, *theta, {}), *theta);
+      VarianceComponentCovariance(model, blocks, Whiten(blocks, groups, *theta, 0.0), *theta);
   bool any = false;
   for (int k = 0; k < count; ++k) {
     if (!repeated[StreamOfComponent(model, k)] || IsFloored(model, *theta, k)) continue;
@@ -430,38 +602,55 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
 
 namespace {
 
-// out += (W J)^T M (W J) of one block (M symmetric), in the columns of the
-// unknowns it touches.
-void AddCongruence(const BlockLinearization& block, const Matrix6& W, const Matrix6& M,
+// out += weight (W J)^T M (W J) of one block (M symmetric), in the columns of
+// the unknowns it touches (full, not only the upper triangle).
+void AddCongruence(const BlockLinearization& block, const WhitenedBlock& w, const Matrix6& M,
                    double weight, Eigen::MatrixXd* out) {
-  const Matrix6x18 jx = W * block.jacobian_xyz;
-  const Matrix6x18 mjx = M * jx;
-  out->topLeftCorner<18, 18>().noalias() += weight * jx.transpose() * mjx;
-  if (block.group < 0) return;
-  const int c = 18 + 6 * block.group;
-  const Matrix6 jg = W * block.jacobian_group;
-  out->block<18, 6>(0, c).noalias() += weight * mjx.transpose() * jg;
-  out->block<6, 18>(c, 0).noalias() += weight * jg.transpose() * mjx;
-  out->block<6, 6>(c, c).noalias() += weight * jg.transpose() * M * jg;
+  const int c = GroupColumn(block);
+  const Matrix6 mg = M * w.group;
+  if (!block.prior) {
+    const Matrix6x18 mx = M * w.xyz;
+    out->topLeftCorner<18, 18>().noalias() += weight * w.xyz.transpose() * mx;
+    if (c >= 0) {
+      out->block<18, 6>(0, c).noalias() += weight * mx.transpose() * w.group;
+      out->block<6, 18>(c, 0).noalias() += weight * w.group.transpose() * mx;
+    }
+  }
+  if (c >= 0) out->block<6, 6>(c, c).noalias() += weight * w.group.transpose() * mg;
 }
 
-// The whitened components theta_k W Q_k W^T (at most I) of one block whose k
-// has `use`.
-std::vector<std::pair<int, Matrix6>> WhitenedComponents(const BlockLinearization& block,
-                                                        const Matrix6& W,
-                                                        const std::vector<double>& theta,
-                                                        const std::vector<bool>& use) {
-  std::vector<std::pair<int, Matrix6>> out;
-  for (const auto& [k, Q] : block.components) {
-    if (use[k]) out.emplace_back(k, theta[k] * W * Q * W.transpose());
+// The whitened components theta_k W Q_k W^T (at most I) of one block, for
+// the k with `use`.
+struct WhitenedComponents {
+  int count = 0;
+  std::array<int, 6> component{};
+  std::array<Matrix6, 6> matrix;
+};
+
+WhitenedComponents WhitenComponents(const BlockLinearization& block, const WhitenedBlock& w,
+                                    const std::vector<double>& theta,
+                                    const std::vector<bool>& use) {
+  WhitenedComponents out;
+  for (int f = 0; f < block.factor_count; ++f) {
+    const int k = block.factors[f].component;
+    if (!use[k]) continue;
+    const Matrix6x3 whitened = w.W.lazyProduct(block.factors[f].factor);
+    const Matrix6 term = theta[k] * whitened.lazyProduct(whitened.transpose());
+    int slot = 0;
+    while (slot < out.count && out.component[slot] != k) ++slot;
+    if (slot == out.count) {
+      out.component[out.count] = k;
+      out.matrix[out.count++] = term;
+    } else {
+      out.matrix[slot] += term;
+    }
   }
   return out;
 }
 
 }  // namespace
 
-Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
-                                            const std::vector<BlockLinearization>& blocks,
+Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model, const BlockSource& blocks,
                                             const WhitenedSystem& system,
                                             const std::vector<double>& theta) {
   const int count = ComponentCount(model);
@@ -472,19 +661,23 @@ Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
   // block diagonal; the last term is tr(N^+ G_k N^+ G_l), G_k = J~^T Q~_k J~.
   Eigen::MatrixXd fisher = Eigen::MatrixXd::Zero(count, count);
   std::vector<Eigen::MatrixXd> gram(count, Eigen::MatrixXd::Zero(columns, columns));
-  for (size_t b = 0; b < blocks.size(); ++b) {
+  blocks([&](int, const BlockLinearization* units, int units_count) {
     CheckInterrupt();
-    const Matrix6& W = system.sqrt_information[b];
-    const Matrix6 hat = HatCross(blocks[b], W, blocks[b], W, system.normal_inverse);
-    const auto whitened = WhitenedComponents(blocks[b], W, theta, estimated);
-    for (const auto& [k, Qk] : whitened) {
-      AddCongruence(blocks[b], W, Qk, 1.0, &gram[k]);
-      for (const auto& [l, Ql] : whitened) {
-        const Matrix6 product = Qk * Ql;
-        fisher(k, l) += product.trace() - 2.0 * (hat * product).trace();
+    for (int j = 0; j < units_count; ++j) {
+      const BlockLinearization& block = units[j];
+      const WhitenedBlock w = WhitenBlock(block, theta);
+      const Matrix6 hat = HatCross(block, w, block, w, system.normal_inverse);
+      const WhitenedComponents whitened = WhitenComponents(block, w, theta, estimated);
+      for (int a = 0; a < whitened.count; ++a) {
+        const int k = whitened.component[a];
+        AddCongruence(block, w, whitened.matrix[a], 1.0, &gram[k]);
+        for (int b = 0; b < whitened.count; ++b) {
+          const Matrix6 product = whitened.matrix[a] * whitened.matrix[b];
+          fisher(k, whitened.component[b]) += product.trace() - 2.0 * (hat * product).trace();
+        }
       }
     }
-  }
+  });
   std::vector<Eigen::MatrixXd> projected(count);
   for (int k = 0; k < count; ++k) {
     if (estimated[k]) projected[k] = system.normal_inverse * gram[k];
@@ -517,27 +710,31 @@ Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
   return covariance;
 }
 
-Eigen::MatrixXd NoiseAwareCovariance(const std::vector<BlockLinearization>& blocks,
-                                     const WhitenedSystem& system, const std::vector<double>& theta,
-                                     const std::vector<double>& weights,
+Eigen::MatrixXd NoiseAwareCovariance(const BlockSource& blocks, const WhitenedSystem& system,
+                                     const std::vector<double>& theta, double robust_scale,
                                      const Eigen::MatrixXd& component_covariance) {
   const int count = static_cast<int>(component_covariance.rows());
   const int columns = static_cast<int>(system.normal_inverse.rows());
   std::vector<bool> use(count);
   for (int k = 0; k < count; ++k) use[k] = component_covariance(k, k) > 0.0;
   Eigen::MatrixXd bias = Eigen::MatrixXd::Zero(columns, columns);
-  for (size_t b = 0; b < blocks.size(); ++b) {
+  blocks([&](int, const BlockLinearization* units, int units_count) {
     CheckInterrupt();
-    const Matrix6& W = system.sqrt_information[b];
-    const auto whitened = WhitenedComponents(blocks[b], W, theta, use);
-    Matrix6 M = Matrix6::Zero();
-    for (const auto& [k, Qk] : whitened) {
-      for (const auto& [l, Ql] : whitened) M += component_covariance(k, l) * Qk * Ql;
+    for (int j = 0; j < units_count; ++j) {
+      const BlockLinearization& block = units[j];
+      const WhitenedBlock w = WhitenBlock(block, theta);
+      const WhitenedComponents whitened = WhitenComponents(block, w, theta, use);
+      if (whitened.count == 0) continue;
+      Matrix6 M = Matrix6::Zero();
+      for (int a = 0; a < whitened.count; ++a) {
+        for (int b = 0; b < whitened.count; ++b) {
+          M += component_covariance(whitened.component[a], whitened.component[b]) *
+               whitened.matrix[a] * whitened.matrix[b];
+        }
+      }
+      AddCongruence(block, w, 0.5 * (M + M.transpose()), RobustWeight(w, robust_scale), &bias);
     }
-    if (whitened.empty()) continue;
-    AddCongruence(blocks[b], W, 0.5 * (M + M.transpose()), weights.empty() ? 1.0 : weights[b],
-                  &bias);
-  }
+  });
   const Eigen::MatrixXd& P = system.normal_inverse;
   // (I - P D)^-1 P = (N - D)^-1 for an invertible N.
   Eigen::MatrixXd corrected =

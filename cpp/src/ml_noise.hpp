@@ -4,6 +4,7 @@
 // hat matrix, variance-component estimation and the chi-square test.
 
 #include <array>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -24,11 +25,13 @@ int ComponentPart(MlNoiseModel model, int component);  // 0 rotation, 1 translat
 using RelativeScales = std::array<Eigen::Vector2d, 3>;
 RelativeScales ComputeRelativeScales(const std::array<const Poses*, 3>& streams);
 
-// Fills block->components from its reading Jacobians: sum over the streams
-// whose reading Jacobian is set of J_s S_s(reading_s) J_s^T, split by
-// component.
-void AddComponents(MlNoiseModel model, const RelativeScales& scales,
-                   const std::array<const Pose*, 3>& readings, BlockLinearization* block);
+// Fills block->factors from its reading Jacobians J_s of the streams whose
+// noise enters it: absolute, J_s's rotation and translation columns (the
+// components 2 s and 2 s + 1); relative, J_s L_s with S_s(reading_s) = L_s
+// L_s^T in two 3-column halves (component s). Then the block's covariance is
+// sum theta_k J_s S_s J_s^T = sum over factors of theta_k F F^T.
+void AddNoiseFactors(MlNoiseModel model, const RelativeScales& scales,
+                     const std::array<const Pose*, 3>& readings, BlockLinearization* block);
 
 // Per stream: whether one of its components is at the floor.
 std::array<bool, kStreams> AtFloor(MlNoiseModel model, const std::vector<double>& theta);
@@ -42,30 +45,49 @@ std::array<StreamNoise, kStreams> NoiseFromTheta(MlNoiseModel model,
 // Raises every component to kMlNoiseFloor^2 times the largest of its part.
 void ApplyFloor(MlNoiseModel model, std::vector<double>* theta);
 
-// W with W S W^T = I for the block's covariance S = sum theta_k Q_k.
-Matrix6 SqrtInformation(const BlockLinearization& block, const std::vector<double>& theta);
+// The residual blocks at fixed unknowns, one unit at a time: a unit is the
+// blocks of one measurement (its chain block, then its prior) or, with
+// measurement -1, a block of none (the one prior of a repeating group).
+// Blocks are linearised as they are visited: nothing of size n is kept, so
+// the memory does not grow with n (ml_problem.cpp).
+using UnitVisitor =
+    std::function<void(int measurement, const BlockLinearization* blocks, int count)>;
+using BlockSource = std::function<void(const UnitVisitor&)>;
 
-// The whitened system at theta: per block W, the pseudo-inverse of the
-// normal matrix N = sum (W J)^T (W J) and the gradient (weights: IRLS weights
-// per block, or empty for 1), P = 18 + 6 groups columns. The normal equations
-// are accumulated block by block: no 6n-row matrix.
-struct WhitenedSystem {
-  std::vector<Matrix6> sqrt_information;
-  Eigen::MatrixXd normal_inverse;
-  Eigen::VectorXd gradient;  // sum weight (W J)^T W r
+// A block whitened at theta: W with W S W^T = I for its covariance S, and W
+// times its residual and Jacobians.
+struct WhitenedBlock {
+  Matrix6 W;
+  Vector6 residual;
+  Matrix6x18 xyz;  // zero for a prior
+  Matrix6 group;
 };
-WhitenedSystem Whiten(const std::vector<BlockLinearization>& blocks, int groups,
-                      const std::vector<double>& theta, const std::vector<double>& weights);
+WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<double>& theta);
+
+// The whitened system at theta: the pseudo-inverse of the normal matrix
+// N = sum w (W J)^T (W J) over P = 18 + 6 groups columns, the gradient
+// sum w (W J)^T W r, and the objective sum rho(|W r|^2). robust_scale > 0:
+// Cauchy's loss rho(s) = c^2 log(1 + s / c^2) by IRLS, w = rho'(s) of each
+// block at theta; 0: plain squares, w = 1.
+struct WhitenedSystem {
+  Eigen::MatrixXd normal_inverse;
+  Eigen::VectorXd gradient;
+  double objective = 0.0;
+};
+WhitenedSystem Whiten(const BlockSource& blocks, int groups, const std::vector<double>& theta,
+                      double robust_scale);
 
 // The block (a, b) of the hat matrix H = J N^+ J^T of the whitened system:
 // (W_a J_a) N^+ (W_b J_b)^T.
-Matrix6 HatCross(const BlockLinearization& a, const Matrix6& wa, const BlockLinearization& b,
-                 const Matrix6& wb, const Eigen::MatrixXd& normal_inverse);
+Matrix6 HatCross(const BlockLinearization& a, const WhitenedBlock& wa, const BlockLinearization& b,
+                 const WhitenedBlock& wb, const Eigen::MatrixXd& normal_inverse);
 
-// Foerstner's iteration at a fixed linearisation (from an empty theta: 1 rad^2
-// and length_scale^2 per component, a start that scales with the unit): theta_k <- theta_k
-// (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks, first
-// with the components of each part tied (a common start), then free, floored
+// REML estimation at a fixed linearisation (from an empty theta: 1 rad^2 and
+// length_scale^2 per component, a start that scales with the unit), one pass
+// per update. Its fixed point is Foerstner's, theta_k = theta_k
+// (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks:
+// first with the components of each part tied (a common start) by that
+// update, then free by Fisher scoring, floored
 // (ApplyFloor) after each update, until the covariances move by less than
 // 1e-2 (VarianceUpdate::change of one update) or for max_updates updates of
 // the free stage. Components no block depends on keep their value. A
@@ -79,8 +101,7 @@ struct VarianceUpdate {
   // sum over k of (k's share of the whitened variance) |d theta_k| / theta_k.
   double change = 0.0;
 };
-VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
-                                          const std::vector<BlockLinearization>& blocks, int groups,
+VarianceUpdate EstimateVarianceComponents(MlNoiseModel model, const BlockSource& blocks, int groups,
                                           const std::array<bool, kStreams>& repeated,
                                           int max_updates, double length_scale,
                                           std::vector<double>* theta);
@@ -91,8 +112,7 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model,
 // every row of the whitened system at theta (2 / (n - p) for one component).
 // Components held at the floor are not estimates: their rows and columns are
 // zero, as are all when the components cannot be told apart.
-Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
-                                            const std::vector<BlockLinearization>& blocks,
+Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model, const BlockSource& blocks,
                                             const WhitenedSystem& system,
                                             const std::vector<double>& theta);
 
@@ -103,9 +123,8 @@ Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model,
 // D = sum_b (W J)_b^T sym(sum_kl C_kl Q~_k Q~_l) (W J)_b, Q~_k as there.
 // Returns (N - D)^-1 (for one component P nu / (nu - 2), the covariance of
 // Student's t), or N^+ + N^+ D N^+ where N - D is not positive definite.
-Eigen::MatrixXd NoiseAwareCovariance(const std::vector<BlockLinearization>& blocks,
-                                     const WhitenedSystem& system, const std::vector<double>& theta,
-                                     const std::vector<double>& weights,
+Eigen::MatrixXd NoiseAwareCovariance(const BlockSource& blocks, const WhitenedSystem& system,
+                                     const std::vector<double>& theta, double robust_scale,
                                      const Eigen::MatrixXd& component_covariance);
 
 // Upper quantile x of chi-square(dof) with P(chi2 > x) = tail.

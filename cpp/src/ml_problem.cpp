@@ -3,10 +3,11 @@
 // Why not a Ceres problem: Ceres keeps the Jacobian of every residual row
 // (6 rows per block, 24 columns: ~1.4 GB at n = 10^6 with DENSE_NORMAL_CHOLESKY)
 // and a new problem per re-linearisation, and its autodiff Jets were most of
-// the time. The unknowns are 18 + 6 per group whatever n is, so each step
-// accumulates the normal equations from the hand-derived Jacobians
-// (ml_cost.hpp, tested against autodiff) block by block, in linear time and
-// constant extra memory (bench/compare.py has the timings).
+// the time. The unknowns are 18 + 6 per group whatever n is, so each pass
+// linearises the blocks one at a time from the hand-derived Jacobians
+// (ml_cost.hpp, tested against autodiff) and accumulates what it needs (the
+// normal equations, the noise's sums): linear time, and no memory that grows
+// with n beyond the readings (bench/scale.py measures both).
 
 #include "ml_problem.hpp"
 
@@ -29,12 +30,16 @@ constexpr double kRepeatTranslation = 1e-12;
 // covariances by less than 1 % (VarianceUpdate::change).
 constexpr double kStepSettled = 1e-6;
 constexpr double kNoiseSettled = 1e-2;
+// Below 0.1 standard deviations Gauss-Newton is in its quadratic regime and
+// a step cannot overshoot: no line search (a pass less per round).
+constexpr double kLineSearchSize = 1e-2;
 constexpr int kMaxHalvings = 30;
-// Or settled: no unknown moves by more than this (radians, and lengths in
-// units of the data's length scale), as Ceres' parameter tolerance. On exact
-// data the estimated noise is round-off, and so are the steps in its units.
+// Or settled, noise or not: no unknown moves by more than this (radians, and
+// lengths in units of the data's length scale), as Ceres' parameter
+// tolerance. On exact data the estimated noise is round-off, and so are the
+// steps in its units.
 constexpr double kStepPrecision = 1e-10;
-// Variance-component updates per step (the first estimate runs to the end).
+// Variance-component updates of the first estimate's free stage.
 constexpr int kNoiseUpdatesPerStep = 30;
 
 bool Repeats(const Poses& stream, const std::vector<int>& members) {
@@ -79,33 +84,6 @@ double LargestMove(const Eigen::VectorXd& step, double length) {
     largest = std::max(largest, std::abs(step(k)) / (k % 6 < 3 ? 1.0 : length));
   }
   return largest;
-}
-
-// sum of rho(|W r|^2): the plain square, or Cauchy's c^2 log(1 + s / c^2).
-double Objective(const std::vector<Vector6>& residuals, const std::vector<Matrix6>& W, bool robust,
-                 double scale) {
-  const double c2 = scale * scale;
-  double sum = 0.0;
-  for (size_t b = 0; b < residuals.size(); ++b) {
-    const double s = (W[b] * residuals[b]).squaredNorm();
-    sum += robust ? c2 * std::log1p(s / c2) : s;
-  }
-  return sum;
-}
-
-std::vector<Vector6> ResidualsOf(const std::vector<BlockLinearization>& blocks) {
-  std::vector<Vector6> residuals;
-  residuals.reserve(blocks.size());
-  for (const BlockLinearization& block : blocks) residuals.push_back(block.residual);
-  return residuals;
-}
-
-std::vector<Matrix6> SqrtInformations(const std::vector<BlockLinearization>& blocks,
-                                      const std::vector<double>& theta) {
-  std::vector<Matrix6> W;
-  W.reserve(blocks.size());
-  for (const BlockLinearization& block : blocks) W.push_back(SqrtInformation(block, theta));
-  return W;
 }
 
 }  // namespace
@@ -153,127 +131,119 @@ Unknowns MlProblem::Start(const Pose& X, const Pose& Y, const Pose& Z) const {
   return unknowns;
 }
 
-std::vector<BlockLinearization> MlProblem::Linearize(const Unknowns& unknowns) {
-  std::vector<BlockLinearization> blocks;
-  blocks.reserve(locks_.size() + locks_.size());
-  measurement_of_.clear();
-  reading_of_.clear();
-  const Pose &X = unknowns[0], &Y = unknowns[1], &Z = unknowns[2];
-  for (size_t i = 0; i < locks_.size(); ++i) {
-    CheckInterrupt();
-    if (!active_[i]) continue;
-    const int g = group_of_[i];
-    const Pose& group = g >= 0 ? unknowns[3 + g] : X;  // X: unused for Lock::kNone
-    BlockLinearization block =
-        LinearizeChain(Reading(0, i), Reading(1, i), Reading(2, i), locks_[i], X, Y, Z, group);
-    block.group = g;
-    AddComponents(options_.noise_model, scales_, {&Reading(0, i), &Reading(1, i), &Reading(2, i)},
+BlockLinearization MlProblem::Chain(int i, const Unknowns& unknowns) const {
+  const int g = group_of_[i];
+  const Pose& group = g >= 0 ? unknowns[3 + g] : unknowns[0];  // unused for Lock::kNone
+  BlockLinearization block = LinearizeChain(Reading(0, i), Reading(1, i), Reading(2, i), locks_[i],
+                                            unknowns[0], unknowns[1], unknowns[2], group);
+  block.measurement = i;
+  block.group = g;
+  AddNoiseFactors(options_.noise_model, scales_, {&Reading(0, i), &Reading(1, i), &Reading(2, i)},
                   &block);
-    blocks.push_back(std::move(block));
-    measurement_of_.push_back(static_cast<int>(i));
-    reading_of_.push_back(-1);
+  return block;
+}
+
+BlockLinearization MlProblem::Prior(int i, int g, const Unknowns& unknowns) const {
+  const Pose& reading = Reading(groups_[g].stream, i);
+  BlockLinearization block = LinearizePrior(reading, groups_[g].stream, unknowns[3 + g]);
+  block.measurement = i;
+  block.group = g;
+  AddNoiseFactors(options_.noise_model, scales_, {&reading, &reading, &reading}, &block);
+  return block;
+}
+
+Vector6 MlProblem::ResidualAt(const BlockLinearization& block, const Unknowns& unknowns) const {
+  const int i = block.measurement;
+  const int g = block.group;
+  if (block.prior) return PriorResidual(Reading(groups_[g].stream, i), unknowns[3 + g]);
+  return ChainResidual(Reading(0, i), Reading(1, i), Reading(2, i), locks_[i], unknowns[0],
+                       unknowns[1], unknowns[2], g >= 0 ? unknowns[3 + g] : unknowns[0]);
+}
+
+void MlProblem::Visit(const Unknowns& unknowns, const UnitVisitor& visit) const {
+  std::array<BlockLinearization, 2> unit;
+  for (int i = 0; i < MeasurementCount(); ++i) {
+    if (!active_[i]) continue;
+    unit[0] = Chain(i, unknowns);
+    const int g = group_of_[i];
+    const bool prior = g >= 0 && !groups_[g].repeated;
+    if (prior) unit[1] = Prior(i, g, unknowns);
+    visit(i, unit.data(), prior ? 2 : 1);
   }
+  // A repeating group's readings are copies of one: one prior, of the first active.
   for (int g = 0; g < GroupCount(); ++g) {
-    const Group& group = groups_[g];
-    for (int i : group.members) {
+    if (!groups_[g].repeated) continue;
+    for (int i : groups_[g].members) {
       if (!active_[i]) continue;
-      const Pose& reading = Reading(group.stream, i);
-      BlockLinearization block = LinearizePrior(reading, group.stream, unknowns[3 + g]);
-      block.group = g;
-      AddComponents(options_.noise_model, scales_, {&reading, &reading, &reading}, &block);
-      blocks.push_back(std::move(block));
-      measurement_of_.push_back(group.repeated ? -1 : i);
-      reading_of_.push_back(i);
-      if (group.repeated) break;
+      unit[0] = Prior(i, g, unknowns);
+      visit(-1, unit.data(), 1);
+      break;
     }
   }
-  return blocks;
 }
 
-std::vector<Vector6> MlProblem::Residuals(const Unknowns& unknowns) const {
-  std::vector<Vector6> residuals;
-  residuals.reserve(reading_of_.size());
-  const Pose &X = unknowns[0], &Y = unknowns[1], &Z = unknowns[2];
-  for (size_t b = 0; b < reading_of_.size(); ++b) {
+BlockSource MlProblem::Blocks(const Unknowns& unknowns) const {
+  return [this, unknowns](const UnitVisitor& visit) { Visit(unknowns, visit); };
+}
+
+double MlProblem::Objective(const Unknowns& at, const Unknowns& trial,
+                            const std::vector<double>& theta, double robust_scale) const {
+  const double c2 = robust_scale * robust_scale;
+  double sum = 0.0;
+  Visit(at, [&](int, const BlockLinearization* blocks, int count) {
     CheckInterrupt();
-    if (reading_of_[b] < 0) {
-      const int i = measurement_of_[b];
-      const int g = group_of_[i];
-      residuals.push_back(ChainResidual(Reading(0, i), Reading(1, i), Reading(2, i), locks_[i], X,
-                                        Y, Z, g >= 0 ? unknowns[3 + g] : X));
-    } else {
-      const int i = reading_of_[b];
-      const int g = group_of_[i];
-      residuals.push_back(PriorResidual(Reading(groups_[g].stream, i), unknowns[3 + g]));
+    for (int j = 0; j < count; ++j) {
+      const WhitenedBlock w = WhitenBlock(blocks[j], theta);
+      const double s = (w.W * ResidualAt(blocks[j], trial)).squaredNorm();
+      sum += robust_scale > 0.0 ? c2 * std::log1p(s / c2) : s;
     }
-  }
-  return residuals;
-}
-
-std::vector<double> CauchyWeights(const std::vector<BlockLinearization>& blocks,
-                                  const std::vector<double>& theta, double scale) {
-  std::vector<double> weights;
-  weights.reserve(blocks.size());
-  for (const BlockLinearization& block : blocks) {
-    const double s = (SqrtInformation(block, theta) * block.residual).squaredNorm();
-    weights.push_back(1.0 / (1.0 + s / (scale * scale)));
-  }
-  return weights;
+  });
+  return sum;
 }
 
 FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Unknowns* unknowns,
               std::vector<double>* theta) {
   const int groups = problem->GroupCount();
-  const double scale = problem->loss_scale();
+  const double robust_scale = robust ? problem->loss_scale() : 0.0;
+  auto estimate_noise = [&]() {
+    return EstimateVarianceComponents(problem->noise_model(), problem->Blocks(*unknowns), groups,
+                                      problem->repeated(), kNoiseUpdatesPerStep,
+                                      problem->length_scale(), theta);
+  };
   FitReport report;
-  report.blocks = problem->Linearize(*unknowns);
-  if (estimate && theta->empty()) {
-    report.noise_iterations +=
-        EstimateVarianceComponents(problem->noise_model(), report.blocks, groups,
-                                   problem->repeated(), kNoiseUpdatesPerStep,
-                                   problem->length_scale(), theta)
-            .updates;
-  }
+  if (estimate && theta->empty()) report.noise_iterations += estimate_noise().updates;
   // A weakly determined component (a stream seen only through the chain
   // residuals) creeps for many rounds while moving the covariances, and so
   // the estimate, by far less than its standard deviation: the noise is held
   // once an update moves the covariances by less than kNoiseSettled.
   bool noise_settled = !estimate;
   for (int round = 0; round < max_rounds && !report.converged; ++round) {
-    const std::vector<double> weights =
-        robust ? CauchyWeights(report.blocks, *theta, scale) : std::vector<double>{};
-    const WhitenedSystem system = Whiten(report.blocks, groups, *theta, weights);
+    const WhitenedSystem system = Whiten(problem->Blocks(*unknowns), groups, *theta, robust_scale);
     const Eigen::VectorXd step = -(system.normal_inverse * system.gradient);
     // step^T N step: the squared step in standard deviations.
     const double step_size = -step.dot(system.gradient);
+    if (!std::isfinite(step_size)) break;  // diverged: not converged, the caller says so
     Unknowns trial = Moved(*unknowns, step);
-    if (step_size > kStepSettled) {  // halve the step until the objective decreases
-      const std::vector<Matrix6>& W = system.sqrt_information;
-      const double before = Objective(ResidualsOf(report.blocks), W, robust, scale);
+    if (step_size > kLineSearchSize) {  // halve the step until the objective decreases
       double fraction = 1.0;
       for (int halving = 0; halving < kMaxHalvings; ++halving) {
-        if (Objective(problem->Residuals(trial), W, robust, scale) <= before) break;
+        if (problem->Objective(*unknowns, trial, *theta, robust_scale) <= system.objective) break;
         fraction *= 0.5;
         trial = Moved(*unknowns, fraction * step);
       }
     }
     *unknowns = trial;
     ++report.iterations;
-    report.blocks = {};  // freed first: two sets of blocks would double the peak memory
-    report.blocks = problem->Linearize(*unknowns);
     if (!noise_settled) {
-      const VarianceUpdate update = EstimateVarianceComponents(
-          problem->noise_model(), report.blocks, groups, problem->repeated(), kNoiseUpdatesPerStep,
-          problem->length_scale(), theta);
+      const VarianceUpdate update = estimate_noise();
       report.noise_iterations += update.updates;
       noise_settled = update.change < kNoiseSettled;
     }
-    report.converged =
-        noise_settled &&
-        (step_size < kStepSettled || LargestMove(step, problem->length_scale()) < kStepPrecision);
+    // Unknowns that no longer move are converged whatever the noise does (on
+    // exact data it is round-off, and its updates need not settle).
+    report.converged = (noise_settled && step_size < kStepSettled) ||
+                       LargestMove(step, problem->length_scale()) < kStepPrecision;
   }
-  report.objective =
-      Objective(ResidualsOf(report.blocks), SqrtInformations(report.blocks, *theta), robust, scale);
   return report;
 }
 

@@ -43,16 +43,26 @@ class MlProblem {
   // X, Y, Z given; each group at the chordal mean of its active readings.
   Unknowns Start(const Pose& X, const Pose& Y, const Pose& Z) const;
 
-  // The residual blocks at the unknowns: per active measurement its chain
-  // block, then the priors (one per locked reading, one per repeating
-  // group). measurement_of()[b] says whose block b is (-1: a group's prior).
-  std::vector<BlockLinearization> Linearize(const Unknowns& unknowns);
-  const std::vector<int>& measurement_of() const { return measurement_of_; }
+  // The residual blocks at the unknowns (a copy is kept), unit by unit:
+  // per active measurement its chain block and, when it is locked, its
+  // reading's prior; then one prior per repeating group (measurement -1).
+  BlockSource Blocks(const Unknowns& unknowns) const;
 
-  // The raw residuals of the blocks of the last Linearize at other unknowns.
-  std::vector<Vector6> Residuals(const Unknowns& unknowns) const;
+  // sum rho(|W r|^2) over the blocks at `trial`, W from their linearisation
+  // at `at` (robust_scale as ml_noise.hpp's Whiten): the line search's
+  // objective, in one metric for both points.
+  double Objective(const Unknowns& at, const Unknowns& trial, const std::vector<double>& theta,
+                   double robust_scale) const;
 
  private:
+  void Visit(const Unknowns& unknowns, const UnitVisitor& visit) const;
+  // The block of measurement i's chain, and of the prior of its reading of
+  // group g's stream.
+  BlockLinearization Chain(int i, const Unknowns& unknowns) const;
+  BlockLinearization Prior(int i, int g, const Unknowns& unknowns) const;
+  // A block's raw residual at other unknowns.
+  Vector6 ResidualAt(const BlockLinearization& block, const Unknowns& unknowns) const;
+
   const std::array<const Poses*, 3> streams_;
   const std::vector<Lock> locks_;
   const MlOptions options_;
@@ -61,20 +71,12 @@ class MlProblem {
   const RelativeScales scales_;
   const double length_scale_;  // se3.hpp's LengthScale of A, B, C
   std::vector<bool> active_;
-  std::vector<int> measurement_of_;
-  std::vector<int> reading_of_;  // per block: -1 for a chain, the reading's measurement for a prior
 };
-
-// IRLS weights rho'(|W r|^2) of the Cauchy loss, per block.
-std::vector<double> CauchyWeights(const std::vector<BlockLinearization>& blocks,
-                                  const std::vector<double>& theta, double scale);
 
 struct FitReport {
   int iterations = 0;  // Gauss-Newton steps
   int noise_iterations = 0;
   bool converged = false;
-  std::vector<BlockLinearization> blocks;  // at the returned unknowns
-  double objective = 0.0;                  // at the returned unknowns (with the loss)
 };
 
 // Gauss-Newton on the accumulated normal equations, each step re-linearising

@@ -6,7 +6,7 @@
 
 #include <Eigen/Core>
 
-#include "ml_cost.hpp"
+#include "ml_noise.hpp"
 
 namespace hybridreg::ml {
 
@@ -15,10 +15,10 @@ struct TestStatistics {
   Eigen::VectorXi dof;
 };
 
-// r^T (I - H)^+ r over the rows of each of the n measurements (blocks with
-// measurement_of[b] = i; -1 rows belong to none), its dof the rank of I - H.
-TestStatistics Standardize(const std::vector<BlockLinearization>& blocks,
-                           const std::vector<int>& measurement_of, int n, int groups,
+// r^T (I - H)^+ r over the rows of each of the n measurements (the blocks
+// of its unit; units of measurement -1 belong to none), its dof the rank of
+// I - H; system: Whiten(blocks, groups, theta, 0).
+TestStatistics Standardize(const BlockSource& blocks, const WhitenedSystem& system, int n,
                            const std::vector<double>& theta);
 
 }  // namespace hybridreg::ml

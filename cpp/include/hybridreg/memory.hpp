@@ -15,7 +15,7 @@ namespace hybridreg {
 // pipeline, measured with bench/scale.py (n = 2e5 and 1e6) and rounded up.
 inline constexpr std::size_t kDkBytesPerMeasurement = 700;
 inline constexpr std::size_t kPnBytesPerMeasurement = 3200;
-inline constexpr std::size_t kMlBytesPerMeasurement = 12000;
+inline constexpr std::size_t kMlBytesPerMeasurement = 1100;
 
 // Environment variable that caps the memory considered available, in MiB
 // (for tests, and for users who want a solve to stay within a budget).

@@ -123,6 +123,10 @@ struct MlChainLinearization {
 MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
                                       const Pose& X, const Pose& Y, const Pose& Z,
                                       const Pose& group, bool autodiff);
+// The same for the prior of a locked reading of stream `stream` (0 A, 1 B,
+// 2 C) on its group pose (jacobian_xyz zero).
+MlChainLinearization LinearizeMlPrior(const Pose& reading, int stream, const Pose& group,
+                                      bool autodiff);
 
 // X0, Y0, Z0: the start (e.g. D-K). locks: one per measurement. Throws
 // std::invalid_argument for inconsistent sizes, bad noise or options.
