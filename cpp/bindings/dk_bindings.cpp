@@ -1,5 +1,6 @@
 // The AX=YB and D-K pipelines, their options, results and the warnings type.
 
+#include <cstdint>
 #include <string>
 #include <tuple>
 
@@ -21,6 +22,96 @@ py::array_t<int> IntArray(const std::vector<int>& values) {
 }
 
 std::tuple<double, double, double> Triple(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
+
+// Arrays as read-only views that keep `owner` (the Python result object) alive.
+template <typename Matrix>
+py::object View(const Matrix& matrix, py::handle owner) {
+  return py::cast(matrix, py::return_value_policy::reference_internal, owner);
+}
+
+// A report as a dict, keys as hybridreg.AxYbSolution's fields (method as the
+// enum's int value: hashing the enum is slow).
+py::dict ReportFields(const AxYbReport& report, py::handle owner) {
+  const AxYbResult& s = report.solution;
+  py::dict fields;
+  fields["X"] = View(s.X, owner);
+  fields["Y"] = View(s.Y, owner);
+  fields["method"] = static_cast<int>(s.method);
+  fields["li_singular_values"] = View(s.li_singular_values, owner);
+  fields["shah_gap"] = s.shah_gap;
+  fields["rank_deficiency"] = s.rank_deficiency;
+  fields["cost"] = s.cost;
+  fields["li_reliable"] = s.li_reliable;
+  fields["shah_reliable"] = s.shah_reliable;
+  fields["message"] = report.message;
+  return fields;
+}
+
+// A group's motion as a dict, keys as hybridreg.GroupDiversity's fields but
+// `assessment`; tuples, as GroupDiversity holds them.
+py::dict MotionFields(const GroupMotion& motion) {
+  py::dict fields;
+  fields["kind"] = std::string(1, static_cast<char>(motion.kind));
+  fields["indices"] = py::tuple(py::cast(motion.indices));
+  fields["max_rotation_deg"] = motion.max_rotation_deg;
+  fields["axis_spread_deg"] = motion.axis_spread_deg;
+  fields["translation_spread"] = motion.translation_spread;
+  fields["rotation_extent_deg"] = Triple(motion.rotation_extent_deg);
+  fields["translation_extent"] = Triple(motion.translation_extent);
+  fields["notes"] = py::tuple(py::cast(motion.notes));
+  return fields;
+}
+
+// The labels as a '<U1' array, '' for none (hybridreg.registration.labels_array).
+py::array LabelArray(const std::vector<Lock>& locks) {
+  // py::dtype("<U1") would parse a buffer format; from_args asks NumPy. Never
+  // freed, as a static Python object must outlive the interpreter otherwise.
+  static const py::dtype* unicode = new py::dtype(py::dtype::from_args(py::str("<U1")));
+  py::array labels(*unicode, py::array::ShapeContainer{static_cast<py::ssize_t>(locks.size())});
+  auto* out = static_cast<std::uint32_t*>(labels.mutable_data());
+  for (std::size_t i = 0; i < locks.size(); ++i) {
+    out[i] = locks[i] == Lock::kNone ? 0 : static_cast<std::uint32_t>(locks[i]);
+  }
+  return labels;
+}
+
+// Everything hybridreg.Registration takes from a D-K outcome, in one crossing
+// (the public call built it from ~40 attribute reads before): X, Y, Z copied,
+// the residuals as views, details with the groups' and motions' field dicts.
+py::dict OutcomeFields(const py::object& self) {
+  const DkOutcome& outcome = self.cast<const DkOutcome&>();
+  const DkResult& result = outcome.result;
+  py::dict groups;
+  for (std::size_t k = 0; k < result.subproblems.size(); ++k) {
+    groups[py::str(std::string(1, static_cast<char>(result.subproblems[k].group)))] =
+        ReportFields(outcome.groups[k], self);
+  }
+  py::dict motions;
+  for (const GroupMotion& motion : outcome.motions) {
+    py::dict fields = MotionFields(motion);
+    motions[fields["kind"]] = fields;
+  }
+  py::dict details;
+  details["choice"] = result.choice;
+  details["selection_cost"] = result.selection_cost;
+  details["groups"] = groups;
+  details["fixed"] = LabelArray(outcome.fixed);
+  details["motion"] = motions;
+  py::dict fields;
+  fields["X"] = py::cast(result.X);
+  fields["Y"] = py::cast(result.Y);
+  fields["Z"] = py::cast(result.Z);
+  fields["rotation_residuals"] = View(outcome.residuals.rotation, self);
+  fields["rotation_residuals_deg"] = View(outcome.residuals.rotation_deg, self);
+  fields["translation_residuals"] = View(outcome.residuals.translation, self);
+  fields["cost"] = outcome.residuals.cost;
+  fields["method"] = "dk";
+  fields["message"] = outcome.message;
+  fields["solve_time_s"] = outcome.solve_time_s;
+  fields["initial_cost"] = outcome.residuals.cost;
+  fields["details"] = details;
+  return fields;
+}
 
 }  // namespace
 
@@ -76,27 +167,7 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def_readonly("message", &AxYbReport::message)
       .def_property_readonly(
           "fields",
-          [](const py::object& self) {
-            // One crossing instead of ten attribute reads (D-K builds one per
-            // group); the arrays are read-only views, as def_readonly gives them.
-            const AxYbReport& report = self.cast<const AxYbReport&>();
-            const AxYbResult& s = report.solution;
-            const auto view = [&self](const auto& matrix) {
-              return py::cast(matrix, py::return_value_policy::reference_internal, self);
-            };
-            py::dict fields;
-            fields["X"] = view(s.X);
-            fields["Y"] = view(s.Y);
-            fields["method"] = static_cast<int>(s.method);  // hashing the enum is slow
-            fields["li_singular_values"] = view(s.li_singular_values);
-            fields["shah_gap"] = s.shah_gap;
-            fields["rank_deficiency"] = s.rank_deficiency;
-            fields["cost"] = s.cost;
-            fields["li_reliable"] = s.li_reliable;
-            fields["shah_reliable"] = s.shah_reliable;
-            fields["message"] = report.message;
-            return fields;
-          },
+          [](const py::object& self) { return ReportFields(self.cast<const AxYbReport&>(), self); },
           "The solution and message as a dict, keys as hybridreg.AxYbSolution's fields "
           "(method as the enum's int value).");
   py::class_<AxYbOutcome>(m, "AxYbOutcome")
@@ -140,7 +211,10 @@ void RegisterAxYbAndDk(py::module_& m) {
       .def_readonly("residuals", &DkOutcome::residuals)
       .def_readonly("message", &DkOutcome::message)
       .def_readonly("warnings", &DkOutcome::warnings)
-      .def_readonly("solve_time_s", &DkOutcome::solve_time_s);
+      .def_readonly("solve_time_s", &DkOutcome::solve_time_s)
+      .def_property_readonly("fields", &OutcomeFields,
+                             "hybridreg.Registration's fields as a dict; details' groups and "
+                             "motion hold field dicts (AxYbReport.fields, GroupMotion's).");
 
   m.def(
       "solve_ax_yb",

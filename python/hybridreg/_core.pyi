@@ -281,6 +281,11 @@ class GroupMotion:
         ...
 class DkOutcome:
     @property
+    def fields(self) -> dict:
+        """
+        hybridreg.Registration's fields as a dict; details' groups and motion hold field dicts (AxYbReport.fields, GroupMotion's).
+        """
+    @property
     def fixed(self) -> str:
         """
         One character per measurement: 'A', 'B', 'C' or ' '.
