@@ -30,15 +30,18 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   Vector scale = normal.diagonal().cwiseSqrt();
   for (int i = 0; i < N; ++i)
     if (!(scale(i) > 0.0)) scale(i) = 1.0;
-  const Matrix scaled = normal.cwiseQuotient(scale * scale.transpose());
-  const Vector scaled_rhs = rhs.cwiseQuotient(scale);
+  // Multiplying by the N inverses, not dividing N^2 times: a tenth of Li's
+  // 24 x 24 solve (perf on hybridreg-bench --method dk-pipeline).
+  const Vector inverse = scale.cwiseInverse();
+  const Matrix scaled = inverse.asDiagonal() * normal * inverse.asDiagonal();
+  const Vector scaled_rhs = rhs.cwiseProduct(inverse);
 
   const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
-  const Matrix shifted = scaled - (1.5 * tolerance * gershgorin) * Matrix::Identity();
-  if (Eigen::LLT<Matrix>(shifted).info() == Eigen::Success) {
+  if (Eigen::LLT<Matrix>(scaled - (1.5 * tolerance * gershgorin) * Matrix::Identity()).info() ==
+      Eigen::Success) {
     const Eigen::LLT<Matrix> cholesky(scaled);
     if (cholesky.info() == Eigen::Success) {
-      *solution = cholesky.solve(scaled_rhs).cwiseQuotient(scale);
+      *solution = cholesky.solve(scaled_rhs).cwiseProduct(inverse);
       return 0;
     }
   }
@@ -56,7 +59,7 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
       ++dropped;
     }
   }
-  *solution = y.cwiseQuotient(scale);
+  *solution = y.cwiseProduct(inverse);
   return dropped;
 }
 

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
+#include <string_view>
 
 namespace hybridreg {
 namespace {
@@ -194,13 +195,14 @@ std::vector<Lock> ParseLocks(const std::vector<std::string>& labels, std::size_t
                                 std::to_string(labels.size()));
   }
   std::vector<Lock> locks(n, Lock::kNone);
+  constexpr std::string_view kSpace = " \t\n\r\f\v";
   for (std::size_t i = 0; i < n; ++i) {
-    const std::string& label = labels[i];
-    const std::size_t first = label.find_first_not_of(" \t\n\r\f\v");
-    const std::string text =
-        first == std::string::npos
-            ? ""
-            : label.substr(first, label.find_last_not_of(" \t\n\r\f\v") - first + 1);
+    // A view, not a trimmed copy: this loop was a third of the pipeline's checks.
+    std::string_view text = labels[i];
+    const std::size_t first = text.find_first_not_of(kSpace);
+    text = first == std::string_view::npos
+               ? std::string_view()
+               : text.substr(first, text.find_last_not_of(kSpace) - first + 1);
     if (text == "A" || text == "a") {
       locks[i] = Lock::kA;
     } else if (text == "B" || text == "b") {
@@ -209,7 +211,7 @@ std::vector<Lock> ParseLocks(const std::vector<std::string>& labels, std::size_t
       locks[i] = Lock::kC;
     } else if (!text.empty()) {
       throw std::invalid_argument("fixed[" + std::to_string(i) +
-                                  "]: expected 'A', 'B', 'C' or '', got '" + label + "'");
+                                  "]: expected 'A', 'B', 'C' or '', got '" + labels[i] + "'");
     }
   }
   return locks;
