@@ -30,8 +30,8 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   Vector scale = normal.diagonal().cwiseSqrt();
   for (int i = 0; i < N; ++i)
     if (!(scale(i) > 0.0)) scale(i) = 1.0;
-  // Multiplying by the N inverses, not dividing N^2 times: a tenth of Li's
-  // 24 x 24 solve (perf on hybridreg-bench --method dk-pipeline).
+  // Products with the N inverses instead of N^2 divisions: this scaling was
+  // SolveMinNorm<24>'s own time, 7 % of the D-K pipeline under perf.
   const Vector inverse = scale.cwiseInverse();
   const Matrix scaled = inverse.asDiagonal() * normal * inverse.asDiagonal();
   const Vector scaled_rhs = rhs.cwiseProduct(inverse);

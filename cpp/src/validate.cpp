@@ -197,7 +197,7 @@ std::vector<Lock> ParseLocks(const std::vector<std::string>& labels, std::size_t
   std::vector<Lock> locks(n, Lock::kNone);
   constexpr std::string_view kSpace = " \t\n\r\f\v";
   for (std::size_t i = 0; i < n; ++i) {
-    // A view, not a trimmed copy: this loop was a third of the pipeline's checks.
+    // A view, not a trimmed copy (the copies made this parse 3 % of the D-K pipeline).
     std::string_view text = labels[i];
     const std::size_t first = text.find_first_not_of(kSpace);
     text = first == std::string_view::npos
