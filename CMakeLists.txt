@@ -71,8 +71,10 @@ if(HYBRIDREG_FUZZ)
     message(FATAL_ERROR "HYBRIDREG_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
   endif()
   # Directory-wide, so the core is instrumented (coverage, ASan, UBSan) like the target;
-  # UBSan aborts at the first report, which libFuzzer then records as a crash.
+  # UBSan aborts at the first report, which libFuzzer then records as a crash. No
+  # comparison tracing (trace-cmp): in Eigen's inner loops it took two thirds of the time.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                      -fno-sanitize-coverage=trace-cmp
                       -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -128,7 +128,7 @@ fuzz-libfuzzer: setup
 	$(VENV)/bin/python cpp/fuzz/make_seeds.py $(FUZZ_BUILD)/seeds
 	mkdir -p $(FUZZ_BUILD)/corpus
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 nice -n 10 $(FUZZ_BUILD)/hybridreg-fuzz \
-		-runs=$(FUZZ_RUNS) -timeout=60 -rss_limit_mb=2048 -print_final_stats=1 \
+		-runs=$(FUZZ_RUNS) -max_len=2048 -timeout=60 -rss_limit_mb=2048 -print_final_stats=1 \
 		-artifact_prefix=$(FUZZ_BUILD)/ $(FUZZ_BUILD)/corpus $(FUZZ_BUILD)/seeds
 
 clean:

@@ -1,8 +1,9 @@
 // libFuzzer target of the core's entry point: bytes -> (A, B, C, locks, options) ->
-// the pipelines RunDk and RunPn (validation, groups, D-K, PN or ML, gauge, analysis).
-// The promise under test: bad input throws std::invalid_argument; anything else ends in
-// finite X, Y, Z (PN: or converged == false). A crash, a sanitizer
-// report, another exception type or a non-finite answer is a finding (__builtin_trap).
+// the pipeline RunDk or RunPn (validation, groups, D-K, PN or ML, gauge, analysis).
+// The promise under test: bad input throws std::invalid_argument that does not blame the
+// solver's own X, Y, Z; anything else ends in finite X, Y, Z (PN: or converged == false).
+// A crash, a sanitizer report, another exception type, a refusal of X, Y or Z or a
+// non-finite answer is a finding (__builtin_trap).
 //
 // Built by CMake with -DHYBRIDREG_FUZZ=ON and clang (`make fuzz`). Only Solve() below
 // names the solvers, so switching to another entry point touches that function alone.
@@ -25,7 +26,9 @@ using hybridreg::Lock;
 using hybridreg::Pose;
 using hybridreg::Poses;
 
-constexpr int kMaxMeasurements = 16;  // keeps one execution around a millisecond
+// Small problems and few iterations keep an execution around a millisecond (make fuzz:
+// 10^6 of them); the code paths are those of any n.
+constexpr int kMaxMeasurements = 12;
 
 // Little-endian values from the front of the input; zeros once it is used up.
 class Reader {
@@ -70,6 +73,7 @@ struct Problem {
   Poses A, B, C;
   std::vector<Lock> locks;
   bool detect_groups = false;
+  bool pn = false;  // RunPn, else RunDk (RunPn's D-K start runs RunDk's solver too)
   hybridreg::PnPipelineOptions pipeline;
 };
 
@@ -83,10 +87,9 @@ Problem ReadProblem(Reader& in) {
   p.detect_groups = flags & 4;
   p.pipeline.ml = flags & 8;
   p.pipeline.init = flags & 16 ? hybridreg::PnInit::kMultistart : hybridreg::PnInit::kDk;
-  // Few starts and iterations keep one execution short; the code paths are the same.
-  p.pipeline.registration.multistart.max_starts = 4;
-  p.pipeline.ml_options.max_iterations = 10;
-  p.pipeline.ml_options.max_relinearizations = 2;
+  p.pn = options & 64;
+  p.pipeline.registration.multistart.max_starts = 2;
+  p.pipeline.ml_options.max_iterations = 1 + (options >> 3) % 4;
   constexpr hybridreg::GaugeRule kRules[] = {
       hybridreg::GaugeRule::kMinimumNorm, hybridreg::GaugeRule::kKeep,
       hybridreg::GaugeRule::kPriorX, hybridreg::GaugeRule::kPriorZ};
@@ -112,6 +115,13 @@ Problem ReadProblem(Reader& in) {
                                      : ReadPose(in));
   }
   if ((flags & 2) && !p.A.empty()) p.A.pop_back();  // unequal lengths
+  // ML: estimating the noise (the default, flags & 128) costs most of an execution, so the
+  // rest of ML is fuzzed fast with noise given per stream (deg, length units) at the end.
+  p.pipeline.ml_options.noise_given = !(flags & 128);
+  for (hybridreg::StreamNoise& noise : p.pipeline.ml_options.noise) {
+    noise.rotation_deg = in.Next<std::uint8_t>() / 64.0;
+    noise.translation = in.Next<std::uint8_t>() / 16.0;
+  }
   return p;
 }
 
@@ -139,20 +149,28 @@ std::vector<std::string> Labels(const std::vector<Lock>& locks) {
   return labels;
 }
 
+// The inputs are A, B, C and the labels: a refusal that names X, Y or Z ("X[0]: ...")
+// refuses the solver's own answer.
+void CheckRefusal(const std::invalid_argument& error) {
+  const char first = error.what()[0];
+  if ((first == 'X' || first == 'Y' || first == 'Z') && error.what()[1] == '[') __builtin_trap();
+}
+
 // The pipelines behind solve_dk and solve_pn, as the bindings call them.
 void Solve(const Problem& p) {
   const Array A(p.A), B(p.B), C(p.C);
   const std::vector<std::string> labels = Labels(p.locks);
   const std::vector<std::string>* given = p.detect_groups ? nullptr : &labels;
   try {
-    const hybridreg::DkOutcome dk = hybridreg::RunDk(A.view, B.view, C.view, given, {});
-    if (!Finite(dk.result.X, dk.result.Y, dk.result.Z)) __builtin_trap();
-  } catch (const std::invalid_argument&) {
-  }
-  try {
-    const hybridreg::PnOutcome pn = hybridreg::RunPn(A.view, B.view, C.view, given, p.pipeline);
-    if (pn.registration.converged && !Finite(pn.X, pn.Y, pn.Z)) __builtin_trap();
-  } catch (const std::invalid_argument&) {
+    if (p.pn) {
+      const hybridreg::PnOutcome pn = hybridreg::RunPn(A.view, B.view, C.view, given, p.pipeline);
+      if (pn.registration.converged && !Finite(pn.X, pn.Y, pn.Z)) __builtin_trap();
+    } else {
+      const hybridreg::DkOutcome dk = hybridreg::RunDk(A.view, B.view, C.view, given, {});
+      if (!Finite(dk.result.X, dk.result.Y, dk.result.Z)) __builtin_trap();
+    }
+  } catch (const std::invalid_argument& error) {
+    CheckRefusal(error);
   }
 }
 
