@@ -6,6 +6,7 @@ Each test fails on the code before its fix.
 from __future__ import annotations
 
 import gc
+import os
 import re
 import warnings
 
@@ -120,3 +121,19 @@ def test_json_integer_beyond_float_is_a_value_error(tmp_path, sim):
     path.write_text(re.sub(r"\[\[[-0-9.e]+", "[[" + "9" * 400, text, count=1))
     with pytest.raises(ValueError, match="d.json"):
         hybridreg.load(path)
+
+
+def test_a_diverging_ml_estimate_is_not_blamed_on_the_caller():
+    # Consistent data at a translation scale of 1e-12 (2 B-locked, 6 C-locked): with
+    # seed 0 the ML estimate became NaN after 100 iterations (seconds at n = 8), and the
+    # analysis then refused it as "X[0]: entries must be finite", naming an X the caller
+    # never gave.
+    data = hybridreg.load(os.path.join(os.path.dirname(__file__), "data", "ml_diverges_n8.npz"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            reg = hybridreg.solve_pn(data.A, data.B, data.C, fixed=data.fixed, seed=0)
+        except ValueError as exc:
+            assert not re.match(r"[XYZ]\[", str(exc)), str(exc)
+            return
+    assert all(np.all(np.isfinite(getattr(reg, name))) for name in "XYZ")

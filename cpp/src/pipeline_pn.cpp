@@ -4,6 +4,7 @@
 #include <chrono>
 #include <random>
 #include <stdexcept>
+#include <string>
 
 #include "hybridreg/memory.hpp"
 #include "hybridreg/pipeline.hpp"
@@ -161,6 +162,13 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
     }
     outcome.ml =
         SolveMl(problem.A, problem.B, problem.C, problem.fixed, x0, y0, z0, options.ml_options);
+    // Else the analysis refuses the answer as if the caller had passed it ("X[0]: entries
+    // must be finite").
+    if (!(outcome.ml.X.allFinite() && outcome.ml.Y.allFinite() && outcome.ml.Z.allFinite())) {
+      throw std::invalid_argument("PN (ML): the estimate diverged (not finite) on these " +
+                                  std::to_string(problem.A.size()) +
+                                  " measurements; weighting=\"auto\" does not estimate the noise");
+    }
     outcome.has_ml = true;
     PnRegistration ml = MlRegistration(problem, x0, y0, z0, outcome.ml);
     // The multistart's record stays with the answer it started.
