@@ -153,7 +153,11 @@ def run(sizes, budget):
 
             before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
             repeats = 200 if n <= 2000 else 20
-            for weighting, label in (("paper", "PN paper"), ("auto", "PN auto + covariance")):
+            for weighting, label in (
+                ("paper", "PN paper"),
+                ("auto", "PN auto + covariance"),
+                ("ml", "PN default (ML) + covariance"),
+            ):
                 put_pair(
                     label,
                     n,
@@ -240,12 +244,25 @@ RATIOS = [
         1.3,
         False,
     ),
+    (
+        "PN default (ML) + covariance: public call / core's own time",
+        "PN default (ML) + covariance: hybridreg",
+        "PN default (ML) + covariance: core's own time",
+        1.3,
+        False,
+    ),
 ]
 # Absolute targets at the largest size: (row, seconds).
 LARGE_N = 20000
-LARGE_TARGETS = [("D-K: hybridreg", 0.025), ("PN paper: hybridreg", 0.6)]
-# The core's own D-K time at n = 20 (seconds), and the batch's speed-up on all threads.
+LARGE_TARGETS = [
+    ("D-K: hybridreg", 0.025),
+    ("PN paper: hybridreg", 0.6),
+    ("PN default (ML) + covariance: hybridreg", 1.0),
+]
+# Absolute targets at n = 20 (seconds), the core's own D-K time at n = 20, and the batch's
+# speed-up on all threads.
 SMALL_N = 20
+SMALL_TARGETS = [("PN default (ML) + covariance: hybridreg", 1.5e-3)]
 CORE_DK_TARGET = 20e-6
 BATCH_SPEEDUP_TARGET = 1.7
 
@@ -300,6 +317,13 @@ def main(argv=None) -> int:
             f"\n- n = {SMALL_N}, D-K: core's own time: {fmt(core_dk)} "
             f"(target <= {fmt(CORE_DK_TARGET)})" + verdict(core_dk, CORE_DK_TARGET, False)
         )
+    for name, limit in SMALL_TARGETS:
+        value = row(name).get(SMALL_N)
+        if value is not None:
+            print(
+                f"- n = {SMALL_N}, {name}: {fmt(value)} (target <= {fmt(limit)})"
+                + verdict(value, limit, False)
+            )
     if LARGE_N in sizes:
         print()
         for name, limit in LARGE_TARGETS:
