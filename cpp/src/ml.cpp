@@ -176,7 +176,8 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       problem.SetActive(active);
       // X, Y, Z stay where the last fit left them.
       unknowns = problem.Start(unknowns[0], unknowns[1], unknowns[2]);
-      if (estimate) theta.clear();
+      // The noise from where the last fit left it (inflated by the outliers it fitted:
+      // the fit re-estimates it from there).
       fit = ml::Fit(&problem, estimate, false, options.max_iterations, &unknowns, &theta);
       result.iterations += fit.iterations;
       ++result.solves;
