@@ -164,7 +164,7 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
   }
   if (options.loss == MlLoss::kCauchy || (options.loss == MlLoss::kAuto && !failing.empty())) {
     // A start the outliers cannot drag: fit without the failing measurements
-    // (noise re-estimated from scratch), test every measurement against that
+    // (its noise re-estimated), test every measurement against that
     // fit (the left-out ones by their whitened prediction residual), and
     // repeat with the new failing set until it stays; then Cauchy on all.
     std::vector<bool> active(n, true);
