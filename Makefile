@@ -108,7 +108,8 @@ lint: setup
 	exit $$status
 
 # Deep fuzzing (tests/fuzz/, cpp/fuzz/). The hypothesis part runs the fuzz_*.py files, which
-# `make test` does not collect; the libFuzzer part builds the core with clang in build/fuzz.
+# `make test` does not collect; the libFuzzer part builds the core with clang in build/fuzz
+# and first replays cpp/fuzz/regressions (inputs that once failed, kept as regression tests).
 # nice: it runs for minutes and should not slow a build next to it.
 FUZZ_EXAMPLES ?= 10000
 FUZZ_RUNS ?= 1000000
@@ -129,7 +130,7 @@ fuzz-libfuzzer: setup
 	mkdir -p $(FUZZ_BUILD)/corpus
 	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 nice -n 10 $(FUZZ_BUILD)/hybridreg-fuzz \
 		-runs=$(FUZZ_RUNS) -max_len=2048 -timeout=60 -rss_limit_mb=2048 -print_final_stats=1 \
-		-artifact_prefix=$(FUZZ_BUILD)/ $(FUZZ_BUILD)/corpus $(FUZZ_BUILD)/seeds
+		-artifact_prefix=$(FUZZ_BUILD)/ $(FUZZ_BUILD)/corpus $(FUZZ_BUILD)/seeds cpp/fuzz/regressions
 
 clean:
 	rm -rf build $(VENV) $(SAN_VENV)

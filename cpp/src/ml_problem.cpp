@@ -30,9 +30,6 @@ constexpr double kRepeatTranslation = 1e-12;
 // covariances by less than 1 % (VarianceUpdate::change).
 constexpr double kStepSettled = 1e-6;
 constexpr double kNoiseSettled = 1e-2;
-// Below 0.1 standard deviations Gauss-Newton is in its quadratic regime and
-// a step cannot overshoot: no line search (a pass less per round).
-constexpr double kLineSearchSize = 1e-2;
 constexpr int kMaxHalvings = 30;
 // Or settled, noise or not: no unknown moves by more than this (radians, and
 // lengths in units of the data's length scale), as Ceres' parameter
@@ -224,7 +221,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     const double step_size = -step.dot(system.gradient);
     if (!std::isfinite(step_size)) break;  // diverged: not converged, the caller says so
     Unknowns trial = Moved(*unknowns, step);
-    if (step_size > kLineSearchSize) {  // halve the step until the objective decreases
+    if (step_size > kStepSettled) {  // halve the step until the objective decreases
       double fraction = 1.0;
       for (int halving = 0; halving < kMaxHalvings; ++halving) {
         if (problem->Objective(*unknowns, trial, *theta, robust_scale) <= system.objective) break;

@@ -32,6 +32,12 @@ std::string RuleName(GaugeRule rule) {
   return "";
 }
 
+// An answer the checks of a given pose would refuse.
+bool Diverged(const Pose& pose) {
+  return !pose.allFinite() ||
+         !(pose.topRightCorner<3, 1>().cwiseAbs().maxCoeff() <= kMaxTranslation);
+}
+
 // PN's record of an ML estimate: the answer, the counters and the message of
 // SolveMl, and the variance components at the answer, which set the weights
 // of the observability analysis (the same as weighting "auto" would).
@@ -163,9 +169,10 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
     outcome.ml =
         SolveMl(problem.A, problem.B, problem.C, problem.fixed, x0, y0, z0, options.ml_options);
     // Else the analysis refuses the answer as if the caller had passed it ("X[0]: entries
-    // must be finite").
-    if (!(outcome.ml.X.allFinite() && outcome.ml.Y.allFinite() && outcome.ml.Z.allFinite())) {
-      throw std::invalid_argument("PN (ML): the estimate diverged (not finite) on these " +
+    // must be finite", "X[0]: translation ... exceeds 1e+100").
+    if (Diverged(outcome.ml.X) || Diverged(outcome.ml.Y) || Diverged(outcome.ml.Z)) {
+      throw std::invalid_argument("PN (ML): the estimate diverged (not finite, or beyond " +
+                                  FormatG(kMaxTranslation) + ") on these " +
                                   std::to_string(problem.A.size()) +
                                   " measurements; weighting=\"auto\" does not estimate the noise");
     }
