@@ -31,7 +31,7 @@ constexpr double kSignificance = 1.645;
 constexpr double kMinRedundancy = 1e-9;
 constexpr double kMinVariance = 1e-300;
 // Fisher scoring is used where Foerstner's update moves no component by
-// more than this factor, and moves none by more than it either.
+// more than this factor, and a scoring step moves none by more than it.
 constexpr double kScoringRange = 2.0;
 
 // The relative model's covariance of a reading at p = 1 (ml.hpp), no floor.
@@ -324,6 +324,20 @@ int GroupColumn(const BlockLinearization& block) {
   return block.group >= 0 ? 18 + 6 * block.group : -1;
 }
 
+// Per noise factor F of the block (of component k), its whitened W F into
+// *whitened and G_k += (W J)^T (W F) (W F)^T (W J): G_k / theta_k's share of
+// sum (W J)^T W Q_k W^T (W J), which the hat traces and the components'
+// Fisher information need.
+void AddFactorGrams(const BlockLinearization& block, const WhitenedBlock& w,
+                    std::array<Matrix6x3, 6>* whitened, std::vector<PieceSums>* gram) {
+  for (int f = 0; f < block.factor_count; ++f) {
+    (*whitened)[f] = w.W.lazyProduct(block.factors[f].factor);
+    const Eigen::Matrix<double, 3, 18> x = (*whitened)[f].transpose().lazyProduct(w.xyz);
+    const Eigen::Matrix<double, 3, 6> g = (*whitened)[f].transpose().lazyProduct(w.group);
+    (*gram)[block.factors[f].component].AddOuter<3>(x, g, block.prior, block.group, 1.0);
+  }
+}
+
 // Foerstner's sums of one pass, per component k: sum u^T Q_k u (u = W^T W r),
 // sum tr(W^T W Q_k), and G_k = sum J^T W^T W Q_k W^T W J, from which
 // tr(H W Q_k W^T) = tr(N^+ G_k) once N is complete: one pass per update.
@@ -365,15 +379,12 @@ WhitenedSystem Accumulate(const BlockSource& source, int groups, const std::vect
         system.gradient.segment<6>(c).noalias() += weight * w.group.transpose() * w.residual;
       if (sums == nullptr) continue;
       sums->blocks += 1.0;
-      std::array<Matrix6x3, 6> whitened;  // W F per factor
+      std::array<Matrix6x3, 6> whitened;
+      AddFactorGrams(block, w, &whitened, &sums->gram);
       for (int f = 0; f < block.factor_count; ++f) {
         const int k = block.factors[f].component;
-        whitened[f] = w.W.lazyProduct(block.factors[f].factor);
         sums->numerator[k] += (whitened[f].transpose() * w.residual).squaredNorm();
         sums->trace[k] += whitened[f].squaredNorm();
-        const Eigen::Matrix<double, 3, 18> x = whitened[f].transpose().lazyProduct(w.xyz);
-        const Eigen::Matrix<double, 3, 6> g = whitened[f].transpose().lazyProduct(w.group);
-        sums->gram[k].AddOuter<3>(x, g, block.prior, block.group, 1.0);
         // tr(B_k B_l) with B_k = W Q_k W^T, over the factor pairs.
         for (int h = 0; h <= f; ++h) {
           const double t = (whitened[f].transpose() * whitened[h]).squaredNorm();
@@ -488,7 +499,7 @@ std::vector<double> FoerstnerStep(MlNoiseModel model, const std::vector<double>&
 }
 
 // One update from the sums of a pass at theta: a scoring step (Foerstner's
-// when tied, or when scoring fails), floored, `held` components at the
+// when tied, far from the fixed point, or when scoring fails), floored, `held` components at the
 // floor. share gets each component's share of the whitened variance, change
 // how much the update moves the covariances.
 std::vector<double> NextTheta(MlNoiseModel model, const ComponentSums& sums,
@@ -658,19 +669,21 @@ Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model, const BlockSourc
   std::vector<bool> estimated(count);
   for (int k = 0; k < count; ++k) estimated[k] = !IsFloored(model, theta, k);
   // tr((I - H) A (I - H) B) = tr(A B) - 2 tr(H A B) + tr(H A H B) for A, B
-  // block diagonal; the last term is tr(N^+ G_k N^+ G_l), G_k = J~^T Q~_k J~.
+  // block diagonal; the last term is tr(N^+ G~_k N^+ G~_l), G~_k = J~^T Q~_k J~
+  // = theta_k G_k (AddFactorGrams).
   Eigen::MatrixXd fisher = Eigen::MatrixXd::Zero(count, count);
-  std::vector<Eigen::MatrixXd> gram(count, Eigen::MatrixXd::Zero(columns, columns));
+  std::vector<PieceSums> gram(count, PieceSums((columns - 18) / 6));
   blocks([&](int, const BlockLinearization* units, int units_count) {
     CheckInterrupt();
     for (int j = 0; j < units_count; ++j) {
       const BlockLinearization& block = units[j];
       const WhitenedBlock w = WhitenBlock(block, theta);
+      std::array<Matrix6x3, 6> factors;
+      AddFactorGrams(block, w, &factors, &gram);
       const Matrix6 hat = HatCross(block, w, block, w, system.normal_inverse);
       const WhitenedComponents whitened = WhitenComponents(block, w, theta, estimated);
       for (int a = 0; a < whitened.count; ++a) {
         const int k = whitened.component[a];
-        AddCongruence(block, w, whitened.matrix[a], 1.0, &gram[k]);
         for (int b = 0; b < whitened.count; ++b) {
           const Matrix6 product = whitened.matrix[a] * whitened.matrix[b];
           fisher(k, whitened.component[b]) += product.trace() - 2.0 * (hat * product).trace();
@@ -680,7 +693,7 @@ Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model, const BlockSourc
   });
   std::vector<Eigen::MatrixXd> projected(count);
   for (int k = 0; k < count; ++k) {
-    if (estimated[k]) projected[k] = system.normal_inverse * gram[k];
+    if (estimated[k]) projected[k] = theta[k] * (system.normal_inverse * gram[k].Full());
   }
   std::vector<int> used;
   for (int k = 0; k < count; ++k) {
