@@ -14,8 +14,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Geometry>
-
 #include "hybridreg/interrupt.hpp"
 
 namespace hybridreg::ml {
@@ -56,12 +54,7 @@ bool Repeats(const Poses& stream, const std::vector<int>& members) {
 // pose (+) (phi, rho) = (R Exp(phi), t + rho).
 Pose Moved(const Pose& pose, const Vector6& step) {
   Pose out = pose;
-  const Eigen::Vector3d phi = step.head<3>();
-  const double angle = phi.norm();
-  if (angle > 0.0) {
-    out.topLeftCorner<3, 3>() =
-        pose.topLeftCorner<3, 3>() * Eigen::AngleAxisd(angle, phi / angle).toRotationMatrix();
-  }
+  out.topLeftCorner<3, 3>() = pose.topLeftCorner<3, 3>() * Exp(step.head<3>());
   out.topRightCorner<3, 1>() += step.tail<3>();
   return out;
 }

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "hybridreg/model.hpp"
+
 namespace hybridreg {
 namespace {
 
@@ -53,16 +55,10 @@ class Random {
   bool has_spare_ = false;
 };
 
-Eigen::Matrix3d RotationFromVector(const Eigen::Vector3d& rotation_vector) {
-  const double angle = rotation_vector.norm();
-  if (angle == 0.0) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(angle, rotation_vector / angle).toRotationMatrix();
-}
-
 // A uniformly random axis and an angle uniform in [0, max_deg].
 Eigen::Matrix3d RandomRotation(Random& random, double max_deg = 180.0) {
   const Eigen::Vector3d axis = random.Normal3().normalized();
-  return RotationFromVector(axis * (random.Uniform(0.0, max_deg) * kRadiansPerDegree));
+  return Exp(axis * (random.Uniform(0.0, max_deg) * kRadiansPerDegree));
 }
 
 // Absolute noise: rotation vector ~ N(0, rot_deg^2) per axis, applied on the
@@ -70,8 +66,7 @@ Eigen::Matrix3d RandomRotation(Random& random, double max_deg = 180.0) {
 void Perturb(Random& random, double rot_deg, double trans, Poses* poses) {
   if (rot_deg == 0.0 && trans == 0.0) return;
   for (Pose& pose : *poses) {
-    const Eigen::Matrix3d delta =
-        RotationFromVector(random.Normal3() * (rot_deg * kRadiansPerDegree));
+    const Eigen::Matrix3d delta = Exp(random.Normal3() * (rot_deg * kRadiansPerDegree));
     pose.topLeftCorner<3, 3>() = Eigen::Matrix3d(pose.topLeftCorner<3, 3>() * delta);
   }
   for (Pose& pose : *poses) pose.topRightCorner<3, 1>() += random.Normal3() * trans;

@@ -50,6 +50,13 @@ inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   return m;
 }
 
+// Exp(v): the rotation by |v| about v / |v|.
+inline Eigen::Matrix3d Exp(const Eigen::Vector3d& v) {
+  const double angle = v.norm();
+  if (angle == 0.0) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(angle, v / angle).toRotationMatrix();
+}
+
 // J_r(v): Exp(v + dv) = Exp(v) Exp(J_r(v) dv) to first order.
 inline Eigen::Matrix3d RightJacobian(const Eigen::Vector3d& v) {
   const double theta = v.norm();
