@@ -211,7 +211,7 @@ std::array<bool, kStreams> AtFloor(MlNoiseModel model, const std::vector<double>
   return floored;
 }
 
-WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<double>& theta) {
+Matrix6 Whitening(const BlockLinearization& block, const std::vector<double>& theta) {
   Matrix6 S = Matrix6::Zero();
   for (int f = 0; f < block.factor_count; ++f) {
     const NoiseFactor& term = block.factors[f];
@@ -225,8 +225,12 @@ WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<dou
   }
   const Vector6 inverse_scale = scale.cwiseInverse();
   const Eigen::LLT<Matrix6> llt(inverse_scale.asDiagonal() * S * inverse_scale.asDiagonal());
+  return llt.matrixL().solve(Matrix6::Identity()) * inverse_scale.asDiagonal();
+}
+
+WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<double>& theta) {
   WhitenedBlock out;
-  out.W = llt.matrixL().solve(Matrix6::Identity()) * inverse_scale.asDiagonal();
+  out.W = Whitening(block, theta);
   out.residual = out.W * block.residual;
   if (block.prior) {
     out.xyz.setZero();
@@ -280,6 +284,15 @@ double RobustWeight(const WhitenedBlock& block, double robust_scale) {
 // vectorises (+= on blocks of a dynamic matrix was a third of the time): the
 // X, Y, Z block, and per group its cross and diagonal blocks (no residual
 // block touches two groups, so the rest is zero).
+// *upper += weight M^T M, upper triangle only.
+template <int K, int N>
+void AddUpper(const Eigen::Matrix<double, K, N>& M, double weight,
+              Eigen::Matrix<double, N, N>* upper) {
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i <= j; ++i) (*upper)(i, j) += weight * M.col(i).dot(M.col(j));
+  }
+}
+
 class PieceSums {
  public:
   explicit PieceSums(int groups)
@@ -290,24 +303,30 @@ class PieceSums {
   // += weight M^T M for M = [x | g], the rows of one whitened block in the
   // X, Y, Z columns (x, none for a prior) and in its group's (g, none for
   // group < 0).
+  // Column dot products, and the symmetric blocks' upper triangles only:
+  // at these sizes twice as fast as Eigen's lazy products.
   template <int K>
   void AddOuter(const Eigen::Matrix<double, K, 18>& x, const Eigen::Matrix<double, K, 6>& g,
                 bool prior, int group, double weight) {
-    if (!prior) xyz_.noalias() += weight * x.transpose().lazyProduct(x);
+    if (!prior) AddUpper(x, weight, &xyz_);
     if (group < 0) return;
-    if (!prior) cross_[group].noalias() += weight * x.transpose().lazyProduct(g);
-    group_[group].noalias() += weight * g.transpose().lazyProduct(g);
+    if (!prior) {
+      for (int j = 0; j < 6; ++j) {
+        for (int i = 0; i < 18; ++i) cross_[group](i, j) += weight * x.col(i).dot(g.col(j));
+      }
+    }
+    AddUpper(g, weight, &group_[group]);
   }
 
   Eigen::MatrixXd Full() const {
     const int groups = static_cast<int>(group_.size());
     Eigen::MatrixXd out = Eigen::MatrixXd::Zero(18 + 6 * groups, 18 + 6 * groups);
-    out.topLeftCorner<18, 18>() = xyz_;
+    out.topLeftCorner<18, 18>() = xyz_.selfadjointView<Eigen::Upper>();
     for (int g = 0; g < groups; ++g) {
       const int c = 18 + 6 * g;
       out.block<18, 6>(0, c) = cross_[g];
       out.block<6, 18>(c, 0) = cross_[g].transpose();
-      out.block<6, 6>(c, c) = group_[g];
+      out.block<6, 6>(c, c) = group_[g].selfadjointView<Eigen::Upper>();
     }
     return out;
   }
@@ -559,9 +578,10 @@ VarianceUpdate IterateComponents(MlNoiseModel model, const BlockSource& blocks, 
         tied ? kMaxTiedIterations : std::min(kMaxFreeIterations, max_updates);
     for (int iteration = 0; iteration < max_iterations; ++iteration) {
       ComponentSums sums(count, groups);
-      const WhitenedSystem system = Accumulate(blocks, groups, *theta, 0.0, &sums);
+      update.system = Accumulate(blocks, groups, *theta, 0.0, &sums);
+      update.system_theta = *theta;
       double change = 0.0;
-      *theta = NextTheta(model, sums, system, tied, held, *theta, shares, &change);
+      *theta = NextTheta(model, sums, update.system, tied, held, *theta, shares, &change);
       ++update.updates;
       if (change < kVarianceTolerance) break;
     }
@@ -604,9 +624,10 @@ VarianceUpdate EstimateVarianceComponents(MlNoiseModel model, const BlockSource&
   for (int k = 0; k < count; ++k) {
     if (held[k]) (*theta)[k] = FloorOf(model, before, k);
   }
-  const VarianceUpdate again =
+  const int updates = update.updates;
+  update =
       IterateComponents(model, blocks, groups, max_updates, length_scale, held, theta, &shares);
-  update.updates += again.updates;
+  update.updates += updates;
   if (!start.empty()) update.change = WeightedChange(shares, start, *theta);
   return update;
 }

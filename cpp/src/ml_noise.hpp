@@ -63,6 +63,8 @@ struct WhitenedBlock {
   Matrix6 group;
 };
 WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<double>& theta);
+// W alone.
+Matrix6 Whitening(const BlockLinearization& block, const std::vector<double>& theta);
 
 // The whitened system at theta: the pseudo-inverse of the normal matrix
 // N = sum w (W J)^T (W J) over P = 18 + 6 groups columns, the gradient
@@ -100,6 +102,11 @@ struct VarianceUpdate {
   // How much the covariances moved from the theta given to the one returned:
   // sum over k of (k's share of the whitened variance) |d theta_k| / theta_k.
   double change = 0.0;
+  // The whitened system of the last pass, at the blocks given and at
+  // system_theta (the theta before the last update): a Gauss-Newton step
+  // can start from it instead of a pass of its own.
+  WhitenedSystem system;
+  std::vector<double> system_theta;
 };
 VarianceUpdate EstimateVarianceComponents(MlNoiseModel model, const BlockSource& blocks, int groups,
                                           const std::array<bool, kStreams>& repeated,

@@ -34,8 +34,11 @@ constexpr int kMaxHalvings = 30;
 // tolerance. On exact data the estimated noise is round-off, and so are the
 // steps in its units.
 constexpr double kStepPrecision = 1e-10;
-// Variance-component updates of the first estimate's free stage.
-constexpr int kNoiseUpdatesPerStep = 30;
+// Noise updates (of the free components) per Gauss-Newton step: one, so
+// that the unknowns and the noise move to their joint fixed point together
+// (iterating the noise to its fixed point at every step was 1.5x the passes,
+// most of them at unknowns the next step leaves).
+constexpr int kNoiseUpdatesPerStep = 1;
 
 bool Repeats(const Poses& stream, const std::vector<int>& members) {
   const Pose& first = stream[members.front()];
@@ -183,8 +186,7 @@ double MlProblem::Objective(const Unknowns& at, const Unknowns& trial,
   Visit(at, [&](int, const BlockLinearization* blocks, int count) {
     CheckInterrupt();
     for (int j = 0; j < count; ++j) {
-      const WhitenedBlock w = WhitenBlock(blocks[j], theta);
-      const double s = (w.W * ResidualAt(blocks[j], trial)).squaredNorm();
+      const double s = (Whitening(blocks[j], theta) * ResidualAt(blocks[j], trial)).squaredNorm();
       sum += robust_scale > 0.0 ? c2 * std::log1p(s / c2) : s;
     }
   });
@@ -201,14 +203,28 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
                                       problem->length_scale(), theta);
   };
   FitReport report;
-  if (estimate && theta->empty()) report.noise_iterations += estimate_noise().updates;
+  // The last noise pass's system, at the current unknowns and the theta
+  // before that pass's update: the next step starts from it (one pass per
+  // round while the noise is estimated). The step's weights lag the noise
+  // by one update; the fixed point is the same.
+  VarianceUpdate noise;
+  bool reuse = false;
+  if (estimate && theta->empty()) {
+    noise = estimate_noise();
+    report.noise_iterations += noise.updates;
+    reuse = robust_scale == 0.0;  // the noise passes are plain squares
+  }
   // A weakly determined component (a stream seen only through the chain
   // residuals) creeps for many rounds while moving the covariances, and so
   // the estimate, by far less than its standard deviation: the noise is held
   // once an update moves the covariances by less than kNoiseSettled.
   bool noise_settled = !estimate;
   for (int round = 0; round < max_rounds && !report.converged; ++round) {
-    const WhitenedSystem system = Whiten(problem->Blocks(*unknowns), groups, *theta, robust_scale);
+    const std::vector<double>& weights = reuse ? noise.system_theta : *theta;
+    const WhitenedSystem system =
+        reuse ? std::move(noise.system)
+              : Whiten(problem->Blocks(*unknowns), groups, *theta, robust_scale);
+    reuse = false;
     const Eigen::VectorXd step = -(system.normal_inverse * system.gradient);
     // step^T N step: the squared step in standard deviations.
     const double step_size = -step.dot(system.gradient);
@@ -217,7 +233,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     if (step_size > kStepSettled) {  // halve the step until the objective decreases
       double fraction = 1.0;
       for (int halving = 0; halving < kMaxHalvings; ++halving) {
-        if (problem->Objective(*unknowns, trial, *theta, robust_scale) <= system.objective) break;
+        if (problem->Objective(*unknowns, trial, weights, robust_scale) <= system.objective) break;
         fraction *= 0.5;
         trial = Moved(*unknowns, fraction * step);
       }
@@ -225,9 +241,10 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     *unknowns = trial;
     ++report.iterations;
     if (!noise_settled) {
-      const VarianceUpdate update = estimate_noise();
-      report.noise_iterations += update.updates;
-      noise_settled = update.change < kNoiseSettled;
+      noise = estimate_noise();
+      report.noise_iterations += noise.updates;
+      noise_settled = noise.change < kNoiseSettled;
+      reuse = robust_scale == 0.0;
     }
     // Unknowns that no longer move are converged whatever the noise does (on
     // exact data it is round-off, and its updates need not settle).

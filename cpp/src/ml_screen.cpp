@@ -26,8 +26,11 @@ TestStatistics Standardize(const BlockSource& blocks, const WhitenedSystem& syst
     if (i < 0) return;
     const int size = 6 * count;
     std::array<WhitenedBlock, 2> whitened;
-    Eigen::MatrixXd residual_projector = Eigen::MatrixXd::Identity(size, size);
-    Eigen::VectorXd r(size);
+    // At most two blocks (a chain block and its prior): no heap.
+    using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12>;
+    using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>;
+    Matrix residual_projector = Matrix::Identity(size, size);
+    Vector r(size);
     for (int k = 0; k < count; ++k) {
       whitened[k] = WhitenBlock(units[k], theta);
       r.segment<6>(6 * k) = whitened[k].residual;
@@ -40,16 +43,16 @@ TestStatistics Standardize(const BlockSource& blocks, const WhitenedSystem& syst
     }
     // Every direction counts (the inverse is the pseudo-inverse) when the
     // smallest eigenvalue, at least 1 / tr(inverse), clears kMinTestEigenvalue.
-    const Eigen::LLT<Eigen::MatrixXd> llt(residual_projector);
+    const Eigen::LLT<Matrix> llt(residual_projector);
     if (llt.info() == Eigen::Success) {
-      const Eigen::MatrixXd inverse = llt.solve(Eigen::MatrixXd::Identity(size, size));
+      const Matrix inverse = llt.solve(Matrix::Identity(size, size));
       if (1.0 / inverse.trace() > kMinTestEigenvalue) {
         test.statistic(i) = r.dot(inverse * r);
         test.dof(i) = size;
         return;
       }
     }
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(residual_projector);
+    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(residual_projector);
     for (int k = 0; k < size; ++k) {
       const double value = eigen.eigenvalues()(k);
       if (value < kMinTestEigenvalue) continue;
