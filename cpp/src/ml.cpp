@@ -189,7 +189,8 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
         CheckInterrupt();
         if (i < 0 || active[i]) return;
         for (int j = 0; j < count; ++j) {
-          screen.statistic(i) += (ml::Whitening(blocks[j], theta) * blocks[j].residual).squaredNorm();
+          screen.statistic(i) +=
+              (ml::Whitening(blocks[j], theta) * blocks[j].residual).squaredNorm();
           screen.dof(i) += 6;
         }
       });
