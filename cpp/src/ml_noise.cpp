@@ -22,7 +22,10 @@ constexpr double kNormalTolerance = 1e-10;
 // An update that moves the covariances by less than this ends the iteration
 // (as in the fit, ml_problem.cpp: the estimate barely depends on the rest).
 constexpr double kVarianceTolerance = 1e-2;
-constexpr int kMaxTiedIterations = 30;
+// The tied stage gives the free one a common start of the right scale: one
+// update does (a second moved the covariances by < 1 % at n = 20), and the
+// fit's later updates refine it.
+constexpr int kMaxTiedIterations = 1;
 constexpr int kMaxFreeIterations = 30;
 // A variance component of a stream whose locked readings repeat is kept
 // only when it exceeds this many of its standard errors (one-sided 5 %).

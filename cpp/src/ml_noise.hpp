@@ -88,8 +88,8 @@ Matrix6 HatCross(const BlockLinearization& a, const WhitenedBlock& wa, const Blo
 // length_scale^2 per component, a start that scales with the unit), one pass
 // per update. Its fixed point is Foerstner's, theta_k = theta_k
 // (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks:
-// first with the components of each part tied (a common start) by that
-// update, then free by Fisher scoring, floored
+// first one update with the components of each part tied (a common start),
+// then free by Fisher scoring, floored
 // (ApplyFloor) after each update, until the covariances move by less than
 // 1e-2 (VarianceUpdate::change of one update) or for max_updates updates of
 // the free stage. Components no block depends on keep their value. A

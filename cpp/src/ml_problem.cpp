@@ -23,10 +23,13 @@ namespace {
 // first (radians; translation relative to 1 + its norm).
 constexpr double kRepeatRotation = 1e-12;
 constexpr double kRepeatTranslation = 1e-12;
-// Settled: the step is below 1e-3 standard deviations (its squared norm in
-// the metric of the normal matrix), and the noise once an update moved the
-// covariances by less than 1 % (VarianceUpdate::change).
-constexpr double kStepSettled = 1e-6;
+// Settled: the step is below 1e-2 standard deviations (its squared norm in
+// the metric of the normal matrix; the steps shrink by 10x or more per
+// round, so the estimate after it is within 1e-3 of its optimum), and the
+// noise once an update moved the covariances by less than 1 %
+// (VarianceUpdate::change). Steps above kLineSearchStep are line-searched.
+constexpr double kStepSettled = 1e-4;
+constexpr double kLineSearchStep = 1e-6;
 constexpr double kNoiseSettled = 1e-2;
 constexpr int kMaxHalvings = 30;
 // Or settled, noise or not: no unknown moves by more than this (radians, and
@@ -230,7 +233,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     const double step_size = -step.dot(system.gradient);
     if (!std::isfinite(step_size)) break;  // diverged: not converged, the caller says so
     Unknowns trial = Moved(*unknowns, step);
-    if (step_size > kStepSettled) {  // halve the step until the objective decreases
+    if (step_size > kLineSearchStep) {  // halve the step until the objective decreases
       double fraction = 1.0;
       for (int halving = 0; halving < kMaxHalvings; ++halving) {
         if (problem->Objective(*unknowns, trial, weights, robust_scale) <= system.objective) break;
