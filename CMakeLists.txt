@@ -73,8 +73,11 @@ if(HYBRIDREG_FUZZ)
   # Directory-wide, so the core is instrumented (coverage, ASan, UBSan) like the target;
   # UBSan aborts at the first report, which libFuzzer then records as a crash. No
   # comparison tracing (trace-cmp): in Eigen's inner loops it took two thirds of the time.
+  # UBSan leaves the system headers (Eigen) out: it made their loops 3x slower than ASan
+  # and coverage together; ASan still checks them.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
                       -fno-sanitize-coverage=trace-cmp
+                      -fsanitize-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/cpp/fuzz/ubsan-ignorelist.txt
                       -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -12,12 +12,14 @@
 #include <glog/logging.h>
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "hybridreg/model.hpp"
 #include "hybridreg/pipeline.hpp"
 
 namespace {
@@ -121,6 +123,22 @@ Problem ReadProblem(Reader& in) {
   for (hybridreg::StreamNoise& noise : p.pipeline.ml_options.noise) {
     noise.rotation_deg = in.Next<std::uint8_t>() / 64.0;
     noise.translation = in.Next<std::uint8_t>() / 16.0;
+  }
+  // Then a byte of scatter: the locked readings move about the locked pose by up to that
+  // many 1e-4 rad and 1e-3 length units (0, or an input that ends before it: they repeat
+  // it exactly), so that ML sees groups with and without scatter.
+  const double scatter = in.Next<std::uint8_t>() * 1e-4;
+  for (int i = 0; scatter > 0.0 && i < static_cast<int>(p.locks.size()); ++i) {
+    Poses* stream = p.locks[i] == Lock::kA   ? &p.A
+                    : p.locks[i] == Lock::kB ? &p.B
+                    : p.locks[i] == Lock::kC ? &p.C
+                                             : nullptr;
+    if (stream == nullptr || i >= static_cast<int>(stream->size())) continue;
+    const Eigen::Vector3d direction(std::sin(i + 1.0), std::cos(2.0 * i + 1.0), std::sin(3.0 * i));
+    Pose& reading = (*stream)[i];
+    reading.topLeftCorner<3, 3>() =
+        reading.topLeftCorner<3, 3>() * hybridreg::Exp(scatter * direction);
+    reading.topRightCorner<3, 1>() += 10.0 * scatter * direction;
   }
   return p;
 }

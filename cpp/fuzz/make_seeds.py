@@ -4,7 +4,8 @@
 
 The layout is ReadProblem's in cpp/fuzz/fuzz_solve.cpp: n (at most 12), flags, options (a
 byte each), then the poses X, Y, Z and the locked A, B, C, then per measurement its lock and
-the poses it does not share with its group, then ML's given noise (6 bytes). A pose is a kind
+the poses it does not share with its group, then ML's given noise (6 bytes) and the scatter
+of the locked readings (a byte; 0 repeats the locked pose exactly). A pose is a kind
 byte (3: a quaternion of 4 int16, x y z w over 32768, and a translation of 3 int16 in tenths)
 or, kind 0, 16 raw doubles.
 """
@@ -35,7 +36,13 @@ def raw_pose(rng) -> bytes:
 
 
 def problem(
-    rng, labels: str, consistent: bool = True, options: int = 0, raw: bool = False, flags: int = 0
+    rng,
+    labels: str,
+    consistent: bool = True,
+    options: int = 0,
+    raw: bool = False,
+    flags: int = 0,
+    scatter: int = 0,
 ) -> bytes:
     make = raw_pose if raw else pose
     out = struct.pack("<BBB", len(labels), int(consistent) | flags, options)
@@ -45,7 +52,7 @@ def problem(
         out += b"" if label == "B" else make(rng)
         out += b"" if label == "C" else make(rng)
         out += b"" if consistent or label == "A" else make(rng)
-    return out + bytes([6, 8] * 3)  # ML's given noise: 0.094 deg, 0.5 per stream
+    return out + bytes([6, 8] * 3 + [scatter])  # ML's given noise: 0.094 deg, 0.5 per stream
 
 
 def main(folder: str) -> None:
@@ -58,6 +65,13 @@ def main(folder: str) -> None:
         "raw": problem(rng, "BC" * 3, consistent=False, raw=True),
         "ml": problem(
             rng, "B" * 6 + "C" * 6, flags=FLAG_ML | FLAG_ESTIMATE_NOISE, options=OPTION_PN | 3 << 3
+        ),
+        "ml_scatter": problem(
+            rng,
+            "B" * 6 + "C" * 6,
+            flags=FLAG_ML | FLAG_ESTIMATE_NOISE,
+            options=OPTION_PN | 3 << 3,
+            scatter=20,
         ),
         "ml_detected": problem(
             rng, "B" * 6 + "C" * 6, flags=FLAG_DETECT | FLAG_ML, options=OPTION_PN
