@@ -8,9 +8,12 @@ Prints markdown tables of median times and ratios (with the targets), and the ma
 
 Data: hybridreg.simulate(n/2, n/2, noise_percent=1, seed=1), the paper's protocol (1 % on A,
 B and C). The public PN rows include their D-K start; SciPy's PN starts from the D-K answer
-(not timed). The AX=YB rows solve the
-'C' group (n/2 measurements: A X_t = Y B). Times are medians over repetitions within a time
-budget per cell; the machine may be shared, so read the ratios, which come from one run.
+(not timed). The ML default is also timed on absolute noise (0.1 deg / 0.5 mm on A, B and C,
+the noise its default model assumes): on the paper's relative noise its outlier test flags
+the largest motions at large n (the absolute model misfits them) and it re-solves. The AX=YB
+rows solve the 'C' group (n/2 measurements: A X_t = Y B). Times are medians over
+repetitions within a time budget per cell; the machine may be shared, so read the ratios,
+which come from one run.
 """
 
 from __future__ import annotations
@@ -169,6 +172,20 @@ def run(sizes, budget):
                         max_repeats=repeats,
                     ),
                 )
+            absolute = hybridreg.simulate(
+                n // 2, n - n // 2, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=1
+            )
+            put_pair(
+                ML_ABSOLUTE,
+                n,
+                median_times(
+                    lambda: hybridreg.solve_pn(
+                        absolute.A, absolute.B, absolute.C, fixed=absolute.fixed
+                    ).details["core_time_s"],
+                    budget,
+                    max_repeats=repeats,
+                ),
+            )
             memory[n] = (before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
             if n <= SCIPY_PN_MAX_N:
                 put(
@@ -203,6 +220,8 @@ def batch_throughput(budget):
             out[threads] = (BATCH_PROBLEMS / t_dk, BATCH_PROBLEMS / t_pn)
     return out
 
+
+ML_ABSOLUTE = "PN default (ML) + covariance, absolute noise"
 
 # (label, numerator row, denominator row, target, True when the ratio must reach the target)
 RATIOS = [
@@ -258,11 +277,15 @@ LARGE_TARGETS = [
     ("D-K: hybridreg", 0.025),
     ("PN paper: hybridreg", 0.6),
     ("PN default (ML) + covariance: hybridreg", 1.0),
+    (f"{ML_ABSOLUTE}: hybridreg", 1.0),
 ]
 # Absolute targets at n = 20 (seconds), the core's own D-K time at n = 20, and the batch's
 # speed-up on all threads.
 SMALL_N = 20
-SMALL_TARGETS = [("PN default (ML) + covariance: hybridreg", 1.5e-3)]
+SMALL_TARGETS = [
+    ("PN default (ML) + covariance: hybridreg", 1.5e-3),
+    (f"{ML_ABSOLUTE}: hybridreg", 1.5e-3),
+]
 CORE_DK_TARGET = 20e-6
 BATCH_SPEEDUP_TARGET = 1.7
 
