@@ -144,8 +144,12 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
     }
     return failing;
   };
+  // A fit's system at its estimate: the one it ended with, or a pass.
+  auto system_of = [&](ml::FitReport* fit, const ml::BlockSource& blocks, double robust_scale) {
+    return fit->system ? std::move(*fit->system) : ml::Whiten(blocks, groups, theta, robust_scale);
+  };
   // The plain fit's system, for its test and (without a re-solve) its covariance.
-  ml::WhitenedSystem system = ml::Whiten(problem.Blocks(unknowns), groups, theta, 0.0);
+  ml::WhitenedSystem system = system_of(&fit, problem.Blocks(unknowns), 0.0);
   TestStatistics test = ml::Standardize(problem.Blocks(unknowns), system, n, theta);
   std::vector<int> failing;
   if (options.loss != MlLoss::kNone) {
@@ -183,7 +187,7 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       ++result.solves;
       result.noise_iterations += fit.noise_iterations;
       const ml::BlockSource kept = problem.Blocks(unknowns);
-      TestStatistics screen = ml::Standardize(kept, ml::Whiten(kept, groups, theta, 0.0), n, theta);
+      TestStatistics screen = ml::Standardize(kept, system_of(&fit, kept, 0.0), n, theta);
       problem.SetActive(std::vector<bool>(n, true));
       problem.Blocks(unknowns)([&](int i, const BlockLinearization* blocks, int count) {
         CheckInterrupt();
@@ -212,7 +216,7 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
 
   const ml::BlockSource blocks = problem.Blocks(unknowns);
   const double robust_scale = result.robust ? options.loss_scale : 0.0;
-  if (result.robust) system = ml::Whiten(blocks, groups, theta, robust_scale);
+  if (result.robust) system = system_of(&fit, blocks, robust_scale);
   result.objective = system.objective;
   // With the noise estimated, the covariance includes that estimate's uncertainty.
   result.covariance =

@@ -223,15 +223,26 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
   // once an update moves the covariances by less than kNoiseSettled.
   bool noise_settled = !estimate;
   for (int round = 0; round < max_rounds && !report.converged; ++round) {
+    const bool at_theta = !reuse;
     const std::vector<double>& weights = reuse ? noise.system_theta : *theta;
-    const WhitenedSystem system =
-        reuse ? std::move(noise.system)
-              : Whiten(problem->Blocks(*unknowns), groups, *theta, robust_scale);
+    WhitenedSystem system = reuse
+                                ? std::move(noise.system)
+                                : Whiten(problem->Blocks(*unknowns), groups, *theta, robust_scale);
     reuse = false;
     const Eigen::VectorXd step = -(system.normal_inverse * system.gradient);
     // step^T N step: the squared step in standard deviations.
     const double step_size = -step.dot(system.gradient);
     if (!std::isfinite(step_size)) break;  // diverged: not converged, the caller says so
+    // Unknowns that no longer move are converged whatever the noise does (on
+    // exact data it is round-off, and its updates need not settle).
+    const bool still = LargestMove(step, problem->length_scale()) < kStepPrecision;
+    // Settled with the system at theta: the step is not taken, so that the
+    // estimate is where the system was evaluated and the caller can use it.
+    if (at_theta && ((noise_settled && step_size < kStepSettled) || still)) {
+      report.converged = true;
+      report.system = std::move(system);
+      break;
+    }
     Unknowns trial = Moved(*unknowns, step);
     if (step_size > kLineSearchStep) {  // halve the step until the objective decreases
       double fraction = 1.0;
@@ -249,10 +260,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
       noise_settled = noise.change < kNoiseSettled;
       reuse = robust_scale == 0.0;
     }
-    // Unknowns that no longer move are converged whatever the noise does (on
-    // exact data it is round-off, and its updates need not settle).
-    report.converged = (noise_settled && step_size < kStepSettled) ||
-                       LargestMove(step, problem->length_scale()) < kStepPrecision;
+    report.converged = (noise_settled && step_size < kStepSettled) || still;
   }
   return report;
 }

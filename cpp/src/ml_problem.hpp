@@ -4,6 +4,7 @@
 // noise until both settle.
 
 #include <array>
+#include <optional>
 #include <vector>
 
 #include "hybridreg/ml.hpp"
@@ -77,13 +78,16 @@ struct FitReport {
   int iterations = 0;  // Gauss-Newton steps
   int noise_iterations = 0;
   bool converged = false;
+  // The whitened system at the returned unknowns and theta, when the fit
+  // ended with one (else the caller whitens).
+  std::optional<WhitenedSystem> system;
 };
 
 // Gauss-Newton on the accumulated normal equations, each step re-linearising
 // the residuals and their covariances at the estimate and (estimate: when the
-// noise is not given) re-estimating the noise until an update moves the
+// noise is not given) updating the noise once, until an update moves the
 // covariances by less than 1 %; done when, with the noise settled, the step is
-// below 1e-3 standard deviations; at most max_rounds steps. robust: Cauchy
+// below 1e-2 standard deviations (then not taken); at most max_rounds steps. robust: Cauchy
 // loss by IRLS. theta: the noise in (given, a warm start, or empty to start
 // from scratch) and out.
 FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Unknowns* unknowns,
