@@ -18,7 +18,6 @@
 #include "hybridreg/config.hpp"
 #include "hybridreg/interrupt.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
@@ -172,13 +171,15 @@ constexpr double kEigenResidual = 1e-12;
 
 bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) {
   if (!(largest > 0.0) || !std::isfinite(largest)) return false;
-  const Eigen::LLT<Matrix9d> shifted(
-      (largest * (1.0 + kInverseIterationShift)) * Matrix9d::Identity() - gram);
-  if (shifted.info() != Eigen::Success) return false;
+  Matrix9d shifted = (largest * (1.0 + kInverseIterationShift)) * Matrix9d::Identity() - gram;
+  if (!CholeskyInPlace<9>(&shifted)) return false;
   Eigen::Index start = 0;
   gram.diagonal().maxCoeff(&start);  // a column with weight on the leading direction
   Vector9d v = gram.col(start).normalized();
-  for (int k = 0; k < kInverseIterations; ++k) v = shifted.solve(v).normalized();
+  for (int k = 0; k < kInverseIterations; ++k) {
+    CholeskySolveInPlace<9>(shifted, &v);
+    v.normalize();
+  }
   if (!v.allFinite() || (gram * v - largest * v).norm() > kEigenResidual * largest) return false;
   *vector = v;
   return true;

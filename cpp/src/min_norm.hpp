@@ -2,11 +2,40 @@
 // Minimum-norm solution of small normal equations, shared by the closed-form
 // solvers (ax_yb.cpp) and PN's Gauss-Newton polish (pn.cpp). Internal header.
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#include <cmath>
 
 namespace hybridreg {
+
+// In-place Cholesky factor L (lower triangle, m = L L^T) of a fixed-size
+// symmetric matrix, column J at a time with fixed-size blocks; false when a
+// pivot is not positive. Eigen's LLT runs dynamic-size kernels per column at
+// these sizes, 1.5x slower for 24 x 24 (its two factorisations per A X = Y B
+// solve were a fifth of the D-K pipeline under perf).
+template <int N, int J = 0>
+bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
+  if constexpr (J == N) {
+    return true;
+  } else {
+    auto& a = *m;
+    if constexpr (J > 0) {
+      a.col(J).template tail<N - J>().noalias() -=
+          a.template block<N - J, J>(J, 0).lazyProduct(a.row(J).template head<J>().transpose());
+    }
+    const double pivot = a(J, J);
+    if (!(pivot > 0.0)) return false;
+    a.col(J).template tail<N - J>() /= std::sqrt(pivot);
+    return CholeskyInPlace<N, J + 1>(m);
+  }
+}
+
+// Solves L L^T x = b in place for the factor of CholeskyInPlace.
+template <int N>
+void CholeskySolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<double, N, 1>* b) {
+  l.template triangularView<Eigen::Lower>().solveInPlace(*b);
+  l.template triangularView<Eigen::Lower>().transpose().solveInPlace(*b);
+}
 
 // Minimum-norm solution of the normal equations N x = b. Jacobi scaling (unit
 // diagonal) makes the rank test independent of the units of the unknowns
@@ -37,11 +66,13 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   const Vector scaled_rhs = rhs.cwiseProduct(inverse);
 
   const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
-  if (Eigen::LLT<Matrix>(scaled - (1.5 * tolerance * gershgorin) * Matrix::Identity()).info() ==
-      Eigen::Success) {
-    const Eigen::LLT<Matrix> cholesky(scaled);
-    if (cholesky.info() == Eigen::Success) {
-      *solution = cholesky.solve(scaled_rhs).cwiseProduct(inverse);
+  Matrix factor = scaled - (1.5 * tolerance * gershgorin) * Matrix::Identity();
+  if (CholeskyInPlace<N>(&factor)) {
+    factor = scaled;
+    if (CholeskyInPlace<N>(&factor)) {
+      Vector x = scaled_rhs;
+      CholeskySolveInPlace<N>(factor, &x);
+      *solution = x.cwiseProduct(inverse);
       return 0;
     }
   }
