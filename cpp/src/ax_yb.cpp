@@ -194,7 +194,9 @@ bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) 
 // eigenvectors plus the iteration: ~5 us against ~6 us with the eigenvectors
 // and ~35 us for a 9 x 9 JacobiSVD (its tridiagonal QR steps dominate).
 ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
-  const Matrix9d gram = kron_ab.transpose() * kron_ab;
+  // lazyProduct: at 9 x 9 Eigen otherwise takes its blocked GEMM path, whose
+  // packing costs more than the 729 products.
+  const Matrix9d gram = kron_ab.transpose().lazyProduct(kron_ab);
   const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram, Eigen::EigenvaluesOnly);
   const auto& values = eigen.eigenvalues();  // ascending: squared singular values
   const double s1 = std::sqrt(std::max(values(8), 0.0));

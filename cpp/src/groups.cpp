@@ -33,18 +33,19 @@ Eigen::Matrix3d Relative(const Eigen::Matrix3d& r0, const Eigen::Matrix3d& r) {
   return rel;
 }
 
-// Geodesic angle of rel in degrees, accurate near 0.
-double AngleDeg(const Eigen::Matrix3d& rel) {
-  return kDegPerRad * std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
+// Geodesic angle of rel in radians, accurate near 0.
+double AngleRad(const Eigen::Matrix3d& rel) {
+  return std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
 }
 
-// Rotation vector (degrees) of rel, accurate up to pi: beyond pi / 2 the
-// axis comes from the symmetric part.
-Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rel) {
+double AngleDeg(const Eigen::Matrix3d& rel) { return kDegPerRad * AngleRad(rel); }
+
+// Rotation vector (degrees) of rel, whose AngleRad is `angle`, accurate up to
+// pi: beyond pi / 2 the axis comes from the symmetric part.
+Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rel, double angle) {
   const Eigen::Vector3d skew = SkewPart(rel);
   const double cos = (rel.trace() - 1.0) / 2.0;
   const double norm = skew.norm();
-  const double angle = std::atan2(norm / 2.0, cos);
   Eigen::Vector3d axis = norm > 1e-300 ? Eigen::Vector3d(skew / norm) : Eigen::Vector3d::Zero();
   if (angle > M_PI / 2.0) {
     const Eigen::Matrix3d S = (rel + rel.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity();
@@ -211,10 +212,11 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
     CheckInterrupt();
     const Pose& pose = stream[indices[k]];
     const Eigen::Matrix3d rel = Relative(r0, pose.topLeftCorner<3, 3>());
-    const double angle = AngleDeg(rel);
+    const double angle_rad = AngleRad(rel);
+    const double angle = kDegPerRad * angle_rad;
     motion.max_rotation_deg = std::max(motion.max_rotation_deg, angle);
     if (angle >= kMinRotationDeg) axes.push_back(SkewPart(rel).normalized());
-    const Eigen::Vector3d rotvec = RotationVectorDeg(rel);
+    const Eigen::Vector3d rotvec = RotationVectorDeg(rel, angle_rad);
     rotvec_outer.noalias() += rotvec * rotvec.transpose();
     mean += pose.topRightCorner<3, 1>();
   }

@@ -15,12 +15,17 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 
 AxYbReport Describe(const AxYbResult& solution, const std::string& where,
                     std::vector<Warning>* warnings) {
-  std::string values;
-  for (int k = 0; k < 6; ++k) values += (k ? " " : "") + FormatG(solution.li_singular_values(k), 3);
   const bool li = solution.method == AxYbMethod::kLi;
-  std::string text =
-      where + ": " + (li ? "Li's joint Kronecker method" : "Shah's rotation-first method") +
-      " (Li singular values [" + values + "], Shah gap " + FormatG(solution.shah_gap, 3) + ")";
+  std::string text;
+  text.reserve(256);
+  text.append(where).append(": ");
+  text.append(li ? "Li's joint Kronecker method" : "Shah's rotation-first method");
+  text.append(" (Li singular values [");
+  for (int k = 0; k < 6; ++k) {
+    if (k) text += ' ';
+    text.append(FormatG(solution.li_singular_values(k), 3));
+  }
+  text.append("], Shah gap ").append(FormatG(solution.shah_gap, 3)).append(")");
   const bool reliable = li ? solution.li_reliable : solution.shah_reliable;
   if (!reliable) text += "; WARNING: this method's reliability test failed";
   if (solution.rank_deficiency) {

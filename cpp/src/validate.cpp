@@ -100,14 +100,9 @@ std::string FormatIndices(const std::vector<int>& indices) {
 // so that the first fault a user sees is the most basic one.
 void ValidatePoses(const std::string& name, const Poses& poses) {
   const auto where = [&](std::size_t i) { return name + "[" + std::to_string(i) + "]: "; };
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    CheckInterrupt();
-    if (!poses[i].allFinite()) {
-      throw std::invalid_argument(where(i) + "entries must be finite, got " + PoseRepr(poses[i]));
-    }
-  }
-  // One pass measures every test; they are then judged in order. The worst
-  // pose is the first with the largest value, as numpy's argmax picks it.
+  // One pass measures every test; they are then judged in order (a
+  // non-finite pose, the first test, at once). The worst pose is the first
+  // with the largest value, as numpy's argmax picks it.
   struct Worst {
     std::size_t index = 0;
     double value = -1.0;
@@ -120,7 +115,11 @@ void ValidatePoses(const std::string& name, const Poses& poses) {
   } size, row, ortho;
   std::size_t reflection = poses.size();
   for (std::size_t i = 0; i < poses.size(); ++i) {
+    CheckInterrupt();
     const Pose& pose = poses[i];
+    if (!pose.allFinite()) {
+      throw std::invalid_argument(where(i) + "entries must be finite, got " + PoseRepr(pose));
+    }
     size.Update(i, pose.topRightCorner<3, 1>().cwiseAbs().maxCoeff());
     row.Update(i, (pose.row(3) - Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)).cwiseAbs().maxCoeff());
     const Eigen::Matrix3d rotation = pose.topLeftCorner<3, 3>();
