@@ -171,7 +171,8 @@ constexpr double kEigenResidual = 1e-12;
 
 bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) {
   if (!(largest > 0.0) || !std::isfinite(largest)) return false;
-  Matrix9d shifted = (largest * (1.0 + kInverseIterationShift)) * Matrix9d::Identity() - gram;
+  Matrix9d shifted = -gram;
+  shifted.diagonal().array() += largest * (1.0 + kInverseIterationShift);
   if (!CholeskyInPlace<9>(&shifted)) return false;
   Eigen::Index start = 0;
   gram.diagonal().maxCoeff(&start);  // a column with weight on the leading direction

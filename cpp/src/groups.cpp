@@ -282,16 +282,20 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
       if (fixed[i] == kind) indices.push_back(static_cast<int>(i));
     }
     if (indices.empty()) continue;
-    const std::string where = std::string("group '") + static_cast<char>(kind) +
-                              "' (measurements " + FormatIndices(indices) + ")";
+    // Built only for a message: FormatIndices allocates.
+    const auto where = [&] {
+      return std::string("group '") + static_cast<char>(kind) + "' (measurements " +
+             FormatIndices(indices) + ")";
+    };
     if (static_cast<int>(indices.size()) < kMinGroupSize) {
-      throw std::invalid_argument(where + " has " + std::to_string(indices.size()) +
+      throw std::invalid_argument(where() + " has " + std::to_string(indices.size()) +
                                   " measurements; each lock group needs at least " +
                                   std::to_string(kMinGroupSize));
     }
     GroupMotion motion = MeasureGroupMotion(kind, indices, B, C);
     if (!motion.pure_translation() && motion.axis_spread_deg < kMinAxisSpreadDeg) {
-      throw std::invalid_argument(where + ": all relative rotations share one axis (axes within " +
+      throw std::invalid_argument(where() +
+                                  ": all relative rotations share one axis (axes within " +
                                   FormatG(motion.axis_spread_deg, 2) +
                                   " deg), so the group cannot determine its transforms; rotate "
                                   "about at least two different axes");
@@ -302,13 +306,13 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
       const Eigen::Vector3d& e = motion.translation_extent;
       if (e(0) < kDetectTranslationFraction * StreamLength(stream)) {
         throw std::invalid_argument(
-            where + ": " + moving + " neither rotates (largest relative rotation " +
+            where() + ": " + moving + " neither rotates (largest relative rotation " +
             FormatG(motion.max_rotation_deg, 2) + " deg) nor translates (RMS extent " +
             FormatG(e(0), 3) + "), so the group carries no information; move it");
       }
       if (e(1) < kMinPlaneFraction * e(0)) {
         throw std::invalid_argument(
-            where + ": " + moving + " only translates, and along one line (principal extents " +
+            where() + ": " + moving + " only translates, and along one line (principal extents " +
             FormatG(e(0), 3) + ", " + FormatG(e(1), 3) + ", " + FormatG(e(2), 3) +
             "), so the rotation about that line is not determined; translate in at least two "
             "directions");
@@ -317,7 +321,7 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
     if (!motion.notes.empty() && weak != nullptr) {
       std::string notes;
       for (const std::string& note : motion.notes) notes += (notes.empty() ? "" : "; ") + note;
-      weak->push_back(where + ": weak motion (" + notes +
+      weak->push_back(where() + ": weak motion (" + notes +
                       "): the sub-problem is poorly determined and the D-K answer less "
                       "accurate; " +
                       (motion.pure_translation() ? "translate in more varied directions"

@@ -66,7 +66,8 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   const Vector scaled_rhs = rhs.cwiseProduct(inverse);
 
   const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
-  Matrix factor = scaled - (1.5 * tolerance * gershgorin) * Matrix::Identity();
+  Matrix factor = scaled;
+  factor.diagonal().array() -= 1.5 * tolerance * gershgorin;
   if (CholeskyInPlace<N>(&factor)) {
     factor = scaled;
     if (CholeskyInPlace<N>(&factor)) {
