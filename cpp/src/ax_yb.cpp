@@ -18,7 +18,6 @@
 #include "hybridreg/config.hpp"
 #include "hybridreg/interrupt.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
@@ -172,13 +171,16 @@ constexpr double kEigenResidual = 1e-12;
 
 bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) {
   if (!(largest > 0.0) || !std::isfinite(largest)) return false;
-  const Eigen::LLT<Matrix9d> shifted(
-      (largest * (1.0 + kInverseIterationShift)) * Matrix9d::Identity() - gram);
-  if (shifted.info() != Eigen::Success) return false;
+  Matrix9d shifted = -gram;
+  shifted.diagonal().array() += largest * (1.0 + kInverseIterationShift);
+  if (!CholeskyInPlace<9>(&shifted)) return false;
   Eigen::Index start = 0;
   gram.diagonal().maxCoeff(&start);  // a column with weight on the leading direction
   Vector9d v = gram.col(start).normalized();
-  for (int k = 0; k < kInverseIterations; ++k) v = shifted.solve(v).normalized();
+  for (int k = 0; k < kInverseIterations; ++k) {
+    CholeskySolveInPlace<9>(shifted, &v);
+    v.normalize();
+  }
   if (!v.allFinite() || (gram * v - largest * v).norm() > kEigenResidual * largest) return false;
   *vector = v;
   return true;
@@ -193,7 +195,9 @@ bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) 
 // eigenvectors plus the iteration: ~5 us against ~6 us with the eigenvectors
 // and ~35 us for a 9 x 9 JacobiSVD (its tridiagonal QR steps dominate).
 ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
-  const Matrix9d gram = kron_ab.transpose() * kron_ab;
+  // lazyProduct: at 9 x 9 Eigen otherwise takes its blocked GEMM path, whose
+  // packing costs more than the 729 products.
+  const Matrix9d gram = kron_ab.transpose().lazyProduct(kron_ab);
   const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram, Eigen::EigenvaluesOnly);
   const auto& values = eigen.eigenvalues();  // ascending: squared singular values
   const double s1 = std::sqrt(std::max(values(8), 0.0));

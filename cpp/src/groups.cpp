@@ -33,18 +33,19 @@ Eigen::Matrix3d Relative(const Eigen::Matrix3d& r0, const Eigen::Matrix3d& r) {
   return rel;
 }
 
-// Geodesic angle of rel in degrees, accurate near 0.
-double AngleDeg(const Eigen::Matrix3d& rel) {
-  return kDegPerRad * std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
+// Geodesic angle of rel in radians, accurate near 0.
+double AngleRad(const Eigen::Matrix3d& rel) {
+  return std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
 }
 
-// Rotation vector (degrees) of rel, accurate up to pi: beyond pi / 2 the
-// axis comes from the symmetric part.
-Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rel) {
+double AngleDeg(const Eigen::Matrix3d& rel) { return kDegPerRad * AngleRad(rel); }
+
+// Rotation vector (degrees) of rel, whose AngleRad is `angle`, accurate up to
+// pi: beyond pi / 2 the axis comes from the symmetric part.
+Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rel, double angle) {
   const Eigen::Vector3d skew = SkewPart(rel);
   const double cos = (rel.trace() - 1.0) / 2.0;
   const double norm = skew.norm();
-  const double angle = std::atan2(norm / 2.0, cos);
   Eigen::Vector3d axis = norm > 1e-300 ? Eigen::Vector3d(skew / norm) : Eigen::Vector3d::Zero();
   if (angle > M_PI / 2.0) {
     const Eigen::Matrix3d S = (rel + rel.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity();
@@ -211,10 +212,11 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
     CheckInterrupt();
     const Pose& pose = stream[indices[k]];
     const Eigen::Matrix3d rel = Relative(r0, pose.topLeftCorner<3, 3>());
-    const double angle = AngleDeg(rel);
+    const double angle_rad = AngleRad(rel);
+    const double angle = kDegPerRad * angle_rad;
     motion.max_rotation_deg = std::max(motion.max_rotation_deg, angle);
     if (angle >= kMinRotationDeg) axes.push_back(SkewPart(rel).normalized());
-    const Eigen::Vector3d rotvec = RotationVectorDeg(rel);
+    const Eigen::Vector3d rotvec = RotationVectorDeg(rel, angle_rad);
     rotvec_outer.noalias() += rotvec * rotvec.transpose();
     mean += pose.topRightCorner<3, 1>();
   }
@@ -280,16 +282,20 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
       if (fixed[i] == kind) indices.push_back(static_cast<int>(i));
     }
     if (indices.empty()) continue;
-    const std::string where = std::string("group '") + static_cast<char>(kind) +
-                              "' (measurements " + FormatIndices(indices) + ")";
+    // Built only for a message: FormatIndices allocates.
+    const auto where = [&] {
+      return std::string("group '") + static_cast<char>(kind) + "' (measurements " +
+             FormatIndices(indices) + ")";
+    };
     if (static_cast<int>(indices.size()) < kMinGroupSize) {
-      throw std::invalid_argument(where + " has " + std::to_string(indices.size()) +
+      throw std::invalid_argument(where() + " has " + std::to_string(indices.size()) +
                                   " measurements; each lock group needs at least " +
                                   std::to_string(kMinGroupSize));
     }
     GroupMotion motion = MeasureGroupMotion(kind, indices, B, C);
     if (!motion.pure_translation() && motion.axis_spread_deg < kMinAxisSpreadDeg) {
-      throw std::invalid_argument(where + ": all relative rotations share one axis (axes within " +
+      throw std::invalid_argument(where() +
+                                  ": all relative rotations share one axis (axes within " +
                                   FormatG(motion.axis_spread_deg, 2) +
                                   " deg), so the group cannot determine its transforms; rotate "
                                   "about at least two different axes");
@@ -300,13 +306,13 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
       const Eigen::Vector3d& e = motion.translation_extent;
       if (e(0) < kDetectTranslationFraction * StreamLength(stream)) {
         throw std::invalid_argument(
-            where + ": " + moving + " neither rotates (largest relative rotation " +
+            where() + ": " + moving + " neither rotates (largest relative rotation " +
             FormatG(motion.max_rotation_deg, 2) + " deg) nor translates (RMS extent " +
             FormatG(e(0), 3) + "), so the group carries no information; move it");
       }
       if (e(1) < kMinPlaneFraction * e(0)) {
         throw std::invalid_argument(
-            where + ": " + moving + " only translates, and along one line (principal extents " +
+            where() + ": " + moving + " only translates, and along one line (principal extents " +
             FormatG(e(0), 3) + ", " + FormatG(e(1), 3) + ", " + FormatG(e(2), 3) +
             "), so the rotation about that line is not determined; translate in at least two "
             "directions");
@@ -315,7 +321,7 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
     if (!motion.notes.empty() && weak != nullptr) {
       std::string notes;
       for (const std::string& note : motion.notes) notes += (notes.empty() ? "" : "; ") + note;
-      weak->push_back(where + ": weak motion (" + notes +
+      weak->push_back(where() + ": weak motion (" + notes +
                       "): the sub-problem is poorly determined and the D-K answer less "
                       "accurate; " +
                       (motion.pure_translation() ? "translate in more varied directions"
