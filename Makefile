@@ -10,8 +10,9 @@
 #   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
 #   make lint        check C++ (clang-format) and Python (ruff) style; changes no file
 #   make fuzz        deep fuzzing, not in CI: hypothesis (FUZZ_EXAMPLES per property) and
-#                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions); make -j2 fuzz runs
-#                    the two at once (fuzz-hypothesis, fuzz-libfuzzer)
+#                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions in FUZZ_JOBS processes,
+#                    logs in build/fuzz/fuzz-*.log); make -j2 fuzz runs the two at once
+#                    (fuzz-hypothesis, fuzz-libfuzzer)
 #   make clean       remove build/ and the virtual environments
 #   V=1              show the CMake/compiler output of the package build
 
@@ -113,6 +114,8 @@ lint: setup
 # nice: it runs for minutes and should not slow a build next to it.
 FUZZ_EXAMPLES ?= 10000
 FUZZ_RUNS ?= 1000000
+# libFuzzer jobs at once (one per core); FUZZ_RUNS are shared among them.
+FUZZ_JOBS ?= 2
 FUZZ_BUILD := build/fuzz
 
 fuzz: fuzz-hypothesis fuzz-libfuzzer
@@ -128,9 +131,14 @@ fuzz-libfuzzer: setup
 	nice -n 10 cmake --build $(FUZZ_BUILD) --target hybridreg-fuzz
 	$(VENV)/bin/python cpp/fuzz/make_seeds.py $(FUZZ_BUILD)/seeds
 	mkdir -p $(FUZZ_BUILD)/corpus
-	UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 nice -n 10 $(FUZZ_BUILD)/hybridreg-fuzz \
-		-runs=$(FUZZ_RUNS) -max_len=2048 -timeout=60 -rss_limit_mb=2048 -print_final_stats=1 \
-		-artifact_prefix=$(FUZZ_BUILD)/ $(FUZZ_BUILD)/corpus $(FUZZ_BUILD)/seeds cpp/fuzz/regressions
+	rm -f $(FUZZ_BUILD)/fuzz-*.log
+	cd $(FUZZ_BUILD) && UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 nice -n 10 ./hybridreg-fuzz \
+		-jobs=$(FUZZ_JOBS) -workers=$(FUZZ_JOBS) -runs=$$(( $(FUZZ_RUNS) / $(FUZZ_JOBS) )) \
+		-max_len=2048 -timeout=60 -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix=./ \
+		corpus seeds $(CURDIR)/cpp/fuzz/regressions
+	@grep -h -E "stat::(number_of_executed_units|average_exec_per_sec)" $(FUZZ_BUILD)/fuzz-*.log
+	@! grep -l -E "ERROR: (libFuzzer|AddressSanitizer|LeakSanitizer)|runtime error|deadly signal" \
+		$(FUZZ_BUILD)/fuzz-*.log
 
 clean:
 	rm -rf build $(VENV) $(SAN_VENV)
