@@ -124,10 +124,15 @@ Problem ReadProblem(Reader& in) {
     noise.rotation_deg = in.Next<std::uint8_t>() / 64.0;
     noise.translation = in.Next<std::uint8_t>() / 16.0;
   }
-  // Then a byte of scatter: the locked readings move about the locked pose by up to that
-  // many 1e-4 rad and 1e-3 length units (0, or an input that ends before it: they repeat
-  // it exactly), so that ML sees groups with and without scatter.
-  const double scatter = in.Next<std::uint8_t>() * 1e-4;
+  // Then a byte: its low 6 bits scatter the locked readings about the locked pose by up to
+  // that many 1e-4 rad and 1e-3 length units (0, or an input that ends before it: they
+  // repeat it exactly), so that ML sees groups with and without scatter; its top 2 bits
+  // pick ML's loss (0 and 3 the default kAuto, whose outlier screen can refit 6 times).
+  const std::uint8_t last = in.Next<std::uint8_t>();
+  constexpr hybridreg::MlLoss kMlLosses[] = {hybridreg::MlLoss::kAuto, hybridreg::MlLoss::kNone,
+                                             hybridreg::MlLoss::kCauchy, hybridreg::MlLoss::kAuto};
+  p.pipeline.ml_options.loss = kMlLosses[last >> 6];
+  const double scatter = (last & 63) * 1e-4;
   for (int i = 0; scatter > 0.0 && i < static_cast<int>(p.locks.size()); ++i) {
     Poses* stream = p.locks[i] == Lock::kA   ? &p.A
                     : p.locks[i] == Lock::kB ? &p.B

@@ -4,8 +4,9 @@
 
 The layout is ReadProblem's in cpp/fuzz/fuzz_solve.cpp: n (at most 12), flags, options (a
 byte each), then the poses X, Y, Z and the locked A, B, C, then per measurement its lock and
-the poses it does not share with its group, then ML's given noise (6 bytes) and the scatter
-of the locked readings (a byte; 0 repeats the locked pose exactly). A pose is a kind
+the poses it does not share with its group, then ML's given noise (6 bytes) and a byte: the
+scatter of the locked readings (its low 6 bits; 0 repeats the locked pose exactly) and ML's
+loss (its top 2 bits; 0 the default). A pose is a kind
 byte (3: a quaternion of 4 int16, x y z w over 32768, and a translation of 3 int16 in tenths)
 or, kind 0, 16 raw doubles.
 """
