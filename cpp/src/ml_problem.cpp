@@ -25,9 +25,10 @@ constexpr double kRepeatRotation = 1e-12;
 constexpr double kRepeatTranslation = 1e-12;
 // Settled: the step is below 1e-2 standard deviations (its squared norm in
 // the metric of the normal matrix; the steps shrink by 10x or more per
-// round, so the estimate after it is within 1e-3 of its optimum), and the
-// noise once an update moved the covariances by less than 1 %
-// (VarianceUpdate::change). Steps above kLineSearchStep are line-searched.
+// round, so the estimate is within about that of its optimum, far below
+// its error), and the noise once an update moved the covariances by less
+// than 1 % (VarianceUpdate::change). Steps above kLineSearchStep are
+// line-searched.
 constexpr double kStepSettled = 1e-4;
 constexpr double kLineSearchStep = 1e-6;
 constexpr double kNoiseSettled = 1e-2;
