@@ -23,10 +23,8 @@ constexpr double kNormalTolerance = 1e-10;
 // (as in the fit, ml_problem.cpp: the estimate barely depends on the rest).
 constexpr double kVarianceTolerance = 1e-2;
 // The tied stage gives the free one a common start of the right scale: one
-// update does (a second moved the covariances by < 1 % at n = 20), and the
-// fit's later updates refine it.
+// update does, and the fit's later updates refine it.
 constexpr int kMaxTiedIterations = 1;
-constexpr int kMaxFreeIterations = 30;
 // A variance component of a stream whose locked readings repeat is kept
 // only when it exceeds this many of its standard errors (one-sided 5 %).
 constexpr double kSignificance = 1.645;
@@ -282,11 +280,6 @@ double RobustWeight(const WhitenedBlock& block, double robust_scale) {
   return 1.0 / (1.0 + block.residual.squaredNorm() / (robust_scale * robust_scale));
 }
 
-// A symmetric matrix over the unknowns' columns (X, Y, Z, then 6 per
-// group) summed from blocks in fixed-size pieces, which Eigen unrolls and
-// vectorises (+= on blocks of a dynamic matrix was a third of the time): the
-// X, Y, Z block, and per group its cross and diagonal blocks (no residual
-// block touches two groups, so the rest is zero).
 // *upper += weight M^T M, upper triangle only.
 template <int K, int N>
 void AddUpper(const Eigen::Matrix<double, K, N>& M, double weight,
@@ -296,6 +289,11 @@ void AddUpper(const Eigen::Matrix<double, K, N>& M, double weight,
   }
 }
 
+// A symmetric matrix over the unknowns' columns (X, Y, Z, then 6 per
+// group) summed from blocks in fixed-size pieces, which Eigen unrolls and
+// vectorises (+= on blocks of a dynamic matrix was a third of the time): the
+// X, Y, Z block, and per group its cross and diagonal blocks (no residual
+// block touches two groups, so the rest is zero).
 class PieceSums {
  public:
   explicit PieceSums(int groups)
@@ -577,8 +575,7 @@ VarianceUpdate IterateComponents(MlNoiseModel model, const BlockSource& blocks, 
   VarianceUpdate update;
   for (int stage = tie_first ? 0 : 1; stage < 2; ++stage) {
     const bool tied = stage == 0;
-    const int max_iterations =
-        tied ? kMaxTiedIterations : std::min(kMaxFreeIterations, max_updates);
+    const int max_iterations = tied ? kMaxTiedIterations : max_updates;
     for (int iteration = 0; iteration < max_iterations; ++iteration) {
       ComponentSums sums(count, groups);
       update.system = Accumulate(blocks, groups, *theta, 0.0, &sums);
