@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "hybridreg/model.hpp"
+
 namespace hybridreg {
 namespace {
 
@@ -57,13 +59,7 @@ RotationStack QuaternionToMatrix(const QuaternionRows& quaternions) {
 RotationStack RotationVectorToMatrix(const VectorRows& vectors) {
   RotationStack out(static_cast<std::size_t>(vectors.rows()));
   for (Eigen::Index i = 0; i < vectors.rows(); ++i) {
-    const Eigen::Vector3d v = vectors.row(i).transpose();
-    const double theta = v.norm();
-    Eigen::Matrix3d K;
-    K << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
-    const double a = theta > kSmallAngle ? std::sin(theta) / theta : 1.0;
-    const double b = theta > kSmallAngle ? (1.0 - std::cos(theta)) / (theta * theta) : 0.5;
-    out[static_cast<std::size_t>(i)] = Eigen::Matrix3d::Identity() + a * K + b * K * K;
+    out[static_cast<std::size_t>(i)] = Exp(vectors.row(i).transpose());
   }
   return out;
 }

@@ -18,7 +18,7 @@ using VectorRows = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 QuaternionRows MatrixToQuaternion(const RotationStack& rotations);
 // Rotation of each unit quaternion (not normalised here).
 RotationStack QuaternionToMatrix(const QuaternionRows& quaternions);
-// Rodrigues' formula.
+// Exp (model.hpp) of each rotation vector.
 RotationStack RotationVectorToMatrix(const VectorRows& vectors);
 // Angle in [0, pi] and unit axis, accurate over the whole range (near pi the
 // axis comes from the symmetric part); axis (1, 0, 0) below 1e-12 rad.
