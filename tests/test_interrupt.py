@@ -15,9 +15,11 @@ import pytest
 # Generous for a loaded CI machine; the core polls the flag in every loop step and Ceres
 # iteration, measured at ~30 ms.
 PROMPT_S = 2.0
+# Long enough that every delay below falls inside the solve on an idle machine: the default
+# PN takes about 3 s here (0.7 s at 2 x 10,000, which the faster ML outran).
 LONG_SOLVE = dict(
-    n_parallel_locked=10000,
-    n_serial_locked=10000,
+    n_parallel_locked=50000,
+    n_serial_locked=50000,
     noise_deg=0.1,
     noise_mm=0.5,
     noise_on="ABC",
@@ -63,7 +65,9 @@ def test_api_raises_keyboard_interrupt_promptly():
 # NumPy and the core, ends Python by the signal, as any Python program): while parsing,
 # reading and checking the file, detecting the groups, and solving. bench/sigint_scale.py
 # does the same from outside at n = 200,000.
-@pytest.mark.parametrize("delay_s", [0.0, 0.3, 1.0])
+# The first delay is not 0: between the child's "ready" and its call of main() a SIGINT ends
+# Python by the signal (KeyboardInterrupt outside main), which a loaded machine showed.
+@pytest.mark.parametrize("delay_s", [0.05, 0.3, 1.0])
 def test_cli_exits_130_and_writes_nothing(tmp_path, delay_s):
     sim = hybridreg.simulate(**LONG_SOLVE)
     data = tmp_path / "big.npz"
