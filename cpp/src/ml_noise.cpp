@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "hybridreg/interrupt.hpp"
+#include "min_norm.hpp"
 
 namespace hybridreg::ml {
 namespace {
@@ -16,6 +18,9 @@ namespace {
 // mean per-axis variance added per part (a zero angle or a zero translation
 // component would make it singular; the paper's model gives it no noise).
 constexpr double kRelativeFloor = 1e-4;
+// A block covariance that is singular to round-off gets this on the diagonal
+// of its Jacobi-scaled (unit-diagonal) form.
+constexpr double kCovarianceRoundOff = 1e-12;
 // Pseudo-inverse of the Jacobi-scaled normal matrix: eigenvalues below this
 // fraction of the largest are dropped (a gauge, e.g. a translating C).
 constexpr double kNormalTolerance = 1e-10;
@@ -225,8 +230,27 @@ Matrix6 Whitening(const BlockLinearization& block, const std::vector<double>& th
     if (!(scale(k) > 0.0)) scale(k) = 1.0;
   }
   const Vector6 inverse_scale = scale.cwiseInverse();
-  const Eigen::LLT<Matrix6> llt(inverse_scale.asDiagonal() * S * inverse_scale.asDiagonal());
-  return llt.matrixL().solve(Matrix6::Identity()) * inverse_scale.asDiagonal();
+  // W = L^-1 D^-1 for D^-1 S D^-1 = L L^T. Fixed-size Cholesky and L^-1 by
+  // forward substitution: Eigen's LLT and triangular solve run dynamic-size
+  // kernels at 6 x 6 (a tenth of a default solve_pn under perf).
+  const Matrix6 scaled = inverse_scale.asDiagonal() * S * inverse_scale.asDiagonal();
+  Matrix6 L = scaled;
+  if (!CholeskyInPlace<6>(&L)) {
+    // Singular to round-off (e.g. noise at the floor beside a lever arm's
+    // rotation noise, which spans only part of the translation rows): those
+    // directions get the relative variance kCovarianceRoundOff instead.
+    L = scaled;
+    L.diagonal().array() += kCovarianceRoundOff;
+    if (!CholeskyInPlace<6>(&L)) return Matrix6::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
+  Matrix6 W = Matrix6::Zero();
+  for (int j = 0; j < 6; ++j) {
+    W(j, j) = 1.0 / L(j, j);
+    for (int i = j + 1; i < 6; ++i) {
+      W(i, j) = -L.row(i).segment(j, i - j).dot(W.col(j).segment(j, i - j)) / L(i, i);
+    }
+  }
+  return W * inverse_scale.asDiagonal();
 }
 
 WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<double>& theta) {

@@ -27,10 +27,14 @@ constexpr double kRepeatTranslation = 1e-12;
 // the metric of the normal matrix; the steps shrink by 10x or more per
 // round, so the estimate is within about that of its optimum, far below
 // its error), and the noise once an update moved the covariances by less
-// than 1 % (VarianceUpdate::change). Steps above kLineSearchStep are
-// line-searched.
+// than 1 % (VarianceUpdate::change). Steps above kLineSearchStep (one
+// standard deviation) are line-searched. A smaller one moves the unknowns by
+// less than their error, over which the residuals are linear to far better
+// than the step, and Cauchy's IRLS descends by itself: checking it cost an
+// objective pass per round, a sixth of a solve, and halved no step in the
+// tests or bench/ml_checks.py.
 constexpr double kStepSettled = 1e-4;
-constexpr double kLineSearchStep = 1e-6;
+constexpr double kLineSearchStep = 1.0;
 constexpr double kNoiseSettled = 1e-2;
 constexpr int kMaxHalvings = 30;
 // Or settled, noise or not: no unknown moves by more than this (radians, and
