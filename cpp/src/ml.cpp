@@ -186,20 +186,10 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       result.iterations += fit.iterations;
       ++result.solves;
       result.noise_iterations += fit.noise_iterations;
-      const ml::BlockSource kept = problem.Blocks(unknowns);
-      TestStatistics screen = ml::Standardize(kept, system_of(&fit, kept, 0.0), n, theta);
+      const ml::WhitenedSystem kept = system_of(&fit, problem.Blocks(unknowns), 0.0);
       problem.SetActive(std::vector<bool>(n, true));
-      problem.Blocks(unknowns)([&](int i, const BlockLinearization* blocks, int count) {
-        CheckInterrupt();
-        if (i < 0 || active[i]) return;
-        for (int j = 0; j < count; ++j) {
-          screen.statistic(i) +=
-              (ml::Whitening(blocks[j], theta) * blocks[j].residual).squaredNorm();
-          screen.dof(i) += 6;
-        }
-      });
-      failing = fails(screen, 1.0);
-      test = screen;
+      test = ml::Standardize(problem.Blocks(unknowns), kept, n, theta, &active);
+      failing = fails(test, 1.0);
     }
     problem.SetActive(std::vector<bool>(n, true));
     fit = ml::Fit(&problem, false, true, options.max_iterations, &unknowns, &theta);

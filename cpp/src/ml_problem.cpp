@@ -27,14 +27,16 @@ constexpr double kRepeatTranslation = 1e-12;
 // the metric of the normal matrix; the steps shrink by 10x or more per
 // round, so the estimate is within about that of its optimum, far below
 // its error), and the noise once an update moved the covariances by less
-// than 1 % (VarianceUpdate::change). Steps above kLineSearchStep (one
-// standard deviation) are line-searched. A smaller one moves the unknowns by
-// less than their error, over which the residuals are linear to far better
-// than the step, and Cauchy's IRLS descends by itself: checking it cost an
-// objective pass per round, a sixth of a solve, and halved no step in the
-// tests or bench/ml_checks.py.
+// than 1 % (VarianceUpdate::change). A step is line-searched unless it is
+// below one standard deviation (kLineSearchStep) and moves no unknown by
+// kLinearMove or more (radians, length scales): the residuals are then
+// linear to far better than the step, and checking it cost an objective pass
+// per round, a sixth of a solve. Every step that the check halved in the
+// tests, bench/ml_checks.py and bench/efficiency.py moved an unknown by 0.05
+// or more (badly determined problems of 3 or 6 measurements).
 constexpr double kStepSettled = 1e-4;
 constexpr double kLineSearchStep = 1.0;
+constexpr double kLinearMove = 1e-2;
 constexpr double kNoiseSettled = 1e-2;
 constexpr int kMaxHalvings = 30;
 // Or settled, noise or not: no unknown moves by more than this (radians, and
@@ -240,7 +242,8 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
     if (!std::isfinite(step_size)) break;  // diverged: not converged, the caller says so
     // Unknowns that no longer move are converged whatever the noise does (on
     // exact data it is round-off, and its updates need not settle).
-    const bool still = LargestMove(step, problem->length_scale()) < kStepPrecision;
+    const double move = LargestMove(step, problem->length_scale());
+    const bool still = move < kStepPrecision;
     // Settled with the system at theta: the step is not taken, so that the
     // estimate is where the system was evaluated and the caller can use it.
     if (at_theta && ((noise_settled && step_size < kStepSettled) || still)) {
@@ -249,7 +252,7 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
       break;
     }
     Unknowns trial = Moved(*unknowns, step);
-    if (step_size > kLineSearchStep) {  // halve the step until the objective decreases
+    if (step_size > kLineSearchStep || move >= kLinearMove) {  // halve until it decreases
       double fraction = 1.0;
       for (int halving = 0; halving < kMaxHalvings; ++halving) {
         if (problem->Objective(*unknowns, trial, weights, robust_scale) <= system.objective) break;

@@ -19,11 +19,18 @@ constexpr double kMinTestEigenvalue = 1e-8;
 }  // namespace
 
 TestStatistics Standardize(const BlockSource& blocks, const WhitenedSystem& system, int n,
-                           const std::vector<double>& theta) {
+                           const std::vector<double>& theta, const std::vector<bool>* fitted) {
   TestStatistics test{Eigen::VectorXd::Zero(n), Eigen::VectorXi::Zero(n)};
   blocks([&](int i, const BlockLinearization* units, int count) {
     CheckInterrupt();
     if (i < 0) return;
+    if (fitted != nullptr && !(*fitted)[i]) {
+      for (int k = 0; k < count; ++k) {
+        test.statistic(i) += (Whitening(units[k], theta) * units[k].residual).squaredNorm();
+        test.dof(i) += 6;
+      }
+      return;
+    }
     const int size = 6 * count;
     std::array<WhitenedBlock, 2> whitened;
     // At most two blocks (a chain block and its prior): no heap.
