@@ -555,18 +555,22 @@ std::vector<double> NextTheta(MlNoiseModel model, const ComponentSums& sums,
   for (int k = 0; k < count; ++k) {
     denominator[k] = sums.trace[k] - system.normal_inverse.cwiseProduct(sums.gram[k].Full()).sum();
   }
-  // Scoring near the fixed point only (Foerstner's ratios within a factor
-  // kScoringRange): far from it, Newton's step in theta is no guide, and
-  // Foerstner's multiplicative one stays positive and robust.
+  // Scoring for the components near the fixed point (Foerstner's ratio within
+  // a factor kScoringRange), Foerstner's for the rest: far from it, Newton's
+  // step in theta is no guide, and Foerstner's multiplicative one stays
+  // positive and robust. Per component, so that one component falling to
+  // the floor does not hold the others to Foerstner's linear convergence.
   std::vector<double> next = FoerstnerStep(model, sums.numerator, denominator, tied, theta);
-  bool near = !tied;
-  for (int k = 0; k < count; ++k) {
-    near = near && next[k] <= theta[k] * kScoringRange && next[k] >= theta[k] / kScoringRange;
-  }
-  if (near) {
-    std::vector<double> scored =
-        ScoringStep(sums.information, sums.numerator, denominator, held, theta);
-    if (!scored.empty()) next = scored;
+  if (!tied) {
+    std::vector<bool> far = held;
+    for (int k = 0; k < count; ++k) {
+      if (next[k] > theta[k] * kScoringRange || next[k] < theta[k] / kScoringRange) far[k] = true;
+    }
+    const std::vector<double> scored =
+        ScoringStep(sums.information, sums.numerator, denominator, far, theta);
+    for (int k = 0; k < count && !scored.empty(); ++k) {
+      if (!far[k]) next[k] = scored[k];
+    }
   }
   ApplyFloor(model, &next);
   const std::vector<double> floored = next;
