@@ -31,9 +31,11 @@ constexpr double kRepeatTranslation = 1e-12;
 // below one standard deviation (kLineSearchStep) and moves no unknown by
 // kLinearMove or more (radians, length scales): the residuals are then
 // linear to far better than the step, and checking it cost an objective pass
-// per round, a sixth of a solve. Every step that the check halved in the
-// tests, bench/ml_checks.py and bench/efficiency.py moved an unknown by 0.05
-// or more (badly determined problems of 3 or 6 measurements).
+// per round, a sixth of a solve. Every step below one standard deviation
+// that the check halved in the tests, bench/ml_checks.py and
+// bench/efficiency.py moved an unknown by 0.05 or more (badly determined
+// problems of 3 or 6 measurements); larger steps were halved with moves
+// down to 0.003.
 constexpr double kStepSettled = 1e-4;
 constexpr double kLineSearchStep = 1.0;
 constexpr double kLinearMove = 1e-2;
