@@ -170,12 +170,16 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
     // A start the outliers cannot drag: fit without the failing measurements
     // (its noise re-estimated), test every measurement against that
     // fit (the left-out ones by their whitened prediction residual), and
-    // repeat with the new failing set until it stays; then Cauchy on all.
+    // repeat until every measurement that fails was left out of the fit
+    // (left-out ones that pass fit the rest: refitting with them would only
+    // confirm it); then Cauchy on all.
     std::vector<bool> active(n, true);
     for (int round = 0; round < kMaxScreenRounds && !failing.empty(); ++round) {
+      if (round > 0 &&
+          std::none_of(failing.begin(), failing.end(), [&](int i) { return active[i]; }))
+        break;
       std::vector<bool> next(n, true);
       for (int i : failing) next[i] = false;
-      if (round > 0 && next == active) break;
       active = next;
       problem.SetActive(active);
       // X, Y, Z stay where the last fit left them.
