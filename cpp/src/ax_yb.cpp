@@ -159,6 +159,84 @@ struct ShahRotations {
   double gap = 0.0;
 };
 
+// The characteristic polynomial p(x) = det(T - x I) of a symmetric
+// tridiagonal T by the recurrence of its leading principal minors p_k, which
+// also counts the eigenvalues above x (Sturm: the sign agreements of
+// consecutive minors; -1 when a minor is exactly 0).
+struct Tridiagonal {
+  Vector9d diagonal;
+  Eigen::Matrix<double, 8, 1> sub_squared;
+};
+
+struct Characteristic {
+  double log_slope;  // p'(x) / p(x)
+  int above;
+};
+
+Characteristic Evaluate(const Tridiagonal& t, double x) {
+  double p_prev = 1.0, p = t.diagonal(0) - x;
+  double d_prev = 0.0, d = -1.0;  // p_k'(x)
+  int above = p > 0.0 ? 1 : 0;
+  bool zero = p == 0.0;
+  for (int k = 1; k < 9; ++k) {
+    const double shifted = t.diagonal(k) - x;
+    const double p_next = shifted * p - t.sub_squared(k - 1) * p_prev;
+    const double d_next = shifted * d - p - t.sub_squared(k - 1) * d_prev;
+    above += (p_next > 0.0) == (p > 0.0) ? 1 : 0;
+    zero = zero || p_next == 0.0;
+    p_prev = p;
+    p = p_next;
+    d_prev = d;
+    d = d_next;
+  }
+  return {d / p, zero ? -1 : above};
+}
+
+// The largest root of p(x) / (x - deflated) (deflated = +inf: of p) by
+// Newton's method from `start` above every root. For real roots Newton from
+// there decreases monotonically onto the largest, so it stops where rounding
+// stops the decrease. NaN when it does not converge in kMaxNewtonSteps.
+constexpr int kMaxNewtonSteps = 100;
+
+double LargestRoot(const Tridiagonal& t, double start, double deflated) {
+  double x = start;
+  for (int step = 0; step < kMaxNewtonSteps; ++step) {
+    const double next = x - 1.0 / (Evaluate(t, x).log_slope - 1.0 / (x - deflated));
+    if (!(next < x)) return x;
+    x = next;
+  }
+  return std::nan("");
+}
+
+// The two largest eigenvalues of a symmetric 9 x 9 `gram` from its
+// tridiagonal form (Householder, as Eigen's solver starts): the first by
+// Newton from the Gershgorin bound, the second by Newton on the deflated
+// polynomial (Maehly) from just below the first, once a Sturm count shows that
+// only the first lies above that start. False when they are not so found
+// (the caller takes Eigen's solver). Eigen's implicit QR steps find all nine
+// eigenvalues: they were ~2.7 of Shah's ~4 us at n = 10.
+constexpr double kSecondRootStart = 1e-6;  // relative distance below the first
+
+bool LargestEigenvalues(const Matrix9d& gram, double* first, double* second) {
+  const Eigen::Tridiagonalization<Matrix9d> tridiagonal(gram);
+  const auto& sub = tridiagonal.subDiagonal();
+  Vector9d bound = tridiagonal.diagonal();
+  bound.head<8>() += sub.cwiseAbs();
+  bound.tail<8>() += sub.cwiseAbs();
+  const double scale = bound.maxCoeff();
+  if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+  // Scaled to eigenvalues <= 1, so that the minors neither overflow nor underflow.
+  const Tridiagonal t{tridiagonal.diagonal() / scale, (sub / scale).cwiseAbs2()};
+  const double largest = LargestRoot(t, 1.0, HUGE_VAL);
+  const double start = largest * (1.0 - kSecondRootStart);
+  if (!(largest > 0.0) || Evaluate(t, start).above != 1) return false;
+  const double next = LargestRoot(t, start, largest);
+  if (!std::isfinite(next)) return false;
+  *first = scale * largest;
+  *second = scale * next;
+  return true;
+}
+
 // The eigenvector of a symmetric positive semi-definite `gram` for its
 // largest eigenvalue `largest`, by inverse iteration shifted just above it:
 // sigma I - gram is positive definite, and each step shrinks the other
@@ -188,24 +266,25 @@ bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) 
 
 // Shah: R_A R_X = R_Y R_B gives (R_A (x) R_B) vec R_X = vec R_Y, so the sum K
 // has vec R_X, vec R_Y (scaled) as its leading right/left singular pair.
-// The pair comes from the eigenvalues of K^T K and its leading eigenvector by
-// inverse iteration: its right singular vector, at least as accurately as a
-// 9 x 9 JacobiSVD gives it (the eigenvalue gap is about twice the singular
-// value gap), and u_1 = K v_1 / s_1. Eigen's solver without the
-// eigenvectors plus the iteration: ~5 us against ~6 us with the eigenvectors
-// and ~35 us for a 9 x 9 JacobiSVD (its tridiagonal QR steps dominate).
+// The pair comes from the two largest eigenvalues of K^T K and its leading
+// eigenvector by inverse iteration: its right singular vector, at least as
+// accurately as a 9 x 9 JacobiSVD gives it (the eigenvalue gap is about twice
+// the singular value gap), and u_1 = K v_1 / s_1. ~2.6 us at n = 10, against
+// ~5 us with Eigen's eigenvalues and ~35 us for a 9 x 9 JacobiSVD.
 ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
   // lazyProduct: at 9 x 9 Eigen otherwise takes its blocked GEMM path, whose
   // packing costs more than the 729 products.
   const Matrix9d gram = kron_ab.transpose().lazyProduct(kron_ab);
-  const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram, Eigen::EigenvaluesOnly);
-  const auto& values = eigen.eigenvalues();  // ascending: squared singular values
-  const double s1 = std::sqrt(std::max(values(8), 0.0));
-  const double s2 = std::sqrt(std::max(values(7), 0.0));
+  double largest = 0.0, second = 0.0;  // squared singular values
   Vector9d vx;
-  if (!LeadingEigenvector(gram, values(8), &vx)) {
-    vx = Eigen::SelfAdjointEigenSolver<Matrix9d>(gram).eigenvectors().col(8);
+  if (!LargestEigenvalues(gram, &largest, &second) || !LeadingEigenvector(gram, largest, &vx)) {
+    const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram);
+    largest = eigen.eigenvalues()(8);
+    second = eigen.eigenvalues()(7);
+    vx = eigen.eigenvectors().col(8);
   }
+  const double s1 = std::sqrt(std::max(largest, 0.0));
+  const double s2 = std::sqrt(std::max(second, 0.0));
   Vector9d vy = kron_ab * vx;
   const double vy_norm = vy.norm();
   if (vy_norm > 0.0) vy /= vy_norm;
