@@ -30,11 +30,22 @@ bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
   }
 }
 
-// Solves L L^T x = b in place for the factor of CholeskyInPlace.
+// Solves L L^T x = b in place for the factor of CholeskyInPlace, both
+// substitutions along the columns of L, by products with the inverse pivots:
+// Eigen's triangular solver takes its blocked dynamic-size path at these
+// sizes and chains the divisions' latency through the substitution (together
+// 1.3x slower for 24 x 24).
 template <int N>
 void CholeskySolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<double, N, 1>* b) {
-  l.template triangularView<Eigen::Lower>().solveInPlace(*b);
-  l.template triangularView<Eigen::Lower>().transpose().solveInPlace(*b);
+  const Eigen::Matrix<double, N, 1> inverse = l.diagonal().cwiseInverse();
+  auto& x = *b;
+  for (int j = 0; j < N; ++j) {  // L y = b
+    x(j) *= inverse(j);
+    x.tail(N - 1 - j) -= x(j) * l.col(j).tail(N - 1 - j);
+  }
+  for (int j = N - 1; j >= 0; --j) {  // L^T x = y: row j of L^T is column j of L
+    x(j) = (x(j) - l.col(j).tail(N - 1 - j).dot(x.tail(N - 1 - j))) * inverse(j);
+  }
 }
 
 // Minimum-norm solution of the normal equations N x = b. Jacobi scaling (unit
