@@ -6,15 +6,18 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
+#include "hybridreg/config.hpp"
+
 namespace hybridreg {
 
 // In-place Cholesky factor L (lower triangle, m = L L^T) of a fixed-size
 // symmetric matrix, column J at a time with fixed-size blocks; false when a
 // pivot is not positive. Eigen's LLT runs dynamic-size kernels per column at
 // these sizes, 1.5x slower for 24 x 24 (its two factorisations per A X = Y B
-// solve were a fifth of the D-K pipeline under perf).
+// solve were a fifth of the D-K pipeline under perf). flatten: GCC -O2 leaves
+// the columns' steps and their products as calls otherwise.
 template <int N, int J = 0>
-bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
+HYBRIDREG_FLATTEN bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
   if constexpr (J == N) {
     return true;
   } else {

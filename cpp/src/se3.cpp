@@ -24,13 +24,15 @@ Pose Invert(const Pose& pose) {
 namespace {
 
 // Newton's iteration for the orthogonal polar factor, X <- (g X + X^-T / g) / 2
-// with the determinant scaling g = |det X|^(-1/3) (Higham, "Computing the
-// polar decomposition", 1986). It converges quadratically to U V^T of the SVD
-// M = U S V^T; when det M > 0 that is the closest rotation. Returns false
-// (the caller takes the SVD) for det M <= 0, a badly conditioned M, or no
-// convergence to rounding within kMaxPolarIterations.
+// with the determinant scaling g = |det X|^(-1/3) while |det X - 1| >
+// kPolarScaledDistance (Higham, "Computing the polar decomposition", 1986).
+// It converges quadratically to U V^T of the SVD M = U S V^T; when det M > 0
+// that is the closest rotation. Returns false (the caller takes the SVD) for
+// det M <= 0, a badly conditioned M, or no convergence to rounding within
+// kMaxPolarIterations.
 constexpr int kMaxPolarIterations = 12;
 constexpr double kPolarTolerance = 1e-15;
+constexpr double kPolarScaledDistance = 0.1;
 constexpr double kPolarMinDeterminant = 1e-2;  // of M / ||M||_F^3 (a rotation: 3^-1.5)
 
 bool PolarRotation(const Eigen::Matrix3d& m, Eigen::Matrix3d* rotation) {
@@ -45,7 +47,11 @@ bool PolarRotation(const Eigen::Matrix3d& m, Eigen::Matrix3d* rotation) {
     cofactor.col(0) = x.col(1).cross(x.col(2));
     cofactor.col(1) = x.col(2).cross(x.col(0));
     cofactor.col(2) = x.col(0).cross(x.col(1));
-    const double gamma = std::cbrt(1.0 / det);
+    // Scaled while det X is far from 1 (the first step brings it close): from
+    // there the unscaled iteration converges as fast, and a cube root per
+    // step was ~3 % of the D-K pipeline.
+    const double gamma =
+        std::abs(det - 1.0) > kPolarScaledDistance ? std::cbrt(1.0 / det) : 1.0;
     const Eigen::Matrix3d next = 0.5 * (gamma * x + cofactor / (gamma * det));
     const double change = (next - x).cwiseAbs().maxCoeff();
     x = next;
