@@ -159,65 +159,143 @@ struct ShahRotations {
   double gap = 0.0;
 };
 
-// The characteristic polynomial p(x) = det(T - x I) of a symmetric
-// tridiagonal T by the recurrence of its leading principal minors p_k, which
-// also counts the eigenvalues above x (Sturm: the sign agreements of
-// consecutive minors; -1 when a minor is exactly 0).
+// A symmetric tridiagonal T (diagonal, sub-diagonal).
 struct Tridiagonal {
   Vector9d diagonal;
-  Eigen::Matrix<double, 8, 1> sub_squared;
+  Eigen::Matrix<double, 8, 1> sub;
 };
 
+// The characteristic polynomial p(x) = det(T - x I) by the recurrence of the
+// leading principal minors p_k, which also counts the eigenvalues above x
+// (Sturm: the sign agreements of consecutive minors; -1 when a minor is 0).
 struct Characteristic {
-  double log_slope;  // p'(x) / p(x)
+  double g;  // p'/p = -sum 1 / (lambda_i - x)
+  double h;  // (p'/p)^2 - p''/p = sum 1 / (lambda_i - x)^2
   int above;
 };
 
 Characteristic Evaluate(const Tridiagonal& t, double x) {
+  // p_k and its first and second derivatives, each from the two before.
   double p_prev = 1.0, p = t.diagonal(0) - x;
-  double d_prev = 0.0, d = -1.0;  // p_k'(x)
+  double d_prev = 0.0, d = -1.0;
+  double dd_prev = 0.0, dd = 0.0;
   int above = p > 0.0 ? 1 : 0;
   bool zero = p == 0.0;
   for (int k = 1; k < 9; ++k) {
     const double shifted = t.diagonal(k) - x;
-    const double p_next = shifted * p - t.sub_squared(k - 1) * p_prev;
-    const double d_next = shifted * d - p - t.sub_squared(k - 1) * d_prev;
+    const double sub_squared = t.sub(k - 1) * t.sub(k - 1);
+    const double p_next = shifted * p - sub_squared * p_prev;
+    const double d_next = shifted * d - p - sub_squared * d_prev;
+    const double dd_next = shifted * dd - 2.0 * d - sub_squared * dd_prev;
     above += (p_next > 0.0) == (p > 0.0) ? 1 : 0;
     zero = zero || p_next == 0.0;
     p_prev = p;
     p = p_next;
     d_prev = d;
     d = d_next;
+    dd_prev = dd;
+    dd = dd_next;
   }
-  return {d / p, zero ? -1 : above};
+  const double g = d / p;
+  return {g, g * g - dd / p, zero ? -1 : above};
 }
 
-// The largest root of p(x) / (x - deflated) (deflated = +inf: of p) by
-// Newton's method from `start` above every root. For real roots Newton from
-// there decreases monotonically onto the largest, so it stops where rounding
-// stops the decrease. NaN when it does not converge in kMaxNewtonSteps.
-constexpr int kMaxNewtonSteps = 100;
+// The largest root of q(x) = p(x) / (x - deflated) (deflated = +inf: of p),
+// of degree `degree`, by Laguerre's method from `start` above every root: for
+// a polynomial with real roots it converges from there onto the largest,
+// cubically (Parlett 1964 uses it so for tridiagonal eigenvalues; Newton took
+// ~20 steps). It stops once rounding stops the steps from shrinking or from
+// moving x; the caller checks the root with Sturm counts.
+constexpr int kMaxLaguerreSteps = 50;
 
-double LargestRoot(const Tridiagonal& t, double start, double deflated) {
+double LargestRoot(const Tridiagonal& t, double start, double deflated, int degree) {
+  const double m = degree;
   double x = start;
-  for (int step = 0; step < kMaxNewtonSteps; ++step) {
-    const double next = x - 1.0 / (Evaluate(t, x).log_slope - 1.0 / (x - deflated));
-    if (!(next < x)) return x;
-    x = next;
+  double last_step = HUGE_VAL;
+  for (int k = 0; k < kMaxLaguerreSteps; ++k) {
+    const Characteristic c = Evaluate(t, x);
+    const double pole = 1.0 / (x - deflated);
+    const double g = c.g - pole;
+    const double h = c.h - pole * pole;
+    const double step = m / (g + std::sqrt(std::max((m - 1.0) * (m * h - g * g), 0.0)));
+    if (!(std::abs(step) < last_step) || x - step == x) break;
+    x -= step;
+    last_step = std::abs(step);
   }
-  return std::nan("");
+  return x;
 }
 
-// The two largest eigenvalues of a symmetric 9 x 9 `gram` from its
-// tridiagonal form (Householder, as Eigen's solver starts): the first by
-// Newton from the Gershgorin bound, the second by Newton on the deflated
-// polynomial (Maehly) from just below the first, once a Sturm count shows that
-// only the first lies above that start. False when they are not so found
-// (the caller takes Eigen's solver). Eigen's implicit QR steps find all nine
-// eigenvalues: they were ~2.7 of Shah's ~4 us at n = 10.
-constexpr double kSecondRootStart = 1e-6;  // relative distance below the first
+// True when exactly `rank` eigenvalues of T lie above x + kRootTolerance and
+// at least `rank` above x - kRootTolerance: x is within kRootTolerance of
+// the rank-th largest (T is scaled to eigenvalues <= 1).
+constexpr double kRootTolerance = 1e-13;
 
-bool LargestEigenvalues(const Matrix9d& gram, double* first, double* second) {
+bool IsEigenvalue(const Tridiagonal& t, double x, int rank) {
+  return Evaluate(t, x + kRootTolerance).above == rank - 1 &&
+         Evaluate(t, x - kRootTolerance).above >= rank;
+}
+
+// The eigenvector of T for its largest eigenvalue `largest`, by inverse
+// iteration shifted just above it: each step shrinks the other
+// eigen-directions by (sigma - largest) / (sigma - lambda_2). sigma I - T =
+// L D L^T with L unit lower bidiagonal, so the factorisation and each solve
+// take 9 steps.
+constexpr double kInverseIterationShift = 1e-10;
+constexpr int kInverseIterations = 3;
+
+Vector9d LeadingEigenvector(const Tridiagonal& t, double largest) {
+  const double sigma = largest * (1.0 + kInverseIterationShift);
+  Vector9d inverse_pivot;
+  Eigen::Matrix<double, 8, 1> lower;
+  double pivot = sigma - t.diagonal(0);
+  for (int k = 0; k < 8; ++k) {
+    inverse_pivot(k) = 1.0 / pivot;
+    lower(k) = -t.sub(k) * inverse_pivot(k);
+    pivot = sigma - t.diagonal(k + 1) + t.sub(k) * lower(k);
+  }
+  inverse_pivot(8) = 1.0 / pivot;
+  Vector9d w = Vector9d::Ones();
+  for (int step = 0; step < kInverseIterations; ++step) {
+    for (int k = 1; k < 9; ++k) w(k) -= lower(k - 1) * w(k - 1);
+    w = w.cwiseProduct(inverse_pivot);
+    for (int k = 7; k >= 0; --k) w(k) -= lower(k) * w(k + 1);
+    w.normalize();
+  }
+  return w;
+}
+
+// Q w for the Q of gram = Q T Q^T: the Householder reflections
+// H_k = I - tau_k u_k u_k^T, u_k = (1, the column k of the packed matrix below
+// its sub-diagonal) on entries k + 1 .. 8, applied last first (Eigen's
+// HouseholderSequence product takes its dynamic-size path: 0.25 us).
+Vector9d ApplyQ(const Eigen::Tridiagonalization<Matrix9d>& tridiagonal, Vector9d w) {
+  const Matrix9d& packed = tridiagonal.packedMatrix();
+  const auto& tau = tridiagonal.householderCoefficients();
+  for (int k = 7; k >= 0; --k) {
+    const int length = 7 - k;  // of u_k's entries after its leading 1
+    const auto u = packed.col(k).tail(length);
+    auto rest = w.tail(length);
+    const double scaled = tau(k) * (w(k + 1) + u.dot(rest));
+    w(k + 1) -= scaled;
+    rest -= scaled * u;
+  }
+  return w;
+}
+
+// The two largest eigenvalues of a symmetric positive semi-definite 9 x 9
+// `gram` and the eigenvector of the first, from its tridiagonal form
+// Q^T gram Q (Householder, as Eigen's solver starts): the first eigenvalue by
+// Laguerre from the Gershgorin bound, the second by Laguerre on the deflated
+// polynomial (Maehly) from below the first, as close as kSecondRootStarts
+// needs for a Sturm count to show that only the first lies above the start;
+// the vector by inverse iteration. False (the caller takes Eigen's solver)
+// when a Sturm count refuses an eigenvalue or the vector does not reach an
+// eigen-residual of kEigenResidual * first. Eigen's implicit QR steps for all
+// nine eigenvalues were ~2.7 of Shah's ~4 us at n = 10.
+constexpr double kSecondRootStarts[] = {1e-2, 1e-4, 1e-6};  // relative distances below the first
+constexpr double kEigenResidual = 1e-12;
+
+bool LeadingEigenpair(const Matrix9d& gram, double* first, double* second, Vector9d* vector) {
   const Eigen::Tridiagonalization<Matrix9d> tridiagonal(gram);
   const auto& sub = tridiagonal.subDiagonal();
   Vector9d bound = tridiagonal.diagonal();
@@ -226,42 +304,23 @@ bool LargestEigenvalues(const Matrix9d& gram, double* first, double* second) {
   const double scale = bound.maxCoeff();
   if (!(scale > 0.0) || !std::isfinite(scale)) return false;
   // Scaled to eigenvalues <= 1, so that the minors neither overflow nor underflow.
-  const Tridiagonal t{tridiagonal.diagonal() / scale, (sub / scale).cwiseAbs2()};
-  const double largest = LargestRoot(t, 1.0, HUGE_VAL);
-  const double start = largest * (1.0 - kSecondRootStart);
-  if (!(largest > 0.0) || Evaluate(t, start).above != 1) return false;
-  const double next = LargestRoot(t, start, largest);
-  if (!std::isfinite(next)) return false;
+  const Tridiagonal t{tridiagonal.diagonal() / scale, sub / scale};
+  const double largest = LargestRoot(t, 1.0, HUGE_VAL, 9);
+  if (!(largest > 0.0) || !IsEigenvalue(t, largest, 1)) return false;
+  double next = std::nan("");
+  for (double distance : kSecondRootStarts) {
+    const double start = largest * (1.0 - distance);
+    if (Evaluate(t, start).above == 1) {
+      next = LargestRoot(t, start, largest, 8);
+      break;
+    }
+  }
+  if (!IsEigenvalue(t, next, 2)) return false;
+  const Vector9d v = ApplyQ(tridiagonal, LeadingEigenvector(t, largest));
   *first = scale * largest;
   *second = scale * next;
-  return true;
-}
-
-// The eigenvector of a symmetric positive semi-definite `gram` for its
-// largest eigenvalue `largest`, by inverse iteration shifted just above it:
-// sigma I - gram is positive definite, and each step shrinks the other
-// eigen-directions by (sigma - largest) / (sigma - lambda_2). False (the
-// caller takes the full eigen-decomposition) when the factorisation fails or
-// the vector does not reach an eigen-residual of kEigenResidual * largest.
-constexpr double kInverseIterationShift = 1e-10;
-constexpr int kInverseIterations = 3;
-constexpr double kEigenResidual = 1e-12;
-
-bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) {
-  if (!(largest > 0.0) || !std::isfinite(largest)) return false;
-  Matrix9d shifted = -gram;
-  shifted.diagonal().array() += largest * (1.0 + kInverseIterationShift);
-  if (!CholeskyInPlace<9>(&shifted)) return false;
-  Eigen::Index start = 0;
-  gram.diagonal().maxCoeff(&start);  // a column with weight on the leading direction
-  Vector9d v = gram.col(start).normalized();
-  for (int k = 0; k < kInverseIterations; ++k) {
-    CholeskySolveInPlace<9>(shifted, &v);
-    v.normalize();
-  }
-  if (!v.allFinite() || (gram * v - largest * v).norm() > kEigenResidual * largest) return false;
   *vector = v;
-  return true;
+  return v.allFinite() && (gram * v - *first * v).norm() <= kEigenResidual * *first;
 }
 
 // Shah: R_A R_X = R_Y R_B gives (R_A (x) R_B) vec R_X = vec R_Y, so the sum K
@@ -269,7 +328,7 @@ bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) 
 // The pair comes from the two largest eigenvalues of K^T K and its leading
 // eigenvector by inverse iteration: its right singular vector, at least as
 // accurately as a 9 x 9 JacobiSVD gives it (the eigenvalue gap is about twice
-// the singular value gap), and u_1 = K v_1 / s_1. ~2.6 us at n = 10, against
+// the singular value gap), and u_1 = K v_1 / s_1. ~2 us at n = 10, against
 // ~5 us with Eigen's eigenvalues and ~35 us for a 9 x 9 JacobiSVD.
 ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
   // lazyProduct: at 9 x 9 Eigen otherwise takes its blocked GEMM path, whose
@@ -277,7 +336,7 @@ ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
   const Matrix9d gram = kron_ab.transpose().lazyProduct(kron_ab);
   double largest = 0.0, second = 0.0;  // squared singular values
   Vector9d vx;
-  if (!LargestEigenvalues(gram, &largest, &second) || !LeadingEigenvector(gram, largest, &vx)) {
+  if (!LeadingEigenpair(gram, &largest, &second, &vx)) {
     const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram);
     largest = eigen.eigenvalues()(8);
     second = eigen.eigenvalues()(7);
