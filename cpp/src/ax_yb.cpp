@@ -21,6 +21,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -364,29 +365,36 @@ struct Translations {
   int rank_deficiency = 0;
 };
 
-// R_A t_X - t_Y = R_Y t_B - t_A in least squares, for fixed R_Y. R_A^T R_A is
-// taken as I (as in the reference): inputs are validated as rotations.
-Translations SolveTranslations(const Poses& A, const Poses& B, const Eigen::Matrix3d& ry,
-                               const Eigen::Matrix3d& sum_ra) {
+// R_A t_X - t_Y = R_Y t_B - t_A in least squares, for Li's and for Shah's
+// fixed R_Y: the normal matrix does not depend on R_Y, so one factorisation
+// serves both (it was factorised twice, 0.3 us each). R_A^T R_A is taken as
+// I (as in the reference): inputs are validated as rotations.
+std::array<Translations, 2> SolveTranslations(const Poses& A, const Poses& B,
+                                              const Eigen::Matrix3d& li_ry,
+                                              const Eigen::Matrix3d& shah_ry,
+                                              const Eigen::Matrix3d& sum_ra) {
   const double count = static_cast<double>(A.size());
   Matrix6d normal;
   normal.topLeftCorner<3, 3>() = count * Eigen::Matrix3d::Identity();
   normal.bottomRightCorner<3, 3>() = count * Eigen::Matrix3d::Identity();
   normal.topRightCorner<3, 3>() = -sum_ra.transpose();
   normal.bottomLeftCorner<3, 3>() = -sum_ra;
-  Vector6d rhs = Vector6d::Zero();
+  const Eigen::Matrix3d* ry[2] = {&li_ry, &shah_ry};
+  Eigen::Matrix<double, 6, 2> rhs = Eigen::Matrix<double, 6, 2>::Zero();
   for (std::size_t i = 0; i < A.size(); ++i) {
     CheckInterrupt();
-    const Eigen::Vector3d residual = ry * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
-    rhs.head<3>().noalias() += A[i].topLeftCorner<3, 3>().transpose() * residual;
-    rhs.tail<3>() -= residual;
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector3d residual =
+          *ry[k] * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
+      rhs.col(k).head<3>().noalias() += A[i].topLeftCorner<3, 3>().transpose() * residual;
+      rhs.col(k).tail<3>() -= residual;
+    }
   }
-  Vector6d x;
-  Translations translations;
-  translations.rank_deficiency = SolveMinNorm<6>(normal, rhs, kRankTolerance, &x);
-  translations.tx = x.head<3>();
-  translations.ty = x.tail<3>();
-  return translations;
+  Eigen::Matrix<double, 6, 2> x;
+  const int rank_deficiency = SolveMinNorm<6>(normal, rhs, kRankTolerance, &x);
+  std::array<Translations, 2> out;
+  for (int k = 0; k < 2; ++k) out[k] = {x.col(k).head<3>(), x.col(k).tail<3>(), rank_deficiency};
+  return out;
 }
 
 struct Candidate {
@@ -472,6 +480,8 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
   result.li_reliable = LiReliable(li.singular_values);
   result.shah_reliable = shah.gap >= kShahMinGap;
 
+  // Li's column goes unused for translation kPaper, or when only Shah runs.
+  const auto [li_t, shah_t] = SolveTranslations(A, B, li.ry, shah.ry, sums.ra);
   Candidate li_candidate, shah_candidate;
   const bool want_li = method == AxYbMethod::kLi || method == AxYbMethod::kAuto;
   const bool want_shah = method == AxYbMethod::kShah || method == AxYbMethod::kAuto;
@@ -483,13 +493,12 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
     } else {
       // Re-solving against the projected R_Y removes the error the
       // orthogonalisation introduced into the joint solution.
-      const Translations t = SolveTranslations(A, B, li.ry, sums.ra);
-      li_candidate = {MakePose(li.rx, t.tx), MakePose(li.ry, t.ty), t.rank_deficiency};
+      li_candidate = {MakePose(li.rx, li_t.tx), MakePose(li.ry, li_t.ty), li_t.rank_deficiency};
     }
   }
   if (want_shah) {
-    const Translations t = SolveTranslations(A, B, shah.ry, sums.ra);
-    shah_candidate = {MakePose(shah.rx, t.tx), MakePose(shah.ry, t.ty), t.rank_deficiency};
+    shah_candidate = {MakePose(shah.rx, shah_t.tx), MakePose(shah.ry, shah_t.ty),
+                      shah_t.rank_deficiency};
   }
 
   AxYbMethod chosen = method;

@@ -51,7 +51,8 @@ void CholeskySolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<do
   }
 }
 
-// Minimum-norm solution of the normal equations N x = b. Jacobi scaling (unit
+// Minimum-norm solution of the normal equations N x = b, for each of the K
+// columns of b (one factorisation serves them all). Jacobi scaling (unit
 // diagonal) makes the rank test independent of the units of the unknowns
 // (rotation entries next to millimetres); eigen-directions with a relative
 // eigenvalue at or below `tolerance` are dropped rather than inverted, so a
@@ -65,11 +66,12 @@ void CholeskySolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<do
 // Gershgorin bound on the largest eigenvalue, every eigenvalue exceeds
 // tolerance * lambda_max: nothing would be dropped and the minimum-norm
 // solution is the ordinary one. Otherwise the eigen-decomposition decides.
-template <int N>
-int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<double, N, 1>& rhs,
-                 double tolerance, Eigen::Matrix<double, N, 1>* solution) {
+template <int N, int K>
+int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<double, N, K>& rhs,
+                 double tolerance, Eigen::Matrix<double, N, K>* solution) {
   using Matrix = Eigen::Matrix<double, N, N>;
   using Vector = Eigen::Matrix<double, N, 1>;
+  using Columns = Eigen::Matrix<double, N, K>;
   Vector scale = normal.diagonal().cwiseSqrt();
   for (int i = 0; i < N; ++i)
     if (!(scale(i) > 0.0)) scale(i) = 1.0;
@@ -77,7 +79,7 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   // SolveMinNorm<24>'s own time, 7 % of the D-K pipeline under perf.
   const Vector inverse = scale.cwiseInverse();
   const Matrix scaled = inverse.asDiagonal() * normal * inverse.asDiagonal();
-  const Vector scaled_rhs = rhs.cwiseProduct(inverse);
+  const Columns scaled_rhs = inverse.asDiagonal() * rhs;
 
   const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
   Matrix factor = scaled;
@@ -85,9 +87,11 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   if (CholeskyInPlace<N>(&factor)) {
     factor = scaled;
     if (CholeskyInPlace<N>(&factor)) {
-      Vector x = scaled_rhs;
-      CholeskySolveInPlace<N>(factor, &x);
-      *solution = x.cwiseProduct(inverse);
+      for (int column = 0; column < K; ++column) {
+        Vector x = scaled_rhs.col(column);
+        CholeskySolveInPlace<N>(factor, &x);
+        solution->col(column) = x.cwiseProduct(inverse);
+      }
       return 0;
     }
   }
@@ -96,16 +100,16 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   const auto& values = eigen.eigenvalues();  // ascending
   const auto& vectors = eigen.eigenvectors();
   const double threshold = tolerance * values(N - 1);
-  Vector y = Vector::Zero();
+  Columns y = Columns::Zero();
   int dropped = 0;
   for (int k = 0; k < N; ++k) {
     if (values(k) > threshold) {
-      y += vectors.col(k) * (vectors.col(k).dot(scaled_rhs) / values(k));
+      y += vectors.col(k) * (vectors.col(k).transpose() * scaled_rhs / values(k));
     } else {
       ++dropped;
     }
   }
-  *solution = y.cwiseProduct(inverse);
+  *solution = inverse.asDiagonal() * y;
   return dropped;
 }
 
