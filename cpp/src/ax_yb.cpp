@@ -265,27 +265,68 @@ Vector9d LeadingEigenvector(const Tridiagonal& t, double largest) {
   return w;
 }
 
-// Q w for the Q of gram = Q T Q^T: the Householder reflections
-// H_k = I - tau_k u_k u_k^T, u_k = (1, the column k of the packed matrix below
-// its sub-diagonal) on entries k + 1 .. 8, applied last first (Eigen's
-// HouseholderSequence product takes its dynamic-size path: 0.25 us).
-Vector9d ApplyQ(const Eigen::Tridiagonalization<Matrix9d>& tridiagonal, Vector9d w) {
-  const Matrix9d& packed = tridiagonal.packedMatrix();
-  const auto& tau = tridiagonal.householderCoefficients();
-  for (int k = 7; k >= 0; --k) {
-    const int length = 7 - k;  // of u_k's entries after its leading 1
-    const auto u = packed.col(k).tail(length);
-    auto rest = w.tail(length);
-    const double scaled = tau(k) * (w(k + 1) + u.dot(rest));
-    w(k + 1) -= scaled;
-    rest -= scaled * u;
+// Q^T gram Q = T for a symmetric 9 x 9 `gram` by Householder reflections
+// H_k = I - tau_k u_k u_k^T on entries k + 1 .. 8 (Golub & Van Loan,
+// algorithm 8.3.1, with the reflections of Eigen's makeHouseholder), Q =
+// H_0 ... H_6. Fixed-size steps: Eigen's Tridiagonalization takes
+// dynamic-size blocks and selfadjoint kernels, 0.7 of Shah's ~2 us.
+struct Householder9 {
+  Tridiagonal t;
+  Matrix9d u;  // column k: u_k on entries k + 1 .. 8, u_k(k + 1) = 1
+  Eigen::Matrix<double, 7, 1> tau;
+};
+
+// Step K: the reflection that zeroes a(K + 2 .., K), applied to both sides of
+// the trailing block.
+template <int K>
+void Tridiagonalize(Matrix9d* a, Householder9* out) {
+  constexpr int M = 8 - K;  // entries below the diagonal in column K
+  if constexpr (M == 1) {
+    out->t.sub(K) = (*a)(8, 7);
+    out->t.diagonal = a->diagonal();
+  } else {
+    using VectorM = Eigen::Matrix<double, M, 1>;
+    const VectorM x = a->col(K).template tail<M>();
+    const double sigma = x.template tail<M - 1>().squaredNorm();
+    VectorM u = VectorM::Unit(0);
+    double beta = x(0), tau = 0.0;
+    if (sigma > 0.0) {
+      const double norm = std::sqrt(x(0) * x(0) + sigma);
+      beta = x(0) >= 0.0 ? -norm : norm;
+      u.template tail<M - 1>() = x.template tail<M - 1>() / (x(0) - beta);
+      tau = (beta - x(0)) / beta;
+      // H A H = A - u w^T - w u^T, w = p - (tau / 2) (p . u) u, p = tau A u.
+      auto block = a->template bottomRightCorner<M, M>();
+      const VectorM p = tau * block.lazyProduct(u);
+      const VectorM w = p - (0.5 * tau * p.dot(u)) * u;
+      block -= u * w.transpose() + w * u.transpose();
+    }
+    out->t.sub(K) = beta;
+    out->tau(K) = tau;
+    out->u.col(K).template tail<M>() = u;
+    Tridiagonalize<K + 1>(a, out);
+  }
+}
+
+Householder9 Tridiagonalize(Matrix9d a) {
+  Householder9 out;
+  Tridiagonalize<0>(&a, &out);
+  return out;
+}
+
+// Q w, the reflections applied last first.
+Vector9d ApplyQ(const Householder9& householder, Vector9d w) {
+  for (int k = 6; k >= 0; --k) {
+    const auto u = householder.u.col(k).tail(8 - k);
+    auto part = w.tail(8 - k);
+    part -= (householder.tau(k) * u.dot(part)) * u;
   }
   return w;
 }
 
 // The two largest eigenvalues of a symmetric positive semi-definite 9 x 9
 // `gram` and the eigenvector of the first, from its tridiagonal form
-// Q^T gram Q (Householder, as Eigen's solver starts): the first eigenvalue by
+// Q^T gram Q (as Eigen's solver starts): the first eigenvalue by
 // Laguerre from the Gershgorin bound, the second by Laguerre on the deflated
 // polynomial (Maehly) from below the first, as close as kSecondRootStarts
 // needs for a Sturm count to show that only the first lies above the start;
@@ -297,15 +338,15 @@ constexpr double kSecondRootStarts[] = {1e-2, 1e-4, 1e-6};  // relative distance
 constexpr double kEigenResidual = 1e-12;
 
 bool LeadingEigenpair(const Matrix9d& gram, double* first, double* second, Vector9d* vector) {
-  const Eigen::Tridiagonalization<Matrix9d> tridiagonal(gram);
-  const auto& sub = tridiagonal.subDiagonal();
-  Vector9d bound = tridiagonal.diagonal();
-  bound.head<8>() += sub.cwiseAbs();
-  bound.tail<8>() += sub.cwiseAbs();
+  const Householder9 householder = Tridiagonalize(gram);
+  const Tridiagonal& unscaled = householder.t;
+  Vector9d bound = unscaled.diagonal;
+  bound.head<8>() += unscaled.sub.cwiseAbs();
+  bound.tail<8>() += unscaled.sub.cwiseAbs();
   const double scale = bound.maxCoeff();
   if (!(scale > 0.0) || !std::isfinite(scale)) return false;
   // Scaled to eigenvalues <= 1, so that the minors neither overflow nor underflow.
-  const Tridiagonal t{tridiagonal.diagonal() / scale, sub / scale};
+  const Tridiagonal t{unscaled.diagonal / scale, unscaled.sub / scale};
   const double largest = LargestRoot(t, 1.0, HUGE_VAL, 9);
   if (!(largest > 0.0) || !IsEigenvalue(t, largest, 1)) return false;
   double next = std::nan("");
@@ -317,7 +358,7 @@ bool LeadingEigenpair(const Matrix9d& gram, double* first, double* second, Vecto
     }
   }
   if (!IsEigenvalue(t, next, 2)) return false;
-  const Vector9d v = ApplyQ(tridiagonal, LeadingEigenvector(t, largest));
+  const Vector9d v = ApplyQ(householder, LeadingEigenvector(t, largest));
   *first = scale * largest;
   *second = scale * next;
   *vector = v;
