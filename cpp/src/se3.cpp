@@ -50,8 +50,7 @@ bool PolarRotation(const Eigen::Matrix3d& m, Eigen::Matrix3d* rotation) {
     // Scaled while det X is far from 1 (the first step brings it close): from
     // there the unscaled iteration converges as fast, and a cube root per
     // step was ~3 % of the D-K pipeline.
-    const double gamma =
-        std::abs(det - 1.0) > kPolarScaledDistance ? std::cbrt(1.0 / det) : 1.0;
+    const double gamma = std::abs(det - 1.0) > kPolarScaledDistance ? std::cbrt(1.0 / det) : 1.0;
     const Eigen::Matrix3d next = 0.5 * (gamma * x + cofactor / (gamma * det));
     const double change = (next - x).cwiseAbs().maxCoeff();
     x = next;
