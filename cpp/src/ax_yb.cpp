@@ -21,6 +21,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -159,53 +160,232 @@ struct ShahRotations {
   double gap = 0.0;
 };
 
-// The eigenvector of a symmetric positive semi-definite `gram` for its
-// largest eigenvalue `largest`, by inverse iteration shifted just above it:
-// sigma I - gram is positive definite, and each step shrinks the other
-// eigen-directions by (sigma - largest) / (sigma - lambda_2). False (the
-// caller takes the full eigen-decomposition) when the factorisation fails or
-// the vector does not reach an eigen-residual of kEigenResidual * largest.
+// A symmetric tridiagonal T (diagonal, sub-diagonal).
+struct Tridiagonal {
+  Vector9d diagonal;
+  Eigen::Matrix<double, 8, 1> sub;
+};
+
+// The characteristic polynomial p(x) = det(T - x I) by the recurrence of the
+// leading principal minors p_k, which also counts the eigenvalues above x
+// (Sturm: the sign agreements of consecutive minors; -1 when a minor is 0).
+struct Characteristic {
+  double g;  // p'/p = -sum 1 / (lambda_i - x)
+  double h;  // (p'/p)^2 - p''/p = sum 1 / (lambda_i - x)^2
+  int above;
+};
+
+Characteristic Evaluate(const Tridiagonal& t, double x) {
+  // p_k and its first and second derivatives, each from the two before.
+  double p_prev = 1.0, p = t.diagonal(0) - x;
+  double d_prev = 0.0, d = -1.0;
+  double dd_prev = 0.0, dd = 0.0;
+  int above = p > 0.0 ? 1 : 0;
+  bool zero = p == 0.0;
+  for (int k = 1; k < 9; ++k) {
+    const double shifted = t.diagonal(k) - x;
+    const double sub_squared = t.sub(k - 1) * t.sub(k - 1);
+    const double p_next = shifted * p - sub_squared * p_prev;
+    const double d_next = shifted * d - p - sub_squared * d_prev;
+    const double dd_next = shifted * dd - 2.0 * d - sub_squared * dd_prev;
+    above += (p_next > 0.0) == (p > 0.0) ? 1 : 0;
+    zero = zero || p_next == 0.0;
+    p_prev = p;
+    p = p_next;
+    d_prev = d;
+    d = d_next;
+    dd_prev = dd;
+    dd = dd_next;
+  }
+  const double g = d / p;
+  return {g, g * g - dd / p, zero ? -1 : above};
+}
+
+// The largest root of q(x) = p(x) / (x - deflated) (deflated = +inf: of p),
+// of degree `degree`, by Laguerre's method from `start` above every root: for
+// a polynomial with real roots it converges from there onto the largest,
+// cubically (Parlett 1964 uses it so for tridiagonal eigenvalues; Newton took
+// ~20 steps). It stops once rounding stops the steps from shrinking or from
+// moving x; the caller checks the root with Sturm counts.
+constexpr int kMaxLaguerreSteps = 50;
+
+double LargestRoot(const Tridiagonal& t, double start, double deflated, int degree) {
+  const double m = degree;
+  double x = start;
+  double last_step = HUGE_VAL;
+  for (int k = 0; k < kMaxLaguerreSteps; ++k) {
+    const Characteristic c = Evaluate(t, x);
+    const double pole = 1.0 / (x - deflated);
+    const double g = c.g - pole;
+    const double h = c.h - pole * pole;
+    const double step = m / (g + std::sqrt(std::max((m - 1.0) * (m * h - g * g), 0.0)));
+    if (!(std::abs(step) < last_step) || x - step == x) break;
+    x -= step;
+    last_step = std::abs(step);
+  }
+  return x;
+}
+
+// True when exactly `rank` eigenvalues of T lie above x + kRootTolerance and
+// at least `rank` above x - kRootTolerance: x is within kRootTolerance of
+// the rank-th largest (T is scaled to eigenvalues <= 1).
+constexpr double kRootTolerance = 1e-13;
+
+bool IsEigenvalue(const Tridiagonal& t, double x, int rank) {
+  return Evaluate(t, x + kRootTolerance).above == rank - 1 &&
+         Evaluate(t, x - kRootTolerance).above >= rank;
+}
+
+// The eigenvector of T for its largest eigenvalue `largest`, by inverse
+// iteration shifted just above it: each step shrinks the other
+// eigen-directions by (sigma - largest) / (sigma - lambda_2). sigma I - T =
+// L D L^T with L unit lower bidiagonal, so the factorisation and each solve
+// take 9 steps.
 constexpr double kInverseIterationShift = 1e-10;
 constexpr int kInverseIterations = 3;
+
+Vector9d LeadingEigenvector(const Tridiagonal& t, double largest) {
+  const double sigma = largest * (1.0 + kInverseIterationShift);
+  Vector9d inverse_pivot;
+  Eigen::Matrix<double, 8, 1> lower;
+  double pivot = sigma - t.diagonal(0);
+  for (int k = 0; k < 8; ++k) {
+    inverse_pivot(k) = 1.0 / pivot;
+    lower(k) = -t.sub(k) * inverse_pivot(k);
+    pivot = sigma - t.diagonal(k + 1) + t.sub(k) * lower(k);
+  }
+  inverse_pivot(8) = 1.0 / pivot;
+  Vector9d w = Vector9d::Ones();
+  for (int step = 0; step < kInverseIterations; ++step) {
+    for (int k = 1; k < 9; ++k) w(k) -= lower(k - 1) * w(k - 1);
+    w = w.cwiseProduct(inverse_pivot);
+    for (int k = 7; k >= 0; --k) w(k) -= lower(k) * w(k + 1);
+    w.normalize();
+  }
+  return w;
+}
+
+// Q^T gram Q = T for a symmetric 9 x 9 `gram` by Householder reflections
+// H_k = I - tau_k u_k u_k^T on entries k + 1 .. 8 (Golub & Van Loan,
+// algorithm 8.3.1, with the reflections of Eigen's makeHouseholder), Q =
+// H_0 ... H_6. Fixed-size steps: Eigen's Tridiagonalization takes
+// dynamic-size blocks and selfadjoint kernels, 0.7 of Shah's ~2 us.
+struct Householder9 {
+  Tridiagonal t;
+  Matrix9d u;  // column k: u_k on entries k + 1 .. 8, u_k(k + 1) = 1
+  Eigen::Matrix<double, 7, 1> tau;
+};
+
+// Step K: the reflection that zeroes a(K + 2 .., K), applied to both sides of
+// the trailing block.
+template <int K>
+void Tridiagonalize(Matrix9d* a, Householder9* out) {
+  constexpr int M = 8 - K;  // entries below the diagonal in column K
+  if constexpr (M == 1) {
+    out->t.sub(K) = (*a)(8, 7);
+    out->t.diagonal = a->diagonal();
+  } else {
+    using VectorM = Eigen::Matrix<double, M, 1>;
+    const VectorM x = a->col(K).template tail<M>();
+    const double sigma = x.template tail<M - 1>().squaredNorm();
+    VectorM u = VectorM::Unit(0);
+    double beta = x(0), tau = 0.0;
+    if (sigma > 0.0) {
+      const double norm = std::sqrt(x(0) * x(0) + sigma);
+      beta = x(0) >= 0.0 ? -norm : norm;
+      u.template tail<M - 1>() = x.template tail<M - 1>() / (x(0) - beta);
+      tau = (beta - x(0)) / beta;
+      // H A H = A - u w^T - w u^T, w = p - (tau / 2) (p . u) u, p = tau A u.
+      auto block = a->template bottomRightCorner<M, M>();
+      const VectorM p = tau * block.lazyProduct(u);
+      const VectorM w = p - (0.5 * tau * p.dot(u)) * u;
+      block -= u * w.transpose() + w * u.transpose();
+    }
+    out->t.sub(K) = beta;
+    out->tau(K) = tau;
+    out->u.col(K).template tail<M>() = u;
+    Tridiagonalize<K + 1>(a, out);
+  }
+}
+
+Householder9 Tridiagonalize(Matrix9d a) {
+  Householder9 out;
+  Tridiagonalize<0>(&a, &out);
+  return out;
+}
+
+// Q w, the reflections applied last first.
+Vector9d ApplyQ(const Householder9& householder, Vector9d w) {
+  for (int k = 6; k >= 0; --k) {
+    const auto u = householder.u.col(k).tail(8 - k);
+    auto part = w.tail(8 - k);
+    part -= (householder.tau(k) * u.dot(part)) * u;
+  }
+  return w;
+}
+
+// The two largest eigenvalues of a symmetric positive semi-definite 9 x 9
+// `gram` and the eigenvector of the first, from its tridiagonal form
+// Q^T gram Q (as Eigen's solver starts): the first eigenvalue by
+// Laguerre from the Gershgorin bound, the second by Laguerre on the deflated
+// polynomial (Maehly) from below the first, as close as kSecondRootStarts
+// needs for a Sturm count to show that only the first lies above the start;
+// the vector by inverse iteration. False (the caller takes Eigen's solver)
+// when a Sturm count refuses an eigenvalue or the vector does not reach an
+// eigen-residual of kEigenResidual * first. Eigen's implicit QR steps for all
+// nine eigenvalues were ~2.7 of Shah's ~4 us at n = 10.
+constexpr double kSecondRootStarts[] = {1e-2, 1e-4, 1e-6};  // relative distances below the first
 constexpr double kEigenResidual = 1e-12;
 
-bool LeadingEigenvector(const Matrix9d& gram, double largest, Vector9d* vector) {
-  if (!(largest > 0.0) || !std::isfinite(largest)) return false;
-  Matrix9d shifted = -gram;
-  shifted.diagonal().array() += largest * (1.0 + kInverseIterationShift);
-  if (!CholeskyInPlace<9>(&shifted)) return false;
-  Eigen::Index start = 0;
-  gram.diagonal().maxCoeff(&start);  // a column with weight on the leading direction
-  Vector9d v = gram.col(start).normalized();
-  for (int k = 0; k < kInverseIterations; ++k) {
-    CholeskySolveInPlace<9>(shifted, &v);
-    v.normalize();
+bool LeadingEigenpair(const Matrix9d& gram, double* first, double* second, Vector9d* vector) {
+  const Householder9 householder = Tridiagonalize(gram);
+  const Tridiagonal& unscaled = householder.t;
+  Vector9d bound = unscaled.diagonal;
+  bound.head<8>() += unscaled.sub.cwiseAbs();
+  bound.tail<8>() += unscaled.sub.cwiseAbs();
+  const double scale = bound.maxCoeff();
+  if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+  // Scaled to eigenvalues <= 1, so that the minors neither overflow nor underflow.
+  const Tridiagonal t{unscaled.diagonal / scale, unscaled.sub / scale};
+  const double largest = LargestRoot(t, 1.0, HUGE_VAL, 9);
+  if (!(largest > 0.0) || !IsEigenvalue(t, largest, 1)) return false;
+  double next = std::nan("");
+  for (double distance : kSecondRootStarts) {
+    const double start = largest * (1.0 - distance);
+    if (Evaluate(t, start).above == 1) {
+      next = LargestRoot(t, start, largest, 8);
+      break;
+    }
   }
-  if (!v.allFinite() || (gram * v - largest * v).norm() > kEigenResidual * largest) return false;
+  if (!IsEigenvalue(t, next, 2)) return false;
+  const Vector9d v = ApplyQ(householder, LeadingEigenvector(t, largest));
+  *first = scale * largest;
+  *second = scale * next;
   *vector = v;
-  return true;
+  return v.allFinite() && (gram * v - *first * v).norm() <= kEigenResidual * *first;
 }
 
 // Shah: R_A R_X = R_Y R_B gives (R_A (x) R_B) vec R_X = vec R_Y, so the sum K
 // has vec R_X, vec R_Y (scaled) as its leading right/left singular pair.
-// The pair comes from the eigenvalues of K^T K and its leading eigenvector by
-// inverse iteration: its right singular vector, at least as accurately as a
-// 9 x 9 JacobiSVD gives it (the eigenvalue gap is about twice the singular
-// value gap), and u_1 = K v_1 / s_1. Eigen's solver without the
-// eigenvectors plus the iteration: ~5 us against ~6 us with the eigenvectors
-// and ~35 us for a 9 x 9 JacobiSVD (its tridiagonal QR steps dominate).
+// The pair comes from the two largest eigenvalues of K^T K and its leading
+// eigenvector by inverse iteration: its right singular vector, at least as
+// accurately as a 9 x 9 JacobiSVD gives it (the eigenvalue gap is about twice
+// the singular value gap), and u_1 = K v_1 / s_1. ~2 us at n = 10, against
+// ~5 us with Eigen's eigenvalues and ~35 us for a 9 x 9 JacobiSVD.
 ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
   // lazyProduct: at 9 x 9 Eigen otherwise takes its blocked GEMM path, whose
   // packing costs more than the 729 products.
   const Matrix9d gram = kron_ab.transpose().lazyProduct(kron_ab);
-  const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram, Eigen::EigenvaluesOnly);
-  const auto& values = eigen.eigenvalues();  // ascending: squared singular values
-  const double s1 = std::sqrt(std::max(values(8), 0.0));
-  const double s2 = std::sqrt(std::max(values(7), 0.0));
+  double largest = 0.0, second = 0.0;  // squared singular values
   Vector9d vx;
-  if (!LeadingEigenvector(gram, values(8), &vx)) {
-    vx = Eigen::SelfAdjointEigenSolver<Matrix9d>(gram).eigenvectors().col(8);
+  if (!LeadingEigenpair(gram, &largest, &second, &vx)) {
+    const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram);
+    largest = eigen.eigenvalues()(8);
+    second = eigen.eigenvalues()(7);
+    vx = eigen.eigenvectors().col(8);
   }
+  const double s1 = std::sqrt(std::max(largest, 0.0));
+  const double s2 = std::sqrt(std::max(second, 0.0));
   Vector9d vy = kron_ab * vx;
   const double vy_norm = vy.norm();
   if (vy_norm > 0.0) vy /= vy_norm;
@@ -226,29 +406,36 @@ struct Translations {
   int rank_deficiency = 0;
 };
 
-// R_A t_X - t_Y = R_Y t_B - t_A in least squares, for fixed R_Y. R_A^T R_A is
-// taken as I (as in the reference): inputs are validated as rotations.
-Translations SolveTranslations(const Poses& A, const Poses& B, const Eigen::Matrix3d& ry,
-                               const Eigen::Matrix3d& sum_ra) {
+// R_A t_X - t_Y = R_Y t_B - t_A in least squares, for Li's and for Shah's
+// fixed R_Y: the normal matrix does not depend on R_Y, so one factorisation
+// serves both (it was factorised twice, 0.3 us each). R_A^T R_A is taken as
+// I (as in the reference): inputs are validated as rotations.
+std::array<Translations, 2> SolveTranslations(const Poses& A, const Poses& B,
+                                              const Eigen::Matrix3d& li_ry,
+                                              const Eigen::Matrix3d& shah_ry,
+                                              const Eigen::Matrix3d& sum_ra) {
   const double count = static_cast<double>(A.size());
   Matrix6d normal;
   normal.topLeftCorner<3, 3>() = count * Eigen::Matrix3d::Identity();
   normal.bottomRightCorner<3, 3>() = count * Eigen::Matrix3d::Identity();
   normal.topRightCorner<3, 3>() = -sum_ra.transpose();
   normal.bottomLeftCorner<3, 3>() = -sum_ra;
-  Vector6d rhs = Vector6d::Zero();
+  const Eigen::Matrix3d* ry[2] = {&li_ry, &shah_ry};
+  Eigen::Matrix<double, 6, 2> rhs = Eigen::Matrix<double, 6, 2>::Zero();
   for (std::size_t i = 0; i < A.size(); ++i) {
     CheckInterrupt();
-    const Eigen::Vector3d residual = ry * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
-    rhs.head<3>().noalias() += A[i].topLeftCorner<3, 3>().transpose() * residual;
-    rhs.tail<3>() -= residual;
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector3d residual =
+          *ry[k] * B[i].topRightCorner<3, 1>() - A[i].topRightCorner<3, 1>();
+      rhs.col(k).head<3>().noalias() += A[i].topLeftCorner<3, 3>().transpose() * residual;
+      rhs.col(k).tail<3>() -= residual;
+    }
   }
-  Vector6d x;
-  Translations translations;
-  translations.rank_deficiency = SolveMinNorm<6>(normal, rhs, kRankTolerance, &x);
-  translations.tx = x.head<3>();
-  translations.ty = x.tail<3>();
-  return translations;
+  Eigen::Matrix<double, 6, 2> x;
+  const int rank_deficiency = SolveMinNorm<6>(normal, rhs, kRankTolerance, &x);
+  std::array<Translations, 2> out;
+  for (int k = 0; k < 2; ++k) out[k] = {x.col(k).head<3>(), x.col(k).tail<3>(), rank_deficiency};
+  return out;
 }
 
 struct Candidate {
@@ -334,6 +521,8 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
   result.li_reliable = LiReliable(li.singular_values);
   result.shah_reliable = shah.gap >= kShahMinGap;
 
+  // Li's column goes unused for translation kPaper, or when only Shah runs.
+  const auto [li_t, shah_t] = SolveTranslations(A, B, li.ry, shah.ry, sums.ra);
   Candidate li_candidate, shah_candidate;
   const bool want_li = method == AxYbMethod::kLi || method == AxYbMethod::kAuto;
   const bool want_shah = method == AxYbMethod::kShah || method == AxYbMethod::kAuto;
@@ -345,13 +534,12 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
     } else {
       // Re-solving against the projected R_Y removes the error the
       // orthogonalisation introduced into the joint solution.
-      const Translations t = SolveTranslations(A, B, li.ry, sums.ra);
-      li_candidate = {MakePose(li.rx, t.tx), MakePose(li.ry, t.ty), t.rank_deficiency};
+      li_candidate = {MakePose(li.rx, li_t.tx), MakePose(li.ry, li_t.ty), li_t.rank_deficiency};
     }
   }
   if (want_shah) {
-    const Translations t = SolveTranslations(A, B, shah.ry, sums.ra);
-    shah_candidate = {MakePose(shah.rx, t.tx), MakePose(shah.ry, t.ty), t.rank_deficiency};
+    shah_candidate = {MakePose(shah.rx, shah_t.tx), MakePose(shah.ry, shah_t.ty),
+                      shah_t.rank_deficiency};
   }
 
   AxYbMethod chosen = method;

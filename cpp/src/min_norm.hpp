@@ -6,15 +6,18 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
+#include "hybridreg/config.hpp"
+
 namespace hybridreg {
 
 // In-place Cholesky factor L (lower triangle, m = L L^T) of a fixed-size
 // symmetric matrix, column J at a time with fixed-size blocks; false when a
 // pivot is not positive. Eigen's LLT runs dynamic-size kernels per column at
 // these sizes, 1.5x slower for 24 x 24 (its two factorisations per A X = Y B
-// solve were a fifth of the D-K pipeline under perf).
+// solve were a fifth of the D-K pipeline under perf). flatten: GCC -O2 leaves
+// the columns' steps and their products as calls otherwise.
 template <int N, int J = 0>
-bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
+HYBRIDREG_FLATTEN bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
   if constexpr (J == N) {
     return true;
   } else {
@@ -30,14 +33,26 @@ bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
   }
 }
 
-// Solves L L^T x = b in place for the factor of CholeskyInPlace.
+// Solves L L^T x = b in place for the factor of CholeskyInPlace, both
+// substitutions along the columns of L, by products with the inverse pivots:
+// Eigen's triangular solver takes its blocked dynamic-size path at these
+// sizes and chains the divisions' latency through the substitution (together
+// 1.3x slower for 24 x 24).
 template <int N>
 void CholeskySolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<double, N, 1>* b) {
-  l.template triangularView<Eigen::Lower>().solveInPlace(*b);
-  l.template triangularView<Eigen::Lower>().transpose().solveInPlace(*b);
+  const Eigen::Matrix<double, N, 1> inverse = l.diagonal().cwiseInverse();
+  auto& x = *b;
+  for (int j = 0; j < N; ++j) {  // L y = b
+    x(j) *= inverse(j);
+    x.tail(N - 1 - j) -= x(j) * l.col(j).tail(N - 1 - j);
+  }
+  for (int j = N - 1; j >= 0; --j) {  // L^T x = y: row j of L^T is column j of L
+    x(j) = (x(j) - l.col(j).tail(N - 1 - j).dot(x.tail(N - 1 - j))) * inverse(j);
+  }
 }
 
-// Minimum-norm solution of the normal equations N x = b. Jacobi scaling (unit
+// Minimum-norm solution of the normal equations N x = b, for each of the K
+// columns of b (one factorisation serves them all). Jacobi scaling (unit
 // diagonal) makes the rank test independent of the units of the unknowns
 // (rotation entries next to millimetres); eigen-directions with a relative
 // eigenvalue at or below `tolerance` are dropped rather than inverted, so a
@@ -51,11 +66,12 @@ void CholeskySolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<do
 // Gershgorin bound on the largest eigenvalue, every eigenvalue exceeds
 // tolerance * lambda_max: nothing would be dropped and the minimum-norm
 // solution is the ordinary one. Otherwise the eigen-decomposition decides.
-template <int N>
-int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<double, N, 1>& rhs,
-                 double tolerance, Eigen::Matrix<double, N, 1>* solution) {
+template <int N, int K>
+int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<double, N, K>& rhs,
+                 double tolerance, Eigen::Matrix<double, N, K>* solution) {
   using Matrix = Eigen::Matrix<double, N, N>;
   using Vector = Eigen::Matrix<double, N, 1>;
+  using Columns = Eigen::Matrix<double, N, K>;
   Vector scale = normal.diagonal().cwiseSqrt();
   for (int i = 0; i < N; ++i)
     if (!(scale(i) > 0.0)) scale(i) = 1.0;
@@ -63,7 +79,7 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   // SolveMinNorm<24>'s own time, 7 % of the D-K pipeline under perf.
   const Vector inverse = scale.cwiseInverse();
   const Matrix scaled = inverse.asDiagonal() * normal * inverse.asDiagonal();
-  const Vector scaled_rhs = rhs.cwiseProduct(inverse);
+  const Columns scaled_rhs = inverse.asDiagonal() * rhs;
 
   const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
   Matrix factor = scaled;
@@ -71,9 +87,11 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   if (CholeskyInPlace<N>(&factor)) {
     factor = scaled;
     if (CholeskyInPlace<N>(&factor)) {
-      Vector x = scaled_rhs;
-      CholeskySolveInPlace<N>(factor, &x);
-      *solution = x.cwiseProduct(inverse);
+      for (int column = 0; column < K; ++column) {
+        Vector x = scaled_rhs.col(column);
+        CholeskySolveInPlace<N>(factor, &x);
+        solution->col(column) = x.cwiseProduct(inverse);
+      }
       return 0;
     }
   }
@@ -82,16 +100,16 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   const auto& values = eigen.eigenvalues();  // ascending
   const auto& vectors = eigen.eigenvectors();
   const double threshold = tolerance * values(N - 1);
-  Vector y = Vector::Zero();
+  Columns y = Columns::Zero();
   int dropped = 0;
   for (int k = 0; k < N; ++k) {
     if (values(k) > threshold) {
-      y += vectors.col(k) * (vectors.col(k).dot(scaled_rhs) / values(k));
+      y += vectors.col(k) * (vectors.col(k).transpose() * scaled_rhs / values(k));
     } else {
       ++dropped;
     }
   }
-  *solution = y.cwiseProduct(inverse);
+  *solution = inverse.asDiagonal() * y;
   return dropped;
 }
 
