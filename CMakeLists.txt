@@ -10,6 +10,7 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/model.cpp
   cpp/src/residuals.cpp
   cpp/src/ax_yb.cpp
+  cpp/src/leading_eigenpair.cpp
   cpp/src/dk.cpp
   cpp/src/normal_equations.cpp
   cpp/src/noise.cpp
