@@ -237,8 +237,8 @@ Matrix6 Whitening(const BlockLinearization& block, const std::vector<double>& th
   Matrix6 L = scaled;
   if (!CholeskyInPlace<6>(&L)) {
     // Singular to round-off (e.g. noise at the floor beside a lever arm's
-    // rotation noise, which spans only part of the translation rows): those
-    // directions get the relative variance kCovarianceRoundOff instead.
+    // rotation noise, which spans only part of the translation rows): every
+    // row gets kCovarianceRoundOff of its own variance added.
     L = scaled;
     L.diagonal().array() += kCovarianceRoundOff;
     if (!CholeskyInPlace<6>(&L)) return Matrix6::Constant(std::numeric_limits<double>::quiet_NaN());
