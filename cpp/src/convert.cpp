@@ -9,12 +9,7 @@
 namespace hybridreg {
 namespace {
 
-constexpr double kSmallAngle = 1e-12;
 constexpr double kDegPerRad = 180.0 / M_PI;
-
-Eigen::Vector3d SkewPart(const Eigen::Matrix3d& m) {
-  return {m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1)};
-}
 
 }  // namespace
 
@@ -69,24 +64,8 @@ void MatrixToAngleAxis(const RotationStack& rotations, Eigen::VectorXd* angles, 
   angles->resize(n);
   axes->resize(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Matrix3d& R = rotations[static_cast<std::size_t>(i)];
-    const Eigen::Vector3d skew = SkewPart(R);  // 2 sin(theta) k
-    const double cos = (R.trace() - 1.0) / 2.0;
-    const double sin_norm = skew.norm();
-    const double angle = std::atan2(sin_norm / 2.0, cos);
-    Eigen::Vector3d axis =
-        sin_norm > 1e-300 ? Eigen::Vector3d(skew / sin_norm) : Eigen::Vector3d::UnitX();
-    if (angle > M_PI / 2.0) {
-      // (R + R^T) / 2 = cos I + (1 - cos) k k^T: k from the column with the
-      // largest diagonal, signed like the skew part.
-      const Eigen::Matrix3d kk =
-          ((R + R.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity()) / (1.0 - cos);
-      Eigen::Index column = 0;
-      kk.diagonal().maxCoeff(&column);
-      const Eigen::Vector3d k = kk.col(column).normalized();
-      axis = k.dot(skew) < 0.0 ? Eigen::Vector3d(-k) : k;
-    }
-    if (angle < kSmallAngle) axis = Eigen::Vector3d::UnitX();
+    Eigen::Vector3d axis;
+    const double angle = AngleAxisOf(rotations[static_cast<std::size_t>(i)], &axis);
     (*angles)(i) = angle;
     axes->row(i) = axis.transpose();
   }
@@ -101,8 +80,7 @@ Eigen::VectorXd RotationAnglesDeg(const RotationStack& a, const RotationStack& b
   Eigen::VectorXd out(static_cast<Eigen::Index>(n));
   for (std::size_t k = 0; k < n; ++k) {
     const Eigen::Matrix3d rel = a[a.size() == 1 ? 0 : k].transpose() * b[b.size() == 1 ? 0 : k];
-    out(static_cast<Eigen::Index>(k)) =
-        kDegPerRad * std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
+    out(static_cast<Eigen::Index>(k)) = kDegPerRad * GeodesicAngle(rel);
   }
   return out;
 }

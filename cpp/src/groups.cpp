@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "hybridreg/interrupt.hpp"
+#include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
 
 namespace hybridreg {
@@ -16,11 +17,6 @@ namespace {
 
 constexpr Lock kKinds[] = {Lock::kC, Lock::kB, Lock::kA};
 constexpr double kDegPerRad = 180.0 / M_PI;
-
-// 2 sin(theta) times the rotation axis of rel.
-Eigen::Vector3d SkewPart(const Eigen::Matrix3d& rel) {
-  return {rel(2, 1) - rel(1, 2), rel(0, 2) - rel(2, 0), rel(1, 0) - rel(0, 1)};
-}
 
 // r0^T r, summed in one fixed order for every entry: for r == r0 it is then
 // exactly symmetric and its angle exactly 0.
@@ -33,29 +29,7 @@ Eigen::Matrix3d Relative(const Eigen::Matrix3d& r0, const Eigen::Matrix3d& r) {
   return rel;
 }
 
-// Geodesic angle of rel in radians, accurate near 0.
-double AngleRad(const Eigen::Matrix3d& rel) {
-  return std::atan2(SkewPart(rel).norm() / 2.0, (rel.trace() - 1.0) / 2.0);
-}
-
-double AngleDeg(const Eigen::Matrix3d& rel) { return kDegPerRad * AngleRad(rel); }
-
-// Rotation vector (degrees) of rel, whose AngleRad is `angle`, accurate up to
-// pi: beyond pi / 2 the axis comes from the symmetric part.
-Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rel, double angle) {
-  const Eigen::Vector3d skew = SkewPart(rel);
-  const double cos = (rel.trace() - 1.0) / 2.0;
-  const double norm = skew.norm();
-  Eigen::Vector3d axis = norm > 1e-300 ? Eigen::Vector3d(skew / norm) : Eigen::Vector3d::Zero();
-  if (angle > M_PI / 2.0) {
-    const Eigen::Matrix3d S = (rel + rel.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity();
-    Eigen::Index column = 0;
-    S.diagonal().maxCoeff(&column);
-    const Eigen::Vector3d k = S.col(column).normalized();
-    axis = k.dot(skew) >= 0.0 ? k : Eigen::Vector3d(-k);
-  }
-  return kDegPerRad * angle * axis;
-}
+double AngleDeg(const Eigen::Matrix3d& rel) { return kDegPerRad * GeodesicAngle(rel); }
 
 double StreamLength(const Poses& poses) {
   double sum = 0.0;
@@ -212,11 +186,11 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
     CheckInterrupt();
     const Pose& pose = stream[indices[k]];
     const Eigen::Matrix3d rel = Relative(r0, pose.topLeftCorner<3, 3>());
-    const double angle_rad = AngleRad(rel);
-    const double angle = kDegPerRad * angle_rad;
+    Eigen::Vector3d axis;
+    const double angle = kDegPerRad * AngleAxisOf(rel, &axis);
     motion.max_rotation_deg = std::max(motion.max_rotation_deg, angle);
-    if (angle >= kMinRotationDeg) axes.push_back(SkewPart(rel).normalized());
-    const Eigen::Vector3d rotvec = RotationVectorDeg(rel, angle_rad);
+    if (angle >= kMinRotationDeg) axes.push_back(axis);
+    const Eigen::Vector3d rotvec = angle * axis;
     rotvec_outer.noalias() += rotvec * rotvec.transpose();
     mean += pose.topRightCorner<3, 1>();
   }
@@ -239,7 +213,7 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
     }
     double min_cos = 1.0;
     for (std::size_t a = 0; a < count; ++a) {
-      for (std::size_t b = 0; b < count; ++b) {
+      for (std::size_t b = a + 1; b < count; ++b) {
         min_cos = std::min(min_cos, std::abs(subset[a].dot(subset[b])));
       }
     }

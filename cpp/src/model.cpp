@@ -62,4 +62,25 @@ bool RightQuaternionManifold::MinusJacobian(const double* x, double* jacobian) c
   return true;
 }
 
+double AngleAxisOf(const Eigen::Matrix3d& rotation, Eigen::Vector3d* axis) {
+  constexpr double kSmallAngle = 1e-12;
+  const Eigen::Vector3d skew = SkewPart(rotation);  // 2 sin(theta) k
+  const double cos = (rotation.trace() - 1.0) / 2.0;
+  const double sin_norm = skew.norm();
+  const double angle = std::atan2(sin_norm / 2.0, cos);
+  *axis = sin_norm > 1e-300 ? Eigen::Vector3d(skew / sin_norm) : Eigen::Vector3d::UnitX();
+  if (angle > M_PI / 2.0) {
+    // (R + R^T) / 2 = cos I + (1 - cos) k k^T: k from the column with the
+    // largest diagonal, signed like the skew part.
+    const Eigen::Matrix3d kk =
+        ((rotation + rotation.transpose()) / 2.0 - cos * Eigen::Matrix3d::Identity()) / (1.0 - cos);
+    Eigen::Index column = 0;
+    kk.diagonal().maxCoeff(&column);
+    const Eigen::Vector3d k = kk.col(column).normalized();
+    *axis = k.dot(skew) < 0.0 ? Eigen::Vector3d(-k) : k;
+  }
+  if (angle < kSmallAngle) *axis = Eigen::Vector3d::UnitX();
+  return angle;
+}
+
 }  // namespace hybridreg

@@ -50,6 +50,23 @@ inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   return m;
 }
 
+// vee(m - m^T): 2 sin(theta) k for the rotation by theta about the unit k.
+inline Eigen::Vector3d SkewPart(const Eigen::Matrix3d& m) {
+  return {m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1)};
+}
+
+// The angle of a rotation in [0, pi], radians: atan2 of its sine and cosine
+// keeps full precision near 0 and pi, where acos((trace - 1) / 2) loses half
+// the digits.
+inline double GeodesicAngle(const Eigen::Matrix3d& rotation) {
+  return std::atan2(SkewPart(rotation).norm() / 2.0, (rotation.trace() - 1.0) / 2.0);
+}
+
+// The angle (as GeodesicAngle) and the unit axis of a rotation: beyond pi / 2
+// the axis comes from the symmetric part, where the skew part loses it; x
+// below 1e-12 rad.
+double AngleAxisOf(const Eigen::Matrix3d& rotation, Eigen::Vector3d* axis);
+
 // Exp(v): the rotation by |v| about v / |v|.
 inline Eigen::Matrix3d Exp(const Eigen::Vector3d& v) {
   const double angle = v.norm();
