@@ -90,10 +90,14 @@ class Chromium:
         child_out = fcntl.fcntl(from_browser_w, fcntl.F_DUPFD_CLOEXEC, 10)
         os.close(to_browser_r)
         os.close(from_browser_w)
+        # A sanitizer preload (make sanitize) is for our module, not for the browser: under
+        # ASan, Chromium never answered.
+        env = {key: value for key, value in os.environ.items() if key != "LD_PRELOAD"}
         try:
             self._proc = subprocess.Popen(
                 [exe, *CHROMIUM_FLAGS, f"--user-data-dir={self._profile.name}", "about:blank"],
                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                env=env,
                 close_fds=False,  # our fds are close-on-exec anyway (PEP 446)
                 preexec_fn=lambda: (os.dup2(child_in, 3), os.dup2(child_out, 4)))
         finally:
