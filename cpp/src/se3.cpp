@@ -1,5 +1,7 @@
 #include "hybridreg/se3.hpp"
 
+#include "hybridreg/model.hpp"
+
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
@@ -85,10 +87,7 @@ Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m, Eigen::Vector3d* sin
 }
 
 double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  // The half-angle form via atan2 keeps full precision near 0 and pi, where
-  // acos((trace - 1) / 2) loses half the digits.
-  const Eigen::Quaterniond q(Eigen::Matrix3d(a.transpose() * b));
-  return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w()));
+  return GeodesicAngle(a.transpose() * b);
 }
 
 Pose ChordalMean(const Poses& poses) {

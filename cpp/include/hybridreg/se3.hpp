@@ -26,7 +26,7 @@ Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m);
 // The same by the SVD, also storing the singular values of m (descending).
 Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m, Eigen::Vector3d* singular_values);
 
-// Geodesic angle between two rotations, radians; accurate near zero.
+// Geodesic angle between two rotations, radians: GeodesicAngle of a^T b.
 double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);
 
 // Mean pose of a set: projected mean rotation (chordal L2 mean) and the
