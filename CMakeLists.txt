@@ -61,7 +61,12 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(HYBRIDREG_SANITIZE)
   # Directory-wide, so the core, the module and the bench all get it. Loading the module into
   # an uninstrumented python needs LD_PRELOAD of libasan (see `make sanitize`).
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # UBSan's null and alignment checks guard every Eigen reference, and full
+  # debug info doubles the compile time again: with both, ax_yb.cpp took 320 s
+  # to compile against 87 s. -g1 keeps the line tables the reports' stack
+  # traces use; ASan still reports a null or misaligned access that faults.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null
+                      -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
