@@ -173,7 +173,8 @@ ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
   double largest = 0.0, second = 0.0;  // squared singular values
   Vector9d vx;
   if (!LeadingEigenpair(gram, &largest, &second, &vx)) {
-    const Eigen::SelfAdjointEigenSolver<Matrix9d> eigen(gram);
+    // Dynamic size: a rare path, not worth a fixed-size solver's compile time.
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Eigen::MatrixXd{gram});
     largest = eigen.eigenvalues()(8);
     second = eigen.eigenvalues()(7);
     vx = eigen.eigenvectors().col(8);

@@ -96,9 +96,11 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
     }
   }
 
-  const Eigen::SelfAdjointEigenSolver<Matrix> eigen(scaled);
-  const auto& values = eigen.eigenvalues();  // ascending
-  const auto& vectors = eigen.eigenvectors();
+  // Dynamic size: this path is rare (a gauge freedom), and a fixed-size
+  // solver per N took a third of the compile time of ax_yb.cpp.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Eigen::MatrixXd{scaled});
+  const Eigen::VectorXd& values = eigen.eigenvalues();  // ascending
+  const Eigen::MatrixXd& vectors = eigen.eigenvectors();
   const double threshold = tolerance * values(N - 1);
   Columns y = Columns::Zero();
   int dropped = 0;
