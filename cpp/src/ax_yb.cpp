@@ -266,12 +266,11 @@ HYBRIDREG_FLATTEN double SubproblemCost(const Poses& A, const Poses& B, const Po
                                         const Pose& Y, double scale) {
   double rotation_sq = 0.0;
   double translation_sq = 0.0;
-  const Rigid<double> identity = ToRigid(Pose::Identity());
   const Rigid<double> x = ToRigid(X), y = ToRigid(Y);
   for (std::size_t i = 0; i < A.size(); ++i) {
     // AX = YB is the model with Z = C = I.
-    const SquaredParts parts = SquaredResidualParts(
-        ChainMeasurement(ToRigid(A[i]), ToRigid(B[i]), identity, x, y, identity));
+    const SquaredParts parts = SquaredResidualParts(ChainMeasurement(
+        ToRigid(A[i]), ToRigid(B[i]), IdentityFactor{}, x, y, IdentityFactor{}));
     rotation_sq += parts.rotation;
     translation_sq += parts.translation;
   }

@@ -23,11 +23,8 @@ HYBRIDREG_FLATTEN Residuals ComputeResiduals(const Poses& A, const Poses& B, con
     CheckInterrupt();
     const MeasurementSides<double> sides = ChainMeasurement(A[i], B[i], C[i], X, Y, Z);
     const SquaredParts parts = SquaredResidualParts(sides);
-    Eigen::Matrix<double, kMinimalResidualSize, 1> minimal;
-    MinimalResidual6(sides, minimal.data());
     residuals.rotation(i) = std::sqrt(parts.rotation);
-    // The geodesic angle: the norm of log(R_rhs^T R_lhs).
-    residuals.rotation_deg(i) = kDegreesPerRadian * minimal.head<3>().norm();
+    residuals.rotation_deg(i) = kDegreesPerRadian * ResidualAngle(sides);
     residuals.translation(i) = std::sqrt(parts.translation);
     residuals.cost += parts.rotation + parts.translation;  // eq. (10), unweighted
   }

@@ -105,18 +105,49 @@ Rigid<S> RigidFromBlocks(const S* quaternion_xyzw, const S* translation) {
           Eigen::Map<const Eigen::Matrix<S, 3, 1>>(translation)};
 }
 
-// The scalar of a product of factors: a Jet as soon as one factor is.
-template <typename S, typename... Rest>
-struct PromoteScalar {
-  using Type =
-      typename Eigen::ScalarBinaryOpTraits<S, typename PromoteScalar<Rest...>::Type>::ReturnType;
-};
+// A factor known to be the identity: the A X = Y B sub-problem is the chain
+// with Z = C = I, and Compose skips the products with it.
+struct IdentityFactor {};
+
+// The scalar of a factor, and of a product of factors: a Jet as soon as one
+// factor is.
+template <typename F>
+struct FactorScalar;
 template <typename S>
-struct PromoteScalar<S> {
+struct FactorScalar<Rigid<S>> {
   using Type = S;
 };
-template <typename... S>
-using Promoted = typename PromoteScalar<S...>::Type;
+template <>
+struct FactorScalar<IdentityFactor> {
+  using Type = double;
+};
+template <typename F, typename... Rest>
+struct PromoteScalar {
+  using Type =
+      typename Eigen::ScalarBinaryOpTraits<typename FactorScalar<F>::Type,
+                                           typename PromoteScalar<Rest...>::Type>::ReturnType;
+};
+template <typename F>
+struct PromoteScalar<F> {
+  using Type = typename FactorScalar<F>::Type;
+};
+template <typename... F>
+using Promoted = typename PromoteScalar<F...>::Type;
+
+// first_from_second * second_from_third.
+template <typename SA, typename SB>
+Rigid<Promoted<Rigid<SA>, Rigid<SB>>> Compose(const Rigid<SA>& a, const Rigid<SB>& b) {
+  return {a.rotation * b.rotation, a.rotation * b.translation + a.translation};
+}
+template <typename S>
+const Rigid<S>& Compose(const Rigid<S>& a, IdentityFactor) {
+  return a;
+}
+template <typename S>
+const Rigid<S>& Compose(IdentityFactor, const Rigid<S>& b) {
+  return b;
+}
+inline IdentityFactor Compose(IdentityFactor, IdentityFactor) { return {}; }
 
 // Both sides of one measurement, tool -> tracker.
 template <typename S>
@@ -127,30 +158,17 @@ struct MeasurementSides {
   Eigen::Matrix<S, 3, 1> rhs_translation;  // R_Y (R_B (R_Z t_C + t_Z) + t_B) + t_Y
 };
 
-template <typename SA, typename SB, typename SC, typename SX, typename SY, typename SZ>
-MeasurementSides<Promoted<SA, SB, SC, SX, SY, SZ>> ChainMeasurement(
-    const Rigid<SA>& tracker_from_marker, const Rigid<SB>& base_from_flange,
-    const Rigid<SC>& platform_from_tool, const Rigid<SX>& marker_from_tool,
-    const Rigid<SY>& tracker_from_base, const Rigid<SZ>& flange_from_platform) {
-  using S = Promoted<SA, SB, SC, SX, SY, SZ>;
-  using Matrix3 = Eigen::Matrix<S, 3, 3>;
-  using Vector3 = Eigen::Matrix<S, 3, 1>;
-  MeasurementSides<S> sides;
-  sides.lhs_rotation = tracker_from_marker.rotation * marker_from_tool.rotation;
-  sides.lhs_translation =
-      tracker_from_marker.rotation * marker_from_tool.translation + tracker_from_marker.translation;
+// Each factor is a Rigid<S> or an IdentityFactor. Both sides must come out
+// with the same scalar (an unknown on each side, or none).
+template <typename FA, typename FB, typename FC, typename FX, typename FY, typename FZ>
+MeasurementSides<Promoted<FA, FB, FC, FX, FY, FZ>> ChainMeasurement(
+    const FA& tracker_from_marker, const FB& base_from_flange, const FC& platform_from_tool,
+    const FX& marker_from_tool, const FY& tracker_from_base, const FZ& flange_from_platform) {
+  const auto lhs = Compose(tracker_from_marker, marker_from_tool);
   // From the tool end: flange_from_tool, base_from_tool, tracker_from_tool.
-  const Matrix3 flange_from_tool_r = flange_from_platform.rotation * platform_from_tool.rotation;
-  const Vector3 flange_from_tool_t =
-      flange_from_platform.rotation * platform_from_tool.translation +
-      flange_from_platform.translation;
-  const Matrix3 base_from_tool_r = base_from_flange.rotation * flange_from_tool_r;
-  const Vector3 base_from_tool_t =
-      base_from_flange.rotation * flange_from_tool_t + base_from_flange.translation;
-  sides.rhs_rotation = tracker_from_base.rotation * base_from_tool_r;
-  sides.rhs_translation =
-      tracker_from_base.rotation * base_from_tool_t + tracker_from_base.translation;
-  return sides;
+  const auto rhs = Compose(tracker_from_base,
+                           Compose(base_from_flange, Compose(flange_from_platform, platform_from_tool)));
+  return {lhs.rotation, lhs.translation, rhs.rotation, rhs.translation};
 }
 
 // The same for six known 4x4 poses.
@@ -183,6 +201,12 @@ void MinimalResidual6(const MeasurementSides<S>& sides, S* residual) {
   for (int k = 0; k < 3; ++k) {
     residual[3 + k] = sides.lhs_translation(k) - sides.rhs_translation(k);
   }
+}
+
+// |log(R_rhs^T R_lhs)|, the norm of MinimalResidual6's rotation part (the
+// geodesic angle, radians), without the rotation vector's quaternion.
+inline double ResidualAngle(const MeasurementSides<double>& sides) {
+  return GeodesicAngle(sides.rhs_rotation.transpose() * sides.lhs_rotation);
 }
 
 // Unweighted squared norms of the rotation (9 entries) and translation (3)
