@@ -269,8 +269,8 @@ HYBRIDREG_FLATTEN double SubproblemCost(const Poses& A, const Poses& B, const Po
   const Rigid<double> x = ToRigid(X), y = ToRigid(Y);
   for (std::size_t i = 0; i < A.size(); ++i) {
     // AX = YB is the model with Z = C = I.
-    const SquaredParts parts = SquaredResidualParts(ChainMeasurement(
-        ToRigid(A[i]), ToRigid(B[i]), IdentityFactor{}, x, y, IdentityFactor{}));
+    const SquaredParts parts = SquaredResidualParts(
+        ChainMeasurement(ToRigid(A[i]), ToRigid(B[i]), IdentityFactor{}, x, y, IdentityFactor{}));
     rotation_sq += parts.rotation;
     translation_sq += parts.translation;
   }

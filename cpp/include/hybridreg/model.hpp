@@ -166,8 +166,9 @@ MeasurementSides<Promoted<FA, FB, FC, FX, FY, FZ>> ChainMeasurement(
     const FX& marker_from_tool, const FY& tracker_from_base, const FZ& flange_from_platform) {
   const auto lhs = Compose(tracker_from_marker, marker_from_tool);
   // From the tool end: flange_from_tool, base_from_tool, tracker_from_tool.
-  const auto rhs = Compose(tracker_from_base,
-                           Compose(base_from_flange, Compose(flange_from_platform, platform_from_tool)));
+  const auto rhs =
+      Compose(tracker_from_base,
+              Compose(base_from_flange, Compose(flange_from_platform, platform_from_tool)));
   return {lhs.rotation, lhs.translation, rhs.rotation, rhs.translation};
 }
 
