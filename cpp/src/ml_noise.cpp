@@ -270,29 +270,30 @@ WhitenedBlock WhitenBlock(const BlockLinearization& block, const std::vector<dou
   return out;
 }
 
-Matrix6 HatCross(const BlockLinearization& a, const WhitenedBlock& wa, const BlockLinearization& b,
-                 const WhitenedBlock& wb, const Eigen::MatrixXd& normal_inverse) {
+HatRow HatLeft(const BlockLinearization& a, const WhitenedBlock& wa, int group,
+               const Eigen::MatrixXd& normal_inverse) {
   // Fixed-size blocks: a block touches X, Y, Z (18 columns, none for a
   // prior) and at most one group (6). lazyProduct: Eigen would otherwise run
   // its general matrix product (packing, blocking) on these small sizes.
-  Matrix6x18 left = Matrix6x18::Zero();  // row a of H's factor: (W_a J_a) N^+, X Y Z columns
-  Matrix6 left_group = Matrix6::Zero();  // the same, b's group columns
+  HatRow row{Matrix6x18::Zero(), Matrix6::Zero()};
   if (!a.prior) {
-    left = wa.xyz.lazyProduct(normal_inverse.topLeftCorner<18, 18>());
-    if (b.group >= 0) {
-      left_group = wa.xyz.lazyProduct(normal_inverse.block<18, 6>(0, 18 + 6 * b.group));
-    }
+    row.xyz = wa.xyz.lazyProduct(normal_inverse.topLeftCorner<18, 18>());
+    if (group >= 0) row.group = wa.xyz.lazyProduct(normal_inverse.block<18, 6>(0, 18 + 6 * group));
   }
   if (a.group >= 0) {
-    left += wa.group.lazyProduct(normal_inverse.block<6, 18>(18 + 6 * a.group, 0));
-    if (b.group >= 0) {
-      left_group +=
-          wa.group.lazyProduct(normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * b.group));
+    row.xyz += wa.group.lazyProduct(normal_inverse.block<6, 18>(18 + 6 * a.group, 0));
+    if (group >= 0) {
+      row.group +=
+          wa.group.lazyProduct(normal_inverse.block<6, 6>(18 + 6 * a.group, 18 + 6 * group));
     }
   }
+  return row;
+}
+
+Matrix6 HatBlock(const HatRow& row, const BlockLinearization& b, const WhitenedBlock& wb) {
   Matrix6 hat = Matrix6::Zero();
-  if (!b.prior) hat = left.lazyProduct(wb.xyz.transpose());
-  if (b.group >= 0) hat += left_group.lazyProduct(wb.group.transpose());
+  if (!b.prior) hat = row.xyz.lazyProduct(wb.xyz.transpose());
+  if (b.group >= 0) hat += row.group.lazyProduct(wb.group.transpose());
   return hat;
 }
 
@@ -729,13 +730,18 @@ Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model, const BlockSourc
       const WhitenedBlock w = WhitenBlock(block, theta);
       std::array<Matrix6x3, 6> factors;
       AddFactorGrams(block, w, &factors, &gram);
-      const Matrix6 hat = HatCross(block, w, block, w, system.normal_inverse);
+      const Matrix6 hat = HatBlock(HatLeft(block, w, block.group, system.normal_inverse), block, w);
       const WhitenedComponents whitened = WhitenComponents(block, w, theta, estimated);
+      // tr(B_a B_b) and tr(H B_a B_b) as inner products with the symmetric
+      // B_b: one 6 x 6 product per component instead of two per pair.
+      std::array<Matrix6, 6> hat_times;
+      for (int a = 0; a < whitened.count; ++a) hat_times[a] = hat * whitened.matrix[a];
       for (int a = 0; a < whitened.count; ++a) {
         const int k = whitened.component[a];
         for (int b = 0; b < whitened.count; ++b) {
-          const Matrix6 product = whitened.matrix[a] * whitened.matrix[b];
-          fisher(k, whitened.component[b]) += product.trace() - 2.0 * (hat * product).trace();
+          const Matrix6& other = whitened.matrix[b];
+          fisher(k, whitened.component[b]) += whitened.matrix[a].cwiseProduct(other).sum() -
+                                              2.0 * hat_times[a].cwiseProduct(other).sum();
         }
       }
     }
@@ -787,12 +793,15 @@ Eigen::MatrixXd NoiseAwareCovariance(const BlockSource& blocks, const WhitenedSy
       const WhitenedBlock w = WhitenBlock(block, theta);
       const WhitenedComponents whitened = WhitenComponents(block, w, theta, use);
       if (whitened.count == 0) continue;
+      // M = sum_a B_a sum_b cov(a, b) B_b: one 6 x 6 product per component.
       Matrix6 M = Matrix6::Zero();
       for (int a = 0; a < whitened.count; ++a) {
+        Matrix6 weighted = Matrix6::Zero();
         for (int b = 0; b < whitened.count; ++b) {
-          M += component_covariance(whitened.component[a], whitened.component[b]) *
-               whitened.matrix[a] * whitened.matrix[b];
+          weighted += component_covariance(whitened.component[a], whitened.component[b]) *
+                      whitened.matrix[b];
         }
+        M.noalias() += whitened.matrix[a] * weighted;
       }
       AddCongruence(block, w, 0.5 * (M + M.transpose()), RobustWeight(w, robust_scale), &bias);
     }

@@ -79,10 +79,18 @@ struct WhitenedSystem {
 WhitenedSystem Whiten(const BlockSource& blocks, int groups, const std::vector<double>& theta,
                       double robust_scale);
 
-// The block (a, b) of the hat matrix H = J N^+ J^T of the whitened system:
-// (W_a J_a) N^+ (W_b J_b)^T.
-Matrix6 HatCross(const BlockLinearization& a, const WhitenedBlock& wa, const BlockLinearization& b,
-                 const WhitenedBlock& wb, const Eigen::MatrixXd& normal_inverse);
+// Blocks of the hat matrix H = J N^+ J^T of the whitened system. HatLeft:
+// (W_a J_a) N^+ in the columns of X, Y, Z and of `group`'s pose (the group
+// of the blocks b it will meet; none when group < 0). HatBlock: the block
+// (a, b) = (W_a J_a) N^+ (W_b J_b)^T from it, for a b in that group (or in
+// none). One HatRow serves every b of the group.
+struct HatRow {
+  Matrix6x18 xyz;
+  Matrix6 group;
+};
+HatRow HatLeft(const BlockLinearization& a, const WhitenedBlock& wa, int group,
+               const Eigen::MatrixXd& normal_inverse);
+Matrix6 HatBlock(const HatRow& row, const BlockLinearization& b, const WhitenedBlock& wb);
 
 // REML estimation at a fixed linearisation (from an empty theta: 1 rad^2 and
 // length_scale^2 per component, a start that scales with the unit), one pass

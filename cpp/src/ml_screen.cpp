@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "hybridreg/interrupt.hpp"
+#include "min_norm.hpp"
 
 namespace hybridreg::ml {
 namespace {
@@ -15,6 +16,57 @@ namespace {
 // Directions of (I - H) of a measurement's rows below this carry no test
 // information (the rows are fitted exactly).
 constexpr double kMinTestEigenvalue = 1e-8;
+
+// r^T (I - H)^+ r and its dof for one measurement of Count blocks (a chain
+// block, and its prior when it has one). Fixed sizes and L^-1 of a Cholesky
+// (tr (I - H)^-1 = |L^-1|_F^2, r^T (I - H)^-1 r = |L^-1 r|^2): Eigen's
+// dynamic-size LLT and its full inverse were most of the screen's time.
+template <int Count>
+void StandardizeUnit(const BlockLinearization* units, const WhitenedSystem& system,
+                     const std::vector<double>& theta, double* statistic, int* dof) {
+  constexpr int kSize = 6 * Count;
+  using Matrix = Eigen::Matrix<double, kSize, kSize>;
+  using Vector = Eigen::Matrix<double, kSize, 1>;
+  std::array<WhitenedBlock, Count> whitened;
+  Matrix projector = Matrix::Identity();
+  Vector r;
+  for (int k = 0; k < Count; ++k) {
+    whitened[k] = WhitenBlock(units[k], theta);
+    r.template segment<6>(6 * k) = whitened[k].residual;
+  }
+  // The blocks share one group (a chain block and its prior), so one HatRow
+  // per block serves its row; H is symmetric.
+  const int group = units[0].group;
+  for (int k = 0; k < Count; ++k) {
+    const HatRow row = HatLeft(units[k], whitened[k], group, system.normal_inverse);
+    for (int l = k; l < Count; ++l) {
+      const Matrix6 hat = HatBlock(row, units[l], whitened[l]);
+      projector.template block<6, 6>(6 * k, 6 * l) -= hat;
+      if (l != k) projector.template block<6, 6>(6 * l, 6 * k) -= hat.transpose();
+    }
+  }
+  // Every direction counts (the inverse is the pseudo-inverse) when the
+  // smallest eigenvalue, at least 1 / tr(inverse), clears kMinTestEigenvalue.
+  Matrix factor = projector;
+  if (CholeskyInPlace<kSize>(&factor)) {
+    Matrix inverse = Matrix::Identity();
+    factor.template triangularView<Eigen::Lower>().solveInPlace(inverse);
+    if (1.0 / inverse.squaredNorm() > kMinTestEigenvalue) {
+      *statistic = (inverse * r).squaredNorm();
+      *dof = kSize;
+      return;
+    }
+  }
+  // Dynamic size: a rare path (rows fitted almost exactly).
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Eigen::MatrixXd{projector});
+  for (int k = 0; k < kSize; ++k) {
+    const double value = eigen.eigenvalues()(k);
+    if (value < kMinTestEigenvalue) continue;
+    const double projection = eigen.eigenvectors().col(k).dot(r);
+    *statistic += projection * projection / value;
+    ++*dof;
+  }
+}
 
 }  // namespace
 
@@ -31,41 +83,10 @@ TestStatistics Standardize(const BlockSource& blocks, const WhitenedSystem& syst
       }
       return;
     }
-    const int size = 6 * count;
-    std::array<WhitenedBlock, 2> whitened;
-    // At most two blocks (a chain block and its prior): no heap.
-    using Matrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 12, 12>;
-    using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>;
-    Matrix residual_projector = Matrix::Identity(size, size);
-    Vector r(size);
-    for (int k = 0; k < count; ++k) {
-      whitened[k] = WhitenBlock(units[k], theta);
-      r.segment<6>(6 * k) = whitened[k].residual;
-    }
-    for (int k = 0; k < count; ++k) {
-      for (int l = 0; l < count; ++l) {
-        residual_projector.block<6, 6>(6 * k, 6 * l) -=
-            HatCross(units[k], whitened[k], units[l], whitened[l], system.normal_inverse);
-      }
-    }
-    // Every direction counts (the inverse is the pseudo-inverse) when the
-    // smallest eigenvalue, at least 1 / tr(inverse), clears kMinTestEigenvalue.
-    const Eigen::LLT<Matrix> llt(residual_projector);
-    if (llt.info() == Eigen::Success) {
-      const Matrix inverse = llt.solve(Matrix::Identity(size, size));
-      if (1.0 / inverse.trace() > kMinTestEigenvalue) {
-        test.statistic(i) = r.dot(inverse * r);
-        test.dof(i) = size;
-        return;
-      }
-    }
-    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(residual_projector);
-    for (int k = 0; k < size; ++k) {
-      const double value = eigen.eigenvalues()(k);
-      if (value < kMinTestEigenvalue) continue;
-      const double projection = eigen.eigenvectors().col(k).dot(r);
-      test.statistic(i) += projection * projection / value;
-      ++test.dof(i);
+    if (count == 1) {
+      StandardizeUnit<1>(units, system, theta, &test.statistic(i), &test.dof(i));
+    } else {
+      StandardizeUnit<2>(units, system, theta, &test.statistic(i), &test.dof(i));
     }
   });
   return test;
