@@ -11,7 +11,7 @@ import hybridreg
 import numpy as np
 import pytest
 from hybridreg import _core
-from hybridreg.uncertainty import nees
+from hybridreg.uncertainty import nees, tangent_error
 
 # Mean NEES of X, Y, Z over the seeds below is 6 for a calibrated covariance; its
 # standard error here is about 0.2 (chi-square(6), 3 x 60 values).
@@ -107,3 +107,23 @@ def test_a_repeated_stream_with_real_noise_keeps_it():
     reg = hybridreg.solve_pn(sim.A, sim.B, C, fixed=sim.fixed, weighting="ml", loss=None)
     assert reg.details["ml"]["repeated"] == (False, False, True)
     assert reg.noise["C"][1] == pytest.approx(2.0, rel=0.4)
+
+
+def test_a_large_problem_starts_from_a_subsample_and_reaches_the_same_fixed_point():
+    # From 8000 measurements on, the first fit starts from a fit of 2000 of them (ml.cpp).
+    sim = hybridreg.simulate(4000, 4000, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=5)
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    assert "started from a fit of 2000 evenly spaced measurements" in reg.message
+    from_truth = _core.solve_ml(
+        sim.A, sim.B, sim.C, "".join(sim.fixed), sim.X, sim.Y, sim.Z, _core.MlOptions()
+    )
+    covariance = np.asarray(reg.covariance)
+    for k, (got, other) in enumerate(
+        zip((reg.X, reg.Y, reg.Z), (from_truth.X, from_truth.Y, from_truth.Z))
+    ):
+        block = covariance[6 * k : 6 * k + 6, 6 * k : 6 * k + 6]
+        e = tangent_error(got, np.asarray(other))
+        # The same answer from either start, to a small fraction of its standard deviation.
+        assert e @ np.linalg.solve(block, e) < 1e-2
+    for value, dof in nees(reg.covariance, reg.X, reg.Y, reg.Z, sim.X, sim.Y, sim.Z).values():
+        assert dof == 6 and value < 22.5  # chi-square(6)'s 99.9 % quantile

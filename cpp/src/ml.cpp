@@ -23,6 +23,13 @@ using ml::TestStatistics;
 
 // Rounds of the outlier screen's fit-without / test-all loop.
 constexpr int kMaxScreenRounds = 5;
+// From kWarmStartMinimum measurements on, the first fit starts from a fit of
+// about kWarmStartSize of them (every k-th): from the D-K start a fit of all
+// takes several Gauss-Newton steps, each with its line search and noise
+// update over every measurement; from the subsample's answer (a few standard
+// deviations away), one or two.
+constexpr int kWarmStartSize = 2000;
+constexpr int kWarmStartMinimum = 4 * kWarmStartSize;
 const char kStreamNames[] = "ABC";
 
 std::string FormatNoise(MlNoiseModel model, const std::array<StreamNoise, kStreams>& noise) {
@@ -88,6 +95,32 @@ void Validate(const Poses& A, const Poses& B, const Poses& C, const std::vector<
   }
 }
 
+// X, Y, Z and the noise from a fit of every k-th measurement; the number of
+// measurements fitted, or 0 (the caller keeps its start) when that fit does
+// not converge.
+int WarmStart(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& locks,
+              const Pose& X0, const Pose& Y0, const Pose& Z0, const MlOptions& options,
+              std::array<Pose, 3>* xyz, std::vector<double>* theta) {
+  const std::size_t stride = A.size() / kWarmStartSize;
+  Poses a, b, c;
+  std::vector<Lock> sub_locks;
+  for (std::size_t i = 0; i < A.size(); i += stride) {
+    a.push_back(A[i]);
+    b.push_back(B[i]);
+    c.push_back(C[i]);
+    sub_locks.push_back(locks[i]);
+  }
+  ml::MlProblem problem(a, b, c, sub_locks, options);
+  ml::Unknowns unknowns = problem.Start(X0, Y0, Z0);
+  std::vector<double> sub_theta = *theta;
+  const ml::FitReport fit =
+      ml::Fit(&problem, !options.noise_given, false, options.max_iterations, &unknowns, &sub_theta);
+  if (!fit.converged) return 0;
+  *xyz = {unknowns[0], unknowns[1], unknowns[2]};
+  *theta = sub_theta;
+  return static_cast<int>(a.size());
+}
+
 }  // namespace
 
 MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
@@ -113,14 +146,16 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
   ml::MlProblem problem(A, B, C, locks, options);
   const int n = static_cast<int>(A.size());
   const int groups = problem.GroupCount();
-  ml::Unknowns unknowns = problem.Start(X0, Y0, Z0);
-
   const bool estimate = !options.noise_given;
   std::vector<double> theta;
   if (!estimate) {
     theta = ml::ThetaFromNoise(options.noise_model, options.noise);
     ml::ApplyFloor(options.noise_model, &theta);
   }
+  std::array<Pose, 3> start{X0, Y0, Z0};
+  const int warm_start =
+      n >= kWarmStartMinimum ? WarmStart(A, B, C, locks, X0, Y0, Z0, options, &start, &theta) : 0;
+  ml::Unknowns unknowns = problem.Start(start[0], start[1], start[2]);
   MlResult result;
   ml::FitReport fit = ml::Fit(&problem, estimate, false, options.max_iterations, &unknowns, &theta);
   result.iterations = fit.iterations;
@@ -236,6 +271,10 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       options.noise_model == MlNoiseModel::kAbsolute ? ", absolute noise" : ", relative noise";
   message += estimate ? " estimated: " : " given: ";
   message += FormatNoise(options.noise_model, result.noise) + ")";
+  if (warm_start > 0) {
+    message +=
+        "; started from a fit of " + std::to_string(warm_start) + " evenly spaced measurements";
+  }
   message += "; " + std::to_string(result.solves) + " solves, " +
              std::to_string(result.iterations) + " Gauss-Newton steps";
   for (int s = 0; s < kStreams; ++s) {
