@@ -27,9 +27,15 @@ import sys
 import time
 import warnings
 
-import hybridreg
-import numpy as np
-from hybridreg import reference
+# One BLAS thread, set before NumPy loads it: every timed call is single-threaded, and
+# OpenBLAS's workers keep spinning after each NumPy reference call. On this 2-core machine
+# that slowed the calls timed after them: the core's n = 20 D-K took 28 us instead of 21 and
+# the n = 20000 ML solve 1.25 s instead of 0.97 s (one run each way).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import hybridreg  # noqa: E402
+import numpy as np  # noqa: E402
+from hybridreg import reference  # noqa: E402
 
 try:
     import cv2
