@@ -19,8 +19,8 @@ constexpr double kMinTestEigenvalue = 1e-8;
 
 // r^T (I - H)^+ r and its dof for one measurement of Count blocks (a chain
 // block, and its prior when it has one). Fixed sizes and L^-1 of a Cholesky
-// (tr (I - H)^-1 = |L^-1|_F^2, r^T (I - H)^-1 r = |L^-1 r|^2): Eigen's
-// dynamic-size LLT and its full inverse were most of the screen's time.
+// (tr (I - H)^-1 = |L^-1|_F^2, r^T (I - H)^-1 r = |L^-1 r|^2) instead of
+// Eigen's dynamic-size LLT and a full inverse.
 template <int Count>
 void StandardizeUnit(const BlockLinearization* units, const WhitenedSystem& system,
                      const std::vector<double>& theta, double* statistic, int* dof) {
