@@ -79,8 +79,8 @@ Eigen::VectorXd RotationAnglesDeg(const RotationStack& a, const RotationStack& b
   const std::size_t n = std::max(a.size(), b.size());
   Eigen::VectorXd out(static_cast<Eigen::Index>(n));
   for (std::size_t k = 0; k < n; ++k) {
-    const Eigen::Matrix3d rel = a[a.size() == 1 ? 0 : k].transpose() * b[b.size() == 1 ? 0 : k];
-    out(static_cast<Eigen::Index>(k)) = kDegPerRad * GeodesicAngle(rel);
+    out(static_cast<Eigen::Index>(k)) =
+        kDegPerRad * RotationAngle(a[a.size() == 1 ? 0 : k], b[b.size() == 1 ? 0 : k]);
   }
   return out;
 }

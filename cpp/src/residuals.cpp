@@ -24,7 +24,9 @@ HYBRIDREG_FLATTEN Residuals ComputeResiduals(const Poses& A, const Poses& B, con
     const MeasurementSides<double> sides = ChainMeasurement(A[i], B[i], C[i], X, Y, Z);
     const SquaredParts parts = SquaredResidualParts(sides);
     residuals.rotation(i) = std::sqrt(parts.rotation);
-    residuals.rotation_deg(i) = kDegreesPerRadian * ResidualAngle(sides);
+    // |log(R_rhs^T R_lhs)|, the norm of MinimalResidual6's rotation part.
+    residuals.rotation_deg(i) =
+        kDegreesPerRadian * RotationAngle(sides.rhs_rotation, sides.lhs_rotation);
     residuals.translation(i) = std::sqrt(parts.translation);
     residuals.cost += parts.rotation + parts.translation;  // eq. (10), unweighted
   }

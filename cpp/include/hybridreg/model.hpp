@@ -204,12 +204,6 @@ void MinimalResidual6(const MeasurementSides<S>& sides, S* residual) {
   }
 }
 
-// |log(R_rhs^T R_lhs)|, the norm of MinimalResidual6's rotation part (the
-// geodesic angle, radians), without the rotation vector's quaternion.
-inline double ResidualAngle(const MeasurementSides<double>& sides) {
-  return GeodesicAngle(sides.rhs_rotation.transpose() * sides.lhs_rotation);
-}
-
 // Unweighted squared norms of the rotation (9 entries) and translation (3)
 // parts of eq. (9).
 struct SquaredParts {
