@@ -109,48 +109,57 @@ struct LiRaw {
 //   [R_A (x) I   -I (x) R_B^T   0     0] [vec R_X]   [ 0 ]
 //   [0            I (x) t_B^T  -R_A   I] [vec R_Y] = [t_A]
 //                                         [t_X; t_Y]
-// whose normal matrix J^T J is assembled here block by block from the sums.
+// whose normal matrix J^T J is assembled here block by block from the sums,
+// with the unknowns ordered t_X, t_Y, vec R_X, vec R_Y: vec R_X is not coupled
+// with the translations, so its rows start after them (LiProfile), which
+// spares the factorisations a third of their products.
+constexpr int kTx = 0, kTy = 3, kRx = 6, kRy = 15;
+
+struct LiProfile {
+  static constexpr int First(int row) { return row >= kRx && row < kRy ? kRx : 0; }
+};
+
 LiRaw LiRotations(const KroneckerSums& s) {
   Matrix24d normal = Matrix24d::Zero();
   Vector24d rhs = Vector24d::Zero();
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) {
       // (R_A^T R_A) (x) I for vec R_X.
-      for (int k = 0; k < 3; ++k) normal(3 * r + k, 3 * c + k) = s.rat_ra(r, c);
+      for (int k = 0; k < 3; ++k) normal(kRx + 3 * r + k, kRx + 3 * c + k) = s.rat_ra(r, c);
       // I (x) (R_B R_B^T + t_B t_B^T) for vec R_Y.
-      normal.block<3, 3>(9 + 3 * r, 9 + 3 * r) = s.b_gram;
+      normal.block<3, 3>(kRy + 3 * r, kRy + 3 * r) = s.b_gram;
     }
   }
   // -(R_A^T (x) R_B^T) couples vec R_X and vec R_Y.
-  normal.block<9, 9>(0, 9) = -s.kron_ab.transpose();
-  normal.block<9, 9>(9, 0) = -s.kron_ab;
+  normal.block<9, 9>(kRx, kRy) = -s.kron_ab.transpose();
+  normal.block<9, 9>(kRy, kRx) = -s.kron_ab;
   // -(I (x) t_B) R_A couples vec R_Y and t_X; I (x) t_B couples vec R_Y and t_Y.
-  normal.block<9, 3>(9, 18) = -s.tb_ra;
-  normal.block<3, 9>(18, 9) = -s.tb_ra.transpose();
+  normal.block<9, 3>(kRy, kTx) = -s.tb_ra;
+  normal.block<3, 9>(kTx, kRy) = -s.tb_ra.transpose();
   for (int r = 0; r < 3; ++r) {
-    normal.block<3, 1>(9 + 3 * r, 21 + r) = s.tb;
-    normal.block<1, 3>(21 + r, 9 + 3 * r) = s.tb.transpose();
+    normal.block<3, 1>(kRy + 3 * r, kTy + r) = s.tb;
+    normal.block<1, 3>(kTy + r, kRy + 3 * r) = s.tb.transpose();
   }
-  normal.block<3, 3>(18, 18) = s.rat_ra;
-  normal.block<3, 3>(18, 21) = -s.ra.transpose();
-  normal.block<3, 3>(21, 18) = -s.ra;
-  normal.block<3, 3>(21, 21) = static_cast<double>(s.count) * Eigen::Matrix3d::Identity();
+  normal.block<3, 3>(kTx, kTx) = s.rat_ra;
+  normal.block<3, 3>(kTx, kTy) = -s.ra.transpose();
+  normal.block<3, 3>(kTy, kTx) = -s.ra;
+  normal.block<3, 3>(kTy, kTy) = static_cast<double>(s.count) * Eigen::Matrix3d::Identity();
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) rhs(9 + 3 * r + c) = s.ta_tb(r, c);
-  rhs.segment<3>(18) = -s.rat_ta;
-  rhs.segment<3>(21) = s.ta;
+    for (int c = 0; c < 3; ++c) rhs(kRy + 3 * r + c) = s.ta_tb(r, c);
+  rhs.segment<3>(kTx) = -s.rat_ta;
+  rhs.segment<3>(kTy) = s.ta;
 
   Vector24d x;
   LiRaw raw;
-  raw.rank_deficiency = SolveMinNorm<24>(normal, rhs, kRankTolerance, &x);
+  raw.rank_deficiency = SolveMinNorm<24, 1, LiProfile>(normal, rhs, kRankTolerance, &x);
   // eq. (6) does not keep the blocks orthogonal; their singular values say how
   // far from a (scaled) rotation they came out.
-  const Eigen::Matrix3d block_x = Unvec(x.data()), block_y = Unvec(x.data() + 9);
+  const Eigen::Matrix3d block_x = Unvec(x.data() + kRx), block_y = Unvec(x.data() + kRy);
   raw.rx = ProjectToRotation(block_x);
   raw.ry = ProjectToRotation(block_y);
   raw.singular_values << SingularValues(block_x), SingularValues(block_y);
-  raw.tx = x.segment<3>(18);
-  raw.ty = x.segment<3>(21);
+  raw.tx = x.segment<3>(kTx);
+  raw.ty = x.segment<3>(kTy);
   return raw;
 }
 

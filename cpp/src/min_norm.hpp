@@ -10,26 +10,41 @@
 
 namespace hybridreg {
 
+// Where the rows of a symmetric matrix start: Profile::First(j) is the first
+// column in which row j may be nonzero. The Cholesky factor keeps that
+// profile (its row j is zero before First(j) too), so the products skip it.
+struct DenseProfile {
+  static constexpr int First(int /*row*/) { return 0; }
+};
+
 // In-place Cholesky factor L (lower triangle, m = L L^T) of a fixed-size
-// symmetric matrix, column J at a time with fixed-size blocks; false when a
-// pivot is not positive. Eigen's LLT runs dynamic-size kernels per column at
-// these sizes, 1.5x slower for 24 x 24 (its two factorisations per A X = Y B
-// solve were a fifth of the D-K pipeline under perf). flatten: GCC -O2 leaves
-// the columns' steps and their products as calls otherwise.
-template <int N, int J = 0>
+// symmetric matrix with the given profile, column J at a time, each column
+// less its fixed-size products with the ones before it; false when a pivot
+// is not positive. Eigen's LLT runs dynamic-size kernels per column at these
+// sizes, 1.5x slower for 24 x 24 (its two factorisations per A X = Y B solve
+// were a fifth of the D-K pipeline under perf). The loop over the earlier
+// columns stays rolled: unrolled, the 24 x 24 factorisation took 24 KB of
+// code instead of 10 KB, at the same speed. flatten: GCC -O2 leaves the
+// columns' steps as calls otherwise.
+template <int N, typename Profile = DenseProfile, int J = 0>
 HYBRIDREG_FLATTEN bool CholeskyInPlace(Eigen::Matrix<double, N, N>* m) {
   if constexpr (J == N) {
     return true;
   } else {
     auto& a = *m;
-    if constexpr (J > 0) {
-      a.col(J).template tail<N - J>().noalias() -=
-          a.template block<N - J, J>(J, 0).lazyProduct(a.row(J).template head<J>().transpose());
+    constexpr int kFirst = Profile::First(J);
+    static_assert(kFirst >= 0 && kFirst <= J, "a row starts at or before its diagonal");
+    if constexpr (J > kFirst) {
+      Eigen::Matrix<double, N - J, 1> column = a.col(J).template tail<N - J>();
+#pragma GCC unroll 1
+      for (int k = kFirst; k < J; ++k) column -= a(J, k) * a.col(k).template tail<N - J>();
+      a.col(J).template tail<N - J>() = column;
     }
     const double pivot = a(J, J);
     if (!(pivot > 0.0)) return false;
-    a.col(J).template tail<N - J>() /= std::sqrt(pivot);
-    return CholeskyInPlace<N, J + 1>(m);
+    // One division per column, not one per entry.
+    a.col(J).template tail<N - J>() *= 1.0 / std::sqrt(pivot);
+    return CholeskyInPlace<N, Profile, J + 1>(m);
   }
 }
 
@@ -66,7 +81,8 @@ void CholeskySolveInPlace(const Eigen::Matrix<double, N, N>& l, Eigen::Matrix<do
 // Gershgorin bound on the largest eigenvalue, every eigenvalue exceeds
 // tolerance * lambda_max: nothing would be dropped and the minimum-norm
 // solution is the ordinary one. Otherwise the eigen-decomposition decides.
-template <int N, int K>
+// Profile: where the rows of `normal` start (CholeskyInPlace).
+template <int N, int K, typename Profile = DenseProfile>
 int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<double, N, K>& rhs,
                  double tolerance, Eigen::Matrix<double, N, K>* solution) {
   using Matrix = Eigen::Matrix<double, N, N>;
@@ -84,9 +100,9 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
   const double gershgorin = scaled.cwiseAbs().rowwise().sum().maxCoeff();
   Matrix factor = scaled;
   factor.diagonal().array() -= 1.5 * tolerance * gershgorin;
-  if (CholeskyInPlace<N>(&factor)) {
+  if (CholeskyInPlace<N, Profile>(&factor)) {
     factor = scaled;
-    if (CholeskyInPlace<N>(&factor)) {
+    if (CholeskyInPlace<N, Profile>(&factor)) {
       for (int column = 0; column < K; ++column) {
         Vector x = scaled_rhs.col(column);
         CholeskySolveInPlace<N>(factor, &x);
