@@ -29,18 +29,22 @@ namespace {
 // with the determinant scaling g = |det X|^(-1/3) while |det X - 1| >
 // kPolarScaledDistance (Higham, "Computing the polar decomposition", 1986).
 // It converges quadratically to U V^T of the SVD M = U S V^T; when det M > 0
-// that is the closest rotation. Returns false (the caller takes the SVD) for
-// det M <= 0, a badly conditioned M, or no convergence to rounding within
-// kMaxPolarIterations.
+// that is the closest rotation. Near it, X = Q (I + H) with H symmetric, a
+// step changes X by about H and leaves an error of about H^2 / 2, so a change
+// of at most kPolarTolerance leaves the step's result within ~1e-16 of Q
+// (waiting for a change at rounding level took one more step). Returns false
+// (the caller takes the SVD) for det M <= 0, a badly conditioned M, or no
+// convergence within kMaxPolarIterations.
 constexpr int kMaxPolarIterations = 12;
-constexpr double kPolarTolerance = 1e-15;
+constexpr double kPolarTolerance = 3e-9;
 constexpr double kPolarScaledDistance = 0.1;
-constexpr double kPolarMinDeterminant = 1e-2;  // of M / ||M||_F^3 (a rotation: 3^-1.5)
+constexpr double kPolarMinDeterminant = 0.05;  // of sqrt(3) M / ||M||_F (a rotation: 1)
 
 bool PolarRotation(const Eigen::Matrix3d& m, Eigen::Matrix3d* rotation) {
   const double norm = m.norm();
   if (!(norm > 0.0) || !std::isfinite(norm)) return false;
-  Eigen::Matrix3d x = m / norm;
+  // A multiple of a rotation comes out as that rotation, det 1: no scaling.
+  Eigen::Matrix3d x = (std::sqrt(3.0) / norm) * m;
   double det = x.determinant();
   if (!(det > kPolarMinDeterminant)) return false;
   for (int iteration = 0; iteration < kMaxPolarIterations; ++iteration) {
