@@ -67,7 +67,7 @@ double AngleAxisOf(const Eigen::Matrix3d& rotation, Eigen::Vector3d* axis) {
   const Eigen::Vector3d skew = SkewPart(rotation);  // 2 sin(theta) k
   const double cos = (rotation.trace() - 1.0) / 2.0;
   const double sin_norm = skew.norm();
-  const double angle = std::atan2(sin_norm / 2.0, cos);
+  const double angle = AngleOf(sin_norm / 2.0, cos);
   *axis = sin_norm > 1e-300 ? Eigen::Vector3d(skew / sin_norm) : Eigen::Vector3d::UnitX();
   if (angle > M_PI / 2.0) {
     // (R + R^T) / 2 = cos I + (1 - cos) k k^T: k from the column with the
