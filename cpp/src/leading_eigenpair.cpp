@@ -54,9 +54,13 @@ Characteristic Evaluate(const Tridiagonal& t, double x) {
 // of degree `degree`, by Laguerre's method from `start` above every root: for
 // a polynomial with real roots it converges from there onto the largest,
 // cubically (Parlett 1964 uses it so for tridiagonal eigenvalues; Newton took
-// ~20 steps). It stops once rounding stops the steps from shrinking or from
-// moving x; the caller checks the root with Sturm counts.
+// ~20 steps). It stops after a step of at most kLaguerreFinalStep, which
+// leaves an error of the order of its cube, below rounding (waiting for a
+// step at rounding level took one more evaluation per root), or once
+// rounding stops the steps from shrinking or from moving x; the caller
+// checks the root with Sturm counts.
 constexpr int kMaxLaguerreSteps = 50;
+constexpr double kLaguerreFinalStep = 1e-7;  // T is scaled to eigenvalues <= 1
 
 double LargestRoot(const Tridiagonal& t, double start, double deflated, int degree) {
   const double m = degree;
@@ -70,6 +74,7 @@ double LargestRoot(const Tridiagonal& t, double start, double deflated, int degr
     const double step = m / (g + std::sqrt(std::max((m - 1.0) * (m * h - g * g), 0.0)));
     if (!(std::abs(step) < last_step) || x - step == x) break;
     x -= step;
+    if (std::abs(step) <= kLaguerreFinalStep) break;
     last_step = std::abs(step);
   }
   return x;
