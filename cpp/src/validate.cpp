@@ -2,6 +2,7 @@
 #include "hybridreg/interrupt.hpp"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -96,6 +97,18 @@ std::string FormatIndices(const std::vector<int>& indices) {
   return out;
 }
 
+namespace {
+
+// max |R^T R - I|, from the six distinct entries of the symmetric R^T R. An
+// overflow makes a diagonal entry infinite.
+double OrthonormalityDeviation(const Eigen::Matrix3d& r) {
+  const Eigen::Array3d diagonal = r.colwise().squaredNorm().transpose().array() - 1.0;
+  const Eigen::Array3d off(r.col(0).dot(r.col(1)), r.col(0).dot(r.col(2)), r.col(1).dot(r.col(2)));
+  return std::max(diagonal.abs().maxCoeff(), off.abs().maxCoeff());
+}
+
+}  // namespace
+
 // Each test runs over every pose before the next, and names the worst pose,
 // so that the first fault a user sees is the most basic one.
 void ValidatePoses(const std::string& name, const Poses& poses) {
@@ -123,8 +136,7 @@ void ValidatePoses(const std::string& name, const Poses& poses) {
     size.Update(i, pose.topRightCorner<3, 1>().cwiseAbs().maxCoeff());
     row.Update(i, (pose.row(3) - Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)).cwiseAbs().maxCoeff());
     const Eigen::Matrix3d rotation = pose.topLeftCorner<3, 3>();
-    const double deviation =
-        (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    const double deviation = OrthonormalityDeviation(rotation);
     ortho.Update(i, std::isfinite(deviation) ? deviation : HUGE_VAL);  // huge entries overflow
     if (reflection == poses.size() && rotation.determinant() < 0.0) reflection = i;
   }
