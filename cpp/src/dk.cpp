@@ -110,25 +110,20 @@ DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C, const std::vect
                                 std::to_string(fixed.size()));
   }
 
-  // Group the measurements by the transform they held constant.
-  std::vector<int> groups[3];
   for (std::size_t i = 0; i < n; ++i) {
-    bool known = fixed[i] == Lock::kNone;
-    for (int g = 0; g < 3; ++g) {
-      if (fixed[i] == kGroupOrder[g]) {
-        groups[g].push_back(static_cast<int>(i));
-        known = true;
-      }
-    }
-    if (!known) {
-      const int code = static_cast<unsigned char>(LockName(fixed[i]));
+    const Lock lock = fixed[i];
+    if (!(lock == Lock::kNone || lock == Lock::kA || lock == Lock::kB || lock == Lock::kC)) {
+      const int code = static_cast<unsigned char>(LockName(lock));
       const std::string got = code >= 0x20 && code < 0x7f
-                                  ? std::string("'") + LockName(fixed[i]) + "'"
+                                  ? std::string("'") + LockName(lock) + "'"
                                   : "character code " + std::to_string(code);
       throw std::invalid_argument("fixed[" + std::to_string(i) +
                                   "]: expected 'A', 'B', 'C' or ' ', got " + got);
     }
   }
+  // Group the measurements by the transform they held constant.
+  std::vector<int> groups[3];
+  for (int g = 0; g < 3; ++g) groups[g] = Members(fixed, kGroupOrder[g]);
   std::string present;
   for (int g = 0; g < 3; ++g) {
     if (groups[g].empty()) continue;
@@ -152,6 +147,7 @@ DkResult SolveDk(const Poses& A, const Poses& B, const Poses& C, const std::vect
 
   // Steps 1 and 2: eqs. (4) and (5), one A X = Y B problem per lock group.
   DkResult result;
+  result.subproblems.reserve(3);
   AxYbResult sub[3];
   Pose mean[3];
   for (int g = 0; g < 3; ++g) {

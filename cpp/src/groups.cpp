@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <optional>
 #include <stdexcept>
 
@@ -250,11 +251,9 @@ GroupMotion MeasureGroupMotion(Lock kind, const std::vector<int>& indices, const
 std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const Poses& B,
                                           const Poses& C, std::vector<std::string>* weak) {
   std::vector<GroupMotion> motions;
+  motions.reserve(std::size(kKinds));
   for (Lock kind : kKinds) {
-    std::vector<int> indices;
-    for (std::size_t i = 0; i < fixed.size(); ++i) {
-      if (fixed[i] == kind) indices.push_back(static_cast<int>(i));
-    }
+    const std::vector<int> indices = Members(fixed, kind);
     if (indices.empty()) continue;
     // Built only for a message: FormatIndices allocates.
     const auto where = [&] {

@@ -106,10 +106,7 @@ MlProblem::MlProblem(const Poses& A, const Poses& B, const Poses& C, const std::
     Group group;
     group.lock = lock;
     group.stream = StreamOf(lock);
-    for (size_t i = 0; i < locks.size(); ++i) {
-      CheckInterrupt();
-      if (locks[i] == lock) group.members.push_back(static_cast<int>(i));
-    }
+    group.members = Members(locks, lock);
     if (group.members.empty()) continue;
     group.repeated = Repeats(*streams_[group.stream], group.members);
     for (int i : group.members) group_of_[i] = static_cast<int>(groups_.size());

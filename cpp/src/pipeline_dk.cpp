@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <stdexcept>
+#include <utility>
 
 #include "hybridreg/memory.hpp"
 #include "hybridreg/pipeline.hpp"
@@ -37,7 +38,7 @@ AxYbReport Describe(const AxYbResult& solution, const std::string& where,
   } else if (!reliable) {
     warnings->push_back({WarningKind::kHybridreg, text});
   }
-  return {solution, text};
+  return {solution, std::move(text)};
 }
 
 }  // namespace
@@ -87,11 +88,12 @@ DkOutcome RunDk(const Problem& problem, const DkOptions& options) {
     throw RefusalAfterWarnings(error.what(), outcome.warnings);
   }
   outcome.message = "D-K candidate " + outcome.result.choice;
+  outcome.groups.reserve(outcome.result.subproblems.size());
   for (const DkSubproblem& sub : outcome.result.subproblems) {
     const std::string where = std::string("group '") + static_cast<char>(sub.group) +
                               "' (measurements " + FormatIndices(sub.indices) + ")";
     outcome.groups.push_back(Describe(sub.solution, where, &outcome.warnings));
-    outcome.message += "; " + outcome.groups.back().message;
+    outcome.message.append("; ").append(outcome.groups.back().message);
   }
   outcome.residuals = ComputeResiduals(problem.A, problem.B, problem.C, outcome.result.X,
                                        outcome.result.Y, outcome.result.Z);

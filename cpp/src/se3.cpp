@@ -5,9 +5,19 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 
 namespace hybridreg {
+
+std::vector<int> Members(const std::vector<Lock>& labels, Lock lock) {
+  std::vector<int> members;
+  members.reserve(static_cast<std::size_t>(std::count(labels.begin(), labels.end(), lock)));
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (labels[i] == lock) members.push_back(static_cast<int>(i));
+  }
+  return members;
+}
 
 Pose MakePose(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation) {
   Pose pose = Pose::Identity();

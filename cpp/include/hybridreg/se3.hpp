@@ -16,6 +16,9 @@ using Poses = std::vector<Pose>;
 // Which known transform was held constant while a measurement was taken.
 enum class Lock : char { kNone = ' ', kA = 'A', kB = 'B', kC = 'C' };
 
+// The measurements labelled `lock`, ascending.
+std::vector<int> Members(const std::vector<Lock>& labels, Lock lock);
+
 Pose MakePose(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation);
 Pose Invert(const Pose& pose);
 
