@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <string>
 #include <tuple>
+#include <unordered_map>
 
 #include "common.hpp"
 #include "hybridreg/batch.hpp"
@@ -21,6 +22,17 @@ py::array_t<int> IntArray(const std::vector<int>& values) {
   return py::array_t<int>(static_cast<py::ssize_t>(values.size()), values.data());
 }
 
+// A dict key, made once per name: a fresh Python str per key and call (decoded,
+// then hashed on insertion) was ~15 % of building a D-K result's dicts under
+// perf. Keyed by the literal's address; never freed, as a static Python object
+// must not outlive the interpreter.
+py::handle Key(const char* name) {
+  static auto* keys = new std::unordered_map<const char*, PyObject*>();
+  PyObject*& key = (*keys)[name];
+  if (key == nullptr) key = py::str(name).release().ptr();
+  return key;
+}
+
 std::tuple<double, double, double> Triple(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
 
 // Arrays as read-only views that keep `owner` (the Python result object) alive.
@@ -34,16 +46,16 @@ py::object View(const Matrix& matrix, py::handle owner) {
 py::dict ReportFields(const AxYbReport& report, py::handle owner) {
   const AxYbResult& s = report.solution;
   py::dict fields;
-  fields["X"] = View(s.X, owner);
-  fields["Y"] = View(s.Y, owner);
-  fields["method"] = static_cast<int>(s.method);
-  fields["li_singular_values"] = View(s.li_singular_values, owner);
-  fields["shah_gap"] = s.shah_gap;
-  fields["rank_deficiency"] = s.rank_deficiency;
-  fields["cost"] = s.cost;
-  fields["li_reliable"] = s.li_reliable;
-  fields["shah_reliable"] = s.shah_reliable;
-  fields["message"] = report.message;
+  fields[Key("X")] = View(s.X, owner);
+  fields[Key("Y")] = View(s.Y, owner);
+  fields[Key("method")] = static_cast<int>(s.method);
+  fields[Key("li_singular_values")] = View(s.li_singular_values, owner);
+  fields[Key("shah_gap")] = s.shah_gap;
+  fields[Key("rank_deficiency")] = s.rank_deficiency;
+  fields[Key("cost")] = s.cost;
+  fields[Key("li_reliable")] = s.li_reliable;
+  fields[Key("shah_reliable")] = s.shah_reliable;
+  fields[Key("message")] = report.message;
   return fields;
 }
 
@@ -51,14 +63,14 @@ py::dict ReportFields(const AxYbReport& report, py::handle owner) {
 // `assessment`; tuples, as GroupDiversity holds them.
 py::dict MotionFields(const GroupMotion& motion) {
   py::dict fields;
-  fields["kind"] = std::string(1, static_cast<char>(motion.kind));
-  fields["indices"] = py::tuple(py::cast(motion.indices));
-  fields["max_rotation_deg"] = motion.max_rotation_deg;
-  fields["axis_spread_deg"] = motion.axis_spread_deg;
-  fields["translation_spread"] = motion.translation_spread;
-  fields["rotation_extent_deg"] = Triple(motion.rotation_extent_deg);
-  fields["translation_extent"] = Triple(motion.translation_extent);
-  fields["notes"] = py::tuple(py::cast(motion.notes));
+  fields[Key("kind")] = std::string(1, static_cast<char>(motion.kind));
+  fields[Key("indices")] = py::tuple(py::cast(motion.indices));
+  fields[Key("max_rotation_deg")] = motion.max_rotation_deg;
+  fields[Key("axis_spread_deg")] = motion.axis_spread_deg;
+  fields[Key("translation_spread")] = motion.translation_spread;
+  fields[Key("rotation_extent_deg")] = Triple(motion.rotation_extent_deg);
+  fields[Key("translation_extent")] = Triple(motion.translation_extent);
+  fields[Key("notes")] = py::tuple(py::cast(motion.notes));
   return fields;
 }
 
@@ -76,8 +88,8 @@ py::array LabelArray(const std::vector<Lock>& locks) {
 }
 
 // Everything hybridreg.Registration takes from a D-K outcome, in one crossing
-// (the public call built it from ~40 attribute reads before): X, Y, Z copied,
-// the residuals as views, details with the groups' and motions' field dicts.
+// (the public call built it from ~40 attribute reads before): every array a
+// read-only view, details with the groups' and motions' field dicts.
 py::dict OutcomeFields(const py::object& self) {
   const DkOutcome& outcome = self.cast<const DkOutcome&>();
   const DkResult& result = outcome.result;
@@ -89,27 +101,27 @@ py::dict OutcomeFields(const py::object& self) {
   py::dict motions;
   for (const GroupMotion& motion : outcome.motions) {
     py::dict fields = MotionFields(motion);
-    motions[fields["kind"]] = fields;
+    motions[fields[Key("kind")]] = fields;
   }
   py::dict details;
-  details["choice"] = result.choice;
-  details["selection_cost"] = result.selection_cost;
-  details["groups"] = groups;
-  details["fixed"] = LabelArray(outcome.fixed);
-  details["motion"] = motions;
+  details[Key("choice")] = result.choice;
+  details[Key("selection_cost")] = result.selection_cost;
+  details[Key("groups")] = groups;
+  details[Key("fixed")] = LabelArray(outcome.fixed);
+  details[Key("motion")] = motions;
   py::dict fields;
-  fields["X"] = py::cast(result.X);
-  fields["Y"] = py::cast(result.Y);
-  fields["Z"] = py::cast(result.Z);
-  fields["rotation_residuals"] = View(outcome.residuals.rotation, self);
-  fields["rotation_residuals_deg"] = View(outcome.residuals.rotation_deg, self);
-  fields["translation_residuals"] = View(outcome.residuals.translation, self);
-  fields["cost"] = outcome.residuals.cost;
-  fields["method"] = "dk";
-  fields["message"] = outcome.message;
-  fields["solve_time_s"] = outcome.solve_time_s;
-  fields["initial_cost"] = outcome.residuals.cost;
-  fields["details"] = details;
+  fields[Key("X")] = View(result.X, self);
+  fields[Key("Y")] = View(result.Y, self);
+  fields[Key("Z")] = View(result.Z, self);
+  fields[Key("rotation_residuals")] = View(outcome.residuals.rotation, self);
+  fields[Key("rotation_residuals_deg")] = View(outcome.residuals.rotation_deg, self);
+  fields[Key("translation_residuals")] = View(outcome.residuals.translation, self);
+  fields[Key("cost")] = outcome.residuals.cost;
+  fields[Key("method")] = "dk";
+  fields[Key("message")] = outcome.message;
+  fields[Key("solve_time_s")] = outcome.solve_time_s;
+  fields[Key("initial_cost")] = outcome.residuals.cost;
+  fields[Key("details")] = details;
   return fields;
 }
 
