@@ -112,6 +112,34 @@ def test_residuals_match_their_definition():
     )
 
 
+def test_results_are_read_only_and_outlive_the_solve():
+    # The core hands out views into its result: none may be writeable, and
+    # they must stay valid after the call (the views keep the result alive).
+    sim = simulate("C+B", seed=0, noise_deg=0.1, noise_mm=0.5)
+    reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    arrays = {
+        "X": reg.X,
+        "Y": reg.Y,
+        "Z": reg.Z,
+        "rotation_residuals": reg.rotation_residuals,
+        "rotation_residuals_deg": reg.rotation_residuals_deg,
+        "translation_residuals": reg.translation_residuals,
+    }
+    for group, solution in reg.details["groups"].items():
+        arrays.update({f"{group}.X": solution.X, f"{group}.Y": solution.Y})
+        arrays[f"{group}.li_singular_values"] = solution.li_singular_values
+    for name, array in arrays.items():
+        assert not array.flags.writeable, name
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 0.0
+    X = reg.X.copy()
+    del reg
+    for _ in range(3):  # reuse the freed memory, if the views did not hold it
+        hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    np.testing.assert_array_equal(arrays["X"], X)
+    assert np.linalg.det(arrays["X"][:3, :3]) == pytest.approx(1.0)
+
+
 @pytest.mark.parametrize("sizes", [None, (200, 200, 200)])
 def test_detected_groups_match_the_simulation(sizes):
     """Small and large (from 256 readings the core finds candidates on a grid) data sets."""

@@ -244,11 +244,13 @@ def warning_texts(core_warnings) -> list:
     return [warning.message for warning in core_warnings]
 
 
-def _builder(cls):
+def _builder(cls, arrays_read_only: bool = False):
     """cls(**values) for values from the core, missing fields at their defaults. It fills the
     instance's dict at once, where a frozen dataclass's __init__ sets each field by
     object.__setattr__ (measured by timeit: AxYbSolution 2.8 us against 0.4 us; a public D-K
-    call builds five such objects)."""
+    call builds five such objects). arrays_read_only: the values' arrays are the core's
+    read-only views, so __post_init__, which only freezes arrays, is skipped (1.5 us of a
+    public D-K call)."""
     defaults = {}
     factories = {}
     for f in dataclasses.fields(cls):
@@ -256,7 +258,7 @@ def _builder(cls):
             defaults[f.name] = f.default
         elif f.default_factory is not dataclasses.MISSING:
             factories[f.name] = f.default_factory
-    post_init = getattr(cls, "__post_init__", None)
+    post_init = None if arrays_read_only else getattr(cls, "__post_init__", None)
 
     def build(values: dict):
         instance = object.__new__(cls)
@@ -274,7 +276,7 @@ def _builder(cls):
 
 _new_ax_yb_solution = _builder(AxYbSolution)
 _new_group_diversity = _builder(GroupDiversity)
-_new_registration = _builder(Registration)
+_new_dk_registration = _builder(Registration, arrays_read_only=True)
 
 
 def _ax_yb_from_fields(fields: dict) -> AxYbSolution:
@@ -303,4 +305,4 @@ def dk_registration(outcome) -> Registration:
     details = fields["details"]
     details["groups"] = {k: _ax_yb_from_fields(v) for k, v in details["groups"].items()}
     details["motion"] = {k: _diversity_from_fields(v) for k, v in details["motion"].items()}
-    return _new_registration(fields)
+    return _new_dk_registration(fields)
