@@ -43,14 +43,10 @@ option(HYBRIDREG_PYTHON "Build the Python module hybridreg._core (needs Python a
 option(HYBRIDREG_SANITIZE "Build every target with AddressSanitizer and UBSan" OFF)
 option(HYBRIDREG_FUZZ "Build the libFuzzer target hybridreg-fuzz with ASan and UBSan (clang)" OFF)
 
+# Release keeps CMake's -O3: with -O2 the core's D-K pipeline took 19.1-20.0 us at n = 20
+# instead of 17.3 us (bench/compare.py), with the same results.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
-endif()
-# CMake's Release default is -O3; the project builds with -O2. Only CMake's own default is
-# replaced, so an explicit -DCMAKE_CXX_FLAGS_RELEASE=... of another value still wins.
-if(CMAKE_CXX_FLAGS_RELEASE STREQUAL "-O3 -DNDEBUG")
-  set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING
-      "Flags used by the CXX compiler during RELEASE builds." FORCE)
 endif()
 
 set(CMAKE_CXX_STANDARD 17)
