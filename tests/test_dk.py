@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import hybridreg
@@ -138,6 +139,18 @@ def test_results_are_read_only_and_outlive_the_solve():
         hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
     np.testing.assert_array_equal(arrays["X"], X)
     assert np.linalg.det(arrays["X"][:3, :3]) == pytest.approx(1.0)
+
+
+def test_result_objects_hold_exactly_their_fields():
+    # The core gives every field of the per-group solutions and motions (they are built
+    # without defaults) and the Registration's own; no field may be missing or extra.
+    sim = simulate("A+B+C", seed=0, noise_deg=0.1, noise_mm=0.5)
+    reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    objects = [reg, *reg.details["groups"].values(), *reg.details["motion"].values()]
+    assert len(objects) == 7
+    for obj in objects:
+        names = {f.name for f in dataclasses.fields(obj)}
+        assert set(vars(obj)) == names, type(obj).__name__
 
 
 @pytest.mark.parametrize("sizes", [None, (200, 200, 200)])

@@ -59,8 +59,8 @@ py::dict ReportFields(const AxYbReport& report, py::handle owner) {
   return fields;
 }
 
-// A group's motion as a dict, keys as hybridreg.GroupDiversity's fields but
-// `assessment`; tuples, as GroupDiversity holds them.
+// A group's motion as a dict, keys as hybridreg.GroupDiversity's fields;
+// tuples, as GroupDiversity holds them.
 py::dict MotionFields(const GroupMotion& motion) {
   py::dict fields;
   fields[Key("kind")] = std::string(1, static_cast<char>(motion.kind));
@@ -71,6 +71,7 @@ py::dict MotionFields(const GroupMotion& motion) {
   fields[Key("rotation_extent_deg")] = Triple(motion.rotation_extent_deg);
   fields[Key("translation_extent")] = Triple(motion.translation_extent);
   fields[Key("notes")] = py::tuple(py::cast(motion.notes));
+  fields[Key("assessment")] = motion.notes.empty() ? "ok" : "weak";
   return fields;
 }
 

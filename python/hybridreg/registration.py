@@ -244,16 +244,16 @@ def warning_texts(core_warnings) -> list:
     return [warning.message for warning in core_warnings]
 
 
-def _builder(cls, arrays_read_only: bool = False):
+def _builder(cls, arrays_read_only: bool = False, complete: bool = False):
     """cls(**values) for values from the core, missing fields at their defaults. It fills the
     instance's dict at once, where a frozen dataclass's __init__ sets each field by
     object.__setattr__ (measured by timeit: AxYbSolution 2.8 us against 0.4 us; a public D-K
     call builds five such objects). arrays_read_only: the values' arrays are the core's
     read-only views, so __post_init__, which only freezes arrays, is skipped (1.5 us of a
-    public D-K call)."""
+    public D-K call). complete: the core gives every field, so no defaults are set first."""
     defaults = {}
     factories = {}
-    for f in dataclasses.fields(cls):
+    for f in dataclasses.fields(cls) if not complete else ():
         if f.default is not dataclasses.MISSING:
             defaults[f.name] = f.default
         elif f.default_factory is not dataclasses.MISSING:
@@ -263,7 +263,8 @@ def _builder(cls, arrays_read_only: bool = False):
     def build(values: dict):
         instance = object.__new__(cls)
         state = instance.__dict__
-        state.update(defaults)
+        if defaults:
+            state.update(defaults)
         for name, factory in factories.items():
             state[name] = factory()
         state.update(values)
@@ -274,19 +275,14 @@ def _builder(cls, arrays_read_only: bool = False):
     return build
 
 
-_new_ax_yb_solution = _builder(AxYbSolution)
-_new_group_diversity = _builder(GroupDiversity)
+_new_ax_yb_solution = _builder(AxYbSolution, complete=True)
+_new_group_diversity = _builder(GroupDiversity, complete=True)
 _new_dk_registration = _builder(Registration, arrays_read_only=True)
 
 
 def _ax_yb_from_fields(fields: dict) -> AxYbSolution:
     fields["method"] = _AX_YB_METHOD_NAMES[fields["method"]]
     return _new_ax_yb_solution(fields)
-
-
-def _diversity_from_fields(fields: dict) -> GroupDiversity:
-    fields["assessment"] = "weak" if fields["notes"] else "ok"
-    return _new_group_diversity(fields)
 
 
 def ax_yb_solution(report) -> AxYbSolution:
@@ -304,5 +300,5 @@ def dk_registration(outcome) -> Registration:
     fields = outcome.fields
     details = fields["details"]
     details["groups"] = {k: _ax_yb_from_fields(v) for k, v in details["groups"].items()}
-    details["motion"] = {k: _diversity_from_fields(v) for k, v in details["motion"].items()}
+    details["motion"] = {k: _new_group_diversity(v) for k, v in details["motion"].items()}
     return _new_dk_registration(fields)
