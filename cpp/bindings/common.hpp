@@ -40,10 +40,13 @@ class SigintForwarder {
 [[noreturn]] void RaiseKeyboardInterrupt();
 
 // Runs solve() with the GIL released and Ctrl-C forwarded to the core; an
-// interrupted solve becomes KeyboardInterrupt.
+// interrupted solve becomes KeyboardInterrupt. A Ctrl-C that Python received
+// but had not yet handled when the call began is raised before the solve
+// starts: it would otherwise wait for the whole solve.
 template <typename Solve>
 auto Interruptible(Solve&& solve) -> decltype(solve()) {
   const SigintForwarder forward;
+  if (PyErr_CheckSignals() != 0) throw py::error_already_set();
   try {
     py::gil_scoped_release release;
     return solve();
