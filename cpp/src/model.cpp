@@ -51,7 +51,7 @@ bool RightQuaternionManifold::Minus(const double* y, const double* x, double* y_
   const double sine = difference.vec().norm();
   Eigen::Map<Eigen::Vector3d> phi(y_minus_x);
   // 2 atan2(sin, cos) / sin -> 2 as the angle goes to 0.
-  const double factor = sine > 0.0 ? 2.0 * std::atan2(sine, difference.w()) / sine : 2.0;
+  const double factor = sine > 0.0 ? 2.0 * AngleOf(sine, difference.w()) / sine : 2.0;
   phi = factor * difference.vec();
   return true;
 }

@@ -263,8 +263,7 @@ def _builder(cls, arrays_read_only: bool = False, complete: bool = False):
     def build(values: dict):
         instance = object.__new__(cls)
         state = instance.__dict__
-        if defaults:
-            state.update(defaults)
+        state.update(defaults)
         for name, factory in factories.items():
             state[name] = factory()
         state.update(values)
