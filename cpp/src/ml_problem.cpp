@@ -112,6 +112,24 @@ MlProblem::MlProblem(const Poses& A, const Poses& B, const Poses& C, const std::
     for (int i : group.members) group_of_[i] = static_cast<int>(groups_.size());
     groups_.push_back(group);
   }
+  gauges_ = DetectGauges(A, B, C);
+}
+
+Eigen::VectorXd MlProblem::WithoutGauges(const Eigen::VectorXd& step,
+                                         const Unknowns& unknowns) const {
+  if (gauges_.empty()) return step;
+  Eigen::MatrixXd basis(kTangentSize, 3 * static_cast<int>(gauges_.size()));
+  for (std::size_t k = 0; k < gauges_.size(); ++k) {
+    basis.middleCols<3>(3 * static_cast<int>(k)) =
+        GaugeBasis(gauges_[k], unknowns[0], unknowns[1], unknowns[2]);
+  }
+  // Orthogonal projection in the tangent metric of X, Y, Z (the gauges do not
+  // move the group poses).
+  const Eigen::MatrixXd q = basis.householderQr().householderQ() *
+                            Eigen::MatrixXd::Identity(kTangentSize, basis.cols());
+  Eigen::VectorXd out = step;
+  out.head<kTangentSize>() -= q * (q.transpose() * step.head<kTangentSize>());
+  return out;
 }
 
 std::array<bool, kStreams> MlProblem::repeated() const {
@@ -238,7 +256,8 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
                                 ? std::move(noise.system)
                                 : Whiten(problem->Blocks(*unknowns), groups, *theta, robust_scale);
     reuse = false;
-    const Eigen::VectorXd step = -(system.normal_inverse * system.gradient);
+    const Eigen::VectorXd step =
+        problem->WithoutGauges(-(system.normal_inverse * system.gradient), *unknowns);
     // step^T N step: the squared step in standard deviations.
     const double step_size = -step.dot(system.gradient);
     if (!std::isfinite(step_size)) break;  // diverged: not converged, the caller says so

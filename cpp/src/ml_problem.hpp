@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "hybridreg/ml.hpp"
+#include "hybridreg/uncertainty.hpp"
 #include "ml_cost.hpp"
 #include "ml_noise.hpp"
 
@@ -44,6 +45,12 @@ class MlProblem {
   // X, Y, Z given; each group at the chordal mean of its active readings.
   Unknowns Start(const Pose& X, const Pose& Y, const Pose& Z) const;
 
+  // The step without its components along the data's translational gauges
+  // (uncertainty.hpp): along them every estimate fits equally well, so a step
+  // there only drifts (it did, by ~75 mm a step on a triglide's data), and
+  // the pipeline's gauge rule sets them afterwards.
+  Eigen::VectorXd WithoutGauges(const Eigen::VectorXd& step, const Unknowns& unknowns) const;
+
   // The residual blocks at the unknowns (a copy is kept), unit by unit:
   // per active measurement its chain block and, when it is locked, its
   // reading's prior; then one prior per repeating group (measurement -1).
@@ -68,6 +75,7 @@ class MlProblem {
   const std::vector<Lock> locks_;
   const MlOptions options_;
   std::vector<Group> groups_;
+  std::vector<Gauge> gauges_;
   std::vector<int> group_of_;  // per measurement, -1 for none
   const RelativeScales scales_;
   const double length_scale_;  // se3.hpp's LengthScale of A, B, C
