@@ -8,7 +8,7 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
-from conftest import core_options, rotation_error_deg
+from conftest import pose_errors, core_options, rotation_error_deg
 from hybridreg import _core, reference
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning, HybridregWarning
@@ -416,19 +416,21 @@ def test_translations_on_a_line_are_refused():
     with pytest.raises(ValueError, match=message):
         hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
     # Spread sideways in a plane it passes the motion check with a warning that it
-    # is weak; D-K's linear solve then needs more: Li's reliability test refuses it.
+    # is weak; Li's reliability test refuses its linear solve, and the rotation comes
+    # from the translations (both streams of the group only translate).
     side = np.cross(direction, [0.0, 1.0, 0.0])
     C[b, :3, 3] += np.outer(np.tile([-1.0, 1.0], b.size // 2), side) * 30.0 * 0.05
     A = sim.Y @ sim.B @ sim.Z @ C @ np.linalg.inv(sim.X)
     assert 0.05 > MIN_PLANE_FRACTION
-    with pytest.warns(
-        HybridregWarning,
-        match=r"group 'B' \(measurements 10-19\): weak motion "
-        r"\(translations nearly in a plane or on a line",
-    ):
-        with pytest.raises(ValueError, match="group 'B'") as refusal:
-            hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
-    assert "only translates, and along one line" not in str(refusal.value)
+    with pytest.warns(GaugeWarning, match="rotations from the translations"):
+        with pytest.warns(
+            HybridregWarning,
+            match=r"group 'B' \(measurements 10-19\): weak motion "
+            r"\(translations nearly in a plane or on a line",
+        ):
+            reg = hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
+    assert reg.details["groups"]["B"].method == "translations"
+    assert pose_errors(reg.Y, sim.Y)[0] < 1e-6
 
 
 def test_group_that_does_not_move_is_refused():

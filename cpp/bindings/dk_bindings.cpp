@@ -132,7 +132,8 @@ void RegisterAxYbAndDk(py::module_& m) {
   py::enum_<AxYbMethod>(m, "AxYbMethod")
       .value("auto", AxYbMethod::kAuto)
       .value("li", AxYbMethod::kLi)
-      .value("shah", AxYbMethod::kShah);
+      .value("shah", AxYbMethod::kShah)
+      .value("translations", AxYbMethod::kTranslations);
   py::enum_<TranslationMode>(m, "TranslationMode")
       .value("resolve", TranslationMode::kResolve)
       .value("paper", TranslationMode::kPaper);

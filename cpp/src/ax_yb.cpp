@@ -23,7 +23,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
+#include <utility>
 #include <string>
 
 #include "hybridreg/model.hpp"
@@ -268,6 +270,37 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
          " (are the rotations of the group too similar?)";
 }
 
+// When A and B only translate, R_A R_X = R_Y R_B holds for their constant
+// rotations alone and t_A,i = R_Y t_B,i + (t_Y - R_A t_X): R_Y is the rotation
+// that best maps the centred t_B onto the centred t_A (Kabsch, det +1), and
+// R_X = R_A0^T R_Y R_B0. nullopt when a stream rotates or the translations of
+// B do not span a plane.
+std::optional<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> RotationsFromTranslations(
+    const Poses& A, const Poses& B) {
+  const Pose mean_a = ChordalMean(A), mean_b = ChordalMean(B);
+  const double limit = kPureTranslationDeg * M_PI / 180.0;
+  for (std::size_t i = 0; i < A.size(); ++i) {
+    if (RotationAngle(mean_a.topLeftCorner<3, 3>(), A[i].topLeftCorner<3, 3>()) > limit ||
+        RotationAngle(mean_b.topLeftCorner<3, 3>(), B[i].topLeftCorner<3, 3>()) > limit) {
+      return std::nullopt;
+    }
+  }
+  Eigen::Matrix3d cross = Eigen::Matrix3d::Zero(), spread_b = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < A.size(); ++i) {
+    const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>() - mean_b.topRightCorner<3, 1>();
+    const Eigen::Vector3d ta = A[i].topRightCorner<3, 1>() - mean_a.topRightCorner<3, 1>();
+    cross.noalias() += ta * tb.transpose();
+    spread_b.noalias() += tb * tb.transpose();
+  }
+  const Eigen::Vector3d extents =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(spread_b).eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  if (!(extents(1) >= kMinTranslationPlane * extents(2)) || extents(2) <= 0.0) return std::nullopt;
+  const Eigen::Matrix3d ry = ProjectToRotation(cross);
+  return std::make_pair(
+      Eigen::Matrix3d(mean_a.topLeftCorner<3, 3>().transpose() * ry * mean_b.topLeftCorner<3, 3>()),
+      ry);
+}
+
 }  // namespace
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
@@ -349,7 +382,16 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
   double cost = 0.0;
   if (method == AxYbMethod::kAuto) {
     if (!result.li_reliable && !result.shah_reliable) {
-      throw std::invalid_argument(UnreliableMessage(li.singular_values, shah.gap));
+      const auto rotations = RotationsFromTranslations(A, B);
+      if (!rotations) throw std::invalid_argument(UnreliableMessage(li.singular_values, shah.gap));
+      const Translations t = SolveTranslations(A, B, rotations->second, rotations->second,
+                                               sums.ra)[0];
+      result.X = MakePose(rotations->first, t.tx);
+      result.Y = MakePose(rotations->second, t.ty);
+      result.method = AxYbMethod::kTranslations;
+      result.rank_deficiency = t.rank_deficiency;
+      result.cost = SubproblemCost(A, B, result.X, result.Y, scale);
+      return result;
     }
     // The reliable method with the clearly smaller cost wins; a tie goes to "li".
     const double li_cost =

@@ -17,17 +17,20 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 AxYbReport Describe(const AxYbResult& solution, const std::string& where,
                     std::vector<Warning>* warnings) {
   const bool li = solution.method == AxYbMethod::kLi;
+  const bool translations = solution.method == AxYbMethod::kTranslations;
   std::string text;
   text.reserve(256);
   text.append(where).append(": ");
-  text.append(li ? "Li's joint Kronecker method" : "Shah's rotation-first method");
+  text.append(li             ? "Li's joint Kronecker method"
+              : translations ? "rotations from the translations (both streams only translate)"
+                             : "Shah's rotation-first method");
   text.append(" (Li singular values [");
   for (int k = 0; k < 6; ++k) {
     if (k) text += ' ';
     text.append(FormatG(solution.li_singular_values(k), 3));
   }
   text.append("], Shah gap ").append(FormatG(solution.shah_gap, 3)).append(")");
-  const bool reliable = li ? solution.li_reliable : solution.shah_reliable;
+  const bool reliable = translations || (li ? solution.li_reliable : solution.shah_reliable);
   if (!reliable) text += "; WARNING: this method's reliability test failed";
   if (solution.rank_deficiency) {
     text += "; " + std::to_string(solution.rank_deficiency) +

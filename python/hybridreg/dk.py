@@ -6,13 +6,16 @@ from typing import Optional, Sequence
 
 from hybridreg import _core
 from hybridreg._validate import as_array, as_labels, check_choice
+from hybridreg.findings import dk_verdict
 from hybridreg.registration import AxYbSolution, Registration, ax_yb_solution, dk_registration, emit
+from hybridreg.verdict import warn
 
 # The core's name tables (pybind11's __members__ builds a new dict on every access).
 _METHODS = dict(_core.AxYbMethod.__members__)
 _TRANSLATIONS = dict(_core.TranslationMode.__members__)
 
-AX_YB_METHODS = tuple(_METHODS)
+# "translations" is a result, not a choice: kAuto's answer when both streams only translate.
+AX_YB_METHODS = tuple(m for m in _METHODS if m != "translations")
 TRANSLATION_MODES = tuple(_TRANSLATIONS)
 _OPTIONS: dict = {}  # (method, translation) -> DkOptions
 

@@ -8,7 +8,9 @@
 
 namespace hybridreg {
 
-enum class AxYbMethod { kAuto, kLi, kShah };
+// kTranslations: both streams only translate, so their rotations say nothing
+// about R_X and R_Y; R_Y then comes from the translations (kAuto only).
+enum class AxYbMethod { kAuto, kLi, kShah, kTranslations };
 enum class TranslationMode {
   kResolve,  // re-solve the translations after projecting the rotations
   kPaper,    // keep Li's least-squares translations (the paper's D-K)
@@ -36,6 +38,11 @@ struct AxYbResult {
 inline constexpr double kRankTolerance = 1e-5;
 inline constexpr double kLiMinSingularRatio = 0.5;
 inline constexpr double kShahMinGap = 1e-4;
+// Streams whose rotations all lie within this of their mean only translate
+// (kTranslations); their translations must then span a plane: the second
+// principal extent at least kMinTranslationPlane of the first.
+inline constexpr double kPureTranslationDeg = 1.0;
+inline constexpr double kMinTranslationPlane = 0.05;
 // Candidate costs closer than kCostTieTolerance * (cost + n) are a tie, which
 // the first candidate wins: noise-free costs differ only by rounding.
 inline constexpr double kCostTieTolerance = 1e-12;
