@@ -12,6 +12,7 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/ax_yb.cpp
   cpp/src/leading_eigenpair.cpp
   cpp/src/dk.cpp
+  cpp/src/consistency.cpp
   cpp/src/normal_equations.cpp
   cpp/src/noise.cpp
   cpp/src/pn_solve.cpp

@@ -110,6 +110,8 @@ py::dict OutcomeFields(const py::object& self) {
   details[Key("groups")] = groups;
   details[Key("fixed")] = LabelArray(outcome.fixed);
   details[Key("motion")] = motions;
+  details[Key("consistency")] = py::cast(outcome.consistency);
+  details[Key("mislabels")] = py::cast(outcome.mislabels);
   py::dict fields;
   fields[Key("X")] = View(result.X, self);
   fields[Key("Y")] = View(result.Y, self);
@@ -260,6 +262,62 @@ void RegisterAxYbAndDk(py::module_& m) {
       py::arg("num_threads"),
       "solve_dk for each problem of (k, n, 4, 4) stacks (fixed: empty, or one label list per "
       "problem) on num_threads std::threads (0: hardware concurrency).");
+
+  m.attr("MAX_FIT_NOISE_RATIO") = kMaxFitNoiseRatio;
+  m.attr("MAX_ANGLE_MISMATCH") = kMaxAngleMismatch;
+  m.attr("MAX_LENGTH_RATIO") = kMaxLengthRatio;
+  py::class_<GroupConsistency>(m, "GroupConsistency")
+      .def_property_readonly("group",
+                             [](const GroupConsistency& g) {
+                               return std::string(1, static_cast<char>(g.group));
+                             })
+      .def_readonly("size", &GroupConsistency::size)
+      .def_readonly("pairs", &GroupConsistency::pairs)
+      .def_readonly("motion_deg", &GroupConsistency::motion_deg)
+      .def_readonly("angle_mismatch", &GroupConsistency::angle_mismatch)
+      .def_readonly("invariant_noise_deg", &GroupConsistency::invariant_noise_deg)
+      .def_readonly("fit_noise_deg", &GroupConsistency::fit_noise_deg)
+      .def_readonly("fit_noise_ratio", &GroupConsistency::fit_noise_ratio)
+      .def_readonly("length_ratio", &GroupConsistency::length_ratio)
+      .def_readonly("motions_agree", &GroupConsistency::motions_agree)
+      .def_readonly("fit_agrees", &GroupConsistency::fit_agrees)
+      .def_readonly("lengths_agree", &GroupConsistency::lengths_agree)
+      .def_readonly("answer_noise_deg", &GroupConsistency::answer_noise_deg)
+      .def_readonly("answer_noise_ratio", &GroupConsistency::answer_noise_ratio)
+      .def_readonly("answer_agrees", &GroupConsistency::answer_agrees);
+  m.def(
+      "check_consistency",
+      [](const Array& A, const Array& B, const Array& C,
+         const std::optional<std::vector<std::string>>& fixed) {
+        const ArrayView a = View(A), b = View(B), c = View(C);
+        return Interruptible([&] {
+          const Problem problem = CheckProblem(a, b, c, fixed ? &*fixed : nullptr);
+          return std::make_pair(
+              CheckConsistency(problem.A, problem.B, problem.C, problem.fixed, nullptr),
+              LockText(problem.fixed));
+        });
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"),
+      "The model-free consistency checks of each lock group (consistency.hpp), each group's "
+      "A X = Y B fit solved here, and the labels used (detected when fixed is None).");
+  m.attr("MISLABEL_SCATTER") = kMislabelScatter;
+  py::class_<Mislabel>(m, "Mislabel")
+      .def_readonly("index", &Mislabel::index)
+      .def_property_readonly(
+          "label", [](const Mislabel& m) { return std::string(1, static_cast<char>(m.label)); })
+      .def_readonly("rotation_deg", &Mislabel::rotation_deg)
+      .def_readonly("translation", &Mislabel::translation);
+  m.def(
+      "find_mislabels",
+      [](const Array& A, const Array& B, const Array& C, const std::vector<std::string>& fixed) {
+        const ArrayView a = View(A), b = View(B), c = View(C);
+        return Interruptible([&] {
+          const Problem problem = CheckProblem(a, b, c, &fixed);
+          return FindMislabels(problem.A, problem.B, problem.C, problem.fixed);
+        });
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"),
+      "The measurements whose locked reading the data contradict (consistency.hpp).");
 }
 
 }  // namespace hybridreg::bindings

@@ -127,6 +127,8 @@ void RegisterPn(py::module_& m) {
       .def_readonly("dk", &PnOutcome::dk)
       .def_readonly("has_ml", &PnOutcome::has_ml)
       .def_readonly("ml", &PnOutcome::ml)
+      .def_readonly("consistency", &PnOutcome::consistency)
+      .def_readonly("mislabels", &PnOutcome::mislabels)
       .def_readonly("seed", &PnOutcome::seed)
       .def_readonly("gauge", &PnOutcome::gauge)
       .def_readonly("analysis", &PnOutcome::analysis)

@@ -52,6 +52,7 @@ Problem CheckProblem(const ArrayView& A, const ArrayView& B, const ArrayView& C,
   ValidateSameLength(problem.A, problem.B, problem.C);
   problem.fixed = labels == nullptr ? DetectGroups(problem.A, problem.B, problem.C)
                                     : ParseLocks(*labels, problem.A.size());
+  problem.labels_given = labels != nullptr;
   return problem;
 }
 
@@ -77,6 +78,9 @@ DkOutcome RunDk(const Problem& problem, const DkOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   DkOutcome outcome;
   outcome.fixed = problem.fixed;
+  if (problem.labels_given) {
+    outcome.mislabels = FindMislabels(problem.A, problem.B, problem.C, problem.fixed);
+  }
   std::vector<std::string> weak;
   outcome.motions = CheckGroupsForDk(problem.fixed, problem.B, problem.C, &weak);
   for (std::string& message : weak) {
@@ -98,6 +102,8 @@ DkOutcome RunDk(const Problem& problem, const DkOptions& options) {
     outcome.groups.push_back(Describe(sub.solution, where, &outcome.warnings));
     outcome.message.append("; ").append(outcome.groups.back().message);
   }
+  outcome.consistency = CheckConsistency(problem.A, problem.B, problem.C, problem.fixed,
+                                         &outcome.result.subproblems);
   outcome.residuals = ComputeResiduals(problem.A, problem.B, problem.C, outcome.result.X,
                                        outcome.result.Y, outcome.result.Z);
   outcome.solve_time_s = SecondsSince(start);

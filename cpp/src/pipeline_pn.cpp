@@ -113,6 +113,8 @@ void Finish(const Problem& problem, const PnPipelineOptions& options, PnOutcome*
   }
   outcome->residuals =
       ComputeResiduals(problem.A, problem.B, problem.C, outcome->X, outcome->Y, outcome->Z);
+  CheckAnswer(problem.A, problem.B, problem.C, problem.fixed, outcome->X, outcome->Y, outcome->Z,
+              &outcome->consistency);
 }
 
 }  // namespace
@@ -145,6 +147,16 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
       outcome.init_reason = std::string("D-K not possible: ") + error.what();
     }
     outcome.init_time_s = SecondsSince(start);
+  }
+  if (outcome.has_dk) {
+    outcome.consistency = outcome.dk.consistency;
+    outcome.mislabels = outcome.dk.mislabels;
+  } else {
+    outcome.consistency =
+        CheckConsistency(problem.A, problem.B, problem.C, problem.fixed, nullptr);
+    if (problem.labels_given) {
+      outcome.mislabels = FindMislabels(problem.A, problem.B, problem.C, problem.fixed);
+    }
   }
   const auto start = Clock::now();
   if (outcome.init == PnInit::kMultistart) {

@@ -7,7 +7,7 @@ import numpy
 import numpy.typing
 import typing
 from . import _testing
-__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupMotion', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'format_indices', 'frobenius_to_deg', 'linearize_ml_chain', 'linearize_ml_prior', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_ml', 'solve_pn', 'solve_pn_batch']
+__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupConsistency', 'GroupMotion', 'MAX_ANGLE_MISMATCH', 'MAX_FIT_NOISE_RATIO', 'MAX_LENGTH_RATIO', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MISLABEL_SCATTER', 'Mislabel', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_consistency', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'find_mislabels', 'format_indices', 'frobenius_to_deg', 'linearize_ml_chain', 'linearize_ml_prior', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_ml', 'solve_pn', 'solve_pn_batch']
 class AxYbMethod:
     """
     Members:
@@ -17,11 +17,14 @@ class AxYbMethod:
       li
     
       shah
+    
+      translations
     """
     __members__: typing.ClassVar[dict[str, AxYbMethod]]
     auto: typing.ClassVar[AxYbMethod]
     li: typing.ClassVar[AxYbMethod]
     shah: typing.ClassVar[AxYbMethod]
+    translations: typing.ClassVar[AxYbMethod]
     @typing.overload
     def __eq__(self, other: AxYbMethod) -> bool:
         ...
@@ -310,6 +313,65 @@ class DkOutcome:
         ...
     @property
     def warnings(self) -> list[Warning]:
+        ...
+class GroupConsistency:
+    @property
+    def angle_mismatch(self) -> float:
+        ...
+    @property
+    def answer_agrees(self) -> bool:
+        ...
+    @property
+    def answer_noise_deg(self) -> float:
+        ...
+    @property
+    def answer_noise_ratio(self) -> float:
+        ...
+    @property
+    def fit_agrees(self) -> bool:
+        ...
+    @property
+    def fit_noise_deg(self) -> float:
+        ...
+    @property
+    def fit_noise_ratio(self) -> float:
+        ...
+    @property
+    def group(self) -> str:
+        ...
+    @property
+    def invariant_noise_deg(self) -> float:
+        ...
+    @property
+    def length_ratio(self) -> float:
+        ...
+    @property
+    def lengths_agree(self) -> bool:
+        ...
+    @property
+    def motion_deg(self) -> float:
+        ...
+    @property
+    def motions_agree(self) -> bool:
+        ...
+    @property
+    def pairs(self) -> int:
+        ...
+    @property
+    def size(self) -> int:
+        ...
+class Mislabel:
+    @property
+    def index(self) -> int:
+        ...
+    @property
+    def label(self) -> str:
+        ...
+    @property
+    def rotation_deg(self) -> float:
+        ...
+    @property
+    def translation(self) -> float:
         ...
 class PnLoss:
     """
@@ -1274,6 +1336,9 @@ class PnOutcome:
     def analysis_time_s(self) -> float:
         ...
     @property
+    def consistency(self) -> list[GroupConsistency]:
+        ...
+    @property
     def dk(self) -> DkOutcome:
         ...
     @property
@@ -1299,6 +1364,9 @@ class PnOutcome:
         ...
     @property
     def message(self) -> str:
+        ...
+    @property
+    def mislabels(self) -> list[Mislabel]:
         ...
     @property
     def ml(self) -> MlResult:
@@ -1328,6 +1396,10 @@ def analyze_solution(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
     """
     The analysis pipeline at X, Y, Z: checks, weights (estimated when automatic), observability, covariance and their words.
     """
+def check_consistency(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[str] | None) -> tuple[list[GroupConsistency], str]:
+    """
+    The model-free consistency checks of each lock group (consistency.hpp), each group's A X = Y B fit solved here, and the labels used (detected when fixed is None).
+    """
 def check_measurements(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[str] | None, detect: bool) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64], str]:
     """
     The checks of every solve: checked (n, 4, 4) copies of A, B, C and the labels (one character per measurement, ' ' for none; detected when fixed is None and detect).
@@ -1343,6 +1415,10 @@ def compute_residuals(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
 def deg_to_frobenius(deg: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
     """
     The inverse of frobenius_to_deg (flat).
+    """
+def find_mislabels(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[str]) -> list[Mislabel]:
+    """
+    The measurements whose locked reading the data contradict (consistency.hpp).
     """
 def format_indices(indices: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex]) -> str:
     """
@@ -1407,10 +1483,14 @@ def solve_pn_batch(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B
 DETECT_ROTATION_DEG: float = 2.0
 DETECT_TRANSLATION_FRACTION: float = 0.02
 GAUGE_ROTATION_DEG: float = 1.0
+MAX_ANGLE_MISMATCH: float = 0.15
+MAX_FIT_NOISE_RATIO: float = 12.0
+MAX_LENGTH_RATIO: float = 2.0
 MIN_AXIS_SPREAD_DEG: float = 1.0
 MIN_GROUP_SIZE: int = 3
 MIN_PLANE_FRACTION: float = 0.02
 MIN_ROTATION_DEG: float = 1.0
+MISLABEL_SCATTER: float = 10.0
 PN_DEFAULT_LOSS_SCALE: float = 3.5484810269778
 PN_OUTLIER_CHI_SQUARE: float = 22.457744484825323
 UNOBSERVABLE_TOLERANCE: float = 1e-05

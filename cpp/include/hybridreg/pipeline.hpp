@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "hybridreg/ax_yb.hpp"
+#include "hybridreg/consistency.hpp"
 #include "hybridreg/dk.hpp"
 #include "hybridreg/groups.hpp"
 #include "hybridreg/ml.hpp"
@@ -47,6 +48,7 @@ class RefusalAfterWarnings : public std::invalid_argument {
 struct Problem {
   Poses A, B, C;
   std::vector<Lock> fixed;
+  bool labels_given = false;  // else detected
 };
 // labels == nullptr: the groups are detected.
 Problem CheckProblem(const ArrayView& A, const ArrayView& B, const ArrayView& C,
@@ -69,6 +71,8 @@ struct DkOutcome {
   std::vector<Lock> fixed;
   std::vector<GroupMotion> motions;  // C, B, A order
   std::vector<AxYbReport> groups;    // as result.subproblems
+  std::vector<GroupConsistency> consistency;  // of the data, with the groups' fits
+  std::vector<Mislabel> mislabels;            // given labels the data contradict
   Residuals residuals;
   std::string message;
   std::vector<Warning> warnings;
@@ -143,6 +147,8 @@ struct PnOutcome {
   std::uint64_t seed = 0;  // the multistart's seed, when it ran
   bool has_ml = false;
   MlResult ml;  // the ML estimate, when options.ml
+  std::vector<GroupConsistency> consistency;  // of the data (the D-K start's, when it ran)
+  std::vector<Mislabel> mislabels;            // given labels the data contradict
   GaugeFix gauge;
   AnalysisOutcome analysis;
   Pose X = Pose::Identity();  // the answer, after the gauge rule
