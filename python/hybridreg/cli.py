@@ -291,7 +291,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="PN: start from D-K (default) or from the paper's random multistart",
     )
-    solve.add_argument("--seed", type=_seed, default=None, help="PN: seed of the multistart")
+    solve.add_argument(
+        "--seed",
+        type=_seed,
+        default=None,
+        help="PN: seed of the multistart (default 0: the same input gives the same answer)",
+    )
     solve.add_argument(
         "--ax-yb",
         choices=("auto", "li", "shah"),

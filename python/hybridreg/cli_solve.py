@@ -42,7 +42,7 @@ def _solve(args, data):
             method=args.ax_yb or "auto",
             translation=args.translation or "resolve",
         )
-    from hybridreg.pn import solve_pn
+    from hybridreg.pn import DEFAULT_SEED, solve_pn
 
     weighting = parse_weighting(args.weighting) if args.weighting is not None else "ml"
     return solve_pn(
@@ -54,7 +54,7 @@ def _solve(args, data):
         weighting=weighting,
         loss=args.loss or "auto",
         loss_scale=args.loss_scale,
-        seed=args.seed,
+        seed=DEFAULT_SEED if args.seed is None else args.seed,
         noise_model=args.noise_model or "absolute",
     )
 

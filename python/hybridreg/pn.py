@@ -33,6 +33,9 @@ DEFAULT_LOSS_SCALE = float(_core.PN_DEFAULT_LOSS_SCALE)
 # Outliers: standardised squared residual above chi-square(6)'s 99.9 % quantile.
 OUTLIER_CHI_SQUARE = float(_core.PN_OUTLIER_CHI_SQUARE)
 DEFAULT_MULTISTART = 50
+# The multistart's default seed: a fixed one, so that the same input gives the
+# same answer (also where D-K cannot start and the multistart takes over).
+DEFAULT_SEED = 0
 # Enum value -> name (pybind11's .name is a slow lookup).
 _INIT_NAMES = {value: name for name, value in _core.PnInit.__members__.items()}
 _RULE_NAMES = {value: name for name, value in _core.GaugeRule.__members__.items()}
@@ -348,7 +351,7 @@ def solve_pn(
     loss_scale: Optional[float] = None,
     max_iterations: int = 100,
     multistart: int = DEFAULT_MULTISTART,
-    seed: Optional[int] = None,
+    seed: Optional[int] = DEFAULT_SEED,
     gauge: _uncertainty.Gauge = "min_norm",
     noise: Optional[dict] = None,
     noise_model: str = "absolute",
@@ -413,8 +416,10 @@ def solve_pn(
     multistart : int
         The cap on random starts.
     seed : int, optional
-        Seed of the multistart (deterministic); None draws one, reported in
-        ``details["multistart"]["seed"]``.
+        Seed of the multistart, default ``DEFAULT_SEED`` (0): the same input
+        gives the same answer, also when D-K cannot start and the multistart
+        takes over (the verdict's ``multistart`` finding names the seed).
+        None draws one, reported in ``details["multistart"]["seed"]``.
     noise : dict, optional
         ``weighting="ml"`` only: the sensor noise, ``{"A": (deg, length),
         "B": ..., "C": ...}`` (std of the rotation about each axis and of each
