@@ -8,6 +8,9 @@ import hybridreg
 import numpy as np
 import pytest
 
+# Small lock groups give few_measurements findings; the verdict is tested in test_verdict.py.
+pytestmark = pytest.mark.filterwarnings("ignore::hybridreg.verdict.CautionWarning")
+
 SEEDS = range(6)
 
 

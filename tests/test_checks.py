@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import pose_errors, run
 from hybridreg import cli, io
-from hybridreg.checks import reorder_quaternions
+from hybridreg.diagnosis import reorder_quaternions
 
 NOISE = dict(noise_deg=0.05, noise_mm=0.2)
 # Round trip bars for 0.05 deg / 0.2 mm noise on A (errors are a few times the noise).
@@ -44,10 +44,9 @@ CASES = {
     "order": (
         _scalar_last_under_scalar_first_headers,
         [],
-        ["quaternion order", "--quat-order xyzw"],
+        ["misfit", "quaternions read as xyzw", "--quat-order xyzw"],
     ),
-    "label": (_swapped_labels, ["--method", "dk"], ["lock label", "#2", "#13"]),
-    "gauge": (_triglide, [], ["undetermined", "tool gauge", "only translates"]),
+    "label": (_swapped_labels, ["--method", "dk"], ["lock_labels", "#2", "#13"]),
 }
 
 
@@ -65,7 +64,19 @@ def test_strict_exits_3_with_the_cause_and_writes_nothing(capsys, tmp_path, case
     assert out == "" and not out_json.exists()
     for word in CASES[case][2]:
         assert word in err, err
-    assert all(line.startswith("hybridreg: strict: ") for line in err.splitlines())
+    assert err.startswith("hybridreg: strict: ")
+    assert all(line.startswith("hybridreg: ") for line in err.splitlines())
+
+
+def test_a_gauge_fixed_by_its_rule_is_a_finding_but_not_unusable(capsys, tmp_path):
+    path = _triglide(tmp_path)
+    code, out, err = run(capsys, "solve", path, "--strict")
+    assert code == 0, err
+    line = next(li for li in err.splitlines() if "undetermined" in li)
+    assert line.startswith("hybridreg: warning: ")
+    for word in ("tool gauge", "only translates", "minimum-norm"):
+        assert word in line, line
+    assert "Verdict: usable with care (undetermined" in out
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -117,8 +128,8 @@ def test_three_locked_measurements_name_both_causes(capsys, tmp_path):
     # The count is the auto weights' warning (3 measurements leave them no redundancy).
     code, out, err = run(capsys, "solve", path, "--weighting", "auto")
     assert code == 0
-    line = err.strip()
-    assert len(err.splitlines()) == 1 and line.startswith("hybridreg: warning: undetermined")
+    line = next(li for li in err.splitlines() if "undetermined" in li)
+    assert line.startswith("hybridreg: warning: undetermined")
     assert "was locked in every measurement" in line and "too few measurements (3;" in line
 
 
@@ -136,5 +147,7 @@ def test_a_scalar_first_tum_log_is_caught(capsys, tmp_path):
         "--strict",
     )
     assert code == cli.EXIT_STRICT and out == ""
-    assert "read as xyzw (scalar last), but read as wxyz they fit" in err
-    assert "use --format columns with a header naming qw first" in err
+    assert "Every stream fits with its quaternions read as wxyz" in err
+    assert "--quat-order wxyz" in err
+    code, out, err = run(capsys, "solve", *log_options(paths), "--quat-order", "wxyz", "--strict")
+    assert code == 0, err

@@ -7,6 +7,10 @@ import hybridreg
 import numpy as np
 import pytest
 
+# These tests are about the numbers; the verdict's findings (few measurements, outliers,
+# the multistart start) are tested in test_verdict.py.
+pytestmark = pytest.mark.filterwarnings("ignore::hybridreg.verdict.CautionWarning")
+
 FIELDS = ("X", "Y", "Z", "rotation_residuals", "translation_residuals", "covariance")
 
 

@@ -15,6 +15,10 @@ from hybridreg import _core
 from hybridreg.simulate import rotvec_to_matrix
 from scipy.spatial.transform import Rotation
 
+# These tests are about the numbers; the verdict's findings (few measurements, outliers,
+# the multistart start) are tested in test_verdict.py.
+pytestmark = pytest.mark.filterwarnings("ignore::hybridreg.verdict.CautionWarning")
+
 EXACT_DEG = 1e-9
 EXACT_LENGTH = 1e-8
 NOISE_TOLERANCE = 0.15  # relative error of a noise estimate from 200 measurements

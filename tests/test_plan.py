@@ -12,6 +12,10 @@ from hybridreg import cli, io
 from hybridreg.plan import CRITERIA
 from hybridreg.simulate import rotvec_to_matrix
 
+# These tests are about the numbers; the verdict's findings (few measurements, outliers,
+# the multistart start) are tested in test_verdict.py.
+pytestmark = pytest.mark.filterwarnings("ignore::hybridreg.verdict.CautionWarning")
+
 NOISE = dict(noise_deg=0.05, noise_mm=0.2)
 # A predicted error bar and the one the solve reports after measuring differ
 # by the noise of the new readings and of the noise estimate (seeds 2-9:

@@ -16,6 +16,10 @@ from hybridreg.pn import DEFAULT_LOSS_SCALE, OUTLIER_CHI_SQUARE
 from hybridreg.pn import solve_pn as _solve_pn
 from hybridreg.simulate import rotation_angles_deg, rotvec_to_matrix
 
+# These tests are about the numbers; the verdict's findings (few measurements, outliers,
+# the multistart start) are tested in test_verdict.py.
+pytestmark = pytest.mark.filterwarnings("ignore::hybridreg.verdict.CautionWarning")
+
 # Noise-free recovery (degrees, length units).
 RECOVERY_DEG = 1e-8
 RECOVERY_LENGTH = 1e-8
@@ -130,6 +134,7 @@ def test_translational_gauge_warning():
 @pytest.mark.parametrize("weighting", ["paper", 300.0, (50.0, 0.5)])
 @pytest.mark.parametrize("max_iterations", [1, 3, 100])
 @pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.filterwarnings("ignore:not_converged:hybridreg.verdict.UnusableWarning")
 def test_never_ends_above_start(weighting, max_iterations, seed):
     sim = hybridreg.simulate(10, 10, noise_deg=0.5, noise_mm=2.0, noise_on="ABC", seed=seed)
     rng = np.random.default_rng(seed)
@@ -302,10 +307,12 @@ def robust_study():
     for seed in ROBUST_SEEDS:
         sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=seed)
         A_bad, bad = _corrupt(sim, np.random.default_rng(1000 + seed))
-        runs = {
-            "clean": solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed),
-            "none": solve_pn(A_bad, sim.B, sim.C, fixed=sim.fixed),
-        }
+        with warnings.catch_warnings():  # the outliers pull a fit without a robust loss
+            warnings.filterwarnings("ignore", "answer_misfit", hybridreg.UnusableWarning)
+            runs = {
+                "clean": solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed),
+                "none": solve_pn(A_bad, sim.B, sim.C, fixed=sim.fixed),
+            }
         for loss in ("huber", "cauchy", "soft_l1"):
             runs[loss] = solve_pn(A_bad, sim.B, sim.C, fixed=sim.fixed, loss=loss)
         for name, reg in runs.items():

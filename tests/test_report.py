@@ -67,7 +67,10 @@ def external_references(path) -> list:
 
 def _solved(sim, invert_b=False):
     B = np.linalg.inv(sim.B) if invert_b else sim.B
-    return hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
+    if not invert_b:
+        return hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
+    with pytest.warns(hybridreg.UnusableWarning, match="serial stream .B. fits when inverted"):
+        return hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
 
 
 @pytest.fixture(scope="module")

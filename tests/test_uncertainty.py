@@ -14,6 +14,10 @@ from hybridreg.simulate import rotvec_to_matrix
 from hybridreg.uncertainty import nees, tangent_error
 from scipy.stats import chi2
 
+# These tests are about the numbers; the verdict's findings (few measurements, outliers,
+# the multistart start) are tested in test_verdict.py.
+pytestmark = pytest.mark.filterwarnings("ignore::hybridreg.verdict.CautionWarning")
+
 CHI2_6_95 = chi2.ppf(0.95, 6)
 # Seeded Monte-Carlo (bench/covariance_check.py runs thousands of trials: the
 # coverage is ~93 %, as expected from sigmas estimated with ~48 residual dof,

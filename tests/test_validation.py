@@ -9,6 +9,10 @@ import numpy as np
 import pytest
 from hybridreg import _core
 
+# These tests are about the numbers; the verdict's findings (few measurements, outliers,
+# the multistart start) are tested in test_verdict.py.
+pytestmark = pytest.mark.filterwarnings("ignore::hybridreg.verdict.CautionWarning")
+
 
 @pytest.fixture
 def sim():

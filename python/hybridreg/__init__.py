@@ -14,13 +14,17 @@ Frames, units and conventions are in the README. Public API:
 - :func:`suggest_measurements`, :func:`plan_measurements`: which candidate
   poses to measure next.
 - :func:`analyze_solution`: observability and covariance at any X, Y, Z.
+- :func:`diagnose`, :func:`correct`: which stream is faulty and how (inverted,
+  quaternion order, length unit, pairing), and the data with the fix applied.
 - :func:`report`: a self-contained HTML report (3D chain, residuals, error bars).
 - :class:`Registration`, :class:`AxYbSolution`, :class:`Uncertainty`,
-  :class:`Observability`: result types.
+  :class:`Observability`, :class:`Verdict`, :class:`Finding`, :class:`Diagnosis`:
+  result types (every Registration carries its verdict).
 """
 
 from hybridreg.association import StreamDataset
 from hybridreg.batch import solve_dk_batch, solve_pn_batch
+from hybridreg.diagnosis import Diagnosis, correct, diagnose
 from hybridreg.dk import solve_ax_yb, solve_dk
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.io import Dataset, load, save
@@ -31,10 +35,14 @@ from hybridreg.report import report
 from hybridreg.simulate import Simulation, simulate
 from hybridreg.streams import load_streams
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
+from hybridreg.verdict import CautionWarning, Finding, UnusableWarning, Verdict
 
 __all__ = [
     "AxYbSolution",
+    "CautionWarning",
     "Dataset",
+    "Diagnosis",
+    "Finding",
     "GaugeWarning",
     "HybridregWarning",
     "MeasurementPlan",
@@ -43,7 +51,11 @@ __all__ = [
     "Simulation",
     "StreamDataset",
     "Uncertainty",
+    "UnusableWarning",
+    "Verdict",
     "analyze_solution",
+    "correct",
+    "diagnose",
     "load",
     "load_streams",
     "plan_measurements",

@@ -10,7 +10,9 @@ from hybridreg import dk as _dk
 from hybridreg import pn as _pn
 from hybridreg import uncertainty as _uncertainty
 from hybridreg._validate import as_array, as_labels, parse_threads
+from hybridreg.findings import dk_verdict
 from hybridreg.registration import Registration, dk_registration, emit
+from hybridreg.verdict import warn
 
 
 def _batch_labels(fixed, k: int) -> list:
@@ -31,10 +33,18 @@ def _run(core_batch, A, B, C, fixed, options, num_threads):
     """One call of the core's batch entry; the problems' warnings emitted for the caller."""
     threads = parse_threads(num_threads)
     A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
-    outcomes = core_batch(A, B, C, _batch_labels(fixed, _problem_count(A)), options, threads)
+    labels = _batch_labels(fixed, _problem_count(A))
+    outcomes = core_batch(A, B, C, labels, options, threads)
     for outcome in outcomes:
         emit(outcome.warnings, stacklevel=3)
-    return outcomes
+    # Per problem: its outcome and its data, for the verdict.
+    return [(o, (A[k], B[k], C[k], labels[k] if labels else None)) for k, o in enumerate(outcomes)]
+
+
+def _warned(registrations: List[Registration]) -> List[Registration]:
+    for reg in registrations:
+        warn(reg.verdict, stacklevel=3)
+    return registrations
 
 
 def solve_dk_batch(
@@ -74,8 +84,13 @@ def solve_dk_batch(
         For invalid input, prefixed with ``problem i:``.
     """
     options = _dk.dk_options(method, translation)
-    outcomes = _run(_core.solve_dk_batch, A, B, C, fixed, options, num_threads)
-    return [dk_registration(outcome) for outcome in outcomes]
+    runs = _run(_core.solve_dk_batch, A, B, C, fixed, options, num_threads)
+    return _warned(
+        [
+            dk_registration(o, lambda details, o=o, d=d: dk_verdict(details, o.warnings, *d))
+            for o, d in runs
+        ]
+    )
 
 
 def solve_pn_batch(
@@ -119,8 +134,8 @@ def solve_pn_batch(
     """
     options = _pn.pn_options(weighting, loss, loss_scale, max_iterations, gauge)
     options.require_dk = True
-    outcomes = _run(_core.solve_pn_batch, A, B, C, fixed, options, num_threads)
-    return [_pn.pn_registration(outcome, weighting, loss, options) for outcome in outcomes]
+    runs = _run(_core.solve_pn_batch, A, B, C, fixed, options, num_threads)
+    return _warned([_pn.pn_registration(o, weighting, loss, options, d) for o, d in runs])
 
 
 __all__ = ["solve_dk_batch", "solve_pn_batch"]

@@ -86,8 +86,16 @@ def _diagnostics(report: Dict[str, Any]) -> List[str]:
     return lines
 
 
+def _verdict_line(verdict: Dict[str, Any]) -> str:
+    if verdict["ok"]:
+        return "Verdict: ok (no finding)"
+    codes = ", ".join(f["code"] for f in verdict["findings"])
+    state = "usable with care" if verdict["usable"] else "UNUSABLE"
+    return f"Verdict: {state} ({codes}; each finding is on stderr)"
+
+
 def format_solve(report: Dict[str, Any]) -> str:
-    lines = []
+    lines = [_verdict_line(report["verdict"])]
     lines.append(
         f"{report['input']}: {report['n']} measurements; lock groups "
         f"({report['fixed_from']}) {_lock_groups(np.asarray(report['fixed']))}"

@@ -8,13 +8,14 @@ and the one-line warnings of the checks against silent failure.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import warnings
 from typing import Any, Dict, List, NamedTuple, Optional
 
 import numpy as np
 
-from hybridreg.cli import EXIT_STRICT, _one_line, _option, _positive_float
+from hybridreg.cli import EXIT_STRICT, _option, _positive_float
 
 
 def add_stream_arguments(solve) -> None:
@@ -77,29 +78,100 @@ def add_stream_arguments(solve) -> None:
     )
 
 
-def add_check_arguments(solve) -> None:
-    from hybridreg.checks import QUAT_ORDERS
+def _stream_value(option: str, text: str, parse):
+    """'STREAM=VALUE' -> (stream, parse(VALUE))."""
+    from hybridreg.diagnosis import stream_of
 
-    checks = solve.add_argument_group("checks against silent failure")
+    stream, sep, value = text.partition("=")
+    if not sep:
+        raise ValueError(f"{option}: expected STREAM=VALUE (e.g. B=1000), got {text!r}")
+    try:
+        return stream_of(stream.strip()), parse(value.strip())
+    except ValueError as exc:
+        raise ValueError(f"{option} {text}: {exc}") from None
+
+
+def _factor(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"expected a positive factor, got {text!r}")
+    return value
+
+
+def _order(text: str) -> str:
+    from hybridreg.diagnosis import QUAT_ORDERS
+
+    if text not in QUAT_ORDERS:
+        raise ValueError(f"expected wxyz or xyzw, got {text!r}")
+    return text
+
+
+def add_check_arguments(solve) -> None:
+    checks = solve.add_argument_group("checks against silent failure, and the fixes they name")
     checks.add_argument(
         "--strict",
         action="store_true",
-        help=f"exit {EXIT_STRICT}, writing nothing, when any warning fires "
-        "(quaternion order, lock labels, undetermined directions, ...)",
+        help=f"exit {EXIT_STRICT}, writing nothing, when the verdict has a finding that makes "
+        "the answer unusable (a misfit, wrong lock labels, no convergence, ...)",
     )
     checks.add_argument(
         "--quat-order",
-        choices=QUAT_ORDERS,
-        default="wxyz",
-        help="quaternion order of the combined CSV's A_qw..A_qz columns, "
-        "i.e. what the headers qw, qx, qy, qz hold (default wxyz)",
+        action="append",
+        default=[],
+        metavar="[STREAM=]ORDER",
+        help="quaternion order, wxyz or xyzw: ORDER for every stream of a combined CSV "
+        "(what its headers qw, qx, qy, qz hold; default wxyz), STREAM=ORDER for one "
+        "stream (A/tracker, B/serial, C/parallel; repeatable)",
     )
+    checks.add_argument(
+        "--invert",
+        action="append",
+        default=[],
+        metavar="STREAM",
+        help="invert every pose of a stream (A/tracker, B/serial, C/parallel) after "
+        "reading it: for a log written in the other frame direction (repeatable)",
+    )
+    checks.add_argument(
+        "--length-scale",
+        action="append",
+        default=[],
+        metavar="STREAM=FACTOR",
+        help="multiply a stream's lengths by FACTOR after reading it, e.g. C=1000 for a "
+        "stream in metres among millimetres (repeatable)",
+    )
+
+
+def stream_fixes(args):
+    """(the whole-file quaternion order or None, {stream: order}, [streams], {stream: factor})."""
+    from hybridreg.diagnosis import stream_of
+
+    whole = None
+    per_stream: Dict[str, str] = {}
+    for item in args.quat_order:
+        if "=" in item:
+            stream, order = _stream_value("--quat-order", item, _order)
+            per_stream[stream] = order
+        else:
+            try:
+                whole = _order(item)
+            except ValueError as exc:
+                raise ValueError(f"--quat-order: {exc}") from None
+    inverted = []
+    for item in args.invert:
+        try:
+            inverted.append(stream_of(item))
+        except ValueError as exc:
+            raise ValueError(f"--invert: {exc}") from None
+    scales = dict(_stream_value("--length-scale", item, _factor) for item in args.length_scale)
+    return whole, per_stream, inverted, scales
 
 
 class _Input(NamedTuple):
     data: Any  # hybridreg.io.Dataset
-    read_as: Optional[str]  # quaternion order the file was read in, when it has quaternions
-    fix: Optional[str]  # how to read it in the other order
+    read_as: Dict[str, str]  # per stream, the quaternion order it is read in (when it has one)
     frames: Optional[Dict[str, str]]  # frame names for --output-format
 
 
@@ -117,53 +189,66 @@ def _check_input_choice(args) -> None:
                 raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
     if args.bag is None:
         _no_bag_options(args)
-    if args.quat_order != "wxyz" and (
-        args.file is None or os.path.splitext(args.file)[1].lower() != ".csv"
-    ):
-        raise ValueError("--quat-order applies to the combined CSV only")
+
+
+def _native_orders(args) -> Dict[str, str]:
+    """Per stream, the quaternion order the input is read in ({} when it has none)."""
+    if args.file is not None and os.path.splitext(args.file)[1].lower() == ".csv":
+        return dict.fromkeys("ABC", "wxyz")  # the headers qw, qx, qy, qz
+    if any(getattr(args, n) for n in _LOGS) and (args.format or "tum") != "columns":
+        return dict.fromkeys("ABC", "xyzw")  # TUM and ethz-asl are scalar last
+    return {}
+
+
+def _apply_fixes(args, data, native: Dict[str, str], fixes):
+    """The data with the --quat-order, --invert and --length-scale fixes applied."""
+    from hybridreg.diagnosis import correct
+
+    whole, orders, inverted, scales = fixes
+    if (whole is not None or orders) and not native:
+        raise ValueError(
+            "--quat-order applies to inputs read from quaternions (a combined CSV, TUM or "
+            "ethz-asl logs)"
+        )
+    if whole is not None:
+        orders = {**dict.fromkeys("ABC", whole), **orders}
+    if not (orders or inverted or scales):
+        return data
+    A, B, C = correct(
+        data.A,
+        data.B,
+        data.C,
+        invert_streams=inverted,
+        quat_order=orders,
+        read_as=native,
+        length_scale=scales,
+    )
+    return dataclasses.replace(data, A=A, B=B, C=C)
 
 
 def load_input(args) -> _Input:
     from hybridreg import io
-    from hybridreg.checks import reorder_quaternions
     from hybridreg.streams import DEFAULT_MAX_DT, load_streams
 
     _check_input_choice(args)
+    fixes = stream_fixes(args)
+    native = _native_orders(args)
     max_dt = DEFAULT_MAX_DT if args.max_dt is None else args.max_dt
+    frames = None
     if args.bag is not None:
         from hybridreg.bags import load_bag
 
-        return _Input(
-            load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None, _bag_frames(args)
-        )
-    if args.file is None:
+        data = load_bag(args.bag, _bag_sources(args), max_dt=max_dt)
+        frames = _bag_frames(args)
+    elif args.file is None:
         logs = [getattr(args, n) for n in _LOGS]
         missing = [f"--{n}" for n, p in zip(_LOGS, logs) if not p]
         if missing:
             raise ValueError(f"missing {', '.join(missing)}: give all three logs")
-        kind = args.format or "tum"
-        data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler)
-        if kind == "columns":  # the header names each quaternion component
-            return _Input(data, None, None, None)
-        return _Input(
-            data,
-            "xyzw",
-            f"the {kind} format is scalar last (qx qy qz qw); for a "
-            "file that is scalar first, use --format columns with a header naming qw "
-            "first",
-            None,
-        )
-    data = io.load(args.file)
-    if io.file_format(args.file) != "csv":
-        return _Input(data, None, None, None)
-    if args.quat_order == "xyzw":
-        data = io.Dataset(
-            *(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
-            data.fixed,
-            data.path,
-        )
-    other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
-    return _Input(data, args.quat_order, f"rerun with --quat-order {other}", None)
+        data = load_streams(*logs, format=args.format or "tum", max_dt=max_dt, euler=args.euler)
+    else:
+        data = io.load(args.file)
+    return _Input(_apply_fixes(args, data, native, fixes), native, frames)
 
 
 def _no_bag_options(args) -> None:
@@ -225,22 +310,16 @@ def error_bars(data, reg):
     return _ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)
 
 
-def check_messages(data, reg, bars, read_as, fix, caught) -> List[str]:
-    """Warnings of the solve and of the checks against silent failure, one line each."""
-    from hybridreg import checks
-    from hybridreg.errors import GaugeWarning
+def findings(data, reg, bars) -> List[Any]:
+    """The verdict's findings (hybridreg.verdict.Finding); for D-K, what the analysis at
+    its answer leaves undetermined replaces the groups' own gauge note."""
+    from hybridreg.findings import undetermined_finding
 
-    found = [
-        checks.lock_labels(data.A, data.B, data.C, data.fixed),
-        checks.undetermined(bars and bars.observability, data.A, data.B, data.C, data.fixed),
-    ]
-    if read_as is not None:
-        found.insert(0, checks.quaternion_order(data.A, data.B, data.C, data.fixed, read_as, fix))
-    found = [m for m in found if m]
-    gauge_explained = any(m.startswith("undetermined") for m in found)
-    solver = [
-        f"{w.category.__name__}: {_one_line(w.message)}"
-        for w in caught
-        if not (gauge_explained and issubclass(w.category, GaugeWarning))
-    ]
-    return solver + found
+    found = list(reg.verdict.findings)
+    if reg.method == "dk" and bars is not None:
+        found = [f for f in found if f.code != "undetermined"]
+        labels = reg.details.get("fixed")
+        extra = undetermined_finding(bars.observability, data.A, data.B, data.C, labels)
+        if extra is not None:
+            found.append(extra)
+    return found

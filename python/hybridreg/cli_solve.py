@@ -7,7 +7,7 @@ import math
 import os
 import sys
 import warnings
-from typing import Any, Dict, List
+from typing import Any, Dict
 
 import numpy as np
 
@@ -93,7 +93,18 @@ def _pose_summary(T: np.ndarray, error_bars=None, row: int = 0) -> Dict[str, Any
     return summary
 
 
-def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None) -> Dict[str, Any]:
+def _verdict_summary(found) -> Dict[str, Any]:
+    return {
+        "ok": not found,
+        "usable": not any(f.unusable for f in found),
+        "findings": [
+            {"code": f.code, "message": f.message, "fix": f.fix, "unusable": f.unusable}
+            for f in found
+        ],
+    }
+
+
+def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[str, Any]:
     """Everything ``solve`` prints, as a JSON-ready dict."""
     rot_deg = np.asarray(reg.rotation_residuals_deg)
     trans = np.asarray(reg.translation_residuals)
@@ -106,6 +117,7 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
         "fixed": labels,
         "fixed_from": "file" if data.fixed is not None else "detected",
         "method": reg.method,
+        "verdict": _verdict_summary(found),
         "converged": reg.converged,
         "iterations": reg.iterations,
         "length_unit": getattr(data, "length_unit", ""),
@@ -131,7 +143,7 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
         "weights": reg.weights,
         "solve_time_s": reg.solve_time_s,
         "message": reg.message,
-        "warnings": caught,
+        "warnings": [str(f) for f in found],
         "details": reg.details,
     }
     if reg.noise is not None:
@@ -183,7 +195,7 @@ def _check_outputs(args) -> None:
 
 def run_solve(args) -> int:
     from hybridreg import io
-    from hybridreg.cli_inputs import check_messages, error_bars, load_input
+    from hybridreg.cli_inputs import error_bars, findings, load_input
 
     _check_method_options(args)
     if args.weighting is not None:
@@ -197,19 +209,21 @@ def run_solve(args) -> int:
         from hybridreg._html import plotly_io
 
         plotly_io()  # fail before solving, not after it
-    data, read_as, fix, frames = load_input(args)
+    data, read_as, frames = load_input(args)
     truth = io.load_truth(args.truth) if args.truth else None
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # every warning is in the verdict's findings
         reg = _solve(args, data)
     bars = error_bars(data, reg)
-    messages = check_messages(data, reg, bars, read_as, fix, caught)
-    tag = "strict" if args.strict else "warning"
-    for message in messages:
-        print(f"{PROG}: {tag}: {message}", file=sys.stderr)
-    if args.strict and messages:
+    found = findings(data, reg, bars)
+    unusable = any(f.unusable for f in found)
+    for finding in found:
+        tag = "strict" if args.strict and finding.unusable else "warning"
+        print(f"{PROG}: {tag}: {finding}", file=sys.stderr)
+    if args.strict and unusable:
         return EXIT_STRICT
-    report = solve_report(args, data, reg, messages, truth, bars)
+    messages = [str(f) for f in found]
+    report = solve_report(args, data, reg, found, truth, bars)
     if args.json:
         text = io.dumps_json(report)
         if args.json == "-":

@@ -110,8 +110,12 @@ def solve_dk(
         When a group's translations leave directions undetermined.
     """
     options = dk_options(method, translation)
-    outcome = _core.solve_dk(
-        as_array("A", A), as_array("B", B), as_array("C", C), as_labels(fixed), options
-    )
+    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
+    labels = as_labels(fixed)
+    outcome = _core.solve_dk(A, B, C, labels, options)
     emit(outcome.warnings, stacklevel=2)
-    return dk_registration(outcome)
+    reg = dk_registration(
+        outcome, lambda details: dk_verdict(details, outcome.warnings, A, B, C, labels)
+    )
+    warn(reg.verdict, stacklevel=2)
+    return reg

@@ -11,6 +11,7 @@ from hybridreg import _core
 from hybridreg import uncertainty as _uncertainty
 from hybridreg._validate import as_array, as_labels, parse_count
 from hybridreg._validate import is_positive as _positive
+from hybridreg.findings import pn_verdict
 from hybridreg.registration import (
     Registration,
     chain_fields,
@@ -19,6 +20,7 @@ from hybridreg.registration import (
     labels_array,
     warning_texts,
 )
+from hybridreg.verdict import warn
 
 LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 INITS = ("dk", "multistart")
@@ -229,7 +231,7 @@ def pn_options(
     return options
 
 
-def pn_details(outcome, weighting, loss, options) -> dict:
+def pn_details(outcome, weighting, loss, options, verdict) -> dict:
     """details of a PN Registration (the README lists the keys)."""
     result = outcome.registration
     sigmas = result.sigmas
@@ -243,7 +245,7 @@ def pn_details(outcome, weighting, loss, options) -> dict:
     if outcome.init_reason:
         details["init_reason"] = outcome.init_reason
     if outcome.has_dk:
-        details["dk"] = dk_registration(outcome.dk)
+        details["dk"] = dk_registration(outcome.dk, _verdict_too(verdict))
         details["init_warnings"] = warning_texts(outcome.dk.warnings)
     details["fixed"] = (
         details["dk"].details["fixed"] if outcome.has_dk else labels_array(outcome.fixed)
@@ -312,13 +314,27 @@ def pn_details(outcome, weighting, loss, options) -> dict:
     return details
 
 
-def pn_registration(outcome, weighting, loss, options, noise_model="absolute") -> Registration:
-    """The Registration of a core PN outcome."""
+def _verdict_too(verdict):
+    """The D-K start's verdict: the solve's (they share the data's checks)."""
+
+    def verdict_of(details):
+        del details["consistency"], details["mislabels"]
+        return verdict
+
+    return verdict_of
+
+
+def pn_registration(
+    outcome, weighting, loss, options, data, noise_model="absolute"
+) -> Registration:
+    """The Registration of a core PN outcome; data: (A, B, C, the labels given)."""
     result = outcome.registration
-    details = pn_details(outcome, weighting, loss, options)
     error_bars = _uncertainty.make_uncertainty(
         outcome.analysis, _RULE_NAMES[options.gauge_rule], np.array(options.gauge_prior)
     )
+    multistart_asked = options.init == _INITS["multistart"]
+    verdict = pn_verdict(outcome, error_bars.observability, *data, multistart_asked)
+    details = pn_details(outcome, weighting, loss, options, verdict)
     return Registration(
         **chain_fields(outcome, outcome.residuals),
         method="pn",
@@ -336,6 +352,7 @@ def pn_registration(outcome, weighting, loss, options, noise_model="absolute") -
         translation_std=error_bars.translation_std,
         observability=error_bars.observability,
         noise=_noise_dict(outcome.ml, noise_model) if outcome.has_ml else None,
+        verdict=verdict,
     )
 
 
@@ -487,9 +504,12 @@ def solve_pn(
         noise_model=noise_model,
     )
     A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
+    labels = as_labels(fixed)
     if isinstance(start, str):
-        outcome = _core.solve_pn(A, B, C, as_labels(fixed), options)
+        outcome = _core.solve_pn(A, B, C, labels, options)
     else:
-        outcome = _core.solve_pn(A, B, C, as_labels(fixed), options, *start)
+        outcome = _core.solve_pn(A, B, C, labels, options, *start)
     emit(outcome.warnings, stacklevel=2)
-    return pn_registration(outcome, weighting, loss, options, noise_model)
+    reg = pn_registration(outcome, weighting, loss, options, (A, B, C, labels), noise_model)
+    warn(reg.verdict, stacklevel=2)
+    return reg

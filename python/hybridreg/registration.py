@@ -11,6 +11,7 @@ import numpy as np
 
 from hybridreg import _core
 from hybridreg.errors import GaugeWarning, HybridregWarning
+from hybridreg.verdict import Verdict
 
 # Lock groups and their motion (the core's thresholds, see cpp/include/hybridreg/groups.hpp).
 DETECT_ROTATION_DEG = float(_core.DETECT_ROTATION_DEG)
@@ -99,6 +100,9 @@ class Registration:
         PN with ``weighting="ml"`` only: the sensor noise per stream 'A',
         'B', 'C', as (rotation deg, translation in the length unit), or the
         proportion of the nominal values for ``noise_model="relative"``.
+    verdict : hybridreg.verdict.Verdict
+        Whether the answer can be trusted: ``verdict.ok``, or its findings
+        (docs/faults.md), each also given as a warning.
     """
 
     X: np.ndarray
@@ -123,6 +127,7 @@ class Registration:
     translation_std: Optional[np.ndarray] = None
     observability: Optional[Any] = None  # hybridreg.uncertainty.Observability
     noise: Optional[Dict[str, Any]] = None
+    verdict: Verdict = Verdict()
 
     def __post_init__(self) -> None:
         # Results are values: freeze the arrays too.
@@ -294,10 +299,11 @@ def labels_array(text: str) -> np.ndarray:
     return np.frombuffer(text.replace(" ", "\0").encode("utf-32-le"), dtype="<U1").copy()
 
 
-def dk_registration(outcome) -> Registration:
-    """The Registration of a core D-K outcome."""
+def dk_registration(outcome, verdict_of) -> Registration:
+    """The Registration of a core D-K outcome; verdict_of(details) gives its verdict."""
     fields = outcome.fields
     details = fields["details"]
+    fields["verdict"] = verdict_of(details)
     details["groups"] = {k: _ax_yb_from_fields(v) for k, v in details["groups"].items()}
     details["motion"] = {k: _new_group_diversity(v) for k, v in details["motion"].items()}
     return _new_dk_registration(fields)

@@ -81,7 +81,7 @@ def report(
     labels = _labels(registration, fixed, n)
     page = Page(title or f"hybridreg: {_method_name(registration)} registration, {n} measurements")
     page.add(f"<h1>{esc(page.title)}</h1>")
-    page.add(_verdict(registration, length_unit))
+    page.add(_verdict(registration, length_unit, warnings))
     page.add(_answer(registration, warnings, length_unit))
     page.add('<h2 id="chain">The chain in 3D (tracker frame)</h2>')
     page.add(_chain_caption(length_unit))
@@ -131,7 +131,7 @@ _UNKNOWNS = (
 )
 
 
-def _verdict(reg, unit: str) -> str:
+def _verdict(reg, unit: str, warnings: Sequence[str] = ()) -> str:
     rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
     parts = [
         f"{_method_name(reg)} "
@@ -147,7 +147,6 @@ def _verdict(reg, unit: str) -> str:
             if reg.outliers
             else "no outliers flagged"
         )
-    bad = not reg.converged or bool(reg.outliers)
     obs = reg.observability
     if obs is not None:
         parts.append(
@@ -155,7 +154,10 @@ def _verdict(reg, unit: str) -> str:
             if obs.rank_deficiency
             else "the data determine all 18 parameters"
         )
-        bad = bad or bool(obs.rank_deficiency)
+    verdict = reg.verdict
+    parts.insert(0, "Verdict: ok" if verdict.ok else f"Verdict: {verdict}")
+    # Green only without any finding (the verdict's, and the caller's warnings).
+    bad = not verdict.ok or bool(warnings)
     return f'<p class="verdict{" bad" if bad else ""}">' + esc("; ".join(parts)) + ".</p>"
 
 
