@@ -8,7 +8,7 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
-from conftest import pose_errors, core_options, rotation_error_deg
+from conftest import core_options, pose_errors, rotation_error_deg
 from hybridreg import _core, reference
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning, HybridregWarning

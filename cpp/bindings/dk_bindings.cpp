@@ -267,10 +267,9 @@ void RegisterAxYbAndDk(py::module_& m) {
   m.attr("MAX_ANGLE_MISMATCH") = kMaxAngleMismatch;
   m.attr("MAX_LENGTH_RATIO") = kMaxLengthRatio;
   py::class_<GroupConsistency>(m, "GroupConsistency")
-      .def_property_readonly("group",
-                             [](const GroupConsistency& g) {
-                               return std::string(1, static_cast<char>(g.group));
-                             })
+      .def_property_readonly(
+          "group",
+          [](const GroupConsistency& g) { return std::string(1, static_cast<char>(g.group)); })
       .def_readonly("size", &GroupConsistency::size)
       .def_readonly("pairs", &GroupConsistency::pairs)
       .def_readonly("motion_deg", &GroupConsistency::motion_deg)

@@ -25,8 +25,8 @@
 #include <cmath>
 #include <optional>
 #include <stdexcept>
-#include <utility>
 #include <string>
+#include <utility>
 
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
@@ -292,8 +292,10 @@ std::optional<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> RotationsFromTranslat
     cross.noalias() += ta * tb.transpose();
     spread_b.noalias() += tb * tb.transpose();
   }
-  const Eigen::Vector3d extents =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(spread_b).eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  const Eigen::Vector3d extents = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(spread_b)
+                                      .eigenvalues()
+                                      .cwiseMax(0.0)
+                                      .cwiseSqrt();
   if (!(extents(1) >= kMinTranslationPlane * extents(2)) || extents(2) <= 0.0) return std::nullopt;
   const Eigen::Matrix3d ry = ProjectToRotation(cross);
   return std::make_pair(
@@ -384,8 +386,8 @@ AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options)
     if (!result.li_reliable && !result.shah_reliable) {
       const auto rotations = RotationsFromTranslations(A, B);
       if (!rotations) throw std::invalid_argument(UnreliableMessage(li.singular_values, shah.gap));
-      const Translations t = SolveTranslations(A, B, rotations->second, rotations->second,
-                                               sums.ra)[0];
+      const Translations t =
+          SolveTranslations(A, B, rotations->second, rotations->second, sums.ra)[0];
       result.X = MakePose(rotations->first, t.tx);
       result.Y = MakePose(rotations->second, t.ty);
       result.method = AxYbMethod::kTranslations;

@@ -78,8 +78,8 @@ std::vector<double> SquaredResiduals(const Streams& s, const AxYbResult& fit) {
   std::vector<double> squares;
   squares.reserve(s.p.size());
   for (std::size_t i = 0; i < s.p.size(); ++i) {
-    const double r = RotationAngle(rv * s.q[i].topLeftCorner<3, 3>(),
-                                   s.p[i].topLeftCorner<3, 3>() * ru);
+    const double r =
+        RotationAngle(rv * s.q[i].topLeftCorner<3, 3>(), s.p[i].topLeftCorner<3, 3>() * ru);
     squares.push_back(r * r);
   }
   return squares;
@@ -185,13 +185,13 @@ GroupConsistency CheckGroup(const Streams& s, Lock lock, const AxYbResult* fit) 
     if (std::abs(lq) >= 0.5 * typical && std::abs(lq) > 0.0) ratios.push_back(lp / lq);
   }
   out.length_ratio = ratios.size() >= 3 ? Median(ratios) : kNaN;
-  out.lengths_agree = !(out.length_ratio < 1.0 / kMaxLengthRatio ||
-                        out.length_ratio > kMaxLengthRatio);
+  out.lengths_agree =
+      !(out.length_ratio < 1.0 / kMaxLengthRatio || out.length_ratio > kMaxLengthRatio);
 
   // A residual below kFitFloorFraction of the motion is no fault (a weakly
   // moving group's fit is inexact to about that on exact data).
-  const double floor = std::max({out.invariant_noise_deg, kNoiseFloorDeg,
-                                 kFitFloorFraction * out.motion_deg});
+  const double floor =
+      std::max({out.invariant_noise_deg, kNoiseFloorDeg, kFitFloorFraction * out.motion_deg});
   out.fit_noise_deg = FitNoiseDeg(s, fit, std::sqrt(kMaxFitNoiseRatio) * floor);
   out.fit_noise_ratio = out.fit_noise_deg <= kNoiseFloorDeg
                             ? 0.0
@@ -242,10 +242,9 @@ void CheckAnswer(const Poses& A, const Poses& B, const Poses& C, const std::vect
       fit.X = Invert(Y) * mean * X;
       fit.Y = Z;
     }
-    const double floor = std::max({g.invariant_noise_deg, kNoiseFloorDeg,
-                                   kFitFloorFraction * g.motion_deg});
-    g.answer_noise_deg =
-        NoiseDeg(SquaredResiduals(GroupStreams(A, B, C, g.group, members), fit));
+    const double floor =
+        std::max({g.invariant_noise_deg, kNoiseFloorDeg, kFitFloorFraction * g.motion_deg});
+    g.answer_noise_deg = NoiseDeg(SquaredResiduals(GroupStreams(A, B, C, g.group, members), fit));
     g.answer_noise_ratio = (g.answer_noise_deg / floor) * (g.answer_noise_deg / floor);
     g.answer_agrees = !(g.answer_noise_ratio > kMaxAnswerNoiseRatio);
     if (g.answer_noise_ratio <= kMaxFitNoiseRatio) g.fit_agrees = true;
@@ -290,9 +289,8 @@ std::vector<Mislabel> FindMislabels(const Poses& A, const Poses& B, const Poses&
       mean = ChordalMean(near);
     }
     const double max_rotation = std::max(kDetectRotationDeg, kMislabelScatter * Median(rotations));
-    const double max_translation =
-        std::max(kDetectTranslationFraction * LengthScale({&stream}),
-                 kMislabelScatter * Median(translations));
+    const double max_translation = std::max(kDetectTranslationFraction * LengthScale({&stream}),
+                                            kMislabelScatter * Median(translations));
     for (std::size_t k = 0; k < members.size(); ++k) {
       if (rotations[k] > max_rotation || translations[k] > max_translation) {
         out.push_back({members[k], lock, rotations[k], translations[k]});

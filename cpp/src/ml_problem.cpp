@@ -125,8 +125,8 @@ Eigen::VectorXd MlProblem::WithoutGauges(const Eigen::VectorXd& step,
   }
   // Orthogonal projection in the tangent metric of X, Y, Z (the gauges do not
   // move the group poses).
-  const Eigen::MatrixXd q = basis.householderQr().householderQ() *
-                            Eigen::MatrixXd::Identity(kTangentSize, basis.cols());
+  const Eigen::MatrixXd q =
+      basis.householderQr().householderQ() * Eigen::MatrixXd::Identity(kTangentSize, basis.cols());
   Eigen::VectorXd out = step;
   out.head<kTangentSize>() -= q * (q.transpose() * step.head<kTangentSize>());
   return out;

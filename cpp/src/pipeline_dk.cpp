@@ -102,8 +102,8 @@ DkOutcome RunDk(const Problem& problem, const DkOptions& options) {
     outcome.groups.push_back(Describe(sub.solution, where, &outcome.warnings));
     outcome.message.append("; ").append(outcome.groups.back().message);
   }
-  outcome.consistency = CheckConsistency(problem.A, problem.B, problem.C, problem.fixed,
-                                         &outcome.result.subproblems);
+  outcome.consistency =
+      CheckConsistency(problem.A, problem.B, problem.C, problem.fixed, &outcome.result.subproblems);
   outcome.residuals = ComputeResiduals(problem.A, problem.B, problem.C, outcome.result.X,
                                        outcome.result.Y, outcome.result.Z);
   outcome.solve_time_s = SecondsSince(start);

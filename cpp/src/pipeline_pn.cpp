@@ -152,8 +152,7 @@ PnOutcome RunPn(const Problem& problem, const PnPipelineOptions& options, const 
     outcome.consistency = outcome.dk.consistency;
     outcome.mislabels = outcome.dk.mislabels;
   } else {
-    outcome.consistency =
-        CheckConsistency(problem.A, problem.B, problem.C, problem.fixed, nullptr);
+    outcome.consistency = CheckConsistency(problem.A, problem.B, problem.C, problem.fixed, nullptr);
     if (problem.labels_given) {
       outcome.mislabels = FindMislabels(problem.A, problem.B, problem.C, problem.fixed);
     }

@@ -31,9 +31,9 @@ namespace hybridreg {
 // length ratio within 0.83-1.2, while one stream inverted or in another
 // quaternion order gave fit ratios >= 18, and readings paired off by one an
 // angle mismatch >= 0.2.
-inline constexpr double kMaxFitNoiseRatio = 12.0;    // (fit / invariant noise)^2
-inline constexpr double kMaxAngleMismatch = 0.15;    // median |dtheta| / median theta
-inline constexpr double kMaxLengthRatio = 2.0;       // and its inverse
+inline constexpr double kMaxFitNoiseRatio = 12.0;  // (fit / invariant noise)^2
+inline constexpr double kMaxAngleMismatch = 0.15;  // median |dtheta| / median theta
+inline constexpr double kMaxLengthRatio = 2.0;     // and its inverse
 // The angle test needs motions well above the noise: with 0.5 deg per axis on
 // both streams the mismatch of clean data is 0.067 at 10 deg.
 inline constexpr double kMinTestedMotionDeg = 10.0;
@@ -41,20 +41,21 @@ inline constexpr double kMinTestedMotionDeg = 10.0;
 // invariant noise)^2 on a consistent group: a 10x misfit. The paper's
 // unweighted PN fits rotations a few times worse than the noise by design.
 inline constexpr double kMaxAnswerNoiseRatio = 100.0;
-inline constexpr double kMinScrewAngleDeg = 5.0;     // screw translation needs an axis
+inline constexpr double kMinScrewAngleDeg = 5.0;       // screw translation needs an axis
 inline constexpr double kMaxPureTranslationDeg = 1.0;  // below: compare |t| instead
-inline constexpr int kConsistencyStrides = 3;        // pairs (i, i + k), k = 1..3
+inline constexpr int kConsistencyStrides = 3;          // pairs (i, i + k), k = 1..3
 
 struct GroupConsistency {
   Lock group = Lock::kNone;
   int size = 0;
   int pairs = 0;
-  double motion_deg = 0.0;          // median relative rotation angle of the pairs
-  double angle_mismatch = 0.0;      // median |theta_P - theta_Q| / motion_deg (NaN: too little motion)
-  double invariant_noise_deg = 0.0;  // per-axis rotation noise of P and Q from the angle differences
-  double fit_noise_deg = 0.0;        // the same from the group's own fit (NaN: not solved)
-  double fit_noise_ratio = 0.0;      // (fit / invariant)^2 (NaN: not solved)
-  double length_ratio = 1.0;         // median screw translation of P over Q's (NaN: too few)
+  double motion_deg = 0.0;      // median relative rotation angle of the pairs
+  double angle_mismatch = 0.0;  // median |theta_P - theta_Q| / motion_deg (NaN: too little motion)
+  double invariant_noise_deg =
+      0.0;                       // per-axis rotation noise of P and Q from the angle differences
+  double fit_noise_deg = 0.0;    // the same from the group's own fit (NaN: not solved)
+  double fit_noise_ratio = 0.0;  // (fit / invariant)^2 (NaN: not solved)
+  double length_ratio = 1.0;     // median screw translation of P over Q's (NaN: too few)
   bool motions_agree = true;
   bool fit_agrees = true;
   bool lengths_agree = true;

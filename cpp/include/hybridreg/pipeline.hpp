@@ -69,8 +69,8 @@ AxYbOutcome RunAxYb(const ArrayView& A, const ArrayView& B, const AxYbOptions& o
 struct DkOutcome {
   DkResult result;
   std::vector<Lock> fixed;
-  std::vector<GroupMotion> motions;  // C, B, A order
-  std::vector<AxYbReport> groups;    // as result.subproblems
+  std::vector<GroupMotion> motions;           // C, B, A order
+  std::vector<AxYbReport> groups;             // as result.subproblems
   std::vector<GroupConsistency> consistency;  // of the data, with the groups' fits
   std::vector<Mislabel> mislabels;            // given labels the data contradict
   Residuals residuals;
@@ -146,7 +146,7 @@ struct PnOutcome {
   DkOutcome dk;            // the D-K start, when init is kDk
   std::uint64_t seed = 0;  // the multistart's seed, when it ran
   bool has_ml = false;
-  MlResult ml;  // the ML estimate, when options.ml
+  MlResult ml;                                // the ML estimate, when options.ml
   std::vector<GroupConsistency> consistency;  // of the data (the D-K start's, when it ran)
   std::vector<Mislabel> mislabels;            // given labels the data contradict
   GaugeFix gauge;
