@@ -186,7 +186,7 @@ def test_solve_prints_poses_residuals_and_diagnostics(capsys, tmp_path):
         "Z: parallel base -> serial flange",
         "quaternion (w, x, y, z)",
         "rotation (deg)",
-        "translation (length unit of the input)",
+        "translation (mm)",
         "Outliers: not assessed by D-K",
         f"D-K candidate {report['details']['choice']}",
     ):

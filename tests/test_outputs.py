@@ -20,7 +20,7 @@ PRINTED = 1e-6
 def data_file(tmp_path):
     sim = hybridreg.simulate(seed=21, **NOISE)
     path = tmp_path / "d.csv"
-    io.save(path, sim.A, sim.B, sim.C, sim.fixed)
+    io.save(path, sim.A, sim.B, sim.C, sim.fixed, length_unit="mm")
     return path
 
 
@@ -46,7 +46,7 @@ def test_error_bars_in_text_and_json(capsys, tmp_path, data_file, method):
     lines = [line for line in out.splitlines() if "±" in line]
     assert len(lines) == 6  # translation and rotation of X, Y, Z
     first = f"{report['X']['translation_std'][0]:.2g}"
-    assert re.search(rf"translation \(length unit of the input\)  x -?[0-9.]+ ± {first}", out)
+    assert re.search(rf"translation \(mm\)  x -?[0-9.]+ ± {first}", out)
     assert "deg about the tool frame's x, y, z" in out
     assert "reweightings" not in out and "polish_steps" not in out  # counters: JSON only
 

@@ -102,6 +102,18 @@ def _seed(text: str) -> int:
     return _integer(text, 0, "an integer seed")
 
 
+def add_length_unit_argument(parser) -> None:
+    from hybridreg.io import LENGTH_UNITS
+
+    parser.add_argument(
+        "--length-unit",
+        choices=tuple(LENGTH_UNITS),
+        default=None,
+        help="unit of the input's lengths, for a file that does not declare it "
+        "(# length_unit: mm); one that does must agree",
+    )
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -321,6 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     from hybridreg.cli_inputs import add_check_arguments, add_stream_arguments
 
+    add_length_unit_argument(solve)
     add_stream_arguments(solve)
     add_check_arguments(solve)
     solve.set_defaults(run=cli_solve.run_solve)
@@ -347,6 +360,7 @@ def _add_plan_parser(sub) -> None:
         metavar="FILE",
         help="candidate poses: the combined CSV without the A columns",
     )
+    add_length_unit_argument(plan)
     plan.add_argument("-k", type=_positive_count, default=5, help="how many (default 5)")
     plan.add_argument(
         "--criterion",

@@ -56,7 +56,7 @@ def run_simulate(args) -> int:
         seed=seed,
         **parse_noise(args.noise),
     )
-    io.save(args.out, sim.A, sim.B, sim.C, sim.fixed)
+    io.save(args.out, sim.A, sim.B, sim.C, sim.fixed, length_unit=sim.settings["length_unit"])
     try:
         io.save_truth(truth, sim, data_path=args.out)
     except BaseException:
@@ -85,7 +85,7 @@ def run_plan(args) -> int:
     from hybridreg import io
     from hybridreg.plan import format_plan, load_candidates, plan_measurements
 
-    data = io.load(args.file)
+    data = io.load(args.file, length_unit=args.length_unit)
     candidates_B, candidates_C = load_candidates(args.candidates)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

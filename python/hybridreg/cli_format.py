@@ -60,7 +60,7 @@ def _pose_with_error_bars(pose: Dict[str, Any], key: str, unit: str) -> List[str
     return lines
 
 
-def _diagnostics(report: Dict[str, Any]) -> List[str]:
+def _diagnostics(report: Dict[str, Any], unit: str) -> List[str]:
     """The short facts behind the answer; every counter stays in the JSON's details."""
     details = report["details"]
     lines = []
@@ -68,7 +68,7 @@ def _diagnostics(report: Dict[str, Any]) -> List[str]:
     if isinstance(uncertainty, dict):
         lines.append(
             f"  noise estimated from the residuals: {uncertainty['sigma_rot']:.3g} per "
-            f"rotation entry, {uncertainty['sigma_trans']:.3g} per translation "
+            f"rotation entry, {uncertainty['sigma_trans']:.3g} {unit} per translation "
             "component"
         )
     bars = report.get("error_bars")
@@ -87,6 +87,8 @@ def _diagnostics(report: Dict[str, Any]) -> List[str]:
 
 
 def format_solve(report: Dict[str, Any]) -> str:
+    from hybridreg.io import LENGTH_UNITS, unit_label
+
     lines = []
     lines.append(
         f"{report['input']}: {report['n']} measurements; lock groups "
@@ -107,7 +109,14 @@ def format_solve(report: Dict[str, Any]) -> str:
         "Y": "Y: serial base -> tracker",
         "Z": "Z: parallel base -> serial flange",
     }
-    unit = report.get("length_unit") or "length unit of the input"
+    unit = unit_label(report.get("length_unit"))
+    if not report.get("length_unit"):
+        lines.append(
+            f"Length unit: not declared by the input; lengths below are in its {unit} "
+            f"(declare it: --length-unit {'|'.join(LENGTH_UNITS)} or # length_unit: mm "
+            "in the file)"
+        )
+        lines.append("")
     for key in "XYZ":
         lines.append(names[key])
         lines.extend(_matrix_lines(np.array(report[key]["matrix"])))
@@ -136,7 +145,8 @@ def format_solve(report: Dict[str, Any]) -> str:
     )
     order = np.argsort(-np.asarray(res["translation"]))[:5]
     worst = ", ".join(
-        f"#{i} ({res['rotation_deg'][i]:.3g} deg, {res['translation'][i]:.3g})" for i in order
+        f"#{i} ({res['rotation_deg'][i]:.3g} deg, {res['translation'][i]:.3g} {unit})"
+        for i in order
     )
     lines.append(f"  largest translation residuals: {worst}")
     if report["method"] == "pn":
@@ -169,7 +179,7 @@ def format_solve(report: Dict[str, Any]) -> str:
             + note
             + ": "
             + "; ".join(
-                f"{k} {errs[k]['rotation_deg']:.4g} deg, {errs[k]['translation']:.4g}"
+                f"{k} {errs[k]['rotation_deg']:.4g} deg, {errs[k]['translation']:.4g} {unit}"
                 for k in "XYZ"
             )
         )
@@ -191,14 +201,14 @@ def format_solve(report: Dict[str, Any]) -> str:
         )
     else:
         lines.append(f"  cost (eq. 10) {cost:.6g}")
-    lines.extend(_diagnostics(report))
+    lines.extend(_diagnostics(report, unit))
     return "\n".join(lines)
 
 
 def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     """Per-measurement residual bars, coloured by lock group, outliers marked."""
     from hybridreg.demo import pyplot
-    from hybridreg.io import atomic_write
+    from hybridreg.io import atomic_write, unit_label
 
     plt = pyplot()
 
@@ -216,7 +226,7 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.25 * rot.size + 2.0), 5.5), sharex=True)
     for ax, values, label in (
         (axes[0], rot, "rotation (deg)"),
-        (axes[1], trans, "translation (input unit)"),
+        (axes[1], trans, f"translation ({unit_label(report.get('length_unit'))})"),
     ):
         bars = ax.bar(idx, values, color=[colors.get(str(f), "#7f7f7f") for f in fixed])
         for i in report["outliers"]:

@@ -157,11 +157,8 @@ def load_input(args) -> _Input:
     if io.file_format(args.file) != "csv":
         return _Input(data, None, None, None)
     if args.quat_order == "xyzw":
-        data = io.Dataset(
-            *(reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C)),
-            data.fixed,
-            data.path,
-        )
+        A, B, C = (reorder_quaternions(T, "wxyz") for T in (data.A, data.B, data.C))
+        data = dataclasses.replace(data, A=A, B=B, C=C)
     other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
     return _Input(data, args.quat_order, f"rerun with --quat-order {other}", None)
 

@@ -108,7 +108,7 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
         "method": reg.method,
         "converged": reg.converged,
         "iterations": reg.iterations,
-        "length_unit": getattr(data, "length_unit", ""),
+        "length_unit": data.length_unit or None,
         "X": _pose_summary(reg.X, error_bars, 0),
         "Y": _pose_summary(reg.Y, error_bars, 1),
         "Z": _pose_summary(reg.Z, error_bars, 2),
@@ -198,6 +198,7 @@ def run_solve(args) -> int:
 
         plotly_io()  # fail before solving, not after it
     data, read_as, fix, frames = load_input(args)
+    data = io.with_length_unit(data, args.length_unit)
     truth = io.load_truth(args.truth) if args.truth else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -231,7 +232,7 @@ def run_solve(args) -> int:
             fixed=data.fixed,
             warnings=messages,
             title=f"hybridreg solve {os.path.basename(source)}",
-            length_unit=getattr(data, "length_unit", None) or "length unit",
+            length_unit=data.length_unit,
         )
     if args.output_format:
         from hybridreg.export import format_output

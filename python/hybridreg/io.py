@@ -9,12 +9,17 @@ Formats (the README, "File formats", has examples):
   position first, then the unit quaternion, scalar first (w, x, y, z);
   ``fixed`` is ``A``, ``B``, ``C`` or empty (the column may be left out).
   Columns may come in any order; blank lines and lines starting with ``#``
-  are skipped. A quaternion whose norm is off 1 by more than
-  ``QUATERNION_TOLERANCE`` is refused, others are normalised.
+  are skipped, except a declaration of the length unit, ``# length_unit: mm``.
+  A quaternion whose norm is off 1 by more than ``QUATERNION_TOLERANCE`` is
+  refused, others are normalised.
 - **NPZ**: arrays ``A``, ``B``, ``C`` of shape (n, 4, 4), optional ``fixed``
-  (n strings).
+  (n strings) and ``length_unit`` (one string).
 - **JSON**: an object with the same keys: ``A``, ``B``, ``C`` lists of 4x4
-  matrices (lists of rows), optional ``fixed`` list of strings.
+  matrices (lists of rows), optional ``fixed`` list of strings and
+  ``length_unit`` string.
+
+The length unit is one of ``LENGTH_UNITS`` (``Dataset.length_unit``; "" when
+the file does not declare it and the caller does not give it).
 
 A file whose labels are all empty has no labels (``Dataset.fixed is None``):
 the solvers detect the lock groups. Every fault raises ``ValueError`` with
@@ -26,6 +31,7 @@ write leaves nothing behind and an existing file untouched.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -49,6 +55,10 @@ FORMATS = ("csv", "npz", "json")
 POSE_KEYS = ("A", "B", "C")
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 CSV_COLUMNS = ("fixed",) + tuple(f"{k}_{f}" for k in POSE_KEYS for f in _POSE_FIELDS)
+# The length units a file may declare, in metres.
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "in": 0.0254}
+UNKNOWN_UNIT_LABEL = "length unit"
+_UNIT_LINE = re.compile(r"^\s*#\s*length_unit\s*:\s*(.*?)\s*$")
 
 
 @dataclass(frozen=True)
@@ -64,6 +74,9 @@ class Dataset:
         only empty ones): the solvers then detect the groups.
     path : str
         The file read.
+    length_unit : str
+        Unit of the translations, one of ``LENGTH_UNITS``, or "" when neither
+        the file nor the caller declared it.
     """
 
     A: np.ndarray
@@ -71,9 +84,60 @@ class Dataset:
     C: np.ndarray
     fixed: Optional[np.ndarray]
     path: str = ""
+    length_unit: str = ""
 
     def __len__(self) -> int:
         return int(self.A.shape[0])
+
+
+# --- length units --------------------------------------------------------------
+
+
+def check_length_unit(where: str, unit: Any) -> str:
+    """``unit`` if it is one of ``LENGTH_UNITS``, else a ValueError naming ``where``."""
+    if not isinstance(unit, str) or unit not in LENGTH_UNITS:
+        raise ValueError(
+            f"{where}: length unit must be one of {', '.join(LENGTH_UNITS)}, got {unit!r}"
+        )
+    return unit
+
+
+def unit_label(unit: str) -> str:
+    """How a length is labelled: its unit, or "length unit" when it is not known."""
+    return unit or UNKNOWN_UNIT_LABEL
+
+
+def metres_per_unit(unit: str, why: str = "") -> float:
+    """Metres in one ``unit``; a ValueError naming ``--length-unit`` when it is unknown."""
+    if not unit:
+        raise ValueError(
+            f"the length unit of the input is not known{why}; give --length-unit "
+            f"{'|'.join(LENGTH_UNITS)} or declare it in the file (# length_unit: mm)"
+        )
+    return LENGTH_UNITS[check_length_unit("length_unit", unit)]
+
+
+def resolve_length_unit(path: str, declared: str, given: Optional[str]) -> str:
+    """The unit of ``path``: ``given`` (e.g. ``--length-unit``) if not None, else the
+    ``declared`` one; a given unit that disagrees with a declared one is refused."""
+    if given is None:
+        return declared
+    check_length_unit("--length-unit", given)
+    if declared and declared != given:
+        raise ValueError(
+            f"{path}: --length-unit {given} disagrees with the input's length unit "
+            f"{declared} (declared by the file or fixed by its format)"
+        )
+    return given
+
+
+def with_length_unit(data: Dataset, unit: Optional[str]) -> Dataset:
+    """``data`` with the length unit ``unit`` given by the user (None: as read)."""
+    if unit is None:
+        return data
+    return dataclasses.replace(
+        data, length_unit=resolve_length_unit(data.path, data.length_unit, unit)
+    )
 
 
 # --- quaternions --------------------------------------------------------------
@@ -166,8 +230,11 @@ def _checked(
 # --- load ---------------------------------------------------------------------
 
 
-def load(path, format: Optional[str] = None) -> Dataset:
+def load(path, format: Optional[str] = None, length_unit: Optional[str] = None) -> Dataset:
     """Read measurements from a CSV, NPZ or JSON file (see the module docstring).
+
+    ``length_unit`` gives the unit of a file that does not declare one; for
+    one that does, it must agree.
 
     Raises
     ------
@@ -180,9 +247,25 @@ def load(path, format: Optional[str] = None) -> Dataset:
     path = os.fspath(path)
     kind = file_format(path, format)
     reader = {"csv": _load_csv, "npz": _load_npz, "json": _load_json}[kind]
-    A, B, C, fixed = reader(path)
+    A, B, C, fixed, unit = reader(path)
     A, B, C, fixed = _checked(path, A, B, C, fixed)
-    return Dataset(A, B, C, fixed, path)
+    return with_length_unit(Dataset(A, B, C, fixed, path, unit), length_unit)
+
+
+def declared_unit(path: str, lines: Sequence[Tuple[int, str]]) -> str:
+    """The unit of the ``# length_unit: U`` lines among (number, text) lines, or ""."""
+    found = ""
+    for number, line in lines:
+        match = _UNIT_LINE.match(line)
+        if not match:
+            continue
+        unit = check_length_unit(f"{path}: line {number}", match.group(1))
+        if found and unit != found:
+            raise ValueError(
+                f"{path}: line {number}: length unit {unit} contradicts the earlier {found}"
+            )
+        found = unit
+    return found
 
 
 def _read_text(path: str) -> str:
@@ -197,6 +280,7 @@ def _read_text(path: str) -> str:
 
 def _load_csv(path: str):
     text = _read_text(path)
+    unit = declared_unit(path, list(enumerate(text.splitlines(), start=1)))
     lines = [
         (number, line)
         for number, line in enumerate(text.splitlines(), start=1)
@@ -279,7 +363,7 @@ def _load_csv(path: str):
         T[:, :3, 3] = block[:, :3]
         T[:, 3, 3] = 1.0
         poses.append(T)
-    return poses[0], poses[1], poses[2], labels
+    return poses[0], poses[1], poses[2], labels, unit
 
 
 def _check_keys(path: str, keys: Sequence[str], kind: str) -> None:
@@ -289,10 +373,11 @@ def _check_keys(path: str, keys: Sequence[str], kind: str) -> None:
         raise ValueError(
             f"{path}: missing key(s) {', '.join(map(repr, missing))} (the {kind} has {present})"
         )
-    unknown = [k for k in keys if k not in POSE_KEYS + ("fixed",)]
+    unknown = [k for k in keys if k not in POSE_KEYS + ("fixed", "length_unit")]
     if unknown:
         raise ValueError(
-            f"{path}: unknown key {unknown[0]!r}; expected 'A', 'B', 'C' and optionally 'fixed'"
+            f"{path}: unknown key {unknown[0]!r}; expected 'A', 'B', 'C' and optionally "
+            "'fixed' and 'length_unit'"
         )
 
 
@@ -344,7 +429,14 @@ def _load_npz(path: str):
             message = f"{path}: key 'fixed': expected shape (n,), got {value.shape}"
             raise ValueError(message)
         fixed = [v.decode() if isinstance(v, bytes) else str(v) for v in value.tolist()]
-    return arrays["A"], arrays["B"], arrays["C"], fixed
+    unit = ""
+    if "length_unit" in arrays:
+        value = arrays["length_unit"]
+        if value.dtype.kind != "U" or value.ndim != 0:
+            message = f"{path}: key 'length_unit': expected one string, got {value!r}"
+            raise ValueError(message)
+        unit = check_length_unit(f"{path}: key 'length_unit'", str(value))
+    return arrays["A"], arrays["B"], arrays["C"], fixed, unit
 
 
 def _is_number(value) -> bool:
@@ -416,39 +508,55 @@ def _load_json(path: str):
                 )
                 raise ValueError(message)
         fixed = value
-    return poses[0], poses[1], poses[2], fixed
+    unit = ""
+    if "length_unit" in data:
+        unit = check_length_unit(f"{path}: key 'length_unit'", data["length_unit"])
+    return poses[0], poses[1], poses[2], fixed, unit
 
 
 # --- save ---------------------------------------------------------------------
 
 
 def save(
-    path, A, B, C, fixed: Optional[Sequence[str]] = None, format: Optional[str] = None
+    path,
+    A,
+    B,
+    C,
+    fixed: Optional[Sequence[str]] = None,
+    format: Optional[str] = None,
+    length_unit: Optional[str] = None,
 ) -> None:
     """Write measurements to a CSV, NPZ or JSON file, atomically.
 
     The poses are checked (``ValueError`` as for the solvers) before anything
     is written. ``fixed`` None writes empty labels (CSV) or no ``fixed``
-    (NPZ, JSON).
+    (NPZ, JSON). ``length_unit`` (one of ``LENGTH_UNITS``) is declared in the
+    file; None declares none.
     """
     path = os.fspath(path)
     kind = file_format(path, format)
+    if length_unit is not None:
+        check_length_unit("length_unit", length_unit)
     A, B, C, text = _core.check_measurements(
         as_array("A", A), as_array("B", B), as_array("C", C), as_labels(fixed), False
     )
     labels = None if fixed is None else labels_array(text)
     if kind == "csv":
-        atomic_write(path, lambda f: _write_csv(f, A, B, C, labels))
+        atomic_write(path, lambda f: _write_csv(f, A, B, C, labels, length_unit))
     elif kind == "npz":
         arrays = {"A": A, "B": B, "C": C}
         if labels is not None:
             arrays["fixed"] = labels
+        if length_unit is not None:
+            arrays["length_unit"] = np.array(length_unit)
         atomic_write(path, lambda f: np.savez(f, **arrays), binary=True)
     else:
-        atomic_write(path, lambda f: _write_json(f, A, B, C, labels))
+        atomic_write(path, lambda f: _write_json(f, A, B, C, labels, length_unit))
 
 
-def _write_csv(handle, A, B, C, labels) -> None:
+def _write_csv(handle, A, B, C, labels, length_unit) -> None:
+    if length_unit is not None:
+        handle.write(f"# length_unit: {length_unit}\n")
     writer = csv.writer(handle, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
     parts = []
@@ -461,8 +569,10 @@ def _write_csv(handle, A, B, C, labels) -> None:
         writer.writerow([label] + [repr(float(v)) for v in values[i]])
 
 
-def _write_json(handle, A, B, C, labels) -> None:
+def _write_json(handle, A, B, C, labels, length_unit) -> None:
     handle.write("{\n")
+    if length_unit is not None:
+        handle.write(f'  "length_unit": {json.dumps(length_unit)},\n')
     if labels is not None:
         handle.write(f'  "fixed": {json.dumps([str(label) for label in labels])},\n')
     for j, (key, T) in enumerate(zip(POSE_KEYS, (A, B, C))):

@@ -20,7 +20,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg._html import Page, decimals_for, esc, fmt, table
-from hybridreg.io import pose_to_translation_quaternion
+from hybridreg.io import check_length_unit, pose_to_translation_quaternion, unit_label
 from hybridreg.report_figures import (
     AXIS_COLORS,
     LOCK_KINDS,
@@ -44,7 +44,7 @@ def report(
     fixed=None,
     warnings: Sequence[str] = (),
     title: Optional[str] = None,
-    length_unit: str = "length unit",
+    length_unit: str = "",
 ) -> None:
     """Write the HTML report of ``registration`` for the data ``A``, ``B``, ``C``.
 
@@ -68,8 +68,9 @@ def report(
     title : str, optional
         The page's title (default: names the method).
     length_unit : str
-        The unit of the translations, for the labels (the poses do not carry
-        one; the simulator uses mm).
+        The unit of the translations (``Dataset.length_unit``: "mm", "m",
+        "in"), for the labels; "" when it is not known, which the page says
+        once and then labels lengths "length unit".
 
     Raises
     ------
@@ -81,6 +82,15 @@ def report(
     labels = _labels(registration, fixed, n)
     page = Page(title or f"hybridreg: {_method_name(registration)} registration, {n} measurements")
     page.add(f"<h1>{esc(page.title)}</h1>")
+    if length_unit:
+        check_length_unit("length_unit", length_unit)
+    else:
+        page.add(
+            '<p class="muted">Length unit: not declared by the input; lengths are labelled '
+            '"length unit" below (declare it with --length-unit or a '
+            "# length_unit: line in the file).</p>"
+        )
+    length_unit = unit_label(length_unit)
     page.add(_verdict(registration, length_unit))
     page.add(_answer(registration, warnings, length_unit))
     page.add('<h2 id="chain">The chain in 3D (tracker frame)</h2>')
