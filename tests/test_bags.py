@@ -170,7 +170,7 @@ def test_tf2_output_uses_the_bag_frame_names(capsys, tmp_path):
         *sum((["--" + n + "-frames", *FRAMES[n]] for n in FRAMES), []),
     )
     assert code == 0, err
-    assert "--frame-id marker_link --child-frame-id platform" in out  # X
+    assert "--frame-id platform --child-frame-id marker_link" in out  # X, tool <- marker
     assert "--frame-id camera --child-frame-id base_link" in out  # Y
     assert "--frame-id tool0 --child-frame-id hexapod_base" in out  # Z
 

@@ -132,14 +132,17 @@ def test_output_formats_carry_x_y_z_with_frames(capsys, data_file, kind):
     code, out, err = run(capsys, "solve", data_file, "--output-format", kind)
     assert code == 0, err
     poses, frames = _exported(kind, out)
-    assert frames == {
-        "X": ("marker", "tool"),
+    assert frames == {  # X as tool <- marker: one tf tree with the devices' transforms
+        "X": ("tool", "marker"),
         "Y": ("tracker", "serial_base"),
         "Z": ("flange", "parallel_base"),
     }
     for key in "XYZ":
-        rot, trans = pose_errors(poses[key], np.array(report[key]["matrix"]))
-        assert rot < PRINTED and trans < PRINTED * 1e3
+        solved = np.array(report[key]["matrix"])
+        solved[:3, 3] /= 1000.0  # metres
+        expected = np.linalg.inv(solved) if key == "X" else solved
+        rot, trans = pose_errors(poses[key], expected)
+        assert rot < PRINTED and trans < PRINTED
     if kind == "tf2":
         assert all(
             line.startswith("ros2 run tf2_ros static_transform_publisher ")

@@ -335,6 +335,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_length_unit_argument(solve)
     add_stream_arguments(solve)
+    solve.add_argument(
+        "--frames",
+        metavar="X=PARENT:CHILD,...",
+        help="--output-format: frame names and direction of X, Y, Z (a pair against the "
+        "default inverts the transform); A=, B=, C= name the streams' frames",
+    )
     add_check_arguments(solve)
     solve.set_defaults(run=cli_solve.run_solve)
     _add_plan_parser(sub)

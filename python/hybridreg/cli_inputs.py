@@ -72,8 +72,8 @@ def add_stream_arguments(solve) -> None:
         "--output-format",
         choices=OUTPUT_FORMATS,
         default=None,
-        help="print X, Y, Z for robot software instead of the report: a TUM "
-        "line, ROS 2 static_transform_publisher commands, or YAML",
+        help="print X, Y, Z for robot software instead of the report, in metres: TUM "
+        "lines, ROS 2 static_transform_publisher commands, YAML or URDF fixed joints",
     )
 
 

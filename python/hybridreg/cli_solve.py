@@ -179,6 +179,8 @@ def _check_outputs(args) -> None:
             raise ValueError(f"{option}: the folder {folder} does not exist")
     if args.json == "-" and args.output_format:
         raise ValueError("--json - and --output-format both write to stdout; choose one")
+    if args.frames is not None and not args.output_format:
+        raise ValueError("--frames applies to --output-format only")
 
 
 def run_solve(args) -> int:
@@ -199,6 +201,10 @@ def run_solve(args) -> int:
         plotly_io()  # fail before solving, not after it
     data, read_as, fix, frames = load_input(args)
     data = io.with_length_unit(data, args.length_unit)
+    if args.output_format:
+        from hybridreg.export import check_output
+
+        chosen = check_output(args.output_format, data.length_unit, args.frames, frames)
     truth = io.load_truth(args.truth) if args.truth else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -237,7 +243,7 @@ def run_solve(args) -> int:
     if args.output_format:
         from hybridreg.export import format_output
 
-        print(format_output(report, args.output_format, frames))
+        print(format_output(report, args.output_format, chosen, frames))
     elif args.json != "-":
         print(format_solve(report))
         for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):

@@ -1,17 +1,35 @@
-"""X, Y, Z for robot software: a TUM line, ROS 2 static transforms, YAML.
+"""X, Y, Z for robot software: TUM lines, ROS 2 static transforms, YAML, URDF joints.
 
-Each transform is written as parent <- child (``T`` maps child coordinates
-to parent coordinates, as ROS's tf does): X is marker <- tool, Y tracker <-
-serial base, Z flange <- parallel base. Quaternions are scalar last here,
-as in TUM files and ROS messages.
+Each transform is written as parent <- child (the matrix maps child
+coordinates to parent coordinates, as ROS's tf does), in metres, converted
+from the input's length unit. The solve gives X as marker <- tool, Y as
+tracker <- serial base and Z as flange <- parallel base (``NATURAL``); the
+default frames (``DEFAULT_DIRECTIONS``) publish X the other way round,
+tool <- marker, so that the three with the devices' own transforms form one
+tf tree (docs/streams.md has the picture)::
+
+    tracker -Y-> serial_base -B-> flange -Z-> parallel_base -C-> tool -X^-1-> marker
+
+``frames`` (``--frames X=PARENT:CHILD,...``) names each transform's frames
+and so chooses its direction: a pair that names the transform's frames the
+other way round from ``NATURAL`` publishes the inverse. Quaternions are
+scalar last, as in TUM files and ROS messages.
 """
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional
+import math
+from dataclasses import dataclass
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
-OUTPUT_FORMATS = ("tum", "tf2", "yaml")
-# Default frame names when the input does not name them (a bag does).
+import numpy as np
+
+from hybridreg.io import metres_per_unit, pose_to_translation_quaternion
+
+OUTPUT_FORMATS = ("tum", "tf2", "yaml", "urdf")
+# Formats that robot software reads in metres only: an unknown unit is refused.
+METRES_ONLY = ("tf2", "urdf")
+# Role -> default name. A bag's frames (--tracker-frames ...) or --frames A/B/C replace them.
 DEFAULT_FRAMES = {
     "tracker": "tracker",
     "marker": "marker",
@@ -20,68 +38,290 @@ DEFAULT_FRAMES = {
     "parallel_base": "parallel_base",
     "tool": "tool",
 }
-# (parent, child) of each unknown, by frame role.
-ROLES = {"X": ("marker", "tool"), "Y": ("tracker", "serial_base"), "Z": ("flange", "parallel_base")}
+# (parent role, child role) of the matrix each name stands for: the unknowns as solved,
+# and the measured streams (which --frames may name, to give the frames their names).
+NATURAL = {
+    "X": ("marker", "tool"),
+    "Y": ("tracker", "serial_base"),
+    "Z": ("flange", "parallel_base"),
+    "A": ("tracker", "marker"),
+    "B": ("serial_base", "flange"),
+    "C": ("parallel_base", "tool"),
+}
+# The direction each unknown is published in by default (one tf tree with A, B, C).
+DEFAULT_DIRECTIONS = {"X": ("tool", "marker"), "Y": NATURAL["Y"], "Z": NATURAL["Z"]}
+# URDF describes the robot: the parallel base on the flange (Z) and the marker on the
+# tool (X). Y places the tracker in the cell and is written as a comment.
+URDF_JOINTS = ("Z", "X")
 
 
-def frame_pairs(frames: Optional[Dict[str, str]] = None) -> Dict[str, tuple]:
-    """(parent, child) frame names of X, Y, Z."""
-    names = dict(DEFAULT_FRAMES, **(frames or {}))
-    return {key: (names[p], names[c]) for key, (p, c) in ROLES.items()}
+@dataclass(frozen=True)
+class RobotTransform:
+    """One of X, Y, Z as robot software takes it.
+
+    Attributes
+    ----------
+    name : str
+        "X", "Y" or "Z".
+    parent, child : str
+        Frame names; ``matrix`` maps child coordinates to parent coordinates.
+    matrix : ndarray, shape (4, 4)
+        The transform, translation in metres (or in the input's unit when
+        ``length_unit`` is "", unknown).
+    inverted : bool
+        True when this is the inverse of the solved transform (``NATURAL``).
+    length_unit : str
+        "m", or "" when the input's unit is not known (nothing converted).
+    """
+
+    name: str
+    parent: str
+    child: str
+    matrix: np.ndarray
+    inverted: bool
+    length_unit: str
+
+    @property
+    def translation(self) -> List[float]:
+        return [float(v) for v in self.matrix[:3, 3]]
+
+    @property
+    def quaternion_xyzw(self) -> List[float]:
+        w, x, y, z = pose_to_translation_quaternion(self.matrix)[1]
+        return [float(x), float(y), float(z), float(w)]
 
 
-def _xyzw(pose: Dict[str, Any]) -> List[float]:
-    w, x, y, z = pose["quaternion_wxyz"]
-    return [x, y, z, w]
+def parse_frames(text: str) -> Dict[str, Tuple[str, str]]:
+    """``"X=tool0:marker,Y=a:b"`` -> ``{"X": ("tool0", "marker"), "Y": ("a", "b")}``.
+
+    Keys are X, Y, Z (direction and names of a transform to publish) and A,
+    B, C (the names of a measured stream's frames, parent first).
+    """
+    out: Dict[str, Tuple[str, str]] = {}
+    for item in (part.strip() for part in text.split(",")):
+        key, eq, pair = item.partition("=")
+        parent, colon, child = pair.partition(":")
+        key, parent, child = key.strip(), parent.strip(), child.strip()
+        if not (eq and colon and parent and child) or any(c.isspace() for c in parent + child):
+            raise ValueError(
+                f"--frames: expected KEY=PARENT:CHILD items separated by commas "
+                f"(KEY one of X, Y, Z, A, B, C), got {item!r}"
+            )
+        if key not in NATURAL:
+            raise ValueError(f"--frames: {key!r} is not one of X, Y, Z, A, B, C (in {item!r})")
+        if key in out:
+            raise ValueError(f"--frames: {key} given twice")
+        out[key] = (parent, child)
+    return out
+
+
+def _role_names(
+    frames: Mapping[str, Tuple[str, str]], names: Optional[Mapping[str, str]]
+) -> Dict[str, str]:
+    """Role -> frame name: the defaults, then ``names`` (e.g. a bag's), then A, B, C."""
+    out = dict(DEFAULT_FRAMES, **(names or {}))
+    for key in "ABC":
+        if key in frames:
+            out[NATURAL[key][0]], out[NATURAL[key][1]] = frames[key]
+    return out
+
+
+def _direction(key: str, pair: Tuple[str, str], roles: Dict[str, str]) -> bool:
+    """True when ``pair`` (parent, child) names the transform ``key`` against NATURAL."""
+    parent, child = pair
+    if parent == child:
+        raise ValueError(f"--frames: {key}={parent}:{child} names one frame twice")
+    first, second = (roles[r] for r in NATURAL[key])
+    natural = parent == first or child == second
+    reverse = parent == second or child == first
+    if natural and reverse:
+        raise ValueError(
+            f"--frames: {key}={parent}:{child} is ambiguous: {first} and {second} are "
+            f"{key}'s {NATURAL[key][0]} and {NATURAL[key][1]} frames"
+        )
+    if natural or reverse:
+        return reverse
+    return DEFAULT_DIRECTIONS[key] != NATURAL[key]  # new names: the default direction
+
+
+def robot_transforms(
+    X,
+    Y,
+    Z,
+    length_unit: str,
+    frames: Optional[Mapping[str, Tuple[str, str]]] = None,
+    names: Optional[Mapping[str, str]] = None,
+) -> Dict[str, RobotTransform]:
+    """X, Y, Z in metres, named and directed by ``frames``.
+
+    Parameters
+    ----------
+    X, Y, Z : array_like, shape (4, 4)
+        The solve's answer (marker <- tool, tracker <- serial base, flange <-
+        parallel base), translations in ``length_unit``.
+    length_unit : str
+        "mm", "m" or "in"; "" (unknown) leaves the translations as they are.
+    frames : mapping, optional
+        As :func:`parse_frames` returns: per transform, (parent, child) names;
+        a pair naming its frames against ``NATURAL`` (by the role names: the
+        defaults, ``names``, and the A, B, C entries) inverts it. Pairs of new
+        names take the default direction (``DEFAULT_DIRECTIONS``).
+    names : mapping, optional
+        Role (``DEFAULT_FRAMES``'s keys) -> frame name, e.g. a bag's frames.
+    """
+    frames = dict(frames or {})
+    scale = metres_per_unit(length_unit) if length_unit else 1.0
+    roles = _role_names(frames, names)
+    out = {}
+    for key, T in zip("XYZ", (X, Y, Z)):
+        if key in frames:
+            inverted = _direction(key, frames[key], roles)
+            parent, child = frames[key]
+        else:
+            parent, child = (roles[r] for r in DEFAULT_DIRECTIONS[key])
+            inverted = DEFAULT_DIRECTIONS[key] != NATURAL[key]
+        M = np.array(T, dtype=float)
+        M[:3, 3] *= scale
+        if inverted:
+            M = np.linalg.inv(M)
+        out[key] = RobotTransform(key, parent, child, M, inverted, "m" if length_unit else "")
+    return out
+
+
+def urdf_rpy(R: np.ndarray) -> Tuple[float, float, float]:
+    """URDF's roll, pitch, yaw (radians) of a rotation: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    R = np.asarray(R, dtype=float)
+    pitch = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+    if math.hypot(R[0, 0], R[1, 0]) < 1e-12:  # gimbal lock: put the whole turn in yaw
+        return 0.0, pitch, math.atan2(-R[0, 1], R[1, 1])
+    return math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])
 
 
 def _number(value: Optional[float]) -> str:
     return "null" if value is None else repr(float(value))
 
 
+def _tum(transforms: Dict[str, RobotTransform], unit: str) -> List[str]:
+    lines = [f"# tx ty tz qx qy qz qw (parent <- child; translations in {unit})"]
+    for t in transforms.values():
+        lines.append(f"# {t.name}: {t.parent} <- {t.child}")
+        lines.append(" ".join(f"{v:.9g}" for v in t.translation + t.quaternion_xyzw))
+    return lines
+
+
+def _tf2(transforms: Dict[str, RobotTransform]) -> List[str]:
+    lines = []
+    for t in transforms.values():
+        args = " ".join(
+            f"--{name} {v:.9g}"
+            for name, v in zip(
+                ("x", "y", "z", "qx", "qy", "qz", "qw"), t.translation + t.quaternion_xyzw
+            )
+        )
+        lines.append(
+            f"ros2 run tf2_ros static_transform_publisher {args} "
+            f"--frame-id {t.parent} --child-frame-id {t.child}"
+        )
+    return lines
+
+
+def _yaml(transforms: Dict[str, RobotTransform], report: Dict[str, Any], unit: str) -> List[str]:
+    scale = 1.0 if unit != "m" else metres_per_unit(report["length_unit"])
+    lines = [f"length_unit: {unit or 'null'}"]
+    for t in transforms.values():
+        pose = report[t.name]
+        lines.append(f"{t.name}:")
+        lines.append(f"  parent_frame: {t.parent}")
+        lines.append(f"  child_frame: {t.child}")
+        lines.append(
+            "  translation: {"
+            + ", ".join(f"{a}: {_number(v)}" for a, v in zip("xyz", t.translation))
+            + "}"
+        )
+        lines.append(
+            "  rotation: {"
+            + ", ".join(f"{a}: {_number(v)}" for a, v in zip("xyzw", t.quaternion_xyzw))
+            + "}"
+        )
+        if t.inverted:  # the error bars are those of the solved transform, not its inverse
+            continue
+        if pose.get("translation_std") is not None:
+            std = [None if s is None else s * scale for s in pose["translation_std"]]
+            lines.append("  translation_std: [" + ", ".join(map(_number, std)) + "]")
+        if pose.get("rotation_std_deg") is not None:
+            lines.append(
+                "  rotation_std_deg: [" + ", ".join(map(_number, pose["rotation_std_deg"])) + "]"
+            )
+    return lines
+
+
+def _urdf_joint(t: RobotTransform) -> List[str]:
+    xyz = " ".join(f"{v:.9g}" for v in t.translation)
+    rpy = " ".join(f"{v:.9g}" for v in urdf_rpy(t.matrix[:3, :3]))
+    return [
+        f'<joint name="{t.parent}_to_{t.child}" type="fixed">',
+        f'  <parent link="{t.parent}"/>',
+        f'  <child link="{t.child}"/>',
+        f'  <origin xyz="{xyz}" rpy="{rpy}"/>',
+        "</joint>",
+    ]
+
+
+def _urdf(transforms: Dict[str, RobotTransform]) -> List[str]:
+    lines = ["<!-- hybridreg: fixed joints of the robot, metres and radians -->"]
+    for key in URDF_JOINTS:
+        lines += _urdf_joint(transforms[key])
+    others = [key for key in transforms if key not in URDF_JOINTS]
+    for key in others:
+        lines.append(f"<!-- {key} places the tracker in the cell, not on the robot; for a cell")
+        lines.append("     description:")
+        lines += ["     " + line for line in _urdf_joint(transforms[key])]
+        lines.append("-->")
+    return lines
+
+
+def check_output(
+    kind: str,
+    length_unit: str,
+    frames_text: Optional[str] = None,
+    names: Optional[Mapping[str, str]] = None,
+) -> Optional[Dict[str, Tuple[str, str]]]:
+    """``--frames`` parsed and checked, before solving; refuses an output that needs a
+    length unit the input does not give (tf2 and urdf write metres)."""
+    if kind in METRES_ONLY and not length_unit:
+        metres_per_unit(length_unit, f" and --output-format {kind} writes metres")
+    if frames_text is None:
+        return None
+    frames = parse_frames(frames_text)
+    robot_transforms(np.eye(4), np.eye(4), np.eye(4), "", frames, names)  # names and directions
+    return frames
+
+
 def format_output(
-    report: Dict[str, Any], kind: str, frames: Optional[Dict[str, str]] = None
+    report: Dict[str, Any],
+    kind: str,
+    frames: Optional[Mapping[str, Tuple[str, str]]] = None,
+    names: Optional[Mapping[str, str]] = None,
 ) -> str:
-    """The solve report's X, Y, Z in ``kind``: "tum", "tf2" or "yaml"."""
-    pairs = frame_pairs(frames)
-    unit = report.get("length_unit") or "input unit"
-    lines: List[str] = []
-    if kind == "tum":
-        lines.append(f"# tx ty tz qx qy qz qw (parent <- child; translations in {unit})")
-        for key in "XYZ":
-            values = report[key]["translation"] + _xyzw(report[key])
-            lines.append(f"# {key}: {pairs[key][0]} <- {pairs[key][1]}")
-            lines.append(" ".join(f"{v:.9g}" for v in values))
-    elif kind == "tf2":
-        if unit != "m":
-            lines.append(f"# translations are in {unit}; ROS expects metres")
-        for key in "XYZ":
-            t, q = report[key]["translation"], _xyzw(report[key])
-            args = " ".join(
-                f"--{name} {v:.9g}"
-                for name, v in zip(("x", "y", "z", "qx", "qy", "qz", "qw"), t + q)
-            )
-            lines.append(
-                f"ros2 run tf2_ros static_transform_publisher {args} "
-                f"--frame-id {pairs[key][0]} --child-frame-id {pairs[key][1]}"
-            )
-    elif kind == "yaml":
-        lines.append(f"length_unit: {unit!r}")
-        for key in "XYZ":
-            pose = report[key]
-            t, q = pose["translation"], _xyzw(pose)
-            lines.append(f"{key}:")
-            lines.append(f"  parent_frame: {pairs[key][0]}")
-            lines.append(f"  child_frame: {pairs[key][1]}")
-            lines.append(
-                "  translation: {" + ", ".join(f"{a}: {_number(v)}" for a, v in zip("xyz", t)) + "}"
-            )
-            lines.append(
-                "  rotation: {" + ", ".join(f"{a}: {_number(v)}" for a, v in zip("xyzw", q)) + "}"
-            )
-            for name in ("translation_std", "rotation_std_deg"):
-                if pose.get(name) is not None:
-                    lines.append(f"  {name}: [" + ", ".join(map(_number, pose[name])) + "]")
-    else:
+    """The solve report's X, Y, Z in ``kind`` (``OUTPUT_FORMATS``), in metres.
+
+    ``frames`` and ``names`` as for :func:`robot_transforms`. tf2 and urdf
+    refuse an input whose length unit is not known (``ValueError`` naming
+    ``--length-unit``); tum and yaml then keep the input's unit and say so.
+    """
+    if kind not in OUTPUT_FORMATS:
         raise ValueError(f"output format must be one of {', '.join(OUTPUT_FORMATS)}, got {kind!r}")
+    unit = report.get("length_unit") or ""
+    check_output(kind, unit)
+    poses = [np.array(report[key]["matrix"]) for key in "XYZ"]
+    transforms = robot_transforms(*poses, unit, frames, names)
+    out_unit = "m" if unit else ""
+    if kind == "tum":
+        lines = _tum(transforms, out_unit or "the input's length unit (not declared)")
+    elif kind == "tf2":
+        lines = _tf2(transforms)
+    elif kind == "yaml":
+        lines = _yaml(transforms, report, out_unit)
+    else:
+        lines = _urdf(transforms)
     return "\n".join(lines)
