@@ -9,7 +9,7 @@ import hybridreg
 import numpy as np
 import pytest
 from hybridreg import cli, io
-from hybridreg.plan import CRITERIA
+from hybridreg.plan import CANDIDATE_COLUMNS, CRITERIA
 from hybridreg.simulate import rotvec_to_matrix
 
 NOISE = dict(noise_deg=0.05, noise_mm=0.2)
@@ -108,30 +108,34 @@ def test_bad_arguments_are_named():
         hybridreg.suggest_measurements(*data, pool_B, pool_C[:5])
 
 
-def _write_candidates(path, B, C):
-    names = [f"{k}_{f}" for k in "BC" for f in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+def _write_candidates(path, B, C, comment="# candidate poses", unit="mm"):
+    """The candidates file, a comment line first (so that file lines are not row numbers)."""
     with open(path, "w", newline="") as handle:
+        handle.write(f"{comment}\n# length_unit: {unit}\n")
         writer = csv.writer(handle)
-        writer.writerow(["fixed"] + names)
+        writer.writerow(CANDIDATE_COLUMNS)
         for b, c in zip(B, C):
             values = []
             for T in (b, c):
                 t, q = io.pose_to_translation_quaternion(T)
                 values += [*t, *q]
-            writer.writerow([""] + [repr(float(v)) for v in values])
+            writer.writerow([repr(float(v)) for v in values])
 
 
 def test_plan_command_prints_picks_and_error_bars_before_and_after(capsys, tmp_path):
     _, data, fixed, pool_B, pool_C, n_useless = _weak_start_and_pool(5)
-    io.save(tmp_path / "d.csv", *data, fixed)
+    io.save(tmp_path / "d.csv", *data, fixed, length_unit="mm")
     _write_candidates(tmp_path / "cand.csv", pool_B, pool_C)
     code = cli.main(
         ["plan", str(tmp_path / "d.csv"), "--candidates", str(tmp_path / "cand.csv"), "-k", "3"]
     )
     out, err = capsys.readouterr()
     assert code == 0, err
-    picked = sorted(int(i) for i in re.findall(r"#(\d+)", out.splitlines()[0]))
+    picked = sorted(int(i) for i in re.findall(r"candidate #(\d+)", out))
     assert picked == [n_useless, n_useless + 1, n_useless + 2]
+    lines = sorted(int(i) for i in re.findall(r"^\d\. line (\d+) ", out, re.M))
+    assert lines == [i + 4 for i in picked]  # 2 comment lines and the header come first
+    assert out.count("x, y, z (mm)") == 6 and "length unit" not in out
     rows = re.findall(r"^  ([XYZ]): (\S+) -> (\S+)\s+(\S+) -> (\S+)$", out, re.M)
     assert [r[0] for r in rows] == ["X", "Y", "Z"]
     assert all(float(r[2]) < float(r[1]) for r in rows)
@@ -139,12 +143,104 @@ def test_plan_command_prints_picks_and_error_bars_before_and_after(capsys, tmp_p
 
 def test_a_bad_candidates_file_is_one_line(capsys, tmp_path):
     _, data, fixed, pool_B, pool_C, _ = _weak_start_and_pool(6, n_useless=3)
-    io.save(tmp_path / "d.csv", *data, fixed)
+    io.save(tmp_path / "d.csv", *data, fixed, length_unit="mm")
     _write_candidates(tmp_path / "cand.csv", pool_B, pool_C)
     lines = (tmp_path / "cand.csv").read_text().splitlines()
-    lines[2] = lines[2].replace(lines[2].split(",")[4], "2.0", 1)
+    lines[4] = lines[4].replace(lines[4].split(",")[3], "2.0", 1)
     (tmp_path / "cand.csv").write_text("\n".join(lines) + "\n")
     code = cli.main(["plan", str(tmp_path / "d.csv"), "--candidates", str(tmp_path / "cand.csv")])
     out, err = capsys.readouterr()
     assert code == 2 and len(err.splitlines()) == 1
-    assert re.search(r"cand\.csv: line 3, columns B_qw\.\.B_qz: quaternion has norm", err), err
+    assert re.search(r"cand\.csv: line 5, columns B_qw\.\.B_qz: quaternion has norm", err), err
+
+
+def test_plan_out_names_each_pick_by_its_file_line(capsys, tmp_path):
+    _, data, fixed, pool_B, pool_C, _ = _weak_start_and_pool(7, n_useless=6)
+    io.save(tmp_path / "d.csv", *data, fixed, length_unit="mm")
+    cand = tmp_path / "cand.csv"
+    _write_candidates(cand, pool_B, pool_C)
+    code = cli.main(
+        [
+            "plan",
+            str(tmp_path / "d.csv"),
+            "--candidates",
+            str(cand),
+            "-k",
+            "3",
+            "--out",
+            str(tmp_path / "plan.csv"),
+        ]
+    )
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    text = (tmp_path / "plan.csv").read_text().splitlines()
+    assert text[0] == "# length_unit: mm"
+    rows = list(csv.DictReader(line for line in text if not line.startswith("#")))
+    file_lines = cand.read_text().splitlines()
+    for step, row in enumerate(rows, start=1):
+        assert int(row["step"]) == step
+        given = dict(zip(CANDIDATE_COLUMNS, file_lines[int(row["line"]) - 1].split(",")))
+        for name in CANDIDATE_COLUMNS:  # the pose written is the line's pose
+            assert float(row[name]) == pytest.approx(float(given[name]), abs=1e-9)
+        for key in "XYZ":
+            assert float(row[f"{key}_rotation_std_deg_after"]) <= float(
+                row[f"{key}_rotation_std_deg_before"]
+            ) * (1 + 1e-12)
+        if step > 1:  # one pick's after is the next one's before
+            assert row["X_translation_std_before"] == rows[step - 2]["X_translation_std_after"]
+
+
+def test_the_plan_steps_are_the_plans_of_fewer_picks():
+    _, data, fixed, pool_B, pool_C, _ = _weak_start_and_pool(8, n_useless=5)
+    lines = np.arange(len(pool_B)) + 10
+    three = hybridreg.plan_measurements(
+        *data, pool_B, pool_C, fixed=fixed, k=3, candidate_lines=lines
+    )
+    one = hybridreg.plan_measurements(*data, pool_B, pool_C, fixed=fixed, k=1)
+    assert three.rotation_std_deg_steps.shape == (4, 3, 3) and one.lines is None
+    assert three.indices[0] == one.indices[0]
+    np.testing.assert_allclose(three.rotation_std_deg_steps[1], one.rotation_std_deg_after)
+    np.testing.assert_allclose(three.translation_std_steps[0], one.translation_std_before)
+    np.testing.assert_array_equal(three.lines, three.indices + 10)
+    np.testing.assert_array_equal(three.B, pool_B[three.indices])
+    np.testing.assert_array_equal(three.C, pool_C[three.indices])
+
+
+@pytest.mark.parametrize(
+    "column, reason",
+    [
+        (
+            "A_x",
+            r"column 'A_x' is not used by a plan \(the tracker reading A is what will be "
+            r"measured",
+        ),
+        (
+            "fixed",
+            r"column 'fixed' is not used by a plan \(a plan's new measurements are "
+            r"unlocked",
+        ),
+        ("B_w", r"unknown column 'B_w'; a candidates file has the columns B_x,"),
+    ],
+)
+def test_a_candidates_file_with_unused_columns_is_refused(capsys, tmp_path, column, reason):
+    _, data, fixed, pool_B, pool_C, _ = _weak_start_and_pool(6, n_useless=3)
+    io.save(tmp_path / "d.csv", *data, fixed)
+    cand = tmp_path / "cand.csv"
+    _write_candidates(cand, pool_B, pool_C)
+    lines = cand.read_text().splitlines()
+    lines[2] += f",{column}"
+    lines[3:] = [line + ",0" for line in lines[3:]]
+    cand.write_text("\n".join(lines) + "\n")
+    code = cli.main(["plan", str(tmp_path / "d.csv"), "--candidates", str(cand)])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    assert re.search(r"cand\.csv: line 3 \(header\): " + reason, err), err
+
+
+def test_candidates_in_another_unit_than_the_data_are_refused(capsys, tmp_path):
+    _, data, fixed, pool_B, pool_C, _ = _weak_start_and_pool(6, n_useless=3)
+    io.save(tmp_path / "d.csv", *data, fixed, length_unit="mm")
+    _write_candidates(tmp_path / "cand.csv", pool_B, pool_C, unit="m")
+    code = cli.main(["plan", str(tmp_path / "d.csv"), "--candidates", str(tmp_path / "cand.csv")])
+    out, err = capsys.readouterr()
+    assert code == 2 and "length unit m differs from the data's" in err

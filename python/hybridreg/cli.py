@@ -364,7 +364,14 @@ def _add_plan_parser(sub) -> None:
         "--candidates",
         required=True,
         metavar="FILE",
-        help="candidate poses: the combined CSV without the A columns",
+        help="candidate poses: a CSV with the columns B_x..B_qz, C_x..C_qz (the combined "
+        "CSV without A and fixed)",
+    )
+    plan.add_argument(
+        "--out",
+        metavar="PLAN.csv",
+        help="also write the picks: their line in the candidates file, B, C and the "
+        "error bars before and after each",
     )
     add_length_unit_argument(plan)
     plan.add_argument("-k", type=_positive_count, default=5, help="how many (default 5)")

@@ -17,11 +17,16 @@ import math
 import os
 import warnings
 from dataclasses import dataclass
-from typing import Optional, Sequence, Tuple
+from typing import Optional, Sequence
 
 import numpy as np
 
-from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
+from hybridreg.io import (
+    QUATERNION_TOLERANCE,
+    declared_unit,
+    quaternion_to_matrix,
+    resolve_length_unit,
+)
 from hybridreg.pn import solve_pn
 from hybridreg.uncertainty import analyze_solution
 
@@ -36,26 +41,75 @@ _BLOCKS = {"rotation_xz": np.r_[0:3, 12:15], "rotation": np.r_[0:3, 6:9, 12:15]}
 
 @dataclass(frozen=True)
 class MeasurementPlan:
-    """The candidates to measure next and the error bars before and after.
+    """The candidates to measure next and the error bars before and after each.
 
     Attributes
     ----------
     indices : ndarray of int, shape (k,)
-        Candidate indices in the order picked.
+        Candidate indices (0-based, into the candidates given) in the order
+        picked.
+    lines : ndarray of int, shape (k,), or None
+        The line of each pick in the candidates file (``candidate_lines``),
+        None when the candidates came as arrays only.
+    B, C : ndarray, shape (k, 4, 4)
+        The picked poses, as given: flange -> serial base, tool -> parallel base.
     criterion : str
         What was minimised (``CRITERIA``).
-    rotation_std_deg_before, translation_std_before : ndarray, shape (3, 3)
-        Rows X, Y, Z: one standard deviation now (degrees; input length unit).
-    rotation_std_deg_after, translation_std_after : ndarray, shape (3, 3)
-        The same predicted after measuring the picked candidates.
+    rotation_std_deg_steps, translation_std_steps : ndarray, shape (k + 1, 3, 3)
+        Predicted one-sigma error bars, rows X, Y, Z (degrees about each axis;
+        the data's length unit per component): ``[0]`` now, ``[j]`` after the
+        first j picks.
+    length_unit : str
+        The data's length unit ("" when unknown).
     """
 
     indices: np.ndarray
+    lines: Optional[np.ndarray]
+    B: np.ndarray
+    C: np.ndarray
     criterion: str
-    rotation_std_deg_before: np.ndarray
-    translation_std_before: np.ndarray
-    rotation_std_deg_after: np.ndarray
-    translation_std_after: np.ndarray
+    rotation_std_deg_steps: np.ndarray
+    translation_std_steps: np.ndarray
+    length_unit: str = ""
+
+    @property
+    def rotation_std_deg_before(self) -> np.ndarray:
+        return self.rotation_std_deg_steps[0]
+
+    @property
+    def translation_std_before(self) -> np.ndarray:
+        return self.translation_std_steps[0]
+
+    @property
+    def rotation_std_deg_after(self) -> np.ndarray:
+        return self.rotation_std_deg_steps[-1]
+
+    @property
+    def translation_std_after(self) -> np.ndarray:
+        return self.translation_std_steps[-1]
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Candidate poses read from a file (:func:`load_candidates`).
+
+    Attributes
+    ----------
+    B, C : ndarray, shape (m, 4, 4)
+        Flange -> serial base and tool -> parallel base poses to choose from.
+    lines : ndarray of int, shape (m,)
+        The file line of each candidate.
+    path : str
+        The file read.
+    length_unit : str
+        Its declared (or given) length unit, "" when unknown.
+    """
+
+    B: np.ndarray
+    C: np.ndarray
+    lines: np.ndarray
+    path: str = ""
+    length_unit: str = ""
 
 
 def _analysis(A, B, C, estimate, weights, noise):
@@ -104,8 +158,14 @@ def plan_measurements(
     fixed: Optional[Sequence[str]] = None,
     k: int = 5,
     criterion: str = DEFAULT_CRITERION,
+    candidate_lines: Optional[Sequence[int]] = None,
+    length_unit: str = "",
 ) -> MeasurementPlan:
-    """Pick ``k`` of the candidate (B, C) pairs greedily; see :func:`suggest_measurements`."""
+    """Pick ``k`` of the candidate (B, C) pairs greedily; see :func:`suggest_measurements`.
+
+    ``candidate_lines`` (one per candidate, e.g. :class:`Candidates`' lines)
+    and ``length_unit`` are carried into the plan, to name the picks.
+    """
     if criterion not in CRITERIA:
         raise ValueError(
             f"criterion must be one of {', '.join(map(repr, CRITERIA))}, got {criterion!r}"
@@ -117,6 +177,14 @@ def plan_measurements(
             "candidates_B and candidates_C must have the same number of poses, "
             f"got {cand_B.shape[0]}, {cand_C.shape[0]}"
         )
+    lines = None
+    if candidate_lines is not None:
+        lines = np.asarray(candidate_lines, dtype=int)
+        if lines.shape != (cand_B.shape[0],):
+            raise ValueError(
+                f"expected one candidate line per candidate ({cand_B.shape[0]}), "
+                f"got shape {lines.shape}"
+            )
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= len(cand_B):
         raise ValueError(
             f"k must be an integer from 1 to the number of candidates ({len(cand_B)}), got {k!r}"
@@ -127,10 +195,11 @@ def plan_measurements(
     # Each candidate's tracker reading predicted from the estimate (the model, A X = Y B Z C).
     cand_A = reg.Y @ cand_B @ reg.Z @ cand_C @ np.linalg.inv(reg.X)
     data = [np.asarray(T, dtype=float) for T in (A, B, C)]
-    _, rot_before, trans_before = _analysis(*data, estimate, reg.weights, noise)
+    _, rot, trans = _analysis(*data, estimate, reg.weights, noise)
+    rot_steps, trans_steps = [rot], [trans]
     chosen: list = []
     for _ in range(int(k)):
-        best, best_score = -1, math.inf
+        best, best_score, best_bars = -1, math.inf, None
         for j in range(len(cand_B)):
             if j in chosen:
                 continue
@@ -138,17 +207,23 @@ def plan_measurements(
             augmented = [
                 np.concatenate([T, cand[picks]]) for T, cand in zip(data, (cand_A, cand_B, cand_C))
             ]
-            covariance, _, _ = _analysis(*augmented, estimate, reg.weights, noise)
+            covariance, rot, trans = _analysis(*augmented, estimate, reg.weights, noise)
             score = _score(covariance, criterion)
-            if score < best_score:
-                best, best_score = j, score
-        chosen.append(best if best >= 0 else next(j for j in range(len(cand_B)) if j not in chosen))
-    augmented = [
-        np.concatenate([T, cand[chosen]]) for T, cand in zip(data, (cand_A, cand_B, cand_C))
-    ]
-    _, rot_after, trans_after = _analysis(*augmented, estimate, reg.weights, noise)
+            if score < best_score or best_bars is None:
+                best, best_score, best_bars = j, score, (rot, trans)
+        chosen.append(best)
+        rot_steps.append(best_bars[0])
+        trans_steps.append(best_bars[1])
+    picks = np.array(chosen)
     return MeasurementPlan(
-        np.array(chosen), criterion, rot_before, trans_before, rot_after, trans_after
+        picks,
+        None if lines is None else lines[picks],
+        cand_B[picks],
+        cand_C[picks],
+        criterion,
+        np.stack(rot_steps),
+        np.stack(trans_steps),
+        length_unit,
     )
 
 
@@ -192,24 +267,57 @@ def suggest_measurements(
     ).indices
 
 
-def load_candidates(path) -> Tuple[np.ndarray, np.ndarray]:
-    """Candidate B and C poses from a combined CSV without the A columns."""
+# The columns of a candidates file: the poses to put the robots in. A (what the
+# tracker will read) is the measurement itself, and new measurements are unlocked.
+CANDIDATE_COLUMNS = tuple(
+    f"{key}_{f}" for key in "BC" for f in ("x", "y", "z", "qw", "qx", "qy", "qz")
+)
+_NOT_A_CANDIDATE = {
+    "A": "the tracker reading A is what will be measured at the candidate poses",
+    "fixed": "a plan's new measurements are unlocked, label ''",
+}
+
+
+def _check_candidate_header(path: str, number: int, header: Sequence[str]) -> None:
+    where = f"{path}: line {number} (header)"
+    for name in header:
+        if name in CANDIDATE_COLUMNS:
+            continue
+        reason = _NOT_A_CANDIDATE.get("A" if name.startswith("A_") else name)
+        if reason is None:
+            raise ValueError(
+                f"{where}: unknown column {name!r}; a candidates file has the columns "
+                f"{','.join(CANDIDATE_COLUMNS)}"
+            )
+        raise ValueError(
+            f"{where}: column {name!r} is not used by a plan ({reason}); remove it, "
+            f"keeping {CANDIDATE_COLUMNS[0]}..{CANDIDATE_COLUMNS[-1]}"
+        )
+    for name in header:
+        if header.count(name) > 1:
+            raise ValueError(f"{where}: column {name!r} appears twice")
+    missing = [name for name in CANDIDATE_COLUMNS if name not in header]
+    if missing:
+        raise ValueError(f"{where}: missing column(s) {', '.join(missing)}")
+
+
+def load_candidates(path, length_unit: Optional[str] = None) -> Candidates:
+    """Candidate B and C poses from a CSV with the columns ``CANDIDATE_COLUMNS`` only.
+
+    As the combined CSV without A and ``fixed`` (refused, with the reason):
+    any column order, ``#`` comments, ``# length_unit: mm``. ``length_unit``
+    gives the unit of a file that declares none; one that does must agree.
+    """
     path = os.fspath(path)
     with open(path, encoding="utf-8-sig") as handle:
-        rows = [
-            (n, line)
-            for n, line in enumerate(handle.read().splitlines(), start=1)
-            if line.strip() and not line.lstrip().startswith("#")
-        ]
+        numbered = list(enumerate(handle.read().splitlines(), start=1))
+    unit = resolve_length_unit(path, declared_unit(path, numbered), length_unit)
+    rows = [(n, line) for n, line in numbered if line.strip() and not line.lstrip().startswith("#")]
     if len(rows) < 2:
         raise ValueError(f"{path}: expected a header line and at least one candidate")
     header = [h.strip() for h in next(csv.reader([rows[0][1]]))]
-    names = [f"{key}_{f}" for key in "BC" for f in ("x", "y", "z", "qw", "qx", "qy", "qz")]
-    missing = [name for name in names if name not in header]
-    if missing:
-        raise ValueError(
-            f"{path}: line {rows[0][0]} (header): missing column(s) {', '.join(missing)}"
-        )
+    _check_candidate_header(path, rows[0][0], header)
+    names = CANDIDATE_COLUMNS
     columns = [header.index(name) for name in names]
     values = np.empty((len(rows) - 1, 14))
     for i, (number, line) in enumerate(rows[1:]):
@@ -226,6 +334,11 @@ def load_candidates(path) -> Tuple[np.ndarray, np.ndarray]:
                 raise ValueError(
                     f"{path}: line {number}, column {names[j]}: {fields[col]!r} is not a number"
                 ) from None
+            if not math.isfinite(values[i, j]):
+                raise ValueError(
+                    f"{path}: line {number}, column {names[j]}: {fields[col]!r} is not a "
+                    "finite number"
+                )
         for p, key in enumerate("BC"):
             norm = float(np.linalg.norm(values[i, 7 * p + 3 : 7 * p + 7]))
             if not abs(norm - 1.0) <= QUATERNION_TOLERANCE:
@@ -243,27 +356,5 @@ def load_candidates(path) -> Tuple[np.ndarray, np.ndarray]:
         T[:, :3, 3] = block[:, :3]
         T[:, 3, 3] = 1.0
         poses.append(T)
-    return poses[0], poses[1]
-
-
-def format_plan(plan: MeasurementPlan, source: str) -> str:
-    """The picks and the error bars before and after, as text."""
-    lines = [
-        f"Measure next ({plan.criterion}), candidates of {source} by index, new "
-        "measurements unlocked (label ''): " + ", ".join(f"#{i}" for i in plan.indices),
-        "Predicted one-sigma error bars   before -> after",
-        "  rotation (deg, RMS over axes)    translation (input unit, RMS)",
-    ]
-    for row, key in enumerate("XYZ"):
-        rot = [
-            float(np.sqrt(np.mean(s[row] ** 2)))
-            for s in (plan.rotation_std_deg_before, plan.rotation_std_deg_after)
-        ]
-        trans = [
-            float(np.sqrt(np.mean(s[row] ** 2)))
-            for s in (plan.translation_std_before, plan.translation_std_after)
-        ]
-        lines.append(
-            f"  {key}: {rot[0]:.3g} -> {rot[1]:.3g}".ljust(36) + f"{trans[0]:.3g} -> {trans[1]:.3g}"
-        )
-    return "\n".join(lines)
+    lines = np.array([number for number, _ in rows[1:]], dtype=int)
+    return Candidates(poses[0], poses[1], lines, path, unit)
