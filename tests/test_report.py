@@ -302,3 +302,122 @@ def test_demo_report_renders_in_chromium(browser, study_report):
     plots = {p["id"]: p for p in page.info["plots"]}
     assert plots["fig4"]["types"] == ["box"] and plots["fig5"]["types"] == ["box"]
     assert _image(page.screenshot).std() > MIN_PIXEL_STD
+
+
+# --- at scale ---------------------------------------------------------------------
+
+BIG_N = 3000
+MAX_BYTES_BIG = 4_000_000  # the report of 3000 measurements
+# At most this many frames in the 3D view at any n (5 per drawn measurement, plus the
+# tracker and the serial base).
+MAX_FRAMES = 350
+
+
+def _frames_drawn(fig) -> int:
+    axis = next(t for t in fig["data"] if t["name"] == "x axis")
+    return len(axis["x"]) // 3  # a segment per frame: start, end, gap
+
+
+@pytest.fixture(scope="module")
+def big_logs(tmp_path_factory):
+    """Three TUM logs (metres) of 1500 + 1500 lock-protocol measurements, 5 outliers."""
+    from stream_data import tum_lines
+
+    sim = hybridreg.simulate(1500, 1500, seed=11, noise_deg=0.05, noise_mm=0.2, outliers=5)
+    folder = tmp_path_factory.mktemp("big")
+    times = 1_700_000_000.0 + 2.0 * np.arange(len(sim.fixed))
+    paths = {}
+    for name, T in (("tracker", sim.A), ("serial", sim.B), ("parallel", sim.C)):
+        metres = np.array(T)
+        metres[:, :3, 3] /= 1000.0
+        paths[name] = folder / f"{name}.txt"
+        paths[name].write_text("\n".join(tum_lines(times, metres)) + "\n")
+    return sim, paths
+
+
+def test_the_3d_view_draws_a_few_hundred_frames_and_the_worst_ones(big_logs):
+    from hybridreg.report_figures import drawn_measurements, misfit_score, residual_figure
+
+    sim, _ = big_logs
+    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C)
+    labels = np.asarray(reg.details["fixed"], dtype=object)
+    fig = chain_figure(reg, sim.A, sim.B, sim.C, labels, "mm")
+    assert _frames_drawn(fig) <= MAX_FRAMES
+    drawn, what = drawn_measurements(reg, labels)
+    assert what.startswith(f"{drawn.size} of the {BIG_N} measurements are drawn")
+    assert set(np.argsort(-misfit_score(reg))[:10]) <= set(drawn.tolist())
+    assert set(reg.outliers) <= set(drawn.tolist())
+    for kind in ("B", "C"):  # every lock group, spread over its measurements
+        members = np.flatnonzero(labels == kind)
+        shown = np.intersect1d(drawn, members)
+        assert shown.size >= 10 and np.ptp(shown) > 0.9 * np.ptp(members)
+    residuals = residual_figure(reg, labels, "mm")
+    bars = [t for t in residuals["data"] if t["type"] == "bar" and t["yaxis"] == "y"]
+    assert sorted(sum((t["x"] for t in bars), [])) == list(range(BIG_N))  # every measurement
+
+
+def test_the_report_of_3000_streamed_measurements(browser, big_logs, tmp_path, capsys):
+    import json
+    import re
+
+    _, paths = big_logs
+    out, out_json = tmp_path / "big.html", tmp_path / "big.json"
+    argv = ["solve", "--tracker", paths["tracker"], "--serial", paths["serial"]]
+    argv += ["--parallel", paths["parallel"], "--report", out, "--json", out_json]
+    assert cli.main([str(a) for a in argv]) == 0, capsys.readouterr().err
+    assert out.stat().st_size <= MAX_BYTES_BIG
+    assert external_references(out) == []
+    text = out.read_text(encoding="utf-8")
+    report = json.loads(out_json.read_text())
+    assert report["n"] == BIG_N and report["length_unit"] == "m"
+    for stream, (deg, length) in report["noise"].items():  # the estimator's own numbers
+        assert f"<li>{stream}: {deg:.3g} deg about each axis, {length:.3g} m per component" in text
+    assert "length unit" not in re.sub(r"<script.*?</script>", "", text, flags=re.S)
+    assert "<title>hybridreg solve tracker.txt, serial.txt, parallel.txt</title>" in text
+    page = browser.open(str(out), elements=(f"#{SCENE_ID}",))
+    assert page.errors == [] and page.requests == []
+    plots = {p["id"]: p for p in page.info["plots"]}
+    assert plots[SCENE_ID]["gl_canvases"] and "bar" in plots[RESIDUALS_ID]["types"]
+    rgb = _image(page.element_shots[f"#{SCENE_ID}"])
+    for color in AXIS_RGB:
+        assert _count_color(rgb, color) >= AXIS_PIXELS
+
+
+def _overlap(a, b) -> bool:
+    return not (
+        a["x"] + a["width"] <= b["x"]
+        or b["x"] + b["width"] <= a["x"]
+        or a["y"] + a["height"] <= b["y"]
+        or b["y"] + b["height"] <= a["y"]
+    )
+
+
+def test_the_big_frames_labels_are_shown_apart(browser, reports):
+    page = browser.open(str(reports["good"]))
+    labels = [a for a in page.info["annotations"] if a["plot"] == SCENE_ID]
+    assert sorted(a["text"] for a in labels) == ["serial base (Y)", "tracker"]
+    assert not _overlap(labels[0]["rect"], labels[1]["rect"])
+    scene = next(p for p in page.info["plots"] if p["id"] == SCENE_ID)["rect"]
+    for label in labels:  # inside the scene, not cut off
+        r = label["rect"]
+        assert scene["x"] <= r["x"] and r["x"] + r["width"] <= scene["x"] + scene["width"]
+        assert scene["y"] <= r["y"] and r["y"] + r["height"] <= scene["y"] + scene["height"]
+
+
+def test_the_noise_shown_is_the_one_the_cli_prints(tmp_path, sim):
+    """ML: Registration.noise per stream; auto: the residuals' sigmas, as the CLI's text."""
+    from hybridreg.report import describe_noise
+
+    ml = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    auto = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="auto")
+    for name, reg in (("ml", ml), ("auto", auto)):
+        path = tmp_path / f"{name}.html"
+        hybridreg.report(reg, sim.A, sim.B, sim.C, path, length_unit="mm")
+        text = path.read_text(encoding="utf-8")
+        if reg.noise is not None:
+            for line in describe_noise(reg.noise, "mm"):
+                assert f"<li>{html.escape(line)}</li>" in text
+        else:
+            sigma = reg.details["uncertainty"]["sigma_trans"]
+            assert f"{sigma:.3g} mm per translation component" in text
+    assert ml.noise is not None and auto.noise is None

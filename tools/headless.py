@@ -56,7 +56,9 @@ INSPECT_JS = """(() => {
     rect: rect(p)}));
   const refs = [...document.querySelectorAll('[src],[href]')].map(
     e => e.getAttribute('src') || e.getAttribute('href'));
-  return {title: document.title, plots, refs,
+  const annotations = [...document.querySelectorAll('.js-plotly-plot .annotation-scene')].map(
+    a => ({plot: a.closest('.js-plotly-plot').id, text: a.textContent, rect: rect(a)}));
+  return {title: document.title, plots, refs, annotations,
           height: document.documentElement.scrollHeight,
           text: document.body.innerText};
 })()"""

@@ -1,14 +1,21 @@
 """Self-contained HTML pages with plotly figures (shared by the report modules).
 
 A page embeds plotly.js once, inline, and refers to nothing outside itself, so it
-opens offline and can be mailed as one file.
+opens offline and can be mailed as one file. plotly.js (4.8 MB) goes in gzip-compressed
+and base64-encoded (2.0 MB; the browser unpacks it with DecompressionStream, in every
+browser since 2023): a report of 3000 measurements would otherwise exceed 4 MB on the
+library alone. Each figure is its JSON, drawn once plotly.js is unpacked.
 """
 
 from __future__ import annotations
 
+import base64
+import functools
+import gzip
 import html
+import json
 import math
-from typing import Any, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -52,8 +59,44 @@ def plotly_io():
     return pio
 
 
+# Unpacks plotly.js, then draws every figure of the page in order.
+_LOADER_JS = """window.PlotlyConfig = {MathJaxConfig: 'local'};
+(async () => {
+  const figures = [...document.querySelectorAll('script[data-plotly-figure]')];
+  if (typeof DecompressionStream === 'undefined') {
+    for (const f of figures) document.getElementById(f.dataset.plotlyFigure).textContent =
+      'This browser cannot unpack the embedded plotly.js (no DecompressionStream): ' +
+      'open the page in a browser from 2023 or later.';
+    return;
+  }
+  const packed = atob(document.getElementById('plotly-js-gzip').textContent.trim());
+  const bytes = Uint8Array.from(packed, c => c.charCodeAt(0));
+  const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream('gzip'));
+  (0, eval)(await new Response(stream).text());
+  const config = %s;
+  for (const f of figures) {
+    const fig = JSON.parse(f.textContent);
+    await Plotly.newPlot(f.dataset.plotlyFigure, fig.data, fig.layout, config);
+  }
+})().catch(error => console.error('hybridreg report: ' + error));"""
+
+
+@functools.lru_cache(maxsize=1)
+def _packed_plotly_js() -> Tuple[str, str]:
+    """(version, plotly.min.js gzip-compressed and base64-encoded), once per process."""
+    from plotly.offline import get_plotlyjs, get_plotlyjs_version
+
+    packed = gzip.compress(get_plotlyjs().encode("utf-8"), compresslevel=9, mtime=0)
+    return get_plotlyjs_version(), base64.b64encode(packed).decode("ascii")
+
+
+def _script_json(text: str) -> str:
+    """JSON that can stand inside a <script> element."""
+    return text.replace("</", "<\\/")
+
+
 class Page:
-    """An HTML page built section by section; plotly.js goes in with the first figure."""
+    """An HTML page built section by section; plotly.js goes in once, at the end."""
 
     def __init__(self, title: str):
         self.title = title
@@ -65,23 +108,31 @@ class Page:
         self.parts.append(markup)
 
     def figure(self, fig: Dict[str, Any], div_id: str) -> str:
-        """The markup of one figure (a dict of data and layout)."""
-        first = self._figures == 0
+        """The markup of one figure (a dict of data and layout), validated by plotly."""
         self._figures += 1
-        return self._pio.to_html(
-            fig,
-            include_plotlyjs=first,
-            full_html=False,
-            div_id=div_id,
-            config=PLOTLY_CONFIG,
-            validate=True,
+        text = self._pio.to_json(fig, validate=True, remove_uids=False)
+        height = fig.get("layout", {}).get("height")
+        style = f"height:{height}px; width:100%;" if height else "width:100%;"
+        return (
+            f'<div id="{esc(div_id)}" class="plotly-graph-div" style="{style}"></div>\n'
+            f'<script type="application/json" data-plotly-figure="{esc(div_id)}">'
+            f"{_script_json(text)}</script>"
         )
 
     def write(self, path: str) -> None:
+        scripts = ""
+        if self._figures:
+            version, packed = _packed_plotly_js()
+            scripts = (
+                f"<!-- plotly.js v{version} (MIT license), gzip-compressed and base64-encoded "
+                "-->\n"
+                f'<script type="application/octet-stream" id="plotly-js-gzip">{packed}</script>\n'
+                f"<script>{_LOADER_JS % json.dumps(PLOTLY_CONFIG)}</script>\n"
+            )
         text = (
             '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
             f"<title>{html.escape(self.title)}</title>\n<style>{CSS}</style>\n</head>\n"
-            "<body>\n" + "\n".join(self.parts) + "\n</body>\n</html>\n"
+            "<body>\n" + "\n".join(self.parts) + "\n" + scripts + "</body>\n</html>\n"
         )
         atomic_write(path, lambda f: f.write(text))
 

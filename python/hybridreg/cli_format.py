@@ -88,6 +88,7 @@ def _diagnostics(report: Dict[str, Any], unit: str) -> List[str]:
 
 def format_solve(report: Dict[str, Any]) -> str:
     from hybridreg.io import LENGTH_UNITS, unit_label
+    from hybridreg.report import describe_noise
 
     lines = []
     lines.append(
@@ -124,13 +125,7 @@ def format_solve(report: Dict[str, Any]) -> str:
     lines.append("")
     if "noise" in report:
         lines.append("Sensor noise (estimated unless given):")
-        for stream, value in report["noise"].items():
-            text = (
-                f"{100 * value:.3g} % of each nominal value"
-                if np.isscalar(value)
-                else f"{value[0]:.3g} deg about each axis, {value[1]:.3g} {unit} per component"
-            )
-            lines.append(f"  {stream}: {text}")
+        lines.extend(f"  {line}" for line in describe_noise(report["noise"], unit))
         lines.append("")
     res = report["residuals"]
     s = res["summary"]

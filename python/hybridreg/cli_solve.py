@@ -228,7 +228,11 @@ def run_solve(args) -> int:
     if args.report:
         from hybridreg.report import report as html_report
 
-        source = args.file or args.bag or args.tracker
+        sources = (
+            [args.file or args.bag]
+            if args.file or args.bag
+            else [args.tracker, args.serial, args.parallel]
+        )
         html_report(
             reg,
             data.A,
@@ -237,7 +241,7 @@ def run_solve(args) -> int:
             args.report,
             fixed=data.fixed,
             warnings=messages,
-            title=f"hybridreg solve {os.path.basename(source)}",
+            title="hybridreg solve " + ", ".join(os.path.basename(p) for p in sources),
             length_unit=data.length_unit,
         )
     if args.output_format:

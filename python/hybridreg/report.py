@@ -15,7 +15,7 @@ given poses.
 from __future__ import annotations
 
 import math
-from typing import Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from hybridreg.report_figures import (
     LOCK_KINDS,
     LOCK_NAMES,
     chain_figure,
+    drawn_measurements,
     residual_figure,
 )
 
@@ -94,8 +95,9 @@ def report(
     page.add(_verdict(registration, length_unit))
     page.add(_answer(registration, warnings, length_unit))
     page.add('<h2 id="chain">The chain in 3D (tracker frame)</h2>')
-    page.add(_chain_caption(length_unit))
-    page.add(page.figure(chain_figure(registration, A, B, C, labels, length_unit), SCENE_ID))
+    drawn, what = drawn_measurements(registration, labels)
+    page.add(_chain_caption(length_unit, what))
+    page.add(page.figure(chain_figure(registration, A, B, C, labels, length_unit, drawn), SCENE_ID))
     page.add('<h2 id="residuals-section">Residuals per measurement</h2>')
     page.add(page.figure(residual_figure(registration, labels, length_unit), RESIDUALS_ID))
     page.add(_input_summary(A, B, C, labels, length_unit))
@@ -224,15 +226,32 @@ def _answer(reg, warnings: Sequence[str], unit: str) -> str:
     return "\n".join(out)
 
 
+def describe_noise(noise, unit: str) -> List[str]:
+    """``Registration.noise`` in words, one line per stream (the CLI prints the same)."""
+    return [
+        f"{stream}: "
+        + (
+            f"{100 * value:.3g} % of each nominal value"
+            if np.isscalar(value)
+            else f"{value[0]:.3g} deg about each axis, {value[1]:.3g} {unit} per component"
+        )
+        for stream, value in noise.items()
+    ]
+
+
 def _noise(reg, unit: str) -> str:
-    sigma_rot, sigma_trans = reg.details.get("sigma_rot"), reg.details.get("sigma_trans")
-    if sigma_rot is None or sigma_trans is None:
+    """The noise the estimator used: per stream (PN ml), else the residuals' (as the CLI)."""
+    if reg.noise is not None:
+        items = "".join(f"<li>{esc(line)}</li>" for line in describe_noise(reg.noise, unit))
+        return f"<p>Sensor noise (estimated unless given), per stream:</p><ul>{items}</ul>"
+    sigmas = reg.details.get("uncertainty")
+    if not isinstance(sigmas, dict):
         return "<p>Estimated sensor noise: not estimated by this method.</p>"
     return (
-        f"<p>Estimated noise, from the residuals: {esc(fmt(sigma_rot, 3))} per rotation-"
-        f"matrix entry (dimensionless), {esc(fmt(sigma_trans, 3))} {esc(unit)} per "
-        f"translation component; weights w_rot {esc(fmt(reg.weights[0], 4))}, w_trans "
-        f"{esc(fmt(reg.weights[1], 4))}.</p>"
+        f"<p>Noise estimated from the residuals: {esc(fmt(sigmas['sigma_rot'], 3))} per "
+        f"rotation-matrix entry (dimensionless), {esc(fmt(sigmas['sigma_trans'], 3))} "
+        f"{esc(unit)} per translation component; weights w_rot {esc(fmt(reg.weights[0], 4))}, "
+        f"w_trans {esc(fmt(reg.weights[1], 4))}.</p>"
     )
 
 
@@ -269,7 +288,7 @@ def _messages(reg, warnings: Sequence[str]) -> str:
 # --- the chain in 3D -------------------------------------------------------------
 
 
-def _chain_caption(unit: str) -> str:
+def _chain_caption(unit: str, what: str) -> str:
     swatches = " ".join(
         f'<span class="swatch" style="background:{c}"></span>{esc(n)}'
         for n, c in zip(("x", "y", "z"), AXIS_COLORS)
@@ -285,6 +304,7 @@ def _chain_caption(unit: str) -> str:
         "or for all of them a stream given inverted or in the wrong frame). The colour of "
         "the origins and chain lines is the lock group. Hover a frame for its name and "
         "measurement; drag to turn, scroll to zoom, click a legend entry to hide it.</p>"
+        f'<p class="drawn">{esc(what[0].upper() + what[1:])}.</p>'
     )
 
 

@@ -8,7 +8,7 @@ from the Registration; only the frames' poses are composed here, for drawing.
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -44,6 +44,14 @@ FRAME_FORMULA = {
     "marker": "A_i",
     "tool (tracker side)": "A_i X",
 }
+# The 3D view draws at most DRAWN_MEASUREMENTS measurements (5 frames each, so about 300
+# frames with the tracker and the serial base): beyond that the axes merge into slabs of
+# colour and the file grows by ~2 kB per measurement. The WORST_DRAWN worst-fitting come
+# first, then an evenly thinned sample of each lock group. The residual plots keep all.
+DRAWN_MEASUREMENTS = 60
+WORST_DRAWN = 15
+# The tracker's and the serial base's names: this many pixels from their origin.
+LABEL_PIXELS = 60
 # Further out and lower than plotly's default view (1.25, 1.25, 1.25): nothing cut off.
 CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
 # Residual panels: log scale when the largest exceeds this multiple of the median
@@ -51,9 +59,45 @@ CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
 LOG_SCALE_RATIO = 30.0
 
 
-def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
-    """The plotly figure (a dict) of both sides of the chain for every measurement."""
+def misfit_score(reg) -> np.ndarray:
+    """How badly each measurement fits: its standardised residual, else (D-K) the sum of its
+    rotation and translation residuals, each over its median."""
+    if reg.standardized_residuals is not None:
+        return np.asarray(reg.standardized_residuals, dtype=float)
+    rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
+    return rot / (np.median(rot) or 1.0) + trans / (np.median(trans) or 1.0)
+
+
+def drawn_measurements(
+    reg, labels, limit: int = DRAWN_MEASUREMENTS, worst: int = WORST_DRAWN
+) -> Tuple[np.ndarray, str]:
+    """The measurements the 3D view draws (sorted indices), and a sentence saying which."""
+    n = len(labels)
+    if n <= limit:
+        return np.arange(n), f"all {n} measurements are drawn"
+    score = misfit_score(reg)
+    chosen = set(np.argsort(-score, kind="stable")[:worst].tolist())
+    left = limit - len(chosen)
+    groups = [np.flatnonzero(labels == kind) for kind in LOCK_KINDS]
+    groups = [g for g in groups if g.size]
+    for g in groups:  # evenly spaced, a share of the rest in proportion to the group's size
+        share = max(1, left * g.size // n)
+        chosen.update(g[np.linspace(0, g.size - 1, min(share, g.size)).round().astype(int)])
+    idx = np.array(sorted(chosen))
+    return idx, (
+        f"{idx.size} of the {n} measurements are drawn: the {worst} worst-fitting "
+        "(largest standardised residual) and an evenly spaced sample of each lock group; "
+        "the residual plots below show every measurement"
+    )
+
+
+def chain_figure(reg, A, B, C, labels, unit: str, drawn: Optional[np.ndarray] = None) -> Dict:
+    """The plotly figure (a dict) of both sides of the chain for the ``drawn`` measurements
+    (default: :func:`drawn_measurements`)."""
+    if drawn is None:
+        drawn = drawn_measurements(reg, labels)[0]
     X, Y, Z = (np.asarray(T) for T in (reg.X, reg.Y, reg.Z))
+    A, B, C, labels = A[drawn], B[drawn], C[drawn], labels[drawn]
     flange = Y @ B
     parallel_base = flange @ Z
     tool = parallel_base @ C
@@ -80,22 +124,23 @@ def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
         _legend_only(f"{name.split(' (')[0]} {FRAME_FORMULA[name]}", symbol=symbol)
         for name, symbol in FRAME_SYMBOLS.items()
     ]
-    rot, trans = reg.rotation_residuals_deg, reg.translation_residuals
+    rot = np.asarray(reg.rotation_residuals_deg)[drawn]
+    trans = np.asarray(reg.translation_residuals)[drawn]
     for kind in LOCK_KINDS:
         idx = np.flatnonzero(labels == kind)
         if idx.size:
-            traces += _group_traces(kind, idx, Y, frames, rot, trans, unit, digits)
-    traces.append(_gap_trace(tool[:, :3, 3], tool_tracked[:, :3, 3], rot, trans, unit, digits))
+            traces += _group_traces(kind, idx, drawn, Y, frames, rot, trans, unit, digits)
+    traces.append(
+        _gap_trace(tool[:, :3, 3], tool_tracked[:, :3, 3], drawn, rot, trans, unit, digits)
+    )
     traces.append(
         {
             "type": "scatter3d",
-            "mode": "markers+text",
+            "mode": "markers",
             "name": "tracker, serial base",
             "x": rounded([0.0, Y[0, 3]], digits),
             "y": rounded([0.0, Y[1, 3]], digits),
             "z": rounded([0.0, Y[2, 3]], digits),
-            "text": ["  tracker", "  serial base (Y)"],
-            "textposition": "middle right",
             "hoverinfo": "text",
             "hovertext": [
                 "tracker frame (origin of the picture)",
@@ -106,10 +151,11 @@ def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
         }
     )
     axis = {"showbackground": True, "backgroundcolor": "#f6f6f6"}
+    every_rot, every_trans = reg.rotation_residuals_deg, reg.translation_residuals
     misfit = (
-        f"median misfit of the tool frame {np.median(rot):.3g} deg, "
-        f"{np.median(trans):.3g} {unit}; largest {np.max(rot):.3g} deg, "
-        f"{np.max(trans):.3g} {unit}"
+        f"median misfit of the tool frame {np.median(every_rot):.3g} deg, "
+        f"{np.median(every_trans):.3g} {unit}; largest {np.max(every_rot):.3g} deg, "
+        f"{np.max(every_trans):.3g} {unit}"
     )
     layout = {
         "height": 720,
@@ -121,6 +167,7 @@ def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
             "xaxis": dict(axis, title={"text": f"x ({unit})"}),
             "yaxis": dict(axis, title={"text": f"y ({unit})"}),
             "zaxis": dict(axis, title={"text": f"z ({unit})"}),
+            "annotations": _big_frame_labels(Y, origins, digits),
         },
         "title": {
             "text": "Tool frame from the tracker (A<sub>i</sub>X, dotted lines) "
@@ -131,6 +178,44 @@ def chain_figure(reg, A, B, C, labels, unit: str) -> Dict:
         },
     }
     return {"data": traces, "layout": layout}
+
+
+def _screen_direction(v: np.ndarray) -> np.ndarray:
+    """Unit direction on the screen (x right, y down, pixels) of a scene direction ``v``,
+    as seen from CAMERA_EYE with z up (aspectmode "data" keeps the axes' proportions)."""
+    eye = np.array([CAMERA_EYE[c] for c in "xyz"])
+    right = np.cross(-eye, [0.0, 0.0, 1.0])
+    up = np.cross(right, -eye)
+    s = np.array([v @ right / np.linalg.norm(right), -(v @ up) / np.linalg.norm(up)])
+    norm = np.linalg.norm(s)
+    return s / norm if norm > 1e-9 else np.array([-0.8, -0.6])
+
+
+def _big_frame_labels(Y: np.ndarray, cloud: np.ndarray, digits: int) -> List[Dict]:
+    """The tracker's and the serial base's names, drawn over the scene at LABEL_PIXELS from
+    their origin, pointing away from the middle of the frames drawn: so that they cover
+    neither the frames nor each other."""
+    middle = np.mean(cloud, axis=0)
+    labels = []
+    for text, point in (("tracker", np.zeros(3)), ("serial base (Y)", Y[:3, 3])):
+        ax, ay = LABEL_PIXELS * _screen_direction(point - middle)
+        x, y, z = rounded(point, digits)
+        labels.append(
+            {
+                "x": x,
+                "y": y,
+                "z": z,
+                "text": text,
+                "ax": round(float(ax)),
+                "ay": round(float(ay)),
+                "showarrow": True,
+                "arrowhead": 0,
+                "arrowcolor": "#000000",
+                "bgcolor": "rgba(255,255,255,0.85)",
+                "font": {"size": 12, "color": "#000000"},
+            }
+        )
+    return labels
 
 
 def _segments(starts: np.ndarray, ends: np.ndarray, digits: int) -> Dict[str, List]:
@@ -170,7 +255,8 @@ def _axes_traces(
     return traces
 
 
-def _group_traces(kind, idx, Y, frames, rot, trans, unit, digits) -> List[Dict]:
+def _group_traces(kind, idx, drawn, Y, frames, rot, trans, unit, digits) -> List[Dict]:
+    """Lines and origins of the measurements ``drawn[idx]`` (rows ``idx`` of the frames)."""
     color, group = GROUP_COLORS[kind], LOCK_NAMES[kind]
     o = {name: F[idx, :3, 3] for name, F in frames.items()}
     base = np.repeat(Y[None, :3, 3], idx.size, axis=0)
@@ -184,7 +270,8 @@ def _group_traces(kind, idx, Y, frames, rot, trans, unit, digits) -> List[Dict]:
     names = list(frames)
     points = np.concatenate([o[name] for name in names])
     hover = [
-        f"{name} frame, measurement {i}<br>{FRAME_FORMULA[name].replace('_i', f'_{i}')}"
+        f"{name} frame, measurement {drawn[i]}<br>"
+        f"{FRAME_FORMULA[name].replace('_i', f'_{drawn[i]}')}"
         f"<br>{group}<br>residual {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
         for name in names
         for i in idx
@@ -231,11 +318,11 @@ def _polyline(points: np.ndarray, color, dash, name, group, digits, legend) -> D
     }
 
 
-def _gap_trace(robot_tool, tracked_tool, rot, trans, unit, digits) -> Dict:
+def _gap_trace(robot_tool, tracked_tool, drawn, rot, trans, unit, digits) -> Dict:
     segments = _segments(robot_tool, tracked_tool, digits)
     hover = [
-        f"measurement {i}: the two tool frames differ by {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
-        for i in range(len(rot))
+        f"measurement {m}: the two tool frames differ by {r:.3g} deg, {t:.3g} {unit}"
+        for m, r, t in zip(drawn, rot, trans)
     ]
     return {
         "type": "scatter3d",
