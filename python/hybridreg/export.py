@@ -243,8 +243,8 @@ def _yaml(transforms: Dict[str, RobotTransform], report: Dict[str, Any], unit: s
             + ", ".join(f"{a}: {_number(v)}" for a, v in zip("xyzw", t.quaternion_xyzw))
             + "}"
         )
-        if t.inverted:  # the error bars are those of the solved transform, not its inverse
-            continue
+        if t.inverted:  # the error bars are those of the solved transform
+            lines.append(f"  error_bars_of: {t.child} <- {t.parent}")
         if pose.get("translation_std") is not None:
             std = [None if s is None else s * scale for s in pose["translation_std"]]
             lines.append("  translation_std: [" + ", ".join(map(_number, std)) + "]")
