@@ -294,6 +294,7 @@ def test_report_renders_in_chromium(browser, reports, name):
     assert rgb.std() > MIN_PIXEL_STD
     for color in AXIS_RGB:  # WebGL drew the frames' axes
         assert _count_color(rgb, color) >= AXIS_PIXELS
+    _labels_apart(page)
 
 
 def test_demo_report_renders_in_chromium(browser, study_report):
@@ -381,6 +382,7 @@ def test_the_report_of_3000_streamed_measurements(browser, big_logs, tmp_path, c
     rgb = _image(page.element_shots[f"#{SCENE_ID}"])
     for color in AXIS_RGB:
         assert _count_color(rgb, color) >= AXIS_PIXELS
+    _labels_apart(page)
 
 
 def _overlap(a, b) -> bool:
@@ -392,13 +394,13 @@ def _overlap(a, b) -> bool:
     )
 
 
-def test_the_big_frames_labels_are_shown_apart(browser, reports):
-    page = browser.open(str(reports["good"]))
+def _labels_apart(page) -> None:
+    """The tracker's and the serial base's names: both shown, apart, inside the scene."""
     labels = [a for a in page.info["annotations"] if a["plot"] == SCENE_ID]
     assert sorted(a["text"] for a in labels) == ["serial base (Y)", "tracker"]
     assert not _overlap(labels[0]["rect"], labels[1]["rect"])
     scene = next(p for p in page.info["plots"] if p["id"] == SCENE_ID)["rect"]
-    for label in labels:  # inside the scene, not cut off
+    for label in labels:
         r = label["rect"]
         assert scene["x"] <= r["x"] and r["x"] + r["width"] <= scene["x"] + scene["width"]
         assert scene["y"] <= r["y"] and r["y"] + r["height"] <= scene["y"] + scene["height"]
