@@ -6,6 +6,7 @@ import json
 import re
 
 import hybridreg
+import numpy as np
 import pytest
 from conftest import run
 from hybridreg import io
@@ -157,3 +158,18 @@ def test_the_report_refuses_an_unknown_unit_name(tmp_path, sim):
     reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
     with pytest.raises(ValueError, match=r"length_unit: length unit must be one of m, mm, in"):
         hybridreg.report(reg, sim.A, sim.B, sim.C, tmp_path / "r.html", length_unit="cm")
+
+
+def test_a_truth_in_millimetres_is_compared_in_the_data_unit(capsys, tmp_path, sim):
+    from stream_data import log_options, make_logs, write_tum
+
+    logs = make_logs(4)  # metres; the same simulation's truth file declares mm
+    paths = write_tum(tmp_path, logs)
+    truth = hybridreg.simulate(10, 10, seed=4)
+    io.save_truth(tmp_path / "t.json", truth)
+    out = _solve_text(capsys, *log_options(paths), "--truth", tmp_path / "t.json")
+    errors = re.search(r"Errors against the ground truth: (.*)", out).group(1)
+    lengths = [float(v) for v in re.findall(r"deg, (\S+) m\b", errors)]
+    assert len(lengths) == 3 and max(lengths) < 1e-6  # noise-free: metres, not 1000x off
+    loaded = io.load_truth(tmp_path / "t.json", "m")
+    np.testing.assert_allclose(loaded["Y"][:3, 3], truth.Y[:3, 3] / 1000.0)

@@ -205,7 +205,7 @@ def run_solve(args) -> int:
         from hybridreg.export import check_output
 
         chosen = check_output(args.output_format, data.length_unit, args.frames, frames)
-    truth = io.load_truth(args.truth) if args.truth else None
+    truth = io.load_truth(args.truth, data.length_unit) if args.truth else None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         reg = _solve(args, data)

@@ -623,8 +623,12 @@ def save_truth(path, simulation, data_path: Optional[str] = None) -> None:
     atomic_write(os.fspath(path), lambda f: f.write(text))
 
 
-def load_truth(path) -> Dict[str, Any]:
-    """Read a ground-truth file: X, Y, Z as (4, 4) arrays, plus what else it holds."""
+def load_truth(path, length_unit: str = "") -> Dict[str, Any]:
+    """Read a ground-truth file: X, Y, Z as (4, 4) arrays, plus what else it holds.
+
+    ``length_unit`` (the data's, when known): translations of a truth declared in another
+    unit (``settings.length_unit``) are converted to it.
+    """
     path = os.fspath(path)
     text = _read_text(path)
     data = _parse_json(path, text)
@@ -638,4 +642,13 @@ def load_truth(path) -> Dict[str, Any]:
         except ValueError as exc:
             raise ValueError(f"{path}: key {key!r}: {exc}") from None
         data[key] = pose
+    settings = data.get("settings")
+    declared = settings.get("length_unit") if isinstance(settings, dict) else None
+    if length_unit and declared and declared != length_unit:
+        check_length_unit(f"{path}: settings.length_unit", declared)
+        scale = LENGTH_UNITS[declared] / LENGTH_UNITS[check_length_unit("length_unit", length_unit)]
+        for key in ("X", "Y", "Z"):
+            data[key] = data[key].copy()
+            data[key][:3, 3] *= scale
+        settings["length_unit"] = length_unit
     return data
