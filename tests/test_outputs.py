@@ -20,7 +20,7 @@ PRINTED = 1e-6
 def data_file(tmp_path):
     sim = hybridreg.simulate(seed=21, **NOISE)
     path = tmp_path / "d.csv"
-    io.save(path, sim.A, sim.B, sim.C, sim.fixed)
+    io.save(path, sim.A, sim.B, sim.C, sim.fixed, length_unit="mm")
     return path
 
 
@@ -46,7 +46,7 @@ def test_error_bars_in_text_and_json(capsys, tmp_path, data_file, method):
     lines = [line for line in out.splitlines() if "±" in line]
     assert len(lines) == 6  # translation and rotation of X, Y, Z
     first = f"{report['X']['translation_std'][0]:.2g}"
-    assert re.search(rf"translation \(length unit of the input\)  x -?[0-9.]+ ± {first}", out)
+    assert re.search(rf"translation \(mm\)  x -?[0-9.]+ ± {first}", out)
     assert "deg about the tool frame's x, y, z" in out
     assert "reweightings" not in out and "polish_steps" not in out  # counters: JSON only
 
@@ -132,14 +132,17 @@ def test_output_formats_carry_x_y_z_with_frames(capsys, data_file, kind):
     code, out, err = run(capsys, "solve", data_file, "--output-format", kind)
     assert code == 0, err
     poses, frames = _exported(kind, out)
-    assert frames == {
-        "X": ("marker", "tool"),
+    assert frames == {  # X as tool <- marker: one tf tree with the devices' transforms
+        "X": ("tool", "marker"),
         "Y": ("tracker", "serial_base"),
         "Z": ("flange", "parallel_base"),
     }
     for key in "XYZ":
-        rot, trans = pose_errors(poses[key], np.array(report[key]["matrix"]))
-        assert rot < PRINTED and trans < PRINTED * 1e3
+        solved = np.array(report[key]["matrix"])
+        solved[:3, 3] /= 1000.0  # metres
+        expected = np.linalg.inv(solved) if key == "X" else solved
+        rot, trans = pose_errors(poses[key], expected)
+        assert rot < PRINTED and trans < PRINTED
     if kind == "tf2":
         assert all(
             line.startswith("ros2 run tf2_ros static_transform_publisher ")

@@ -102,6 +102,18 @@ def _seed(text: str) -> int:
     return _integer(text, 0, "an integer seed")
 
 
+def add_length_unit_argument(parser) -> None:
+    from hybridreg.io import LENGTH_UNITS
+
+    parser.add_argument(
+        "--length-unit",
+        choices=tuple(LENGTH_UNITS),
+        default=None,
+        help="unit of the input's lengths, for a file that does not declare it "
+        "(# length_unit: mm); one that does must agree",
+    )
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -326,7 +338,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     from hybridreg.cli_inputs import add_check_arguments, add_stream_arguments
 
+    add_length_unit_argument(solve)
     add_stream_arguments(solve)
+    solve.add_argument(
+        "--frames",
+        metavar="X=PARENT:CHILD,...",
+        help="--output-format: frame names and direction of X, Y, Z (a pair against the "
+        "default inverts the transform); A=, B=, C= name the streams' frames",
+    )
     add_check_arguments(solve)
     solve.set_defaults(run=cli_solve.run_solve)
     _add_plan_parser(sub)
@@ -350,8 +369,16 @@ def _add_plan_parser(sub) -> None:
         "--candidates",
         required=True,
         metavar="FILE",
-        help="candidate poses: the combined CSV without the A columns",
+        help="candidate poses: a CSV with the columns B_x..B_qz, C_x..C_qz (the combined "
+        "CSV without A and fixed)",
     )
+    plan.add_argument(
+        "--out",
+        metavar="PLAN.csv",
+        help="also write the picks: their line in the candidates file, B, C and the "
+        "error bars before and after each",
+    )
+    add_length_unit_argument(plan)
     plan.add_argument("-k", type=_positive_count, default=5, help="how many (default 5)")
     plan.add_argument(
         "--criterion",

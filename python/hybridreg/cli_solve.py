@@ -120,7 +120,7 @@ def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[st
         "verdict": _verdict_summary(found),
         "converged": reg.converged,
         "iterations": reg.iterations,
-        "length_unit": getattr(data, "length_unit", ""),
+        "length_unit": data.length_unit or None,
         "X": _pose_summary(reg.X, error_bars, 0),
         "Y": _pose_summary(reg.Y, error_bars, 1),
         "Z": _pose_summary(reg.Z, error_bars, 2),
@@ -191,6 +191,8 @@ def _check_outputs(args) -> None:
             raise ValueError(f"{option}: the folder {folder} does not exist")
     if args.json == "-" and args.output_format:
         raise ValueError("--json - and --output-format both write to stdout; choose one")
+    if args.frames is not None and not args.output_format:
+        raise ValueError("--frames applies to --output-format only")
 
 
 def run_solve(args) -> int:
@@ -210,7 +212,12 @@ def run_solve(args) -> int:
 
         plotly_io()  # fail before solving, not after it
     data, read_as, frames = load_input(args)
-    truth = io.load_truth(args.truth) if args.truth else None
+    data = io.with_length_unit(data, args.length_unit)
+    if args.output_format:
+        from hybridreg.export import check_output
+
+        chosen = check_output(args.output_format, data.length_unit, args.frames, frames)
+    truth = io.load_truth(args.truth, data.length_unit) if args.truth else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # every warning is in the verdict's findings
         reg = _solve(args, data)
@@ -235,7 +242,11 @@ def run_solve(args) -> int:
     if args.report:
         from hybridreg.report import report as html_report
 
-        source = args.file or args.bag or args.tracker
+        sources = (
+            [args.file or args.bag]
+            if args.file or args.bag
+            else [args.tracker, args.serial, args.parallel]
+        )
         html_report(
             reg,
             data.A,
@@ -244,13 +255,13 @@ def run_solve(args) -> int:
             args.report,
             fixed=data.fixed,
             warnings=messages,
-            title=f"hybridreg solve {os.path.basename(source)}",
-            length_unit=getattr(data, "length_unit", None) or "length unit",
+            title="hybridreg solve " + ", ".join(os.path.basename(p) for p in sources),
+            length_unit=data.length_unit,
         )
     if args.output_format:
         from hybridreg.export import format_output
 
-        print(format_output(report, args.output_format, frames))
+        print(format_output(report, args.output_format, chosen, frames))
     elif args.json != "-":
         print(format_solve(report))
         for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):
