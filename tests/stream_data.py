@@ -95,3 +95,168 @@ def log_options(paths: dict) -> list:
         "--parallel",
         paths["parallel"],
     ]
+
+
+# --- continuous logs ------------------------------------------------------------
+# Written independently of hybridreg.simulate: its own rotations, trajectories and noise.
+
+STREAMS = ("tracker", "serial", "parallel")
+DEG = np.pi / 180.0
+
+
+def _rodrigues(v: np.ndarray) -> np.ndarray:
+    """Rotation matrices of rotation vectors, shape (..., 3) -> (..., 3, 3)."""
+    angle = np.linalg.norm(v, axis=-1)[..., None, None]
+    K = np.zeros(v.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    K = K - np.swapaxes(K, -1, -2)
+    safe = np.where(angle < 1e-12, 1.0, angle)
+    a = np.where(angle < 1e-12, 1.0, np.sin(safe) / safe)
+    b = np.where(angle < 1e-12, 0.5, (1.0 - np.cos(safe)) / safe**2)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def _log(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors of rotation matrices (angles below pi), shape (..., 3, 3) -> (..., 3)."""
+    cos = ((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0).clip(-1.0, 1.0)
+    angle = np.arccos(cos)[..., None]
+    w = np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1
+    )
+    return w * np.where(angle < 1e-12, 0.5, angle / (2.0 * np.sin(np.maximum(angle, 1e-12))))
+
+
+def _rigid(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    T = np.zeros(R.shape[:-2] + (4, 4))
+    T[..., :3, :3], T[..., :3, 3], T[..., 3, 3] = R, t, 1.0
+    return T
+
+
+def _random_pose(rng, spread_m: float) -> np.ndarray:
+    axis = rng.normal(size=3)
+    angle = rng.uniform(0.0, 0.9 * np.pi)
+    R = _rodrigues(axis / np.linalg.norm(axis) * angle)
+    return _rigid(R, rng.uniform(-1.0, 1.0, 3) * spread_m)
+
+
+@dataclass
+class ContinuousLogs:
+    """Three continuously logged streams, their true clock offsets and the truth (metres)."""
+
+    times: dict  # stream name -> stamps on the stream's own clock, (n,)
+    poses: dict  # stream name -> (n, 4, 4)
+    truth: dict  # "X", "Y", "Z" -> (4, 4)
+    offsets: dict  # "serial", "parallel" -> seconds to add to their stamps for tracker time
+    stations: int  # still stations (stop-and-go), 0 for continuous motion
+
+
+def _wave(rng, tau: np.ndarray, window_s: float, amplitude: float) -> np.ndarray:
+    """(m, 3) smooth motion over a window of window_s seconds (tau = 0 .. 1 across it):
+    sines of 0.15-0.4 Hz times sin^2, so zero with zero speed at both ends."""
+    freq = rng.uniform(0.15, 0.4, size=3) * window_s  # cycles over the window
+    phase = rng.uniform(0, 2 * np.pi, size=3)
+    window = np.sin(np.pi * tau) ** 2
+    return amplitude * window[:, None] * np.sin(2 * np.pi * freq * tau[:, None] + phase)
+
+
+def _continuous_motion(rng, t: np.ndarray, duration: float):
+    """Serial robot moving in the first half (parallel locked), parallel in the second."""
+    half = duration / 2.0
+    tau_b = (t / half).clip(0.0, 1.0)
+    tau_c = ((t - half) / half).clip(0.0, 1.0)
+    B0, C0 = _random_pose(rng, 0.3), _random_pose(rng, 0.02)
+    B_turn = _rodrigues(_wave(rng, tau_b, half, 0.5))
+    B = _rigid(B0[:3, :3] @ B_turn, B0[:3, 3] + _wave(rng, tau_b, half, 0.15))
+    C_turn = _rodrigues(_wave(rng, tau_c, half, 0.25))
+    C = _rigid(C0[:3, :3] @ C_turn, C0[:3, 3] + _wave(rng, tau_c, half, 0.02))
+    return B, C
+
+
+def _stop_and_go(rng, t: np.ndarray, stations: int, still_s: float, move_s: float):
+    """Stations held still for still_s, joined by smooth moves of move_s: the serial robot
+    moves between the first half of the stations, the parallel manipulator between the rest."""
+    period = still_s + move_s
+    B_at, C_at = [_random_pose(rng, 0.3)], [_random_pose(rng, 0.02)]
+    for k in range(1, stations):
+        serial_moves = k < stations // 2
+        step = _rigid(_rodrigues(rng.normal(size=3) * (0.4 if serial_moves else 0.15)), np.zeros(3))
+        step[:3, 3] = rng.normal(size=3) * (0.1 if serial_moves else 0.01)
+        moved, kept = (B_at, C_at) if serial_moves else (C_at, B_at)
+        moved.append(moved[-1] @ step)
+        kept.append(kept[-1])
+    k = np.clip((t // period).astype(int), 0, stations - 1)
+    nxt = np.minimum(k + 1, stations - 1)
+    s = ((t - k * period - still_s) / move_s).clip(0.0, 1.0)
+    s = s * s * (3.0 - 2.0 * s)  # smoothstep: still at both ends of a move
+
+    def path(at):
+        P0, P1 = np.array(at)[k], np.array(at)[nxt]
+        step = np.einsum("nji,njk->nik", P0[:, :3, :3], P1[:, :3, :3])
+        R = P0[:, :3, :3] @ _rodrigues(_log(step) * s[:, None])
+        return _rigid(R, (1 - s)[:, None] * P0[:, :3, 3] + s[:, None] * P1[:, :3, 3])
+
+    return path(B_at), path(C_at)
+
+
+def make_continuous_logs(
+    seed: int = 0,
+    *,
+    duration_s: float = 30.0,
+    rates_hz=(100.0, 50.0, 50.0),
+    jitter_s: float = 0.002,
+    noise_deg: float = 0.05,
+    noise_mm: float = 0.2,
+    offsets=(0.0, 0.0),
+    stations: int = 0,
+    still_s: float = 2.0,
+    move_s: float = 1.0,
+) -> ContinuousLogs:
+    """Tracker, serial and parallel logs streaming at ``rates_hz`` (stamps jittered).
+
+    ``offsets`` (serial, parallel): each robot clock reads that many seconds
+    behind the tracker's, so a reading stamped t happened at tracker time
+    t + offset. ``stations`` > 0 gives stop-and-go (``still_s`` still,
+    ``move_s`` moving); otherwise continuous motion for ``duration_s``.
+    Tracker noise: ``noise_deg`` per axis, ``noise_mm`` per coordinate; the
+    robots' readings are exact.
+    """
+    rng = np.random.default_rng(seed)
+    X, Y, Z = (_random_pose(rng, 0.1) for _ in range(3))
+    if stations:
+        duration_s = stations * (still_s + move_s) - move_s
+    clock = dict(zip(STREAMS, (0.0, *offsets)))
+    times, poses = {}, {}
+    motion = None
+    for name, rate in zip(STREAMS, rates_hz):
+        true_t = np.arange(0.0, duration_s, 1.0 / rate)
+        true_t = (true_t + rng.uniform(-jitter_s, jitter_s, true_t.size)).clip(0.0, duration_s)
+        true_t.sort()
+        motion_rng = np.random.default_rng(seed + 7)  # one motion, sampled by every stream
+        if stations:
+            B, C = _stop_and_go(motion_rng, true_t, stations, still_s, move_s)
+        else:
+            B, C = _continuous_motion(motion_rng, true_t, duration_s)
+        if name == "tracker":
+            A = Y @ B @ Z @ C @ np.linalg.inv(X)
+            noise = _rigid(
+                _rodrigues(rng.normal(size=(true_t.size, 3)) * noise_deg * DEG),
+                rng.normal(size=(true_t.size, 3)) * noise_mm / MM_PER_M,
+            )
+            motion = A @ noise
+        else:
+            motion = B if name == "serial" else C
+        # The stream's own clock reads `clock` seconds behind the tracker's.
+        times[name] = START_S + true_t - clock[name]
+        poses[name] = motion
+    truth = {"X": X, "Y": Y, "Z": Z}
+    return ContinuousLogs(times, poses, truth, dict(zip(STREAMS[1:], offsets)), stations)
+
+
+def write_continuous(folder, logs: ContinuousLogs) -> dict:
+    """The logs as TUM files (stamps with microseconds); returns the paths."""
+    paths = {}
+    for name in STREAMS:
+        path = folder / f"{name}.txt"
+        path.write_text("\n".join(tum_lines(logs.times[name], logs.poses[name])) + "\n")
+        paths[name] = path
+    return paths

@@ -11,7 +11,15 @@ import pytest
 from conftest import pose_errors, run
 from hybridreg.io import pose_to_translation_quaternion
 from hybridreg.streams import euler_to_matrix
-from stream_data import MM_PER_M, log_options, make_logs, tum_lines, write_tum
+from stream_data import (
+    MM_PER_M,
+    log_options,
+    make_continuous_logs,
+    make_logs,
+    tum_lines,
+    write_continuous,
+    write_tum,
+)
 
 # The issue's bar for three jittered logs: X, Y, Z within these of the truth.
 TRUTH_DEG, TRUTH_M = 0.5, 5.0 / MM_PER_M
@@ -219,3 +227,79 @@ def test_columns_header_faults_are_named(tmp_path, header, euler, pattern):
     path.write_text(header + "\n" + ",".join(["0.5"] * width) + "\n")
     with pytest.raises(ValueError, match=pattern):
         hybridreg.load_streams(path, path, path, format="columns", euler=euler)
+
+
+# --- continuous logs: interpolation, still segments, clock offsets ---------------
+
+# Interpolation of an exactly known motion agrees to rounding.
+EXACT = 1e-9
+# The issue's bars: X, Y, Z within 2x the one-clock errors plus these.
+EXTRA_DEG, EXTRA_M = 0.02, 0.2 / MM_PER_M
+
+
+def _turning(times):
+    """A pose turning at a constant rate about a fixed axis while moving in a line."""
+    axis = np.array([1.0, 2.0, 2.0]) / 3.0
+    angle = 0.7 * times  # rad, 0.7 rad/s
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    R = np.eye(3) + np.sin(angle)[:, None, None] * K + (1 - np.cos(angle))[:, None, None] * (K @ K)
+    T = np.tile(np.eye(4), (times.size, 1, 1))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = np.c_[0.1 * times, -0.05 * times, 0.3 + 0.02 * times]
+    return T
+
+
+def test_interpolation_recovers_a_constant_rate_motion_and_refuses_gaps():
+    from hybridreg.interpolation import interpolate
+
+    times = np.arange(0.0, 10.0, 0.02)
+    keep = (times < 4.0) | (times > 4.5)  # a 0.52 s dropout
+    times = times[keep]
+    at = np.random.default_rng(0).uniform(-1.0, 11.0, size=500)
+    poses, valid = interpolate(times, _turning(times), at, max_gap=0.1)
+    expected = (at >= 0.0) & (at <= times[-1]) & ~((at > 3.98) & (at < 4.52))
+    np.testing.assert_array_equal(valid, expected)
+    np.testing.assert_allclose(poses[valid], _turning(at[valid]), atol=EXACT)
+
+
+def _solve_logs(capsys, tmp_path, logs, *options, method="dk"):
+    """Solve through the CLI; D-K by default (PN's ML fit of 3000 measurements takes tens
+    of seconds)."""
+    paths = write_continuous(tmp_path, logs)
+    out_json = tmp_path / "out.json"
+    code, out, err = run(
+        capsys, "solve", *log_options(paths), "--method", method, "--json", out_json, *options
+    )
+    assert code == 0, err
+    report = json.loads(out_json.read_text())
+    errors = {k: pose_errors(np.array(report[k]["matrix"]), logs.truth[k]) for k in "XYZ"}
+    return report, errors, out, err
+
+
+def test_continuous_motion_on_one_clock_is_every_tracker_reading_interpolated(capsys, tmp_path):
+    logs = make_continuous_logs(0)
+    report, errors, out, _ = _solve_logs(capsys, tmp_path, logs)
+    association = report["association"]
+    assert association["segments"] == "all" and "continuous logs" in out
+    # Tracker readings outside the robots' span are dropped and counted.
+    robots = [logs.times[n] for n in ("serial", "parallel")]
+    inside = (logs.times["tracker"] >= max(t[0] for t in robots)) & (
+        logs.times["tracker"] <= min(t[-1] for t in robots)
+    )
+    assert report["n"] == inside.sum()
+    assert association["skipped"]["tracker"] == (~inside).sum() > 0
+    for key, (rot, trans) in errors.items():
+        assert rot < 2 * EXTRA_DEG and trans < 2 * EXTRA_M, (key, rot, trans)
+
+
+@pytest.mark.parametrize(
+    "kwargs, pattern",
+    [
+        (dict(segments="some"), r"segments"),
+        (dict(max_gap=0.0), r"max_gap must be a positive number"),
+    ],
+)
+def test_continuous_options_that_cannot_work_are_named(tmp_path, kwargs, pattern):
+    paths = write_continuous(tmp_path, make_continuous_logs(6, duration_s=4.0))
+    with pytest.raises(ValueError, match=pattern):
+        hybridreg.load_streams(*paths.values(), **kwargs)

@@ -1,19 +1,27 @@
-"""Pairing timed readings of three devices into measurements.
+"""Pairing timed readings of the devices into measurements.
 
-A measurement is one reading of each stream (tracker, serial robot, parallel
-manipulator) whose timestamps agree within ``max_dt`` seconds. Readings that
-meet no reading of the others (e.g. the tracker streaming while the robots
-moved) are skipped and counted.
+Two ways (``segments``), chosen from the logs:
+
+- "readings": sparse logs (one reading per device per measurement, the lock
+  protocol): one reading of each stream whose timestamps agree within
+  ``max_dt`` seconds;
+- "all": continuous logs: every tracker reading, the other streams
+  interpolated at its time (:mod:`hybridreg.interpolation`).
+
+Readings that join no measurement (e.g. the tracker streaming while the robots moved) are
+skipped and counted.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 
+from hybridreg._validate import check_choice
+from hybridreg.interpolation import DEFAULT_MAX_GAP, interpolate
 from hybridreg.io import Dataset
 
 STREAM_NAMES = ("tracker", "serial", "parallel")
@@ -22,6 +30,7 @@ STREAM_NAMES = ("tracker", "serial", "parallel")
 # one measurement lie within one sample period (<= 10 ms) of each other.
 # Measurements themselves are seconds apart, so 10 ms never joins two.
 DEFAULT_MAX_DT = 0.010
+SEGMENT_MODES = ("auto", "all")
 
 
 @dataclass(frozen=True)
@@ -66,7 +75,12 @@ class StreamDataset(Dataset):
     sources : dict
         The file of each stream.
     max_dt : float
-        The association tolerance used, seconds.
+        The association tolerance of "readings", seconds.
+    segments : str
+        How readings became measurements: "readings" or "all" (module
+        docstring); ``segments_reason`` says why.
+    max_gap : float
+        Longest interval between two readings that interpolation bridges, s.
     """
 
     length_unit: str = ""
@@ -74,6 +88,9 @@ class StreamDataset(Dataset):
     skipped: Dict[str, int] = field(default_factory=dict)
     sources: Dict[str, str] = field(default_factory=dict)
     max_dt: float = DEFAULT_MAX_DT
+    segments: str = "readings"
+    segments_reason: str = ""
+    max_gap: float = DEFAULT_MAX_GAP
 
 
 def _span(stream: Stream) -> str:
@@ -109,12 +126,12 @@ def associate(
     three lie within ``max_dt`` of each other. A reading claimed by two
     leaders goes to the nearer one.
     """
-    _check_overlap(streams)
-    lead = min(STREAM_NAMES, key=lambda name: streams[name].times.size)
+    names = [name for name in STREAM_NAMES if name in streams]
+    lead = min(names, key=lambda name: streams[name].times.size)
     at = streams[lead].times
     picks = {lead: np.arange(at.size)}
     keep = np.ones(at.size, dtype=bool)
-    for name in STREAM_NAMES:
+    for name in names:
         if name == lead:
             continue
         idx = _nearest(streams[name].times, at)
@@ -124,42 +141,127 @@ def associate(
         first = np.r_[True, idx[order][1:] != idx[order][:-1]]
         keep[order[~first]] = False
         picks[name] = idx
-    stamps = np.stack([streams[name].times[picks[name]] for name in STREAM_NAMES])
+    stamps = np.stack([streams[name].times[picks[name]] for name in names])
     keep &= stamps.max(axis=0) - stamps.min(axis=0) <= max_dt
     picks = {name: idx[keep] for name, idx in picks.items()}
     if not keep.any():
-        shown = ", ".join(f"{streams[n].path} ({_span(streams[n])})" for n in STREAM_NAMES)
+        shown = ", ".join(f"{streams[n].path} ({_span(streams[n])})" for n in names)
         raise ValueError(
             f"{streams[lead].path}: no reading of the {lead} stream has readings "
-            f"of the other two within max_dt = {max_dt:g} s ({shown}); raise "
+            f"of the others within max_dt = {max_dt:g} s ({shown}); raise "
             "--max-dt or check the clocks"
         )
-    skipped = {name: int(streams[name].times.size - picks[name].size) for name in STREAM_NAMES}
+    skipped = {name: int(streams[name].times.size - picks[name].size) for name in names}
     return picks, skipped
 
 
-def combine(streams: Dict[str, Stream], max_dt: float = DEFAULT_MAX_DT) -> StreamDataset:
-    """Associate three streams into a StreamDataset (A tracker, B serial, C parallel)."""
-    if not (
-        isinstance(max_dt, (int, float))
-        and not isinstance(max_dt, bool)
-        and math.isfinite(max_dt)
-        and max_dt > 0.0
-    ):
-        raise ValueError(f"max_dt must be a positive number of seconds, got {max_dt!r}")
-    picks, skipped = associate(streams, float(max_dt))
-    A, B, C = (streams[name].poses[picks[name]] for name in STREAM_NAMES)
-    units = {streams[name].length_unit for name in STREAM_NAMES}
-    sources = {name: streams[name].path for name in STREAM_NAMES}
+def _sparse_stream(streams: Dict[str, Stream], max_gap: float) -> Optional[str]:
+    """The first stream whose readings are typically further apart than max_gap."""
+    for name, stream in streams.items():
+        if stream.times.size < 3 or float(np.median(np.diff(stream.times))) > max_gap:
+            return name
+    return None
+
+
+def _spacing(stream: Stream) -> str:
+    if stream.times.size < 2:
+        return "one reading"
+    return f"median spacing {float(np.median(np.diff(stream.times))):.3g} s"
+
+
+def _choose_segments(segments: str, streams: Dict[str, Stream], max_gap) -> Tuple[str, str]:
+    """The association mode ("readings" or "all") and why it was used."""
+    sparse = _sparse_stream(streams, max_gap)
+    if sparse is not None:
+        why = (
+            f"the {sparse} log is sparse ({_spacing(streams[sparse])}, above max_gap {max_gap:g} s)"
+        )
+        if segments != "auto":
+            raise ValueError(
+                f"{streams[sparse].path}: segments={segments!r} needs continuous logs, but {why}; "
+                "use segments='auto' to pair single readings within max_dt"
+            )
+        return "readings", f"{why}: single readings paired within max_dt"
+    return "all", "continuous logs: every tracker reading, the others interpolated"
+
+
+def _check_seconds(name: str, value, positive: bool = True) -> float:
+    ok = (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (value > 0.0 or not positive)
+    )
+    if not ok:
+        kind = "a positive number" if positive else "a finite number"
+        raise ValueError(f"{name} must be {kind} of seconds, got {value!r}")
+    return float(value)
+
+
+def _used(times: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Readings that bracket (or equal) one of the times ``at``."""
+    used = np.zeros(times.size, dtype=bool)
+    right = np.searchsorted(times, at).clip(0, times.size - 1)
+    used[right] = True
+    used[(right - 1).clip(0)[times[right] != at]] = True
+    return used
+
+
+def _interpolated(shifted: Dict[str, Stream], max_gap: float):
+    lead = shifted["tracker"]
+    poses, valid = {"tracker": lead.poses}, np.ones(lead.times.size, dtype=bool)
+    for name, stream in shifted.items():
+        if name != "tracker":
+            poses[name], ok = interpolate(stream.times, stream.poses, lead.times, max_gap)
+            valid &= ok
+    if not valid.any():
+        raise ValueError(
+            f"{lead.path}: no tracker reading lies between readings of every other stream at "
+            f"most max_gap = {max_gap:g} s apart"
+        )
+    at = lead.times[valid]
+    skipped = {n: int(np.sum(~_used(s.times, at))) for n, s in shifted.items()}
+    skipped["tracker"] = int(np.sum(~valid))
+    return {n: p[valid] for n, p in poses.items()}, at, skipped
+
+
+def combine(
+    streams: Dict[str, Stream],
+    max_dt: float = DEFAULT_MAX_DT,
+    *,
+    segments: str = "auto",
+    max_gap: float = DEFAULT_MAX_GAP,
+) -> StreamDataset:
+    """Associate three streams into a StreamDataset (A tracker, B serial, C parallel).
+
+    See :func:`hybridreg.load_streams` for the arguments.
+    """
+    max_dt = _check_seconds("max_dt", max_dt)
+    max_gap = _check_seconds("max_gap", max_gap)
+    check_choice("segments", segments, SEGMENT_MODES)
+    mode, reason = _choose_segments(segments, streams, max_gap)
+    _check_overlap(streams)
+    shifted = streams
+    if mode == "readings":
+        picks, skipped = associate(shifted, max_dt)
+        poses = {n: s.poses[picks[n]] for n, s in shifted.items()}
+        at = shifted["tracker"].times[picks["tracker"]]
+    else:
+        poses, at, skipped = _interpolated(shifted, max_gap)
+    units = {s.length_unit for s in streams.values()}
+    sources = {n: s.path for n, s in streams.items()}
     return StreamDataset(
-        A=A,
-        B=B,
-        C=C,
+        A=poses["tracker"],
+        B=poses["serial"],
+        C=poses["parallel"],
         fixed=None,
         path=sources["tracker"],
         length_unit=units.pop() if len(units) == 1 else "",
-        times=streams["tracker"].times[picks["tracker"]],
+        times=at,
         skipped=skipped,
         sources=sources,
-        max_dt=float(max_dt),
+        max_dt=max_dt,
+        segments=mode,
+        segments_reason=reason,
+        max_gap=max_gap,
     )

@@ -15,7 +15,14 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from hybridreg.association import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
+from hybridreg.association import (
+    DEFAULT_MAX_DT,
+    DEFAULT_MAX_GAP,
+    STREAM_NAMES,
+    Stream,
+    StreamDataset,
+    combine,
+)
 from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
 
 TF_TOPICS = ("/tf", "/tf_static")
@@ -121,7 +128,14 @@ def _collect(
     return found
 
 
-def load_bag(path, sources: Dict[str, tuple], max_dt: float = DEFAULT_MAX_DT) -> StreamDataset:
+def load_bag(
+    path,
+    sources: Dict[str, tuple],
+    max_dt: float = DEFAULT_MAX_DT,
+    *,
+    segments: str = "auto",
+    max_gap: float = DEFAULT_MAX_GAP,
+) -> StreamDataset:
     """Read the tracker, serial and parallel streams from a bag and pair them by time.
 
     Parameters
@@ -131,7 +145,7 @@ def load_bag(path, sources: Dict[str, tuple], max_dt: float = DEFAULT_MAX_DT) ->
     sources : dict
         For each of "tracker", "serial", "parallel": ``("tf", parent, child)``
         or ``("topic", name)`` of a PoseStamped topic.
-    max_dt : float
+    max_dt, segments, max_gap
         As for :func:`hybridreg.load_streams`.
     """
     path = os.fspath(path)
@@ -157,4 +171,4 @@ def load_bag(path, sources: Dict[str, tuple], max_dt: float = DEFAULT_MAX_DT) ->
                     f"{label}: header stamp {times[repeated[0] + 1]:.9f} s does not increase"
                 )
         streams[name] = Stream(label, times, poses, np.zeros(times.size, dtype=int), "m")
-    return combine(streams, max_dt)
+    return combine(streams, max_dt, segments=segments, max_gap=max_gap)

@@ -79,10 +79,12 @@ def _diagnostics(report: Dict[str, Any]) -> List[str]:
     association = report.get("association")
     if association:
         skipped = ", ".join(f"{k} {v}" for k, v in association["skipped"].items())
-        lines.append(
-            f"  {report['n']} measurements associated within "
-            f"{association['max_dt_s'] * 1e3:g} ms; readings skipped: {skipped}"
-        )
+        how = {
+            "readings": f"associated within {association['max_dt_s'] * 1e3:g} ms",
+            "all": "at the tracker's readings, the others interpolated",
+        }[association["segments"]]
+        lines.append(f"  {report['n']} measurements {how}; readings skipped: {skipped}")
+        lines.append(f"  segments: {association['segments']}: {association['segments_reason']}")
     return lines
 
 

@@ -50,6 +50,7 @@ def add_stream_arguments(solve) -> None:
         metavar="S",
         help=f"seconds within which one measurement's readings lie (default {DEFAULT_MAX_DT:g})",
     )
+    add_continuous_arguments(logs)
     bag = solve.add_argument_group(
         "ROS bag",
         "instead of FILE: read /tf and /tf_static, or "
@@ -75,6 +76,37 @@ def add_stream_arguments(solve) -> None:
         help="print X, Y, Z for robot software instead of the report: a TUM "
         "line, ROS 2 static_transform_publisher commands, or YAML",
     )
+
+
+def add_continuous_arguments(logs) -> None:
+    from hybridreg.association import SEGMENT_MODES
+    from hybridreg.interpolation import DEFAULT_MAX_GAP
+
+    logs.add_argument(
+        "--segments",
+        choices=SEGMENT_MODES,
+        default=None,
+        help="continuous logs: one measurement per tracker reading with the others "
+        "interpolated (all), or chosen from the logs (auto, default)",
+    )
+    logs.add_argument(
+        "--max-gap",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="longest gap between readings that interpolation bridges "
+        f"(default {DEFAULT_MAX_GAP:g})",
+    )
+
+
+def continuous_options(args) -> Dict[str, Any]:
+    """load_streams' and load_bag's keyword arguments for continuous logs."""
+    from hybridreg.interpolation import DEFAULT_MAX_GAP
+
+    return {
+        "segments": args.segments or "auto",
+        "max_gap": DEFAULT_MAX_GAP if args.max_gap is None else args.max_gap,
+    }
 
 
 def add_check_arguments(solve) -> None:
@@ -112,7 +144,8 @@ def _check_input_choice(args) -> None:
     if sum([args.file is not None, any(logs), args.bag is not None]) != 1:
         raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
     if not any(logs):
-        for name in ("format", "euler") + (() if args.bag else ("max_dt",)):
+        continuous = ("max_dt", "segments", "max_gap")
+        for name in ("format", "euler") + (() if args.bag else continuous):
             if getattr(args, name) is not None:
                 raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
     if args.bag is None:
@@ -134,7 +167,10 @@ def load_input(args) -> _Input:
         from hybridreg.bags import load_bag
 
         return _Input(
-            load_bag(args.bag, _bag_sources(args), max_dt=max_dt), None, None, _bag_frames(args)
+            load_bag(args.bag, _bag_sources(args), max_dt=max_dt, **continuous_options(args)),
+            None,
+            None,
+            _bag_frames(args),
         )
     if args.file is None:
         logs = [getattr(args, n) for n in _LOGS]
@@ -142,7 +178,8 @@ def load_input(args) -> _Input:
         if missing:
             raise ValueError(f"missing {', '.join(missing)}: give all three logs")
         kind = args.format or "tum"
-        data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler)
+        options = continuous_options(args)
+        data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler, **options)
         if kind == "columns":  # the header names each quaternion component
             return _Input(data, None, None, None)
         return _Input(

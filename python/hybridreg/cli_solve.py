@@ -147,6 +147,9 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
             "max_dt_s": data.max_dt,
             "skipped": data.skipped,
             "times": data.times,
+            "segments": data.segments,
+            "segments_reason": data.segments_reason,
+            "max_gap_s": data.max_gap,
         }
     if truth is not None:
         from hybridreg.demo import ground_truth_errors

@@ -34,7 +34,14 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg.association import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
+from hybridreg.association import (
+    DEFAULT_MAX_DT,
+    DEFAULT_MAX_GAP,
+    STREAM_NAMES,
+    Stream,
+    StreamDataset,
+    combine,
+)
 from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
 from hybridreg.simulate import rotvec_to_matrix
 
@@ -333,8 +340,16 @@ def load_streams(
     format: str = "tum",
     max_dt: float = DEFAULT_MAX_DT,
     euler: Optional[str] = None,
+    *,
+    segments: str = "auto",
+    max_gap: float = DEFAULT_MAX_GAP,
 ) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
+
+    Sparse logs (a reading per device per measurement) are paired reading by
+    reading within ``max_dt``. In continuous logs every tracker reading becomes a
+    measurement, with the others interpolated at its time; docs/streams.md
+    has the details.
 
     Parameters
     ----------
@@ -344,11 +359,17 @@ def load_streams(
     format : {"tum", "ethz", "columns"}
         See the module docstring.
     max_dt : float
-        Seconds within which the three readings of one measurement must lie
-        (default ``DEFAULT_MAX_DT`` = 10 ms, for static lock-protocol
-        measurements).
+        Sparse logs: seconds within which the three readings of one
+        measurement must lie (default ``DEFAULT_MAX_DT`` = 10 ms, for static
+        lock-protocol measurements).
     euler : str, optional
         The Euler sequence of a ``columns`` file with Euler angles.
+    segments : {"auto", "all"}
+        "all": continuous logs, one measurement per tracker reading; "auto":
+        chosen from the logs (the dataset's ``segments_reason`` says why).
+    max_gap : float
+        Continuous logs: longest interval between two readings that
+        interpolation bridges, seconds (default 0.1).
 
     Returns
     -------
@@ -366,4 +387,4 @@ def load_streams(
     """
     paths = dict(zip(STREAM_NAMES, (tracker, serial, parallel)))
     streams = {name: read_stream(os.fspath(p), format, euler) for name, p in paths.items()}
-    return combine(streams, max_dt)
+    return combine(streams, max_dt, segments=segments, max_gap=max_gap)
