@@ -13,6 +13,7 @@ from hybridreg.io import pose_to_translation_quaternion
 from hybridreg.streams import euler_to_matrix
 from stream_data import (
     MM_PER_M,
+    STREAMS,
     log_options,
     make_continuous_logs,
     make_logs,
@@ -235,6 +236,8 @@ def test_columns_header_faults_are_named(tmp_path, header, euler, pattern):
 EXACT = 1e-9
 # The issue's bars: X, Y, Z within 2x the one-clock errors plus these.
 EXTRA_DEG, EXTRA_M = 0.02, 0.2 / MM_PER_M
+# Stop-and-go logged continuously: worst error of X, Y, Z.
+STILL_DEG, STILL_M = 0.05, 0.5 / MM_PER_M
 
 
 def _turning(times):
@@ -280,7 +283,7 @@ def test_continuous_motion_on_one_clock_is_every_tracker_reading_interpolated(ca
     logs = make_continuous_logs(0)
     report, errors, out, _ = _solve_logs(capsys, tmp_path, logs)
     association = report["association"]
-    assert association["segments"] == "all" and "continuous logs" in out
+    assert association["segments"] == "all" and "continuous motion" in out
     # Tracker readings outside the robots' span are dropped and counted.
     robots = [logs.times[n] for n in ("serial", "parallel")]
     inside = (logs.times["tracker"] >= max(t[0] for t in robots)) & (
@@ -290,6 +293,28 @@ def test_continuous_motion_on_one_clock_is_every_tracker_reading_interpolated(ca
     assert association["skipped"]["tracker"] == (~inside).sum() > 0
     for key, (rot, trans) in errors.items():
         assert rot < 2 * EXTRA_DEG and trans < 2 * EXTRA_M, (key, rot, trans)
+
+
+def test_stop_and_go_gives_one_measurement_per_station(capsys, tmp_path):
+    logs = make_continuous_logs(3, stations=20)
+    report, errors, out, err = _solve_logs(capsys, tmp_path, logs, "--strict", method="pn")
+    association = report["association"]
+    assert association["segments"] == "still" and "stop-and-go" in association["segments_reason"]
+    assert logs.stations <= report["n"] <= 2 * logs.stations
+    assert all(association["moving"][n] > 0 for n in STREAMS)
+    for key, (rot, trans) in errors.items():
+        assert rot < STILL_DEG and trans < STILL_M, (key, rot, trans)
+    assert err == ""
+
+
+def test_still_segments_carry_their_scatter(tmp_path):
+    logs = make_continuous_logs(4, stations=8, noise_deg=0.1, noise_mm=0.5)
+    data = hybridreg.load_streams(*write_continuous(tmp_path, logs).values(), segments="still")
+    rot_deg, trans_m = data.scatter["tracker"].T
+    # Per axis 0.1 deg -> RMS angle 0.1 sqrt(3); 0.5 mm per axis -> RMS 0.5 sqrt(3) mm.
+    np.testing.assert_allclose(np.median(rot_deg), 0.1 * np.sqrt(3), rtol=0.15)
+    np.testing.assert_allclose(np.median(trans_m), 0.5e-3 * np.sqrt(3), rtol=0.15)
+    assert np.all(data.scatter["serial"] < 1e-6)  # the robots' readings are exact
 
 
 @pytest.mark.parametrize(
@@ -303,3 +328,9 @@ def test_continuous_options_that_cannot_work_are_named(tmp_path, kwargs, pattern
     paths = write_continuous(tmp_path, make_continuous_logs(6, duration_s=4.0))
     with pytest.raises(ValueError, match=pattern):
         hybridreg.load_streams(*paths.values(), **kwargs)
+
+
+def test_still_segments_of_sparse_logs_are_refused(capsys, tmp_path):
+    paths = write_tum(tmp_path, make_logs(7))
+    code, out, err = run(capsys, "solve", *log_options(paths), "--segments", "still")
+    assert code == 2 and re.search(r"tracker\.txt: segments='still' needs continuous logs", err)

@@ -1,11 +1,13 @@
 """Pairing timed readings of the devices into measurements.
 
-Two ways (``segments``), chosen from the logs:
+Three ways (``segments``), chosen from the logs unless the user says:
 
 - "readings": sparse logs (one reading per device per measurement, the lock
   protocol): one reading of each stream whose timestamps agree within
   ``max_dt`` seconds;
-- "all": continuous logs: every tracker reading, the other streams
+- "still": continuous logs of a stop-and-go run: each interval where every
+  device stands still becomes one measurement, its readings' mean;
+- "all": continuous motion: every tracker reading, the other streams
   interpolated at its time (:mod:`hybridreg.interpolation`).
 
 Readings that join no measurement (e.g. the tracker streaming while the robots moved) are
@@ -23,6 +25,7 @@ import numpy as np
 from hybridreg._validate import check_choice
 from hybridreg.interpolation import DEFAULT_MAX_GAP, interpolate
 from hybridreg.io import Dataset
+from hybridreg.segments import MIN_STILL_S, common_still, segment_means, still_mask
 
 STREAM_NAMES = ("tracker", "serial", "parallel")
 # Lock-protocol measurements are static: each device is read while it stands
@@ -30,7 +33,12 @@ STREAM_NAMES = ("tracker", "serial", "parallel")
 # one measurement lie within one sample period (<= 10 ms) of each other.
 # Measurements themselves are seconds apart, so 10 ms never joins two.
 DEFAULT_MAX_DT = 0.010
-SEGMENT_MODES = ("auto", "all")
+SEGMENT_MODES = ("auto", "still", "all")
+# "auto" takes still segments when there are a few of them and they hold a
+# good share of the log (a stop-and-go run holds its stations for most of it);
+# continuous motion stands still only where a device turns round.
+MIN_STILL_SEGMENTS = 3
+STILL_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -68,7 +76,7 @@ class StreamDataset(Dataset):
         Unit of the translations: "m" for TUM, ethz-asl and bags, "" when
         it is the files' own (the ``columns`` format).
     times : ndarray, shape (n,)
-        Tracker time of each measurement, seconds.
+        Tracker time of each measurement, seconds (a still segment's middle).
     skipped : dict
         Readings of each stream ("tracker", "serial", "parallel") that joined
         no measurement.
@@ -77,8 +85,16 @@ class StreamDataset(Dataset):
     max_dt : float
         The association tolerance of "readings", seconds.
     segments : str
-        How readings became measurements: "readings" or "all" (module
-        docstring); ``segments_reason`` says why.
+        How readings became measurements: "readings", "still" or "all"
+        (module docstring); ``segments_reason`` says why.
+    moving : dict, optional
+        "still" only: of the skipped readings, those taken while a device
+        moved (inside the span every stream covers).
+    scatter : dict, optional
+        "still" only: per stream, (n, 2) the RMS rotation (degrees) and RMS
+        translation (length unit) of a segment's readings about their mean:
+        the noise of a single reading, for a noise model; the mean's own
+        is smaller by the square root of the segment's readings.
     max_gap : float
         Longest interval between two readings that interpolation bridges, s.
     """
@@ -90,6 +106,8 @@ class StreamDataset(Dataset):
     max_dt: float = DEFAULT_MAX_DT
     segments: str = "readings"
     segments_reason: str = ""
+    moving: Optional[Dict[str, int]] = None
+    scatter: Optional[Dict[str, np.ndarray]] = None
     max_gap: float = DEFAULT_MAX_GAP
 
 
@@ -169,8 +187,10 @@ def _spacing(stream: Stream) -> str:
     return f"median spacing {float(np.median(np.diff(stream.times))):.3g} s"
 
 
-def _choose_segments(segments: str, streams: Dict[str, Stream], max_gap) -> Tuple[str, str]:
-    """The association mode ("readings" or "all") and why it was used."""
+def _choose_segments(
+    segments: str, streams: Dict[str, Stream], still: Optional[Dict[str, np.ndarray]], max_gap
+) -> Tuple[str, str]:
+    """The association mode ("readings", "still" or "all") and why it was used."""
     sparse = _sparse_stream(streams, max_gap)
     if sparse is not None:
         why = (
@@ -182,7 +202,17 @@ def _choose_segments(segments: str, streams: Dict[str, Stream], max_gap) -> Tupl
                 "use segments='auto' to pair single readings within max_dt"
             )
         return "readings", f"{why}: single readings paired within max_dt"
-    return "all", "continuous logs: every tracker reading, the others interpolated"
+    intervals = common_still({n: s.times for n, s in streams.items()}, still, max_gap)
+    lead = streams["tracker"].times
+    share = sum(hi - lo for lo, hi in intervals) / max(lead[-1] - lead[0], 1e-300)
+    found = f"{len(intervals)} still segments cover {100 * share:.0f}% of the tracker log"
+    if segments == "still":
+        return "still", f"{found} (chosen)"
+    if segments == "all":
+        return "all", f"every tracker reading, the others interpolated (chosen; {found})"
+    if len(intervals) >= MIN_STILL_SEGMENTS and share >= STILL_SHARE:
+        return "still", f"stop-and-go: {found}"
+    return "all", f"continuous motion: {found}; every tracker reading, the others interpolated"
 
 
 def _check_seconds(name: str, value, positive: bool = True) -> float:
@@ -222,7 +252,34 @@ def _interpolated(shifted: Dict[str, Stream], max_gap: float):
     at = lead.times[valid]
     skipped = {n: int(np.sum(~_used(s.times, at))) for n, s in shifted.items()}
     skipped["tracker"] = int(np.sum(~valid))
-    return {n: p[valid] for n, p in poses.items()}, at, skipped
+    return {n: p[valid] for n, p in poses.items()}, at, skipped, None
+
+
+def _still(shifted: Dict[str, Stream], still: Dict[str, np.ndarray], max_gap: float):
+    intervals = common_still({n: s.times for n, s in shifted.items()}, still, max_gap)
+    # A user's max_gap above MIN_STILL_S could leave a stream without a reading in one.
+    intervals = [
+        (lo, hi)
+        for lo, hi in intervals
+        if all(np.any((s.times >= lo) & (s.times <= hi)) for s in shifted.values())
+    ]
+    if not intervals:
+        lead = shifted["tracker"]
+        raise ValueError(
+            f"{lead.path}: no interval of at least {MIN_STILL_S:g} s where every device stands "
+            "still; use segments='all' (--segments all) for continuous motion"
+        )
+    means = {n: segment_means(s.times, s.poses, intervals) for n, s in shifted.items()}
+    skipped = {n: int(np.sum(~m.used)) for n, m in means.items()}
+    start = max(s.times[0] for s in shifted.values())
+    stop = min(s.times[-1] for s in shifted.values())
+    moving = {
+        n: int(np.sum(~means[n].used & (s.times >= start) & (s.times <= stop)))
+        for n, s in shifted.items()
+    }
+    poses = {n: m.poses for n, m in means.items()}
+    at = np.array([0.5 * (lo + hi) for lo, hi in intervals])
+    return poses, at, skipped, (moving, {n: m.scatter for n, m in means.items()})
 
 
 def combine(
@@ -239,15 +296,20 @@ def combine(
     max_dt = _check_seconds("max_dt", max_dt)
     max_gap = _check_seconds("max_gap", max_gap)
     check_choice("segments", segments, SEGMENT_MODES)
-    mode, reason = _choose_segments(segments, streams, max_gap)
+    sparse = _sparse_stream(streams, max_gap) is not None
+    still = None if sparse else {n: still_mask(s.times, s.poses) for n, s in streams.items()}
+    mode, reason = _choose_segments(segments, streams, still, max_gap)
     _check_overlap(streams)
     shifted = streams
+    moving, scatter = None, None
     if mode == "readings":
         picks, skipped = associate(shifted, max_dt)
         poses = {n: s.poses[picks[n]] for n, s in shifted.items()}
         at = shifted["tracker"].times[picks["tracker"]]
+    elif mode == "all":
+        poses, at, skipped, _ = _interpolated(shifted, max_gap)
     else:
-        poses, at, skipped = _interpolated(shifted, max_gap)
+        poses, at, skipped, (moving, scatter) = _still(shifted, still, max_gap)
     units = {s.length_unit for s in streams.values()}
     sources = {n: s.path for n, s in streams.items()}
     return StreamDataset(
@@ -263,5 +325,7 @@ def combine(
         max_dt=max_dt,
         segments=mode,
         segments_reason=reason,
+        moving=moving,
+        scatter=scatter,
         max_gap=max_gap,
     )

@@ -81,6 +81,7 @@ def _diagnostics(report: Dict[str, Any]) -> List[str]:
         skipped = ", ".join(f"{k} {v}" for k, v in association["skipped"].items())
         how = {
             "readings": f"associated within {association['max_dt_s'] * 1e3:g} ms",
+            "still": "from still segments (readings' means)",
             "all": "at the tracker's readings, the others interpolated",
         }[association["segments"]]
         lines.append(f"  {report['n']} measurements {how}; readings skipped: {skipped}")

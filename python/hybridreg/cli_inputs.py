@@ -86,8 +86,8 @@ def add_continuous_arguments(logs) -> None:
         "--segments",
         choices=SEGMENT_MODES,
         default=None,
-        help="continuous logs: one measurement per tracker reading with the others "
-        "interpolated (all), or chosen from the logs (auto, default)",
+        help="continuous logs: one measurement per still segment (still), per tracker "
+        "reading with the others interpolated (all), or chosen from the logs (auto, default)",
     )
     logs.add_argument(
         "--max-gap",

@@ -149,6 +149,7 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
             "times": data.times,
             "segments": data.segments,
             "segments_reason": data.segments_reason,
+            "moving": data.moving,
             "max_gap_s": data.max_gap,
         }
     if truth is not None:

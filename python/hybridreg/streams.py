@@ -347,9 +347,10 @@ def load_streams(
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
 
     Sparse logs (a reading per device per measurement) are paired reading by
-    reading within ``max_dt``. In continuous logs every tracker reading becomes a
-    measurement, with the others interpolated at its time; docs/streams.md
-    has the details.
+    reading within ``max_dt``. In continuous logs each still segment becomes a
+    measurement (stop-and-go) or every tracker reading does, with the others
+    interpolated at its time (continuous motion); docs/streams.md has the
+    details.
 
     Parameters
     ----------
@@ -364,9 +365,10 @@ def load_streams(
         lock-protocol measurements).
     euler : str, optional
         The Euler sequence of a ``columns`` file with Euler angles.
-    segments : {"auto", "all"}
-        "all": continuous logs, one measurement per tracker reading; "auto":
-        chosen from the logs (the dataset's ``segments_reason`` says why).
+    segments : {"auto", "still", "all"}
+        Continuous logs: one measurement per still segment ("still"), one per
+        tracker reading ("all"), or chosen from the logs ("auto"; the
+        dataset's ``segments_reason`` says why).
     max_gap : float
         Continuous logs: longest interval between two readings that
         interpolation bridges, seconds (default 0.1).
