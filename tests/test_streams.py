@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 
 import hybridreg
 import numpy as np
@@ -193,6 +194,8 @@ def test_bad_stream_files_give_one_line_naming_file_line_and_fault(
     "argv, pattern",
     [
         (["--format", "tum"], r"--format applies to --tracker/--serial/--parallel logs"),
+        (["--time-offset", "auto"], r"--time-offset applies to --tracker/--serial/--parallel"),
+        (["--time-offset", "soon"], r"--time-offset: expected auto, none or seconds, got 'soon'"),
         (["--tracker", "t.txt"], r"give one input"),
     ],
 )
@@ -234,7 +237,8 @@ def test_columns_header_faults_are_named(tmp_path, header, euler, pattern):
 
 # Interpolation of an exactly known motion agrees to rounding.
 EXACT = 1e-9
-# The issue's bars: X, Y, Z within 2x the one-clock errors plus these.
+# The issue's bars: offsets within 2 ms; X, Y, Z within 2x the one-clock errors plus these.
+OFFSET_S = 0.002
 EXTRA_DEG, EXTRA_M = 0.02, 0.2 / MM_PER_M
 # Stop-and-go logged continuously: worst error of X, Y, Z.
 STILL_DEG, STILL_M = 0.05, 0.5 / MM_PER_M
@@ -281,7 +285,7 @@ def _solve_logs(capsys, tmp_path, logs, *options, method="dk"):
 
 def test_continuous_motion_on_one_clock_is_every_tracker_reading_interpolated(capsys, tmp_path):
     logs = make_continuous_logs(0)
-    report, errors, out, _ = _solve_logs(capsys, tmp_path, logs)
+    report, errors, out, _ = _solve_logs(capsys, tmp_path, logs, "--time-offset", "none")
     association = report["association"]
     assert association["segments"] == "all" and "continuous motion" in out
     # Tracker readings outside the robots' span are dropped and counted.
@@ -295,12 +299,50 @@ def test_continuous_motion_on_one_clock_is_every_tracker_reading_interpolated(ca
         assert rot < 2 * EXTRA_DEG and trans < 2 * EXTRA_M, (key, rot, trans)
 
 
+@pytest.mark.parametrize("offsets", [(0.04, 0.04), (-0.08, -0.08), (0.15, 0.15), (0.04, -0.08)])
+def test_clock_offsets_are_recovered_and_applied(capsys, tmp_path, offsets):
+    one_clock = _solve_logs(capsys, tmp_path, make_continuous_logs(1), "--time-offset", "none")[1]
+    logs = make_continuous_logs(1, offsets=offsets)
+    report, errors, out, _ = _solve_logs(capsys, tmp_path, logs)
+    association = report["association"]
+    for name, true in logs.offsets.items():
+        found, std = association["time_offset"][name], association["time_offset_std"][name]
+        assert abs(found - true) < OFFSET_S, (name, found, true)
+        assert 0.0 < std < OFFSET_S, (name, std)
+        assert association["time_offset_how"][name] == "estimated"
+        assert f"{name} {1e3 * found:+.2f} +- " in out
+    for key, (rot, trans) in errors.items():
+        rot_1, trans_1 = one_clock[key]
+        assert rot < 2 * rot_1 + EXTRA_DEG and trans < 2 * trans_1 + EXTRA_M, (key, rot, trans)
+
+
+def _worst_rotation_error(data, truth) -> float:
+    reg = hybridreg.solve_dk(data.A, data.B, data.C)
+    return max(pose_errors(getattr(reg, k), truth[k])[0] for k in "XYZ")
+
+
+def test_a_given_offset_is_applied_as_given(tmp_path):
+    logs = make_continuous_logs(2, offsets=(0.05, 0.05))
+    paths = write_continuous(tmp_path, logs)
+    given = hybridreg.load_streams(*paths.values(), time_offset=0.05)
+    per_stream = hybridreg.load_streams(*paths.values(), time_offset={"serial": 0.05})
+    none = hybridreg.load_streams(*paths.values(), segments="all", time_offset="none")
+    assert given.time_offset == {"serial": 0.05, "parallel": 0.05}
+    assert given.time_offset_how == {"serial": "given", "parallel": "given"}
+    assert given.time_offset_std == {"serial": None, "parallel": None}
+    assert per_stream.time_offset == {"serial": 0.05, "parallel": 0.0}
+    # Shifted by the true 50 ms, the robots' readings meet the tracker's at their true times.
+    assert _worst_rotation_error(given, logs.truth) < 2 * EXTRA_DEG
+    assert _worst_rotation_error(none, logs.truth) > 10 * EXTRA_DEG
+
+
 def test_stop_and_go_gives_one_measurement_per_station(capsys, tmp_path):
-    logs = make_continuous_logs(3, stations=20)
+    logs = make_continuous_logs(3, stations=20, offsets=(0.15, -0.08))
     report, errors, out, err = _solve_logs(capsys, tmp_path, logs, "--strict", method="pn")
     association = report["association"]
     assert association["segments"] == "still" and "stop-and-go" in association["segments_reason"]
     assert logs.stations <= report["n"] <= 2 * logs.stations
+    assert association["time_offset_how"] == {"serial": "none", "parallel": "none"}
     assert all(association["moving"][n] > 0 for n in STREAMS)
     for key, (rot, trans) in errors.items():
         assert rot < STILL_DEG and trans < STILL_M, (key, rot, trans)
@@ -317,9 +359,28 @@ def test_still_segments_carry_their_scatter(tmp_path):
     assert np.all(data.scatter["serial"] < 1e-6)  # the robots' readings are exact
 
 
+def test_an_offset_of_a_stream_that_does_not_move_is_reported_undetermined(tmp_path):
+    logs = make_continuous_logs(5, offsets=(0.03, 0.03))
+    logs.poses["parallel"] = np.repeat(logs.poses["parallel"][:1], len(logs.times["parallel"]), 0)
+    paths = write_continuous(tmp_path, logs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        data = hybridreg.load_streams(*paths.values(), segments="all", time_offset="auto")
+    assert [str(w.message) for w in caught] == list(data.warnings)
+    serial, parallel = data.warnings
+    assert data.time_offset["parallel"] is None and data.time_offset_std["parallel"] is None
+    assert re.match(r"the parallel stream's clock offset cannot be determined: it barely", parallel)
+    # With the parallel manipulator never moving, D-K has one lock group: no fine step.
+    assert serial.startswith("the serial stream's clock offset comes from the angular-speed")
+    assert abs(data.time_offset["serial"] - 0.03) <= data.time_offset_std["serial"]
+
+
 @pytest.mark.parametrize(
     "kwargs, pattern",
     [
+        (dict(time_offset=1e4), r"serial\.txt: the serial stream .* once shifted \(the serial "),
+        (dict(time_offset="soon"), r"time_offset must be 'auto', 'none' or seconds"),
+        (dict(time_offset={"hexapod": 0.1}), r"time_offset names streams \['hexapod'\]"),
         (dict(segments="some"), r"segments"),
         (dict(max_gap=0.0), r"max_gap must be a positive number"),
     ],

@@ -10,21 +10,26 @@ Three ways (``segments``), chosen from the logs unless the user says:
 - "all": continuous motion: every tracker reading, the other streams
   interpolated at its time (:mod:`hybridreg.interpolation`).
 
-Readings that join no measurement (e.g. the tracker streaming while the robots moved) are
+Before that, each stream's clock offset to the tracker's is applied
+(estimated by :mod:`hybridreg.offsets`, given, or none). Readings that join
+no measurement (e.g. the tracker streaming while the robots moved) are
 skipped and counted.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Dict, Optional, Tuple
+import warnings
+from dataclasses import dataclass, field, replace
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
 from hybridreg._validate import check_choice
+from hybridreg.errors import HybridregWarning
 from hybridreg.interpolation import DEFAULT_MAX_GAP, interpolate
 from hybridreg.io import Dataset
+from hybridreg.offsets import ClockOffset, estimate_offsets, quiet
 from hybridreg.segments import MIN_STILL_S, common_still, segment_means, still_mask
 
 STREAM_NAMES = ("tracker", "serial", "parallel")
@@ -97,6 +102,14 @@ class StreamDataset(Dataset):
         is smaller by the square root of the segment's readings.
     max_gap : float
         Longest interval between two readings that interpolation bridges, s.
+    time_offset : dict
+        Per stream other than the tracker: seconds added to its stamps to put
+        them on the tracker's clock (None: could not be determined, not
+        applied); ``time_offset_std`` its standard deviation (None unless
+        estimated) and ``time_offset_how`` "estimated", "given" or "none".
+    warnings : tuple of str
+        What the user must know about the association (an offset that could
+        not be determined), also emitted as HybridregWarning.
     """
 
     length_unit: str = ""
@@ -109,6 +122,10 @@ class StreamDataset(Dataset):
     moving: Optional[Dict[str, int]] = None
     scatter: Optional[Dict[str, np.ndarray]] = None
     max_gap: float = DEFAULT_MAX_GAP
+    time_offset: Dict[str, Optional[float]] = field(default_factory=dict)
+    time_offset_std: Dict[str, Optional[float]] = field(default_factory=dict)
+    time_offset_how: Dict[str, str] = field(default_factory=dict)
+    warnings: Tuple[str, ...] = ()
 
 
 def _span(stream: Stream) -> str:
@@ -116,14 +133,26 @@ def _span(stream: Stream) -> str:
     return f"{lines}times {stream.times[0]:.6f}-{stream.times[-1]:.6f} s"
 
 
-def _check_overlap(streams: Dict[str, Stream]) -> None:
+def _check_overlap(streams: Dict[str, Stream], offsets: Dict[str, ClockOffset]) -> None:
+    """Every two streams' spans overlap (on the tracker's clock, once shifted)."""
     for a, b in (("serial", "tracker"), ("parallel", "tracker"), ("parallel", "serial")):
+        if a not in streams or b not in streams:
+            continue
         sa, sb = streams[a], streams[b]
         if sa.times[-1] < sb.times[0] or sb.times[-1] < sa.times[0]:
+            shifts = [
+                f"the {n} stream by {offsets[n].seconds:+.6g} s"
+                for n in (a, b)
+                if n in offsets and offsets[n].seconds
+            ]
+            clocks = (
+                f"once shifted ({', '.join(shifts)}); is the offset right?"
+                if shifts
+                else "are both clocks the same?"
+            )
             raise ValueError(
                 f"{sa.path}: the {a} stream ({_span(sa)}) does not overlap the "
-                f"{b} stream's times ({sb.path}: {_span(sb)}); are both clocks "
-                "the same?"
+                f"{b} stream's times ({sb.path}: {_span(sb)}) {clocks}"
             )
 
 
@@ -228,6 +257,58 @@ def _check_seconds(name: str, value, positive: bool = True) -> float:
     return float(value)
 
 
+def _parse_time_offset(time_offset, others):
+    """None (the mode's default), "auto", "none" or seconds per stream."""
+    if time_offset is None or time_offset in ("auto", "none"):
+        return time_offset
+    if isinstance(time_offset, dict):
+        unknown = set(time_offset) - set(others)
+        if unknown:
+            raise ValueError(
+                f"time_offset names streams {sorted(unknown)}; expected some of {list(others)}"
+            )
+        given = {k: _check_seconds(f"time_offset[{k!r}]", v, False) for k, v in time_offset.items()}
+        return {name: given.get(name, 0.0) for name in others}
+    if isinstance(time_offset, str):
+        raise ValueError(f"time_offset must be 'auto', 'none' or seconds, got {time_offset!r}")
+    seconds = _check_seconds("time_offset", time_offset, False)
+    return {name: seconds for name in others}
+
+
+def _misfit(A: np.ndarray, poses: Dict[str, np.ndarray], groups):
+    """Rotation and translation residuals of the closed-form solve at one trial offset,
+    and the lock groups it used."""
+    from hybridreg.dk import solve_dk
+
+    reg = quiet(solve_dk, A, poses["serial"], poses["parallel"], fixed=groups)
+    return np.c_[reg.rotation_residuals, reg.translation_residuals], reg.details["fixed"]
+
+
+def _clock_offsets(choice, streams: Dict[str, Stream], max_gap: float, sparse: bool):
+    others = {n: s for n, s in streams.items() if n != "tracker"}
+    if isinstance(choice, dict):
+        return {n: ClockOffset(n, v, None, "given") for n, v in choice.items()}
+    if choice == "none":
+        return {n: ClockOffset(n, 0.0, None, "none") for n in others}
+    if sparse:
+        why = "the logs are sparse (single readings, no motion logged)"
+        return {n: ClockOffset(n, None, None, "estimated", why) for n in others}
+    return estimate_offsets(streams["tracker"], others, max_gap, _misfit)
+
+
+def _offset_warnings(offsets: Dict[str, ClockOffset]) -> List[str]:
+    out = []
+    for name, offset in offsets.items():
+        if offset.seconds is None:
+            out.append(
+                f"the {name} stream's clock offset cannot be determined: {offset.reason}; "
+                "its stamps are used as they are (give --time-offset SECONDS if it is known)"
+            )
+        elif offset.reason:
+            out.append(f"the {name} stream's clock offset comes {offset.reason}")
+    return out
+
+
 def _used(times: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Readings that bracket (or equal) one of the times ``at``."""
     used = np.zeros(times.size, dtype=bool)
@@ -287,6 +368,7 @@ def combine(
     max_dt: float = DEFAULT_MAX_DT,
     *,
     segments: str = "auto",
+    time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
 ) -> StreamDataset:
     """Associate three streams into a StreamDataset (A tracker, B serial, C parallel).
@@ -296,11 +378,18 @@ def combine(
     max_dt = _check_seconds("max_dt", max_dt)
     max_gap = _check_seconds("max_gap", max_gap)
     check_choice("segments", segments, SEGMENT_MODES)
+    choice = _parse_time_offset(time_offset, [n for n in streams if n != "tracker"])
     sparse = _sparse_stream(streams, max_gap) is not None
     still = None if sparse else {n: still_mask(s.times, s.poses) for n, s in streams.items()}
     mode, reason = _choose_segments(segments, streams, still, max_gap)
-    _check_overlap(streams)
-    shifted = streams
+    if choice is None:
+        choice = "auto" if mode == "all" else "none"
+    offsets = _clock_offsets(choice, streams, max_gap, sparse)
+    shifted = {
+        n: s if n == "tracker" else replace(s, times=s.times + (offsets[n].seconds or 0.0))
+        for n, s in streams.items()
+    }
+    _check_overlap(shifted, offsets)
     moving, scatter = None, None
     if mode == "readings":
         picks, skipped = associate(shifted, max_dt)
@@ -312,6 +401,9 @@ def combine(
         poses, at, skipped, (moving, scatter) = _still(shifted, still, max_gap)
     units = {s.length_unit for s in streams.values()}
     sources = {n: s.path for n, s in streams.items()}
+    messages = _offset_warnings(offsets) if choice == "auto" else []
+    for message in messages:
+        warnings.warn(message, HybridregWarning, stacklevel=3)
     return StreamDataset(
         A=poses["tracker"],
         B=poses["serial"],
@@ -328,4 +420,8 @@ def combine(
         moving=moving,
         scatter=scatter,
         max_gap=max_gap,
+        time_offset={n: o.seconds for n, o in offsets.items()},
+        time_offset_std={n: o.std_s for n, o in offsets.items()},
+        time_offset_how={n: o.how for n, o in offsets.items()},
+        warnings=tuple(messages),
     )

@@ -134,6 +134,7 @@ def load_bag(
     max_dt: float = DEFAULT_MAX_DT,
     *,
     segments: str = "auto",
+    time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
 ) -> StreamDataset:
     """Read the tracker, serial and parallel streams from a bag and pair them by time.
@@ -145,7 +146,7 @@ def load_bag(
     sources : dict
         For each of "tracker", "serial", "parallel": ``("tf", parent, child)``
         or ``("topic", name)`` of a PoseStamped topic.
-    max_dt, segments, max_gap
+    max_dt, segments, time_offset, max_gap
         As for :func:`hybridreg.load_streams`.
     """
     path = os.fspath(path)
@@ -171,4 +172,4 @@ def load_bag(
                     f"{label}: header stamp {times[repeated[0] + 1]:.9f} s does not increase"
                 )
         streams[name] = Stream(label, times, poses, np.zeros(times.size, dtype=int), "m")
-    return combine(streams, max_dt, segments=segments, max_gap=max_gap)
+    return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)

@@ -86,7 +86,23 @@ def _diagnostics(report: Dict[str, Any]) -> List[str]:
         }[association["segments"]]
         lines.append(f"  {report['n']} measurements {how}; readings skipped: {skipped}")
         lines.append(f"  segments: {association['segments']}: {association['segments_reason']}")
+        lines.extend(_offset_lines(association))
     return lines
+
+
+def _offset_lines(association: Dict[str, Any]) -> List[str]:
+    """Each stream's clock offset to the tracker's, in ms with its error bar."""
+    shown = []
+    for name, seconds in association["time_offset"].items():
+        how, std = association["time_offset_how"][name], association["time_offset_std"][name]
+        if seconds is None:
+            shown.append(f"{name} undetermined (not applied)")
+        elif how == "none":
+            shown.append(f"{name} none")
+        else:
+            bar = f" +- {std * 1e3:.2g}" if std is not None else ""
+            shown.append(f"{name} {seconds * 1e3:+.2f}{bar} ms ({how})")
+    return [f"  clock offset to the tracker: {', '.join(shown)}"] if shown else []
 
 
 def format_solve(report: Dict[str, Any]) -> str:

@@ -7,7 +7,9 @@ and the one-line warnings of the checks against silent failure.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import math
 import os
 import warnings
 from typing import Any, Dict, List, NamedTuple, Optional
@@ -78,6 +80,18 @@ def add_stream_arguments(solve) -> None:
     )
 
 
+def _time_offset(text: str):
+    if text in ("auto", "none"):
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected auto, none or seconds, got {text!r}")
+    return value
+
+
 def add_continuous_arguments(logs) -> None:
     from hybridreg.association import SEGMENT_MODES
     from hybridreg.interpolation import DEFAULT_MAX_GAP
@@ -88,6 +102,14 @@ def add_continuous_arguments(logs) -> None:
         default=None,
         help="continuous logs: one measurement per still segment (still), per tracker "
         "reading with the others interpolated (all), or chosen from the logs (auto, default)",
+    )
+    logs.add_argument(
+        "--time-offset",
+        type=_time_offset,
+        default=None,
+        metavar="auto|SECONDS|none",
+        help="seconds to add to the robots' stamps for the tracker's clock: estimated "
+        "(auto; the default for moving logs), given, or none (default for still segments)",
     )
     logs.add_argument(
         "--max-gap",
@@ -105,6 +127,7 @@ def continuous_options(args) -> Dict[str, Any]:
 
     return {
         "segments": args.segments or "auto",
+        "time_offset": args.time_offset,
         "max_gap": DEFAULT_MAX_GAP if args.max_gap is None else args.max_gap,
     }
 
@@ -144,7 +167,7 @@ def _check_input_choice(args) -> None:
     if sum([args.file is not None, any(logs), args.bag is not None]) != 1:
         raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
     if not any(logs):
-        continuous = ("max_dt", "segments", "max_gap")
+        continuous = ("max_dt", "segments", "time_offset", "max_gap")
         for name in ("format", "euler") + (() if args.bag else continuous):
             if getattr(args, name) is not None:
                 raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
@@ -167,7 +190,9 @@ def load_input(args) -> _Input:
         from hybridreg.bags import load_bag
 
         return _Input(
-            load_bag(args.bag, _bag_sources(args), max_dt=max_dt, **continuous_options(args)),
+            _quiet_load(
+                load_bag, args.bag, _bag_sources(args), max_dt=max_dt, **continuous_options(args)
+            ),
             None,
             None,
             _bag_frames(args),
@@ -179,7 +204,9 @@ def load_input(args) -> _Input:
             raise ValueError(f"missing {', '.join(missing)}: give all three logs")
         kind = args.format or "tum"
         options = continuous_options(args)
-        data = load_streams(*logs, format=kind, max_dt=max_dt, euler=args.euler, **options)
+        data = _quiet_load(
+            load_streams, *logs, format=kind, max_dt=max_dt, euler=args.euler, **options
+        )
         if kind == "columns":  # the header names each quaternion component
             return _Input(data, None, None, None)
         return _Input(
@@ -201,6 +228,13 @@ def load_input(args) -> _Input:
         )
     other = "xyzw" if args.quat_order == "wxyz" else "wxyz"
     return _Input(data, args.quat_order, f"rerun with --quat-order {other}", None)
+
+
+def _quiet_load(load, *args, **kwargs):
+    """A load whose warnings are in its dataset's ``warnings`` (check_messages prints them)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load(*args, **kwargs)
 
 
 def _no_bag_options(args) -> None:
@@ -273,7 +307,7 @@ def check_messages(data, reg, bars, read_as, fix, caught) -> List[str]:
     ]
     if read_as is not None:
         found.insert(0, checks.quaternion_order(data.A, data.B, data.C, data.fixed, read_as, fix))
-    found = [m for m in found if m]
+    found = list(getattr(data, "warnings", ())) + [m for m in found if m]
     gauge_explained = any(m.startswith("undetermined") for m in found)
     solver = [
         f"{w.category.__name__}: {_one_line(w.message)}"

@@ -151,6 +151,9 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
             "segments_reason": data.segments_reason,
             "moving": data.moving,
             "max_gap_s": data.max_gap,
+            "time_offset": data.time_offset,
+            "time_offset_std": data.time_offset_std,
+            "time_offset_how": data.time_offset_how,
         }
     if truth is not None:
         from hybridreg.demo import ground_truth_errors

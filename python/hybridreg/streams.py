@@ -342,15 +342,16 @@ def load_streams(
     euler: Optional[str] = None,
     *,
     segments: str = "auto",
+    time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
 ) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
 
     Sparse logs (a reading per device per measurement) are paired reading by
-    reading within ``max_dt``. In continuous logs each still segment becomes a
-    measurement (stop-and-go) or every tracker reading does, with the others
-    interpolated at its time (continuous motion); docs/streams.md has the
-    details.
+    reading within ``max_dt``. Continuous logs are first put on the tracker's
+    clock (``time_offset``), then each still segment becomes a measurement
+    (stop-and-go) or every tracker reading does, with the others interpolated
+    at its time (continuous motion); docs/streams.md has the details.
 
     Parameters
     ----------
@@ -369,6 +370,11 @@ def load_streams(
         Continuous logs: one measurement per still segment ("still"), one per
         tracker reading ("all"), or chosen from the logs ("auto"; the
         dataset's ``segments_reason`` says why).
+    time_offset : {None, "auto", "none"} or float or dict
+        Seconds to add to the serial and parallel stamps to put them on the
+        tracker's clock: estimated ("auto"), zero ("none"), one number for
+        both, or a dict per stream. None: "auto" for "all", "none" otherwise
+        (still segments do not depend on it).
     max_gap : float
         Continuous logs: longest interval between two readings that
         interpolation bridges, seconds (default 0.1).
@@ -385,8 +391,14 @@ def load_streams(
     ValueError
         One line naming the file, the line and the fault: an unparsable
         timestamp, timestamps that do not increase, streams whose times do
-        not overlap, a wrong column count, a quaternion that is not unit.
+        not overlap (once shifted by their offsets), a wrong column count, a
+        quaternion that is not unit.
+
+    Warns
+    -----
+    HybridregWarning
+        When a clock offset cannot be determined (a stream that barely moves).
     """
     paths = dict(zip(STREAM_NAMES, (tracker, serial, parallel)))
     streams = {name: read_stream(os.fspath(p), format, euler) for name, p in paths.items()}
-    return combine(streams, max_dt, segments=segments, max_gap=max_gap)
+    return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)

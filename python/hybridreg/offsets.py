@@ -1,0 +1,227 @@
+"""Clock offsets between continuous logs, relative to the tracker's clock.
+
+The offset of a stream is the number of seconds to add to its stamps to put
+them on the tracker's clock. It is found in two steps:
+
+- coarse: the lag that best correlates the stream's angular speed with the
+  tracker's (Furrer et al., FSR 2017, as ethz-asl ``hand_eye_calibration``):
+  when one device moves and the others are locked, the marker turns exactly
+  as fast as the moving device;
+- fine: a 1-D minimisation of the misfit of a closed-form solve (D-K, or
+  AX = YB for two devices) on the readings interpolated at the tracker's
+  times, with the other streams' X, Y, Z re-solved at every trial offset.
+  Its standard deviation comes from the curvature of that profile cost at
+  the minimum (Gauss-Newton: var = 2 s^2 / S'', s^2 the misfit per
+  measurement).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Callable, Dict, Optional
+
+import numpy as np
+
+from hybridreg.interpolation import angular_speed, interpolate
+
+MAX_OFFSET_S = 1.0  # the coarse search covers lags within +-1 s
+MIN_SPEED = math.radians(2.0)  # rad/s: a stream that turns slower gives no offset
+MIN_CORRELATION = 0.5  # a weaker match of angular speeds is no evidence of a lag
+FINE_READINGS = 2000  # tracker readings the fine step solves on (evenly spaced)
+# The fine step searches this far either side of the coarse lag: the correlation of
+# slowly varying speeds has a broad peak, a few sample periods wide.
+FINE_PERIODS = 4
+FINE_HALF_WIDTH_S = 0.04
+SMOOTHING_S = 0.05  # box filter of the angular speeds
+MOVING_SHARE = 0.25  # of its fast speed: where a stream counts as moving for the correlation
+
+
+@dataclass(frozen=True)
+class ClockOffset:
+    """The offset of one stream: seconds to add to its stamps for the tracker's clock.
+
+    ``seconds`` and ``std_s`` are None when the offset could not be determined
+    (``reason`` says why); ``how`` is "estimated", "given" or "none".
+    """
+
+    stream: str
+    seconds: Optional[float]
+    std_s: Optional[float]
+    how: str
+    reason: str = ""
+
+
+def _speed_on_grid(times, poses, grid) -> np.ndarray:
+    mid, speed = angular_speed(times, poses)
+    on_grid = np.interp(grid, mid, speed, left=0.0, right=0.0)
+    width = max(1, int(round(SMOOTHING_S / (grid[1] - grid[0]))))
+    return np.convolve(on_grid, np.ones(width) / width, mode="same")
+
+
+def coarse_offset(name: str, tracker, stream) -> ClockOffset:
+    """The lag (within MAX_OFFSET_S) that maximises the correlation of angular speeds."""
+    step = float(np.median(np.diff(tracker.times)))
+    start = min(tracker.times[0], stream.times[0]) - MAX_OFFSET_S
+    stop = max(tracker.times[-1], stream.times[-1]) + MAX_OFFSET_S
+    grid = np.arange(start, stop, step)
+    lead = _speed_on_grid(tracker.times, tracker.poses, grid)
+    other = _speed_on_grid(stream.times, stream.poses, grid)
+    fast = float(np.percentile(other[other > 0], 95)) if np.any(other > 0) else 0.0
+    if fast < MIN_SPEED:
+        return ClockOffset(
+            name,
+            None,
+            None,
+            "estimated",
+            f"it barely rotates (95th percentile of its angular speed "
+            f"{math.degrees(fast):.2g} deg/s, below {math.degrees(MIN_SPEED):g})",
+        )
+    # Only where the stream moves: elsewhere the tracker sees the other devices' motion.
+    moving = other > MOVING_SHARE * fast
+    b = np.where(moving, other - other[moving].mean(), 0.0)
+    a = lead - lead.mean()
+    size = 1 << int(math.ceil(math.log2(2 * grid.size)))
+    full = np.fft.irfft(np.fft.rfft(a, size) * np.conj(np.fft.rfft(b, size)), size)
+    lags = int(MAX_OFFSET_S / step)
+    window = np.r_[full[-lags:], full[: lags + 1]]  # lag -lags .. +lags samples
+    k = int(np.argmax(window))
+    shift = k - lags
+    n = np.flatnonzero(moving)
+    n = n[(n + shift >= 0) & (n + shift < grid.size)]
+    corr = float(np.corrcoef(lead[n + shift], other[n])[0, 1]) if n.size > 2 else 0.0
+    if not corr >= MIN_CORRELATION:
+        return ClockOffset(
+            name,
+            None,
+            None,
+            "estimated",
+            f"its angular speed does not match the tracker's at any lag within "
+            f"+-{MAX_OFFSET_S:g} s (best correlation {corr:.2f})",
+        )
+    frac = 0.0
+    if 0 < k < window.size - 1:  # parabola through the peak and its neighbours
+        y0, y1, y2 = window[k - 1 : k + 2]
+        denom = y0 - 2 * y1 + y2
+        frac = 0.5 * (y0 - y2) / denom if denom < 0 else 0.0
+    # The tracker's speed at t matches the stream's at t - lag: add the lag to its stamps.
+    return ClockOffset(name, (shift + frac) * step, step, "estimated")
+
+
+def _golden(cost: Callable[[float], float], lo: float, hi: float, tol: float):
+    """Minimum of a unimodal function on [lo, hi] by golden-section search."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = lo, hi
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = cost(c), cost(d)
+    while b - a > tol:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            fc = cost(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            fd = cost(d)
+    return (c, fc) if fc < fd else (d, fd)
+
+
+def fine_offset(
+    name: str,
+    coarse: float,
+    half_width: float,
+    count: int,
+    misfit: Callable[[float], np.ndarray],
+) -> ClockOffset:
+    """Refine a coarse offset by minimising the misfit within +-half_width of it.
+
+    ``misfit(offset)`` returns the residuals of a closed-form solve of the
+    ``count`` measurements built with that offset (the same measurements at
+    every trial offset), one row per measurement.
+    """
+    scale = None
+
+    def cost(offset: float) -> float:
+        nonlocal scale
+        r = misfit(offset)
+        if scale is None:  # each kind of residual in units of its mean at the start
+            scale = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
+        return float(np.sum((r / scale) ** 2))
+
+    cost(coarse)
+    best, s_min = _golden(cost, coarse - half_width, coarse + half_width, 5e-5)
+    h = max(half_width / 20.0, 2e-4)
+    curvature = (cost(best - h) - 2.0 * s_min + cost(best + h)) / h**2
+    if not curvature > 0.0:
+        reason = "the solve's misfit does not change with the offset"
+        return ClockOffset(name, None, None, "estimated", reason)
+    dof = max(count - 1, 1)
+    return ClockOffset(name, best, math.sqrt(2.0 * s_min / dof / curvature), "estimated")
+
+
+def measurements_at(others: Dict[str, object], offsets: Dict[str, float], at, max_gap: float):
+    """Each other stream's poses at the tracker times ``at`` with the given offsets, and
+    where every one of them could be interpolated."""
+    poses, valid = {}, np.ones(at.size, dtype=bool)
+    for name, stream in others.items():
+        poses[name], ok = interpolate(stream.times + offsets[name], stream.poses, at, max_gap)
+        valid &= ok
+    return poses, valid
+
+
+def estimate_offsets(
+    tracker, others: Dict[str, object], max_gap: float, misfit
+) -> Dict[str, ClockOffset]:
+    """Coarse then fine offset of each stream of ``others`` relative to ``tracker``.
+
+    ``misfit(A, poses, groups)`` returns the residuals (one row per
+    measurement) of a closed-form solve of the tracker poses A and the
+    others' poses (a dict), and the lock groups it used; ``groups`` None asks
+    it to detect them (done once, at the coarse offset).
+    """
+    coarse = {name: coarse_offset(name, tracker, s) for name, s in others.items()}
+    current = {name: c.seconds or 0.0 for name, c in coarse.items()}
+    every = max(1, tracker.times.size // FINE_READINGS)
+    out = {}
+    for name, first in coarse.items():
+        if first.seconds is None:
+            out[name] = first
+            continue
+        period = max(float(np.median(np.diff(s.times))) for s in (tracker, others[name]))
+        half = max(FINE_PERIODS * period, FINE_HALF_WIDTH_S)
+        at = tracker.times[::every]
+        valid = np.ones(at.size, dtype=bool)
+        for trial in (first.seconds - half, first.seconds, first.seconds + half):
+            valid &= measurements_at(others, {**current, name: trial}, at, max_gap)[1]
+        at, A = at[valid], tracker.poses[::every][valid]
+        fixed = {n: p for n, p in measurements_at(others, current, at, max_gap)[0].items()}
+        stream = others[name]
+        groups = None
+
+        def trial_misfit(offset: float) -> np.ndarray:
+            nonlocal groups
+            moved = interpolate(stream.times + offset, stream.poses, at, max_gap)[0]
+            residuals, groups = misfit(A, {**fixed, name: moved}, groups)
+            return residuals
+
+        try:
+            out[name] = fine_offset(name, first.seconds, half, at.size, trial_misfit)
+        except ValueError as exc:
+            out[name] = ClockOffset(
+                name,
+                first.seconds,
+                first.std_s,
+                "estimated",
+                f"from the angular-speed correlation only (the fine step's solve failed: {exc})",
+            )
+        if out[name].seconds is not None:
+            current[name] = out[name].seconds
+    return out
+
+
+def quiet(solve, *args, **kwargs):
+    """A solve whose warnings are not the user's concern (the fit at a trial offset)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return solve(*args, **kwargs)
