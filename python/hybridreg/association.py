@@ -275,13 +275,33 @@ def _parse_time_offset(time_offset, others):
     return {name: seconds for name in others}
 
 
-def _misfit(A: np.ndarray, poses: Dict[str, np.ndarray], groups):
-    """Rotation and translation residuals of the closed-form solve at one trial offset,
-    and the lock groups it used."""
-    from hybridreg.dk import solve_dk
+def _dk_misfit():
+    """The fine step's cost for three devices: D-K's residuals, each kind in units of its
+    RMS at the coarse offset, with the lock groups found there."""
+    first = {}
 
-    reg = quiet(solve_dk, A, poses["serial"], poses["parallel"], fixed=groups)
-    return np.c_[reg.rotation_residuals, reg.translation_residuals], reg.details["fixed"]
+    def misfit(A: np.ndarray, poses: Dict[str, np.ndarray]) -> float:
+        from hybridreg.dk import solve_dk
+
+        reg = quiet(solve_dk, A, poses["serial"], poses["parallel"], fixed=first.get("groups"))
+        r = np.c_[reg.rotation_residuals, reg.translation_residuals]
+        if not first:
+            first["groups"] = reg.details["fixed"]
+            first["scale"] = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
+        return float(np.sum((r / first["scale"]) ** 2))
+
+    return misfit
+
+
+def _ax_yb_misfit():
+    """The fine step's cost for two devices: the AX = YB solve's own (a sum over readings)."""
+
+    def misfit(A: np.ndarray, poses: Dict[str, np.ndarray]) -> float:
+        from hybridreg.dk import solve_ax_yb
+
+        return float(quiet(solve_ax_yb, A, poses["serial"]).cost)
+
+    return misfit
 
 
 def _clock_offsets(choice, streams: Dict[str, Stream], max_gap: float, sparse: bool):
@@ -293,7 +313,8 @@ def _clock_offsets(choice, streams: Dict[str, Stream], max_gap: float, sparse: b
     if sparse:
         why = "the logs are sparse (single readings, no motion logged)"
         return {n: ClockOffset(n, None, None, "estimated", why) for n in others}
-    return estimate_offsets(streams["tracker"], others, max_gap, _misfit)
+    make_misfit = _dk_misfit if "parallel" in streams else _ax_yb_misfit
+    return estimate_offsets(streams["tracker"], others, max_gap, make_misfit)
 
 
 def _offset_warnings(offsets: Dict[str, ClockOffset]) -> List[str]:

@@ -128,28 +128,14 @@ def _golden(cost: Callable[[float], float], lo: float, hi: float, tol: float):
 
 
 def fine_offset(
-    name: str,
-    coarse: float,
-    half_width: float,
-    count: int,
-    misfit: Callable[[float], np.ndarray],
+    name: str, coarse: float, half_width: float, count: int, cost: Callable[[float], float]
 ) -> ClockOffset:
-    """Refine a coarse offset by minimising the misfit within +-half_width of it.
+    """Refine a coarse offset by minimising ``cost`` within +-half_width of it.
 
-    ``misfit(offset)`` returns the residuals of a closed-form solve of the
-    ``count`` measurements built with that offset (the same measurements at
-    every trial offset), one row per measurement.
+    ``cost(offset)`` is the misfit of a closed-form solve of the ``count``
+    measurements built with that offset (the same measurements at every
+    trial), a sum of squares over them.
     """
-    scale = None
-
-    def cost(offset: float) -> float:
-        nonlocal scale
-        r = misfit(offset)
-        if scale is None:  # each kind of residual in units of its mean at the start
-            scale = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
-        return float(np.sum((r / scale) ** 2))
-
-    cost(coarse)
     best, s_min = _golden(cost, coarse - half_width, coarse + half_width, 5e-5)
     h = max(half_width / 20.0, 2e-4)
     curvature = (cost(best - h) - 2.0 * s_min + cost(best + h)) / h**2
@@ -171,14 +157,14 @@ def measurements_at(others: Dict[str, object], offsets: Dict[str, float], at, ma
 
 
 def estimate_offsets(
-    tracker, others: Dict[str, object], max_gap: float, misfit
+    tracker, others: Dict[str, object], max_gap: float, make_misfit
 ) -> Dict[str, ClockOffset]:
     """Coarse then fine offset of each stream of ``others`` relative to ``tracker``.
 
-    ``misfit(A, poses, groups)`` returns the residuals (one row per
-    measurement) of a closed-form solve of the tracker poses A and the
-    others' poses (a dict), and the lock groups it used; ``groups`` None asks
-    it to detect them (done once, at the coarse offset).
+    ``make_misfit()`` gives, for each stream's fine step, a function
+    ``misfit(A, poses)``: the cost (a sum of squares over the measurements)
+    of a closed-form solve of the tracker poses A and the others' poses (a
+    dict); it may keep what it learns at its first call (the lock groups).
     """
     coarse = {name: coarse_offset(name, tracker, s) for name, s in others.items()}
     current = {name: c.seconds or 0.0 for name, c in coarse.items()}
@@ -195,18 +181,16 @@ def estimate_offsets(
         for trial in (first.seconds - half, first.seconds, first.seconds + half):
             valid &= measurements_at(others, {**current, name: trial}, at, max_gap)[1]
         at, A = at[valid], tracker.poses[::every][valid]
-        fixed = {n: p for n, p in measurements_at(others, current, at, max_gap)[0].items()}
-        stream = others[name]
-        groups = None
+        fixed = measurements_at(others, current, at, max_gap)[0]
+        stream, misfit = others[name], make_misfit()
 
-        def trial_misfit(offset: float) -> np.ndarray:
-            nonlocal groups
+        def trial_cost(offset: float) -> float:
             moved = interpolate(stream.times + offset, stream.poses, at, max_gap)[0]
-            residuals, groups = misfit(A, {**fixed, name: moved}, groups)
-            return residuals
+            return misfit(A, {**fixed, name: moved})
 
         try:
-            out[name] = fine_offset(name, first.seconds, half, at.size, trial_misfit)
+            trial_cost(first.seconds)  # the misfit learns its lock groups at the coarse offset
+            out[name] = fine_offset(name, first.seconds, half, at.size, trial_cost)
         except ValueError as exc:
             out[name] = ClockOffset(
                 name,
