@@ -159,6 +159,15 @@ def _wave(rng, tau: np.ndarray, window_s: float, amplitude: float) -> np.ndarray
     return amplitude * window[:, None] * np.sin(2 * np.pi * freq * tau[:, None] + phase)
 
 
+def _hand_eye_motion(rng, t: np.ndarray, duration: float):
+    """A robot arm moving for the whole log; no parallel manipulator (C = I)."""
+    tau = (t / duration).clip(0.0, 1.0)
+    B0 = _random_pose(rng, 0.3)
+    B = _rigid(B0[:3, :3] @ _rodrigues(_wave(rng, tau, duration, 0.5)), B0[:3, 3])
+    B[:, :3, 3] += _wave(rng, tau, duration, 0.15)
+    return B, np.tile(np.eye(4), (t.size, 1, 1))
+
+
 def _continuous_motion(rng, t: np.ndarray, duration: float):
     """Serial robot moving in the first half (parallel locked), parallel in the second."""
     half = duration / 2.0
@@ -210,6 +219,7 @@ def make_continuous_logs(
     stations: int = 0,
     still_s: float = 2.0,
     move_s: float = 1.0,
+    hand_eye: bool = False,
 ) -> ContinuousLogs:
     """Tracker, serial and parallel logs streaming at ``rates_hz`` (stamps jittered).
 
@@ -218,21 +228,27 @@ def make_continuous_logs(
     t + offset. ``stations`` > 0 gives stop-and-go (``still_s`` still,
     ``move_s`` moving); otherwise continuous motion for ``duration_s``.
     Tracker noise: ``noise_deg`` per axis, ``noise_mm`` per coordinate; the
-    robots' readings are exact.
+    robots' readings are exact. ``hand_eye``: a camera and a robot arm only
+    (A X = Y B: no parallel stream, Z = I).
     """
     rng = np.random.default_rng(seed)
     X, Y, Z = (_random_pose(rng, 0.1) for _ in range(3))
+    names = STREAMS[:2] if hand_eye else STREAMS
+    if hand_eye:
+        Z = np.eye(4)
     if stations:
         duration_s = stations * (still_s + move_s) - move_s
     clock = dict(zip(STREAMS, (0.0, *offsets)))
     times, poses = {}, {}
     motion = None
-    for name, rate in zip(STREAMS, rates_hz):
+    for name, rate in zip(names, rates_hz):
         true_t = np.arange(0.0, duration_s, 1.0 / rate)
         true_t = (true_t + rng.uniform(-jitter_s, jitter_s, true_t.size)).clip(0.0, duration_s)
         true_t.sort()
         motion_rng = np.random.default_rng(seed + 7)  # one motion, sampled by every stream
-        if stations:
+        if hand_eye:
+            B, C = _hand_eye_motion(motion_rng, true_t, duration_s)
+        elif stations:
             B, C = _stop_and_go(motion_rng, true_t, stations, still_s, move_s)
         else:
             B, C = _continuous_motion(motion_rng, true_t, duration_s)
@@ -249,13 +265,13 @@ def make_continuous_logs(
         times[name] = START_S + true_t - clock[name]
         poses[name] = motion
     truth = {"X": X, "Y": Y, "Z": Z}
-    return ContinuousLogs(times, poses, truth, dict(zip(STREAMS[1:], offsets)), stations)
+    return ContinuousLogs(times, poses, truth, dict(zip(names[1:], offsets)), stations)
 
 
 def write_continuous(folder, logs: ContinuousLogs) -> dict:
     """The logs as TUM files (stamps with microseconds); returns the paths."""
     paths = {}
-    for name in STREAMS:
+    for name in logs.times:
         path = folder / f"{name}.txt"
         path.write_text("\n".join(tum_lines(logs.times[name], logs.poses[name])) + "\n")
         paths[name] = path

@@ -209,9 +209,9 @@ def test_input_options_that_do_not_fit_are_refused(capsys, tmp_path, argv, patte
 def test_missing_log_is_named(capsys, tmp_path):
     paths = write_tum(tmp_path, make_logs(7))
     code, out, err = run(
-        capsys, "solve", "--tracker", paths["tracker"], "--serial", paths["serial"]
+        capsys, "solve", "--tracker", paths["tracker"], "--parallel", paths["parallel"]
     )
-    assert code == 2 and "missing --parallel" in err
+    assert code == 2 and "missing --serial" in err
 
 
 @pytest.mark.parametrize(
@@ -395,3 +395,99 @@ def test_still_segments_of_sparse_logs_are_refused(capsys, tmp_path):
     paths = write_tum(tmp_path, make_logs(7))
     code, out, err = run(capsys, "solve", *log_options(paths), "--segments", "still")
     assert code == 2 and re.search(r"tracker\.txt: segments='still' needs continuous logs", err)
+
+
+# --- two devices: hand-eye, A X = Y B -------------------------------------------
+
+HAND_EYE_DEG, HAND_EYE_M = 0.02, 0.1 / MM_PER_M
+
+
+def test_a_camera_and_a_robot_log_solve_a_x_equals_y_b(capsys, tmp_path):
+    logs = make_continuous_logs(11, offsets=(0.04,), hand_eye=True)
+    paths = write_continuous(tmp_path, logs)
+    out_json = tmp_path / "out.json"
+    argv = ["solve", "--tracker", paths["tracker"], "--serial", paths["serial"]]
+    code, out, err = run(capsys, *argv, "--json", out_json, "--strict")
+    assert code == 0 and err == "", err
+    report = json.loads(out_json.read_text())
+    assert report["method"] == "ax_yb" and "A X = Y B" in out
+    assert abs(report["association"]["time_offset"]["serial"] - 0.04) < OFFSET_S
+    for key in "XY":
+        rot, trans = pose_errors(np.array(report[key]["matrix"]), logs.truth[key])
+        assert rot < HAND_EYE_DEG and trans < HAND_EYE_M, (key, rot, trans)
+        # The error bars are finite and of the size of the errors (within 10x).
+        bar_deg, bar_m = (
+            np.max(report[key]["rotation_std_deg"]),
+            np.max(report[key]["translation_std"]),
+        )
+        assert rot < 10 * bar_deg < 100 * HAND_EYE_DEG and trans < 10 * bar_m, (key, bar_deg, bar_m)
+    code, out, err = run(capsys, *argv, "--report", tmp_path / "r.html")
+    assert code == 2 and "--report applies to three devices (--parallel)" in err
+
+
+def test_load_streams_of_two_devices_gives_identity_c(tmp_path):
+    logs = make_continuous_logs(12, hand_eye=True, duration_s=6.0)
+    paths = write_continuous(tmp_path, logs)
+    data = hybridreg.load_streams(tracker=paths["tracker"], serial=paths["serial"])
+    assert set(data.sources) == {"tracker", "serial"} and set(data.time_offset) == {"serial"}
+    np.testing.assert_array_equal(data.C, np.tile(np.eye(4), (len(data), 1, 1)))
+    solution = hybridreg.solve_ax_yb(data.A, data.B)
+    assert pose_errors(solution.X, logs.truth["X"])[0] < HAND_EYE_DEG
+
+
+def test_eye_in_hand_frames_are_opencvs_inverted():
+    """docs/streams.md: eye-in-hand, the tracker log is target_from_camera (OpenCV's
+    target2cam inverted), the serial log OpenCV's gripper2base, and X^-1 is cam2gripper."""
+    cv2 = pytest.importorskip("cv2")
+    from stream_data import _random_pose
+
+    rng = np.random.default_rng(13)
+    gripper_from_camera, base_from_target = _random_pose(rng, 0.1), _random_pose(rng, 1.0)
+    base_from_gripper = np.array(
+        [_random_pose(rng, 0.5) for _ in range(12)]
+    )  # gripper2base: maps gripper coordinates to base coordinates
+    camera_from_target = np.linalg.inv(gripper_from_camera) @ np.linalg.inv(base_from_gripper)
+    camera_from_target = camera_from_target @ base_from_target  # target2cam
+    solution = hybridreg.solve_ax_yb(np.linalg.inv(camera_from_target), base_from_gripper)
+    R, t = cv2.calibrateHandEye(
+        base_from_gripper[:, :3, :3],
+        base_from_gripper[:, :3, 3],
+        camera_from_target[:, :3, :3],
+        camera_from_target[:, :3, 3],
+        method=cv2.CALIB_HAND_EYE_PARK,
+    )
+    cam2gripper = np.eye(4)
+    cam2gripper[:3, :3], cam2gripper[:3, 3] = R, t.ravel()
+    for estimate in (np.linalg.inv(solution.X), cam2gripper):
+        rot, trans = pose_errors(estimate, gripper_from_camera)
+        assert rot < 1e-6 and trans < 1e-6, (rot, trans)
+    rot, trans = pose_errors(solution.Y, np.linalg.inv(base_from_target))  # target_from_base
+    assert rot < 1e-6 and trans < 1e-6, (rot, trans)
+
+
+def test_eye_to_hand_frames_are_opencvs():
+    """docs/streams.md: eye-to-hand, the tracker log is OpenCV's target2cam as it is, the
+    serial log gripper2base, Y is camera_from_base (OpenCV's cam2base inverted)."""
+    cv2 = pytest.importorskip("cv2")
+    from stream_data import _random_pose
+
+    rng = np.random.default_rng(14)
+    gripper_from_target, camera_from_base = _random_pose(rng, 0.1), _random_pose(rng, 1.0)
+    base_from_gripper = np.array([_random_pose(rng, 0.5) for _ in range(12)])
+    camera_from_target = camera_from_base @ base_from_gripper @ gripper_from_target
+    solution = hybridreg.solve_ax_yb(camera_from_target, base_from_gripper)
+    base2gripper = np.linalg.inv(base_from_gripper)  # OpenCV's eye-to-hand input
+    R, t = cv2.calibrateHandEye(
+        base2gripper[:, :3, :3],
+        base2gripper[:, :3, 3],
+        camera_from_target[:, :3, :3],
+        camera_from_target[:, :3, 3],
+        method=cv2.CALIB_HAND_EYE_PARK,
+    )
+    cam2base = np.eye(4)
+    cam2base[:3, :3], cam2base[:3, 3] = R, t.ravel()
+    for estimate in (solution.Y, np.linalg.inv(cam2base)):
+        rot, trans = pose_errors(estimate, camera_from_base)
+        assert rot < 1e-6 and trans < 1e-6, (rot, trans)
+    rot, trans = pose_errors(solution.X, np.linalg.inv(gripper_from_target))
+    assert rot < 1e-6 and trans < 1e-6, (rot, trans)

@@ -73,7 +73,11 @@ class Stream:
 
 @dataclass(frozen=True)
 class StreamDataset(Dataset):
-    """A :class:`hybridreg.io.Dataset` made from three associated streams.
+    """A :class:`hybridreg.io.Dataset` made from associated streams.
+
+    Three devices (tracker, serial, parallel) or two (tracker and serial, the
+    hand-eye problem A X = Y B: then C is the identity and ``sources`` has no
+    "parallel").
 
     Attributes (besides those of Dataset)
     ----------
@@ -392,7 +396,8 @@ def combine(
     time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
 ) -> StreamDataset:
-    """Associate three streams into a StreamDataset (A tracker, B serial, C parallel).
+    """Associate the streams into a StreamDataset (A tracker, B serial, C parallel or, for
+    two devices, the identity).
 
     See :func:`hybridreg.load_streams` for the arguments.
     """
@@ -428,7 +433,7 @@ def combine(
     return StreamDataset(
         A=poses["tracker"],
         B=poses["serial"],
-        C=poses["parallel"],
+        C=poses["parallel"] if "parallel" in poses else np.tile(np.eye(4), (at.size, 1, 1)),
         fixed=None,
         path=sources["tracker"],
         length_unit=units.pop() if len(units) == 1 else "",

@@ -199,9 +199,12 @@ def load_input(args) -> _Input:
         )
     if args.file is None:
         logs = [getattr(args, n) for n in _LOGS]
-        missing = [f"--{n}" for n, p in zip(_LOGS, logs) if not p]
+        missing = [f"--{n}" for n, p in zip(_LOGS[:2], logs) if not p]
         if missing:
-            raise ValueError(f"missing {', '.join(missing)}: give all three logs")
+            raise ValueError(
+                f"missing {', '.join(missing)}: give --tracker and --serial logs (and "
+                "--parallel for a hybrid robot)"
+            )
         kind = args.format or "tum"
         options = continuous_options(args)
         data = _quiet_load(

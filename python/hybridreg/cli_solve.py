@@ -93,6 +93,23 @@ def _pose_summary(T: np.ndarray, error_bars=None, row: int = 0) -> Dict[str, Any
     return summary
 
 
+def association_report(data) -> Dict[str, Any]:
+    """How a StreamDataset's readings became measurements, for the JSON."""
+    return {
+        "sources": data.sources,
+        "max_dt_s": data.max_dt,
+        "skipped": data.skipped,
+        "times": data.times,
+        "segments": data.segments,
+        "segments_reason": data.segments_reason,
+        "moving": data.moving,
+        "max_gap_s": data.max_gap,
+        "time_offset": data.time_offset,
+        "time_offset_std": data.time_offset_std,
+        "time_offset_how": data.time_offset_how,
+    }
+
+
 def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None) -> Dict[str, Any]:
     """Everything ``solve`` prints, as a JSON-ready dict."""
     rot_deg = np.asarray(reg.rotation_residuals_deg)
@@ -142,19 +159,7 @@ def solve_report(args, data, reg, caught: List[str], truth=None, error_bars=None
             "condition_number": error_bars.observability.determined_condition_number,
         }
     if hasattr(data, "skipped"):
-        report["association"] = {
-            "sources": data.sources,
-            "max_dt_s": data.max_dt,
-            "skipped": data.skipped,
-            "times": data.times,
-            "segments": data.segments,
-            "segments_reason": data.segments_reason,
-            "moving": data.moving,
-            "max_gap_s": data.max_gap,
-            "time_offset": data.time_offset,
-            "time_offset_std": data.time_offset_std,
-            "time_offset_how": data.time_offset_how,
-        }
+        report["association"] = association_report(data)
     if truth is not None:
         from hybridreg.demo import ground_truth_errors
 
@@ -190,7 +195,11 @@ def _check_outputs(args) -> None:
 
 def run_solve(args) -> int:
     from hybridreg import io
+    from hybridreg.cli_hand_eye import hand_eye_requested, run_hand_eye
     from hybridreg.cli_inputs import check_messages, error_bars, load_input
+
+    if hand_eye_requested(args):  # --tracker and --serial only: A X = Y B
+        return run_hand_eye(args)
 
     _check_method_options(args)
     if args.weighting is not None:

@@ -336,7 +336,7 @@ def read_stream(path, format: str = "tum", euler: Optional[str] = None) -> Strea
 def load_streams(
     tracker,
     serial,
-    parallel,
+    parallel=None,
     format: str = "tum",
     max_dt: float = DEFAULT_MAX_DT,
     euler: Optional[str] = None,
@@ -346,6 +346,10 @@ def load_streams(
     max_gap: float = DEFAULT_MAX_GAP,
 ) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
+
+    Without ``parallel``: two devices, a tracker or camera and a robot, for the
+    hand-eye problem ``A_i X = Y B_i`` (solve it with
+    :func:`hybridreg.solve_ax_yb`; the dataset's C is the identity).
 
     Sparse logs (a reading per device per measurement) are paired reading by
     reading within ``max_dt``. Continuous logs are first put on the tracker's
@@ -357,7 +361,8 @@ def load_streams(
     ----------
     tracker, serial, parallel : path
         The logs of A (marker -> tracker), B (flange -> serial base) and C
-        (tool -> parallel base), in one ``format``.
+        (tool -> parallel base), in one ``format``; ``parallel`` None for two
+        devices.
     format : {"tum", "ethz", "columns"}
         See the module docstring.
     max_dt : float
@@ -400,5 +405,7 @@ def load_streams(
         When a clock offset cannot be determined (a stream that barely moves).
     """
     paths = dict(zip(STREAM_NAMES, (tracker, serial, parallel)))
+    if parallel is None:
+        del paths["parallel"]
     streams = {name: read_stream(os.fspath(p), format, euler) for name, p in paths.items()}
     return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)
