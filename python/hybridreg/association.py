@@ -156,7 +156,7 @@ def _check_overlap(streams: Dict[str, Stream], offsets: Dict[str, ClockOffset]) 
             )
             raise ValueError(
                 f"{sa.path}: the {a} stream ({_span(sa)}) does not overlap the "
-                f"{b} stream's times ({sb.path}: {_span(sb)}) {clocks}"
+                f"{b} stream's times ({sb.path}: {_span(sb)}); {clocks}"
             )
 
 
@@ -240,9 +240,9 @@ def _choose_segments(
     share = sum(hi - lo for lo, hi in intervals) / max(lead[-1] - lead[0], 1e-300)
     found = f"{len(intervals)} still segments cover {100 * share:.0f}% of the tracker log"
     if segments == "still":
-        return "still", f"{found} (chosen)"
+        return "still", f"as asked: {found}"
     if segments == "all":
-        return "all", f"every tracker reading, the others interpolated (chosen; {found})"
+        return "all", f"as asked: every tracker reading, the others interpolated ({found})"
     if len(intervals) >= MIN_STILL_SEGMENTS and share >= STILL_SHARE:
         return "still", f"stop-and-go: {found}"
     return "all", f"continuous motion: {found}; every tracker reading, the others interpolated"
