@@ -18,10 +18,9 @@ skipped and counted.
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field, replace
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 import numpy as np
 
@@ -29,7 +28,13 @@ from hybridreg._validate import check_choice
 from hybridreg.errors import HybridregWarning
 from hybridreg.interpolation import DEFAULT_MAX_GAP, interpolate
 from hybridreg.io import Dataset
-from hybridreg.offsets import ClockOffset, estimate_offsets, quiet
+from hybridreg.offsets import (
+    ClockOffset,
+    check_seconds,
+    clock_offsets,
+    offset_warnings,
+    parse_time_offset,
+)
 from hybridreg.segments import MIN_STILL_S, common_still, segment_means, still_mask
 
 STREAM_NAMES = ("tracker", "serial", "parallel")
@@ -248,92 +253,6 @@ def _choose_segments(
     return "all", f"continuous motion: {found}; every tracker reading, the others interpolated"
 
 
-def _check_seconds(name: str, value, positive: bool = True) -> float:
-    ok = (
-        isinstance(value, (int, float))
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (value > 0.0 or not positive)
-    )
-    if not ok:
-        kind = "a positive number" if positive else "a finite number"
-        raise ValueError(f"{name} must be {kind} of seconds, got {value!r}")
-    return float(value)
-
-
-def _parse_time_offset(time_offset, others):
-    """None (the mode's default), "auto", "none" or seconds per stream."""
-    if time_offset is None or time_offset in ("auto", "none"):
-        return time_offset
-    if isinstance(time_offset, dict):
-        unknown = set(time_offset) - set(others)
-        if unknown:
-            raise ValueError(
-                f"time_offset names streams {sorted(unknown)}; expected some of {list(others)}"
-            )
-        given = {k: _check_seconds(f"time_offset[{k!r}]", v, False) for k, v in time_offset.items()}
-        return {name: given.get(name, 0.0) for name in others}
-    if isinstance(time_offset, str):
-        raise ValueError(f"time_offset must be 'auto', 'none' or seconds, got {time_offset!r}")
-    seconds = _check_seconds("time_offset", time_offset, False)
-    return {name: seconds for name in others}
-
-
-def _dk_misfit():
-    """The fine step's cost for three devices: D-K's residuals, each kind in units of its
-    RMS at the coarse offset, with the lock groups found there."""
-    first = {}
-
-    def misfit(A: np.ndarray, poses: Dict[str, np.ndarray]) -> float:
-        from hybridreg.dk import solve_dk
-
-        reg = quiet(solve_dk, A, poses["serial"], poses["parallel"], fixed=first.get("groups"))
-        r = np.c_[reg.rotation_residuals, reg.translation_residuals]
-        if not first:
-            first["groups"] = reg.details["fixed"]
-            first["scale"] = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
-        return float(np.sum((r / first["scale"]) ** 2))
-
-    return misfit
-
-
-def _ax_yb_misfit():
-    """The fine step's cost for two devices: the AX = YB solve's own (a sum over readings)."""
-
-    def misfit(A: np.ndarray, poses: Dict[str, np.ndarray]) -> float:
-        from hybridreg.dk import solve_ax_yb
-
-        return float(quiet(solve_ax_yb, A, poses["serial"]).cost)
-
-    return misfit
-
-
-def _clock_offsets(choice, streams: Dict[str, Stream], max_gap: float, sparse: bool):
-    others = {n: s for n, s in streams.items() if n != "tracker"}
-    if isinstance(choice, dict):
-        return {n: ClockOffset(n, v, None, "given") for n, v in choice.items()}
-    if choice == "none":
-        return {n: ClockOffset(n, 0.0, None, "none") for n in others}
-    if sparse:
-        why = "the logs are sparse (single readings, no motion logged)"
-        return {n: ClockOffset(n, None, None, "estimated", why) for n in others}
-    make_misfit = _dk_misfit if "parallel" in streams else _ax_yb_misfit
-    return estimate_offsets(streams["tracker"], others, max_gap, make_misfit)
-
-
-def _offset_warnings(offsets: Dict[str, ClockOffset]) -> List[str]:
-    out = []
-    for name, offset in offsets.items():
-        if offset.seconds is None:
-            out.append(
-                f"the {name} stream's clock offset cannot be determined: {offset.reason}; "
-                "its stamps are used as they are (give --time-offset SECONDS if it is known)"
-            )
-        elif offset.reason:
-            out.append(f"the {name} stream's clock offset comes {offset.reason}")
-    return out
-
-
 def _used(times: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Readings that bracket (or equal) one of the times ``at``."""
     used = np.zeros(times.size, dtype=bool)
@@ -401,16 +320,16 @@ def combine(
 
     See :func:`hybridreg.load_streams` for the arguments.
     """
-    max_dt = _check_seconds("max_dt", max_dt)
-    max_gap = _check_seconds("max_gap", max_gap)
+    max_dt = check_seconds("max_dt", max_dt)
+    max_gap = check_seconds("max_gap", max_gap)
     check_choice("segments", segments, SEGMENT_MODES)
-    choice = _parse_time_offset(time_offset, [n for n in streams if n != "tracker"])
+    choice = parse_time_offset(time_offset, [n for n in streams if n != "tracker"])
     sparse = _sparse_stream(streams, max_gap) is not None
     still = None if sparse else {n: still_mask(s.times, s.poses) for n, s in streams.items()}
     mode, reason = _choose_segments(segments, streams, still, max_gap)
     if choice is None:
         choice = "auto" if mode == "all" else "none"
-    offsets = _clock_offsets(choice, streams, max_gap, sparse)
+    offsets = clock_offsets(choice, streams, max_gap, sparse)
     shifted = {
         n: s if n == "tracker" else replace(s, times=s.times + (offsets[n].seconds or 0.0))
         for n, s in streams.items()
@@ -427,7 +346,7 @@ def combine(
         poses, at, skipped, (moving, scatter) = _still(shifted, still, max_gap)
     units = {s.length_unit for s in streams.values()}
     sources = {n: s.path for n, s in streams.items()}
-    messages = _offset_warnings(offsets) if choice == "auto" else []
+    messages = offset_warnings(offsets) if choice == "auto" else []
     for message in messages:
         warnings.warn(message, HybridregWarning, stacklevel=3)
     return StreamDataset(

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Dict, Optional
+from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
@@ -209,3 +209,92 @@ def quiet(solve, *args, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return solve(*args, **kwargs)
+
+
+def check_seconds(name: str, value, positive: bool = True) -> float:
+    """A number of seconds given by the user (time_offset, max_dt, max_gap), as a float."""
+    ok = (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (value > 0.0 or not positive)
+    )
+    if not ok:
+        kind = "a positive number" if positive else "a finite number"
+        raise ValueError(f"{name} must be {kind} of seconds, got {value!r}")
+    return float(value)
+
+
+def parse_time_offset(time_offset, others):
+    """None (the mode's default), "auto", "none" or seconds per stream."""
+    if time_offset is None or time_offset in ("auto", "none"):
+        return time_offset
+    if isinstance(time_offset, dict):
+        unknown = set(time_offset) - set(others)
+        if unknown:
+            raise ValueError(
+                f"time_offset names streams {sorted(unknown)}; expected some of {list(others)}"
+            )
+        given = {k: check_seconds(f"time_offset[{k!r}]", v, False) for k, v in time_offset.items()}
+        return {name: given.get(name, 0.0) for name in others}
+    if isinstance(time_offset, str):
+        raise ValueError(f"time_offset must be 'auto', 'none' or seconds, got {time_offset!r}")
+    seconds = check_seconds("time_offset", time_offset, False)
+    return {name: seconds for name in others}
+
+
+def _dk_misfit():
+    """The fine step's cost for three devices: D-K's residuals, each kind in units of its
+    RMS at the coarse offset, with the lock groups found there."""
+    first = {}
+
+    def misfit(A: np.ndarray, poses: Dict[str, np.ndarray]) -> float:
+        from hybridreg.dk import solve_dk
+
+        reg = quiet(solve_dk, A, poses["serial"], poses["parallel"], fixed=first.get("groups"))
+        r = np.c_[reg.rotation_residuals, reg.translation_residuals]
+        if not first:
+            first["groups"] = reg.details["fixed"]
+            first["scale"] = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
+        return float(np.sum((r / first["scale"]) ** 2))
+
+    return misfit
+
+
+def _ax_yb_misfit():
+    """The fine step's cost for two devices: the AX = YB solve's own (a sum over readings)."""
+
+    def misfit(A: np.ndarray, poses: Dict[str, np.ndarray]) -> float:
+        from hybridreg.dk import solve_ax_yb
+
+        return float(quiet(solve_ax_yb, A, poses["serial"]).cost)
+
+    return misfit
+
+
+def clock_offsets(choice, streams: Dict[str, object], max_gap: float, sparse: bool):
+    """Each non-tracker stream's ClockOffset for a parsed time_offset choice."""
+    others = {n: s for n, s in streams.items() if n != "tracker"}
+    if isinstance(choice, dict):
+        return {n: ClockOffset(n, v, None, "given") for n, v in choice.items()}
+    if choice == "none":
+        return {n: ClockOffset(n, 0.0, None, "none") for n in others}
+    if sparse:
+        why = "the logs are sparse (single readings, no motion logged)"
+        return {n: ClockOffset(n, None, None, "estimated", why) for n in others}
+    make_misfit = _dk_misfit if "parallel" in streams else _ax_yb_misfit
+    return estimate_offsets(streams["tracker"], others, max_gap, make_misfit)
+
+
+def offset_warnings(offsets: Dict[str, ClockOffset]) -> List[str]:
+    """What the user must be told about estimated offsets, one line per stream."""
+    out = []
+    for name, offset in offsets.items():
+        if offset.seconds is None:
+            out.append(
+                f"the {name} stream's clock offset cannot be determined: {offset.reason}; "
+                "its stamps are used as they are (give --time-offset SECONDS if it is known)"
+            )
+        elif offset.reason:
+            out.append(f"the {name} stream's clock offset comes {offset.reason}")
+    return out
