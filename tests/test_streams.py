@@ -359,9 +359,11 @@ def test_still_segments_carry_their_scatter(tmp_path):
     assert np.all(data.scatter["serial"] < 1e-6)  # the robots' readings are exact
 
 
-def test_an_offset_of_a_stream_that_does_not_move_is_reported_undetermined(tmp_path):
+def test_an_offset_of_a_stream_that_barely_moves_is_reported_undetermined(tmp_path):
     logs = make_continuous_logs(5, offsets=(0.03, 0.03))
-    logs.poses["parallel"] = np.repeat(logs.poses["parallel"][:1], len(logs.times["parallel"]), 0)
+    count = len(logs.times["parallel"])
+    logs.poses["parallel"] = np.repeat(logs.poses["parallel"][:1], count, 0)
+    logs.poses["parallel"][:, :3, 3] += np.random.default_rng(5).normal(0, 1e-5, (count, 3))
     paths = write_continuous(tmp_path, logs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -373,6 +375,18 @@ def test_an_offset_of_a_stream_that_does_not_move_is_reported_undetermined(tmp_p
     # With the parallel manipulator never moving, D-K has one lock group: no fine step.
     assert serial.startswith("the serial stream's clock offset comes from the angular-speed")
     assert abs(data.time_offset["serial"] - 0.03) <= data.time_offset_std["serial"]
+
+
+def test_a_stream_that_never_changes_needs_no_offset(tmp_path):
+    logs = make_continuous_logs(5, offsets=(0.03, 0.03))
+    count = len(logs.times["parallel"])
+    logs.poses["parallel"] = np.repeat(logs.poses["parallel"][:1], count, 0)
+    paths = write_continuous(tmp_path, logs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        data = hybridreg.load_streams(*paths.values(), segments="all", time_offset="auto")
+    assert data.time_offset["parallel"] == 0.0 and data.time_offset_how["parallel"] == "none"
+    assert not any("parallel" in str(w.message) for w in caught)
 
 
 @pytest.mark.parametrize(

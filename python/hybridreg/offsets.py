@@ -166,12 +166,20 @@ def estimate_offsets(
     of a closed-form solve of the tracker poses A and the others' poses (a
     dict); it may keep what it learns at its first call (the lock groups).
     """
-    coarse = {name: coarse_offset(name, tracker, s) for name, s in others.items()}
+    # A stream that never changes (a locked device, a bag's /tf_static edge) reads the
+    # same at any offset: it has none to estimate.
+    constant = {name for name, s in others.items() if np.all(s.poses == s.poses[0])}
+    coarse = {
+        name: ClockOffset(name, 0.0, None, "none")
+        if name in constant
+        else coarse_offset(name, tracker, s)
+        for name, s in others.items()
+    }
     current = {name: c.seconds or 0.0 for name, c in coarse.items()}
     every = max(1, tracker.times.size // FINE_READINGS)
     out = {}
     for name, first in coarse.items():
-        if first.seconds is None:
+        if first.seconds is None or name in constant:
             out[name] = first
             continue
         period = max(float(np.median(np.diff(s.times))) for s in (tracker, others[name]))
