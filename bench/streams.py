@@ -9,10 +9,14 @@ stop-and-go (200 stations of 2 s still, 1 s moving). Times, best of
 - all + offsets: interpolation at every tracker reading with the clock
   offsets estimated (coarse correlation, then the fine 1-D minimisation);
 - still: still segments found and averaged (no offsets, the default there);
-- readings' cost is that of ``combine`` minus nothing: each figure is the
-  association alone, above read.
+each figure is the association alone, above read.
 
-    .venv/bin/python bench/streams.py [--repeats 3] [--seconds 600]
+``--calibration N``: instead, N seeded 30 s logs (robot clocks +40 and -80 ms;
+then N camera/robot logs at +40 ms) and the RMS over them of (estimated -
+true offset) / stated standard deviation, which is 1 for calibrated error
+bars.
+
+    .venv/bin/python bench/streams.py [--repeats 3] [--seconds 600] [--calibration 12]
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ import warnings
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests"))
 
-from hybridreg.association import combine  # noqa: E402
+import numpy as np  # noqa: E402
+from hybridreg.association import Stream, combine  # noqa: E402
 from hybridreg.streams import read_stream  # noqa: E402
 from stream_data import STREAMS, make_continuous_logs, write_continuous  # noqa: E402
 
@@ -40,11 +45,35 @@ def _best(repeats, run):
     return min(times), out
 
 
+def _calibration(seeds: int) -> None:
+    for hand_eye, offsets in ((False, (0.04, -0.08)), (True, (0.04,))):
+        z = {}
+        for seed in range(seeds):
+            logs = make_continuous_logs(seed, offsets=offsets, hand_eye=hand_eye)
+            streams = {
+                n: Stream(n, logs.times[n], logs.poses[n], np.zeros(logs.times[n].size, int))
+                for n in logs.times
+            }
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                data = combine(streams)
+            for n, true in logs.offsets.items():
+                error = data.time_offset[n] - true
+                z.setdefault(n, []).append(error / data.time_offset_std[n])
+        kind = "camera and robot" if hand_eye else "three devices"
+        shown = ", ".join(f"{n} {np.sqrt(np.mean(np.square(v))):.2f}" for n, v in z.items())
+        print(f"{kind}: RMS of error / std over {seeds} logs: {shown}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seconds", type=float, default=600.0)
+    parser.add_argument("--calibration", type=int, default=0, metavar="N")
     args = parser.parse_args()
+    if args.calibration:
+        _calibration(args.calibration)
+        return
     rates = (100.0, 100.0, 100.0)
     runs = {
         "continuous": make_continuous_logs(

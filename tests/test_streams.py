@@ -308,7 +308,7 @@ def test_clock_offsets_are_recovered_and_applied(capsys, tmp_path, offsets):
     for name, true in logs.offsets.items():
         found, std = association["time_offset"][name], association["time_offset_std"][name]
         assert abs(found - true) < OFFSET_S, (name, found, true)
-        assert 0.0 < std < OFFSET_S, (name, std)
+        assert 0.0 < std < OFFSET_S and abs(found - true) < 4 * std, (name, std)
         assert association["time_offset_how"][name] == "estimated"
         assert f"{name} {1e3 * found:+.2f} +- " in out
     for key, (rot, trans) in errors.items():

@@ -11,8 +11,8 @@ them on the tracker's clock. It is found in two steps:
   AX = YB for two devices) on the readings interpolated at the tracker's
   times, with the other streams' X, Y, Z re-solved at every trial offset.
   Its standard deviation comes from the curvature of that profile cost at
-  the minimum (Gauss-Newton: var = 2 s^2 / S'', s^2 the misfit per
-  measurement).
+  the minimum (Gauss-Newton: var = 2 s^2 / S'', s^2 the misfit per residual
+  component, six per measurement).
 """
 
 from __future__ import annotations
@@ -142,7 +142,9 @@ def fine_offset(
     if not curvature > 0.0:
         reason = "the solve's misfit does not change with the offset"
         return ClockOffset(name, None, None, "estimated", reason)
-    dof = max(count - 1, 1)
+    # Each measurement's misfit is a sum of squares of 3 rotation and 3 translation
+    # components (a rotation's Frobenius distance squared is twice its angle's).
+    dof = max(6 * count - 1, 1)
     return ClockOffset(name, best, math.sqrt(2.0 * s_min / dof / curvature), "estimated")
 
 
