@@ -227,3 +227,17 @@ def test_a_stream_on_tf_static_joins_every_measurement(tmp_path):
         data.C, np.repeat(logs.poses["parallel"][:1], len(data), axis=0), atol=1e-12
     )
     np.testing.assert_allclose(data.B, logs.poses["serial"], atol=1e-12)
+
+
+def test_a_continuous_bag_gets_its_clock_offsets(capsys, tmp_path):
+    from stream_data import make_continuous_logs
+
+    logs = make_continuous_logs(32, duration_s=12.0, offsets=(0.03, -0.05))
+    bag_path = tmp_path / "continuous_ros2"
+    write_bag(bag_path, logs, ros1=False)
+    frames = [a for n in FRAMES for a in (f"--{n}-frames", *FRAMES[n])]
+    report = _solve_json(capsys, tmp_path, "bag", "--bag", bag_path, *frames, "--method", "dk")
+    association = report["association"]
+    assert association["segments"] == "all"
+    for name, true in logs.offsets.items():
+        assert abs(association["time_offset"][name] - true) < 0.002, (name, association)
