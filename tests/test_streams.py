@@ -396,6 +396,7 @@ def test_a_stream_that_never_changes_needs_no_offset(tmp_path):
         (dict(time_offset="soon"), r"time_offset must be 'auto', 'none' or seconds"),
         (dict(time_offset={"hexapod": 0.1}), r"time_offset names streams \['hexapod'\]"),
         (dict(segments="some"), r"segments"),
+        (dict(segments="still"), r"tracker\.txt: no interval of at least 0\.5 s where every "),
         (dict(max_gap=0.0), r"max_gap must be a positive number"),
     ],
 )
