@@ -506,3 +506,32 @@ def test_eye_to_hand_frames_are_opencvs():
         assert rot < 1e-6 and trans < 1e-6, (rot, trans)
     rot, trans = pose_errors(solution.X, np.linalg.inv(gripper_from_target))
     assert rot < 1e-6 and trans < 1e-6, (rot, trans)
+
+
+def test_the_report_plots_the_streams_before_and_after_their_offsets(tmp_path):
+    pytest.importorskip("plotly")
+    from hybridreg.report_streams import timeline_figure
+
+    logs = make_continuous_logs(3, stations=10, offsets=(0.15, -0.08))
+    paths = write_continuous(tmp_path, logs)
+    data = hybridreg.load_streams(*paths.values(), time_offset="auto")
+    figure = timeline_figure(data)
+    traces = {t["name"]: t for t in figure["data"]}
+    for name, true in logs.offsets.items():
+        found = data.time_offset[name]
+        before, after = (
+            traces[f"{name}, stamps as logged"],
+            traces[f"{name} + {found * 1e3:.2f} ms"],
+        )
+        np.testing.assert_allclose(np.subtract(after["x"], before["x"]), found, atol=1e-6)
+        assert abs(found - true) < OFFSET_S
+    # One shaded still segment per measurement, each around the measurement's time.
+    shapes = figure["layout"]["shapes"]
+    assert len(shapes) == len(data) == logs.stations
+    start = data.timeline.speeds["tracker"][0][0]
+    mid = [0.5 * (s["x0"] + s["x1"]) + start for s in shapes]
+    np.testing.assert_allclose(mid, data.times, atol=1e-6)
+    report = tmp_path / "r.html"
+    reg = hybridreg.solve_dk(data.A, data.B, data.C)
+    hybridreg.report(reg, data.A, data.B, data.C, report, streams=data, length_unit="m")
+    assert 'id="stream-timeline"' in report.read_text()

@@ -26,7 +26,7 @@ import numpy as np
 
 from hybridreg._validate import check_choice
 from hybridreg.errors import HybridregWarning
-from hybridreg.interpolation import DEFAULT_MAX_GAP, interpolate
+from hybridreg.interpolation import DEFAULT_MAX_GAP, angular_speed, interpolate
 from hybridreg.io import Dataset
 from hybridreg.offsets import (
     ClockOffset,
@@ -76,6 +76,39 @@ class Stream:
     length_unit: str = ""
 
 
+TIMELINE_POINTS = 4000  # per stream: enough to see the motion, small enough for a report
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """What the report's time plot shows of continuous logs.
+
+    Attributes
+    ----------
+    speeds : dict
+        Per stream: (times on the stream's own clock, angular speed in deg/s),
+        block means of consecutive readings, at most TIMELINE_POINTS.
+    still : tuple of (float, float)
+        The still segments (tracker clock, seconds), each one measurement;
+        empty unless the readings became still segments.
+    """
+
+    speeds: Dict[str, Tuple[np.ndarray, np.ndarray]]
+    still: Tuple[Tuple[float, float], ...] = ()
+
+
+def _timeline(streams: Dict[str, Stream], still) -> Timeline:
+    speeds = {}
+    for name, stream in streams.items():
+        mid, speed = angular_speed(stream.times, stream.poses)
+        block = max(1, -(-mid.size // TIMELINE_POINTS))
+        usable = mid.size // block * block
+        speeds[name] = tuple(
+            v[:usable].reshape(-1, block).mean(axis=1) for v in (mid, np.degrees(speed))
+        )
+    return Timeline(speeds, tuple(still))
+
+
 @dataclass(frozen=True)
 class StreamDataset(Dataset):
     """A :class:`hybridreg.io.Dataset` made from associated streams.
@@ -119,6 +152,9 @@ class StreamDataset(Dataset):
     warnings : tuple of str
         What the user must know about the association (an offset that could
         not be determined), also emitted as HybridregWarning.
+    timeline : Timeline, optional
+        Continuous logs only: the streams' angular speeds and the still
+        segments, for the report's time plot.
     """
 
     length_unit: str = ""
@@ -135,6 +171,7 @@ class StreamDataset(Dataset):
     time_offset_std: Dict[str, Optional[float]] = field(default_factory=dict)
     time_offset_how: Dict[str, str] = field(default_factory=dict)
     warnings: Tuple[str, ...] = ()
+    timeline: Optional[Timeline] = None
 
 
 def _span(stream: Stream) -> str:
@@ -304,7 +341,7 @@ def _still(shifted: Dict[str, Stream], still: Dict[str, np.ndarray], max_gap: fl
     }
     poses = {n: m.poses for n, m in means.items()}
     at = np.array([0.5 * (lo + hi) for lo, hi in intervals])
-    return poses, at, skipped, (moving, {n: m.scatter for n, m in means.items()})
+    return poses, at, skipped, (moving, {n: m.scatter for n, m in means.items()}, intervals)
 
 
 def combine(
@@ -335,7 +372,7 @@ def combine(
         for n, s in streams.items()
     }
     _check_overlap(shifted, offsets)
-    moving, scatter = None, None
+    moving, scatter, intervals = None, None, ()
     if mode == "readings":
         picks, skipped = associate(shifted, max_dt)
         poses = {n: s.poses[picks[n]] for n, s in shifted.items()}
@@ -343,7 +380,7 @@ def combine(
     elif mode == "all":
         poses, at, skipped, _ = _interpolated(shifted, max_gap)
     else:
-        poses, at, skipped, (moving, scatter) = _still(shifted, still, max_gap)
+        poses, at, skipped, (moving, scatter, intervals) = _still(shifted, still, max_gap)
     units = {s.length_unit for s in streams.values()}
     sources = {n: s.path for n, s in streams.items()}
     messages = offset_warnings(offsets) if choice == "auto" else []
@@ -369,4 +406,5 @@ def combine(
         time_offset_std={n: o.std_s for n, o in offsets.items()},
         time_offset_how={n: o.how for n, o in offsets.items()},
         warnings=tuple(messages),
+        timeline=None if mode == "readings" else _timeline(streams, intervals),
     )

@@ -248,6 +248,7 @@ def run_solve(args) -> int:
             warnings=messages,
             title=f"hybridreg solve {os.path.basename(source)}",
             length_unit=getattr(data, "length_unit", None) or "length unit",
+            streams=data,
         )
     if args.output_format:
         from hybridreg.export import format_output

@@ -45,6 +45,7 @@ def report(
     warnings: Sequence[str] = (),
     title: Optional[str] = None,
     length_unit: str = "length unit",
+    streams=None,
 ) -> None:
     """Write the HTML report of ``registration`` for the data ``A``, ``B``, ``C``.
 
@@ -70,6 +71,8 @@ def report(
     length_unit : str
         The unit of the translations, for the labels (the poses do not carry
         one; the simulator uses mm).
+    streams : hybridreg.StreamDataset, optional
+        The continuous logs the data came from: adds their time plot.
 
     Raises
     ------
@@ -89,6 +92,10 @@ def report(
     page.add('<h2 id="residuals-section">Residuals per measurement</h2>')
     page.add(page.figure(residual_figure(registration, labels, length_unit), RESIDUALS_ID))
     page.add(_input_summary(A, B, C, labels, length_unit))
+    if getattr(streams, "timeline", None) is not None:
+        from hybridreg.report_streams import timeline_section
+
+        timeline_section(page, streams)
     page.write(path)
 
 
