@@ -79,10 +79,14 @@ def _diagnostics(report: Dict[str, Any], unit: str) -> List[str]:
     association = report.get("association")
     if association:
         skipped = ", ".join(f"{k} {v}" for k, v in association["skipped"].items())
-        lines.append(
-            f"  {report['n']} measurements associated within "
-            f"{association['max_dt_s'] * 1e3:g} ms; readings skipped: {skipped}"
-        )
+        how = {
+            "readings": f"associated within {association['max_dt_s'] * 1e3:g} ms",
+            "still": "from still segments (readings' means)",
+            "all": "at the tracker's readings, the others interpolated",
+        }[association["segments"]]
+        lines.append(f"  {report['n']} measurements {how}; readings skipped: {skipped}")
+        lines.append(f"  segments: {association['segments']}: {association['segments_reason']}")
+        lines.extend(_offset_lines(association))
     return lines
 
 
@@ -92,6 +96,21 @@ def _verdict_line(verdict: Dict[str, Any]) -> str:
     codes = ", ".join(f["code"] for f in verdict["findings"])
     state = "usable with care" if verdict["usable"] else "UNUSABLE"
     return f"Verdict: {state} ({codes}; each finding is on stderr)"
+
+
+def _offset_lines(association: Dict[str, Any]) -> List[str]:
+    """Each stream's clock offset to the tracker's, in ms with its error bar."""
+    shown = []
+    for name, seconds in association["time_offset"].items():
+        how, std = association["time_offset_how"][name], association["time_offset_std"][name]
+        if seconds is None:
+            shown.append(f"{name} undetermined (not applied)")
+        elif how == "none":
+            shown.append(f"{name} none")
+        else:
+            bar = f" +- {std * 1e3:.2g}" if std is not None else ""
+            shown.append(f"{name} {seconds * 1e3:+.2f}{bar} ms ({how})")
+    return [f"  clock offset to the tracker: {', '.join(shown)}"] if shown else []
 
 
 def format_solve(report: Dict[str, Any]) -> str:

@@ -7,6 +7,7 @@ and the one-line warnings of the checks against silent failure.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import os
@@ -51,6 +52,7 @@ def add_stream_arguments(solve) -> None:
         metavar="S",
         help=f"seconds within which one measurement's readings lie (default {DEFAULT_MAX_DT:g})",
     )
+    add_continuous_arguments(logs)
     bag = solve.add_argument_group(
         "ROS bag",
         "instead of FILE: read /tf and /tf_static, or "
@@ -107,6 +109,58 @@ def _order(text: str) -> str:
     if text not in QUAT_ORDERS:
         raise ValueError(f"expected wxyz or xyzw, got {text!r}")
     return text
+
+
+def _time_offset(text: str):
+    if text in ("auto", "none"):
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected auto, none or seconds, got {text!r}")
+    return value
+
+
+def add_continuous_arguments(logs) -> None:
+    from hybridreg.association import SEGMENT_MODES
+    from hybridreg.interpolation import DEFAULT_MAX_GAP
+
+    logs.add_argument(
+        "--segments",
+        choices=SEGMENT_MODES,
+        default=None,
+        help="continuous logs: one measurement per still segment (still), per tracker "
+        "reading with the others interpolated (all), or chosen from the logs (auto, default)",
+    )
+    logs.add_argument(
+        "--time-offset",
+        type=_time_offset,
+        default=None,
+        metavar="auto|SECONDS|none",
+        help="seconds to add to the robots' stamps for the tracker's clock: estimated "
+        "(auto; the default for moving logs), given, or none (default for still segments)",
+    )
+    logs.add_argument(
+        "--max-gap",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="longest gap between readings that interpolation bridges "
+        f"(default {DEFAULT_MAX_GAP:g})",
+    )
+
+
+def continuous_options(args) -> Dict[str, Any]:
+    """load_streams' and load_bag's keyword arguments for continuous logs."""
+    from hybridreg.interpolation import DEFAULT_MAX_GAP
+
+    return {
+        "segments": args.segments or "auto",
+        "time_offset": args.time_offset,
+        "max_gap": DEFAULT_MAX_GAP if args.max_gap is None else args.max_gap,
+    }
 
 
 def add_check_arguments(solve) -> None:
@@ -184,7 +238,8 @@ def _check_input_choice(args) -> None:
     if sum([args.file is not None, any(logs), args.bag is not None]) != 1:
         raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
     if not any(logs):
-        for name in ("format", "euler") + (() if args.bag else ("max_dt",)):
+        continuous = ("max_dt", "segments", "time_offset", "max_gap")
+        for name in ("format", "euler") + (() if args.bag else continuous):
             if getattr(args, name) is not None:
                 raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
     if args.bag is None:
@@ -238,17 +293,36 @@ def load_input(args) -> _Input:
     if args.bag is not None:
         from hybridreg.bags import load_bag
 
-        data = load_bag(args.bag, _bag_sources(args), max_dt=max_dt)
+        data = _quiet_load(
+            load_bag, args.bag, _bag_sources(args), max_dt=max_dt, **continuous_options(args)
+        )
         frames = _bag_frames(args)
     elif args.file is None:
         logs = [getattr(args, n) for n in _LOGS]
-        missing = [f"--{n}" for n, p in zip(_LOGS, logs) if not p]
+        missing = [f"--{n}" for n, p in zip(_LOGS[:2], logs) if not p]
         if missing:
-            raise ValueError(f"missing {', '.join(missing)}: give all three logs")
-        data = load_streams(*logs, format=args.format or "tum", max_dt=max_dt, euler=args.euler)
+            raise ValueError(
+                f"missing {', '.join(missing)}: give --tracker and --serial logs (and "
+                "--parallel for a hybrid robot)"
+            )
+        data = _quiet_load(
+            load_streams,
+            *logs,
+            format=args.format or "tum",
+            max_dt=max_dt,
+            euler=args.euler,
+            **continuous_options(args),
+        )
     else:
         data = io.load(args.file)
     return _Input(_apply_fixes(args, data, native, fixes), native, frames)
+
+
+def _quiet_load(load, *args, **kwargs):
+    """A load whose warnings are in its dataset's ``warnings`` (the solve command prints them as findings)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load(*args, **kwargs)
 
 
 def _no_bag_options(args) -> None:
@@ -311,11 +385,14 @@ def error_bars(data, reg):
 
 
 def findings(data, reg, bars) -> List[Any]:
-    """The verdict's findings (hybridreg.verdict.Finding); for D-K, what the analysis at
-    its answer leaves undetermined replaces the groups' own gauge note."""
+    """The input's warnings (e.g. a clock offset that the logs do not determine) and the
+    verdict's findings (hybridreg.verdict.Finding); for D-K, what the analysis at its answer
+    leaves undetermined replaces the groups' own gauge note."""
     from hybridreg.findings import undetermined_finding
+    from hybridreg.verdict import Finding
 
-    found = list(reg.verdict.findings)
+    found = [Finding("input", w, "", True) for w in getattr(data, "warnings", ())]
+    found += reg.verdict.findings
     if reg.method == "dk" and bars is not None:
         found = [f for f in found if f.code != "undetermined"]
         labels = reg.details.get("fixed")

@@ -46,6 +46,7 @@ def report(
     warnings: Sequence[str] = (),
     title: Optional[str] = None,
     length_unit: str = "",
+    streams=None,
 ) -> None:
     """Write the HTML report of ``registration`` for the data ``A``, ``B``, ``C``.
 
@@ -72,6 +73,8 @@ def report(
         The unit of the translations (``Dataset.length_unit``: "mm", "m",
         "in"), for the labels; "" when it is not known, which the page says
         once and then labels lengths "length unit".
+    streams : hybridreg.StreamDataset, optional
+        The continuous logs the data came from: adds their time plot.
 
     Raises
     ------
@@ -101,6 +104,10 @@ def report(
     page.add('<h2 id="residuals-section">Residuals per measurement</h2>')
     page.add(page.figure(residual_figure(registration, labels, length_unit), RESIDUALS_ID))
     page.add(_input_summary(A, B, C, labels, length_unit))
+    if getattr(streams, "timeline", None) is not None:
+        from hybridreg.report_streams import timeline_section
+
+        timeline_section(page, streams)
     page.write(path)
 
 

@@ -34,7 +34,14 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg.association import DEFAULT_MAX_DT, STREAM_NAMES, Stream, StreamDataset, combine
+from hybridreg.association import (
+    DEFAULT_MAX_DT,
+    DEFAULT_MAX_GAP,
+    STREAM_NAMES,
+    Stream,
+    StreamDataset,
+    combine,
+)
 from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
 from hybridreg.simulate import rotvec_to_matrix
 
@@ -329,26 +336,53 @@ def read_stream(path, format: str = "tum", euler: Optional[str] = None) -> Strea
 def load_streams(
     tracker,
     serial,
-    parallel,
+    parallel=None,
     format: str = "tum",
     max_dt: float = DEFAULT_MAX_DT,
     euler: Optional[str] = None,
+    *,
+    segments: str = "auto",
+    time_offset=None,
+    max_gap: float = DEFAULT_MAX_GAP,
 ) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
+
+    Without ``parallel``: two devices, a tracker or camera and a robot, for the
+    hand-eye problem ``A_i X = Y B_i`` (solve it with
+    :func:`hybridreg.solve_ax_yb`; the dataset's C is the identity).
+
+    Sparse logs (a reading per device per measurement) are paired reading by
+    reading within ``max_dt``. Continuous logs are first put on the tracker's
+    clock (``time_offset``), then each still segment becomes a measurement
+    (stop-and-go) or every tracker reading does, with the others interpolated
+    at its time (continuous motion); docs/streams.md has the details.
 
     Parameters
     ----------
     tracker, serial, parallel : path
         The logs of A (marker -> tracker), B (flange -> serial base) and C
-        (tool -> parallel base), in one ``format``.
+        (tool -> parallel base), in one ``format``; ``parallel`` None for two
+        devices.
     format : {"tum", "ethz", "columns"}
         See the module docstring.
     max_dt : float
-        Seconds within which the three readings of one measurement must lie
-        (default ``DEFAULT_MAX_DT`` = 10 ms, for static lock-protocol
-        measurements).
+        Sparse logs: seconds within which the three readings of one
+        measurement must lie (default ``DEFAULT_MAX_DT`` = 10 ms, for static
+        lock-protocol measurements).
     euler : str, optional
         The Euler sequence of a ``columns`` file with Euler angles.
+    segments : {"auto", "still", "all"}
+        Continuous logs: one measurement per still segment ("still"), one per
+        tracker reading ("all"), or chosen from the logs ("auto"; the
+        dataset's ``segments_reason`` says why).
+    time_offset : {None, "auto", "none"} or float or dict
+        Seconds to add to the serial and parallel stamps to put them on the
+        tracker's clock: estimated ("auto"), zero ("none"), one number for
+        both, or a dict per stream. None: "auto" for "all", "none" otherwise
+        (still segments do not depend on it).
+    max_gap : float
+        Continuous logs: longest interval between two readings that
+        interpolation bridges, seconds (default 0.1).
 
     Returns
     -------
@@ -362,8 +396,16 @@ def load_streams(
     ValueError
         One line naming the file, the line and the fault: an unparsable
         timestamp, timestamps that do not increase, streams whose times do
-        not overlap, a wrong column count, a quaternion that is not unit.
+        not overlap (once shifted by their offsets), a wrong column count, a
+        quaternion that is not unit.
+
+    Warns
+    -----
+    HybridregWarning
+        When a clock offset cannot be determined (a stream that barely moves).
     """
     paths = dict(zip(STREAM_NAMES, (tracker, serial, parallel)))
+    if parallel is None:
+        del paths["parallel"]
     streams = {name: read_stream(os.fspath(p), format, euler) for name, p in paths.items()}
-    return combine(streams, max_dt)
+    return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)
