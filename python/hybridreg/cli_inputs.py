@@ -319,7 +319,7 @@ def load_input(args) -> _Input:
 
 
 def _quiet_load(load, *args, **kwargs):
-    """A load whose warnings are in its dataset's ``warnings`` (the solve command prints them as findings)."""
+    """A load whose warnings are in its dataset's ``warnings`` (solve prints them as findings)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return load(*args, **kwargs)
