@@ -134,7 +134,8 @@ def assess(
     n = len(A)
     found = [
         _misfit(groups, diagnosis),
-        _answer_misfit(groups),
+        # Wrong labels put readings in the wrong groups: the answer's misfit is theirs.
+        None if mislabels else _answer_misfit(groups),
         _mislabels(mislabels),
         None
         if converged
