@@ -12,6 +12,13 @@ import time
 import hybridreg
 import pytest
 
+
+def _default_sigint() -> None:
+    """The child's own SIGINT disposition: a shell or CI that ignores SIGINT (nohup, a
+    background job) hands the ignore on to its children, and Python then never sees it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 # Generous for a loaded CI machine; the core polls the flag in every loop step and Ceres
 # iteration, measured at ~30 ms.
 PROMPT_S = 2.0
@@ -29,7 +36,13 @@ LONG_SOLVE = dict(
 
 def _interrupt(command, delay_s):
     """Start command, wait for its 'ready' line and delay_s, send SIGINT; (rc, output, s)."""
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        preexec_fn=_default_sigint,
+    )
     assert process.stdout.readline().strip() == "ready"
     time.sleep(delay_s)
     assert process.poll() is None, "the command ended before the signal: make LONG_SOLVE longer"
@@ -51,7 +64,9 @@ def test_api_raises_keyboard_interrupt_promptly():
             sys.exit(130)
         print("finished", flush=True)
     """)
-    process = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "-c", child], stdout=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+    )
     assert process.stdout.readline().strip() == "ready"
     time.sleep(0.5)
     sent = time.perf_counter()
