@@ -153,8 +153,10 @@ GroupConsistency CheckGroup(const Streams& s, Lock lock, const AxYbResult* fit) 
   std::vector<double> angles, differences, squares, ratios, lengths_q;
   std::vector<std::pair<double, double>> lengths;
   const int strides = std::min(kConsistencyStrides, n / 2);
+  // Medians of a few thousand pairs are as good as of all: large groups take every step-th i.
+  const int step = std::max(1, strides * n / kMaxConsistencyPairs);
   for (int k = 1; k <= strides; ++k) {
-    for (int i = 0; i < n && !(2 * k == n && i >= k); ++i) {
+    for (int i = 0; i < n && !(2 * k == n && i >= k); i += step) {
       CheckInterrupt();
       const int j = (i + k) % n;
       const Motion mp = Relative(s.p[i], s.p[j]);
