@@ -1,6 +1,6 @@
 """Faulty inputs and clean controls through ``hybridreg solve --strict``, from files.
 
-    .venv/bin/python bench/faults.py                 # the fault suite (and its fixes)
+    .venv/bin/python bench/faults.py                 # the fault suite (and its fixes), then logs
     .venv/bin/python bench/faults.py --false-alarms 50
 
 Each faulty input must be flagged (exit 2 or 3) with a message naming the
@@ -162,6 +162,86 @@ def fault_suite(seed: int, folder: str) -> int:
     return failures
 
 
+def _log_cases(folder: str):
+    """(name, paths, extra options, truth in metres, words) for per-device logs."""
+    import pathlib
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+    from stream_data import make_continuous_logs, make_logs, write_continuous, write_tum
+
+    base = pathlib.Path(folder)
+    logs = make_logs(21, noise_deg=0.05, noise_mm=0.2)
+    (base / "clean").mkdir()
+    yield "TUM logs: clean control", write_tum(base / "clean", logs), [], logs.truth, []
+    for stream, name, fault, words in (
+        ("tracker", "tracker written w, x, y, z", "order", ["tracker", "quaternions read as"]),
+        ("serial", "serial log inverted (base <- flange)", "invert", ["serial", "inverted"]),
+    ):
+        poses = dict(logs.poses)
+        poses[stream] = (
+            reorder_quaternions(poses[stream], "wxyz")
+            if fault == "order"
+            else invert(poses[stream])
+        )
+        faulty = type(logs)(logs.times, poses, logs.truth, logs.n_measurements, 0)
+        (base / stream).mkdir()
+        yield f"TUM logs: {name}", write_tum(base / stream, faulty), [], logs.truth, words
+    moving = make_continuous_logs(22, offsets=(0.04, 0.04))
+    (base / "moving").mkdir()
+    paths = write_continuous(base / "moving", moving)
+    yield "continuous logs, robots' clocks 40 ms off", paths, [], moving.truth, []
+    yield (
+        "the same with --time-offset none",
+        paths,
+        ["--time-offset", "none"],
+        moving.truth,
+        ["misfit"],
+    )
+
+
+def log_suite(folder: str) -> int:
+    failures = 0
+    for name, paths, extra, truth, words in _log_cases(folder):
+        out_json = os.path.join(folder, "out.json")
+        if os.path.exists(out_json):
+            os.remove(out_json)
+        options = ["--tracker", paths["tracker"], "--serial", paths["serial"]]
+        options += ["--parallel", paths["parallel"], "--method", "dk", *extra]
+        code, _, err = run_cli("solve", *options, "--strict", "--json", out_json)
+        if code == 0:
+            report = json.load(open(out_json))
+            worst = [
+                (
+                    np.degrees(
+                        np.arccos(
+                            np.clip(
+                                (
+                                    np.trace(
+                                        truth[k][:3, :3].T @ np.array(report[k]["matrix"])[:3, :3]
+                                    )
+                                    - 1
+                                )
+                                / 2,
+                                -1,
+                                1,
+                            )
+                        )
+                    ),
+                    1000 * np.linalg.norm(np.array(report[k]["matrix"])[:3, 3] - truth[k][:3, 3]),
+                )
+                for k in "XYZ"
+            ]
+            deg, mm = max(w[0] for w in worst), max(w[1] for w in worst)
+            good = not words and deg < MAX_DEG and mm < MAX_MM
+            outcome = f"answered: {deg:.3f} deg, {mm:.3f} mm"
+        else:
+            good = bool(words) and all(w.lower() in err.lower() for w in words)
+            outcome = "flagged, naming " + ("the stream and the fault" if good else "NOT it")
+        failures += not good
+        print(f"{name:42s} {code:4d}  {'ok  ' if good else 'FAIL'} {outcome}")
+    return failures
+
+
 def false_alarms(count: int, folder: str) -> int:
     rng = np.random.default_rng(2026)
     exits = {}
@@ -198,7 +278,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as folder:
         if args.false_alarms:
             return int(false_alarms(args.false_alarms, folder) > args.false_alarms // 50)
-        return int(fault_suite(args.seed, folder) > 0)
+        failures = fault_suite(args.seed, folder)
+        return int(failures + log_suite(folder) > 0)
 
 
 if __name__ == "__main__":

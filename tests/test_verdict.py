@@ -36,12 +36,14 @@ def _angle(R):
 def _reference_invariants(P, Q):
     """Median relative angle (deg) and invariant noise (deg) over pairs (i, i + k), k <= 3."""
     n = len(P)
+    unit = 1
     angles, squares = [], []
     for k in range(1, min(3, n // 2) + 1):
+        shift = k * unit
         for i in range(n):
-            if 2 * k == n and i >= k:
+            if 2 * shift == n and i >= shift:
                 continue
-            j = (i + k) % n
+            j = (i + shift) % n
             tp = _angle(P[j][:3, :3].T @ P[i][:3, :3])
             tq = _angle(Q[j][:3, :3].T @ Q[i][:3, :3])
             angles.append((tp + tq) / 2)
@@ -55,7 +57,7 @@ def _reference_invariants(P, Q):
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_the_invariants_match_a_numpy_computation(seed):
-    sim = hybridreg.simulate(9, 12, seed=seed, noise_deg=0.2, noise_mm=0.5, noise_on="ABC")
+    sim = hybridreg.simulate(9, 24, seed=seed, noise_deg=0.2, noise_mm=0.5, noise_on="ABC")
     groups, _ = _core.check_consistency(sim.A, sim.B, sim.C, list(sim.fixed))
     streams = {"C": (sim.A, sim.B), "B": (sim.A, sim.C)}
     assert [g.group for g in groups] == ["C", "B"]

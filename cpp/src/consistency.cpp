@@ -155,22 +155,33 @@ GroupConsistency CheckGroup(const Streams& s, Lock lock, const AxYbResult* fit) 
   const int strides = std::min(kConsistencyStrides, n / 2);
   // Medians of a few thousand pairs are as good as of all: large groups take every step-th i.
   const int step = std::max(1, strides * n / kMaxConsistencyPairs);
-  for (int k = 1; k <= strides; ++k) {
-    for (int i = 0; i < n && !(2 * k == n && i >= k); i += step) {
-      CheckInterrupt();
-      const int j = (i + k) % n;
-      const Motion mp = Relative(s.p[i], s.p[j]);
-      const Motion mq = Relative(s.q[i], s.q[j]);
-      const double difference = mp.angle - mq.angle;
-      angles.push_back((mp.angle + mq.angle) / 2.0);
-      differences.push_back(std::abs(difference));
-      squares.push_back(difference * difference);
-      const double smaller = std::min(mp.angle, mq.angle) * kDeg;
-      const double larger = std::max(mp.angle, mq.angle) * kDeg;
-      const bool pure = larger < kMaxPureTranslationDeg;
-      if (pure || smaller >= kMinScrewAngleDeg) {
-        lengths.emplace_back(ScrewLength(mp, pure), ScrewLength(mq, pure));
-        lengths_q.push_back(std::abs(lengths.back().second));
+  // Angles from neighbouring measurements, whose small motions show a misalignment in time;
+  // lengths from pairs a tenth of the group apart: where neighbouring readings barely move
+  // (a log of continuous motion), (I - R) t_U breaks the translations' invariance.
+  const int far = std::max(1, n / 10);
+  for (const int unit : {1, far}) {
+    if (unit == far && far == 1 && !angles.empty()) break;
+    for (int k = 1; k <= strides; ++k) {
+      const int shift = k * unit;
+      for (int i = 0; i < n && !(2 * shift == n && i >= shift); i += step) {
+        CheckInterrupt();
+        const int j = (i + shift) % n;
+        const Motion mp = Relative(s.p[i], s.p[j]);
+        const Motion mq = Relative(s.q[i], s.q[j]);
+        if (unit == 1) {
+          const double difference = mp.angle - mq.angle;
+          angles.push_back((mp.angle + mq.angle) / 2.0);
+          differences.push_back(std::abs(difference));
+          squares.push_back(difference * difference);
+        }
+        if (unit != far) continue;
+        const double smaller = std::min(mp.angle, mq.angle) * kDeg;
+        const double larger = std::max(mp.angle, mq.angle) * kDeg;
+        const bool pure = larger < kMaxPureTranslationDeg;
+        if (pure || smaller >= kMinScrewAngleDeg) {
+          lengths.emplace_back(ScrewLength(mp, pure), ScrewLength(mq, pure));
+          lengths_q.push_back(std::abs(lengths.back().second));
+        }
       }
     }
   }

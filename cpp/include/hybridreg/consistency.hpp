@@ -44,7 +44,7 @@ inline constexpr double kMaxAnswerNoiseRatio = 100.0;
 inline constexpr double kMinScrewAngleDeg = 5.0;       // screw translation needs an axis
 inline constexpr double kMaxPureTranslationDeg = 1.0;  // below: compare |t| instead
 inline constexpr int kMaxConsistencyPairs = 3000;      // per group, about
-inline constexpr int kConsistencyStrides = 3;          // pairs (i, i + k), k = 1..3
+inline constexpr int kConsistencyStrides = 3;  // pairs (i, i + k u), k = 1..3, u = 1, n / 10
 
 struct GroupConsistency {
   Lock group = Lock::kNone;
