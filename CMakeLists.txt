@@ -33,6 +33,9 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/ml.cpp
   cpp/src/ml_cost.cpp
   cpp/src/ml_noise.cpp
+  cpp/src/ml_noise_covariance.cpp
+  cpp/src/ml_variance.cpp
+  cpp/src/ml_whiten.cpp
   cpp/src/ml_problem.cpp
   cpp/src/ml_screen.cpp
   cpp/src/interrupt.cpp
