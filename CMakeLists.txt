@@ -52,6 +52,16 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# ccache when installed (tools/bootstrap.sh installs Debian's): recompiling an unchanged file
+# (after `make clean`, for `make wheel`, which builds in its own directory, or in another clone:
+# the base dir makes the paths inside the source tree relative) is a cache hit.
+# -DCMAKE_CXX_COMPILER_LAUNCHER= (empty) turns it off.
+find_program(HYBRIDREG_CCACHE ccache)
+if(HYBRIDREG_CCACHE AND NOT DEFINED CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER env "CCACHE_BASEDIR=${CMAKE_CURRENT_SOURCE_DIR}"
+                                  "${HYBRIDREG_CCACHE}")
+endif()
+
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)

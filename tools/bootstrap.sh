@@ -37,8 +37,9 @@ installed() {
   [[ "$(dpkg-query -W -f='${db:Status-Abbrev}' "$1" 2>/dev/null)" == ii* ]]
 }
 
-# chromium: the tests open the HTML reports in a real (headless) browser.
-for pkg in libceres-dev libeigen3-dev chromium; do
+# chromium: the tests open the HTML reports in a real (headless) browser. ccache: CMake uses it
+# when present, so a rebuild of unchanged C++ (make clean, make wheel) is a cache hit.
+for pkg in libceres-dev libeigen3-dev chromium ccache; do
   installed "$pkg" || missing+=("$pkg")
 done
 # Debian's, so that every developer formats with the same version.
