@@ -141,7 +141,7 @@ if(HYBRIDREG_PYTHON)
   # Keep the symbols of the static libraries (Ceres above all) out of the module's dynamic
   # symbol table; without this it exports ~140 Ceres symbols.
   target_link_options(_core PRIVATE "LINKER:--exclude-libs,ALL")
-  install(TARGETS _core DESTINATION hybridreg)
+  install(TARGETS _core DESTINATION hybridreg COMPONENT python)
 endif()
 
 # ---- benchmark binary ----------------------------------------------------------------------
@@ -154,27 +154,30 @@ if(DEFINED SKBUILD_SCRIPTS_DIR)
 else()
   set(HYBRIDREG_BENCH_DESTINATION "${CMAKE_INSTALL_BINDIR}")
 endif()
-install(TARGETS hybridreg-bench DESTINATION "${HYBRIDREG_BENCH_DESTINATION}")
+install(TARGETS hybridreg-bench DESTINATION "${HYBRIDREG_BENCH_DESTINATION}" COMPONENT python)
 
 # ---- C++ package: headers, the static core and its CMake config ----------------------------
 # For C++ users (examples/cpp/): after `cmake --install`, find_package(hybridreg) gives
-# hybridreg::core. Not in the Python wheel, which holds only the module and the bench.
-if(NOT SKBUILD)
-  include(CMakePackageConfigHelpers)
-  set(HYBRIDREG_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/hybridreg")
-  install(DIRECTORY cpp/include/hybridreg DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
-  install(TARGETS hybridreg_core EXPORT hybridregTargets
-          ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
-  install(EXPORT hybridregTargets NAMESPACE hybridreg:: DESTINATION "${HYBRIDREG_CMAKE_DIR}")
-  configure_package_config_file(cmake/hybridregConfig.cmake.in
-    "${PROJECT_BINARY_DIR}/hybridregConfig.cmake" INSTALL_DESTINATION "${HYBRIDREG_CMAKE_DIR}")
-  # 0.x: a minor version may break the API.
-  write_basic_package_version_file("${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
-    COMPATIBILITY SameMinorVersion)
-  install(FILES "${PROJECT_BINARY_DIR}/hybridregConfig.cmake"
-                "${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
-          DESTINATION "${HYBRIDREG_CMAKE_DIR}")
-endif()
+# hybridreg::core. Component cpp-package: the Python wheel installs only the component python
+# (pyproject.toml), but any build tree, the package's own included, can install the C++
+# package with `cmake --install BUILD --component cpp-package --prefix PREFIX`
+# (tests/test_cpp_package.py does, from the tree the module was built in).
+include(CMakePackageConfigHelpers)
+set(HYBRIDREG_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/hybridreg")
+install(DIRECTORY cpp/include/hybridreg DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}"
+        COMPONENT cpp-package)
+install(TARGETS hybridreg_core EXPORT hybridregTargets
+        ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT cpp-package)
+install(EXPORT hybridregTargets NAMESPACE hybridreg:: DESTINATION "${HYBRIDREG_CMAKE_DIR}"
+        COMPONENT cpp-package)
+configure_package_config_file(cmake/hybridregConfig.cmake.in
+  "${PROJECT_BINARY_DIR}/hybridregConfig.cmake" INSTALL_DESTINATION "${HYBRIDREG_CMAKE_DIR}")
+# 0.x: a minor version may break the API.
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/hybridregConfig.cmake"
+              "${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
+        DESTINATION "${HYBRIDREG_CMAKE_DIR}" COMPONENT cpp-package)
 
 # ---- libFuzzer target (make fuzz) ------------------------------------------------------------
 if(HYBRIDREG_FUZZ)
