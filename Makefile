@@ -7,13 +7,14 @@
 #   make test        pytest (PYTEST_ARGS="-k foo" to narrow it)
 #   make demo        the `hybridreg demo` console script
 #   make bench       the C++ benchmark binary (BENCH_ARGS=... passed through)
+#   make wheel       dist/: the sdist and a self-contained manylinux wheel (auditwheel repair)
 #   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
 #   make lint        check C++ (clang-format) and Python (ruff) style; changes no file
 #   make fuzz        deep fuzzing, not in CI: hypothesis (FUZZ_EXAMPLES per property) and
 #                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions in FUZZ_JOBS processes,
 #                    logs in build/fuzz/fuzz-*.log); make -j2 fuzz runs the two at once
 #                    (fuzz-hypothesis, fuzz-libfuzzer)
-#   make clean       remove build/ and the virtual environments
+#   make clean       remove build/, dist/ and the virtual environments
 #   V=1              show the CMake/compiler output of the package build
 
 PYTHON ?= python3
@@ -39,7 +40,8 @@ LINT_CPP := $(shell find cpp bench examples -name '*.cpp' -o -name '*.hpp' 2>/de
 LINT_PYTHON := python tests bench
 
 .DEFAULT_GOAL := help
-.PHONY: help setup system test demo bench sanitize lint fuzz fuzz-hypothesis fuzz-libfuzzer clean
+.PHONY: help setup system test demo bench wheel sanitize lint fuzz fuzz-hypothesis fuzz-libfuzzer \
+	clean
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -75,6 +77,25 @@ demo: setup
 # Installed into the venv's bin/ by the package install, so always as fresh as the module.
 bench: setup
 	$(VENV)/bin/hybridreg-bench $(BENCH_ARGS)
+
+# The release files. The wheel is built without isolation in its own persistent build dir
+# (so a rebuild is incremental), then `auditwheel repair` copies the shared libraries Debian's
+# Ceres links (glog, gflags, BLAS, LAPACK, SuiteSparse, ...) into it and tags it with the
+# oldest manylinux that they allow. auditwheel runs patchelf from PATH, hence the venv's bin/
+# in front. The build dir is as deep as build/<wheel tag>: ccache sees paths relative to the
+# source tree from the build dir, so at the same depth it serves the dev build's objects.
+WHEEL_TOOLS := build auditwheel patchelf
+WHEEL_BUILD := build/wheel
+WHEEL_RAW := build/wheel-unrepaired
+
+wheel: setup
+	$(VENV)/bin/python -m pip install -q $(WHEEL_TOOLS)
+	rm -rf dist $(WHEEL_RAW)
+	$(VENV)/bin/python -m build -q --no-isolation --sdist --outdir dist
+	$(VENV)/bin/python -m build -q --no-isolation --wheel --outdir $(WHEEL_RAW) \
+		-Cbuild-dir=$(WHEEL_BUILD)
+	PATH="$(CURDIR)/$(VENV)/bin:$$PATH" $(VENV)/bin/auditwheel repair -w dist $(WHEEL_RAW)/*.whl
+	@ls -l dist
 
 # ASan+UBSan build in its own venv and build dir. RelWithDebInfo and no stripping give
 # readable stack traces. python itself is not instrumented, so the ASan runtime must be
@@ -141,4 +162,4 @@ fuzz-libfuzzer: setup
 		$(FUZZ_BUILD)/fuzz-*.log
 
 clean:
-	rm -rf build $(VENV) $(SAN_VENV)
+	rm -rf build dist $(VENV) $(SAN_VENV)
