@@ -126,6 +126,10 @@ if(HYBRIDREG_PYTHON)
   # Python first, so pybind11 uses CMake's FindPython (the interpreter scikit-build-core runs).
   find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
+  # Defined (OFF), so that pybind11_add_module does not add -flto: the module's link then
+  # re-optimised the bindings, 22 s of CPU on every rebuild of any core file (the core itself
+  # is not LTO-compiled, so it gained nothing there).
+  set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
