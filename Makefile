@@ -63,7 +63,8 @@ system:
 # The stamp is taken *before* the build and moved in place after it, so a source edited while
 # the build runs is newer than the stamp and triggers the next rebuild.
 $(VENV)/.hybridreg-installed: $(BUILD_INPUTS) $(VENV)/.build-tools
-	@echo "Building hybridreg into $(VENV) (incremental in build/; the first build takes about a minute)"
+	@echo "Building hybridreg into $(VENV) (incremental in build/; the first build compiles for" \
+		"about 4 min on 2 cores, under 1 min when ccache already holds the objects)"
 	touch $@.tmp
 	$(VENV)/bin/python -m $(PIP_INSTALL) -Cbuild-dir=build/{wheel_tag}
 	mv $@.tmp $@
@@ -112,13 +113,13 @@ $(SAN_VENV)/.hybridreg-installed: $(BUILD_INPUTS) $(SAN_VENV)/.build-tools
 		-Ccmake.define.HYBRIDREG_SANITIZE=ON -Ccmake.build-type=RelWithDebInfo -Cinstall.strip=false
 	mv $@.tmp $@
 
-# test_cpp_package.py is left out: it builds its own uninstrumented core with CMake.
+# test_cpp_package.py and test_wheel.py are left out: they build uninstrumented code of their own.
 sanitize: system $(SAN_VENV)/.hybridreg-installed
 	LD_PRELOAD="$$(gcc -print-file-name=libasan.so) $$(gcc -print-file-name=libstdc++.so)" \
 		ASAN_OPTIONS=detect_leaks=0 \
 		UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
 		$(SAN_VENV)/bin/python -m pytest -q --capture=sys \
-		--ignore=tests/test_cpp_package.py $(PYTEST_ARGS)
+		--ignore=tests/test_cpp_package.py --ignore=tests/test_wheel.py $(PYTEST_ARGS)
 
 # Every check runs, even after one fails, so a single run lists all the problems.
 lint: setup
