@@ -279,7 +279,7 @@ def test_browser_checks_catch_errors_and_outside_references(browser, tmp_path):
     assert result.requests == ["https://example.org/x.js"]
 
 
-# Slow: a real browser renders WebGL; 14-21 s each on 2 shared cores (pytest --durations).
+# Slow: a real browser renders WebGL; 10-21 s each on 2 shared cores (pytest --durations).
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["good", "inverted"])
 def test_report_renders_in_chromium(browser, reports, name):
@@ -298,7 +298,7 @@ def test_report_renders_in_chromium(browser, reports, name):
         assert _count_color(rgb, color) >= AXIS_PIXELS
 
 
-# Slow: 11 s on 2 shared cores (pytest --durations).
+# Slow: 6-11 s on 2 shared cores (pytest --durations).
 @pytest.mark.slow
 def test_demo_report_renders_in_chromium(browser, study_report):
     page = browser.open(str(study_report))
