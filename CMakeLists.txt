@@ -34,6 +34,9 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/ml.cpp
   cpp/src/ml_cost.cpp
   cpp/src/ml_noise.cpp
+  cpp/src/ml_noise_covariance.cpp
+  cpp/src/ml_variance.cpp
+  cpp/src/ml_whiten.cpp
   cpp/src/ml_problem.cpp
   cpp/src/ml_screen.cpp
   cpp/src/interrupt.cpp
@@ -48,6 +51,16 @@ option(HYBRIDREG_FUZZ "Build the libFuzzer target hybridreg-fuzz with ASan and U
 # instead of 17.3 us (bench/compare.py), with the same results.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# ccache when installed (tools/bootstrap.sh installs Debian's): recompiling an unchanged file
+# (after `make clean`, for `make wheel`, which builds in its own directory, or in another clone:
+# the base dir makes the paths inside the source tree relative) is a cache hit.
+# -DCMAKE_CXX_COMPILER_LAUNCHER= (empty) turns it off.
+find_program(HYBRIDREG_CCACHE ccache)
+if(HYBRIDREG_CCACHE AND NOT DEFINED CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER env "CCACHE_BASEDIR=${CMAKE_CURRENT_SOURCE_DIR}"
+                                  "${HYBRIDREG_CCACHE}")
 endif()
 
 set(CMAKE_CXX_STANDARD 17)
@@ -114,6 +127,10 @@ if(HYBRIDREG_PYTHON)
   # Python first, so pybind11 uses CMake's FindPython (the interpreter scikit-build-core runs).
   find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
+  # Defined (OFF), so that pybind11_add_module does not add -flto: the module's link then
+  # re-optimised the bindings, 22 s of CPU on every rebuild of any core file (the core itself
+  # is not LTO-compiled, so it gained nothing there).
+  set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
@@ -129,7 +146,7 @@ if(HYBRIDREG_PYTHON)
   # Keep the symbols of the static libraries (Ceres above all) out of the module's dynamic
   # symbol table; without this it exports ~140 Ceres symbols.
   target_link_options(_core PRIVATE "LINKER:--exclude-libs,ALL")
-  install(TARGETS _core DESTINATION hybridreg)
+  install(TARGETS _core DESTINATION hybridreg COMPONENT python)
 endif()
 
 # ---- benchmark binary ----------------------------------------------------------------------
@@ -142,27 +159,30 @@ if(DEFINED SKBUILD_SCRIPTS_DIR)
 else()
   set(HYBRIDREG_BENCH_DESTINATION "${CMAKE_INSTALL_BINDIR}")
 endif()
-install(TARGETS hybridreg-bench DESTINATION "${HYBRIDREG_BENCH_DESTINATION}")
+install(TARGETS hybridreg-bench DESTINATION "${HYBRIDREG_BENCH_DESTINATION}" COMPONENT python)
 
 # ---- C++ package: headers, the static core and its CMake config ----------------------------
 # For C++ users (examples/cpp/): after `cmake --install`, find_package(hybridreg) gives
-# hybridreg::core. Not in the Python wheel, which holds only the module and the bench.
-if(NOT SKBUILD)
-  include(CMakePackageConfigHelpers)
-  set(HYBRIDREG_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/hybridreg")
-  install(DIRECTORY cpp/include/hybridreg DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
-  install(TARGETS hybridreg_core EXPORT hybridregTargets
-          ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
-  install(EXPORT hybridregTargets NAMESPACE hybridreg:: DESTINATION "${HYBRIDREG_CMAKE_DIR}")
-  configure_package_config_file(cmake/hybridregConfig.cmake.in
-    "${PROJECT_BINARY_DIR}/hybridregConfig.cmake" INSTALL_DESTINATION "${HYBRIDREG_CMAKE_DIR}")
-  # 0.x: a minor version may break the API.
-  write_basic_package_version_file("${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
-    COMPATIBILITY SameMinorVersion)
-  install(FILES "${PROJECT_BINARY_DIR}/hybridregConfig.cmake"
-                "${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
-          DESTINATION "${HYBRIDREG_CMAKE_DIR}")
-endif()
+# hybridreg::core. Component cpp-package: the Python wheel installs only the component python
+# (pyproject.toml), but any build tree, the package's own included, can install the C++
+# package with `cmake --install BUILD --component cpp-package --prefix PREFIX`
+# (tests/test_cpp_package.py does, from the tree the module was built in).
+include(CMakePackageConfigHelpers)
+set(HYBRIDREG_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/hybridreg")
+install(DIRECTORY cpp/include/hybridreg DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}"
+        COMPONENT cpp-package)
+install(TARGETS hybridreg_core EXPORT hybridregTargets
+        ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT cpp-package)
+install(EXPORT hybridregTargets NAMESPACE hybridreg:: DESTINATION "${HYBRIDREG_CMAKE_DIR}"
+        COMPONENT cpp-package)
+configure_package_config_file(cmake/hybridregConfig.cmake.in
+  "${PROJECT_BINARY_DIR}/hybridregConfig.cmake" INSTALL_DESTINATION "${HYBRIDREG_CMAKE_DIR}")
+# 0.x: a minor version may break the API.
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/hybridregConfig.cmake"
+              "${PROJECT_BINARY_DIR}/hybridregConfigVersion.cmake"
+        DESTINATION "${HYBRIDREG_CMAKE_DIR}" COMPONENT cpp-package)
 
 # ---- libFuzzer target (make fuzz) ------------------------------------------------------------
 if(HYBRIDREG_FUZZ)
