@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import hybridreg
@@ -345,3 +346,17 @@ def test_an_answer_that_does_not_fit_consistent_data_is_a_answer_misfit():
     assert finding.unusable
     good = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed)
     assert all(g.answer_agrees for g in good.verdict.consistency)
+
+
+def test_messages_name_the_declared_length_unit(capsys, tmp_path):
+    from conftest import run
+    from hybridreg import io
+
+    sim = hybridreg.simulate(10, 10, seed=18, noise_deg=0.05, noise_mm=0.2)
+    path = tmp_path / "data.csv"
+    io.save(path, sim.A, invert(sim.B), sim.C, sim.fixed, length_unit="mm")
+    code, out, err = run(capsys, "solve", path)
+    assert code == 0 and "misfit" in err
+    assert "input length unit" not in err + out
+    assert re.search(r"deg and \S+ mm to \S+ deg and \S+ mm", err), err
+    assert re.search(r"A \S+ deg / \S+ mm", out), out

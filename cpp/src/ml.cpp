@@ -37,8 +37,8 @@ std::string FormatNoise(MlNoiseModel model, const std::array<StreamNoise, kStrea
   char buffer[96];
   for (int s = 0; s < kStreams; ++s) {
     if (model == MlNoiseModel::kAbsolute) {
-      std::snprintf(buffer, sizeof buffer, "%s%c %.4g deg / %.4g", s ? ", " : "", kStreamNames[s],
-                    noise[s].rotation_deg, noise[s].translation);
+      std::snprintf(buffer, sizeof buffer, "%s%c %.4g deg / %.4g %s", s ? ", " : "",
+                    kStreamNames[s], noise[s].rotation_deg, noise[s].translation, kInputLengthUnit);
     } else {
       std::snprintf(buffer, sizeof buffer, "%s%c %.4g %%", s ? ", " : "", kStreamNames[s],
                     100.0 * noise[s].proportion);

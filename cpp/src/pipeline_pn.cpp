@@ -100,7 +100,7 @@ void Finish(const Problem& problem, const PnPipelineOptions& options, PnOutcome*
     outcome->message += "; tool gauge fixed by rule " + RuleName(options.gauge_rule) +
                         ": X Trans(s), Z Trans(R_C0 s) with s = [" + FormatG(fix.shift(0), 4) +
                         " " + FormatG(fix.shift(1), 4) + " " + FormatG(fix.shift(2), 4) +
-                        "] (tool frame)";
+                        "] (tool frame, " + std::string(kInputLengthUnit) + ")";
   }
   outcome->analysis =
       AnalyzeAt(problem.A, problem.B, problem.C, outcome->X, outcome->Y, outcome->Z, analysis);

@@ -114,7 +114,7 @@ def _offset_lines(association: Dict[str, Any]) -> List[str]:
 
 
 def format_solve(report: Dict[str, Any]) -> str:
-    from hybridreg.io import LENGTH_UNITS, unit_label
+    from hybridreg.io import LENGTH_UNITS, unit_label, with_unit
     from hybridreg.report import describe_noise
 
     lines = [_verdict_line(report["verdict"])]
@@ -207,12 +207,13 @@ def format_solve(report: Dict[str, Any]) -> str:
         )
     lines.append("")
     lines.append("Diagnostics")
+    declared = report.get("length_unit") or ""
     for part in str(report["message"]).split("; "):
         if part:
-            lines.append(f"  {part}")
+            lines.append(f"  {with_unit(part, declared)}")
     start = report["details"].get("dk")
     if isinstance(start, dict) and start.get("message"):
-        lines.append(f"  D-K start: {str(start['message']).split('; ')[0]}")
+        lines.append(f"  D-K start: {with_unit(str(start['message']).split('; ')[0], declared)}")
     cost = report["cost"]
     initial = report["initial_cost"]
     if report["method"] == "pn":

@@ -242,10 +242,10 @@ def run_solve(args) -> int:
     unusable = any(f.unusable for f in found)
     for finding in found:
         tag = "strict" if args.strict and finding.unusable else "warning"
-        print(f"{PROG}: {tag}: {finding}", file=sys.stderr)
+        print(f"{PROG}: {tag}: {io.with_unit(str(finding), data.length_unit)}", file=sys.stderr)
     if args.strict and unusable:
         return EXIT_STRICT
-    messages = [str(f) for f in found]
+    messages = [io.with_unit(str(f), data.length_unit) for f in found]
     report = solve_report(args, data, reg, found, truth, bars)
     if args.json:
         text = io.dumps_json(report)

@@ -187,8 +187,8 @@ class Suspect:
         }[self.fault]
         text = (
             f"{who[0].upper()}{who[1:]} {what}: the median residuals of a D-K fit go from "
-            f"{self.before[0]:.3g} deg and {self.before[1]:.3g} (length unit) to "
-            f"{self.after[0]:.3g} deg and {self.after[1]:.3g}"
+            f"{self.before[0]:.3g} deg and {self.before[1]:.3g} input length unit to "
+            f"{self.after[0]:.3g} deg and {self.after[1]:.3g} input length unit"
         )
         if self.still_failing:
             groups = ", ".join(f"'{g}'" for g in self.still_failing)

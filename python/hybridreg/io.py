@@ -107,6 +107,16 @@ def unit_label(unit: str) -> str:
     return unit or UNKNOWN_UNIT_LABEL
 
 
+# The core's and the verdict's messages name lengths' unit with this token (they do not
+# know the unit; cpp/include/hybridreg/se3.hpp kInputLengthUnit).
+INPUT_UNIT_TOKEN = "input length unit"
+
+
+def with_unit(text: str, unit: str) -> str:
+    """A message with the token replaced by the declared unit (kept when it is unknown)."""
+    return text.replace(INPUT_UNIT_TOKEN, unit) if unit else text
+
+
 def metres_per_unit(unit: str, why: str = "") -> float:
     """Metres in one ``unit``; a ValueError naming ``--length-unit`` when it is unknown."""
     if not unit:

@@ -20,7 +20,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg._html import Page, decimals_for, esc, fmt, table
-from hybridreg.io import check_length_unit, pose_to_translation_quaternion, unit_label
+from hybridreg.io import check_length_unit, pose_to_translation_quaternion, unit_label, with_unit
 from hybridreg.report_figures import (
     AXIS_COLORS,
     LOCK_KINDS,
@@ -231,7 +231,7 @@ def _answer(reg, warnings: Sequence[str], unit: str) -> str:
         )
     out.append(_noise(reg, unit))
     out.append(_observability(reg))
-    out.append(_messages(reg, warnings))
+    out.append(_messages(reg, warnings, unit))
     return "\n".join(out)
 
 
@@ -284,10 +284,14 @@ def _observability(reg) -> str:
     )
 
 
-def _messages(reg, warnings: Sequence[str]) -> str:
-    caught = [str(w) for w in warnings]
+def _messages(reg, warnings: Sequence[str], unit: str) -> str:
+    caught = [with_unit(str(w), unit) for w in warnings]
     caught += [f"D-K start: {w}" for w in reg.details.get("init_warnings") or []]
-    parts = [p for p in str(reg.message).split("; ") if p and not any(p in w for w in caught)]
+    parts = [
+        with_unit(p, unit)
+        for p in str(reg.message).split("; ")
+        if p and not any(with_unit(p, unit) in w for w in caught)
+    ]
     items = [f'<li class="warn">warning: {esc(w)}</li>' for w in caught]
     items += [f"<li>{esc(p)}</li>" for p in parts]
     head = (f"{len(caught)} warning(s)" if caught else "No warnings") + "; messages of the solve"

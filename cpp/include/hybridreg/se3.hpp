@@ -10,6 +10,11 @@
 namespace hybridreg {
 
 using Pose = Eigen::Matrix4d;
+
+// Lengths are in the input's unit, which the core does not know: its messages
+// name it with this token, which the command line and the report replace by
+// the declared unit.
+inline constexpr const char* kInputLengthUnit = "input length unit";
 // C++17 aligned new makes std::vector safe for fixed-size Eigen types.
 using Poses = std::vector<Pose>;
 
