@@ -41,7 +41,7 @@ def min_norm_truth(X: np.ndarray, Z: np.ndarray, C: np.ndarray):
     from hybridreg import _core
 
     mean_c = np.eye(3)
-    for kind, _, mean in _core.detect_gauges(C, C, C):
+    for kind, _, mean in _core._testing.detect_gauges(C, C, C):
         if kind == "tool":
             mean_c = np.array(mean)
     u = X[:3, :3].T @ X[:3, 3]

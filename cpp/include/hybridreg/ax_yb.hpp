@@ -39,9 +39,12 @@ inline constexpr double kRankTolerance = 1e-5;
 inline constexpr double kLiMinSingularRatio = 0.5;
 inline constexpr double kShahMinGap = 1e-4;
 // Streams whose rotations all lie within this of their mean only translate
-// (kTranslations); their translations must then span a plane: the second
-// principal extent at least kMinTranslationPlane of the first.
-inline constexpr double kPureTranslationDeg = 1.0;
+// (kTranslations), up to noise: 0.5 % relative noise on a 100 deg rotation is
+// 0.5 deg per reading. Their translations must then span a plane: the second
+// principal extent at least kMinTranslationPlane of the first. (Only tried when
+// neither Li's nor Shah's reliability test passes: rotations that really vary
+// pass one of them.)
+inline constexpr double kPureTranslationDeg = 5.0;
 inline constexpr double kMinTranslationPlane = 0.05;
 // Candidate costs closer than kCostTieTolerance * (cost + n) are a tie, which
 // the first candidate wins: noise-free costs differ only by rounding.
