@@ -124,12 +124,11 @@ def assess(
     multistart_seed: Optional[int] = None,
     multistart_reason: str = "",
     weak: Sequence[str] = (),
-    diagnose_faults: bool = True,
 ) -> Verdict:
     """The verdict of an answer from its facts (the solvers call this)."""
     groups = group_consistency(consistency)
     diagnosis = None
-    if diagnose_faults and not all(g.ok for g in groups):
+    if not all(g.ok for g in groups):
         diagnosis = diagnose(A, B, C, fixed=given_fixed)
     n = len(A)
     found = [
