@@ -11,27 +11,27 @@
 #include "hybridreg/groups.hpp"
 #include "hybridreg/interrupt.hpp"
 #include "hybridreg/model.hpp"
+#include "noise.hpp"
+#include "stats.hpp"
 
 namespace hybridreg {
 namespace {
 
 constexpr double kDeg = 180.0 / M_PI;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// Medians of chi-square with 1 and 3 degrees of freedom: a robust variance
-// from the median of squares.
+// Median of chi-square with 1 degree of freedom (noise.hpp has 3's): a robust
+// variance from the median of squares.
 constexpr double kMedianChiSquare1 = 0.454936423119573;
-constexpr double kMedianChiSquare3 = 2.365973884375338;
 // Noise levels below this (degrees) are rounding: noise-free data agree.
 constexpr double kNoiseFloorDeg = 1e-7;
 constexpr double kFitFloorFraction = 1e-3;
 constexpr int kTrimPasses = 3;
 
-double Median(std::vector<double> values) {
+// stats.hpp's Median, NaN for no values.
+double MedianOrNaN(const std::vector<double>& values) {
   if (values.empty()) return kNaN;
-  const auto middle = values.begin() + values.size() / 2;
-  std::nth_element(values.begin(), middle, values.end());
-  if (values.size() % 2) return *middle;
-  return (*middle + *std::max_element(values.begin(), middle)) / 2.0;
+  return Median(
+      Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size())));
 }
 
 // The relative motion M_j^-1 M_i as its angle (radians), unit axis and translation.
@@ -87,10 +87,10 @@ std::vector<double> SquaredResiduals(const Streams& s, const AxYbResult& fit) {
 
 // Per-axis rotation noise (degrees) from squared residuals, robustly and
 // corrected for the 6 rotation unknowns.
-double NoiseDeg(std::vector<double> squares) {
+double NoiseDeg(const std::vector<double>& squares) {
   const double n = static_cast<double>(squares.size());
   const double redundancy = (3.0 * n - 6.0) / (3.0 * n);
-  return std::sqrt(Median(std::move(squares)) / kMedianChiSquare3 / redundancy) * kDeg;
+  return std::sqrt(MedianOrNaN(squares) / kChiSquare3Median / redundancy) * kDeg;
 }
 
 std::optional<AxYbResult> TrySolve(const Poses& p, const Poses& q) {
@@ -108,12 +108,10 @@ std::optional<AxYbResult> TrySolve(const Poses& p, const Poses& q) {
 // least-squares fit off every other measurement, and the median with it).
 // The data are consistent if any fit explains them. NaN when nothing solves.
 double FitNoiseDeg(const Streams& s, const AxYbResult* given, double allowed_deg) {
-  std::optional<AxYbResult> first;
-  if (given != nullptr) first = *given;
   double best = std::numeric_limits<double>::infinity();
   std::vector<double> squares;
-  if (first) {
-    squares = SquaredResiduals(s, *first);
+  if (given != nullptr) {
+    squares = SquaredResiduals(s, *given);
     best = NoiseDeg(squares);
     if (best <= allowed_deg) return best;
   }
@@ -129,7 +127,7 @@ double FitNoiseDeg(const Streams& s, const AxYbResult* given, double allowed_deg
   // Trimmed refits: a least-squares fit pulled by outliers leaves most
   // residuals a few times the noise, so the trimming is repeated on each refit.
   for (int pass = 0; pass < kTrimPasses && !squares.empty() && best > allowed_deg; ++pass) {
-    const double cut = 9.0 * Median(squares);
+    const double cut = 9.0 * MedianOrNaN(squares);
     Streams kept;
     for (std::size_t i = 0; i < squares.size(); ++i) {
       if (squares[i] > cut) continue;
@@ -186,18 +184,19 @@ GroupConsistency CheckGroup(const Streams& s, Lock lock, const AxYbResult* fit) 
     }
   }
   out.pairs = static_cast<int>(angles.size());
-  out.motion_deg = Median(angles) * kDeg;
-  out.invariant_noise_deg = std::sqrt(Median(squares) / (2.0 * kMedianChiSquare1)) * kDeg;
-  out.angle_mismatch =
-      out.motion_deg >= kMinTestedMotionDeg ? Median(differences) * kDeg / out.motion_deg : kNaN;
+  out.motion_deg = MedianOrNaN(angles) * kDeg;
+  out.invariant_noise_deg = std::sqrt(MedianOrNaN(squares) / (2.0 * kMedianChiSquare1)) * kDeg;
+  out.angle_mismatch = out.motion_deg >= kMinTestedMotionDeg
+                           ? MedianOrNaN(differences) * kDeg / out.motion_deg
+                           : kNaN;
   out.motions_agree = !(out.angle_mismatch > kMaxAngleMismatch);
 
   // Lengths: the ratio over the pairs whose Q length is not small.
-  const double typical = Median(lengths_q);
+  const double typical = MedianOrNaN(lengths_q);
   for (const auto& [lp, lq] : lengths) {
     if (std::abs(lq) >= 0.5 * typical && std::abs(lq) > 0.0) ratios.push_back(lp / lq);
   }
-  out.length_ratio = ratios.size() >= 3 ? Median(ratios) : kNaN;
+  out.length_ratio = ratios.size() >= 3 ? MedianOrNaN(ratios) : kNaN;
   out.lengths_agree =
       !(out.length_ratio < 1.0 / kMaxLengthRatio || out.length_ratio > kMaxLengthRatio);
 
@@ -289,9 +288,9 @@ std::vector<Mislabel> FindMislabels(const Poses& A, const Poses& B, const Poses&
             (reading.topRightCorner<3, 1>() - mean.topRightCorner<3, 1>()).norm());
       }
       if (pass == 1) break;
-      const double near_rotation = 3.0 * Median(rotations) + kDetectRotationDeg;
+      const double near_rotation = 3.0 * MedianOrNaN(rotations) + kDetectRotationDeg;
       const double near_translation =
-          3.0 * Median(translations) + kDetectTranslationFraction * LengthScale({&stream});
+          3.0 * MedianOrNaN(translations) + kDetectTranslationFraction * LengthScale({&stream});
       Poses near;
       for (std::size_t k = 0; k < readings.size(); ++k) {
         if (rotations[k] <= near_rotation && translations[k] <= near_translation) {
@@ -301,9 +300,10 @@ std::vector<Mislabel> FindMislabels(const Poses& A, const Poses& B, const Poses&
       if (near.empty() || near.size() == readings.size()) break;
       mean = ChordalMean(near);
     }
-    const double max_rotation = std::max(kDetectRotationDeg, kMislabelScatter * Median(rotations));
+    const double max_rotation =
+        std::max(kDetectRotationDeg, kMislabelScatter * MedianOrNaN(rotations));
     const double max_translation = std::max(kDetectTranslationFraction * LengthScale({&stream}),
-                                            kMislabelScatter * Median(translations));
+                                            kMislabelScatter * MedianOrNaN(translations));
     for (std::size_t k = 0; k < members.size(); ++k) {
       if (rotations[k] > max_rotation || translations[k] > max_translation) {
         out.push_back({members[k], lock, rotations[k], translations[k]});

@@ -95,12 +95,9 @@ def _stream_value(option: str, text: str, parse):
 
 def _factor(text: str) -> float:
     try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"expected a positive factor, got {text!r}")
-    return value
+        return _positive_float(text)
+    except argparse.ArgumentTypeError:
+        raise ValueError(f"expected a positive factor, got {text!r}") from None
 
 
 def _order(text: str) -> str:

@@ -251,16 +251,12 @@ def _candidates(
             other = QUAT_ORDERS[1 - QUAT_ORDERS.index(was)]
             fixed_poses = {**poses, s: reorder_quaternions(poses[s], was)}
             yield s, "quaternion_order", other, fixed_poses, keep_all, f"--quat-order {s}={other}"
-    if all(len(orders[s]) == 1 and orders[s] == orders["A"] for s in STREAMS):
-        was = orders["A"][0]
+    # Every stream at once: from their common reading order when it is known.
+    known = all(len(orders[s]) == 1 and orders[s] == orders["A"] for s in STREAMS)
+    for was in orders["A"] if known else QUAT_ORDERS:
         other = QUAT_ORDERS[1 - QUAT_ORDERS.index(was)]
         every = {s: reorder_quaternions(poses[s], was) for s in STREAMS}
         yield "ABC", "quaternion_order", other, every, keep_all, f"--quat-order {other}"
-    else:
-        for was in QUAT_ORDERS:
-            other = QUAT_ORDERS[1 - QUAT_ORDERS.index(was)]
-            every = {s: reorder_quaternions(poses[s], was) for s in STREAMS}
-            yield "ABC", "quaternion_order", other, every, keep_all, f"--quat-order {other}"
     moving = {"C": ("A", "B"), "B": ("A", "C"), "A": ("B", "C")}
     for g in groups:
         ratio = g.length_ratio
