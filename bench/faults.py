@@ -26,8 +26,9 @@ import tempfile
 
 import hybridreg
 import numpy as np
-from hybridreg import cli, io
+from hybridreg import cli
 from hybridreg.diagnosis import invert, reorder_quaternions, scale_lengths
+from hybridreg.io import files as io
 
 MAX_DEG, MAX_MM, MAX_SIGMA = 0.5, 3.0, 4.0
 
@@ -107,7 +108,7 @@ def faulty_inputs(sim):
     yield "B rotations conjugated (JPL quaternions)", A, jpl, C, f, ["misfit"]
     slipped = A.copy()
     kick = np.eye(4)
-    kick[:3, :3] = hybridreg.io.quaternion_to_matrix(
+    kick[:3, :3] = hybridreg.io.rotations.quaternion_to_matrix(
         np.array([[np.cos(0.05), np.sin(0.05), 0, 0]])
     )[0]
     kick[:3, 3] = [10.0, 0, 0]

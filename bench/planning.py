@@ -20,8 +20,8 @@ import warnings
 
 import hybridreg
 import numpy as np
+from hybridreg.io.rotations import rotvec_to_matrix
 from hybridreg.plan import CRITERIA
-from hybridreg.simulate import rotvec_to_matrix
 
 NOISE_DEG, NOISE_MM = 0.05, 0.2  # tracker noise on A, per axis
 POOL = 200

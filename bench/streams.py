@@ -31,8 +31,8 @@ import warnings
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "tests"))
 
 import numpy as np  # noqa: E402
-from hybridreg.association import Stream, combine  # noqa: E402
-from hybridreg.streams import read_stream  # noqa: E402
+from hybridreg.io.association import Stream, combine  # noqa: E402
+from hybridreg.io.streams import read_stream  # noqa: E402
 from stream_data import STREAMS, make_continuous_logs, write_continuous  # noqa: E402
 
 

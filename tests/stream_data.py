@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import hybridreg
 import numpy as np
-from hybridreg.io import pose_to_translation_quaternion
+from hybridreg.io.rotations import pose_to_translation_quaternion
 
 MM_PER_M = 1000.0
 MEASUREMENT_SPACING_S = 2.0

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from conftest import run
-from hybridreg.io import pose_to_translation_quaternion
+from hybridreg.io.rotations import pose_to_translation_quaternion
 from stream_data import log_options, make_logs, write_tum
 
 rosbags = pytest.importorskip("rosbags")
@@ -198,7 +198,7 @@ def test_a_missing_tf_edge_names_the_edges_seen(capsys, tmp_path):
 
 
 def test_a_stream_on_tf_static_joins_every_measurement(tmp_path):
-    from hybridreg.bags import load_bag
+    from hybridreg.io.bags import load_bag
 
     logs = make_logs(34)
     bag = _Bag(ros1=False)

@@ -8,8 +8,9 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import pose_errors, run
-from hybridreg import cli, io
+from hybridreg import cli
 from hybridreg.diagnosis import reorder_quaternions
+from hybridreg.io import files as io
 
 NOISE = dict(noise_deg=0.05, noise_mm=0.2)
 # Round trip bars for 0.05 deg / 0.2 mm noise on A (errors are a few times the noise).

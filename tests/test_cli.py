@@ -12,8 +12,10 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import run
-from hybridreg import cli, cli_solve, io
-from hybridreg.simulate import rotation_angles_deg
+from hybridreg import cli, cli_solve
+from hybridreg.io import files as io
+from hybridreg.io import rotations
+from hybridreg.io.rotations import rotation_angles_deg
 
 # Round trip with absolute noise on A of NOISE_DEG / NOISE_MM: ground-truth
 # errors stay below ERROR_FACTOR times the noise (over 100 seeds D-K's
@@ -197,7 +199,7 @@ def test_solve_prints_poses_residuals_and_diagnostics(capsys, tmp_path):
     for key in "XYZ":
         q = np.array(report[key]["quaternion_wxyz"])
         np.testing.assert_allclose(
-            io.quaternion_to_matrix(q), np.array(report[key]["matrix"])[:3, :3], atol=1e-12
+            rotations.quaternion_to_matrix(q), np.array(report[key]["matrix"])[:3, :3], atol=1e-12
         )
     summary = report["residuals"]["summary"]
     assert summary["translation"]["median"] == pytest.approx(
@@ -232,7 +234,7 @@ def test_solve_a_hand_written_csv_with_detected_groups(capsys, tmp_path):
     for i in range(20):
         values = []
         for T in (sim.A, sim.B, sim.C):
-            t, q = io.pose_to_translation_quaternion(T[i])
+            t, q = rotations.pose_to_translation_quaternion(T[i])
             values += [f"{v:.3f}" for v in t] + [f"{v:.5f}" for v in q]
         lines.append(", ".join(values))
     path = tmp_path / "hand.csv"

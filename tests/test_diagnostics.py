@@ -12,6 +12,7 @@ from conftest import core_options, pose_errors, rotation_error_deg
 from hybridreg import _core, reference
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning, HybridregWarning
+from hybridreg.io.rotations import rotvec_to_matrix
 from hybridreg.registration import (
     MIN_PLANE_FRACTION,
     WEAK_AXIS_SPREAD_DEG,
@@ -19,7 +20,6 @@ from hybridreg.registration import (
     WEAK_SECOND_AXIS_FRACTION,
     GroupDiversity,
 )
-from hybridreg.simulate import rotvec_to_matrix
 from hybridreg.uncertainty import (
     TANGENT_LABELS,
     UNOBSERVABLE_TOLERANCE,

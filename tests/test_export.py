@@ -10,8 +10,9 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import pose_errors, run
-from hybridreg import export, io
-from hybridreg.streams import euler_to_matrix
+from hybridreg.io import export, rotations
+from hybridreg.io import files as io
+from hybridreg.io.rotations import euler_to_matrix
 
 MM_PER_M = 1000.0
 # Printed with 9 significant digits; noise-free data solve to round-off.
@@ -34,7 +35,7 @@ def mm_file(tmp_path, sim):
 def _pose(t, q_xyzw):
     x, y, z, w = q_xyzw
     T = np.eye(4)
-    T[:3, :3] = io.quaternion_to_matrix(np.array([w, x, y, z]))
+    T[:3, :3] = rotations.quaternion_to_matrix(np.array([w, x, y, z]))
     T[:3, 3] = t
     return T
 

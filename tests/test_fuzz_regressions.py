@@ -69,7 +69,7 @@ def test_unreadable_npz_closes_its_file(tmp_path):
 def test_a_bag_tf_with_a_zero_quaternion_names_the_message(tmp_path):
     # Was a RuntimeWarning (0 / 0) and a NaN pose handed on to the solvers.
     pytest.importorskip("rosbags")
-    from hybridreg.bags import load_bag
+    from hybridreg.io.bags import load_bag
     from rosbags.rosbag2 import Writer
     from test_bags import FRAMES, _Bag
 

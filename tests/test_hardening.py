@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg.simulate import rotvec_to_matrix
+from hybridreg.io.rotations import rotvec_to_matrix
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

@@ -10,8 +10,9 @@ import re
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import io
-from hybridreg.simulate import rotation_angles_deg
+from hybridreg.io import files as io
+from hybridreg.io import rotations
+from hybridreg.io.rotations import rotation_angles_deg
 
 # CSV goes through quaternions: the matrices come back to round-off.
 CSV_ROUND_TRIP = 1e-12
@@ -34,7 +35,7 @@ def csv_text(sim, rows=None, header=None):
     for i in range(len(sim.fixed)) if rows is None else rows:
         values = [sim.fixed[i]]
         for T in (sim.A, sim.B, sim.C):
-            t, q = io.pose_to_translation_quaternion(T[i])
+            t, q = rotations.pose_to_translation_quaternion(T[i])
             values += [repr(float(v)) for v in np.hstack([t, q])]
         lines.append(",".join(values))
     return lines
@@ -82,7 +83,7 @@ def test_hand_written_csv(tmp_path, sim):
     for i in range(20):
         row = {}
         for key, T in zip("ABC", (sim.A, sim.B, sim.C)):
-            t, q = io.pose_to_translation_quaternion(T[i])
+            t, q = rotations.pose_to_translation_quaternion(T[i])
             for field, v in zip(("x", "y", "z", "qw", "qx", "qy", "qz"), np.hstack([t, q])):
                 row[f"{key}_{field}"] = f"{v:.4f}" if field.startswith("q") else f"{v:.3f}"
         lines.append(", ".join(row[n] for n in names))
@@ -421,13 +422,15 @@ def test_quaternion_conversions_agree():
             np.diag([-1.0, -1.0, 1.0])[None],
         ]
     )
-    q = io.matrix_to_quaternion(R)
+    q = rotations.matrix_to_quaternion(R)
     assert np.all(q[:, 0] >= 0.0)
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-15)
-    np.testing.assert_allclose(io.quaternion_to_matrix(q), R, atol=1e-14)
+    np.testing.assert_allclose(rotations.quaternion_to_matrix(q), R, atol=1e-14)
     q_random = rng.normal(size=(50, 4))
     q_random /= np.linalg.norm(q_random, axis=1, keepdims=True)
     q_random[q_random[:, 0] < 0] *= -1
     np.testing.assert_allclose(
-        io.matrix_to_quaternion(io.quaternion_to_matrix(q_random)), q_random, atol=1e-14
+        rotations.matrix_to_quaternion(rotations.quaternion_to_matrix(q_random)),
+        q_random,
+        atol=1e-14,
     )

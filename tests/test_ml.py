@@ -12,7 +12,7 @@ import hybridreg
 import numpy as np
 import pytest
 from hybridreg import _core
-from hybridreg.simulate import rotvec_to_matrix
+from hybridreg.io.rotations import rotvec_to_matrix
 from scipy.spatial.transform import Rotation
 
 # These tests are about the numbers; the verdict's findings (few measurements, outliers,

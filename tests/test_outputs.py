@@ -9,7 +9,8 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import pose_errors, run
-from hybridreg import io
+from hybridreg.io import files as io
+from hybridreg.io import rotations
 
 NOISE = dict(noise_deg=0.05, noise_mm=0.2)
 # Printed with 9 significant digits: the exported poses match the JSON to this.
@@ -74,7 +75,7 @@ def test_seed_without_multistart_is_refused(capsys, data_file):
 
 def _quaternion_matrix(xyzw):
     x, y, z, w = xyzw
-    return io.quaternion_to_matrix(np.array([w, x, y, z]))
+    return rotations.quaternion_to_matrix(np.array([w, x, y, z]))
 
 
 def _exported(kind, out):

@@ -8,9 +8,11 @@ import re
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import cli, io
+from hybridreg import cli
+from hybridreg.io import files as io
+from hybridreg.io import rotations
+from hybridreg.io.rotations import rotvec_to_matrix
 from hybridreg.plan import CANDIDATE_COLUMNS, CRITERIA
-from hybridreg.simulate import rotvec_to_matrix
 
 # These tests are about the numbers; the verdict's findings (few measurements, outliers,
 # the multistart start) are tested in test_verdict.py.
@@ -121,7 +123,7 @@ def _write_candidates(path, B, C, comment="# candidate poses", unit="mm"):
         for b, c in zip(B, C):
             values = []
             for T in (b, c):
-                t, q = io.pose_to_translation_quaternion(T)
+                t, q = rotations.pose_to_translation_quaternion(T)
                 values += [*t, *q]
             writer.writerow([repr(float(v)) for v in values])
 

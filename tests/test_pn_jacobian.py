@@ -9,7 +9,7 @@ import pytest
 from conftest import core_options
 from hybridreg import _core, reference
 from hybridreg._core import _testing
-from hybridreg.simulate import rotvec_to_matrix
+from hybridreg.io.rotations import rotvec_to_matrix
 
 # Analytic and autodiff Jacobians agree to rounding, relative to the largest
 # entry of each column.

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hybridreg import reference
 from hybridreg._core import _testing
-from hybridreg.simulate import rotvec_to_matrix
+from hybridreg.io.rotations import rotvec_to_matrix
 
 # Relative to the condition number of M: the polar factor's sensitivity to
 # rounding grows with it.

@@ -9,15 +9,13 @@ import hybridreg
 import numpy as np
 import pytest
 from hybridreg import _core
+from hybridreg.io.rotations import matrix_to_angle_axis, rotation_angles_deg, rotvec_to_matrix
 from hybridreg.simulate import (
     OUTLIER_ROTATION_DEG,
     OUTLIER_TRANSLATION_MM,
     Simulation,
-    matrix_to_angle_axis,
     perturb_relative,
     relative_angle_axis_noise,
-    rotation_angles_deg,
-    rotvec_to_matrix,
 )
 
 # A sample standard deviation s of N normal draws has relative standard error

@@ -10,8 +10,7 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import pose_errors, run
-from hybridreg.io import pose_to_translation_quaternion
-from hybridreg.streams import euler_to_matrix
+from hybridreg.io.rotations import euler_to_matrix, pose_to_translation_quaternion
 from stream_data import (
     MM_PER_M,
     STREAMS,
@@ -257,7 +256,7 @@ def _turning(times):
 
 
 def test_interpolation_recovers_a_constant_rate_motion_and_refuses_gaps():
-    from hybridreg.interpolation import interpolate
+    from hybridreg.io.interpolation import interpolate
 
     times = np.arange(0.0, 10.0, 0.02)
     keep = (times < 4.0) | (times > 4.5)  # a 0.52 s dropout

@@ -10,7 +10,7 @@ import pytest
 from conftest import core_options
 from hybridreg import _core, reference
 from hybridreg._core import _testing
-from hybridreg.simulate import rotvec_to_matrix
+from hybridreg.io.rotations import rotvec_to_matrix
 from hybridreg.uncertainty import nees, tangent_error
 from scipy.stats import chi2
 

@@ -9,7 +9,7 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import run
-from hybridreg import io
+from hybridreg.io import files as io
 
 FORMATS = ("csv", "npz", "json")
 

@@ -256,7 +256,7 @@ def test_the_default_solve_converges_on_translation_only_data():
 
 
 def _write(tmp_path, A, B, C, fixed, name="data.csv"):
-    from hybridreg import io
+    from hybridreg.io import files as io
 
     path = tmp_path / name
     io.save(path, A, B, C, fixed)
@@ -315,7 +315,7 @@ def test_bad_fix_options_are_one_line_errors(capsys, tmp_path, option, message):
 
 def test_quat_order_needs_quaternions(capsys, tmp_path):
     from conftest import run
-    from hybridreg import io
+    from hybridreg.io import files as io
 
     sim = hybridreg.simulate(10, 10, seed=16)
     path = tmp_path / "data.npz"
@@ -329,7 +329,9 @@ def test_an_answer_that_does_not_fit_consistent_data_is_a_answer_misfit():
     off = sim.X.copy()
     off[:3, :3] = (
         off[:3, :3]
-        @ hybridreg.io.quaternion_to_matrix(np.array([[np.cos(0.3), 0.0, np.sin(0.3), 0.0]]))[0]
+        @ hybridreg.io.rotations.quaternion_to_matrix(
+            np.array([[np.cos(0.3), 0.0, np.sin(0.3), 0.0]])
+        )[0]
     )
     reg = _quiet(
         hybridreg.solve_pn,
@@ -350,7 +352,7 @@ def test_an_answer_that_does_not_fit_consistent_data_is_a_answer_misfit():
 
 def test_messages_name_the_declared_length_unit(capsys, tmp_path):
     from conftest import run
-    from hybridreg import io
+    from hybridreg.io import files as io
 
     sim = hybridreg.simulate(10, 10, seed=18, noise_deg=0.05, noise_mm=0.2)
     path = tmp_path / "data.csv"

@@ -22,18 +22,18 @@ Frames, units and conventions are in the README. Public API:
   result types (every Registration carries its verdict).
 """
 
-from hybridreg.association import StreamDataset
 from hybridreg.batch import solve_dk_batch, solve_pn_batch
 from hybridreg.diagnosis import Diagnosis, correct, diagnose
 from hybridreg.dk import solve_ax_yb, solve_dk
 from hybridreg.errors import GaugeWarning, HybridregWarning
-from hybridreg.io import Dataset, load, save
+from hybridreg.io.association import StreamDataset
+from hybridreg.io.files import Dataset, load, save
+from hybridreg.io.streams import load_streams
 from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measurements
 from hybridreg.pn import solve_pn
 from hybridreg.registration import AxYbSolution, Registration
 from hybridreg.report import report
 from hybridreg.simulate import Simulation, simulate
-from hybridreg.streams import load_streams
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
 from hybridreg.verdict import CautionWarning, Finding, UnusableWarning, Verdict
 

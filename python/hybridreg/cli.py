@@ -103,7 +103,7 @@ def _seed(text: str) -> int:
 
 
 def add_length_unit_argument(parser) -> None:
-    from hybridreg.io import LENGTH_UNITS
+    from hybridreg.io.files import LENGTH_UNITS
 
     parser.add_argument(
         "--length-unit",

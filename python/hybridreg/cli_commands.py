@@ -38,7 +38,7 @@ def _describe_noise(noise: Dict[str, Any]) -> str:
 
 
 def run_simulate(args) -> int:
-    from hybridreg import io
+    from hybridreg.io import files as io
     from hybridreg.simulate import simulate
 
     io.file_format(args.out)
@@ -82,7 +82,7 @@ def run_simulate(args) -> int:
 
 
 def run_plan(args) -> int:
-    from hybridreg import io
+    from hybridreg.io import files as io
     from hybridreg.plan import load_candidates, plan_measurements
 
     if args.out is not None and not args.out.lower().endswith(".csv"):
@@ -130,7 +130,7 @@ def _rms(std) -> List[float]:
 
 
 def _pose_text(T, unit: str) -> str:
-    from hybridreg.io import pose_to_translation_quaternion
+    from hybridreg.io.rotations import pose_to_translation_quaternion
 
     t, q = pose_to_translation_quaternion(T)
     return (
@@ -147,7 +147,7 @@ def _bars(plan, step: int, unit: str) -> str:
 
 def format_plan(plan, source: str, m: int) -> str:
     """The picks with their file lines, poses and error bars before and after each, as text."""
-    from hybridreg.io import LENGTH_UNITS, unit_label
+    from hybridreg.io.files import LENGTH_UNITS, unit_label
 
     unit = unit_label(plan.length_unit)
     lines = []
@@ -196,7 +196,7 @@ def write_plan(handle, plan) -> None:
     """The plan as CSV: one row per pick, in order (``--out``)."""
     import csv
 
-    from hybridreg.io import pose_to_translation_quaternion
+    from hybridreg.io.rotations import pose_to_translation_quaternion
     from hybridreg.plan import CANDIDATE_COLUMNS
 
     if plan.length_unit:

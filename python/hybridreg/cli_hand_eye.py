@@ -139,10 +139,11 @@ def _format(report: Dict[str, Any]) -> str:
 
 
 def run_hand_eye(args) -> int:
-    from hybridreg import _core, io
+    from hybridreg import _core
     from hybridreg.cli_inputs import load_input
     from hybridreg.cli_solve import _check_outputs
     from hybridreg.dk import solve_ax_yb
+    from hybridreg.io import files as io
 
     _check_options(args)
     _check_outputs(args)

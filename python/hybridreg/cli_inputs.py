@@ -20,8 +20,8 @@ from hybridreg.cli import EXIT_STRICT, _option, _positive_float
 
 
 def add_stream_arguments(solve) -> None:
-    from hybridreg.export import OUTPUT_FORMATS
-    from hybridreg.streams import DEFAULT_MAX_DT, STREAM_FORMATS
+    from hybridreg.io.export import OUTPUT_FORMATS
+    from hybridreg.io.streams import DEFAULT_MAX_DT, STREAM_FORMATS
 
     logs = solve.add_argument_group(
         "one log per device", "instead of FILE: pair the readings of three logs by time"
@@ -121,8 +121,8 @@ def _time_offset(text: str):
 
 
 def add_continuous_arguments(logs) -> None:
-    from hybridreg.association import SEGMENT_MODES
-    from hybridreg.interpolation import DEFAULT_MAX_GAP
+    from hybridreg.io.association import SEGMENT_MODES
+    from hybridreg.io.interpolation import DEFAULT_MAX_GAP
 
     logs.add_argument(
         "--segments",
@@ -151,7 +151,7 @@ def add_continuous_arguments(logs) -> None:
 
 def continuous_options(args) -> Dict[str, Any]:
     """load_streams' and load_bag's keyword arguments for continuous logs."""
-    from hybridreg.interpolation import DEFAULT_MAX_GAP
+    from hybridreg.io.interpolation import DEFAULT_MAX_GAP
 
     return {
         "segments": args.segments or "auto",
@@ -221,7 +221,7 @@ def stream_fixes(args):
 
 
 class _Input(NamedTuple):
-    data: Any  # hybridreg.io.Dataset
+    data: Any  # hybridreg.io.files.Dataset
     read_as: Dict[str, str]  # per stream, the quaternion order it is read in (when it has one)
     frames: Optional[Dict[str, str]]  # frame names for --output-format
 
@@ -279,8 +279,8 @@ def _apply_fixes(args, data, native: Dict[str, str], fixes):
 
 
 def load_input(args) -> _Input:
-    from hybridreg import io
-    from hybridreg.streams import DEFAULT_MAX_DT, load_streams
+    from hybridreg.io import files as io
+    from hybridreg.io.streams import DEFAULT_MAX_DT, load_streams
 
     _check_input_choice(args)
     fixes = stream_fixes(args)
@@ -288,7 +288,7 @@ def load_input(args) -> _Input:
     max_dt = DEFAULT_MAX_DT if args.max_dt is None else args.max_dt
     frames = None
     if args.bag is not None:
-        from hybridreg.bags import load_bag
+        from hybridreg.io.bags import load_bag
 
         data = _quiet_load(
             load_bag, args.bag, _bag_sources(args), max_dt=max_dt, **continuous_options(args)

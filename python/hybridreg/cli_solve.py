@@ -83,7 +83,7 @@ def to_jsonable(value: Any) -> Any:
 
 
 def _pose_summary(T: np.ndarray, error_bars=None, row: int = 0) -> Dict[str, Any]:
-    from hybridreg.io import pose_to_translation_quaternion
+    from hybridreg.io.rotations import pose_to_translation_quaternion
 
     t, q = pose_to_translation_quaternion(T)
     summary = {"matrix": T.tolist(), "translation": t.tolist(), "quaternion_wxyz": q.tolist()}
@@ -208,9 +208,9 @@ def _check_outputs(args) -> None:
 
 
 def run_solve(args) -> int:
-    from hybridreg import io
     from hybridreg.cli_hand_eye import hand_eye_requested, run_hand_eye
     from hybridreg.cli_inputs import error_bars, findings, load_input
+    from hybridreg.io import files as io
 
     if hand_eye_requested(args):  # --tracker and --serial only: A X = Y B
         return run_hand_eye(args)
@@ -230,7 +230,7 @@ def run_solve(args) -> int:
     data, read_as, frames = load_input(args)
     data = io.with_length_unit(data, args.length_unit)
     if args.output_format:
-        from hybridreg.export import check_output
+        from hybridreg.io.export import check_output
 
         chosen = check_output(args.output_format, data.length_unit, args.frames, frames)
     truth = io.load_truth(args.truth, data.length_unit) if args.truth else None
@@ -276,7 +276,7 @@ def run_solve(args) -> int:
             streams=data,
         )
     if args.output_format:
-        from hybridreg.export import format_output
+        from hybridreg.io.export import format_output
 
         print(format_output(report, args.output_format, chosen, frames))
     elif args.json != "-":

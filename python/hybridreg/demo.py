@@ -29,7 +29,8 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg import _core
-from hybridreg.simulate import rotation_angles_deg, simulate
+from hybridreg.io.rotations import rotation_angles_deg
+from hybridreg.simulate import simulate
 
 NOISE_PERCENTS = (0.0, 0.5, 1.0, 2.0)
 # Table I of the paper: average computation time (ms), MATLAB on a 3.2 GHz
@@ -563,7 +564,7 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
     """Figs. 4 and 5 analogues and a ground-truth error plot, as PNG files."""
     plt = pyplot()
 
-    from hybridreg.io import atomic_write
+    from hybridreg.io.files import atomic_write
 
     os.makedirs(out_dir, exist_ok=True)
     P = study.noise_percents
@@ -668,7 +669,7 @@ def run(
     finally:
         progress.close()
     report = format_report(study)
-    from hybridreg.io import atomic_write, dumps_json
+    from hybridreg.io.files import atomic_write, dumps_json
 
     os.makedirs(out_dir, exist_ok=True)
     written = [os.path.join(out_dir, "tables.txt"), os.path.join(out_dir, "results.json")]

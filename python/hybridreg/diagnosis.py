@@ -57,7 +57,7 @@ def invert(T: np.ndarray) -> np.ndarray:
 
 def reorder_quaternions(T: np.ndarray, read_as: str) -> np.ndarray:
     """Poses whose quaternions, read in order ``read_as``, are re-read in the other order."""
-    from hybridreg.io import matrix_to_quaternion, quaternion_to_matrix
+    from hybridreg.io.rotations import matrix_to_quaternion, quaternion_to_matrix
 
     q = matrix_to_quaternion(T[:, :3, :3])  # (w, x, y, z) as read
     shift = 1 if read_as == "wxyz" else -1  # values (a, b, c, d) re-read as the other order

@@ -21,12 +21,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from hybridreg.io import (
-    QUATERNION_TOLERANCE,
-    declared_unit,
-    quaternion_to_matrix,
-    resolve_length_unit,
-)
+from hybridreg.io.files import QUATERNION_TOLERANCE, declared_unit, resolve_length_unit
+from hybridreg.io.rotations import quaternion_to_matrix
 from hybridreg.pn import solve_pn
 from hybridreg.uncertainty import analyze_solution
 

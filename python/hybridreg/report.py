@@ -20,7 +20,8 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg._html import Page, decimals_for, esc, fmt, table
-from hybridreg.io import check_length_unit, pose_to_translation_quaternion, unit_label, with_unit
+from hybridreg.io.files import check_length_unit, unit_label, with_unit
+from hybridreg.io.rotations import pose_to_translation_quaternion
 from hybridreg.report_figures import (
     AXIS_COLORS,
     LOCK_KINDS,

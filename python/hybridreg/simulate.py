@@ -29,7 +29,7 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from hybridreg import _core
+from hybridreg.io.rotations import matrix_to_angle_axis, rotvec_to_matrix
 
 # Gross errors of the outlier injector (simulator units: degrees, mm): the
 # reading of A is rotated by an angle uniform in OUTLIER_ROTATION_DEG about a
@@ -66,7 +66,7 @@ class Simulation:
         Sorted indices of the measurements whose A is a gross error.
     settings : dict
         How the data were made (counts, parallel kind, noise model and
-        levels, outlier count, seed): what ``hybridreg.io.save_truth`` writes.
+        levels, outlier count, seed): what ``hybridreg.io.files.save_truth`` writes.
     """
 
     A: np.ndarray
@@ -78,32 +78,6 @@ class Simulation:
     Z: np.ndarray
     outliers: np.ndarray = field(default_factory=_empty_indices)
     settings: Dict[str, Any] = field(default_factory=dict)
-
-
-def rotvec_to_matrix(v: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula for one rotation vector (radians) or a stack."""
-    v = np.asarray(v, dtype=float)
-    return _core.rotation_vector_to_matrix(v.reshape(-1, 3)).reshape(v.shape[:-1] + (3, 3))
-
-
-def matrix_to_angle_axis(R: np.ndarray):
-    """Angle in [0, pi] (radians) and unit axis of a stack of rotations.
-
-    Accurate over the whole range: near pi the axis comes from the symmetric
-    part of R, elsewhere from the skew part. For angles below 1e-12 the axis
-    is undefined and returned as (1, 0, 0).
-    """
-    R = np.asarray(R, dtype=float)
-    angle, axis = _core.matrix_to_angle_axis(R.reshape(-1, 3, 3))
-    return angle.reshape(R.shape[:-2]), axis.reshape(R.shape[:-2] + (3,))
-
-
-def rotation_angles_deg(R0: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """Geodesic angles in degrees between R0 and each of R (one of them may be a
-    single rotation), accurate near 0."""
-    R0, R = np.asarray(R0, dtype=float), np.asarray(R, dtype=float)
-    shape = np.broadcast_shapes(R0.shape[:-2], R.shape[:-2])
-    return _core.rotation_angles_deg(R0.reshape(-1, 3, 3), R.reshape(-1, 3, 3)).reshape(shape)
 
 
 def _pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -71,7 +71,7 @@ def _valid(kind: str) -> bytes:
 
 
 def _stream_lines(kind: str, T: np.ndarray, times: np.ndarray) -> bytes:
-    from hybridreg.io import pose_to_translation_quaternion
+    from hybridreg.io.rotations import pose_to_translation_quaternion
 
     t, q = pose_to_translation_quaternion(T)
     t = t / 1000.0  # TUM and ethz are metres

@@ -11,7 +11,7 @@ from typing import Tuple
 
 import numpy as np
 
-from hybridreg.io import matrix_to_quaternion, quaternion_to_matrix
+from hybridreg.io.rotations import matrix_to_quaternion, quaternion_to_matrix
 
 # Continuous logs stream at 50 Hz or more: two readings more than 0.1 s apart
 # (five periods at 50 Hz) mean a dropout, across which no motion is known.

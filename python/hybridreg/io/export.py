@@ -24,7 +24,8 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-from hybridreg.io import metres_per_unit, pose_to_translation_quaternion
+from hybridreg.io.files import metres_per_unit
+from hybridreg.io.rotations import pose_to_translation_quaternion
 
 OUTPUT_FORMATS = ("tum", "tf2", "yaml", "urdf")
 # Formats that robot software reads in metres only: an unknown unit is refused.

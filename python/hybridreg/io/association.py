@@ -8,10 +8,10 @@ Three ways (``segments``), chosen from the logs unless the user says:
 - "still": continuous logs of a stop-and-go run: each interval where every
   device stands still becomes one measurement, its readings' mean;
 - "all": continuous motion: every tracker reading, the other streams
-  interpolated at its time (:mod:`hybridreg.interpolation`).
+  interpolated at its time (:mod:`hybridreg.io.interpolation`).
 
 Before that, each stream's clock offset to the tracker's is applied
-(estimated by :mod:`hybridreg.offsets`, given, or none). Readings that join
+(estimated by :mod:`hybridreg.io.offsets`, given, or none). Readings that join
 no measurement (e.g. the tracker streaming while the robots moved) are
 skipped and counted.
 """
@@ -26,16 +26,16 @@ import numpy as np
 
 from hybridreg._validate import check_choice
 from hybridreg.errors import HybridregWarning
-from hybridreg.interpolation import DEFAULT_MAX_GAP, angular_speed, interpolate
-from hybridreg.io import Dataset
-from hybridreg.offsets import (
+from hybridreg.io.files import Dataset
+from hybridreg.io.interpolation import DEFAULT_MAX_GAP, angular_speed, interpolate
+from hybridreg.io.offsets import (
     ClockOffset,
     check_seconds,
     clock_offsets,
     offset_warnings,
     parse_time_offset,
 )
-from hybridreg.segments import MIN_STILL_S, common_still, segment_means, still_mask
+from hybridreg.io.segments import MIN_STILL_S, common_still, segment_means, still_mask
 
 STREAM_NAMES = ("tracker", "serial", "parallel")
 # Lock-protocol measurements are static: each device is read while it stands
@@ -111,7 +111,7 @@ def _timeline(streams: Dict[str, Stream], still) -> Timeline:
 
 @dataclass(frozen=True)
 class StreamDataset(Dataset):
-    """A :class:`hybridreg.io.Dataset` made from associated streams.
+    """A :class:`hybridreg.io.files.Dataset` made from associated streams.
 
     Three devices (tracker, serial, parallel) or two (tracker and serial, the
     hand-eye problem A X = Y B: then C is the identity and ``sources`` has no

@@ -46,6 +46,7 @@ import numpy as np
 
 from hybridreg import _core
 from hybridreg._validate import as_array, as_labels
+from hybridreg.io.rotations import pose_to_translation_quaternion, quaternion_to_matrix
 from hybridreg.registration import labels_array
 
 # Largest | ||q|| - 1 | accepted for a CSV quaternion (it is then normalised):
@@ -148,27 +149,6 @@ def with_length_unit(data: Dataset, unit: Optional[str]) -> Dataset:
     return dataclasses.replace(
         data, length_unit=resolve_length_unit(data.path, data.length_unit, unit)
     )
-
-
-# --- quaternions --------------------------------------------------------------
-
-
-def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix or a stack."""
-    R = np.asarray(R, dtype=float)
-    return _core.matrix_to_quaternion(R.reshape(-1, 3, 3)).reshape(R.shape[:-2] + (4,))
-
-
-def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z) or a stack."""
-    q = np.asarray(q, dtype=float)
-    return _core.quaternion_to_matrix(q.reshape(-1, 4)).reshape(q.shape[:-1] + (3, 3))
-
-
-def pose_to_translation_quaternion(T: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Translation and quaternion (w, x, y, z), w >= 0, of a 4x4 pose."""
-    T = np.asarray(T, dtype=float)
-    return T[..., :3, 3].copy(), matrix_to_quaternion(T[..., :3, :3])
 
 
 # --- atomic writes --------------------------------------------------------------

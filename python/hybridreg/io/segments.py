@@ -20,7 +20,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from hybridreg.io import matrix_to_quaternion
+from hybridreg.io.rotations import matrix_to_quaternion
 
 HALF_WINDOW_S = 0.25  # each side of a reading: 0.5 s of readings judge it
 MIN_STILL_S = 0.5  # shorter still intervals are not stations

@@ -24,7 +24,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from hybridreg.interpolation import angular_speed, interpolate
+from hybridreg.io.interpolation import angular_speed, interpolate
 
 MAX_OFFSET_S = 1.0  # the coarse search covers lags within +-1 s
 MIN_SPEED = math.radians(2.0)  # rad/s: a stream that turns slower gives no offset

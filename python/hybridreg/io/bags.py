@@ -15,7 +15,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
-from hybridreg.association import (
+from hybridreg.io.association import (
     DEFAULT_MAX_DT,
     DEFAULT_MAX_GAP,
     STREAM_NAMES,
@@ -23,7 +23,8 @@ from hybridreg.association import (
     StreamDataset,
     combine,
 )
-from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
+from hybridreg.io.files import QUATERNION_TOLERANCE
+from hybridreg.io.rotations import quaternion_to_matrix
 
 TF_TOPICS = ("/tf", "/tf_static")
 

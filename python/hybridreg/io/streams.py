@@ -22,7 +22,7 @@ Formats (docs/streams.md has examples):
   ``Rotation.from_euler``). Lengths in the file's unit.
 
 The readings are then paired into measurements by time
-(:mod:`hybridreg.association`).
+(:mod:`hybridreg.io.association`).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg.association import (
+from hybridreg.io.association import (
     DEFAULT_MAX_DT,
     DEFAULT_MAX_GAP,
     STREAM_NAMES,
@@ -42,8 +42,13 @@ from hybridreg.association import (
     StreamDataset,
     combine,
 )
-from hybridreg.io import QUATERNION_TOLERANCE, quaternion_to_matrix
-from hybridreg.simulate import rotvec_to_matrix
+from hybridreg.io.files import QUATERNION_TOLERANCE
+from hybridreg.io.rotations import (
+    check_euler,
+    euler_to_matrix,
+    quaternion_to_matrix,
+    rotvec_to_matrix,
+)
 
 STREAM_FORMATS = ("tum", "ethz", "columns")
 _TIME_NAMES = ("t", "time", "timestamp", "stamp")
@@ -61,44 +66,6 @@ _QUATERNION_NAMES = {
 }
 _ROTVEC_NAMES = ("rx", "ry", "rz")
 _EULER_NAMES = {("e1", "e2", "e3"): 1.0, ("e1_deg", "e2_deg", "e3_deg"): math.pi / 180.0}
-
-
-# --- rotations ----------------------------------------------------------------
-
-
-def _axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    R = np.zeros(angle.shape + (3, 3))
-    i = "xyz".index(axis)
-    j, k = (i + 1) % 3, (i + 2) % 3
-    R[..., i, i] = 1.0
-    R[..., j, j], R[..., j, k], R[..., k, j], R[..., k, k] = c, -s, s, c
-    return R
-
-
-def check_euler(sequence: str) -> str:
-    """The Euler sequence if valid: 3 of x, y, z (extrinsic) or X, Y, Z (intrinsic)."""
-    ok = (
-        isinstance(sequence, str)
-        and len(sequence) == 3
-        and (set(sequence) <= set("xyz") or set(sequence) <= set("XYZ"))
-        and sequence[0].lower() != sequence[1].lower() != sequence[2].lower()
-    )
-    if not ok:
-        raise ValueError(
-            "euler must be 3 axes, all lower case (extrinsic, e.g. 'xyz') or all "
-            f"upper case (intrinsic, e.g. 'ZYX'), no axis twice in a row; got "
-            f"{sequence!r}"
-        )
-    return sequence
-
-
-def euler_to_matrix(angles: np.ndarray, sequence: str) -> np.ndarray:
-    """Rotation matrices of Euler angles (radians, shape (n, 3)), SciPy's convention."""
-    parts = [_axis_rotation(a.lower(), angles[:, k]) for k, a in enumerate(sequence)]
-    if sequence.islower():  # extrinsic: each turn about the fixed axes, left-multiplied
-        return parts[2] @ parts[1] @ parts[0]
-    return parts[0] @ parts[1] @ parts[2]
 
 
 # --- reading ------------------------------------------------------------------
