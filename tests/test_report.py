@@ -14,8 +14,8 @@ import hybridreg
 import numpy as np
 import pytest
 from hybridreg import cli, demo
-from hybridreg.report import RESIDUALS_ID, SCENE_ID
-from hybridreg.report_figures import chain_figure
+from hybridreg.report.figures import chain_figure
+from hybridreg.report.page import RESIDUALS_ID, SCENE_ID
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), os.pardir, "tools"))
 import headless  # noqa: E402  (tools/headless.py)
@@ -86,7 +86,7 @@ def reports(tmp_path_factory, sim):
     for name, invert in (("good", False), ("inverted", True)):
         reg, B = _solved(sim, invert)
         out[name] = folder / f"{name}.html"
-        hybridreg.report(reg, sim.A, B, sim.C, out[name], length_unit="mm")
+        hybridreg.write_report(reg, sim.A, B, sim.C, out[name], length_unit="mm")
     return out
 
 
@@ -123,7 +123,7 @@ def test_swapped_stream_pulls_the_two_sides_of_the_chain_apart(sim):
 
 
 def test_chain_figure_names_every_frame_and_colours_the_groups(sim):
-    from hybridreg.report_figures import AXIS_COLORS, FRAME_SYMBOLS, GROUP_COLORS
+    from hybridreg.report.figures import AXIS_COLORS, FRAME_SYMBOLS, GROUP_COLORS
 
     labels = np.asarray(sim.fixed, dtype=object)
     reg, B = _solved(sim)
@@ -161,7 +161,7 @@ def test_report_at_n_200_is_small_enough_to_mail(tmp_path):
     sim = hybridreg.simulate(100, 100, seed=2, noise_deg=0.05, noise_mm=0.2)
     reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
     path = tmp_path / "n200.html"
-    hybridreg.report(reg, sim.A, sim.B, sim.C, path)
+    hybridreg.write_report(reg, sim.A, sim.B, sim.C, path)
     assert path.stat().st_size <= MAX_BYTES
 
 
@@ -172,9 +172,9 @@ def test_report_names_what_it_was_given_wrong(sim, tmp_path):
         match=r"expected B to have shape \(20, 4, 4\), the "
         r"registration's 20 measurements, got \(19, 4, 4\)",
     ):
-        hybridreg.report(reg, sim.A, sim.B[:19], sim.C, tmp_path / "r.html")
+        hybridreg.write_report(reg, sim.A, sim.B[:19], sim.C, tmp_path / "r.html")
     with pytest.raises(ValueError, match=r"fixed\[3\]: lock label must be"):
-        hybridreg.report(
+        hybridreg.write_report(
             reg, sim.A, sim.B, sim.C, tmp_path / "r.html", fixed=["C"] * 3 + ["D"] + ["B"] * 16
         )
     assert not (tmp_path / "r.html").exists()
@@ -183,7 +183,7 @@ def test_report_names_what_it_was_given_wrong(sim, tmp_path):
 def test_dk_report_says_what_dk_does_not_estimate(sim, tmp_path):
     reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
     path = tmp_path / "dk.html"
-    hybridreg.report(reg, sim.A, sim.B, sim.C, path)
+    hybridreg.write_report(reg, sim.A, sim.B, sim.C, path)
     text = path.read_text(encoding="utf-8")
     assert "No error bars: the D-K method does not estimate them" in text
     assert "Observability: not analysed by this method" in text
@@ -199,7 +199,7 @@ def test_report_lists_the_warnings_and_what_is_undetermined(tmp_path):
     messages = [f"{w.category.__name__}: {w.message}" for w in caught]
     assert any(m.startswith("GaugeWarning") for m in messages)
     path = tmp_path / "triglide.html"
-    hybridreg.report(reg, sim.A, sim.B, sim.C, path, warnings=messages)
+    hybridreg.write_report(reg, sim.A, sim.B, sim.C, path, warnings=messages)
     text = path.read_text(encoding="utf-8")
     for message in messages:
         assert f"warning: {html.escape(message)}</li>" in text
@@ -344,7 +344,7 @@ def big_logs(tmp_path_factory):
 
 
 def test_the_3d_view_draws_a_few_hundred_frames_and_the_worst_ones(big_logs):
-    from hybridreg.report_figures import drawn_measurements, misfit_score, residual_figure
+    from hybridreg.report.figures import drawn_measurements, misfit_score, residual_figure
 
     sim, _ = big_logs
     reg = hybridreg.solve_pn(sim.A, sim.B, sim.C)
@@ -415,7 +415,7 @@ def _labels_apart(page) -> None:
 
 def test_the_noise_shown_is_the_one_the_cli_prints(tmp_path, sim):
     """ML: Registration.noise per stream; auto: the residuals' sigmas, as the CLI's text."""
-    from hybridreg.report import describe_noise
+    from hybridreg.report.page import describe_noise
 
     ml = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
     # sim's outlier pulls the fit without a robust loss: the verdict says so.
@@ -423,7 +423,7 @@ def test_the_noise_shown_is_the_one_the_cli_prints(tmp_path, sim):
         auto = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="auto")
     for name, reg in (("ml", ml), ("auto", auto)):
         path = tmp_path / f"{name}.html"
-        hybridreg.report(reg, sim.A, sim.B, sim.C, path, length_unit="mm")
+        hybridreg.write_report(reg, sim.A, sim.B, sim.C, path, length_unit="mm")
         text = path.read_text(encoding="utf-8")
         if reg.noise is not None:
             for line in describe_noise(reg.noise, "mm"):

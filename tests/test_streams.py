@@ -512,7 +512,7 @@ def test_eye_to_hand_frames_are_opencvs():
 @pytest.mark.filterwarnings("ignore:few_measurements:hybridreg.verdict.CautionWarning")
 def test_the_report_plots_the_streams_before_and_after_their_offsets(tmp_path):
     pytest.importorskip("plotly")
-    from hybridreg.report_streams import timeline_figure
+    from hybridreg.report.streams import timeline_figure
 
     logs = make_continuous_logs(3, stations=10, offsets=(0.15, -0.08))
     paths = write_continuous(tmp_path, logs)
@@ -535,5 +535,5 @@ def test_the_report_plots_the_streams_before_and_after_their_offsets(tmp_path):
     np.testing.assert_allclose(mid, data.times, atol=1e-6)
     report = tmp_path / "r.html"
     reg = hybridreg.solve_dk(data.A, data.B, data.C)
-    hybridreg.report(reg, data.A, data.B, data.C, report, streams=data, length_unit="m")
+    hybridreg.write_report(reg, data.A, data.B, data.C, report, streams=data, length_unit="m")
     assert 'id="stream-timeline"' in report.read_text()

@@ -145,7 +145,7 @@ def test_the_report_labels_lengths_with_the_unit(tmp_path, sim, unit):
     pytest.importorskip("plotly")
     reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
     path = tmp_path / "r.html"
-    hybridreg.report(reg, sim.A, sim.B, sim.C, path, length_unit=unit)
+    hybridreg.write_report(reg, sim.A, sim.B, sim.C, path, length_unit=unit)
     text = path.read_text(encoding="utf-8")
     assert text.count("Length unit: not declared") == (0 if unit else 1)
     label = unit or "length unit"
@@ -157,7 +157,7 @@ def test_the_report_refuses_an_unknown_unit_name(tmp_path, sim):
     pytest.importorskip("plotly")
     reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
     with pytest.raises(ValueError, match=r"length_unit: length unit must be one of m, mm, in"):
-        hybridreg.report(reg, sim.A, sim.B, sim.C, tmp_path / "r.html", length_unit="cm")
+        hybridreg.write_report(reg, sim.A, sim.B, sim.C, tmp_path / "r.html", length_unit="cm")
 
 
 def test_a_truth_in_millimetres_is_compared_in_the_data_unit(capsys, tmp_path, sim):

@@ -36,7 +36,7 @@ def main() -> int:
         for name, B in (("good", sim.B), ("inverted", np.linalg.inv(sim.B))):
             reg = hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed)
             page = os.path.join(tmp, f"{name}.html")
-            hybridreg.report(
+            hybridreg.write_report(
                 reg, sim.A, B, sim.C, page, length_unit="mm", title=f"hybridreg: {name} data"
             )
             result = browser.open(page, width=1100, elements=("#chain3d",))

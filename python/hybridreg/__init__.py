@@ -16,7 +16,7 @@ Frames, units and conventions are in the README. Public API:
 - :func:`analyze_solution`: observability and covariance at any X, Y, Z.
 - :func:`diagnose`, :func:`correct`: which stream is faulty and how (inverted,
   quaternion order, length unit, pairing), and the data with the fix applied.
-- :func:`report`: a self-contained HTML report (3D chain, residuals, error bars).
+- :func:`write_report`: a self-contained HTML report (3D chain, residuals, error bars).
 - :class:`Registration`, :class:`AxYbSolution`, :class:`Uncertainty`,
   :class:`Observability`, :class:`Verdict`, :class:`Finding`, :class:`Diagnosis`:
   result types (every Registration carries its verdict).
@@ -32,7 +32,7 @@ from hybridreg.io.streams import load_streams
 from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measurements
 from hybridreg.pn import solve_pn
 from hybridreg.registration import AxYbSolution, Registration
-from hybridreg.report import report
+from hybridreg.report import write_report
 from hybridreg.simulate import Simulation, simulate
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
 from hybridreg.verdict import CautionWarning, Finding, UnusableWarning, Verdict
@@ -59,7 +59,6 @@ __all__ = [
     "load",
     "load_streams",
     "plan_measurements",
-    "report",
     "save",
     "simulate",
     "solve_ax_yb",
@@ -68,5 +67,6 @@ __all__ = [
     "solve_pn",
     "solve_pn_batch",
     "suggest_measurements",
+    "write_report",
 ]
 __version__ = "0.1.0"

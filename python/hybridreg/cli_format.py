@@ -115,7 +115,7 @@ def _offset_lines(association: Dict[str, Any]) -> List[str]:
 
 def format_solve(report: Dict[str, Any]) -> str:
     from hybridreg.io.files import LENGTH_UNITS, unit_label, with_unit
-    from hybridreg.report import describe_noise
+    from hybridreg.report.page import describe_noise
 
     lines = [_verdict_line(report["verdict"])]
     lines.append(

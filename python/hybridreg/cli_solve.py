@@ -224,7 +224,7 @@ def run_solve(args) -> int:
 
         pyplot()  # fail before solving, not after it
     if args.report:
-        from hybridreg._html import plotly_io
+        from hybridreg.report.html import plotly_io
 
         plotly_io()  # fail before solving, not after it
     data, read_as, frames = load_input(args)
@@ -256,14 +256,14 @@ def run_solve(args) -> int:
     if args.plot:
         plot_residuals(args.plot, report)
     if args.report:
-        from hybridreg.report import report as html_report
+        from hybridreg.report import write_report
 
         sources = (
             [args.file or args.bag]
             if args.file or args.bag
             else [args.tracker, args.serial, args.parallel]
         )
-        html_report(
+        write_report(
             reg,
             data.A,
             data.B,

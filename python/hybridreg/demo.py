@@ -660,7 +660,7 @@ def run(
     if plots:
         pyplot()  # fail before the study, not after it
     if html:
-        from hybridreg._html import plotly_io
+        from hybridreg.report.html import plotly_io
 
         plotly_io()
     progress = Progress(trials * len(NOISE_PERCENTS), stream=progress_stream)

@@ -14,7 +14,7 @@ from typing import Dict, List, Sequence
 import numpy as np
 
 from hybridreg import demo
-from hybridreg._html import Page, esc, table
+from hybridreg.report.html import Page, esc, table
 
 SIGNIFICANT = 4  # digits kept of each residual embedded in the box plots
 

@@ -12,7 +12,7 @@ from typing import Any, Dict, List
 
 import numpy as np
 
-from hybridreg._html import esc
+from hybridreg.report.html import esc
 
 TIMELINE_ID = "stream-timeline"
 _COLOURS = {"tracker": "#444444", "serial": "#1f77b4", "parallel": "#d62728"}

@@ -1,6 +1,6 @@
 """The HTML report of a registration: the chain in 3D, the residuals, the answer.
 
-``hybridreg.report(registration, A, B, C, path)`` writes one self-contained HTML
+``hybridreg.write_report(registration, A, B, C, path)`` writes one self-contained HTML
 file (plotly.js inline, nothing loaded from elsewhere) that a user opens offline
 to check a registration by eye: do both sides of the chain, ``A_i X`` (what the
 tracker sees) and ``Y B_i Z C_i`` (what the robots' kinematics say), land on each
@@ -19,10 +19,9 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg._html import Page, decimals_for, esc, fmt, table
 from hybridreg.io.files import check_length_unit, unit_label, with_unit
 from hybridreg.io.rotations import pose_to_translation_quaternion
-from hybridreg.report_figures import (
+from hybridreg.report.figures import (
     AXIS_COLORS,
     LOCK_KINDS,
     LOCK_NAMES,
@@ -30,13 +29,14 @@ from hybridreg.report_figures import (
     drawn_measurements,
     residual_figure,
 )
+from hybridreg.report.html import Page, decimals_for, esc, fmt, table
 
 SCENE_ID = "chain3d"
 RESIDUALS_ID = "residuals"
 PAIR_CHUNK = 1024  # rows per block of the pairwise rotation-angle search
 
 
-def report(
+def write_report(
     registration,
     A,
     B,
@@ -106,7 +106,7 @@ def report(
     page.add(page.figure(residual_figure(registration, labels, length_unit), RESIDUALS_ID))
     page.add(_input_summary(A, B, C, labels, length_unit))
     if getattr(streams, "timeline", None) is not None:
-        from hybridreg.report_streams import timeline_section
+        from hybridreg.report.streams import timeline_section
 
         timeline_section(page, streams)
     page.write(path)

@@ -12,7 +12,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from hybridreg._html import decimals_for, rounded
+from hybridreg.report.html import decimals_for, rounded
 
 LOCK_KINDS = ("C", "B", "A", "")
 LOCK_NAMES = {
