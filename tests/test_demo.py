@@ -8,8 +8,9 @@ import os
 
 import numpy as np
 import pytest
-from hybridreg import cli, demo
+from hybridreg import cli
 from hybridreg.dk import solve_dk
+from hybridreg.study import plots, trials
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 # Noise-free data: every solution fits to round-off and recovers the truth.
@@ -31,7 +32,7 @@ def stub_pn(monkeypatch):
 
 
 def check_outputs(out_dir, stdout):
-    for name in demo.PLOT_FILES:
+    for name in plots.PLOT_FILES:
         assert (out_dir / name).read_bytes()[:8] == PNG_MAGIC, name
     tables = (out_dir / "tables.txt").read_text()
     for heading in (
@@ -43,7 +44,7 @@ def check_outputs(out_dir, stdout):
     for paper_ms in ("629.6", "720.0", "668.2", "698.5", "409.0", "5404.9", "15112.2", "24880.6"):
         assert paper_ms in tables
     results = json.loads((out_dir / "results.json").read_text())
-    assert [level["noise_percent"] for level in results["levels"]] == list(demo.NOISE_PERCENTS)
+    assert [level["noise_percent"] for level in results["levels"]] == list(trials.NOISE_PERCENTS)
     assert f"to {os.path.abspath(out_dir)}/" in stdout
     return results
 
@@ -73,12 +74,12 @@ def test_fast_demo_writes_pngs_and_tables(capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 0 and err == ""
     results = check_outputs(tmp_path / "out", out)
-    assert results["trials"] == demo.FAST_TRIALS
+    assert results["trials"] == trials.FAST_TRIALS
 
 
 def test_study_properties():
-    study = demo.run_study(trials=STUDY_TRIALS, seed=10)
-    for s in demo.METHODS:
+    study = trials.run_study(trials=STUDY_TRIALS, seed=10)
+    for s in trials.METHODS:
         run = study.get(0.0, s)
         assert not run.failures
         assert run.pooled("rotation").max() < EXACT_RESIDUAL
@@ -101,14 +102,14 @@ def test_progress_line_only_on_a_terminal():
             return True
 
     quiet = stdio.StringIO()
-    progress = demo.Progress(3, stream=quiet)
+    progress = trials.Progress(3, stream=quiet)
     for _ in range(3):
         progress.step("noise 1 %")
     progress.close()
     assert quiet.getvalue() == ""
 
     terminal = Terminal()
-    progress = demo.Progress(3, stream=terminal)
+    progress = trials.Progress(3, stream=terminal)
     progress.step("noise 1 %")
     progress.step("noise 1 %")
     assert terminal.getvalue().startswith("\r") and "2/3 noise 1 %" in terminal.getvalue()
@@ -118,6 +119,8 @@ def test_progress_line_only_on_a_terminal():
 
 def test_frobenius_and_degrees_are_inverse():
     deg = np.array([0.0, 0.1, 10.0, 90.0, 179.0])
-    np.testing.assert_allclose(demo.frobenius_to_deg(demo.deg_to_frobenius(deg)), deg, atol=1e-9)
+    np.testing.assert_allclose(
+        trials.frobenius_to_deg(trials.deg_to_frobenius(deg)), deg, atol=1e-9
+    )
     # ||R||_F of a 90 degree rotation difference is 2 (2 sqrt 2 sin 45 deg).
-    assert float(demo.deg_to_frobenius(90.0)) == pytest.approx(2.0)
+    assert float(trials.deg_to_frobenius(90.0)) == pytest.approx(2.0)

@@ -13,9 +13,11 @@ import sys
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import cli, demo
+from hybridreg import cli
 from hybridreg.report.figures import chain_figure
 from hybridreg.report.page import RESIDUALS_ID, SCENE_ID
+from hybridreg.study import demo
+from hybridreg.study.plots import PLOT_FILES
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), os.pardir, "tools"))
 import headless  # noqa: E402  (tools/headless.py)
@@ -243,7 +245,7 @@ def test_demo_report_embeds_the_figures(study_report):
     text = study_report.read_text(encoding="utf-8")
     assert external_references(study_report) == []
     images = [r for tag, r in references(study_report) if tag == "img"]
-    assert len(images) == len(demo.PLOT_FILES)
+    assert len(images) == len(PLOT_FILES)
     assert all(r.startswith("data:image/png;base64,") for r in images)
     assert text.count("plotly.js v") == 1
     assert 'id="fig4"' in text and 'id="fig5"' in text and "Table I" in text

@@ -129,7 +129,8 @@ def _positive_float(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     from hybridreg import __version__, cli_commands, cli_solve
-    from hybridreg.demo import DEFAULT_OUT, DEFAULT_TRIALS, FAST_TRIALS
+    from hybridreg.study.demo import DEFAULT_OUT
+    from hybridreg.study.trials import DEFAULT_TRIALS, FAST_TRIALS
 
     parser = _Parser(
         prog=PROG,

@@ -14,11 +14,12 @@ from hybridreg.cli import PROG, _one_line, parse_noise
 
 
 def run_demo(args) -> int:
-    from hybridreg import demo
+    from hybridreg.study import demo
+    from hybridreg.study.trials import DEFAULT_TRIALS, FAST_TRIALS
 
     if args.fast and args.trials is not None:
         raise ValueError("--fast and --trials exclude each other")
-    trials = demo.FAST_TRIALS if args.fast else (args.trials or demo.DEFAULT_TRIALS)
+    trials = FAST_TRIALS if args.fast else (args.trials or DEFAULT_TRIALS)
     demo.run(
         trials=trials, seed=args.seed, out_dir=args.out, plots=not args.no_plots, html=args.report
     )

@@ -230,8 +230,8 @@ def format_solve(report: Dict[str, Any]) -> str:
 
 def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     """Per-measurement residual bars, coloured by lock group, outliers marked."""
-    from hybridreg.demo import pyplot
     from hybridreg.io.files import atomic_write, unit_label
+    from hybridreg.study.plots import pyplot
 
     plt = pyplot()
 

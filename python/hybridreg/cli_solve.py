@@ -173,7 +173,7 @@ def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[st
     if hasattr(data, "skipped"):
         report["association"] = association_report(data)
     if truth is not None:
-        from hybridreg.demo import ground_truth_errors
+        from hybridreg.study.trials import ground_truth_errors
 
         translational = truth.get("settings", {}).get("parallel") == "translational"
         errors = ground_truth_errors(
@@ -220,7 +220,7 @@ def run_solve(args) -> int:
         parse_weighting(args.weighting)
     _check_outputs(args)
     if args.plot:
-        from hybridreg.demo import pyplot
+        from hybridreg.study.plots import pyplot
 
         pyplot()  # fail before solving, not after it
     if args.report:

@@ -13,8 +13,8 @@ from typing import Dict, List, Sequence
 
 import numpy as np
 
-from hybridreg import demo
 from hybridreg.report.html import Page, esc, table
+from hybridreg.study import plots, tables, trials
 
 SIGNIFICANT = 4  # digits kept of each residual embedded in the box plots
 
@@ -33,20 +33,20 @@ def _noise_label(p: float) -> str:
 
 
 def write_study_report(study, path: str, figures: Sequence[str] = ()) -> None:
-    """Write the study ``study`` (from :func:`hybridreg.demo.run_study`) to ``path``;
+    """Write the study ``study`` (from :func:`hybridreg.study.trials.run_study`) to ``path``;
     ``figures`` are the demo's PNG files, shown beside the interactive plots."""
     pngs = {os.path.basename(f): f for f in figures}
     page = Page(
         f"hybridreg demo: the paper's Section 5 study, {study.trials} trials per noise level"
     )
     page.add(f"<h1>{esc(page.title)}</h1>")
-    header, _, _ = demo.format_report(study).partition("\n\n")
+    header, _, _ = tables.format_report(study).partition("\n\n")
     page.add(f"<pre>{esc(header)}</pre>")
     page.add('<h2 id="table1">Mean solve time per trial, ms (Table I analogue)</h2>')
     page.add(_time_table(study))
     for figure_no, what, unit, png in (
-        (4, "rotation", "||R||_F", demo.PLOT_FILES[0]),
-        (5, "translation", "||T|| (mm)", demo.PLOT_FILES[1]),
+        (4, "rotation", "||R||_F", plots.PLOT_FILES[0]),
+        (5, "translation", "||T|| (mm)", plots.PLOT_FILES[1]),
     ):
         page.add(f'<h2 id="fig{figure_no}">Fig. {figure_no}: {what} residuals</h2>')
         box = page.figure(_boxes(study, what, unit, figure_no), f"fig{figure_no}")
@@ -54,11 +54,11 @@ def write_study_report(study, path: str, figures: Sequence[str] = ()) -> None:
         page.add(
             f'<p class="muted">The same as the demo\'s {esc(png)}:</p>' + _image(pngs.get(png))
         )
-    if demo.PLOT_FILES[2] in pngs:
+    if plots.PLOT_FILES[2] in pngs:
         page.add('<h2 id="errors">Ground-truth errors (not in the paper)</h2>')
-        page.add(_image(pngs[demo.PLOT_FILES[2]]))
+        page.add(_image(pngs[plots.PLOT_FILES[2]]))
     page.add('<h2 id="tables">All tables</h2>')
-    page.add(f"<pre>{esc(demo.format_report(study))}</pre>")
+    page.add(f"<pre>{esc(tables.format_report(study))}</pre>")
     page.write(path)
 
 
@@ -68,7 +68,7 @@ def _time_table(study) -> str:
     for label, key, paper in (
         ("D-K", "dk", "dk"),
         ("PN (paper) from D-K", "pn_paper", None),
-        ("PN (paper), multistart", demo.MULTISTART, "pn"),
+        ("PN (paper), multistart", trials.MULTISTART, "pn"),
         ("PN (auto) from D-K", "pn_auto", None),
         ("PN (ml) from D-K", "pn_ml", None),
     ):
@@ -78,8 +78,8 @@ def _time_table(study) -> str:
         )
         if paper is not None:
             theirs = [
-                demo.PAPER_TIME_MS[paper][demo.NOISE_PERCENTS.index(p)]
-                if p in demo.NOISE_PERCENTS
+                trials.PAPER_TIME_MS[paper][trials.NOISE_PERCENTS.index(p)]
+                if p in trials.NOISE_PERCENTS
                 else None
                 for p in levels
             ]
@@ -132,14 +132,14 @@ def _boxes(study, what: str, unit: str, figure_no: int) -> Dict:
                 "xanchor": "center",
             }
         )
-        for s in demo.SOLUTIONS:
+        for s in trials.SOLUTIONS:
             values = study.get(p, s).pooled(what)
             traces.append(
                 {
                     "type": "box",
                     "y": significant(values),
-                    "name": demo.LABELS[s],
-                    "marker": {"color": demo.COLORS[s], "size": 3},
+                    "name": trials.LABELS[s],
+                    "marker": {"color": plots.COLORS[s], "size": 3},
                     "boxmean": True,
                     "boxpoints": "outliers",
                     "xaxis": f"x{axis}",
