@@ -1,5 +1,5 @@
 """Side-by-side timings on the same data: hybridreg (C++ core from Python), the NumPy/SciPy
-reference (hybridreg.reference) and OpenCV's calibrateRobotWorldHandEye (LI, SHAH) on the
+reference (tests/reference.py) and OpenCV's calibrateRobotWorldHandEye (LI, SHAH) on the
 AX=YB sub-problem, and each public call against the core's own timing of the same calls.
 Prints markdown tables of median times and ratios (with the targets), and the machine.
 
@@ -33,9 +33,12 @@ import warnings
 # the n = 20000 ML solve 1.25 s instead of 0.97 s (one run each way).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+# The NumPy reference lives next to the tests that check the core against it.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+
 import hybridreg  # noqa: E402
 import numpy as np  # noqa: E402
-from hybridreg import reference  # noqa: E402
+import reference  # noqa: E402
 
 try:
     import cv2

@@ -13,7 +13,7 @@ The oracle
 ----------
 An independent statement of the maximum-likelihood estimate under the true
 noise, written here in NumPy/SciPy and sharing no code with the core or with
-``hybridreg.reference``:
+``tests/reference.py``:
 
 - Unknowns: X, Y, Z and one pose G per lock group (the locked stream's true
   pose: C0 for 'C', B0 for 'B', A0 for 'A').

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import reference
+import reference
 
 IDENTITY_TOL = 1e-12
 SEEDS = range(5)

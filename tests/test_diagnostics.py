@@ -8,8 +8,9 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
+import reference
 from conftest import core_options, pose_errors, rotation_error_deg
-from hybridreg import _core, reference
+from hybridreg import _core
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.io.rotations import rotvec_to_matrix

@@ -8,8 +8,8 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
+import reference
 from conftest import pose_errors, remove_tool_gauge
-from hybridreg import reference
 
 EXACT_DEG = 1e-8
 EXACT_MM = 1e-8

@@ -14,7 +14,7 @@ import pathlib
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg.simulate import perturb_relative
+from hybridreg.simulation import perturb_relative
 
 _PATH = pathlib.Path(__file__).resolve().parents[1] / "bench" / "efficiency.py"
 _SPEC = importlib.util.spec_from_file_location("efficiency", _PATH)

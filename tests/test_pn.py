@@ -8,8 +8,9 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
+import reference
 from conftest import core_options
-from hybridreg import _core, reference
+from hybridreg import _core
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning
 from hybridreg.io.rotations import rotation_angles_deg, rotvec_to_matrix

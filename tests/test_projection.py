@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hybridreg import reference
+import reference
 from hybridreg._core import _testing
 from hybridreg.io.rotations import rotvec_to_matrix
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hybridreg import _core
 from hybridreg.io.rotations import matrix_to_angle_axis, rotation_angles_deg, rotvec_to_matrix
-from hybridreg.simulate import (
+from hybridreg.simulation import (
     OUTLIER_ROTATION_DEG,
     OUTLIER_TRANSLATION_MM,
     Simulation,

@@ -7,8 +7,9 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
+import reference
 from conftest import core_options
-from hybridreg import _core, reference
+from hybridreg import _core
 from hybridreg._core import _testing
 from hybridreg.io.rotations import rotvec_to_matrix
 from hybridreg.uncertainty import nees, tangent_error

@@ -9,7 +9,7 @@ import warnings
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import reference
+import reference
 from scipy.spatial.transform import Rotation
 
 MAX_ROTATION_DEG = 1e-6

@@ -33,7 +33,7 @@ from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measureme
 from hybridreg.pn import solve_pn
 from hybridreg.registration import AxYbSolution, Registration
 from hybridreg.report import write_report
-from hybridreg.simulate import Simulation, simulate
+from hybridreg.simulation import Simulation, simulate
 from hybridreg.uncertainty import Observability, Uncertainty, analyze_solution
 from hybridreg.verdict import CautionWarning, Finding, UnusableWarning, Verdict
 

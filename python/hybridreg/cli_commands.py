@@ -40,7 +40,7 @@ def _describe_noise(noise: Dict[str, Any]) -> str:
 
 def run_simulate(args) -> int:
     from hybridreg.io import files as io
-    from hybridreg.simulate import simulate
+    from hybridreg.simulation import simulate
 
     io.file_format(args.out)
     truth = args.truth or io.truth_path(args.out)

@@ -173,7 +173,7 @@ def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[st
     if hasattr(data, "skipped"):
         report["association"] = association_report(data)
     if truth is not None:
-        from hybridreg.study.trials import ground_truth_errors
+        from hybridreg.simulation import ground_truth_errors
 
         translational = truth.get("settings", {}).get("parallel") == "translational"
         errors = ground_truth_errors(

@@ -12,8 +12,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg import _core
-from hybridreg.io.rotations import rotation_angles_deg
-from hybridreg.simulate import simulate
+from hybridreg.simulation import ground_truth_errors, simulate
 
 NOISE_PERCENTS = (0.0, 0.5, 1.0, 2.0)
 # Table I of the paper: average computation time (ms), MATLAB on a 3.2 GHz
@@ -59,29 +58,6 @@ def frobenius_to_deg(r):
 def deg_to_frobenius(deg):
     deg = np.asarray(deg, dtype=float)
     return _core.deg_to_frobenius(deg.reshape(-1)).reshape(deg.shape)
-
-
-def ground_truth_errors(
-    X, Y, Z, X_true, Y_true, Z_true, translational: bool = False
-) -> Dict[str, Tuple[float, float]]:
-    """Rotation (deg) and translation (length unit) error of X, Y and Z.
-
-    With a purely translational parallel manipulator ``X Trans(g)``,
-    ``Z Trans(g)`` fit the data for any ``g``: the ``g`` that maps X's
-    translation onto the truth is applied to X and Z first, so the
-    translation errors measure only what the data determine.
-    """
-    X, Z = np.asarray(X, dtype=float), np.asarray(Z, dtype=float)
-    if translational:
-        g = X[:3, :3].T @ (X_true[:3, 3] - X[:3, 3])
-        shift = np.eye(4)
-        shift[:3, 3] = g
-        X, Z = X @ shift, Z @ shift
-    out = {}
-    for name, T, T0 in (("X", X, X_true), ("Y", Y, Y_true), ("Z", Z, Z_true)):
-        rot = float(rotation_angles_deg(T0[:3, :3], np.asarray(T)[:3, :3]))
-        out[name] = (rot, float(np.linalg.norm(np.asarray(T)[:3, 3] - T0[:3, 3])))
-    return out
 
 
 @dataclass

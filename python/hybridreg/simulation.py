@@ -25,11 +25,11 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from hybridreg.io.rotations import matrix_to_angle_axis, rotvec_to_matrix
+from hybridreg.io.rotations import matrix_to_angle_axis, rotation_angles_deg, rotvec_to_matrix
 
 # Gross errors of the outlier injector (simulator units: degrees, mm): the
 # reading of A is rotated by an angle uniform in OUTLIER_ROTATION_DEG about a
@@ -324,3 +324,26 @@ def simulate(
         "length_unit": "mm",
     }
     return Simulation(A, B, C, fixed, X, Y, Z, outliers=outlier_idx, settings=settings)
+
+
+def ground_truth_errors(
+    X, Y, Z, X_true, Y_true, Z_true, translational: bool = False
+) -> Dict[str, Tuple[float, float]]:
+    """Rotation (deg) and translation (length unit) error of X, Y and Z.
+
+    With a purely translational parallel manipulator ``X Trans(g)``,
+    ``Z Trans(g)`` fit the data for any ``g``: the ``g`` that maps X's
+    translation onto the truth is applied to X and Z first, so the
+    translation errors measure only what the data determine.
+    """
+    X, Z = np.asarray(X, dtype=float), np.asarray(Z, dtype=float)
+    if translational:
+        g = X[:3, :3].T @ (X_true[:3, 3] - X[:3, 3])
+        shift = np.eye(4)
+        shift[:3, 3] = g
+        X, Z = X @ shift, Z @ shift
+    out = {}
+    for name, T, T0 in (("X", X, X_true), ("Y", Y, Y_true), ("Z", Z, Z_true)):
+        rot = float(rotation_angles_deg(T0[:3, :3], np.asarray(T)[:3, :3]))
+        out[name] = (rot, float(np.linalg.norm(np.asarray(T)[:3, 3] - T0[:3, 3])))
+    return out
