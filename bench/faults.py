@@ -26,7 +26,7 @@ import tempfile
 
 import hybridreg
 import numpy as np
-from hybridreg import cli
+from hybridreg.cli import app as cli
 from hybridreg.diagnosis import invert, reorder_quaternions, scale_lengths
 from hybridreg.io import files as io
 

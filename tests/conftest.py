@@ -51,7 +51,7 @@ def core_options(cls, **fields):
 
 def run(capsys, *argv):
     """The command line in-process, main(argv): (exit code, stdout, stderr)."""
-    from hybridreg import cli
+    from hybridreg.cli import app as cli
 
     code = cli.main([str(a) for a in argv])
     out, err = capsys.readouterr()

@@ -8,7 +8,7 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import pose_errors, run
-from hybridreg import cli
+from hybridreg.cli.args import EXIT_STRICT
 from hybridreg.diagnosis import reorder_quaternions
 from hybridreg.io import files as io
 
@@ -61,7 +61,7 @@ def test_strict_exits_3_with_the_cause_and_writes_nothing(capsys, tmp_path, case
     path = _path(case, tmp_path)
     out_json = tmp_path / "out.json"
     code, out, err = run(capsys, "solve", path, *CASES[case][1], "--strict", "--json", out_json)
-    assert code == cli.EXIT_STRICT
+    assert code == EXIT_STRICT
     assert out == "" and not out_json.exists()
     for word in CASES[case][2]:
         assert word in err, err
@@ -117,7 +117,7 @@ def test_a_locked_parallel_manipulator_is_named_as_the_cause(capsys, tmp_path):
     path = tmp_path / "locked.csv"
     io.save(path, sim.A, sim.B, sim.C, sim.fixed)
     code, out, err = run(capsys, "solve", path, "--strict")
-    assert code == cli.EXIT_STRICT
+    assert code == EXIT_STRICT
     assert "a locked stream: the parallel manipulator (C) was locked in every measurement" in err
     assert "only translates" not in err
 
@@ -147,7 +147,7 @@ def test_a_scalar_first_tum_log_is_caught(capsys, tmp_path):
         *log_options(paths),
         "--strict",
     )
-    assert code == cli.EXIT_STRICT and out == ""
+    assert code == EXIT_STRICT and out == ""
     assert "Every stream fits with its quaternions read as wxyz" in err
     assert "--quat-order wxyz" in err
     code, out, err = run(capsys, "solve", *log_options(paths), "--quat-order", "wxyz", "--strict")

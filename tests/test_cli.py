@@ -12,7 +12,8 @@ import hybridreg
 import numpy as np
 import pytest
 from conftest import run
-from hybridreg import cli, cli_solve
+from hybridreg.cli import solve as cli_solve
+from hybridreg.cli.args import parse_noise
 from hybridreg.io import files as io
 from hybridreg.io import rotations
 from hybridreg.io.rotations import rotation_angles_deg
@@ -397,7 +398,7 @@ def test_a_failed_simulate_leaves_no_data_without_truth(capsys, tmp_path, monkey
     ],
 )
 def test_noise_spec(text, expected):
-    assert cli.parse_noise(text) == expected
+    assert parse_noise(text) == expected
 
 
 def test_to_jsonable_handles_numpy_dataclasses_and_nan():

@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 import pytest
-from hybridreg import cli
+from hybridreg.cli import app as cli
 from hybridreg.dk import solve_dk
 from hybridreg.study import plots, trials
 

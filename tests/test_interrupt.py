@@ -91,7 +91,7 @@ def test_cli_exits_130_and_writes_nothing(tmp_path, delay_s):
     argv = ["solve", str(data), "--weighting", "ml", "--json", str(out)]
     child = f"""
 import sys
-from hybridreg.cli import main
+from hybridreg.cli.app import main
 print("ready", flush=True)
 sys.exit(main({argv!r}))
 """

@@ -8,7 +8,7 @@ import re
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import cli
+from hybridreg.cli import app as cli
 from hybridreg.io import files as io
 from hybridreg.io import rotations
 from hybridreg.io.rotations import rotvec_to_matrix

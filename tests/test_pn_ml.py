@@ -94,7 +94,7 @@ def test_noise_without_ml_is_refused():
 def test_cli_solves_with_ml_and_reports_the_noise(tmp_path, capsys):
     import json
 
-    from hybridreg import cli
+    from hybridreg.cli import app as cli
 
     sim = hybridreg.simulate(seed=2, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
     data = tmp_path / "d.csv"

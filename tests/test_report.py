@@ -13,7 +13,7 @@ import sys
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg import cli
+from hybridreg.cli import app as cli
 from hybridreg.report.figures import chain_figure
 from hybridreg.report.page import RESIDUALS_ID, SCENE_ID
 from hybridreg.study import demo

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import pose_errors
 from hybridreg import _core
+from hybridreg.cli.args import EXIT_STRICT
 from hybridreg.diagnosis import correct, diagnose, invert, reorder_quaternions, scale_lengths
 from hybridreg.verdict import CautionWarning, UnusableWarning
 
@@ -267,12 +268,11 @@ def test_the_cli_names_the_fix_and_the_fix_solves(capsys, tmp_path):
     import json
 
     from conftest import run
-    from hybridreg import cli
 
     sim = hybridreg.simulate(10, 10, seed=14, noise_deg=0.05, noise_mm=0.2)
     path = _write(tmp_path, sim.A, invert(sim.B), scale_lengths(sim.C, 0.001), sim.fixed)
     code, out, err = run(capsys, "solve", path, "--strict")
-    assert code == cli.EXIT_STRICT and out == ""
+    assert code == EXIT_STRICT and out == ""
     assert err.startswith("hybridreg: strict: misfit: the fit does not explain the data")
     out_json = tmp_path / "out.json"
     # Two faults: one named at a time; after its fix the other is named.

@@ -1,5 +1,5 @@
 """``python -m hybridreg``: the same command as the ``hybridreg`` console script."""
 
-from hybridreg.cli import main
+from hybridreg.cli.app import main
 
 raise SystemExit(main())

@@ -17,7 +17,7 @@ import fuzzing
 import hybridreg
 import numpy as np
 import pytest
-from hybridreg.cli import main
+from hybridreg.cli.app import main
 from hypothesis import given
 from hypothesis import strategies as st
 

@@ -11,8 +11,8 @@ from typing import Any, Dict
 
 import numpy as np
 
-from hybridreg.cli import EXIT_STRICT, PROG, _option, parse_weighting
-from hybridreg.cli_format import format_solve, plot_residuals
+from hybridreg.cli.args import EXIT_STRICT, PROG, option_flag, parse_weighting
+from hybridreg.cli.text import format_solve, plot_residuals
 
 _PN_ONLY = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
 
@@ -25,7 +25,7 @@ def _check_method_options(args) -> None:
     for name in wrong:
         if getattr(args, name) is not None:
             other = "dk" if args.method == "pn" else "pn"
-            raise ValueError(f"{_option(name)} applies to --method {other} only")
+            raise ValueError(f"{option_flag(name)} applies to --method {other} only")
     if args.seed is not None and args.init != "multistart":
         raise ValueError("--seed applies to --init multistart only (the D-K start is not random)")
 
@@ -208,12 +208,8 @@ def _check_outputs(args) -> None:
 
 
 def run_solve(args) -> int:
-    from hybridreg.cli_hand_eye import hand_eye_requested, run_hand_eye
-    from hybridreg.cli_inputs import error_bars, findings, load_input
+    from hybridreg.cli.inputs import error_bars, findings, load_input
     from hybridreg.io import files as io
-
-    if hand_eye_requested(args):  # --tracker and --serial only: A X = Y B
-        return run_hand_eye(args)
 
     _check_method_options(args)
     if args.weighting is not None:

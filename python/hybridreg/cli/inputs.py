@@ -1,6 +1,6 @@
 """The ``solve`` command's inputs and checks: logs, bags, quaternion order, error bars.
 
-Kept out of cli.py so that the command's main flow stays short: what to read
+Kept out of solve.py so that the command's main flow stays short: what to read
 (a combined file, one log per device, or a bag), which options apply to it,
 and the one-line warnings of the checks against silent failure.
 """
@@ -16,7 +16,7 @@ from typing import Any, Dict, List, NamedTuple, Optional
 
 import numpy as np
 
-from hybridreg.cli import EXIT_STRICT, _option, _positive_float
+from hybridreg.cli.args import EXIT_STRICT, option_flag, positive_float
 
 
 def add_stream_arguments(solve) -> None:
@@ -47,7 +47,7 @@ def add_stream_arguments(solve) -> None:
     )
     logs.add_argument(
         "--max-dt",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="S",
         help=f"seconds within which one measurement's readings lie (default {DEFAULT_MAX_DT:g})",
@@ -95,7 +95,7 @@ def _stream_value(option: str, text: str, parse):
 
 def _factor(text: str) -> float:
     try:
-        return _positive_float(text)
+        return positive_float(text)
     except argparse.ArgumentTypeError:
         raise ValueError(f"expected a positive factor, got {text!r}") from None
 
@@ -141,7 +141,7 @@ def add_continuous_arguments(logs) -> None:
     )
     logs.add_argument(
         "--max-gap",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="longest gap between readings that interpolation bridges "
@@ -238,7 +238,9 @@ def _check_input_choice(args) -> None:
         continuous = ("max_dt", "segments", "time_offset", "max_gap")
         for name in ("format", "euler") + (() if args.bag else continuous):
             if getattr(args, name) is not None:
-                raise ValueError(f"{_option(name)} applies to --tracker/--serial/--parallel logs")
+                raise ValueError(
+                    f"{option_flag(name)} applies to --tracker/--serial/--parallel logs"
+                )
     if args.bag is None:
         _no_bag_options(args)
 

@@ -8,7 +8,7 @@ import sys
 import warnings
 from typing import Any, Dict, List
 
-from hybridreg.cli import PROG, _one_line, parse_noise
+from hybridreg.cli.args import PROG, one_line, parse_noise
 
 # --- demo ---------------------------------------------------------------------
 
@@ -106,7 +106,7 @@ def run_plan(args) -> int:
             length_unit=unit,
         )
     for w in caught:
-        print(f"{PROG}: warning: {w.category.__name__}: {_one_line(w.message)}", file=sys.stderr)
+        print(f"{PROG}: warning: {w.category.__name__}: {one_line(w.message)}", file=sys.stderr)
     print(format_plan(plan, args.candidates, len(candidates.lines)))
     if args.out is not None:
         io.atomic_write(args.out, lambda f: write_plan(f, plan))

@@ -17,7 +17,7 @@ from typing import Any, Dict, List, NamedTuple
 
 import numpy as np
 
-from hybridreg.cli import EXIT_STRICT, PROG, _one_line, _option
+from hybridreg.cli.args import EXIT_STRICT, PROG, one_line, option_flag
 
 # Options of the three-device solve that the closed-form AX = YB does not have.
 _NOT_HERE = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
@@ -39,13 +39,13 @@ def _check_options(args) -> None:
     for name in _NOT_HERE + _NOT_HERE_OUTPUTS:
         if getattr(args, name, None) is not None:
             raise ValueError(
-                f"{_option(name)} applies to three devices (--parallel); two logs are "
+                f"{option_flag(name)} applies to three devices (--parallel); two logs are "
                 "solved by the closed-form AX = YB"
             )
 
 
 class _Bars(NamedTuple):
-    """Rows X, Y of the one-sigma error bars (as cli_solve's _pose_summary reads them)."""
+    """Rows X, Y of the one-sigma error bars (as solve's _pose_summary reads them)."""
 
     rotation_std_deg: np.ndarray
     translation_std: np.ndarray
@@ -69,7 +69,7 @@ def _error_bars(A, B, X, Y):
 
 
 def _report(args, data, sol, residuals, bars, messages: List[str]) -> Dict[str, Any]:
-    from hybridreg.cli_solve import _pose_summary, association_report, to_jsonable
+    from hybridreg.cli.solve import _pose_summary, association_report, to_jsonable
 
     rot_deg = np.asarray(residuals.rotation_deg).ravel()
     trans = np.asarray(residuals.translation).ravel()
@@ -101,7 +101,7 @@ def _report(args, data, sol, residuals, bars, messages: List[str]) -> Dict[str, 
 
 
 def _format(report: Dict[str, Any]) -> str:
-    from hybridreg.cli_format import _offset_lines
+    from hybridreg.cli.text import _offset_lines
 
     unit = report["length_unit"] or "length unit"
     lines = [
@@ -140,8 +140,8 @@ def _format(report: Dict[str, Any]) -> str:
 
 def run_hand_eye(args) -> int:
     from hybridreg import _core
-    from hybridreg.cli_inputs import load_input
-    from hybridreg.cli_solve import _check_outputs
+    from hybridreg.cli.inputs import load_input
+    from hybridreg.cli.solve import _check_outputs
     from hybridreg.dk import solve_ax_yb
     from hybridreg.io import files as io
 
@@ -157,7 +157,7 @@ def run_hand_eye(args) -> int:
     residuals = _core.compute_residuals(data.A, data.B, data.C, sol.X, sol.Y, identity)
     bars = _error_bars(data.A, data.B, sol.X, sol.Y)
     messages = list(data.warnings) + [
-        f"{w.category.__name__}: {_one_line(w.message)}" for w in caught
+        f"{w.category.__name__}: {one_line(w.message)}" for w in caught
     ]
     tag = "strict" if args.strict else "warning"
     for message in messages:

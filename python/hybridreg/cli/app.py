@@ -1,27 +1,28 @@
 """The ``hybridreg`` command: ``demo``, ``simulate``, ``solve`` and ``plan``.
 
-This module parses the arguments and runs a command: ``cli_solve`` (with ``cli_format``)
-does ``solve``, ``cli_commands`` the others. Errors (bad arguments, unreadable or malformed
-files) print one line, ``hybridreg: error: ...``, on stderr and exit with status 2. Only the
-standard library is imported before ``main`` starts, so Ctrl-C at any moment exits with
-status 130.
+This module parses the arguments and runs a command: ``solve`` (with ``text``) and
+``hand_eye`` do ``solve``, ``commands`` the others; ``args`` holds what they share. Errors
+(bad arguments, unreadable or malformed files) print one line, ``hybridreg: error: ...``, on
+stderr and exit with status 2. Only the standard library is imported before ``main`` starts,
+so Ctrl-C at any moment exits with status 130.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
-import re
 import sys
-from typing import Dict, Optional, Sequence
+from typing import Optional, Sequence
 
-PROG = "hybridreg"
-
-
-EXIT_USAGE = 2
-
-
-EXIT_STRICT = 3  # --strict: a check against silent failure fired
+from hybridreg.cli.args import (
+    EXIT_USAGE,
+    PROG,
+    add_length_unit_argument,
+    count,
+    one_line,
+    positive_count,
+    positive_float,
+    seed_number,
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -31,104 +32,12 @@ class _Parser(argparse.ArgumentParser):
         raise ValueError(f"{message} (see '{self.prog} --help')")
 
 
-# --- argument types -----------------------------------------------------------
-
-_NOISE_ITEM = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(deg|mm)\s*$")
-
-
-def parse_noise(text: str) -> Dict[str, float]:
-    """'1%' -> {'noise_percent': 1}; '0.1deg,0.5mm' -> {'noise_deg': .., 'noise_mm': ..}."""
-    spec = text.strip()
-    bad = (
-        f"--noise: expected a percentage like 1% or absolute levels like 0.1deg,0.5mm "
-        f"(or 0 for none), got {text!r}"
-    )
-    if spec.lower() in ("0", "none"):
-        return {}
-    if spec.endswith("%"):
-        try:
-            value = float(spec[:-1])
-        except ValueError:
-            raise ValueError(bad) from None
-        if not math.isfinite(value) or value < 0.0:
-            raise ValueError(bad)
-        return {"noise_percent": value}
-    out: Dict[str, float] = {}
-    for item in spec.split(","):
-        match = _NOISE_ITEM.match(item)
-        if not match:
-            raise ValueError(bad)
-        key = "noise_deg" if match.group(2) == "deg" else "noise_mm"
-        if key in out:
-            raise ValueError(f"--noise: {match.group(2)} given twice in {text!r}")
-        out[key] = float(match.group(1))
-    return out
-
-
-def parse_weighting(text: str):
-    """'auto', 'paper', 'ml', a float (w_rot) or 'w_rot,w_trans'."""
-    if text in ("auto", "paper", "ml"):
-        return text
-    try:
-        parts = [float(p) for p in text.split(",")]
-    except ValueError:
-        parts = []
-    if len(parts) == 1:
-        return parts[0]
-    if len(parts) == 2:
-        return (parts[0], parts[1])
-    raise ValueError(f"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got {text!r}")
-
-
-def _integer(text: str, minimum: int, what: str = "an integer") -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = minimum - 1
-    if value < minimum:
-        raise argparse.ArgumentTypeError(f"expected {what} >= {minimum}, got {text!r}")
-    return value
-
-
-def _count(text: str) -> int:
-    return _integer(text, 0)
-
-
-def _positive_count(text: str) -> int:
-    return _integer(text, 1)
-
-
-def _seed(text: str) -> int:
-    return _integer(text, 0, "an integer seed")
-
-
-def add_length_unit_argument(parser) -> None:
-    from hybridreg.io.files import LENGTH_UNITS
-
-    parser.add_argument(
-        "--length-unit",
-        choices=tuple(LENGTH_UNITS),
-        default=None,
-        help="unit of the input's lengths, for a file that does not declare it "
-        "(# length_unit: mm); one that does must agree",
-    )
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
 # --- parser -------------------------------------------------------------------
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from hybridreg import __version__, cli_commands, cli_solve
+    from hybridreg import __version__
+    from hybridreg.cli import commands
     from hybridreg.study.demo import DEFAULT_OUT
     from hybridreg.study.trials import DEFAULT_TRIALS, FAST_TRIALS
 
@@ -152,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument(
         "--trials",
-        type=_positive_count,
+        type=positive_count,
         default=None,
         help=f"trials per noise level (default {DEFAULT_TRIALS})",
     )
@@ -165,14 +74,16 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help=f"folder for the plots and tables (default ./{DEFAULT_OUT}/)",
     )
-    demo.add_argument("--seed", type=_seed, default=0, help="seed of the first trial (default 0)")
+    demo.add_argument(
+        "--seed", type=seed_number, default=0, help="seed of the first trial (default 0)"
+    )
     demo.add_argument("--no-plots", action="store_true", help="tables only")
     demo.add_argument(
         "--report",
         action="store_true",
         help="also write the study as one HTML page, DIR/report.html (needs plotly)",
     )
-    demo.set_defaults(run=cli_commands.run_demo)
+    demo.set_defaults(run=commands.run_demo)
 
     sim = sub.add_parser(
         "simulate",
@@ -207,28 +118,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--outliers",
-        type=_count,
+        type=count,
         default=0,
         metavar="K",
         help="replace K measurements of A by gross errors",
     )
     sim.add_argument(
         "--n-parallel-locked",
-        type=_count,
+        type=count,
         default=10,
         metavar="N",
         help="measurements with the parallel manipulator locked (default 10)",
     )
     sim.add_argument(
         "--n-serial-locked",
-        type=_count,
+        type=count,
         default=10,
         metavar="N",
         help="measurements with the serial robot locked (default 10)",
     )
     sim.add_argument(
         "--n-tracker-locked",
-        type=_count,
+        type=count,
         default=0,
         metavar="N",
         help="measurements with the tool held still in the tracker (default 0)",
@@ -241,11 +152,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--seed",
-        type=_seed,
+        type=seed_number,
         default=None,
         help="random seed (default: a fresh one, printed and recorded)",
     )
-    sim.set_defaults(run=cli_commands.run_simulate)
+    sim.set_defaults(run=commands.run_simulate)
 
     solve = sub.add_parser(
         "solve",
@@ -293,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     solve.add_argument(
         "--loss-scale",
-        type=_positive_float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="PN: where the robust loss starts, in standardised units",
@@ -306,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     solve.add_argument(
         "--seed",
-        type=_seed,
+        type=seed_number,
         default=None,
         help="PN: seed of the multistart (default 0: the same input gives the same answer)",
     )
@@ -337,7 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="ground-truth JSON (from hybridreg simulate): report the errors",
     )
-    from hybridreg.cli_inputs import add_check_arguments, add_stream_arguments
+    from hybridreg.cli.inputs import add_check_arguments, add_stream_arguments
 
     add_length_unit_argument(solve)
     add_stream_arguments(solve)
@@ -348,13 +259,13 @@ def build_parser() -> argparse.ArgumentParser:
         "default inverts the transform); A=, B=, C= name the streams' frames",
     )
     add_check_arguments(solve)
-    solve.set_defaults(run=cli_solve.run_solve)
+    solve.set_defaults(run=_run_solve)
     _add_plan_parser(sub)
     return parser
 
 
 def _add_plan_parser(sub) -> None:
-    from hybridreg import cli_commands
+    from hybridreg.cli import commands
     from hybridreg.plan import CRITERIA, DEFAULT_CRITERION
 
     plan = sub.add_parser(
@@ -380,14 +291,23 @@ def _add_plan_parser(sub) -> None:
         "error bars before and after each",
     )
     add_length_unit_argument(plan)
-    plan.add_argument("-k", type=_positive_count, default=5, help="how many (default 5)")
+    plan.add_argument("-k", type=positive_count, default=5, help="how many (default 5)")
     plan.add_argument(
         "--criterion",
         choices=CRITERIA,
         default=DEFAULT_CRITERION,
         help=f"what to minimise (default {DEFAULT_CRITERION})",
     )
-    plan.set_defaults(run=cli_commands.run_plan)
+    plan.set_defaults(run=commands.run_plan)
+
+
+def _run_solve(args) -> int:
+    from hybridreg.cli.hand_eye import hand_eye_requested, run_hand_eye
+    from hybridreg.cli.solve import run_solve
+
+    if hand_eye_requested(args):  # --tracker and --serial only: A X = Y B
+        return run_hand_eye(args)
+    return run_solve(args)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -404,17 +324,5 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
     except (ValueError, OSError) as exc:
-        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
-
-
-def _one_line(exc: BaseException) -> str:
-    if isinstance(exc, OSError) and exc.strerror:
-        text = f"{exc.filename}: {exc.strerror}" if exc.filename else exc.strerror
-    else:
-        text = str(exc) or type(exc).__name__
-    return " ".join(text.split())
-
-
-def _option(name: str) -> str:
-    return "--" + name.replace("_", "-")

@@ -1,0 +1,1 @@
+"""The ``hybridreg`` command line (entry point :func:`hybridreg.cli.app.main`)."""
