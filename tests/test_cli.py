@@ -17,6 +17,7 @@ from hybridreg.cli.args import parse_noise
 from hybridreg.io import files as io
 from hybridreg.io import rotations
 from hybridreg.io.rotations import rotation_angles_deg
+from hybridreg.io.truth import load_truth
 
 # Round trip with absolute noise on A of NOISE_DEG / NOISE_MM: ground-truth
 # errors stay below ERROR_FACTOR times the noise (over 100 seeds D-K's
@@ -46,7 +47,7 @@ def simulate_file(capsys, tmp_path, name="data.csv", *extra):
 
 def truth_errors(report_path, truth_path):
     report = json.loads(report_path.read_text())
-    truth = io.load_truth(truth_path)
+    truth = load_truth(truth_path)
     errors = {}
     for key in "XYZ":
         T = np.array(report[key]["matrix"])
@@ -83,7 +84,7 @@ def test_simulate_writes_data_and_truth(capsys, tmp_path, fmt):
     data = io.load(path)
     sim = hybridreg.simulate(8, 6, noise_percent=1.0, outliers=2, seed=4)
     np.testing.assert_allclose(data.A, sim.A, atol=1e-9)
-    truth = io.load_truth(tmp_path / "d.truth.json")
+    truth = load_truth(tmp_path / "d.truth.json")
     np.testing.assert_array_equal(truth["Y"], sim.Y)
     assert truth["outliers"] == list(sim.outliers)
     assert truth["settings"]["noise"] == {"model": "relative", "percent": 1.0, "on": "ABC"}
@@ -170,7 +171,7 @@ def test_pn_with_a_robust_loss_flags_the_injected_outliers(capsys, tmp_path):
     )
     assert code == 0, err
     report = json.loads((tmp_path / "r.json").read_text())
-    truth = io.load_truth(tmp_path / "d.truth.json")
+    truth = load_truth(tmp_path / "d.truth.json")
     assert report["outliers"] == truth["outliers"]
     assert "Outliers (" in out and ", ".join(f"#{i}" for i in truth["outliers"]) in out
 
@@ -378,7 +379,7 @@ def test_a_failed_simulate_leaves_no_data_without_truth(capsys, tmp_path, monkey
     def failing(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(io, "save_truth", failing)
+    monkeypatch.setattr("hybridreg.io.truth.save_truth", failing)
     assert_one_line_error(
         *run(capsys, "simulate", "--out", tmp_path / "d.csv"), r"No space left on device"
     )

@@ -13,6 +13,8 @@ import pytest
 from hybridreg.io import files as io
 from hybridreg.io import rotations
 from hybridreg.io.rotations import rotation_angles_deg
+from hybridreg.io.truth import load_truth, save_truth
+from hybridreg.io.writing import atomic_write
 
 # CSV goes through quaternions: the matrices come back to round-off.
 CSV_ROUND_TRIP = 1e-12
@@ -372,7 +374,7 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, sim, monk
         handle.write(b"partial" if "b" in handle.mode else "partial")
         raise OSError(28, "No space left on device")
 
-    real = io.atomic_write
+    real = atomic_write
     monkeypatch.setattr(
         io, "atomic_write", lambda p, write, binary=False: real(p, failing_writer, binary)
     )
@@ -393,8 +395,8 @@ def test_written_files_follow_the_umask(tmp_path, sim):
 def test_truth_round_trip(tmp_path):
     sim = hybridreg.simulate(seed=3, noise_percent=1.0, outliers=2)
     path = tmp_path / "d.truth.json"
-    io.save_truth(path, sim, data_path=tmp_path / "d.csv")
-    truth = io.load_truth(path)
+    save_truth(path, sim, data_path=tmp_path / "d.csv")
+    truth = load_truth(path)
     for name in "XYZ":
         np.testing.assert_array_equal(truth[name], getattr(sim, name))
     assert truth["outliers"] == list(sim.outliers)
@@ -406,7 +408,7 @@ def test_truth_round_trip(tmp_path):
 def test_truth_file_errors(tmp_path):
     path = write(tmp_path / "t.json", json.dumps({"X": np.eye(4).tolist(), "Y": [[1, 0]]}))
     with pytest.raises(ValueError, match=re.escape(f"{path}: key 'Y': expected Y to have shape")):
-        io.load_truth(path)
+        load_truth(path)
 
 
 def test_quaternion_conversions_agree():

@@ -14,8 +14,8 @@ from hybridreg import _core
 from hybridreg._core import _testing
 from hybridreg.errors import GaugeWarning
 from hybridreg.io.rotations import rotation_angles_deg, rotvec_to_matrix
-from hybridreg.pn import DEFAULT_LOSS_SCALE, OUTLIER_CHI_SQUARE
 from hybridreg.pn import solve_pn as _solve_pn
+from hybridreg.solve_options import DEFAULT_LOSS_SCALE, OUTLIER_CHI_SQUARE
 
 # These tests are about the numbers; the verdict's findings (few measurements, outliers,
 # the multistart start) are tested in test_verdict.py.

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import run
 from hybridreg.io import files as io
+from hybridreg.io.truth import load_truth, save_truth
 
 FORMATS = ("csv", "npz", "json")
 
@@ -93,7 +94,7 @@ def _solve_text(capsys, *argv):
 def test_every_printed_length_carries_the_declared_unit(capsys, tmp_path, sim):
     path = tmp_path / "d.csv"
     io.save(path, sim.A, sim.B, sim.C, sim.fixed, length_unit="mm")
-    io.save_truth(tmp_path / "t.json", sim)
+    save_truth(tmp_path / "t.json", sim)
     out = _solve_text(capsys, path, "--truth", tmp_path / "t.json", "--json", tmp_path / "r.json")
     assert json.loads((tmp_path / "r.json").read_text())["length_unit"] == "mm"
     assert "length unit" not in out
@@ -166,10 +167,10 @@ def test_a_truth_in_millimetres_is_compared_in_the_data_unit(capsys, tmp_path, s
     logs = make_logs(4)  # metres; the same simulation's truth file declares mm
     paths = write_tum(tmp_path, logs)
     truth = hybridreg.simulate(10, 10, seed=4)
-    io.save_truth(tmp_path / "t.json", truth)
+    save_truth(tmp_path / "t.json", truth)
     out = _solve_text(capsys, *log_options(paths), "--truth", tmp_path / "t.json")
     errors = re.search(r"Errors against the ground truth: (.*)", out).group(1)
     lengths = [float(v) for v in re.findall(r"deg, (\S+) m\b", errors)]
     assert len(lengths) == 3 and max(lengths) < 1e-6  # noise-free: metres, not 1000x off
-    loaded = io.load_truth(tmp_path / "t.json", "m")
+    loaded = load_truth(tmp_path / "t.json", "m")
     np.testing.assert_allclose(loaded["Y"][:3, 3], truth.Y[:3, 3] / 1000.0)

@@ -12,6 +12,7 @@ from hybridreg import uncertainty as _uncertainty
 from hybridreg._validate import as_array, as_labels, parse_threads
 from hybridreg.findings import dk_verdict
 from hybridreg.registration import Registration, dk_registration, emit
+from hybridreg.solve_options import Weighting, pn_options
 from hybridreg.verdict import warn
 
 
@@ -99,7 +100,7 @@ def solve_pn_batch(
     C,
     *,
     fixed: Optional[Sequence] = None,
-    weighting: _pn.Weighting = "ml",
+    weighting: Weighting = "ml",
     loss: Optional[str] = "auto",
     loss_scale: Optional[float] = None,
     max_iterations: int = 100,
@@ -132,7 +133,7 @@ def solve_pn_batch(
         except the timings, and that the warnings of all problems are emitted
         after the batch.
     """
-    options = _pn.pn_options(weighting, loss, loss_scale, max_iterations, gauge)
+    options = pn_options(weighting, loss, loss_scale, max_iterations, gauge)
     options.require_dk = True
     runs = _run(_core.solve_pn_batch, A, B, C, fixed, options, num_threads)
     return _warned([_pn.pn_registration(o, weighting, loss, options, d) for o, d in runs])

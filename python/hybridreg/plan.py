@@ -21,8 +21,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from hybridreg.io.files import QUATERNION_TOLERANCE, declared_unit, resolve_length_unit
+from hybridreg.io.files import QUATERNION_TOLERANCE, declared_unit
 from hybridreg.io.rotations import quaternion_to_matrix
+from hybridreg.io.units import resolve_length_unit
 from hybridreg.pn import solve_pn
 from hybridreg.uncertainty import analyze_solution
 

@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import numbers
-from typing import Optional, Sequence, Tuple, Union
+from typing import Optional, Sequence
 
 import numpy as np
 
 from hybridreg import _core
 from hybridreg import uncertainty as _uncertainty
-from hybridreg._validate import as_array, as_labels, parse_count
-from hybridreg._validate import is_positive as _positive
+from hybridreg._validate import as_array, as_labels
 from hybridreg.findings import pn_verdict
 from hybridreg.registration import (
     Registration,
@@ -20,110 +18,21 @@ from hybridreg.registration import (
     labels_array,
     warning_texts,
 )
+from hybridreg.solve_options import (
+    DEFAULT_MULTISTART,
+    DEFAULT_SEED,
+    INIT_MODES,
+    OUTLIER_CHI_SQUARE,
+    STREAMS,
+    Weighting,
+    parse_init,
+    parse_seed,
+    pn_options,
+)
 from hybridreg.verdict import warn
 
-LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
-INITS = ("dk", "multistart")
-WEIGHTINGS = ("auto", "paper", "ml")
-NOISE_MODELS = ("absolute", "relative")
-STREAMS = ("A", "B", "C")
-# Losses of weighting="ml": "auto" screens for outliers and re-solves with Cauchy.
-ML_LOSSES = {None: "none", "auto": "auto", "cauchy": "cauchy"}
-# Default robust-loss scale in standardised units: sqrt of the 95 % quantile
-# of chi-square(6) (a measurement's 3 rotation + 3 translation dof).
-DEFAULT_LOSS_SCALE = float(_core.PN_DEFAULT_LOSS_SCALE)
-# Outliers: standardised squared residual above chi-square(6)'s 99.9 % quantile.
-OUTLIER_CHI_SQUARE = float(_core.PN_OUTLIER_CHI_SQUARE)
-DEFAULT_MULTISTART = 50
-# The multistart's default seed: a fixed one, so that the same input gives the
-# same answer (also where D-K cannot start and the multistart takes over).
-DEFAULT_SEED = 0
-# Enum value -> name (pybind11's .name is a slow lookup).
 _INIT_NAMES = {value: name for name, value in _core.PnInit.__members__.items()}
 _RULE_NAMES = {value: name for name, value in _core.GaugeRule.__members__.items()}
-# The core's name tables (pybind11's __members__ builds a new dict on every access).
-_WEIGHTING_MODES = dict(_core.PnWeighting.__members__)
-_LOSSES = dict(_core.PnLoss.__members__)
-_INITS = dict(_core.PnInit.__members__)
-
-Weighting = Union[str, float, Tuple[float, float]]
-
-
-def _parse_weighting(weighting) -> Tuple[str, float, float]:
-    """("auto" | "fixed" | "ml", w_rot, w_trans)."""
-    if isinstance(weighting, str):
-        if weighting in ("auto", "ml"):
-            return weighting, 1.0, 1.0
-        if weighting == "paper":
-            return "fixed", 1.0, 1.0
-        message = (
-            "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a "
-            f"pair (w_rot, w_trans), got {weighting!r}"
-        )
-        raise ValueError(message)
-    if _positive(weighting):
-        return "fixed", float(weighting), 1.0
-    if isinstance(weighting, (tuple, list)) and len(weighting) == 2:
-        if all(_positive(w) for w in weighting):
-            return "fixed", float(weighting[0]), float(weighting[1])
-        message = (
-            f"weighting (w_rot, w_trans) must be two positive finite numbers, got {weighting!r}"
-        )
-        raise ValueError(message)
-    message = (
-        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a pair "
-        f"(w_rot, w_trans), got {weighting!r}"
-    )
-    raise ValueError(message)
-
-
-def _ml_options(noise, noise_model, loss, loss_scale):
-    """The core's MlOptions from solve_pn's arguments (weighting="ml")."""
-    if noise_model not in NOISE_MODELS:
-        raise ValueError(f"noise_model must be 'absolute' or 'relative', got {noise_model!r}")
-    if loss not in ML_LOSSES:
-        raise ValueError(
-            f"with weighting='ml', loss must be None, 'auto' or 'cauchy', got {loss!r}"
-        )
-    options = _core.MlOptions()
-    options.noise_model = getattr(_core.MlNoiseModel, noise_model)
-    options.loss = getattr(_core.MlLoss, ML_LOSSES[loss])
-    if loss_scale is not None:
-        if not _positive(loss_scale):
-            raise ValueError(f"loss_scale must be a positive finite number, got {loss_scale!r}")
-        options.loss_scale = float(loss_scale)
-    if noise is not None:
-        options.noise = _stream_noise(noise, noise_model)
-        options.noise_given = True
-    return options
-
-
-def _stream_noise(noise, noise_model):
-    """noise={"A": (deg, length), ...} (absolute) or {"A": proportion, ...} (relative)."""
-    if not isinstance(noise, dict) or set(noise) != set(STREAMS):
-        raise ValueError(f"noise must be a dict with the keys 'A', 'B' and 'C', got {noise!r}")
-    out = []
-    for stream in STREAMS:
-        value = noise[stream]
-        if noise_model == "relative":
-            if not _positive(value):
-                raise ValueError(
-                    f"noise[{stream!r}]: a relative noise is one positive "
-                    f"proportion (0.005 for 0.5 %), got {value!r}"
-                )
-            out.append(_core.StreamNoise(proportion=float(value)))
-            continue
-        if not (
-            isinstance(value, (tuple, list))
-            and len(value) == 2
-            and all(_positive(v) for v in value)
-        ):
-            raise ValueError(
-                f"noise[{stream!r}]: expected (rotation deg, translation), two "
-                f"positive numbers, got {value!r}"
-            )
-        out.append(_core.StreamNoise(rotation_deg=float(value[0]), translation=float(value[1])))
-    return out
 
 
 def _noise_dict(ml, noise_model) -> dict:
@@ -131,104 +40,6 @@ def _noise_dict(ml, noise_model) -> dict:
     if noise_model == "relative":
         return {s: n.proportion for s, n in zip(STREAMS, ml.noise)}
     return {s: (n.rotation_deg, n.translation) for s, n in zip(STREAMS, ml.noise)}
-
-
-def _parse_loss(loss, loss_scale) -> Tuple[str, float]:
-    if loss is None:
-        if loss_scale is not None:
-            raise ValueError(
-                f"loss_scale={loss_scale!r} given but loss is None; "
-                f"choose a loss from {', '.join(map(repr, LOSSES))}"
-            )
-        return "none", DEFAULT_LOSS_SCALE
-    if not isinstance(loss, str) or loss not in LOSSES:
-        options = ", ".join(repr(name) for name in LOSSES)
-        raise ValueError(f"loss must be None or one of {options}, got {loss!r}")
-    if loss_scale is None:
-        return loss, DEFAULT_LOSS_SCALE
-    if not _positive(loss_scale):
-        raise ValueError(f"loss_scale must be a positive finite number, got {loss_scale!r}")
-    return loss, float(loss_scale)
-
-
-def _parse_seed(seed) -> Optional[int]:
-    """The seed, or None: the core draws one (reported in details["multistart"]["seed"])."""
-    if seed is None:
-        return None
-    if (
-        not isinstance(seed, numbers.Integral)
-        or isinstance(seed, bool)
-        or not 0 <= int(seed) < 2**64
-    ):
-        raise ValueError(f"seed must be None or an integer in [0, 2**64), got {seed!r}")
-    return int(seed)
-
-
-def _parse_init(init):
-    """ "dk", "multistart" or (X, Y, Z) as float arrays (the core checks them)."""
-    if isinstance(init, str):
-        if init not in INITS:
-            message = (
-                "init must be 'dk', 'multistart', a Registration or a tuple "
-                f"(X, Y, Z), got {init!r}"
-            )
-            raise ValueError(message)
-        return init
-    if isinstance(init, Registration):
-        return init.X, init.Y, init.Z
-    if isinstance(init, (tuple, list)) and len(init) == 3:
-        start = []
-        for name, value in zip(("X", "Y", "Z"), init):
-            try:
-                start.append(np.asarray(value, dtype=np.float64))
-            except (TypeError, ValueError):
-                raise ValueError(f"init {name}: cannot convert to a float array") from None
-        return tuple(start)
-    message = (
-        "init must be 'dk', 'multistart', a Registration or a tuple (X, Y, Z), "
-        f"got {type(init).__name__}"
-    )
-    raise ValueError(message)
-
-
-def pn_options(
-    weighting,
-    loss,
-    loss_scale,
-    max_iterations,
-    gauge,
-    init="dk",
-    multistart=1,
-    seed: Optional[int] = 0,
-    noise=None,
-    noise_model="absolute",
-):
-    """The core's PN pipeline options from solve_pn's arguments."""
-    mode, w_rot, w_trans = _parse_weighting(weighting)
-    if mode != "ml" and loss == "auto":
-        loss = None  # "auto" is the ML screen; the other weightings stay plain least squares
-    options = _core.PnPipelineOptions()
-    if mode == "ml":
-        options.ml = True
-        options.ml_options = _ml_options(noise, noise_model, loss, loss_scale)
-        options.ml_options.max_iterations = parse_count("max_iterations", max_iterations)
-        mode, loss, loss_scale = "auto", None, None  # the multistart's settings, if it runs
-    elif noise is not None or noise_model != "absolute":
-        raise ValueError("noise and noise_model are for weighting='ml'")
-    loss_name, scale = _parse_loss(loss, loss_scale)
-    registration = options.registration
-    registration.weighting = _WEIGHTING_MODES[mode]
-    solve = registration.solve
-    solve.w_rot, solve.w_trans = w_rot, w_trans
-    solve.loss = _LOSSES[loss_name]
-    solve.loss_scale = scale
-    solve.max_iterations = parse_count("max_iterations", max_iterations)
-    registration.multistart.max_starts = parse_count("multistart", multistart)
-    options.draw_seed = seed is None
-    registration.multistart.seed = 0 if seed is None else seed
-    options.init = _INITS["given" if not isinstance(init, str) else init]
-    options.gauge_rule, options.gauge_prior = _uncertainty.parse_gauge(gauge)
-    return options
 
 
 def pn_details(outcome, weighting, loss, options, verdict) -> dict:
@@ -332,7 +143,7 @@ def pn_registration(
     error_bars = _uncertainty.make_uncertainty(
         outcome.analysis, _RULE_NAMES[options.gauge_rule], np.array(options.gauge_prior)
     )
-    multistart_asked = options.init == _INITS["multistart"]
+    multistart_asked = options.init == INIT_MODES["multistart"]
     verdict = pn_verdict(outcome, error_bars.observability, *data, multistart_asked)
     details = pn_details(outcome, weighting, loss, options, verdict)
     return Registration(
@@ -490,7 +301,7 @@ def solve_pn(
         in the tool frame); the message names the directions and the rule
         that fixed them, or says that they were kept (inf std).
     """
-    start = _parse_init(init)
+    start = parse_init(init)
     options = pn_options(
         weighting,
         loss,
@@ -499,7 +310,7 @@ def solve_pn(
         gauge,
         init=start,
         multistart=multistart,
-        seed=_parse_seed(seed),
+        seed=parse_seed(seed),
         noise=noise,
         noise_model=noise_model,
     )

@@ -66,7 +66,7 @@ class Simulation:
         Sorted indices of the measurements whose A is a gross error.
     settings : dict
         How the data were made (counts, parallel kind, noise model and
-        levels, outlier count, seed): what ``hybridreg.io.files.save_truth`` writes.
+        levels, outlier count, seed): what ``hybridreg.io.truth.save_truth`` writes.
     """
 
     A: np.ndarray

@@ -270,7 +270,7 @@ def analyze_solution(
         weighting, iterated until the weights change by less than 1e-3).
     loss, loss_scale
         PN's robust loss and its scale in standardised units (default
-        ``hybridreg.pn.DEFAULT_LOSS_SCALE``); the rows are then weighted by
+        ``hybridreg.solve_options.DEFAULT_LOSS_SCALE``); the rows are then weighted by
         the loss derivative at X, Y, Z.
     gauge : "min_norm", "keep", ("t_X", xyz) or ("t_Z", xyz)
         Which rule the covariance assumes for the tool gauge (every rotation

@@ -86,7 +86,7 @@ def seed_number(text: str) -> int:
 
 
 def add_length_unit_argument(parser) -> None:
-    from hybridreg.io.files import LENGTH_UNITS
+    from hybridreg.io.units import LENGTH_UNITS
 
     parser.add_argument(
         "--length-unit",

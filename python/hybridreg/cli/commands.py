@@ -40,10 +40,11 @@ def _describe_noise(noise: Dict[str, Any]) -> str:
 
 def run_simulate(args) -> int:
     from hybridreg.io import files as io
+    from hybridreg.io.truth import save_truth, truth_path
     from hybridreg.simulation import simulate
 
     io.file_format(args.out)
-    truth = args.truth or io.truth_path(args.out)
+    truth = args.truth or truth_path(args.out)
     if os.path.abspath(truth) == os.path.abspath(args.out):
         raise ValueError(f"--truth and --out name the same file ({args.out})")
     seed = secrets.randbelow(2**32) if args.seed is None else args.seed
@@ -59,7 +60,7 @@ def run_simulate(args) -> int:
     )
     io.save(args.out, sim.A, sim.B, sim.C, sim.fixed, length_unit=sim.settings["length_unit"])
     try:
-        io.save_truth(truth, sim, data_path=args.out)
+        save_truth(truth, sim, data_path=args.out)
     except BaseException:
         os.unlink(args.out)  # a data file without its truth is half a result
         raise
@@ -84,6 +85,7 @@ def run_simulate(args) -> int:
 
 def run_plan(args) -> int:
     from hybridreg.io import files as io
+    from hybridreg.io.writing import atomic_write
     from hybridreg.plan import load_candidates, plan_measurements
 
     if args.out is not None and not args.out.lower().endswith(".csv"):
@@ -109,7 +111,7 @@ def run_plan(args) -> int:
         print(f"{PROG}: warning: {w.category.__name__}: {one_line(w.message)}", file=sys.stderr)
     print(format_plan(plan, args.candidates, len(candidates.lines)))
     if args.out is not None:
-        io.atomic_write(args.out, lambda f: write_plan(f, plan))
+        atomic_write(args.out, lambda f: write_plan(f, plan))
         print(f"Wrote the plan to {args.out}")
     return 0
 
@@ -148,7 +150,7 @@ def _bars(plan, step: int, unit: str) -> str:
 
 def format_plan(plan, source: str, m: int) -> str:
     """The picks with their file lines, poses and error bars before and after each, as text."""
-    from hybridreg.io.files import LENGTH_UNITS, unit_label
+    from hybridreg.io.units import LENGTH_UNITS, unit_label
 
     unit = unit_label(plan.length_unit)
     lines = []

@@ -143,7 +143,7 @@ def run_hand_eye(args) -> int:
     from hybridreg.cli.inputs import load_input
     from hybridreg.cli.solve import _check_outputs
     from hybridreg.dk import solve_ax_yb
-    from hybridreg.io import files as io
+    from hybridreg.io.writing import atomic_write, dumps_json
 
     _check_options(args)
     _check_outputs(args)
@@ -166,11 +166,11 @@ def run_hand_eye(args) -> int:
         return EXIT_STRICT
     report = _report(args, data, sol, residuals, bars, messages)
     if args.json:
-        text = io.dumps_json(report)
+        text = dumps_json(report)
         if args.json == "-":
             sys.stdout.write(text)
             return 0
-        io.atomic_write(args.json, lambda f: f.write(text))
+        atomic_write(args.json, lambda f: f.write(text))
     print(_format(report))
     if args.json:
         print(f"Wrote the JSON to {args.json}")

@@ -42,7 +42,8 @@ def _solve(args, data):
             method=args.ax_yb or "auto",
             translation=args.translation or "resolve",
         )
-    from hybridreg.pn import DEFAULT_SEED, solve_pn
+    from hybridreg.pn import solve_pn
+    from hybridreg.solve_options import DEFAULT_SEED
 
     weighting = parse_weighting(args.weighting) if args.weighting is not None else "ml"
     return solve_pn(
@@ -210,6 +211,9 @@ def _check_outputs(args) -> None:
 def run_solve(args) -> int:
     from hybridreg.cli.inputs import error_bars, findings, load_input
     from hybridreg.io import files as io
+    from hybridreg.io.truth import load_truth
+    from hybridreg.io.units import with_unit
+    from hybridreg.io.writing import atomic_write, dumps_json
 
     _check_method_options(args)
     if args.weighting is not None:
@@ -229,7 +233,7 @@ def run_solve(args) -> int:
         from hybridreg.io.export import check_output
 
         chosen = check_output(args.output_format, data.length_unit, args.frames, frames)
-    truth = io.load_truth(args.truth, data.length_unit) if args.truth else None
+    truth = load_truth(args.truth, data.length_unit) if args.truth else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # every warning is in the verdict's findings
         reg = _solve(args, data)
@@ -238,17 +242,17 @@ def run_solve(args) -> int:
     unusable = any(f.unusable for f in found)
     for finding in found:
         tag = "strict" if args.strict and finding.unusable else "warning"
-        print(f"{PROG}: {tag}: {io.with_unit(str(finding), data.length_unit)}", file=sys.stderr)
+        print(f"{PROG}: {tag}: {with_unit(str(finding), data.length_unit)}", file=sys.stderr)
     if args.strict and unusable:
         return EXIT_STRICT
-    messages = [io.with_unit(str(f), data.length_unit) for f in found]
+    messages = [with_unit(str(f), data.length_unit) for f in found]
     report = solve_report(args, data, reg, found, truth, bars)
     if args.json:
-        text = io.dumps_json(report)
+        text = dumps_json(report)
         if args.json == "-":
             sys.stdout.write(text)
         else:
-            io.atomic_write(args.json, lambda f: f.write(text))
+            atomic_write(args.json, lambda f: f.write(text))
     if args.plot:
         plot_residuals(args.plot, report)
     if args.report:

@@ -114,7 +114,7 @@ def _offset_lines(association: Dict[str, Any]) -> List[str]:
 
 
 def format_solve(report: Dict[str, Any]) -> str:
-    from hybridreg.io.files import LENGTH_UNITS, unit_label, with_unit
+    from hybridreg.io.units import LENGTH_UNITS, unit_label, with_unit
     from hybridreg.report.page import describe_noise
 
     lines = [_verdict_line(report["verdict"])]
@@ -230,7 +230,8 @@ def format_solve(report: Dict[str, Any]) -> str:
 
 def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     """Per-measurement residual bars, coloured by lock group, outliers marked."""
-    from hybridreg.io.files import atomic_write, unit_label
+    from hybridreg.io.units import unit_label
+    from hybridreg.io.writing import atomic_write
     from hybridreg.study.plots import pyplot
 
     plt = pyplot()

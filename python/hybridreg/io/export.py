@@ -24,8 +24,8 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-from hybridreg.io.files import metres_per_unit
 from hybridreg.io.rotations import pose_to_translation_quaternion
+from hybridreg.io.units import metres_per_unit
 
 OUTPUT_FORMATS = ("tum", "tf2", "yaml", "urdf")
 # Formats that robot software reads in metres only: an unknown unit is refused.

@@ -36,17 +36,21 @@ import json
 import math
 import os
 import re
-import tempfile
 import zipfile
 import zlib
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from hybridreg import _core
 from hybridreg._validate import as_array, as_labels
 from hybridreg.io.rotations import pose_to_translation_quaternion, quaternion_to_matrix
+from hybridreg.io.units import (
+    check_length_unit,
+    resolve_length_unit,
+)
+from hybridreg.io.writing import atomic_write
 from hybridreg.registration import labels_array
 
 # Largest | ||q|| - 1 | accepted for a CSV quaternion (it is then normalised):
@@ -57,8 +61,6 @@ POSE_KEYS = ("A", "B", "C")
 _POSE_FIELDS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 CSV_COLUMNS = ("fixed",) + tuple(f"{k}_{f}" for k in POSE_KEYS for f in _POSE_FIELDS)
 # The length units a file may declare, in metres.
-LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "in": 0.0254}
-UNKNOWN_UNIT_LABEL = "length unit"
 _UNIT_LINE = re.compile(r"^\s*#\s*length_unit\s*:\s*(.*?)\s*$")
 
 
@@ -94,54 +96,6 @@ class Dataset:
 # --- length units --------------------------------------------------------------
 
 
-def check_length_unit(where: str, unit: Any) -> str:
-    """``unit`` if it is one of ``LENGTH_UNITS``, else a ValueError naming ``where``."""
-    if not isinstance(unit, str) or unit not in LENGTH_UNITS:
-        raise ValueError(
-            f"{where}: length unit must be one of {', '.join(LENGTH_UNITS)}, got {unit!r}"
-        )
-    return unit
-
-
-def unit_label(unit: str) -> str:
-    """How a length is labelled: its unit, or "length unit" when it is not known."""
-    return unit or UNKNOWN_UNIT_LABEL
-
-
-# The core's and the verdict's messages name lengths' unit with this token (they do not
-# know the unit; cpp/include/hybridreg/se3.hpp kInputLengthUnit).
-INPUT_UNIT_TOKEN = "input length unit"
-
-
-def with_unit(text: str, unit: str) -> str:
-    """A message with the token replaced by the declared unit (kept when it is unknown)."""
-    return text.replace(INPUT_UNIT_TOKEN, unit) if unit else text
-
-
-def metres_per_unit(unit: str, why: str = "") -> float:
-    """Metres in one ``unit``; a ValueError naming ``--length-unit`` when it is unknown."""
-    if not unit:
-        raise ValueError(
-            f"the length unit of the input is not known{why}; give --length-unit "
-            f"{'|'.join(LENGTH_UNITS)} or declare it in the file (# length_unit: mm)"
-        )
-    return LENGTH_UNITS[check_length_unit("length_unit", unit)]
-
-
-def resolve_length_unit(path: str, declared: str, given: Optional[str]) -> str:
-    """The unit of ``path``: ``given`` (e.g. ``--length-unit``) if not None, else the
-    ``declared`` one; a given unit that disagrees with a declared one is refused."""
-    if given is None:
-        return declared
-    check_length_unit("--length-unit", given)
-    if declared and declared != given:
-        raise ValueError(
-            f"{path}: --length-unit {given} disagrees with the input's length unit "
-            f"{declared} (declared by the file or fixed by its format)"
-        )
-    return given
-
-
 def with_length_unit(data: Dataset, unit: Optional[str]) -> Dataset:
     """``data`` with the length unit ``unit`` given by the user (None: as read)."""
     if unit is None:
@@ -149,41 +103,6 @@ def with_length_unit(data: Dataset, unit: Optional[str]) -> Dataset:
     return dataclasses.replace(
         data, length_unit=resolve_length_unit(data.path, data.length_unit, unit)
     )
-
-
-# --- atomic writes --------------------------------------------------------------
-
-
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: str, write: Callable[[Any], None], binary: bool = False) -> None:
-    """Call ``write(file)`` on a temporary file next to ``path``, then rename.
-
-    The temporary file is fsynced and moved over ``path`` with
-    ``os.replace``; on any error it is removed and ``path`` is untouched.
-    """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
-    try:
-        os.chmod(tmp, 0o666 & ~_current_umask())  # mkstemp creates 0600
-        mode = "wb" if binary else "w"
-        kwargs = {} if binary else {"encoding": "utf-8", "newline": ""}
-        with os.fdopen(fd, mode, **kwargs) as handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 # --- format detection -----------------------------------------------------------
@@ -258,7 +177,7 @@ def declared_unit(path: str, lines: Sequence[Tuple[int, str]]) -> str:
     return found
 
 
-def _read_text(path: str) -> str:
+def read_text(path: str) -> str:
     with open(path, "rb") as handle:
         raw = handle.read()
     try:
@@ -269,7 +188,7 @@ def _read_text(path: str) -> str:
 
 
 def _load_csv(path: str):
-    text = _read_text(path)
+    text = read_text(path)
     unit = declared_unit(path, list(enumerate(text.splitlines(), start=1)))
     lines = [
         (number, line)
@@ -433,7 +352,7 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _parse_json(path: str, text: str):
+def parse_json(path: str, text: str):
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
@@ -442,10 +361,10 @@ def _parse_json(path: str, text: str):
 
 
 def _load_json(path: str):
-    text = _read_text(path)
+    text = read_text(path)
     if not text.strip():
         raise ValueError(f"{path}: file is empty (expected a JSON object with keys A, B, C)")
-    data = _parse_json(path, text)
+    data = parse_json(path, text)
     if not isinstance(data, dict):
         message = f"{path}: expected a JSON object with keys A, B, C, got a {type(data).__name__}"
         raise ValueError(message)
@@ -570,75 +489,3 @@ def _write_json(handle, A, B, C, labels, length_unit) -> None:
         comma = "," if j < 2 else ""
         handle.write(f'  "{key}": [\n{rows}\n  ]{comma}\n')
     handle.write("}\n")
-
-
-# --- JSON -----------------------------------------------------------------------
-
-_JSON_SCALAR = r'"[^"\\\n]*"|-?[0-9.eE+-]+|null|true|false'
-_JSON_FLAT_LIST = re.compile(rf"\[\s*(?:{_JSON_SCALAR})(?:,\s*(?:{_JSON_SCALAR}))*\s*\]")
-
-
-def dumps_json(document: Any) -> str:
-    """Strict JSON (no NaN), indented, each list of plain values on one line."""
-    text = json.dumps(document, indent=2, allow_nan=False)
-    return (
-        _JSON_FLAT_LIST.sub(
-            lambda m: "[" + ", ".join(re.findall(_JSON_SCALAR, m.group(0))) + "]", text
-        )
-        + "\n"
-    )
-
-
-# --- ground truth -------------------------------------------------------------
-
-
-def truth_path(data_path: str) -> str:
-    """Default ground-truth file next to a data file: data.csv -> data.truth.json."""
-    root, _ = os.path.splitext(os.fspath(data_path))
-    return root + ".truth.json"
-
-
-def save_truth(path, simulation, data_path: Optional[str] = None) -> None:
-    """Write a Simulation's ground truth X, Y, Z, outliers and settings (JSON)."""
-    document = {
-        "X": simulation.X.tolist(),
-        "Y": simulation.Y.tolist(),
-        "Z": simulation.Z.tolist(),
-        "outliers": [int(i) for i in simulation.outliers],
-        "settings": simulation.settings,
-    }
-    if data_path is not None:
-        document["data"] = os.path.basename(os.fspath(data_path))
-    text = dumps_json(document)
-    atomic_write(os.fspath(path), lambda f: f.write(text))
-
-
-def load_truth(path, length_unit: str = "") -> Dict[str, Any]:
-    """Read a ground-truth file: X, Y, Z as (4, 4) arrays, plus what else it holds.
-
-    ``length_unit`` (the data's, when known): translations of a truth declared in another
-    unit (``settings.length_unit``) are converted to it.
-    """
-    path = os.fspath(path)
-    text = _read_text(path)
-    data = _parse_json(path, text)
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a JSON object with keys X, Y, Z")
-    for key in ("X", "Y", "Z"):
-        if key not in data:
-            raise ValueError(f"{path}: missing key {key!r}")
-        try:
-            pose = _core.check_poses(key, as_array(key, [data[key]]))[0]
-        except ValueError as exc:
-            raise ValueError(f"{path}: key {key!r}: {exc}") from None
-        data[key] = pose
-    settings = data.get("settings")
-    declared = settings.get("length_unit") if isinstance(settings, dict) else None
-    if length_unit and declared and declared != length_unit:
-        check_length_unit(f"{path}: settings.length_unit", declared)
-        scale = LENGTH_UNITS[declared] / LENGTH_UNITS[check_length_unit("length_unit", length_unit)]
-        for key in ("X", "Y", "Z"):
-            data[key] = data[key].copy()
-            data[key][:3, 3] *= scale
-        settings["length_unit"] = length_unit
-    return data

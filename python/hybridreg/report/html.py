@@ -19,7 +19,7 @@ from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg.io.files import atomic_write
+from hybridreg.io.writing import atomic_write
 
 # The figures' interactive tool bar, without the links to plotly's web site.
 PLOTLY_CONFIG = {

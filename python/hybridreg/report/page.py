@@ -19,8 +19,8 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from hybridreg.io.files import check_length_unit, unit_label, with_unit
 from hybridreg.io.rotations import pose_to_translation_quaternion
+from hybridreg.io.units import check_length_unit, unit_label, with_unit
 from hybridreg.report.figures import (
     AXIS_COLORS,
     LOCK_KINDS,

@@ -53,7 +53,7 @@ def run(
     finally:
         progress.close()
     report = format_report(study)
-    from hybridreg.io.files import atomic_write, dumps_json
+    from hybridreg.io.writing import atomic_write, dumps_json
 
     os.makedirs(out_dir, exist_ok=True)
     written = [os.path.join(out_dir, "tables.txt"), os.path.join(out_dir, "results.json")]

@@ -122,7 +122,7 @@ def write_plots(study: Study, out_dir: str) -> List[str]:
     """Figs. 4 and 5 analogues and a ground-truth error plot, as PNG files."""
     plt = pyplot()
 
-    from hybridreg.io.files import atomic_write
+    from hybridreg.io.writing import atomic_write
 
     os.makedirs(out_dir, exist_ok=True)
     P = study.noise_percents
