@@ -137,3 +137,33 @@ def test_no_module_is_over_500_lines():
             if n > MAX_LINES:
                 long[str(path.relative_to(PACKAGE))] = n
     assert long == {}
+
+
+def _room(module: str) -> str:
+    """The folder a module lives in: "io", "cli", "report", "study", or "" (the top level)."""
+    parts = module.split(".")
+    return (
+        parts[1] if len(parts) > 2 or module.endswith((".io", ".cli", ".report", ".study")) else ""
+    )
+
+
+# What each folder may import (README, "Layout"); "" is the top level, _core included.
+MAY_IMPORT = {
+    "": {"", "io"},
+    "io": {"", "io"},
+    "report": {"", "io", "report"},
+    "study": {"", "io", "report", "study"},
+    "cli": {"", "io", "report", "study", "cli"},
+}
+
+
+def test_each_folder_imports_only_what_the_layout_allows():
+    graph = _graph()
+    wrong = []
+    for module, deps in graph.items():
+        if module in ("hybridreg", "hybridreg.__main__"):
+            continue  # the public API (write_report) and python -m hybridreg (the command)
+        for dep in deps:
+            if _room(dep) not in MAY_IMPORT[_room(module)]:
+                wrong.append(f"{module} imports {dep}")
+    assert wrong == []
