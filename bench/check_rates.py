@@ -55,7 +55,7 @@ def clean_rates(trials: int) -> None:
     for parallel in ("general", "translational"):
         for size in SIZES:
             for noise_name, noise in NOISES.items():
-                for solve in (hybridreg.solve_pn, hybridreg.solve_dk):
+                for solve in (hybridreg.solve, hybridreg.solve_dk):
                     codes = collections.Counter()
                     unusable = 0
                     stats = []

@@ -40,6 +40,14 @@ import hybridreg  # noqa: E402
 import numpy as np  # noqa: E402
 import reference  # noqa: E402
 
+
+def solve_with(A, B, C, fixed, weighting):
+    """hybridreg.solve for "ml", else solve_pn with that weighting."""
+    if weighting == "ml":
+        return hybridreg.solve(A, B, C, fixed=fixed)
+    return hybridreg.solve_pn(A, B, C, fixed=fixed, weighting=weighting)
+
+
 try:
     import cv2
 except ImportError:  # OpenCV is a test extra
@@ -174,9 +182,7 @@ def run(sizes, budget):
                     label,
                     n,
                     median_times(
-                        lambda: hybridreg.solve_pn(
-                            A, B, C, fixed=fixed, weighting=weighting
-                        ).details["core_time_s"],
+                        lambda: solve_with(A, B, C, fixed, weighting).details["core_time_s"],
                         budget,
                         max_repeats=repeats,
                     ),
@@ -188,7 +194,7 @@ def run(sizes, budget):
                 ML_ABSOLUTE,
                 n,
                 median_times(
-                    lambda: hybridreg.solve_pn(
+                    lambda: hybridreg.solve(
                         absolute.A, absolute.B, absolute.C, fixed=absolute.fixed
                     ).details["core_time_s"],
                     budget,
@@ -224,7 +230,7 @@ def batch_throughput(budget):
                 lambda: hybridreg.solve_dk_batch(A, B, C, fixed=fixed, num_threads=threads), budget
             )
             t_pn = median_time(
-                lambda: hybridreg.solve_pn_batch(A, B, C, fixed=fixed, num_threads=threads), budget
+                lambda: hybridreg.solve_batch(A, B, C, fixed=fixed, num_threads=threads), budget
             )
             out[threads] = (BATCH_PROBLEMS / t_dk, BATCH_PROBLEMS / t_pn)
     return out

@@ -69,10 +69,14 @@ def trial(seed: int, noise_model: str, args) -> dict:
     gauge = "min_norm"
     if args.gauge == "prior":
         gauge = ("t_Z", sim.Z[:3, 3])
-    model = {"noise_model": noise_model} if args.weighting == "ml" else {}
-    reg = hybridreg.solve_pn(
-        sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=args.weighting, gauge=gauge, **model
-    )
+    if args.weighting == "ml":
+        reg = hybridreg.solve(
+            sim.A, sim.B, sim.C, fixed=sim.fixed, gauge=gauge, noise_model=noise_model
+        )
+    else:
+        reg = hybridreg.solve_pn(
+            sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=args.weighting, gauge=gauge
+        )
     X_true, Z_true = sim.X, sim.Z
     if args.parallel == "translational" and args.gauge == "min_norm":
         X_true, Z_true = min_norm_truth(sim.X, sim.Z, sim.C)

@@ -332,7 +332,7 @@ def errors(X, Z, sim):
 
 def solve_ml(sim, noise_model: str = "absolute"):
     """solve_pn with every default (weighting "ml", noise estimated, loss "auto")."""
-    return hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, noise_model=noise_model)
+    return hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed, noise_model=noise_model)
 
 
 def estimators(sim) -> dict:

@@ -196,7 +196,10 @@ def check_speed(trials: int, seed: int) -> None:
             runs = []
             for _ in range(max(1, min(trials, 2000 // half))):
                 began = time.perf_counter()
-                hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=weighting)
+                if weighting == "ml":
+                    hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
+                else:
+                    hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting=weighting)
                 runs.append(time.perf_counter() - began)
             times.append(1e3 * float(np.median(runs)))
         print(f"| {2 * half} | {times[0]:.2f} | {times[1]:.2f} |")

@@ -91,7 +91,7 @@ def trial(seed, k, criteria):
 
     def error(picks):
         picks = np.asarray(picks)
-        reg = hybridreg.solve_pn(
+        reg = hybridreg.solve(
             np.concatenate([A, pool_A[picks]]),
             np.concatenate([B, pool_B[picks]]),
             np.concatenate([C, pool_C[picks]]),

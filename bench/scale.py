@@ -58,6 +58,8 @@ def _child(path: str, method: str) -> None:
     start, cpu_start = time.perf_counter(), time.process_time()
     if method in ("dk", "dk-detect"):  # dk-detect: the lock groups detected from the data
         reg = hybridreg.solve_dk(*arrays, fixed=data.fixed if method == "dk" else None)
+    elif PN_WEIGHTING[method] == "ml":
+        reg = hybridreg.solve(*arrays, fixed=data.fixed)
     else:
         reg = hybridreg.solve_pn(*arrays, fixed=data.fixed, weighting=PN_WEIGHTING[method])
     seconds = time.perf_counter() - start

@@ -2,7 +2,7 @@
 `hybridreg solve FILE --json out.json` on a 200,000-measurement NPZ file.
 
     .venv/bin/python bench/sigint_scale.py                      # SIGINT at 1, 3 and 6 s
-    .venv/bin/python bench/sigint_scale.py --delays 0.5,2 --n 20000 --weighting ml
+    .venv/bin/python bench/sigint_scale.py --delays 0.5,2 --n 20000 --weighting auto
 
 Each run starts the command in a fresh folder holding only the NPZ file, sends SIGINT after the
 delay and checks that the process exits with status 130 within --within seconds and that the
@@ -65,12 +65,12 @@ def main() -> int:
     )
     parser.add_argument("--within", type=float, default=2.0, help="seconds allowed to exit")
     parser.add_argument("--cache", default="build/scale-data")
-    parser.add_argument("--weighting", help="passed to hybridreg solve --weighting")
+    parser.add_argument("--weighting", help="hybridreg solve --method pn --weighting W")
     args = parser.parse_args()
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
     data = make_data(args.n, cache)
-    extra = ["--weighting", args.weighting] if args.weighting else []
+    extra = ["--method", "pn", "--weighting", args.weighting] if args.weighting else []
     start = time.perf_counter()
     process = subprocess.run(HYBRIDREG + ["solve", str(data)] + extra, capture_output=True)
     print(

@@ -49,7 +49,7 @@ def main() -> None:
         return Verdict()
 
     rows = {}
-    for name, solve in (("default solve", hybridreg.solve_pn), ("solve_dk", hybridreg.solve_dk)):
+    for name, solve in (("default solve", hybridreg.solve), ("solve_dk", hybridreg.solve_dk)):
         with_verdict, without = [], []
         for _ in range(5):
             findings.assess = real

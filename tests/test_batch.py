@@ -58,9 +58,9 @@ def test_pn_batch_equals_single_solves(sims, weighting, num_threads):
 
 def test_pn_batch_with_loss_and_detected_groups(sims):
     A, B, C = stack(sims[:3])
-    batch = hybridreg.solve_pn_batch(A, B, C, loss="cauchy", num_threads=2)
+    batch = hybridreg.solve_batch(A, B, C, loss="cauchy", num_threads=2)
     for reg, sim in zip(batch, sims[:3]):
-        assert_same(reg, hybridreg.solve_pn(sim.A, sim.B, sim.C, loss="cauchy"))
+        assert_same(reg, hybridreg.solve(sim.A, sim.B, sim.C, loss="cauchy"))
 
 
 def test_per_problem_labels(sims):

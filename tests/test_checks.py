@@ -127,7 +127,7 @@ def test_three_locked_measurements_name_both_causes(capsys, tmp_path):
     path = tmp_path / "three.csv"
     io.save(path, sim.A, sim.B, sim.C, sim.fixed)
     # The count is the auto weights' warning (3 measurements leave them no redundancy).
-    code, out, err = run(capsys, "solve", path, "--weighting", "auto")
+    code, out, err = run(capsys, "solve", path, "--method", "pn", "--weighting", "auto")
     assert code == 0
     line = next(li for li in err.splitlines() if "undetermined" in li)
     assert line.startswith("hybridreg: warning: undetermined")

@@ -150,7 +150,7 @@ def test_round_trip_noisy_pn(capsys, tmp_path, seed):
     code, out, err = run(capsys, "solve", path, "--json", tmp_path / "r.json")
     assert code == 0, err
     report, errors = truth_errors(tmp_path / "r.json", tmp_path / "d.truth.json")
-    assert report["method"] == "pn" and report["converged"]
+    assert report["method"] == "ml" and report["converged"]
     for rot, trans in errors.values():
         assert rot < ERROR_FACTOR * NOISE_DEG and trans < ERROR_FACTOR * NOISE_MM
 
@@ -162,6 +162,8 @@ def test_pn_with_a_robust_loss_flags_the_injected_outliers(capsys, tmp_path):
         capsys,
         "solve",
         path,
+        "--method",
+        "pn",
         "--weighting",
         "auto",
         "--loss",
@@ -343,12 +345,12 @@ def test_every_malformed_file_exits_2_with_one_line(capsys, tmp_path):
         (["solve", "d.csv", "--method", "lm"], r"argument --method: invalid choice: 'lm'"),
         (
             ["solve", "d.csv", "--method", "dk", "--loss", "huber"],
-            r"--loss applies to --method pn only",
+            r"--loss applies to --method ml or pn only",
         ),
         (["solve", "d.csv", "--ax-yb", "li"], r"--ax-yb applies to --method dk only"),
         (
-            ["solve", "d.csv", "--weighting", "heavy"],
-            r"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got 'heavy'",
+            ["solve", "d.csv", "--method", "pn", "--weighting", "heavy"],
+            r"--weighting: expected paper, auto, W_ROT or W_ROT,W_TRANS, got 'heavy'",
         ),
         (
             ["solve", "d.csv", "--method", "dk", "--json", "out.txt"],

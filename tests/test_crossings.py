@@ -61,7 +61,7 @@ def test_one_call_per_solve(sim, solve, detected):
 def test_one_call_per_pn_start(sim, init):
     start = (sim.X, sim.Y, sim.Z) if init == "given" else init
     calls = core_calls(
-        lambda: hybridreg.solve_pn(sim.A, sim.B, sim.C, init=start, seed=1, multistart=5)
+        lambda: hybridreg.solve(sim.A, sim.B, sim.C, init=start, seed=1, multistart=5)
     )
     assert calls == ["solve_pn"]
 
@@ -101,6 +101,4 @@ def test_checked_in_stub_is_generated(tmp_path):
 def test_one_call_per_batch(sim):
     A, B, C = (np.stack([getattr(sim, name)] * 3) for name in "ABC")
     assert core_calls(lambda: hybridreg.solve_dk_batch(A, B, C)) == ["solve_dk_batch"]
-    assert core_calls(lambda: hybridreg.solve_pn_batch(A, B, C, fixed=sim.fixed)) == [
-        "solve_pn_batch"
-    ]
+    assert core_calls(lambda: hybridreg.solve_batch(A, B, C, fixed=sim.fixed)) == ["solve_pn_batch"]

@@ -31,21 +31,22 @@ def sim():
 @pytest.mark.parametrize(
     "options",
     [
-        {},
-        {"weighting": "paper"},
-        {"loss": "cauchy"},
-        {"weighting": "ml"},
-        {"weighting": "ml", "loss": "auto"},
+        (hybridreg.solve, {}),
+        (hybridreg.solve, {"loss": "cauchy"}),
+        (hybridreg.solve, {"loss": None}),
+        (hybridreg.solve_pn, {}),
+        (hybridreg.solve_pn, {"weighting": "auto", "loss": "cauchy"}),
     ],
 )
 def test_run_after_run(sim, options):
-    first = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
-    second = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
+    solve, options = options
+    first = solve(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
+    second = solve(sim.A, sim.B, sim.C, fixed=sim.fixed, **options)
     assert_identical(first, second)
 
 
 def test_seeded_multistart(sim):
-    runs = [hybridreg.solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=5) for _ in range(2)]
+    runs = [hybridreg.solve(sim.A, sim.B, sim.C, init="multistart", seed=5) for _ in range(2)]
     assert_identical(*runs)
     assert runs[0].details["multistart"]["seed"] == 5
 
@@ -55,7 +56,7 @@ def test_batch_threads():
         hybridreg.simulate(seed=s, noise_deg=0.1, noise_mm=0.5, noise_on="ABC") for s in range(4)
     ]
     A, B, C = (np.stack([getattr(s, k) for s in sims]) for k in "ABC")
-    one = hybridreg.solve_pn_batch(A, B, C, num_threads=1)
-    two = hybridreg.solve_pn_batch(A, B, C, num_threads=2)
+    one = hybridreg.solve_batch(A, B, C, num_threads=1)
+    two = hybridreg.solve_batch(A, B, C, num_threads=2)
     for a, b in zip(one, two):
         assert_identical(a, b)

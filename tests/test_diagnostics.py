@@ -48,7 +48,8 @@ def plus(T, d):
 def solve_quietly(sim, **kwargs):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GaugeWarning)
-        reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, **kwargs)
+        solve = hybridreg.solve_pn if "weighting" in kwargs else hybridreg.solve
+        reg = solve(sim.A, sim.B, sim.C, fixed=sim.fixed, **kwargs)
     return reg, [str(w.message) for w in caught if issubclass(w.category, GaugeWarning)]
 
 
@@ -136,7 +137,7 @@ def test_tangent_error_inverts_plus():
 
 
 def test_general_data_determine_everything(general):
-    reg = hybridreg.solve_pn(general.A, general.B, general.C, fixed=general.fixed)
+    reg = hybridreg.solve(general.A, general.B, general.C, fixed=general.fixed)
     obs = reg.observability
     assert obs.rank_deficiency == 0 and obs.unobservable == () and obs.gauge_rule is None
     s = obs.singular_values
@@ -225,12 +226,12 @@ def test_unknown_gauge_argument_is_refused(triglide):
         (("t_Z", [0, np.nan, 0]), "gauge prior t_Z must be 3 finite numbers"),
     ]:
         with pytest.raises(ValueError, match=re.escape(message)):
-            hybridreg.solve_pn(triglide.A, triglide.B, triglide.C, gauge=gauge)
+            hybridreg.solve(triglide.A, triglide.B, triglide.C, gauge=gauge)
 
 
 def test_gauge_is_ignored_when_c_rotates(general):
-    a = hybridreg.solve_pn(general.A, general.B, general.C, fixed=general.fixed)
-    b = hybridreg.solve_pn(general.A, general.B, general.C, fixed=general.fixed, gauge="keep")
+    a = hybridreg.solve(general.A, general.B, general.C, fixed=general.fixed)
+    b = hybridreg.solve(general.A, general.B, general.C, fixed=general.fixed, gauge="keep")
     np.testing.assert_array_equal(a.X, b.X)
     assert "gauge" not in a.details
 
@@ -242,7 +243,7 @@ def test_serial_robot_that_only_translates_has_a_base_gauge():
     B[:, :3, :3] = sim.B[0, :3, :3]
     A = sim.Y @ B @ sim.Z @ sim.C @ np.linalg.inv(sim.X)
     with pytest.warns(GaugeWarning, match="t_Y and t_Z shift together"):
-        reg = hybridreg.solve_pn(A, B, sim.C, init=(sim.X, sim.Y, sim.Z))
+        reg = hybridreg.solve(A, B, sim.C, init=(sim.X, sim.Y, sim.Z))
     assert [u.kind for u in reg.observability.unobservable] == ["base gauge"]
     assert np.isinf(reg.translation_std[1:]).all() and np.isfinite(reg.translation_std[0]).all()
 

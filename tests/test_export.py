@@ -219,7 +219,7 @@ def test_urdf_rpy_rebuilds_the_rotation(seed):
 
 
 def test_the_api_gives_the_same_transforms(sim):
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     out = export.robot_transforms(reg.X, reg.Y, reg.Z, "mm", {"Y": ("serial_base", "tracker")})
     assert (out["Y"].parent, out["Y"].child, out["Y"].inverted) == ("serial_base", "tracker", True)
     assert (out["X"].parent, out["X"].child, out["X"].inverted) == ("tool", "marker", True)

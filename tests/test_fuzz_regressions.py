@@ -132,7 +132,7 @@ def test_a_diverging_ml_estimate_is_not_blamed_on_the_caller():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            reg = hybridreg.solve_pn(data.A, data.B, data.C, fixed=data.fixed, seed=0)
+            reg = hybridreg.solve(data.A, data.B, data.C, fixed=data.fixed, seed=0)
         except ValueError as exc:
             assert not re.match(r"[XYZ]\[", str(exc)), str(exc)
             return

@@ -121,13 +121,21 @@ PN_SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[He
 RESTART_SLACK = 1e-6
 
 
+def _solver(options):
+    """hybridreg.solve (ML) unless the options name a PN weighting other than "ml"."""
+    if options.get("weighting", "ml") == "ml":
+        options.pop("weighting", None)
+        return hybridreg.solve
+    return hybridreg.solve_pn
+
+
 def pn_or_value_error(A, B, C, fixed=BASE.fixed, **options):
     """Run solve_pn; a ValueError must carry a message, a result must be finite
     and its converged flag honest."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", hybridreg.HybridregWarning)
         try:
-            reg = hybridreg.solve_pn(A, B, C, fixed=fixed, **options)
+            reg = _solver(options)(A, B, C, fixed=fixed, **options)
         except ValueError as exc:
             assert str(exc), "a ValueError must say what is wrong"
             return None
@@ -158,7 +166,7 @@ def test_pn_random_shapes(shape, which):
     # Wrong shape, no measurements, or (shape (n, 4, 4) of zeros) a bad pose.
     message = rf"expected {which} to have shape|{which}: no measurements|{which}\[0\]: last row"
     with pytest.raises(ValueError, match=message):
-        hybridreg.solve_pn(arrays["A"], arrays["B"], arrays["C"], fixed=BASE.fixed)
+        hybridreg.solve(arrays["A"], arrays["B"], arrays["C"], fixed=BASE.fixed)
 
 
 @PN_SETTINGS
@@ -191,12 +199,12 @@ def test_pn_non_orthonormal_and_reflected_rotations(i, which, factor, reflect):
         arrays[which][i, :3, :3] *= factor
         message = f"{which}[{i}]: rotation block is not orthonormal"
     with pytest.raises(ValueError, match=re.escape(message)):
-        hybridreg.solve_pn(arrays["A"], arrays["B"], arrays["C"], fixed=BASE.fixed)
+        hybridreg.solve(arrays["A"], arrays["B"], arrays["C"], fixed=BASE.fixed)
 
 
 @pytest.fixture(scope="module")
 def pn_base():
-    return hybridreg.solve_pn(BASE.A, BASE.B, BASE.C, fixed=BASE.fixed)
+    return hybridreg.solve(BASE.A, BASE.B, BASE.C, fixed=BASE.fixed)
 
 
 @PN_SETTINGS
@@ -211,7 +219,7 @@ def test_pn_layouts_give_the_float64_answer(layout, which, pn_base):
         arrays[which] = big[:, :, ::2]
     else:
         arrays[which] = arrays[which].tolist()
-    reg = hybridreg.solve_pn(arrays["A"], arrays["B"], arrays["C"], fixed=list(BASE.fixed))
+    reg = hybridreg.solve(arrays["A"], arrays["B"], arrays["C"], fixed=list(BASE.fixed))
     np.testing.assert_array_equal(reg.X, pn_base.X)
     np.testing.assert_array_equal(reg.covariance, pn_base.covariance)
 
@@ -309,12 +317,13 @@ def test_pn_threads_give_serial_results():
     def run(k):
         s = sims[k % len(sims)]
         if k % 3 == 2:
-            reg = hybridreg.solve_pn(
+            reg = hybridreg.solve(
                 s.A, s.B, s.C, init="multistart", seed=k % len(sims), multistart=10
             )
+        elif k % 3 == 1:
+            reg = hybridreg.solve_pn(s.A, s.B, s.C, fixed=s.fixed, weighting="auto", loss="huber")
         else:
-            robust = {"weighting": "auto", "loss": "huber"} if k % 3 == 1 else {}
-            reg = hybridreg.solve_pn(s.A, s.B, s.C, fixed=s.fixed, **robust)
+            reg = hybridreg.solve(s.A, s.B, s.C, fixed=s.fixed)
         return reg.X, reg.Y, reg.Z, reg.covariance
 
     count = 3 * len(sims)

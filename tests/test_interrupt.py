@@ -59,7 +59,7 @@ def test_api_raises_keyboard_interrupt_promptly():
         sim = hybridreg.simulate(**{LONG_SOLVE!r})
         print("ready", flush=True)
         try:
-            hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+            hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
         except KeyboardInterrupt:
             sys.exit(130)
         print("finished", flush=True)
@@ -88,7 +88,7 @@ def test_cli_exits_130_and_writes_nothing(tmp_path, delay_s):
     data = tmp_path / "big.npz"
     hybridreg.save(data, sim.A, sim.B, sim.C, fixed=sim.fixed)
     out = tmp_path / "result.json"
-    argv = ["solve", str(data), "--weighting", "ml", "--json", str(out)]
+    argv = ["solve", str(data), "--json", str(out)]
     child = f"""
 import sys
 from hybridreg.cli.app import main

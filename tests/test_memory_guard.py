@@ -24,7 +24,7 @@ REFUSAL = re.compile(
 SOLVES = {
     "D-K": lambda A, B, C, fixed: hybridreg.solve_dk(A, B, C, fixed=fixed),
     "PN": lambda A, B, C, fixed: hybridreg.solve_pn(A, B, C, fixed=fixed, weighting="auto"),
-    "PN (ML)": lambda A, B, C, fixed: hybridreg.solve_pn(A, B, C, fixed=fixed, weighting="ml"),
+    "PN (ML)": lambda A, B, C, fixed: hybridreg.solve(A, B, C, fixed=fixed),
 }
 
 

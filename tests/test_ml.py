@@ -91,7 +91,7 @@ def test_repeated_locked_readings_are_estimated_from_the_residuals():
     assert list(result.repeated) == [False, True, True]
     assert "the locked readings of B repeat exactly" in result.message
     assert "the locked readings of C repeat exactly" in result.message
-    auto = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    auto = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     assert max(_errors(result, sim)[:2]) < 2.0 * max(_errors(auto, sim)[:2])
     assert result.noise[0].rotation_deg == pytest.approx(0.1, rel=0.5)
 

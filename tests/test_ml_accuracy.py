@@ -33,9 +33,7 @@ def _mean_nees(noise_model, **simulation):
     values = []
     for seed in NEES_SEEDS:
         sim = hybridreg.simulate(seed=seed, **simulation)
-        reg = hybridreg.solve_pn(
-            sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml", noise_model=noise_model
-        )
+        reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed, noise_model=noise_model)
         for value, dof in nees(reg.covariance, reg.X, reg.Y, reg.Z, sim.X, sim.Y, sim.Z).values():
             assert dof == 6
             values.append(value)
@@ -44,7 +42,7 @@ def _mean_nees(noise_model, **simulation):
 
 def test_registration_covariance_is_the_ml_covariance():
     sim = hybridreg.simulate(seed=3, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="ml")
+    reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     core = np.asarray(_core_ml(sim).covariance)
     np.testing.assert_allclose(reg.covariance, core, rtol=1e-6, atol=1e-12 * np.abs(core).max())
     np.testing.assert_allclose(reg.translation_std[1], np.sqrt(np.diag(core)[9:12]), rtol=1e-6)
@@ -104,7 +102,7 @@ def test_a_repeated_stream_with_real_noise_keeps_it():
     C[locked] = C[locked[0]]
     moving = np.flatnonzero(sim.fixed == "B")
     C[moving, :3, 3] += rng.normal(scale=2.0, size=(len(moving), 3))
-    reg = hybridreg.solve_pn(sim.A, sim.B, C, fixed=sim.fixed, weighting="ml", loss=None)
+    reg = hybridreg.solve(sim.A, sim.B, C, fixed=sim.fixed, loss=None)
     assert reg.details["ml"]["repeated"] == (False, False, True)
     assert reg.noise["C"][1] == pytest.approx(2.0, rel=0.4)
 
@@ -112,7 +110,7 @@ def test_a_repeated_stream_with_real_noise_keeps_it():
 def test_a_large_problem_starts_from_a_subsample_and_reaches_the_same_fixed_point():
     # From 8000 measurements on, the first fit starts from a fit of 2000 of them (ml.cpp).
     sim = hybridreg.simulate(4000, 4000, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=5)
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     assert "started from a fit of 2000 evenly spaced measurements" in reg.message
     from_truth = _core.solve_ml(
         sim.A, sim.B, sim.C, "".join(sim.fixed), sim.X, sim.Y, sim.Z, _core.MlOptions()

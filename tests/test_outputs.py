@@ -25,7 +25,7 @@ def data_file(tmp_path):
     return path
 
 
-@pytest.mark.parametrize("method", ["pn", "dk"])
+@pytest.mark.parametrize("method", ["ml", "dk"])
 def test_error_bars_in_text_and_json(capsys, tmp_path, data_file, method):
     out_json = tmp_path / "r.json"
     code, out, err = run(capsys, "solve", data_file, "--method", method, "--json", out_json)
@@ -33,8 +33,8 @@ def test_error_bars_in_text_and_json(capsys, tmp_path, data_file, method):
     report = json.loads(out_json.read_text())
     data = io.load(data_file)
     poses = (data.A, data.B, data.C)
-    if method == "pn":
-        expected = hybridreg.solve_pn(*poses, fixed=data.fixed)
+    if method == "ml":
+        expected = hybridreg.solve(*poses, fixed=data.fixed)
     else:  # D-K has no error bars of its own: the analysis at its answer
         reg = hybridreg.solve_dk(*poses, fixed=data.fixed)
         expected = hybridreg.analyze_solution(*poses, reg.X, reg.Y, reg.Z)

@@ -95,7 +95,7 @@ def test_predicted_error_bars_match_those_after_measuring(seed):
     picks = plan.indices
     new = (measure(pool_B[picks], pool_C[picks]), pool_B[picks], pool_C[picks])
     measured = [np.concatenate([T, extra]) for T, extra in zip(data, new)]
-    after = hybridreg.solve_pn(*measured, fixed=list(fixed) + [""] * len(picks))
+    after = hybridreg.solve(*measured, fixed=list(fixed) + [""] * len(picks))
     ratio = after.rotation_std_deg / plan.rotation_std_deg_after
     assert np.all(ratio < PREDICTION_FACTOR) and np.all(ratio > 1.0 / PREDICTION_FACTOR), ratio
 

@@ -399,20 +399,20 @@ def data():
 BAD_ARGUMENTS = [
     (
         dict(weighting="equal"),
-        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight "
+        "weighting must be 'paper', 'auto', a positive rotation weight "
         "or a pair (w_rot, w_trans), got 'equal'",
     ),
     (
         dict(weighting=-2.0),
-        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
+        "weighting must be 'paper', 'auto', a positive rotation weight or "
         "a pair (w_rot, w_trans), got -2.0",
     ),
     (
         dict(weighting=True),
-        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or "
+        "weighting must be 'paper', 'auto', a positive rotation weight or "
         "a pair (w_rot, w_trans), got True",
     ),
-    (dict(weighting=(1.0,)), "weighting must be 'auto', 'paper'"),
+    (dict(weighting=(1.0,)), "weighting must be 'paper', 'auto'"),
     (
         dict(weighting=(1.0, 0.0)),
         "weighting (w_rot, w_trans) must be two positive finite numbers, got (1.0, 0.0)",

@@ -70,9 +70,9 @@ def external_references(path) -> list:
 def _solved(sim, invert_b=False):
     B = np.linalg.inv(sim.B) if invert_b else sim.B
     if not invert_b:
-        return hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
+        return hybridreg.solve(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
     with pytest.warns(hybridreg.UnusableWarning, match="serial stream .B. fits when inverted"):
-        return hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
+        return hybridreg.solve(sim.A, B, sim.C, fixed=sim.fixed, loss="cauchy"), B
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +161,7 @@ def test_report_is_one_file_with_plotly_once(reports):
 
 def test_report_at_n_200_is_small_enough_to_mail(tmp_path):
     sim = hybridreg.simulate(100, 100, seed=2, noise_deg=0.05, noise_mm=0.2)
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     path = tmp_path / "n200.html"
     hybridreg.write_report(reg, sim.A, sim.B, sim.C, path)
     assert path.stat().st_size <= MAX_BYTES
@@ -197,7 +197,7 @@ def test_report_lists_the_warnings_and_what_is_undetermined(tmp_path):
     sim = hybridreg.simulate(seed=2, noise_deg=0.05, noise_mm=0.2, parallel="translational")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+        reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     messages = [f"{w.category.__name__}: {w.message}" for w in caught]
     assert any(m.startswith("GaugeWarning") for m in messages)
     path = tmp_path / "triglide.html"
@@ -349,7 +349,7 @@ def test_the_3d_view_draws_a_few_hundred_frames_and_the_worst_ones(big_logs):
     from hybridreg.report.figures import drawn_measurements, misfit_score, residual_figure
 
     sim, _ = big_logs
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C)
+    reg = hybridreg.solve(sim.A, sim.B, sim.C)
     labels = np.asarray(reg.details["fixed"], dtype=object)
     fig = chain_figure(reg, sim.A, sim.B, sim.C, labels, "mm")
     assert _frames_drawn(fig) <= MAX_FRAMES
@@ -419,7 +419,7 @@ def test_the_noise_shown_is_the_one_the_cli_prints(tmp_path, sim):
     """ML: Registration.noise per stream; auto: the residuals' sigmas, as the CLI's text."""
     from hybridreg.report.page import describe_noise
 
-    ml = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    ml = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     # sim's outlier pulls the fit without a robust loss: the verdict says so.
     with pytest.warns(hybridreg.UnusableWarning, match="answer_misfit"):
         auto = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="auto")

@@ -45,12 +45,12 @@ def _pn_auto(A, B, C, fixed):
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("noise", NOISES)
 def test_default_solvers_are_unit_invariant(seed, noise):
-    """solve_dk, solve_pn (ML, noise estimated, loss auto) with every default, and PN auto."""
+    """solve_dk, solve (ML, noise estimated, loss auto) with every default, and PN auto."""
     sim = hybridreg.simulate(seed=seed, **noise)
     metres = _in_metres(sim.A, sim.B, sim.C)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for solve in (hybridreg.solve_dk, hybridreg.solve_pn, _pn_auto):
+        for solve in (hybridreg.solve_dk, hybridreg.solve, _pn_auto):
             mm = solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
             m = solve(*metres, fixed=sim.fixed)
             _assert_same((mm.X, mm.Y, mm.Z), (m.X, m.Y, m.Z))

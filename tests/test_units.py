@@ -144,7 +144,7 @@ def test_a_stream_in_metres_refuses_another_unit(capsys, tmp_path):
 @pytest.mark.parametrize("unit", ["mm", ""])
 def test_the_report_labels_lengths_with_the_unit(tmp_path, sim, unit):
     pytest.importorskip("plotly")
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     path = tmp_path / "r.html"
     hybridreg.write_report(reg, sim.A, sim.B, sim.C, path, length_unit=unit)
     text = path.read_text(encoding="utf-8")
@@ -156,7 +156,7 @@ def test_the_report_labels_lengths_with_the_unit(tmp_path, sim, unit):
 
 def test_the_report_refuses_an_unknown_unit_name(tmp_path, sim):
     pytest.importorskip("plotly")
-    reg = hybridreg.solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     with pytest.raises(ValueError, match=r"length_unit: length unit must be one of m, mm, in"):
         hybridreg.write_report(reg, sim.A, sim.B, sim.C, tmp_path / "r.html", length_unit="cm")
 

@@ -89,7 +89,7 @@ def test_clean_data_get_an_ok_verdict(noise, labelled):
     for seed in (21, 22):
         sim = hybridreg.simulate(12, 14, seed=seed, **NOISES[noise])
         fixed = sim.fixed if labelled else None
-        for solve in (hybridreg.solve_dk, hybridreg.solve_pn):
+        for solve in (hybridreg.solve_dk, hybridreg.solve):
             with warnings.catch_warnings():
                 warnings.simplefilter("error", UnusableWarning)
                 # Detection may split a noisy group (few_measurements): labels avoid that.
@@ -147,13 +147,13 @@ def test_a_faulty_stream_is_named_and_its_fix_recovers_the_truth(fault, stream):
     poses = {"A": sim.A, "B": sim.B, "C": sim.C}
     poses[stream] = apply(poses[stream])
     with pytest.warns(UnusableWarning, match="misfit"):
-        reg = _quiet_cautions(hybridreg.solve_pn, poses["A"], poses["B"], poses["C"], sim.fixed)
+        reg = _quiet_cautions(hybridreg.solve, poses["A"], poses["B"], poses["C"], sim.fixed)
     assert not reg.verdict.usable and "misfit" in reg.verdict.codes
     suspect = reg.verdict.diagnosis.suspect
     assert (suspect.stream, suspect.fault, suspect.detail) == (stream, kind, detail)
     assert suspect.after[0] < suspect.before[0] or suspect.after[1] < suspect.before[1]
     A, B, C = correct(poses["A"], poses["B"], poses["C"], **_fix(suspect))
-    fixed = hybridreg.solve_pn(A, B, C, fixed=sim.fixed)
+    fixed = hybridreg.solve(A, B, C, fixed=sim.fixed)
     assert fixed.verdict.ok, str(fixed.verdict)
     for key in "XYZ":
         rot, trans = pose_errors(getattr(fixed, key), getattr(sim, key))
@@ -204,14 +204,14 @@ def test_a_solve_stopped_early_is_not_converged():
 
 def test_many_outliers_are_a_finding():
     sim = hybridreg.simulate(10, 10, seed=11, noise_deg=0.05, noise_mm=0.2, outliers=4)
-    reg = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    reg = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
     assert len(reg.outliers) > 2 and "outliers" in reg.verdict.codes
     assert reg.verdict.usable or "misfit" in reg.verdict.codes
 
 
 def test_the_multistart_start_is_named_with_its_seed_and_repeats_bit_for_bit():
     sim = hybridreg.simulate(2, 8, seed=12, noise_deg=0.05, noise_mm=0.2)
-    runs = [_quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed) for _ in range(2)]
+    runs = [_quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed) for _ in range(2)]
     finding = next(f for f in runs[0].verdict.findings if f.code == "multistart")
     assert "seed 0" in finding.message and not finding.unusable
     for key in "XYZ":
@@ -220,7 +220,7 @@ def test_the_multistart_start_is_named_with_its_seed_and_repeats_bit_for_bit():
 
 def test_small_groups_say_the_error_bars_are_first_order():
     sim = hybridreg.simulate(5, 5, seed=13, noise_deg=0.05, noise_mm=0.2)
-    reg = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    reg = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
     assert "few_measurements" in reg.verdict.codes and reg.verdict.usable
 
 
@@ -246,7 +246,7 @@ def test_the_default_solve_converges_on_translation_only_data():
         sim = hybridreg.simulate(
             10, 10, seed=seed, parallel="translational", noise_deg=0.1, noise_mm=0.5
         )
-        reg = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        reg = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
         auto = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="auto")
         assert reg.converged and reg.verdict.usable
         for row in (0, 2):  # X and Z rotations
@@ -346,7 +346,7 @@ def test_an_answer_that_does_not_fit_consistent_data_is_a_answer_misfit():
     assert all(g.ok for g in reg.verdict.consistency)  # the data are fine
     finding = next(f for f in reg.verdict.findings if f.code == "answer_misfit")
     assert finding.unusable
-    good = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed)
+    good = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
     assert all(g.answer_agrees for g in good.verdict.consistency)
 
 

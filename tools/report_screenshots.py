@@ -34,7 +34,7 @@ def main() -> int:
     os.makedirs(args.out, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp, headless.Chromium() as browser:
         for name, B in (("good", sim.B), ("inverted", np.linalg.inv(sim.B))):
-            reg = hybridreg.solve_pn(sim.A, B, sim.C, fixed=sim.fixed)
+            reg = hybridreg.solve(sim.A, B, sim.C, fixed=sim.fixed)
             page = os.path.join(tmp, f"{name}.html")
             hybridreg.write_report(
                 reg, sim.A, B, sim.C, page, length_unit="mm", title=f"hybridreg: {name} data"

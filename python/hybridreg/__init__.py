@@ -3,11 +3,14 @@ to an external tracker, ``A_i X = Y B_i Z C_i``.
 
 Frames, units and conventions are in the README. Public API:
 
-- :func:`solve_dk`: the closed-form Degradation-Kronecker method.
-- :func:`solve_pn`: the purely nonlinear method (Levenberg-Marquardt on Ceres).
+- :func:`solve`: the recommended estimator, lock-structure maximum likelihood
+  (a Gauss-Newton fit in the core), with error bars and a verdict.
+- :func:`solve_pn`: the paper's purely nonlinear method (Levenberg-Marquardt on Ceres).
+- :func:`solve_dk`: the paper's closed-form Degradation-Kronecker method.
 - :func:`solve_ax_yb`: the AX = YB sub-problem (Li and Shah Kronecker methods).
 - :func:`simulate`: seeded simulated data with ground truth.
-- :func:`solve_dk_batch`, :func:`solve_pn_batch`: many problems on C++ threads.
+- :func:`solve_batch`, :func:`solve_pn_batch`, :func:`solve_dk_batch`: many problems
+  on C++ threads.
 - :func:`load`, :func:`save`: pose files (CSV, NPZ, JSON).
 - :func:`load_streams`: one timestamped log per device (TUM, ethz-asl CSV,
   named columns), paired into measurements by time.
@@ -22,13 +25,14 @@ Frames, units and conventions are in the README. Public API:
   result types (every Registration carries its verdict).
 """
 
-from hybridreg.batch import solve_dk_batch, solve_pn_batch
+from hybridreg.batch import solve_batch, solve_dk_batch, solve_pn_batch
 from hybridreg.diagnosis import Diagnosis, correct, diagnose
 from hybridreg.dk import solve_ax_yb, solve_dk
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.io.association import StreamDataset
 from hybridreg.io.files import Dataset, load, save
 from hybridreg.io.streams import load_streams
+from hybridreg.ml import solve
 from hybridreg.plan import MeasurementPlan, plan_measurements, suggest_measurements
 from hybridreg.pn import solve_pn
 from hybridreg.registration import AxYbSolution, Registration
@@ -61,7 +65,9 @@ __all__ = [
     "plan_measurements",
     "save",
     "simulate",
+    "solve",
     "solve_ax_yb",
+    "solve_batch",
     "solve_dk",
     "solve_dk_batch",
     "solve_pn",

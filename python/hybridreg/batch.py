@@ -100,8 +100,8 @@ def solve_pn_batch(
     C,
     *,
     fixed: Optional[Sequence] = None,
-    weighting: Weighting = "ml",
-    loss: Optional[str] = "auto",
+    weighting: Weighting = "paper",
+    loss: Optional[str] = None,
     loss_scale: Optional[float] = None,
     max_iterations: int = 100,
     gauge: _uncertainty.Gauge = "min_norm",
@@ -133,10 +133,61 @@ def solve_pn_batch(
         except the timings, and that the warnings of all problems are emitted
         after the batch.
     """
+    if isinstance(weighting, str) and weighting == "ml":
+        raise ValueError(
+            "weighting='ml' is hybridreg.solve_batch, the maximum-likelihood estimator"
+        )
+    return _pn_pipeline_batch(
+        A, B, C, fixed, weighting, loss, loss_scale, max_iterations, gauge, num_threads
+    )
+
+
+def solve_batch(
+    A,
+    B,
+    C,
+    *,
+    fixed: Optional[Sequence] = None,
+    loss: Optional[str] = "auto",
+    loss_scale: Optional[float] = None,
+    max_iterations: int = 100,
+    gauge: _uncertainty.Gauge = "min_norm",
+    num_threads: Optional[int] = None,
+) -> List[Registration]:
+    """:func:`hybridreg.solve` (started from D-K) for each of k problems, in parallel.
+
+    Each problem runs through the whole pipeline (checks, D-K start, the
+    maximum-likelihood fit, gauge rule, error bars, residuals) in the C++ core
+    on ``num_threads`` threads, with the noise estimated per problem.
+
+    Parameters
+    ----------
+    A, B, C : array_like, shape (k, n, 4, 4)
+        k problems of n measurements each.
+    fixed, num_threads
+        As in :func:`solve_pn_batch`.
+    loss, loss_scale, max_iterations, gauge
+        As in :func:`hybridreg.solve`.
+
+    Returns
+    -------
+    list of Registration
+        Problem i's result, equal to ``solve(A[i], B[i], C[i], ...)`` except
+        the timings, and that the warnings of all problems are emitted after
+        the batch.
+    """
+    return _pn_pipeline_batch(
+        A, B, C, fixed, "ml", loss, loss_scale, max_iterations, gauge, num_threads
+    )
+
+
+def _pn_pipeline_batch(
+    A, B, C, fixed, weighting, loss, loss_scale, max_iterations, gauge, num_threads
+) -> List[Registration]:
     options = pn_options(weighting, loss, loss_scale, max_iterations, gauge)
     options.require_dk = True
     runs = _run(_core.solve_pn_batch, A, B, C, fixed, options, num_threads)
     return _warned([_pn.pn_registration(o, weighting, loss, options, d) for o, d in runs])
 
 
-__all__ = ["solve_dk_batch", "solve_pn_batch"]
+__all__ = ["solve_batch", "solve_dk_batch", "solve_pn_batch"]

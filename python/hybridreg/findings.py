@@ -192,7 +192,7 @@ def _gauge_cause(kind: str, labels: np.ndarray) -> str:
     }
     fixes = {
         "C": "rotate the parallel manipulator in some measurements, or set t_X or t_Z "
-        "from CAD (solve_pn(gauge=('t_Z', xyz)))",
+        "from CAD (solve(gauge=('t_Z', xyz)))",
         "B": "rotate the serial robot in some measurements",
         "A": "turn the marker in some measurements",
     }

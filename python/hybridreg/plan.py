@@ -24,7 +24,7 @@ import numpy as np
 from hybridreg.io.files import QUATERNION_TOLERANCE, declared_unit
 from hybridreg.io.rotations import quaternion_to_matrix
 from hybridreg.io.units import resolve_length_unit
-from hybridreg.pn import solve_pn
+from hybridreg.ml import solve
 from hybridreg.uncertainty import analyze_solution
 
 # rotation_xz: A-optimal on the rotations of X and Z (trace of their 6x6
@@ -186,7 +186,7 @@ def plan_measurements(
         raise ValueError(
             f"k must be an integer from 1 to the number of candidates ({len(cand_B)}), got {k!r}"
         )
-    reg = solve_pn(A, B, C, fixed=fixed)
+    reg = solve(A, B, C, fixed=fixed)
     estimate = (reg.X, reg.Y, reg.Z)
     noise = (1.0 / reg.weights[0], 1.0 / reg.weights[1])
     # Each candidate's tracker reading predicted from the estimate (the model, A X = Y B Z C).
@@ -240,7 +240,7 @@ def suggest_measurements(
     Parameters
     ----------
     A, B, C : array_like, shape (n, 4, 4)
-        The measurements so far (as for :func:`hybridreg.solve_pn`).
+        The measurements so far (as for :func:`hybridreg.solve`).
     candidates_B, candidates_C : array_like, shape (m, 4, 4)
         Poses the serial robot (flange -> base) and the parallel manipulator
         (tool -> base) could be put in.

@@ -1,4 +1,5 @@
-"""The PN method: all of X, Y, Z at once by Levenberg-Marquardt (Ceres)."""
+"""The paper's PN method (X, Y, Z at once by Levenberg-Marquardt on Ceres) and the core pipeline it
+shares with the maximum-likelihood solve."""
 
 from __future__ import annotations
 
@@ -148,7 +149,7 @@ def pn_registration(
     details = pn_details(outcome, weighting, loss, options, verdict)
     return Registration(
         **chain_fields(outcome, outcome.residuals),
-        method="pn",
+        method="ml" if options.ml else "pn",
         message=outcome.message,
         solve_time_s=outcome.solve_time_s,
         converged=result.converged,
@@ -167,6 +168,17 @@ def pn_registration(
     )
 
 
+def run_pipeline(A, B, C, fixed, start, options, weighting, loss, noise_model="absolute"):
+    """The core's PN pipeline (checks, start, fit, gauge, error bars) on one problem:
+    the core's warnings and the Registration. The caller emits the warnings."""
+    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
+    labels = as_labels(fixed)
+    given = () if isinstance(start, str) else start
+    outcome = _core.solve_pn(A, B, C, labels, options, *given)
+    reg = pn_registration(outcome, weighting, loss, options, (A, B, C, labels), noise_model)
+    return outcome.warnings, reg
+
+
 def solve_pn(
     A,
     B,
@@ -174,22 +186,22 @@ def solve_pn(
     *,
     fixed: Optional[Sequence[str]] = None,
     init="dk",
-    weighting: Weighting = "ml",
-    loss: Optional[str] = "auto",
+    weighting: Weighting = "paper",
+    loss: Optional[str] = None,
     loss_scale: Optional[float] = None,
     max_iterations: int = 100,
     multistart: int = DEFAULT_MULTISTART,
     seed: Optional[int] = DEFAULT_SEED,
     gauge: _uncertainty.Gauge = "min_norm",
-    noise: Optional[dict] = None,
-    noise_model: str = "absolute",
 ) -> Registration:
-    """PN solve of ``A_i X = Y B_i Z C_i`` (paper, Section 4).
+    """The paper's PN method: X, Y, Z at once by Levenberg-Marquardt on Ceres (Section 4).
 
     Minimises ``sum_i rho(||r_i||^2)`` over X, Y, Z, where ``r_i`` holds the 12
     entries of the top 3x4 block of ``A_i X - Y B_i Z C_i``: the 9 rotation
     entries times ``w_rot`` and the 3 translation entries times ``w_trans``
-    (paper eqs. 7-10; each rotation a unit quaternion, Levenberg-Marquardt).
+    (paper eqs. 7-10; each rotation a unit quaternion). With the default
+    ``weighting="paper"`` and no loss this is the paper's estimator; the
+    recommended one is :func:`hybridreg.solve` (maximum likelihood).
 
     Parameters
     ----------
@@ -208,33 +220,20 @@ def solve_pn(
         (about 1000 for the paper's mm data), repeated until two starts reach
         the best residual norm to 1e-6 relative, at most ``multistart``
         starts. Or an explicit start: a Registration or X, Y, Z (4x4 each).
-    weighting : "ml", "auto", "paper", float or (float, float)
-        ``"ml"`` (default): the lock-structure maximum-likelihood estimator
-        (README, "Maximum-likelihood PN"): the locked poses C0, B0, A0 are
-        unknowns, each locked reading an observation of its group's pose,
-        and each chain residual is whitened by the covariance propagated
-        from the noise of the streams that moved; the noise of A, B and C is
-        estimated (or given by ``noise``). It is the default because it is
-        the most accurate (within a few % of a known-noise oracle in
-        ``bench/efficiency.py``) and dimensionless. Its ``loss`` is None,
-        ``"auto"`` (test for outliers at a family-wise 5 %, re-solve with a
-        Cauchy loss when some fail) or ``"cauchy"``.
-        ``"paper"``: ``w_rot = w_trans = 1`` (the paper's eq. 10; it mixes
-        dimensionless rotation entries with lengths, so the rotations are
-        fitted poorly). A float: ``w_rot`` with ``w_trans = 1``; a pair:
+    weighting : "paper", "auto", float or (float, float)
+        ``"paper"`` (default): ``w_rot = w_trans = 1`` (the paper's eq. 10; it
+        mixes dimensionless rotation entries with lengths, so the rotations
+        are fitted poorly). A float: ``w_rot`` with ``w_trans = 1``; a pair:
         ``(w_rot, w_trans)``. ``"auto"``: variance-component estimation: the
         noise levels ``sigma_rot`` (per rotation entry) and ``sigma_trans``
         (input unit) are estimated from the residuals with their degrees of
         freedom (3 + 3 per measurement less the parameters' share, from the
         hat matrix), ``w = 1 / sigma``, and PN is re-solved until the weights
         change by less than 1e-3.
-    loss : "auto", None, "huber", "cauchy" or "soft_l1"
-        ``"auto"`` (default): with ``weighting="ml"`` the outlier test and
-        Cauchy re-solve above; with the other weightings plain least squares
-        (so ``"paper"`` reproduces the paper). Otherwise a robust loss on
-        each measurement's standardised residual norm (Ceres' loss
-        functions); with a loss, the sigmas are estimated robustly (from
-        medians).
+    loss : None, "huber", "cauchy" or "soft_l1"
+        None (default): plain least squares. Otherwise a robust loss on each
+        measurement's standardised residual norm (Ceres' loss functions);
+        with a loss, the sigmas are estimated robustly (from medians).
     loss_scale : float, optional
         Where the loss leaves the quadratic regime, in standardised units
         (residuals divided by their estimated sigma). Default
@@ -248,14 +247,6 @@ def solve_pn(
         gives the same answer, also when D-K cannot start and the multistart
         takes over (the verdict's ``multistart`` finding names the seed).
         None draws one, reported in ``details["multistart"]["seed"]``.
-    noise : dict, optional
-        ``weighting="ml"`` only: the sensor noise, ``{"A": (deg, length),
-        "B": ..., "C": ...}`` (std of the rotation about each axis and of each
-        translation component), or ``{"A": proportion, ...}`` with
-        ``noise_model="relative"``. Estimated from the data when omitted.
-    noise_model : "absolute" or "relative"
-        ``weighting="ml"`` only: isotropic noise per stream, or the paper's
-        Section 5 model (std proportional to each nominal value).
     gauge : "min_norm", "keep", ("t_X", xyz) or ("t_Z", xyz)
         The rule that fixes the tool gauge: when every rotation of C is the
         same (within ``GAUGE_ROTATION_DEG`` = 1 deg of their mean R_C0, e.g. a
@@ -301,6 +292,8 @@ def solve_pn(
         in the tool frame); the message names the directions and the rule
         that fixed them, or says that they were kept (inf std).
     """
+    if isinstance(weighting, str) and weighting == "ml":
+        raise ValueError("weighting='ml' is hybridreg.solve, the maximum-likelihood estimator")
     start = parse_init(init)
     options = pn_options(
         weighting,
@@ -311,16 +304,8 @@ def solve_pn(
         init=start,
         multistart=multistart,
         seed=parse_seed(seed),
-        noise=noise,
-        noise_model=noise_model,
     )
-    A, B, C = as_array("A", A), as_array("B", B), as_array("C", C)
-    labels = as_labels(fixed)
-    if isinstance(start, str):
-        outcome = _core.solve_pn(A, B, C, labels, options)
-    else:
-        outcome = _core.solve_pn(A, B, C, labels, options, *start)
-    emit(outcome.warnings, stacklevel=2)
-    reg = pn_registration(outcome, weighting, loss, options, (A, B, C, labels), noise_model)
+    found, reg = run_pipeline(A, B, C, fixed, start, options, weighting, loss)
+    emit(found, stacklevel=2)
     warn(reg.verdict, stacklevel=2)
     return reg

@@ -61,7 +61,7 @@ class Registration:
         The paper's eq. (10): sum of the squared 12 entries over all
         measurements, unweighted.
     method : str
-        ``"dk"`` or ``"pn"``.
+        ``"ml"`` (:func:`hybridreg.solve`), ``"pn"`` or ``"dk"``.
     message : str
         What the solver did and anything the user must know (for D-K: which
         AX=YB method solved each group, which candidate won, dropped
@@ -94,10 +94,10 @@ class Registration:
         PN only: rows X, Y, Z; standard deviation of each translation
         component, input length unit. inf where the data do not determine it.
     observability : hybridreg.uncertainty.Observability, optional
-        PN only: singular values, condition number, undetermined directions
+        ML and PN only: singular values, condition number, undetermined directions
         in words and the gauge rule that was applied.
     noise : dict, optional
-        PN with ``weighting="ml"`` only: the sensor noise per stream 'A',
+        :func:`hybridreg.solve` only: the sensor noise per stream 'A',
         'B', 'C', as (rotation deg, translation in the length unit), or the
         proportion of the nominal values for ``noise_model="relative"``.
     verdict : hybridreg.verdict.Verdict

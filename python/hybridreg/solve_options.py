@@ -17,10 +17,9 @@ from hybridreg.registration import (
 
 LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 INITS = ("dk", "multistart")
-WEIGHTINGS = ("auto", "paper", "ml")
 NOISE_MODELS = ("absolute", "relative")
 STREAMS = ("A", "B", "C")
-# Losses of weighting="ml": "auto" screens for outliers and re-solves with Cauchy.
+# Losses of hybridreg.solve: "auto" screens for outliers and re-solves with Cauchy.
 ML_LOSSES = {None: "none", "auto": "auto", "cauchy": "cauchy"}
 # Default robust-loss scale in standardised units: sqrt of the 95 % quantile
 # of chi-square(6) (a measurement's 3 rotation + 3 translation dof).
@@ -49,7 +48,7 @@ def _parse_weighting(weighting) -> Tuple[str, float, float]:
         if weighting == "paper":
             return "fixed", 1.0, 1.0
         message = (
-            "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a "
+            "weighting must be 'paper', 'auto', a positive rotation weight or a "
             f"pair (w_rot, w_trans), got {weighting!r}"
         )
         raise ValueError(message)
@@ -63,20 +62,18 @@ def _parse_weighting(weighting) -> Tuple[str, float, float]:
         )
         raise ValueError(message)
     message = (
-        "weighting must be 'auto', 'paper', 'ml', a positive rotation weight or a pair "
+        "weighting must be 'paper', 'auto', a positive rotation weight or a pair "
         f"(w_rot, w_trans), got {weighting!r}"
     )
     raise ValueError(message)
 
 
 def _ml_options(noise, noise_model, loss, loss_scale):
-    """The core's MlOptions from solve_pn's arguments (weighting="ml")."""
+    """The core's MlOptions from hybridreg.solve's arguments."""
     if noise_model not in NOISE_MODELS:
         raise ValueError(f"noise_model must be 'absolute' or 'relative', got {noise_model!r}")
     if loss not in ML_LOSSES:
-        raise ValueError(
-            f"with weighting='ml', loss must be None, 'auto' or 'cauchy', got {loss!r}"
-        )
+        raise ValueError(f"loss must be None, 'auto' or 'cauchy', got {loss!r}")
     options = _core.MlOptions()
     options.noise_model = getattr(_core.MlNoiseModel, noise_model)
     options.loss = getattr(_core.MlLoss, ML_LOSSES[loss])
@@ -188,10 +185,8 @@ def pn_options(
     noise=None,
     noise_model="absolute",
 ):
-    """The core's PN pipeline options from solve_pn's arguments."""
+    """The core's pipeline options from solve_pn's arguments (weighting "ml": hybridreg.solve's)."""
     mode, w_rot, w_trans = _parse_weighting(weighting)
-    if mode != "ml" and loss == "auto":
-        loss = None  # "auto" is the ML screen; the other weightings stay plain least squares
     options = _core.PnPipelineOptions()
     if mode == "ml":
         options.ml = True
@@ -199,7 +194,7 @@ def pn_options(
         options.ml_options.max_iterations = parse_count("max_iterations", max_iterations)
         mode, loss, loss_scale = "auto", None, None  # the multistart's settings, if it runs
     elif noise is not None or noise_model != "absolute":
-        raise ValueError("noise and noise_model are for weighting='ml'")
+        raise ValueError("noise and noise_model are for hybridreg.solve")
     loss_name, scale = _parse_loss(loss, loss_scale)
     registration = options.registration
     registration.weighting = _WEIGHTING_MODES[mode]

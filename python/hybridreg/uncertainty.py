@@ -260,7 +260,7 @@ def analyze_solution(
     Parameters
     ----------
     A, B, C : array_like, shape (n, 4, 4)
-        The measurements, as for :func:`hybridreg.solve_pn`.
+        The measurements, as for :func:`hybridreg.solve`.
     X, Y, Z : array_like, shape (4, 4)
         The point to analyse (tool -> marker, serial base -> tracker,
         parallel base -> flange).

@@ -163,7 +163,7 @@ def test_solve_dk(problem):
 # n = 8 (tests/test_fuzz_regressions.py), 10^4 times over the deadline on a loaded machine.
 @given(
     problems(),
-    st.sampled_from(["ml", "auto", "paper", (1.0, 0.001)]),
+    st.sampled_from(["auto", "paper", (1.0, 0.001)]),
     st.sampled_from([None, "huber", "cauchy", "soft_l1"]),
     st.sampled_from([1, 5, 20]),
 )
@@ -173,6 +173,14 @@ def test_solve_pn(problem, weighting, loss, max_iterations):
         reg = hybridreg.solve_pn(
             A, B, C, fixed=fixed, weighting=weighting, loss=loss, max_iterations=max_iterations
         )
+        fuzzing.check_registration(reg, _length(A))
+
+
+@given(problems(), st.sampled_from([None, "auto", "cauchy"]), st.sampled_from([1, 5, 20]))
+def test_solve(problem, loss, max_iterations):
+    A, B, C, fixed = problem
+    with fuzzing.guarded(), fuzzing.refusal_allowed():
+        reg = hybridreg.solve(A, B, C, fixed=fixed, loss=loss, max_iterations=max_iterations)
         fuzzing.check_registration(reg, _length(A))
 
 

@@ -174,10 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     solve.add_argument(
         "--method",
-        choices=("pn", "dk"),
-        default="pn",
+        choices=("ml", "pn", "dk"),
+        default="ml",
         help=(
-            "pn: nonlinear least squares started from D-K (default); "
+            "ml: lock-structure maximum likelihood, started from D-K (default); "
+            "pn: the paper's nonlinear least squares on Ceres; "
             "dk: the closed-form Degradation-Kronecker method"
         ),
     )
@@ -186,40 +187,39 @@ def build_parser() -> argparse.ArgumentParser:
         type=str,
         default=None,
         metavar="W",
-        help="PN: ml (lock-structure maximum likelihood, default), auto, paper, "
-        "W_ROT or W_ROT,W_TRANS",
+        help="pn: paper (default), auto (variance components), W_ROT or W_ROT,W_TRANS",
     )
     solve.add_argument(
         "--noise-model",
         choices=("absolute", "relative"),
         default=None,
-        help="PN ml: isotropic noise per stream (default) or the paper's relative model",
+        help="ml: isotropic noise per stream (default) or the paper's relative model",
     )
     solve.add_argument(
         "--loss",
         choices=("huber", "cauchy", "soft_l1", "auto"),
         default=None,
-        help="PN: robust loss (default auto: PN ml's outlier screen; none for the other "
-        "weightings)",
+        help="ml: auto (the outlier screen, default) or cauchy; pn: huber, cauchy or soft_l1 "
+        "(default none)",
     )
     solve.add_argument(
         "--loss-scale",
         type=positive_float,
         default=None,
         metavar="S",
-        help="PN: where the robust loss starts, in standardised units",
+        help="ml, pn: where the robust loss starts, in standardised units",
     )
     solve.add_argument(
         "--init",
         choices=("dk", "multistart"),
         default=None,
-        help="PN: start from D-K (default) or from the paper's random multistart",
+        help="ml, pn: start from D-K (default) or from the paper's random multistart",
     )
     solve.add_argument(
         "--seed",
         type=seed_number,
         default=None,
-        help="PN: seed of the multistart (default 0: the same input gives the same answer)",
+        help="ml, pn: seed of the multistart (default 0: the same input gives the same answer)",
     )
     solve.add_argument(
         "--ax-yb",

@@ -49,8 +49,8 @@ def parse_noise(text: str) -> Dict[str, float]:
 
 
 def parse_weighting(text: str):
-    """'auto', 'paper', 'ml', a float (w_rot) or 'w_rot,w_trans'."""
-    if text in ("auto", "paper", "ml"):
+    """'paper', 'auto', a float (w_rot) or 'w_rot,w_trans'."""
+    if text in ("paper", "auto"):
         return text
     try:
         parts = [float(p) for p in text.split(",")]
@@ -60,7 +60,7 @@ def parse_weighting(text: str):
         return parts[0]
     if len(parts) == 2:
         return (parts[0], parts[1])
-    raise ValueError(f"--weighting: expected auto, paper, ml, W_ROT or W_ROT,W_TRANS, got {text!r}")
+    raise ValueError(f"--weighting: expected paper, auto, W_ROT or W_ROT,W_TRANS, got {text!r}")
 
 
 def integer(text: str, minimum: int, what: str = "an integer") -> int:

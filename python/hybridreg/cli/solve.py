@@ -14,18 +14,19 @@ import numpy as np
 from hybridreg.cli.args import EXIT_STRICT, PROG, option_flag, parse_weighting
 from hybridreg.cli.text import format_solve, plot_residuals
 
-_PN_ONLY = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
-
-
-_DK_ONLY = ("ax_yb", "translation")
+# Which of the method options each --method takes.
+_OPTIONS = {
+    "ml": ("loss", "loss_scale", "init", "seed", "noise_model"),
+    "pn": ("weighting", "loss", "loss_scale", "init", "seed"),
+    "dk": ("ax_yb", "translation"),
+}
 
 
 def _check_method_options(args) -> None:
-    wrong = _DK_ONLY if args.method == "pn" else _PN_ONLY
-    for name in wrong:
+    for name in sorted(set().union(*_OPTIONS.values()) - set(_OPTIONS[args.method])):
         if getattr(args, name) is not None:
-            other = "dk" if args.method == "pn" else "pn"
-            raise ValueError(f"{option_flag(name)} applies to --method {other} only")
+            methods = " or ".join(m for m, names in _OPTIONS.items() if name in names)
+            raise ValueError(f"{option_flag(name)} applies to --method {methods} only")
     if args.seed is not None and args.init != "multistart":
         raise ValueError("--seed applies to --init multistart only (the D-K start is not random)")
 
@@ -42,22 +43,21 @@ def _solve(args, data):
             method=args.ax_yb or "auto",
             translation=args.translation or "resolve",
         )
+    from hybridreg.ml import solve
     from hybridreg.pn import solve_pn
     from hybridreg.solve_options import DEFAULT_SEED
 
-    weighting = parse_weighting(args.weighting) if args.weighting is not None else "ml"
-    return solve_pn(
-        data.A,
-        data.B,
-        data.C,
-        fixed=data.fixed,
-        init=args.init or "dk",
-        weighting=weighting,
-        loss=args.loss or "auto",
-        loss_scale=args.loss_scale,
-        seed=DEFAULT_SEED if args.seed is None else args.seed,
-        noise_model=args.noise_model or "absolute",
-    )
+    start = {
+        "fixed": data.fixed,
+        "init": args.init or "dk",
+        "loss_scale": args.loss_scale,
+        "seed": DEFAULT_SEED if args.seed is None else args.seed,
+    }
+    if args.method == "pn":
+        weighting = parse_weighting(args.weighting) if args.weighting is not None else "paper"
+        return solve_pn(data.A, data.B, data.C, weighting=weighting, loss=args.loss, **start)
+    noise_model = args.noise_model or "absolute"
+    return solve(data.A, data.B, data.C, loss=args.loss or "auto", noise_model=noise_model, **start)
 
 
 def to_jsonable(value: Any) -> Any:
@@ -168,7 +168,7 @@ def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[st
         report["noise"] = reg.noise
     if error_bars is not None:
         report["error_bars"] = {
-            "from": "solve" if reg.method == "pn" else "analysis at the D-K answer (indicative)",
+            "from": "solve" if reg.method != "dk" else "analysis at the D-K answer (indicative)",
             "condition_number": error_bars.observability.determined_condition_number,
         }
     if hasattr(data, "skipped"):

@@ -122,12 +122,16 @@ def format_solve(report: Dict[str, Any]) -> str:
         f"{report['input']}: {report['n']} measurements; lock groups "
         f"({report['fixed_from']}) {_lock_groups(np.asarray(report['fixed']))}"
     )
-    method = {"dk": "D-K (closed form)", "pn": "PN (nonlinear least squares)"}[report["method"]]
-    ml = report["details"].get("weighting") == "ml"
-    if ml:
-        method = "PN ml (lock-structure maximum likelihood)"
+    method = {
+        "dk": "D-K (closed form)",
+        "pn": "PN (nonlinear least squares)",
+        "ml": "ML (lock-structure maximum likelihood)",
+    }[report["method"]]
+    ml = report["method"] == "ml"
     status = "converged" if report["converged"] else "NOT CONVERGED"
-    extra = f", {report['iterations']} iterations, {status}" if report["method"] == "pn" else ""
+    extra = (
+        f", {report['iterations']} iterations, {status}" if report["method"] in ("pn", "ml") else ""
+    )
     lines.append(
         f"Method: {method}{extra}; solve time {report['solve_time_s'] * 1e3:.3g} ms (core)"
     )
@@ -171,7 +175,7 @@ def format_solve(report: Dict[str, Any]) -> str:
         for i in order
     )
     lines.append(f"  largest translation residuals: {worst}")
-    if report["method"] == "pn":
+    if report["method"] in ("pn", "ml"):
         flagged = report["outliers"]
         threshold = report["details"].get("outlier_chi_square")
         rule = (
@@ -216,7 +220,7 @@ def format_solve(report: Dict[str, Any]) -> str:
         lines.append(f"  D-K start: {with_unit(str(start['message']).split('; ')[0], declared)}")
     cost = report["cost"]
     initial = report["initial_cost"]
-    if report["method"] == "pn":
+    if report["method"] in ("pn", "ml"):
         w_rot, w_trans = report["weights"]
         lines.append(
             f"  cost (eq. 10) {cost:.6g} (start {initial:.6g}); weights w_rot "
@@ -274,7 +278,7 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     labels.append("median")
     axes[1].set_xlabel("measurement")
     axes[1].set_xticks(idx if rot.size <= 60 else idx[:: max(1, rot.size // 30)])
-    method = {"dk": "D-K", "pn": "PN"}.get(report["method"], report["method"])
+    method = {"dk": "D-K", "pn": "PN", "ml": "ML"}.get(report["method"], report["method"])
     fig.suptitle(
         f"{os.path.basename(report['input'])}: {method} residuals per measurement", fontsize=11
     )

@@ -54,8 +54,8 @@ def write_report(
     Parameters
     ----------
     registration : hybridreg.Registration
-        The result of :func:`hybridreg.solve_pn` or :func:`hybridreg.solve_dk`
-        on these data.
+        The result of :func:`hybridreg.solve`, :func:`hybridreg.solve_pn` or
+        :func:`hybridreg.solve_dk` on these data.
     A, B, C : array_like, shape (n, 4, 4)
         The measurements the registration was solved from (A: marker ->
         tracker, B: flange -> serial base, C: tool -> parallel base).
@@ -139,7 +139,7 @@ def _labels(registration, fixed, n: int) -> np.ndarray:
 
 
 def _method_name(registration) -> str:
-    return {"dk": "D-K", "pn": "PN"}.get(registration.method, registration.method)
+    return {"dk": "D-K", "pn": "PN", "ml": "ML"}.get(registration.method, registration.method)
 
 
 # --- the answer ------------------------------------------------------------------
@@ -156,7 +156,7 @@ def _verdict(reg, unit: str, warnings: Sequence[str] = ()) -> str:
     parts = [
         f"{_method_name(reg)} "
         + ("converged" if reg.converged else "did NOT converge")
-        + (f" in {reg.iterations} iterations" if reg.method == "pn" else " (closed form)"),
+        + (f" in {reg.iterations} iterations" if reg.method != "dk" else " (closed form)"),
         f"median residual {fmt(float(np.median(rot)), 3)} deg and "
         f"{fmt(float(np.median(trans)), 3)} {unit}, largest {fmt(float(rot.max()), 3)} deg "
         f"and {fmt(float(trans.max()), 3)} {unit}",

@@ -155,6 +155,7 @@ def run_study(
     their nominal data (the noise is drawn after it) and differ in noise only.
     """
     from hybridreg.dk import solve_dk
+    from hybridreg.ml import solve
     from hybridreg.pn import solve_pn
 
     runs = {(p, s): Runs() for p in noise_percents for s in SOLUTIONS + (MULTISTART,)}
@@ -189,9 +190,7 @@ def run_study(
             )
             _solve(
                 runs[(p, "pn_ml")],
-                lambda: solve_pn(
-                    *args, fixed=sim.fixed, weighting="ml", noise_model="relative", seed=seed + t
-                ),
+                lambda: solve(*args, fixed=sim.fixed, noise_model="relative", seed=seed + t),
                 errors_of,
             )
             _solve(
