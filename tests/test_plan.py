@@ -11,8 +11,9 @@ import pytest
 from hybridreg.cli import app as cli
 from hybridreg.io import files as io
 from hybridreg.io import rotations
+from hybridreg.io.candidates import CANDIDATE_COLUMNS
 from hybridreg.io.rotations import rotvec_to_matrix
-from hybridreg.plan import CANDIDATE_COLUMNS, CRITERIA
+from hybridreg.plan import CRITERIA
 
 # These tests are about the numbers; the verdict's findings (few measurements, outliers,
 # the multistart start) are tested in test_verdict.py.

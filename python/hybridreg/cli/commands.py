@@ -85,8 +85,9 @@ def run_simulate(args) -> int:
 
 def run_plan(args) -> int:
     from hybridreg.io import files as io
+    from hybridreg.io.candidates import load_candidates
     from hybridreg.io.writing import atomic_write
-    from hybridreg.plan import load_candidates, plan_measurements
+    from hybridreg.plan import plan_measurements
 
     if args.out is not None and not args.out.lower().endswith(".csv"):
         raise ValueError(f"--out: expected a file name ending in .csv, got {args.out!r}")
@@ -199,8 +200,8 @@ def write_plan(handle, plan) -> None:
     """The plan as CSV: one row per pick, in order (``--out``)."""
     import csv
 
+    from hybridreg.io.candidates import CANDIDATE_COLUMNS
     from hybridreg.io.rotations import pose_to_translation_quaternion
-    from hybridreg.plan import CANDIDATE_COLUMNS
 
     if plan.length_unit:
         handle.write(f"# length_unit: {plan.length_unit}\n")
