@@ -283,3 +283,16 @@ def pn_verdict(outcome, observability, A, B, C, given_fixed, multistart_asked: b
 
 def outcome_labels(outcome) -> np.ndarray:
     return labels_array(outcome.fixed)
+
+
+def solve_findings(registration, A, B, C, observability=None) -> list:
+    """A registration's findings; for D-K, given the observability of the analysis at its
+    answer, what that leaves undetermined replaces the lock groups' own gauge note."""
+    found = list(registration.verdict.findings)
+    if registration.method == "dk" and observability is not None:
+        found = [f for f in found if f.code != "undetermined"]
+        labels = registration.details.get("fixed")
+        extra = undetermined_finding(observability, A, B, C, labels)
+        if extra is not None:
+            found.append(extra)
+    return found

@@ -2,10 +2,7 @@
 
 The logs go through the same association as three devices (still segments,
 interpolation, clock offsets); the closed form ``solve_ax_yb`` (Li / Shah)
-solves them. Its error bars come from the core's analysis of the hybrid
-model with the missing transforms the identity, once per unknown: Y from
-``A X = Y B Z`` (C = I), X from ``A X = Y Z C`` (the robot as C, B = I); in
-each the other unknown shares a gauge with Z and is not reported from it.
+solves them; :func:`hybridreg.uncertainty.hand_eye_error_bars` gives its error bars.
 """
 
 from __future__ import annotations
@@ -13,7 +10,7 @@ from __future__ import annotations
 import os
 import sys
 import warnings
-from typing import Any, Dict, List, NamedTuple
+from typing import Any, Dict, List
 
 import numpy as np
 
@@ -42,30 +39,6 @@ def _check_options(args) -> None:
                 f"{option_flag(name)} applies to three devices (--parallel); two logs are "
                 "solved by the closed-form AX = YB"
             )
-
-
-class _Bars(NamedTuple):
-    """Rows X, Y of the one-sigma error bars (as solve's _pose_summary reads them)."""
-
-    rotation_std_deg: np.ndarray
-    translation_std: np.ndarray
-
-
-def _error_bars(A, B, X, Y):
-    """The analysis' one-sigma error bars of X and Y, or None when it cannot run."""
-    from hybridreg.uncertainty import analyze_solution
-
-    identities, identity = np.tile(np.eye(4), (len(A), 1, 1)), np.eye(4)
-    try:
-        with warnings.catch_warnings():  # the gauge it reports is the missing Z's
-            warnings.simplefilter("ignore")
-            of_y = analyze_solution(A, B, identities, X, Y, identity)  # A X = Y B Z, C = I
-            of_x = analyze_solution(A, identities, B, X, Y, identity)  # A X = Y Z C, B = I
-    except ValueError:
-        return None
-    rotation = np.vstack([of_x.rotation_std_deg[0], of_y.rotation_std_deg[1]])
-    translation = np.vstack([of_x.translation_std[0], of_y.translation_std[1]])
-    return _Bars(rotation, translation)
 
 
 def _report(args, data, sol, residuals, bars, messages: List[str]) -> Dict[str, Any]:
@@ -144,6 +117,7 @@ def run_hand_eye(args) -> int:
     from hybridreg.cli.solve import _check_outputs
     from hybridreg.dk import solve_ax_yb
     from hybridreg.io.writing import atomic_write, dumps_json
+    from hybridreg.uncertainty import hand_eye_error_bars
 
     _check_options(args)
     _check_outputs(args)
@@ -155,7 +129,7 @@ def run_hand_eye(args) -> int:
         )
     identity = np.eye(4)
     residuals = _core.compute_residuals(data.A, data.B, data.C, sol.X, sol.Y, identity)
-    bars = _error_bars(data.A, data.B, sol.X, sol.Y)
+    bars = hand_eye_error_bars(data.A, data.B, sol.X, sol.Y)
     messages = list(data.warnings) + [
         f"{w.category.__name__}: {one_line(w.message)}" for w in caught
     ]

@@ -14,8 +14,6 @@ import os
 import warnings
 from typing import Any, Dict, List, NamedTuple, Optional
 
-import numpy as np
-
 from hybridreg.cli.args import EXIT_STRICT, option_flag, positive_float
 
 
@@ -359,43 +357,19 @@ def _bag_frames(args) -> Optional[Dict[str, str]]:
     return names or None
 
 
-@dataclasses.dataclass(frozen=True)
-class _ErrorBars:
-    """Rows X, Y, Z of the one-sigma error bars, and what the data determine."""
-
-    rotation_std_deg: np.ndarray
-    translation_std: np.ndarray
-    observability: Any
-
-
 def error_bars(data, reg):
-    """PN's error bars, or the analysis at the D-K answer (indicative); None if impossible."""
-    from hybridreg.uncertainty import analyze_solution
+    """The solve's error bars, or the analysis at the D-K answer (indicative); None if none."""
+    from hybridreg.uncertainty import error_bars
 
-    if reg.rotation_std_deg is not None:
-        return _ErrorBars(reg.rotation_std_deg, reg.translation_std, reg.observability)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            u = analyze_solution(data.A, data.B, data.C, reg.X, reg.Y, reg.Z)
-    except ValueError:
-        return None
-    return _ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)
+    return error_bars(reg, data.A, data.B, data.C)
 
 
 def findings(data, reg, bars) -> List[Any]:
     """The input's warnings (e.g. a clock offset that the logs do not determine) and the
-    verdict's findings (hybridreg.verdict.Finding); for D-K, what the analysis at its answer
-    leaves undetermined replaces the groups' own gauge note."""
-    from hybridreg.findings import undetermined_finding
+    solve's findings (hybridreg.verdict.Finding)."""
+    from hybridreg.findings import solve_findings
     from hybridreg.verdict import Finding
 
     found = [Finding("input", w, "", True) for w in getattr(data, "warnings", ())]
-    found += reg.verdict.findings
-    if reg.method == "dk" and bars is not None:
-        found = [f for f in found if f.code != "undetermined"]
-        labels = reg.details.get("fixed")
-        extra = undetermined_finding(bars.observability, data.A, data.B, data.C, labels)
-        if extra is not None:
-            found.append(extra)
-    return found
+    observability = bars.observability if bars is not None else None
+    return found + solve_findings(reg, data.A, data.B, data.C, observability)
