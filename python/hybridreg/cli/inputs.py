@@ -357,13 +357,6 @@ def _bag_frames(args) -> Optional[Dict[str, str]]:
     return names or None
 
 
-def error_bars(data, reg):
-    """The solve's error bars, or the analysis at the D-K answer (indicative); None if none."""
-    from hybridreg.uncertainty import error_bars
-
-    return error_bars(reg, data.A, data.B, data.C)
-
-
 def findings(data, reg, bars) -> List[Any]:
     """The input's warnings (e.g. a clock offset that the logs do not determine) and the
     solve's findings (hybridreg.verdict.Finding)."""

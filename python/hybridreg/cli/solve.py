@@ -209,11 +209,12 @@ def _check_outputs(args) -> None:
 
 
 def run_solve(args) -> int:
-    from hybridreg.cli.inputs import error_bars, findings, load_input
+    from hybridreg.cli.inputs import findings, load_input
     from hybridreg.io import files as io
     from hybridreg.io.truth import load_truth
     from hybridreg.io.units import with_unit
     from hybridreg.io.writing import atomic_write, dumps_json
+    from hybridreg.uncertainty import error_bars
 
     _check_method_options(args)
     if args.weighting is not None:
@@ -237,7 +238,7 @@ def run_solve(args) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # every warning is in the verdict's findings
         reg = _solve(args, data)
-    bars = error_bars(data, reg)
+    bars = error_bars(reg, data.A, data.B, data.C)
     found = findings(data, reg, bars)
     unusable = any(f.unusable for f in found)
     for finding in found:
