@@ -31,7 +31,10 @@ PIP_CMAKE = $(shell v=$$(cmake --version 2>/dev/null | sed -n 's/^cmake version 
 # What the compiled part is made from. Directories are listed too (as dir/.), so that adding
 # or removing a file, which changes its directory's mtime, also triggers a rebuild. The /.
 # matters: a plain "bench" would name the phony target bench, not the directory.
+# The Python package's folders too: the editable install maps each module to its file, so a
+# module added, moved or removed needs a reinstall (a few seconds when nothing compiles).
 BUILD_INPUTS := $(shell find cpp bench -type d -printf '%p/.\n' -o -print 2>/dev/null) \
+	$(shell find python -type d -not -name __pycache__ -printf '%p/.\n' 2>/dev/null) \
 	CMakeLists.txt pyproject.toml
 
 PIP_INSTALL = pip install --no-build-isolation -Ceditable.verbose=false $(if $(V),-v,-q) -e ".[test,lint]"
