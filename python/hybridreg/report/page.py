@@ -250,7 +250,7 @@ def describe_noise(noise, unit: str) -> List[str]:
 
 
 def _noise(reg, unit: str) -> str:
-    """The noise the estimator used: per stream (PN ml), else the residuals' (as the CLI)."""
+    """The noise the estimator used: per stream (ML), else the residuals' (as the CLI)."""
     if reg.noise is not None:
         items = "".join(f"<li>{esc(line)}</li>" for line in describe_noise(reg.noise, unit))
         return f"<p>Sensor noise (estimated unless given), per stream:</p><ul>{items}</ul>"

@@ -4,7 +4,7 @@ For noise of 0, 0.5, 1 and 2 % (the paper's relative protocol, see
 :func:`hybridreg.simulate`), many seeded trials of 20 measurements (10 with
 the parallel manipulator locked, 10 with the serial robot locked), each solved
 by D-K, by PN with the paper's unweighted cost (eq. 10), by PN with
-variance-component weighting and by PN ml (the default). Reports
+variance-component weighting and by ML (hybridreg.solve, the recommended). Reports
 
 (a) the mean solve time per method and noise level beside the paper's
     MATLAB figures (Table I),

@@ -70,7 +70,7 @@ def _time_table(study) -> str:
         ("PN (paper) from D-K", "pn_paper", None),
         ("PN (paper), multistart", trials.MULTISTART, "pn"),
         ("PN (auto) from D-K", "pn_auto", None),
-        ("PN (ml) from D-K", "pn_ml", None),
+        ("ML from D-K", "pn_ml", None),
     ):
         times = [study.get(p, key).times_s for p in levels]
         rows.append(

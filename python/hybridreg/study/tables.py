@@ -72,7 +72,7 @@ def format_report(study: Study) -> str:
     )
     lines.append(
         "  PN (paper): the paper's unweighted cost, eq. (10); PN (auto): variance-"
-        "component weighting; PN (ml): hybridreg's default, lock-structure maximum "
+        "component weighting; ML: hybridreg.solve, the recommended lock-structure maximum "
         "likelihood, here with the relative noise model; all start from D-K;"
     )
     lines.append(
@@ -92,7 +92,7 @@ def format_report(study: Study) -> str:
         ("PN (paper) from D-K", "pn_paper", None, None),
         ("PN (paper) multistart", MULTISTART, "pn", "PN multistart"),
         ("PN (auto) from D-K", "pn_auto", None, None),
-        ("PN (ml) from D-K", "pn_ml", None, None),
+        ("ML from D-K", "pn_ml", None, None),
     ]
     for label, key, paper, paper_label in rows:
         ours = [

@@ -39,7 +39,7 @@ LABELS = {
     "dk": "D-K",
     "pn_paper": "PN (paper)",
     "pn_auto": "PN (auto)",
-    "pn_ml": "PN (ml)",
+    "pn_ml": "ML",
     MULTISTART: "PN (paper), multistart",
 }
 # What the "Nominal" box is, printed under Figs. 4 and 5.
