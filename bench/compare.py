@@ -390,7 +390,7 @@ def main(argv=None) -> int:
     print(
         f"\nPublic batch of {BATCH_PROBLEMS} problems (n = 20), whole pipeline per problem on "
         f"C++ threads, problems per second: solve_dk_batch {dk1:.0f} on 1 thread, {dkN:.0f} "
-        f"on {threads} ({dkN / dk1:.2f}x); solve_pn_batch {pn1:.0f} on 1 thread, {pnN:.0f} "
+        f"on {threads} ({dkN / dk1:.2f}x); solve_batch {pn1:.0f} on 1 thread, {pnN:.0f} "
         f"on {threads} ({speedup:.2f}x, target >= {BATCH_SPEEDUP_TARGET:g}x on an idle machine"
         + (verdict(speedup, BATCH_SPEEDUP_TARGET, True) if threads > 1 else "")
         + f"). Load average before the batch: {load:.2f} (1 min)."
