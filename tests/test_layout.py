@@ -167,3 +167,18 @@ def test_each_folder_imports_only_what_the_layout_allows():
             if _room(dep) not in MAY_IMPORT[_room(module)]:
                 wrong.append(f"{module} imports {dep}")
     assert wrong == []
+
+
+def test_no_function_shadows_its_module():
+    # hybridreg.simulate is the function and hybridreg.simulation its module; a function
+    # named like its module (the old hybridreg.report) would hide the module's name.
+    import importlib
+
+    shadowed = []
+    for name in _modules():
+        parent, _, leaf = name.rpartition(".")
+        if parent and leaf != "__main__":
+            module = importlib.import_module(name)
+            if getattr(importlib.import_module(parent), leaf) is not module:
+                shadowed.append(name)
+    assert shadowed == []
