@@ -29,16 +29,9 @@ from typing import Any, Dict, List, Optional
 
 # WebGL without a GPU: ANGLE on SwiftShader (software Vulkan) draws plotly's 3D scenes.
 CHROMIUM_FLAGS = (
-    "--headless",
-    "--no-sandbox",
-    "--remote-debugging-pipe",
-    "--no-first-run",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--ignore-gpu-blocklist",
-    "--host-resolver-rules=MAP * ~NOTFOUND",
-    "--disable-extensions",
-    "--mute-audio",
+    "--headless", "--no-sandbox", "--remote-debugging-pipe", "--no-first-run",
+    "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
+    "--host-resolver-rules=MAP * ~NOTFOUND", "--disable-extensions", "--mute-audio",
     "--hide-scrollbars",
 )
 # Plotly draws after the load event; wait until every plot has rendered.
@@ -75,10 +68,10 @@ INSPECT_JS = """(() => {
 class PageResult:
     """What happened when the page was opened."""
 
-    info: Dict[str, Any]  # INSPECT_JS's answer
-    errors: List[str]  # uncaught exceptions, console errors, log errors
-    requests: List[str]  # URLs other than the page itself and data: URIs
-    screenshot: bytes  # PNG of the whole page
+    info: Dict[str, Any]                 # INSPECT_JS's answer
+    errors: List[str]                    # uncaught exceptions, console errors, log errors
+    requests: List[str]                  # URLs other than the page itself and data: URIs
+    screenshot: bytes                    # PNG of the whole page
     element_shots: Dict[str, bytes] = field(default_factory=dict)  # CSS selector -> PNG
 
 
@@ -105,13 +98,10 @@ class Chromium:
         try:
             self._proc = subprocess.Popen(
                 [exe, *CHROMIUM_FLAGS, f"--user-data-dir={self._profile.name}", "about:blank"],
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                 env=env,
                 close_fds=False,  # our fds are close-on-exec anyway (PEP 446)
-                preexec_fn=lambda: (os.dup2(child_in, 3), os.dup2(child_out, 4)),
-            )
+                preexec_fn=lambda: (os.dup2(child_in, 3), os.dup2(child_out, 4)))
         finally:
             os.close(child_in)
             os.close(child_out)
@@ -133,7 +123,7 @@ class Chromium:
         os.close(self._from_browser)
         self._profile.cleanup()
 
-    def __enter__(self) -> Chromium:
+    def __enter__(self) -> "Chromium":
         return self
 
     def __exit__(self, *exc) -> None:
@@ -172,28 +162,22 @@ class Chromium:
             self.events.append(self._read_message(deadline))
 
     def evaluate(self, session: str, expression: str) -> Any:
-        result = self.send("Runtime.evaluate", session, expression=expression, returnByValue=True)
+        result = self.send("Runtime.evaluate", session, expression=expression,
+                           returnByValue=True)
         if "exceptionDetails" in result:
             raise RuntimeError(f"evaluating {expression[:40]!r}: {result['exceptionDetails']}")
         return result["result"].get("value")
 
-    def open(
-        self, path: str, width: int = 1280, height: int = 900, elements: tuple = ()
-    ) -> PageResult:
+    def open(self, path: str, width: int = 1280, height: int = 900,
+             elements: tuple = ()) -> PageResult:
         """Load ``path``, wait until its plots rendered, inspect it and take screenshots."""
         url = pathlib.Path(path).resolve().as_uri()
         target = self.send("Target.createTarget", url="about:blank")["targetId"]
         session = self.send("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
         for domain in ("Page", "Runtime", "Log", "Network"):
             self.send(f"{domain}.enable", session)
-        self.send(
-            "Emulation.setDeviceMetricsOverride",
-            session,
-            width=width,
-            height=height,
-            deviceScaleFactor=1,
-            mobile=False,
-        )
+        self.send("Emulation.setDeviceMetricsOverride", session, width=width, height=height,
+                  deviceScaleFactor=1, mobile=False)
         self.events.clear()
         self.send("Page.navigate", session, url=url)
         deadline = time.monotonic() + self.timeout_s
@@ -203,43 +187,27 @@ class Chromium:
                 raise TimeoutError(f"{path}: the plots did not finish rendering")
             time.sleep(0.1)
         # One more frame, so WebGL has presented what it drew.
-        self.evaluate(
-            session,
-            "new Promise(r => requestAnimationFrame(() => requestAnimationFrame(() => r(true))))",
-        )
+        self.evaluate(session, "new Promise(r => requestAnimationFrame(() => "
+                               "requestAnimationFrame(() => r(true))))")
         info = self.evaluate(session, INSPECT_JS)
-        shot = self.send(
-            "Page.captureScreenshot", session, format="png", captureBeyondViewport=True
-        )
+        shot = self.send("Page.captureScreenshot", session, format="png",
+                         captureBeyondViewport=True)
         element_shots = {}
         for css in elements:
-            r = self.evaluate(
-                session,
-                f"""(() => {{ const e = document.querySelector({json.dumps(css)});
+            r = self.evaluate(session, f"""(() => {{ const e = document.querySelector({json.dumps(css)});
                 if (!e) return null; e.scrollIntoView(); const r = e.getBoundingClientRect();
                 return {{x: r.x + scrollX, y: r.y + scrollY, width: r.width, height: r.height}};
-              }})()""",
-            )
+              }})()""")
             if r is None:
                 raise ValueError(f"{path}: no element matches {css!r}")
             clip = dict(r, scale=1)
-            element_shots[css] = base64.b64decode(
-                self.send(
-                    "Page.captureScreenshot",
-                    session,
-                    format="png",
-                    clip=clip,
-                    captureBeyondViewport=True,
-                )["data"]
-            )
+            element_shots[css] = base64.b64decode(self.send(
+                "Page.captureScreenshot", session, format="png", clip=clip,
+                captureBeyondViewport=True)["data"])
         self.send("Target.closeTarget", targetId=target)
-        return PageResult(
-            info=info,
-            errors=self._errors(),
-            requests=self._requests(url),
-            screenshot=base64.b64decode(shot["data"]),
-            element_shots=element_shots,
-        )
+        return PageResult(info=info, errors=self._errors(), requests=self._requests(url),
+                          screenshot=base64.b64decode(shot["data"]),
+                          element_shots=element_shots)
 
     def _errors(self) -> List[str]:
         out = []
@@ -247,27 +215,19 @@ class Chromium:
             method, params = event.get("method"), event.get("params", {})
             if method == "Runtime.exceptionThrown":
                 details = params["exceptionDetails"]
-                out.append(
-                    details.get("exception", {}).get("description")
-                    or details.get("text", "exception")
-                )
-            elif method == "Runtime.consoleAPICalled" and params.get("type") in ("error", "assert"):
-                out.append(
-                    " ".join(
-                        str(a.get("value", a.get("description", "")))
-                        for a in params.get("args", [])
-                    )
-                )
+                out.append(details.get("exception", {}).get("description")
+                           or details.get("text", "exception"))
+            elif method == "Runtime.consoleAPICalled" and params.get("type") in ("error",
+                                                                                  "assert"):
+                out.append(" ".join(str(a.get("value", a.get("description", "")))
+                                    for a in params.get("args", [])))
             elif method == "Log.entryAdded" and params["entry"].get("level") == "error":
                 out.append(params["entry"].get("text", ""))
         return out
 
     def _requests(self, page_url: str) -> List[str]:
-        urls = [
-            e["params"]["request"]["url"]
-            for e in self.events
-            if e.get("method") == "Network.requestWillBeSent"
-        ]
+        urls = [e["params"]["request"]["url"] for e in self.events
+                if e.get("method") == "Network.requestWillBeSent"]
         return [u for u in urls if u != page_url and not u.startswith("data:")]
 
 

@@ -15,8 +15,9 @@ import os
 import sys
 import tempfile
 
-import hybridreg
 import numpy as np
+
+import hybridreg
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import headless  # noqa: E402
@@ -36,19 +37,16 @@ def main() -> int:
         for name, B in (("good", sim.B), ("inverted", np.linalg.inv(sim.B))):
             reg = hybridreg.solve(sim.A, B, sim.C, fixed=sim.fixed)
             page = os.path.join(tmp, f"{name}.html")
-            hybridreg.write_report(
-                reg, sim.A, B, sim.C, page, length_unit="mm", title=f"hybridreg: {name} data"
-            )
+            hybridreg.write_report(reg, sim.A, B, sim.C, page, length_unit="mm",
+                                   title=f"hybridreg: {name} data")
             result = browser.open(page, width=1100, elements=("#chain3d",))
             if result.errors or result.requests:
                 raise SystemExit(f"{page}: {result.errors + result.requests}")
             image = Image.open(io.BytesIO(result.element_shots["#chain3d"])).convert("RGB")
             path = os.path.join(args.out, f"report-{name}.png")
             image.quantize(PALETTE_COLORS).save(path, optimize=True)
-            print(
-                f"{path}: median residual {np.median(reg.translation_residuals):.3g} mm, "
-                f"{np.median(reg.rotation_residuals_deg):.3g} deg"
-            )
+            print(f"{path}: median residual {np.median(reg.translation_residuals):.3g} mm, "
+                  f"{np.median(reg.rotation_residuals_deg):.3g} deg")
     return 0
 
 
