@@ -36,12 +36,12 @@ from hybridreg.uncertainty import nees
 from scipy.stats import beta, chi2, f
 
 
-def min_norm_truth(X: np.ndarray, Z: np.ndarray, C: np.ndarray):
+def min_norm_truth(X: np.ndarray, Z: np.ndarray, C: np.ndarray, fixed):
     """The truth moved along the tool gauge by the minimum-norm rule."""
     from hybridreg import _core
 
     mean_c = np.eye(3)
-    for kind, _, mean in _core._testing.detect_gauges(C, C, C):
+    for kind, _, mean in _core._testing.detect_gauges(C, C, C, list(fixed)):
         if kind == "tool":
             mean_c = np.array(mean)
     u = X[:3, :3].T @ X[:3, 3]
@@ -75,7 +75,7 @@ def trial(seed: int, noise_model: str, args) -> dict:
     )
     X_true, Z_true = sim.X, sim.Z
     if args.parallel == "translational" and args.gauge == "min_norm":
-        X_true, Z_true = min_norm_truth(sim.X, sim.Z, sim.C)
+        X_true, Z_true = min_norm_truth(sim.X, sim.Z, sim.C, sim.fixed)
     # With the prior, t_Z has zero variance (it is the given value): nees()
     # leaves those directions out and says so in the dof.
     values = nees(reg.covariance, reg.X, reg.Y, reg.Z, X_true, sim.Y, Z_true)

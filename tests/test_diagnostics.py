@@ -146,6 +146,27 @@ def test_general_data_determine_everything(general):
     assert np.isfinite(reg.rotation_std_deg).all() and np.isfinite(reg.translation_std).all()
 
 
+def test_a_translating_stream_is_told_from_its_noise_by_its_locked_readings():
+    # 0.5 deg per axis on every reading: a translating C's rotations spread beyond the
+    # 1 deg rule, but no more than its locked readings scatter; a rotating C's spread far
+    # beyond that.
+    for parallel, translating in (("translational", True), ("general", False)):
+        sim = hybridreg.simulate(
+            10, 10, parallel=parallel, noise_deg=0.5, noise_mm=2.0, noise_on="ABC", seed=24
+        )
+        with_labels = _testing.detect_gauges(sim.A, sim.B, sim.C, list(sim.fixed))
+        assert ("tool" in [kind for kind, _, _ in with_labels]) == translating
+        by_spread = _testing.detect_gauges(sim.A, sim.B, sim.C)
+        assert "tool" not in [kind for kind, _, _ in by_spread]
+    # Locked readings that repeat exactly show no noise: the 1 deg rule alone.
+    sim = hybridreg.simulate(
+        10, 10, parallel="translational", noise_deg=0.5, noise_mm=2.0, noise_on="ABC", seed=24
+    )
+    C = sim.C.copy()
+    C[sim.fixed == "C"] = C[0]
+    assert "tool" not in [kind for kind, _, _ in _testing.detect_gauges(C, C, C, list(sim.fixed))]
+
+
 @pytest.mark.parametrize("noise", [0.0, 0.1])
 def test_triglide_gauge_detected_and_fixed_by_min_norm(noise):
     sim = hybridreg.simulate(

@@ -240,11 +240,18 @@ def test_dk_solves_every_translation_only_data_set():
     assert "translations" in methods
 
 
-def test_the_default_solve_converges_on_translation_only_data():
+@pytest.mark.parametrize(
+    "noise",
+    [
+        dict(noise_deg=0.1, noise_mm=0.5),
+        # Noise on C's readings too: its rotations scatter by ~1.5 deg, beyond the 1 deg
+        # rule, and the gauge is found from the scatter of its locked readings.
+        dict(noise_deg=0.5, noise_mm=2.0, noise_on="ABC"),
+    ],
+)
+def test_the_default_solve_converges_on_translation_only_data(noise):
     for seed in range(10):
-        sim = hybridreg.simulate(
-            10, 10, seed=seed, parallel="translational", noise_deg=0.1, noise_mm=0.5
-        )
+        sim = hybridreg.simulate(10, 10, seed=seed, parallel="translational", **noise)
         reg = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed)
         auto = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="auto")
         assert reg.converged and reg.verdict.usable

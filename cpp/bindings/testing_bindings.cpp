@@ -2,6 +2,7 @@
 // (parity with the NumPy reference, Jacobians, backstop checks). Poses are
 // taken as they are (shape checked only), so the parts' own checks are hit.
 
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -10,6 +11,7 @@
 #include "hybridreg/residuals.hpp"
 #include "hybridreg/se3.hpp"
 #include "hybridreg/uncertainty.hpp"
+#include "hybridreg/validate.hpp"
 
 namespace hybridreg::bindings {
 namespace {
@@ -94,10 +96,12 @@ void RegisterTesting(py::module_& m) {
       "Weighted residuals (12 n) and their Jacobian in the README's tangent space.");
   m.def(
       "detect_gauges",
-      [](const Array& A, const Array& B, const Array& C) {
+      [](const Array& A, const Array& B, const Array& C,
+         const std::optional<std::vector<std::string>>& fixed) {
         const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        const std::vector<Lock> locks = fixed ? ParseLocks(*fixed, a.size()) : std::vector<Lock>{};
         py::list out;
-        for (const Gauge& gauge : DetectGauges(a, b, c)) {
+        for (const Gauge& gauge : DetectGauges(a, b, c, locks)) {
           const char* kind = gauge.kind == GaugeKind::kTool   ? "tool"
                              : gauge.kind == GaugeKind::kBase ? "base"
                                                               : "tracker";
@@ -105,8 +109,9 @@ void RegisterTesting(py::module_& m) {
         }
         return out;
       },
-      py::arg("A"), py::arg("B"), py::arg("C"),
-      "(kind, rotation spread in degrees, mean rotation) of each purely translating stream.");
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed") = py::none(),
+      "(kind, rotation spread in degrees, mean rotation) of each purely translating stream, "
+      "by the rotation spread alone when fixed (the lock labels) is None.");
   DefOnPoses<AnalysisOptions>(m, "fix_tool_gauge", kSolution, FixToolGauge, "FixToolGauge.");
   DefOnPoses<AnalysisOptions>(m, "analyze_solution", kSolution, AnalyzeSolution,
                               "AnalyzeSolution with the weights and sigmas given.");

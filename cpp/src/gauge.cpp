@@ -2,7 +2,9 @@
 // tool gauge; conventions in uncertainty.hpp.
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
+#include <tuple>
 
 #include "analysis_internal.hpp"
 #include "hybridreg/model.hpp"
@@ -36,6 +38,39 @@ void ShiftToolGauge(const Eigen::Vector3d& s, const Eigen::Matrix3d& mean_rotati
                     Pose* Z) {
   X->topRightCorner<3, 1>() += X->topLeftCorner<3, 3>() * s;
   Z->topRightCorner<3, 1>() += Z->topLeftCorner<3, 3>() * (mean_rotation_c * s);
+}
+
+struct RotationScatter {
+  double largest = 0.0;  // radians
+  double rms = 0.0;      // radians
+};
+
+// The angles of the rotations of poses (not empty) from `mean`.
+RotationScatter ScatterAbout(const Eigen::Matrix3d& mean, const Poses& poses) {
+  RotationScatter scatter;
+  for (const Pose& pose : poses) {
+    const double angle = RotationAngle(mean, pose.topLeftCorner<3, 3>());
+    scatter.largest = std::max(scatter.largest, angle);
+    scatter.rms += angle * angle;
+  }
+  scatter.rms = std::sqrt(scatter.rms / static_cast<double>(poses.size()));
+  return scatter;
+}
+
+// Whether rotations with RMS angle `rms` from their mean vary no more than the
+// noise of the stream's locked readings shows (uncertainty.hpp).
+bool WithinNoise(double rms, const Poses& poses, const std::vector<Lock>& locks, Lock lock) {
+  if (locks.size() != poses.size()) return false;
+  Poses locked;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    if (locks[i] == lock) locked.push_back(poses[i]);
+  }
+  if (static_cast<int>(locked.size()) < kMinGaugeNoiseReadings) return false;
+  const Eigen::Matrix3d mean = ChordalMean(locked).topLeftCorner<3, 3>();
+  // The RMS about the locked readings' own mean understates their scatter by
+  // sqrt((m - 1) / m); the factor's margin covers it.
+  const double noise = ScatterAbout(mean, locked).rms;
+  return noise > 0.0 && rms <= kGaugeNoiseFactor * noise;
 }
 
 }  // namespace
@@ -91,19 +126,20 @@ std::string GaugeName(GaugeKind kind) {
 }
 
 std::vector<Gauge> DetectGauges(const Poses& A, const Poses& B, const Poses& C,
-                                double tolerance_deg) {
+                                const std::vector<Lock>& locks) {
   std::vector<Gauge> gauges;
-  const std::pair<GaugeKind, const Poses*> streams[3] = {
-      {GaugeKind::kTool, &C}, {GaugeKind::kBase, &B}, {GaugeKind::kTracker, &A}};
-  for (const auto& [kind, poses] : streams) {
+  const std::tuple<GaugeKind, Lock, const Poses*> streams[3] = {
+      {GaugeKind::kTool, Lock::kC, &C},
+      {GaugeKind::kBase, Lock::kB, &B},
+      {GaugeKind::kTracker, Lock::kA, &A}};
+  for (const auto& [kind, lock, poses] : streams) {
     if (poses->empty()) continue;
     const Eigen::Matrix3d mean = ChordalMean(*poses).topLeftCorner<3, 3>();
-    double spread = 0.0;
-    for (const Pose& pose : *poses) {
-      spread = std::max(spread, RotationAngle(mean, pose.topLeftCorner<3, 3>()));
+    const RotationScatter all = ScatterAbout(mean, *poses);
+    const double spread_deg = all.largest * 180.0 / kPi;
+    if (spread_deg < kGaugeRotationDeg || WithinNoise(all.rms, *poses, locks, lock)) {
+      gauges.push_back(Gauge{kind, spread_deg, mean});
     }
-    spread *= 180.0 / kPi;
-    if (spread < tolerance_deg) gauges.push_back(Gauge{kind, spread, mean});
   }
   return gauges;
 }
@@ -138,7 +174,7 @@ GaugeFix FixToolGauge(const Poses& A, const Poses& B, const Poses& C, const Pose
   fix.Z = Z;
   fix.initial_objective = AnalysisObjective(A, B, C, X, Y, Z, options);
   fix.objective = fix.initial_objective;
-  const std::vector<Gauge> gauges = DetectGauges(A, B, C);
+  const std::vector<Gauge> gauges = DetectGauges(A, B, C, options.locks);
   const Gauge* tool = FindGauge(gauges, GaugeKind::kTool);
   if (tool == nullptr || options.rule == GaugeRule::kKeep) return fix;
   fix.applied = true;

@@ -112,7 +112,7 @@ MlProblem::MlProblem(const Poses& A, const Poses& B, const Poses& C, const std::
     for (int i : group.members) group_of_[i] = static_cast<int>(groups_.size());
     groups_.push_back(group);
   }
-  gauges_ = DetectGauges(A, B, C);
+  gauges_ = DetectGauges(A, B, C, locks);
 }
 
 Eigen::VectorXd MlProblem::WithoutGauges(const Eigen::VectorXd& step,

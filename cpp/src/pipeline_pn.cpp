@@ -88,6 +88,7 @@ void Finish(const Problem& problem, const PnPipelineOptions& options, PnOutcome*
   analysis.loss_scale = analysis.loss == PnLoss::kNone ? 1.0 : reg.loss_scale;
   analysis.rule = options.gauge_rule;
   analysis.prior = options.gauge_prior;
+  analysis.locks = problem.fixed;
   outcome->message = reg.message;
   outcome->objective = reg.objective;
   outcome->gauge = FixToolGauge(problem.A, problem.B, problem.C, reg.X, reg.Y, reg.Z, analysis);

@@ -86,7 +86,7 @@ Analysis AnalyzeSolution(const Poses& A, const Poses& B, const Poses& C, const P
   Analysis analysis;
   analysis.objective = equations.cost;
 
-  const std::vector<Gauge> gauges = DetectGauges(A, B, C);
+  const std::vector<Gauge> gauges = DetectGauges(A, B, C, options.locks);
   const DeterminedSpace determined = AnalyzeObservability(
       equations.normal_rot + equations.normal_trans, gauges, X, Y, Z, options.rule, &analysis);
 

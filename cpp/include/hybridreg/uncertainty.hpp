@@ -48,6 +48,15 @@ inline constexpr double kWeakTolerance = 1e-3;
 // (to lever arms of the rotation noise), not to the data. Equal to
 // MIN_ROTATION_DEG of python/hybridreg/_validate.py.
 inline constexpr double kGaugeRotationDeg = 1.0;
+// A stream also counts as purely translating when its rotations vary no more
+// than its noise does: their RMS angle from their mean is at most this factor
+// times that of its locked readings (the stream's noise, seen directly; at
+// least kMinGaugeNoiseReadings of them, not all equal). Noisy readings of a
+// translating manipulator scatter by more than kGaugeRotationDeg (0.5 deg per
+// axis gives a spread of about 1.5 deg), and what lever arms that scatter
+// gives are fitted to the noise.
+inline constexpr double kGaugeNoiseFactor = 3.0;
+inline constexpr int kMinGaugeNoiseReadings = 3;
 // A component of a parameter counts as touched by an undetermined direction
 // (its standard deviation is then infinite) when the direction, a unit vector
 // in column-scaled coordinates, has at least this entry there.
@@ -78,9 +87,12 @@ struct Gauge {
   Eigen::Matrix3d mean_rotation = Eigen::Matrix3d::Identity();  // R_C0, R_B0 or R_A0
 };
 
-// The gauges present in the data (rotation spread below tolerance_deg).
+// The gauges present in the data: a stream whose rotations stay within
+// kGaugeRotationDeg of their mean, or, with the lock label of each
+// measurement (locks; empty when unknown), within kGaugeNoiseFactor of its
+// locked readings' scatter.
 std::vector<Gauge> DetectGauges(const Poses& A, const Poses& B, const Poses& C,
-                                double tolerance_deg = kGaugeRotationDeg);
+                                const std::vector<Lock>& locks);
 
 // Tangent vectors (18 x 3, column k for s = e_k) of a gauge at X, Y, Z.
 Eigen::Matrix<double, kTangentSize, 3> GaugeBasis(const Gauge& gauge, const Pose& X, const Pose& Y,
@@ -106,6 +118,9 @@ struct AnalysisOptions {
   // medians, when a loss is set).
   double sigma_rot = 0.0;
   double sigma_trans = 0.0;
+  // The lock label of each measurement, when known (empty: unknown), for the
+  // noise-aware gauge test of DetectGauges.
+  std::vector<Lock> locks;
   GaugeRule rule = GaugeRule::kMinimumNorm;
   Eigen::Vector3d prior = Eigen::Vector3d::Zero();  // for kPriorX / kPriorZ
 };
