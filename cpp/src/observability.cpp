@@ -80,17 +80,13 @@ DeterminedSpace AnalyzeObservability(const Matrix18d& normal, const std::vector<
   const double smallest = analysis->singular_values(kTangentSize - 1);
   analysis->condition_number =
       smallest > 0.0 ? 1.0 / smallest : std::numeric_limits<double>::infinity();
-  int full_rank = 0;
-  while (full_rank < kTangentSize &&
-         analysis->singular_values(full_rank) >= kUnobservableTolerance) {
-    ++full_rank;
-  }
   DeterminedSpace determined;
-  determined.directions = full_vectors.leftCols(full_rank);
-  determined.values = full_values.head(full_rank);
 
   // Undetermined subspaces: the declared gauges, then what the singular
-  // values leave undetermined in their complement (column-scaled).
+  // values leave undetermined in their complement (column-scaled). The
+  // covariance inverts the rest: with noise on a translating stream's
+  // rotations the normal matrix is not singular along its gauge, only
+  // ill-conditioned, and inverting there would fit the gauge to the noise.
   Eigen::MatrixXd kept = Eigen::MatrixXd::Identity(kTangentSize, kTangentSize);
   for (const Gauge& gauge : gauges) {
     const Eigen::Matrix<double, kTangentSize, 3> basis =
@@ -125,6 +121,8 @@ DeterminedSpace AnalyzeObservability(const Matrix18d& normal, const std::vector<
     }
     values.resize(static_cast<Eigen::Index>(good.size()));
     for (std::size_t k = 0; k < good.size(); ++k) values(k) = s(good[k]);
+    determined.directions = Columns(directions, good);
+    determined.values = values;
     if (!null.empty()) {
       UnobservableSubspace subspace;
       subspace.kind = "numerical";
