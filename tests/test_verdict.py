@@ -240,6 +240,18 @@ def test_dk_solves_every_translation_only_data_set():
     assert "translations" in methods
 
 
+def test_dk_takes_noisy_translation_only_groups_from_their_translations():
+    # 0.5 deg per axis on C's readings: the 'B' group's relative rotations (noise, one or
+    # two beyond 1 deg) used to be refused as "all relative rotations share one axis".
+    for seed in (7005, 7008, 7011, 7019):
+        sim = hybridreg.simulate(
+            5, 5, seed=seed, parallel="translational", noise_deg=0.5, noise_mm=2.0, noise_on="ABC"
+        )
+        reg = _quiet(hybridreg.solve_dk, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        rot, _ = pose_errors(reg.Y, sim.Y)
+        assert rot < 3.0  # 0.5 deg median over 240 such sets, 2.9 deg at worst
+
+
 @pytest.mark.parametrize(
     "noise",
     [

@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "hybridreg/ax_yb.hpp"
 #include "hybridreg/interrupt.hpp"
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
@@ -266,7 +267,11 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
                                   std::to_string(kMinGroupSize));
     }
     GroupMotion motion = MeasureGroupMotion(kind, indices, B, C);
-    if (!motion.pure_translation() && motion.axis_spread_deg < kMinAxisSpreadDeg) {
+    // Rotations within kPureTranslationDeg (noise on a translating stream's
+    // readings) leave the group to its translations (ax_yb.hpp), whatever
+    // their axes.
+    if (!motion.pure_translation() && motion.max_rotation_deg >= kPureTranslationDeg &&
+        motion.axis_spread_deg < kMinAxisSpreadDeg) {
       throw std::invalid_argument(where() +
                                   ": all relative rotations share one axis (axes within " +
                                   FormatG(motion.axis_spread_deg, 2) +
