@@ -240,6 +240,19 @@ def test_dk_solves_every_translation_only_data_set():
     assert "translations" in methods
 
 
+def test_a_translating_group_is_not_called_a_misfit():
+    # Its rotations are fitted to its translations, so their residuals are the translations'
+    # noise (0.03 deg here) against an angle noise of 0.006 deg: a fit ratio of 16-29.
+    for seed in (20030, 20055, 20161, 20181):
+        sim = hybridreg.simulate(
+            5, 5, seed=seed, parallel="translational", noise_deg=0.02, noise_mm=0.1, noise_on="ABC"
+        )
+        reg = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        assert reg.verdict.usable and "misfit" not in reg.verdict.codes
+        (translating,) = [g for g in reg.verdict.consistency if g.group == "B"]
+        assert np.isnan(translating.fit_noise_ratio)
+
+
 def test_dk_takes_noisy_translation_only_groups_from_their_translations():
     # 0.5 deg per axis on C's readings: the 'B' group's relative rotations (noise, one or
     # two beyond 1 deg) used to be refused as "all relative rotations share one axis".

@@ -277,14 +277,8 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
 // B do not span a plane.
 std::optional<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> RotationsFromTranslations(
     const Poses& A, const Poses& B) {
+  if (!OnlyTranslates(A) || !OnlyTranslates(B)) return std::nullopt;
   const Pose mean_a = ChordalMean(A), mean_b = ChordalMean(B);
-  const double limit = kPureTranslationDeg * M_PI / 180.0;
-  for (std::size_t i = 0; i < A.size(); ++i) {
-    if (RotationAngle(mean_a.topLeftCorner<3, 3>(), A[i].topLeftCorner<3, 3>()) > limit ||
-        RotationAngle(mean_b.topLeftCorner<3, 3>(), B[i].topLeftCorner<3, 3>()) > limit) {
-      return std::nullopt;
-    }
-  }
   Eigen::Matrix3d cross = Eigen::Matrix3d::Zero(), spread_b = Eigen::Matrix3d::Zero();
   for (std::size_t i = 0; i < A.size(); ++i) {
     const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>() - mean_b.topRightCorner<3, 1>();
@@ -304,6 +298,15 @@ std::optional<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> RotationsFromTranslat
 }
 
 }  // namespace
+
+bool OnlyTranslates(const Poses& poses) {
+  const Eigen::Matrix3d mean = ChordalMean(poses).topLeftCorner<3, 3>();
+  const double limit = kPureTranslationDeg * M_PI / 180.0;
+  for (const Pose& pose : poses) {
+    if (RotationAngle(mean, pose.topLeftCorner<3, 3>()) > limit) return false;
+  }
+  return true;
+}
 
 // flatten: GCC -O2 leaves the chain's 3 x 3 products as calls otherwise.
 HYBRIDREG_FLATTEN double SubproblemCost(const Poses& A, const Poses& B, const Pose& X,

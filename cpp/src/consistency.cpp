@@ -200,6 +200,14 @@ GroupConsistency CheckGroup(const Streams& s, Lock lock, const AxYbResult* fit) 
   out.lengths_agree =
       !(out.length_ratio < 1.0 / kMaxLengthRatio || out.length_ratio > kMaxLengthRatio);
 
+  // A group that only translates has its rotations fitted to its
+  // translations (ax_yb.hpp): their residuals show the translations' noise,
+  // not the rotations', and no rotation fault is visible in it.
+  if (OnlyTranslates(s.p) && OnlyTranslates(s.q)) {
+    out.fit_noise_deg = kNaN;
+    out.fit_noise_ratio = kNaN;
+    return out;
+  }
   // A residual below kFitFloorFraction of the motion is no fault (a weakly
   // moving group's fit is inexact to about that on exact data).
   const double floor =
@@ -256,7 +264,9 @@ void CheckAnswer(const Poses& A, const Poses& B, const Poses& C, const std::vect
     }
     const double floor =
         std::max({g.invariant_noise_deg, kNoiseFloorDeg, kFitFloorFraction * g.motion_deg});
-    g.answer_noise_deg = NoiseDeg(SquaredResiduals(GroupStreams(A, B, C, g.group, members), fit));
+    const Streams streams = GroupStreams(A, B, C, g.group, members);
+    if (OnlyTranslates(streams.p) && OnlyTranslates(streams.q)) continue;  // as CheckGroup
+    g.answer_noise_deg = NoiseDeg(SquaredResiduals(streams, fit));
     g.answer_noise_ratio = (g.answer_noise_deg / floor) * (g.answer_noise_deg / floor);
     g.answer_agrees = !(g.answer_noise_ratio > kMaxAnswerNoiseRatio);
     if (g.answer_noise_ratio <= kMaxFitNoiseRatio) g.fit_agrees = true;

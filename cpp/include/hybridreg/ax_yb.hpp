@@ -46,6 +46,9 @@ inline constexpr double kShahMinGap = 1e-4;
 // pass one of them.)
 inline constexpr double kPureTranslationDeg = 5.0;
 inline constexpr double kMinTranslationPlane = 0.05;
+// Whether every rotation of poses lies within kPureTranslationDeg of their
+// chordal mean.
+bool OnlyTranslates(const Poses& poses);
 // Candidate costs closer than kCostTieTolerance * (cost + n) are a tie, which
 // the first candidate wins: noise-free costs differ only by rounding.
 inline constexpr double kCostTieTolerance = 1e-12;

@@ -53,10 +53,13 @@ struct GroupConsistency {
   double motion_deg = 0.0;      // median relative rotation angle of the pairs
   double angle_mismatch = 0.0;  // median |theta_P - theta_Q| / motion_deg (NaN: too little motion)
   double invariant_noise_deg =
-      0.0;                       // per-axis rotation noise of P and Q from the angle differences
-  double fit_noise_deg = 0.0;    // the same from the group's own fit (NaN: not solved)
-  double fit_noise_ratio = 0.0;  // (fit / invariant)^2 (NaN: not solved)
-  double length_ratio = 1.0;     // median screw translation of P over Q's (NaN: too few)
+      0.0;  // per-axis rotation noise of P and Q from the angle differences
+  // The same from the group's own fit, and (fit / invariant)^2; NaN when
+  // nothing solves or the group only translates (its rotations are fitted to
+  // its translations).
+  double fit_noise_deg = 0.0;
+  double fit_noise_ratio = 0.0;
+  double length_ratio = 1.0;  // median screw translation of P over Q's (NaN: too few)
   bool motions_agree = true;
   bool fit_agrees = true;
   bool lengths_agree = true;
