@@ -240,6 +240,16 @@ def test_dk_solves_every_translation_only_data_set():
     assert "translations" in methods
 
 
+def test_dk_takes_a_group_from_its_translations_when_one_stream_only_translates():
+    # 1 % relative noise: C's rotations are exact, A's spread by the noise of a large
+    # rotation, beyond 5 deg over 40 readings; Li and Shah found nothing in them (4 of 100).
+    for seed in range(9000, 9100):
+        sim = hybridreg.simulate(40, 40, seed=seed, parallel="translational", noise_percent=1.0)
+        reg = _quiet(hybridreg.solve_dk, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        rot, _ = pose_errors(reg.Y, sim.Y)
+        assert rot < 2.0  # 0.4 deg median, 1.4 deg at worst
+
+
 def test_a_translating_group_is_not_called_a_misfit():
     # Its rotations are fitted to its translations, so their residuals are the translations'
     # noise (0.03 deg here) against an angle noise of 0.006 deg: a fit ratio of 16-29.

@@ -273,11 +273,14 @@ std::string UnreliableMessage(const Eigen::Matrix<double, 6, 1>& sv, double gap)
 // When A and B only translate, R_A R_X = R_Y R_B holds for their constant
 // rotations alone and t_A,i = R_Y t_B,i + (t_Y - R_A t_X): R_Y is the rotation
 // that best maps the centred t_B onto the centred t_A (Kabsch, det +1), and
-// R_X = R_A0^T R_Y R_B0. nullopt when a stream rotates or the translations of
-// B do not span a plane.
+// R_X = R_A0^T R_Y R_B0. One stream that only translates is enough: the
+// model then holds the other's rotations constant too, and what they vary is
+// noise (1 % relative noise on a 120 deg rotation spreads 40 readings by more
+// than 5 deg). nullopt when both streams rotate or the translations of B do
+// not span a plane.
 std::optional<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> RotationsFromTranslations(
     const Poses& A, const Poses& B) {
-  if (!OnlyTranslates(A) || !OnlyTranslates(B)) return std::nullopt;
+  if (!OnlyTranslates(A) && !OnlyTranslates(B)) return std::nullopt;
   const Pose mean_a = ChordalMean(A), mean_b = ChordalMean(B);
   Eigen::Matrix3d cross = Eigen::Matrix3d::Zero(), spread_b = Eigen::Matrix3d::Zero();
   for (std::size_t i = 0; i < A.size(); ++i) {

@@ -8,8 +8,9 @@
 
 namespace hybridreg {
 
-// kTranslations: both streams only translate, so their rotations say nothing
-// about R_X and R_Y; R_Y then comes from the translations (kAuto only).
+// kTranslations: the streams only translate (one of them, and the model
+// holds the other constant), so their rotations say nothing about R_X and
+// R_Y; R_Y then comes from the translations (kAuto only).
 enum class AxYbMethod { kAuto, kLi, kShah, kTranslations };
 enum class TranslationMode {
   kResolve,  // re-solve the translations after projecting the rotations
@@ -38,7 +39,7 @@ struct AxYbResult {
 inline constexpr double kRankTolerance = 1e-5;
 inline constexpr double kLiMinSingularRatio = 0.5;
 inline constexpr double kShahMinGap = 1e-4;
-// Streams whose rotations all lie within this of their mean only translate
+// A stream whose rotations all lie within this of their mean only translates
 // (kTranslations), up to noise: 0.5 % relative noise on a 100 deg rotation is
 // 0.5 deg per reading. Their translations must then span a plane: the second
 // principal extent at least kMinTranslationPlane of the first. (Only tried when
