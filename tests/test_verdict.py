@@ -241,11 +241,53 @@ def test_dk_solves_every_translation_only_data_set():
     assert "translations" in methods
 
 
-def test_the_default_solve_converges_on_translation_only_data():
-    for seed in range(10):
+def test_dk_takes_a_group_from_its_translations_when_one_stream_only_translates():
+    # 1 % relative noise: C's rotations are exact, A's spread by the noise of a large
+    # rotation, beyond 5 deg over 40 readings; Li and Shah found nothing in them (4 of 100).
+    for seed in range(9000, 9100):
+        sim = hybridreg.simulate(40, 40, seed=seed, parallel="translational", noise_percent=1.0)
+        reg = _quiet(hybridreg.solve_dk, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        rot, _ = pose_errors(reg.Y, sim.Y)
+        assert rot < 2.0  # 0.4 deg median, 1.4 deg at worst
+
+
+def test_a_translating_group_is_not_called_a_misfit():
+    # Its rotations are fitted to its translations, so their residuals are the translations'
+    # noise (0.03 deg here) against an angle noise of 0.006 deg: a fit ratio of 16-29.
+    for seed in (20030, 20055, 20161, 20181):
         sim = hybridreg.simulate(
-            10, 10, seed=seed, parallel="translational", noise_deg=0.1, noise_mm=0.5
+            5, 5, seed=seed, parallel="translational", noise_deg=0.02, noise_mm=0.1, noise_on="ABC"
         )
+        reg = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        assert reg.verdict.usable and "misfit" not in reg.verdict.codes
+        (translating,) = [g for g in reg.verdict.consistency if g.group == "B"]
+        assert np.isnan(translating.fit_noise_ratio)
+
+
+def test_dk_takes_noisy_translation_only_groups_from_their_translations():
+    # 0.5 deg per axis on C's readings: the 'B' group's relative rotations (noise, one or
+    # two beyond 1 deg) used to be refused as "all relative rotations share one axis".
+    for seed in (7005, 7008, 7011, 7019):
+        sim = hybridreg.simulate(
+            5, 5, seed=seed, parallel="translational", noise_deg=0.5, noise_mm=2.0, noise_on="ABC"
+        )
+        reg = _quiet(hybridreg.solve_dk, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        rot, _ = pose_errors(reg.Y, sim.Y)
+        assert rot < 3.0  # 0.5 deg median over 240 such sets, 2.9 deg at worst
+
+
+@pytest.mark.parametrize(
+    "noise",
+    [
+        dict(noise_deg=0.1, noise_mm=0.5),
+        # Noise on C's readings too: its rotations scatter by ~1.5 deg, beyond the 1 deg
+        # rule, and the gauge is found from the scatter of its locked readings.
+        dict(noise_deg=0.5, noise_mm=2.0, noise_on="ABC"),
+    ],
+)
+def test_the_default_solve_converges_on_translation_only_data(noise):
+    for seed in range(10):
+        sim = hybridreg.simulate(10, 10, seed=seed, parallel="translational", **noise)
         reg = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
         auto = _quiet(hybridreg.solve_pn, sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="auto")
         assert reg.converged and reg.verdict.usable
