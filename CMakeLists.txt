@@ -139,7 +139,7 @@ if(HYBRIDREG_PYTHON)
     cpp/bindings/analysis_bindings.cpp
     cpp/bindings/convert_bindings.cpp
     cpp/bindings/testing_bindings.cpp
-    cpp/bindings/ml.cpp
+    cpp/bindings/ml_bindings.cpp
     cpp/bindings/interrupt_bindings.cpp)
   target_link_libraries(_core PRIVATE hybridreg_core)
   target_compile_options(_core PRIVATE ${HYBRIDREG_WARNINGS})

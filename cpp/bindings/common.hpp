@@ -58,6 +58,7 @@ auto Interruptible(Solve&& solve) -> decltype(solve()) {
 void RegisterAxYbAndDk(py::module_& m);
 void RegisterPn(py::module_& m);
 void RegisterAnalysis(py::module_& m);
+void RegisterMl(py::module_& m);
 void RegisterConvert(py::module_& m);
 void RegisterTesting(py::module_& m);
 

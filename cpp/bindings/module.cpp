@@ -9,9 +9,6 @@
 #include "common.hpp"
 #include "hybridreg/pipeline.hpp"
 
-// cpp/bindings/ml.cpp
-void register_ml(pybind11::module_& m);
-
 PYBIND11_MODULE(_core, m) {
   m.doc() = "C++ core of hybridreg (private; use the hybridreg package).";
   // Quiet glog (Ceres' warnings) unless the user asked for its output.
@@ -34,7 +31,7 @@ PYBIND11_MODULE(_core, m) {
   namespace b = hybridreg::bindings;
   b::RegisterAxYbAndDk(m);
   b::RegisterAnalysis(m);
-  register_ml(m);  // before PN, whose pipeline options hold MlOptions
+  b::RegisterMl(m);  // before PN, whose pipeline options hold MlOptions
   b::RegisterPn(m);
   b::RegisterConvert(m);
   pybind11::module_ testing = m.def_submodule("_testing", "Test-only hooks into the core's parts.");

@@ -1,4 +1,4 @@
-// Bindings of the ML estimator (hybridreg/ml.hpp): register_ml adds
+// Bindings of the ML estimator (hybridreg/ml.hpp): RegisterMl adds
 // _core.MlOptions, _core.MlResult, _core.StreamNoise and _core.solve_ml.
 
 #include <pybind11/eigen.h>
@@ -60,7 +60,9 @@ std::vector<hybridreg::Lock> ToMlLocks(const std::string& fixed) {
 
 }  // namespace
 
-void register_ml(py::module_& m) {
+namespace hybridreg::bindings {
+
+void RegisterMl(py::module_& m) {
   using hybridreg::MlOptions;
   using hybridreg::MlResult;
   using hybridreg::StreamNoise;
@@ -154,3 +156,5 @@ void register_ml(py::module_& m) {
       py::arg("Z0"), py::arg_v("options", MlOptions(), "MlOptions()"),
       "Lock-structure maximum-likelihood solve of A_i X = Y B_i Z C_i from X0, Y0, Z0.");
 }
+
+}  // namespace hybridreg::bindings
