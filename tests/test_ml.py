@@ -1,4 +1,4 @@
-"""The lock-structure ML estimator of the core (_core.solve_ml).
+"""The lock-structure ML estimator of the core (_core._testing.solve_ml).
 
 Recovery of a known truth and of the simulated noise, the repeated-readings
 and outlier paths, determinism and the input errors. Its efficiency against
@@ -12,6 +12,7 @@ import hybridreg
 import numpy as np
 import pytest
 from hybridreg import _core
+from hybridreg._core import _testing
 from hybridreg.io.rotations import rotvec_to_matrix
 from scipy.spatial.transform import Rotation
 
@@ -45,7 +46,7 @@ def _solve(sim, A=None, **options):
     for name, value in options.items():
         setattr(opts, name, value)
     fixed = "".join(label or " " for label in sim.fixed)
-    return _core.solve_ml(A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, opts)
+    return _testing.solve_ml(A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, opts)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -79,7 +80,7 @@ def test_unlabelled_measurements_have_no_group_pose():
     sim = hybridreg.simulate(seed=6, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
     dk = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
     fixed = "C" * 10 + " " * 10
-    result = _core.solve_ml(sim.A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, _core.MlOptions())
+    result = _testing.solve_ml(sim.A, sim.B, sim.C, fixed, dk.X, dk.Y, dk.Z, _core.MlOptions())
     assert result.group_labels == "C"
     assert max(_errors(result, sim)[:2]) < 1.0
 
@@ -150,11 +151,11 @@ def test_bad_options_are_refused(options, words):
 def test_bad_labels_are_refused():
     sim = hybridreg.simulate(seed=12)
     with pytest.raises(ValueError, match=r"fixed\[2\]: expected 'A', 'B', 'C' or ' ', got 'x'"):
-        _core.solve_ml(
+        _testing.solve_ml(
             sim.A, sim.B, sim.C, "CCx" + "C" * 17, sim.X, sim.Y, sim.Z, _core.MlOptions()
         )
     with pytest.raises(ValueError, match="one lock label per measurement"):
-        _core.solve_ml(sim.A, sim.B, sim.C, "CC", sim.X, sim.Y, sim.Z, _core.MlOptions())
+        _testing.solve_ml(sim.A, sim.B, sim.C, "CC", sim.X, sim.Y, sim.Z, _core.MlOptions())
 
 
 @pytest.mark.parametrize("lock", ["C", "B", "A", " "])
@@ -170,8 +171,8 @@ def test_hand_derived_chain_jacobians_match_autodiff(lock, seed):
         T[:3, 3] += rng.normal(scale=10.0, size=3)
         moved.append(T)
     args = (sim.A[12], sim.B[12], sim.C[12], lock, *moved)
-    analytic = _core.linearize_ml_chain(*args, autodiff=False)
-    autodiff = _core.linearize_ml_chain(*args, autodiff=True)
+    analytic = _testing.linearize_ml_chain(*args, autodiff=False)
+    autodiff = _testing.linearize_ml_chain(*args, autodiff=True)
     assert np.abs(analytic[0]).max() > 1e-2  # a non-trivial residual
     for got, want in zip(analytic[:3] + tuple(analytic[3]), autodiff[:3] + tuple(autodiff[3])):
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(want).max()))
@@ -187,8 +188,8 @@ def test_hand_derived_prior_jacobians_match_autodiff(stream):
     group = reading.copy()
     group[:3, :3] = group[:3, :3] @ rotvec_to_matrix(rng.normal(scale=0.3, size=3))
     group[:3, 3] += rng.normal(scale=10.0, size=3)
-    analytic = _core.linearize_ml_prior(reading, stream, group, autodiff=False)
-    autodiff = _core.linearize_ml_prior(reading, stream, group, autodiff=True)
+    analytic = _testing.linearize_ml_prior(reading, stream, group, autodiff=False)
+    autodiff = _testing.linearize_ml_prior(reading, stream, group, autodiff=True)
     assert np.abs(analytic[0]).max() > 1e-1
     for got, want in zip(analytic, autodiff):
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(want).max()))

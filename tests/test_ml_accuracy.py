@@ -11,6 +11,7 @@ import hybridreg
 import numpy as np
 import pytest
 from hybridreg import _core
+from hybridreg._core import _testing
 from hybridreg.uncertainty import nees, tangent_error
 
 # Mean NEES of X, Y, Z over the seeds below is 6 for a calibrated covariance; its
@@ -26,7 +27,7 @@ def _core_ml(sim, **options):
     opts = _core.MlOptions()
     for name, value in options.items():
         setattr(opts, name, value)
-    return _core.solve_ml(sim.A, sim.B, sim.C, "".join(sim.fixed), dk.X, dk.Y, dk.Z, opts)
+    return _testing.solve_ml(sim.A, sim.B, sim.C, "".join(sim.fixed), dk.X, dk.Y, dk.Z, opts)
 
 
 def _mean_nees(noise_model, **simulation):
@@ -112,7 +113,7 @@ def test_a_large_problem_starts_from_a_subsample_and_reaches_the_same_fixed_poin
     sim = hybridreg.simulate(4000, 4000, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=5)
     reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     assert "started from a fit of 2000 evenly spaced measurements" in reg.message
-    from_truth = _core.solve_ml(
+    from_truth = _testing.solve_ml(
         sim.A, sim.B, sim.C, "".join(sim.fixed), sim.X, sim.Y, sim.Z, _core.MlOptions()
     )
     covariance = np.asarray(reg.covariance)

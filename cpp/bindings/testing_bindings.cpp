@@ -5,8 +5,10 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "common.hpp"
+#include "hybridreg/ml.hpp"
 #include "hybridreg/pn.hpp"
 #include "hybridreg/residuals.hpp"
 #include "hybridreg/se3.hpp"
@@ -26,6 +28,32 @@ Poses ToPoses(const Array& array, const char* name) {
         Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(array.data() + 16 * i);
   }
   return poses;
+}
+
+// One character per measurement: 'A', 'B', 'C' or ' ' (nothing locked).
+std::vector<Lock> ToLocks(const std::string& fixed) {
+  std::vector<Lock> locks;
+  for (size_t i = 0; i < fixed.size(); ++i) {
+    switch (fixed[i]) {
+      case 'A':
+        locks.push_back(Lock::kA);
+        break;
+      case 'B':
+        locks.push_back(Lock::kB);
+        break;
+      case 'C':
+        locks.push_back(Lock::kC);
+        break;
+      case ' ':
+        locks.push_back(Lock::kNone);
+        break;
+      default:
+        throw std::invalid_argument("fixed[" + std::to_string(i) +
+                                    "]: expected 'A', 'B', 'C' or ' ', got '" +
+                                    std::string(1, fixed[i]) + "'");
+    }
+  }
+  return locks;
 }
 
 // Binds name(A, B, C, X, Y, Z, options) (the poses named by `poses`, e.g.
@@ -115,6 +143,38 @@ void RegisterTesting(py::module_& m) {
   DefOnPoses<AnalysisOptions>(m, "fix_tool_gauge", kSolution, FixToolGauge, "FixToolGauge.");
   DefOnPoses<AnalysisOptions>(m, "analyze_solution", kSolution, AnalyzeSolution,
                               "AnalyzeSolution with the weights and sigmas given.");
+  m.def(
+      "solve_ml",
+      [](const Array& A, const Array& B, const Array& C, const std::string& fixed, const Pose& X0,
+         const Pose& Y0, const Pose& Z0, const MlOptions& options) {
+        const Poses a = ToPoses(A, "A"), b = ToPoses(B, "B"), c = ToPoses(C, "C");
+        const std::vector<Lock> locks = ToLocks(fixed);
+        return Interruptible([&] { return SolveMl(a, b, c, locks, X0, Y0, Z0, options); });
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("X0"), py::arg("Y0"),
+      py::arg("Z0"), py::arg_v("options", MlOptions(), "MlOptions()"),
+      "Lock-structure maximum-likelihood solve of A_i X = Y B_i Z C_i from X0, Y0, Z0 (SolveMl).");
+  m.def(
+      "linearize_ml_chain",
+      [](const Pose& A, const Pose& B, const Pose& C, const std::string& lock, const Pose& X,
+         const Pose& Y, const Pose& Z, const Pose& group, bool autodiff) {
+        const std::vector<Lock> locks = ToLocks(lock);
+        if (locks.size() != 1) throw std::invalid_argument("lock must be one character");
+        const MlChainLinearization l =
+            LinearizeMlChain(A, B, C, locks[0], X, Y, Z, group, autodiff);
+        return py::make_tuple(l.residual, l.jacobian_xyz, l.jacobian_group, l.reading);
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("lock"), py::arg("X"), py::arg("Y"),
+      py::arg("Z"), py::arg("group"), py::arg("autodiff"),
+      "(residual, d/dXYZ, d/dgroup, [d/dA, d/dB, d/dC]) of one ML chain residual.");
+  m.def(
+      "linearize_ml_prior",
+      [](const Pose& reading, int stream, const Pose& group, bool autodiff) {
+        const MlChainLinearization l = LinearizeMlPrior(reading, stream, group, autodiff);
+        return py::make_tuple(l.residual, l.jacobian_group, l.reading[stream]);
+      },
+      py::arg("reading"), py::arg("stream"), py::arg("group"), py::arg("autodiff"),
+      "(residual, d/dgroup, d/dreading) of the ML prior of a locked reading of stream 0, 1 or 2.");
   m.def(
       "project_to_rotation",
       [](const Eigen::Matrix3d& M, bool svd) {

@@ -7,7 +7,7 @@ import numpy
 import numpy.typing
 import typing
 from . import _testing
-__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupConsistency', 'GroupMotion', 'MAX_ANGLE_MISMATCH', 'MAX_FIT_NOISE_RATIO', 'MAX_LENGTH_RATIO', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MISLABEL_SCATTER', 'Mislabel', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_consistency', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'find_mislabels', 'format_indices', 'frobenius_to_deg', 'linearize_ml_chain', 'linearize_ml_prior', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_ml', 'solve_pn', 'solve_pn_batch']
+__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupConsistency', 'GroupMotion', 'MAX_ANGLE_MISMATCH', 'MAX_FIT_NOISE_RATIO', 'MAX_LENGTH_RATIO', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MISLABEL_SCATTER', 'Mislabel', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_consistency', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'find_mislabels', 'format_indices', 'frobenius_to_deg', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_pn', 'solve_pn_batch']
 class AxYbMethod:
     """
     Members:
@@ -1428,14 +1428,6 @@ def frobenius_to_deg(r: typing.Annotated[numpy.typing.ArrayLike, numpy.float64])
     """
     ||R_1 - R_2||_F as the angle between the rotations, degrees (flat).
     """
-def linearize_ml_chain(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], lock: str, X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Y: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], group: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], autodiff: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 18]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 6]"], typing.Annotated[list[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 6]"]], "FixedSize(3)"]]:
-    """
-    (residual, d/dXYZ, d/dgroup, [d/dA, d/dB, d/dC]) of one ML chain residual.
-    """
-def linearize_ml_prior(reading: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], stream: typing.SupportsInt | typing.SupportsIndex, group: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], autodiff: bool) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 6]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[6, 6]"]]:
-    """
-    (residual, d/dgroup, d/dreading) of the ML prior of a locked reading of stream 0, 1 or 2.
-    """
 def matrix_to_angle_axis(R: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]]:
     """
     Angles (n,) in [0, pi] and unit axes (n, 3) of (n, 3, 3) rotations.
@@ -1467,10 +1459,6 @@ def solve_dk(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typi
 def solve_dk_batch(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[collections.abc.Sequence[str]], options: DkOptions, num_threads: typing.SupportsInt | typing.SupportsIndex) -> list[DkOutcome]:
     """
     solve_dk for each problem of (k, n, 4, 4) stacks (fixed: empty, or one label list per problem) on num_threads std::threads (0: hardware concurrency).
-    """
-def solve_ml(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: str, X0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Y0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Z0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], options: MlOptions = ...) -> MlResult:
-    """
-    Lock-structure maximum-likelihood solve of A_i X = Y B_i Z C_i from X0, Y0, Z0.
     """
 def solve_pn(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[str] | None, options: PnPipelineOptions, X0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, Y0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None, Z0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64] | None = None) -> PnOutcome:
     """
