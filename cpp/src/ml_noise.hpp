@@ -92,11 +92,11 @@ HatRow HatLeft(const BlockLinearization& a, const WhitenedBlock& wa, int group,
                const Eigen::MatrixXd& normal_inverse);
 Matrix6 HatBlock(const HatRow& row, const BlockLinearization& b, const WhitenedBlock& wb);
 
-// REML estimation at a fixed linearisation (from an empty theta: 1 rad^2 and
-// length_scale^2 per component, a start that scales with the unit), one pass
-// per update. Its fixed point is Foerstner's, theta_k = theta_k
-// (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T) summed over the blocks:
-// first one update with the components of each part tied (a common start),
+// The noise of each stream's readings (not of the residual rows, as PN's
+// EstimateResidualSigmas): REML estimation at a fixed linearisation (from an empty theta: 1 rad^2
+// and length_scale^2 per component, a start that scales with the unit), one pass per update. Its
+// fixed point is Foerstner's, theta_k = theta_k (r^T W^T W Q_k W^T W r) / tr((I - H) W Q_k W^T)
+// summed over the blocks: first one update with the components of each part tied (a common start),
 // then free by Fisher scoring, floored
 // (ApplyFloor) after each update, until the covariances move by less than
 // 1e-2 (VarianceUpdate::change of one update) or for max_updates updates of
@@ -116,10 +116,10 @@ struct VarianceUpdate {
   WhitenedSystem system;
   std::vector<double> system_theta;
 };
-VarianceUpdate EstimateVarianceComponents(MlNoiseModel model, const BlockSource& blocks, int groups,
-                                          const std::array<bool, kStreams>& repeated,
-                                          int max_updates, double length_scale,
-                                          std::vector<double>* theta);
+VarianceUpdate EstimateStreamVariancesReml(MlNoiseModel model, const BlockSource& blocks,
+                                           int groups, const std::array<bool, kStreams>& repeated,
+                                           int max_updates, double length_scale,
+                                           std::vector<double>* theta);
 
 // Relative covariance of the estimated variance components, Cov(theta^_k /
 // theta_k, theta^_l / theta_l): the inverse of their REML Fisher information

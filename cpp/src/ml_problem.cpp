@@ -228,9 +228,9 @@ FitReport Fit(MlProblem* problem, bool estimate, bool robust, int max_rounds, Un
   const int groups = problem->GroupCount();
   const double robust_scale = robust ? problem->loss_scale() : 0.0;
   auto estimate_noise = [&]() {
-    return EstimateVarianceComponents(problem->noise_model(), problem->Blocks(*unknowns), groups,
-                                      problem->repeated(), kNoiseUpdatesPerStep,
-                                      problem->length_scale(), theta);
+    return EstimateStreamVariancesReml(problem->noise_model(), problem->Blocks(*unknowns), groups,
+                                       problem->repeated(), kNoiseUpdatesPerStep,
+                                       problem->length_scale(), theta);
   };
   FitReport report;
   // The last noise pass's system, at the current unknowns and the theta

@@ -161,10 +161,10 @@ VarianceUpdate IterateComponents(MlNoiseModel model, const BlockSource& blocks, 
 
 }  // namespace
 
-VarianceUpdate EstimateVarianceComponents(MlNoiseModel model, const BlockSource& blocks, int groups,
-                                          const std::array<bool, kStreams>& repeated,
-                                          int max_updates, double length_scale,
-                                          std::vector<double>* theta) {
+VarianceUpdate EstimateStreamVariancesReml(MlNoiseModel model, const BlockSource& blocks,
+                                           int groups, const std::array<bool, kStreams>& repeated,
+                                           int max_updates, double length_scale,
+                                           std::vector<double>* theta) {
   const int count = ComponentCount(model);
   const std::vector<double> start = theta->empty() ? std::vector<double>{} : *theta;
   std::vector<double> shares;

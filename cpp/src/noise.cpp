@@ -74,8 +74,9 @@ HatTraces ComputeHatTraces(const Matrix18d& normal_rot, const Matrix18d& normal_
   return traces;
 }
 
-VarianceComponents EstimateNoise(const HatTraces& traces, const Eigen::VectorXd& rot,
-                                 const Eigen::VectorXd& trans, bool robust, double length) {
+VarianceComponents ResidualSigmasFromParts(const HatTraces& traces, const Eigen::VectorXd& rot,
+                                           const Eigen::VectorXd& trans, bool robust,
+                                           double length) {
   const double dof = kDofPerPart * static_cast<double>(rot.size());
   // One part's variance from its squared residuals; a redundancy below 1
   // (n <= 3: no redundancy at all) would divide by ~0.
@@ -93,17 +94,16 @@ VarianceComponents EstimateNoise(const HatTraces& traces, const Eigen::VectorXd&
   return sigmas;
 }
 
-VarianceComponents EstimateVarianceComponentsUnchecked(const Poses& A, const Poses& B,
-                                                       const Poses& C, const Pose& X, const Pose& Y,
-                                                       const Pose& Z, double w_rot, double w_trans,
-                                                       bool robust) {
+VarianceComponents EstimateResidualSigmasUnchecked(const Poses& A, const Poses& B, const Poses& C,
+                                                   const Pose& X, const Pose& Y, const Pose& Z,
+                                                   double w_rot, double w_trans, bool robust) {
   // The normal matrices of the weighted Jacobian, without any loss.
   const NormalEquations equations =
       Linearize(MakeTangentResiduals(A, B, C, w_rot, w_trans), MakeParameters(X, Y, Z));
   Eigen::VectorXd rot, trans;
   ComputeSquaredParts(A, B, C, X, Y, Z, &rot, &trans);
-  return EstimateNoise(ComputeHatTraces(equations.normal_rot, equations.normal_trans), rot, trans,
-                       robust, LengthScale({&A, &B, &C}));
+  return ResidualSigmasFromParts(ComputeHatTraces(equations.normal_rot, equations.normal_trans),
+                                 rot, trans, robust, LengthScale({&A, &B, &C}));
 }
 
 double WeightedScale(const Eigen::VectorXd& rot, const Eigen::VectorXd& trans, double w_rot,
@@ -116,15 +116,15 @@ double WeightedScale(const Eigen::VectorXd& rot, const Eigen::VectorXd& trans, d
   return std::sqrt(Median(weighted) / denominator);
 }
 
-VarianceComponents EstimateVarianceComponents(const Poses& A, const Poses& B, const Poses& C,
-                                              const Pose& X, const Pose& Y, const Pose& Z,
-                                              double w_rot, double w_trans, bool robust) {
+VarianceComponents EstimateResidualSigmas(const Poses& A, const Poses& B, const Poses& C,
+                                          const Pose& X, const Pose& Y, const Pose& Z, double w_rot,
+                                          double w_trans, bool robust) {
   CheckData(A, B, C);
   PnOptions options;
   options.w_rot = w_rot;
   options.w_trans = w_trans;
   CheckOptions(options, /*check_weights=*/true);
-  return EstimateVarianceComponentsUnchecked(A, B, C, X, Y, Z, w_rot, w_trans, robust);
+  return EstimateResidualSigmasUnchecked(A, B, C, X, Y, Z, w_rot, w_trans, robust);
 }
 
 }  // namespace hybridreg

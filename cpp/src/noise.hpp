@@ -45,14 +45,14 @@ HatTraces ComputeHatTraces(const Matrix18d& normal_rot, const Matrix18d& normal_
 // sigma_k from the squared parts and the redundancies 3n - tr(H_k), see
 // VarianceComponents; floored at kMinSigmaRotation and
 // kMinSigmaTranslationRelative * length.
-VarianceComponents EstimateNoise(const HatTraces& traces, const Eigen::VectorXd& rot,
-                                 const Eigen::VectorXd& trans, bool robust, double length);
+VarianceComponents ResidualSigmasFromParts(const HatTraces& traces, const Eigen::VectorXd& rot,
+                                           const Eigen::VectorXd& trans, bool robust,
+                                           double length);
 
 // The same from the data at X, Y, Z with the given weights (inputs checked).
-VarianceComponents EstimateVarianceComponentsUnchecked(const Poses& A, const Poses& B,
-                                                       const Poses& C, const Pose& X, const Pose& Y,
-                                                       const Pose& Z, double w_rot, double w_trans,
-                                                       bool robust);
+VarianceComponents EstimateResidualSigmasUnchecked(const Poses& A, const Poses& B, const Poses& C,
+                                                   const Pose& X, const Pose& Y, const Pose& Z,
+                                                   double w_rot, double w_trans, bool robust);
 
 // The factor that turns standardised block norms into weighted ones:
 // median_i ||W r_i||^2 = factor^2 * median_i (standardised norm_i)^2.

@@ -60,8 +60,8 @@ PnRegistration MlRegistration(const Problem& problem, const Pose& X0, const Pose
   reg.outliers = ml.outliers;
   reg.standardized = ml.test_statistic.cwiseMax(0.0).cwiseSqrt();
   const double length = LengthScale({&A, &B, &C});
-  reg.sigmas = EstimateVarianceComponents(A, B, C, ml.X, ml.Y, ml.Z, 1.0, 1.0 / length,
-                                          /*robust=*/!ml.outliers.empty());
+  reg.sigmas = EstimateResidualSigmas(A, B, C, ml.X, ml.Y, ml.Z, 1.0, 1.0 / length,
+                                      /*robust=*/!ml.outliers.empty());
   reg.w_rot = 1.0 / reg.sigmas.sigma_rot;
   reg.w_trans = 1.0 / reg.sigmas.sigma_trans;
   return reg;

@@ -53,7 +53,7 @@ PnRegistration RegisterPn(const Poses& A, const Poses& B, const Poses& C, const 
     const double w_rot0 = automatic ? 1.0 : solve.w_rot;
     const double w_trans0 = automatic ? 1.0 / length : solve.w_trans;
     const VarianceComponents start =
-        EstimateVarianceComponentsUnchecked(A, B, C, X0, Y0, Z0, w_rot0, w_trans0, robust);
+        EstimateResidualSigmasUnchecked(A, B, C, X0, Y0, Z0, w_rot0, w_trans0, robust);
     if (automatic) {
       solve.w_rot = 1.0 / start.sigma_rot;
       solve.w_trans = 1.0 / start.sigma_trans;
@@ -78,8 +78,7 @@ PnRegistration RegisterPn(const Poses& A, const Poses& B, const Poses& C, const 
     reg.iterations += last.iterations;
     reg.polish_steps += last.polish_steps;
     ++reg.solves;
-    sigmas =
-        EstimateVarianceComponentsUnchecked(A, B, C, X, Y, Z, solve.w_rot, solve.w_trans, robust);
+    sigmas = EstimateResidualSigmasUnchecked(A, B, C, X, Y, Z, solve.w_rot, solve.w_trans, robust);
     if (!iterate) break;
 
     const double w_rot = automatic ? 1.0 / sigmas.sigma_rot : solve.w_rot;

@@ -95,8 +95,8 @@ Analysis AnalyzeSolution(const Poses& A, const Poses& B, const Poses& C, const P
   Eigen::VectorXd rot, trans;
   ComputeSquaredParts(A, B, C, X, Y, Z, &rot, &trans);
   const VarianceComponents noise =
-      EstimateNoise(ComputeHatTraces(equations.normal_rot, equations.normal_trans), rot, trans,
-                    options.loss != PnLoss::kNone, LengthScale({&A, &B, &C}));
+      ResidualSigmasFromParts(ComputeHatTraces(equations.normal_rot, equations.normal_trans), rot,
+                              trans, options.loss != PnLoss::kNone, LengthScale({&A, &B, &C}));
   analysis.redundancy_rot = noise.redundancy_rot;
   analysis.redundancy_trans = noise.redundancy_trans;
   const bool given = options.sigma_rot > 0.0 && options.sigma_trans > 0.0;

@@ -127,7 +127,9 @@ PnLinearization LinearizePn(const Poses& A, const Poses& B, const Poses& C, cons
 double PnObjective(const Poses& A, const Poses& B, const Poses& C, const Pose& X, const Pose& Y,
                    const Pose& Z, const PnOptions& options);
 
-// Noise levels of the rotation and translation rows at a solution.
+// Noise levels of the rotation and translation rows at a solution: two
+// sigmas of the residual rows, which PN's weights and analysis use (the ML
+// estimator's per-stream reading noise is ml::EstimateStreamVariancesReml).
 //   sigma_k^2 = sum_i ||r_k,i||^2 / redundancy_k                (least squares)
 //   sigma_k^2 = median_i ||r_k,i||^2 / median(chi2_3) * 3n / redundancy_k
 //                                                              (robust)
@@ -145,9 +147,9 @@ struct VarianceComponents {
   int rank_deficiency = 0;
 };
 
-VarianceComponents EstimateVarianceComponents(const Poses& A, const Poses& B, const Poses& C,
-                                              const Pose& X, const Pose& Y, const Pose& Z,
-                                              double w_rot, double w_trans, bool robust);
+VarianceComponents EstimateResidualSigmas(const Poses& A, const Poses& B, const Poses& C,
+                                          const Pose& X, const Pose& Y, const Pose& Z, double w_rot,
+                                          double w_trans, bool robust);
 
 struct PnMultistartOptions {
   int max_starts = 50;

@@ -114,7 +114,7 @@ struct AnalysisOptions {
   double loss_scale = 1.0;  // Ceres' scale a in weighted units (as SolvePn)
   // Noise of the unweighted rotation entries and translations. Both > 0:
   // used as given; otherwise estimated from the residuals at the solution
-  // with their redundancies (as EstimateVarianceComponents; robust, from
+  // with their redundancies (as EstimateResidualSigmas; robust, from
   // medians, when a loss is set).
   double sigma_rot = 0.0;
   double sigma_trans = 0.0;
