@@ -7,16 +7,8 @@ namespace hybridreg::bindings {
 
 void RegisterAnalysis(py::module_& m) {
   // PN's loss too: the analysis weights rows by it.
-  py::enum_<PnLoss>(m, "PnLoss")
-      .value("none", PnLoss::kNone)
-      .value("huber", PnLoss::kHuber)
-      .value("cauchy", PnLoss::kCauchy)
-      .value("soft_l1", PnLoss::kSoftL1);
-  py::enum_<GaugeRule>(m, "GaugeRule")
-      .value("keep", GaugeRule::kKeep)
-      .value("min_norm", GaugeRule::kMinimumNorm)
-      .value("prior_t_X", GaugeRule::kPriorX)
-      .value("prior_t_Z", GaugeRule::kPriorZ);
+  BindEnum<PnLoss>(m, "PnLoss");
+  BindEnum<GaugeRule>(m, "GaugeRule");
 
   m.attr("UNOBSERVABLE_TOLERANCE") = kUnobservableTolerance;
   m.attr("WEAK_TOLERANCE") = kWeakTolerance;

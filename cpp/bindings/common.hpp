@@ -8,6 +8,7 @@
 
 #include <vector>
 
+#include "hybridreg/enum_names.hpp"
 #include "hybridreg/interrupt.hpp"
 #include "hybridreg/validate.hpp"
 
@@ -25,6 +26,14 @@ inline ArrayView View(const Array& array) {
   view.data = array.data();
   view.shape.assign(array.shape(), array.shape() + array.ndim());
   return view;
+}
+
+// The Python enum `name` of Enum, with the names of the core's table
+// (Names(Enum), enum_names.hpp), so that each name is written once.
+template <typename Enum>
+void BindEnum(py::module_& m, const char* name) {
+  py::enum_<Enum> bound(m, name);
+  for (const EnumName<Enum>& entry : Names(Enum{})) bound.value(entry.name, entry.value);
 }
 
 // While alive, SIGINT also requests the core's interrupt (interrupt_bindings.cpp).

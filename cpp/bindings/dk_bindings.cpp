@@ -131,17 +131,9 @@ py::dict OutcomeFields(const py::object& self) {
 }  // namespace
 
 void RegisterAxYbAndDk(py::module_& m) {
-  py::enum_<AxYbMethod>(m, "AxYbMethod")
-      .value("auto", AxYbMethod::kAuto)
-      .value("li", AxYbMethod::kLi)
-      .value("shah", AxYbMethod::kShah)
-      .value("translations", AxYbMethod::kTranslations);
-  py::enum_<TranslationMode>(m, "TranslationMode")
-      .value("resolve", TranslationMode::kResolve)
-      .value("paper", TranslationMode::kPaper);
-  py::enum_<WarningKind>(m, "WarningKind")
-      .value("hybridreg", WarningKind::kHybridreg)
-      .value("gauge", WarningKind::kGauge);
+  BindEnum<AxYbMethod>(m, "AxYbMethod");
+  BindEnum<TranslationMode>(m, "TranslationMode");
+  BindEnum<WarningKind>(m, "WarningKind");
 
   m.attr("DETECT_ROTATION_DEG") = kDetectRotationDeg;
   m.attr("DETECT_TRANSLATION_FRACTION") = kDetectTranslationFraction;

@@ -8,13 +8,8 @@
 namespace hybridreg::bindings {
 
 void RegisterMl(py::module_& m) {
-  py::enum_<MlNoiseModel>(m, "MlNoiseModel")
-      .value("absolute", MlNoiseModel::kAbsolute)
-      .value("relative", MlNoiseModel::kRelative);
-  py::enum_<MlLoss>(m, "MlLoss")
-      .value("auto", MlLoss::kAuto)
-      .value("none", MlLoss::kNone)
-      .value("cauchy", MlLoss::kCauchy);
+  BindEnum<MlNoiseModel>(m, "MlNoiseModel");
+  BindEnum<MlLoss>(m, "MlLoss");
 
   py::class_<StreamNoise>(m, "StreamNoise")
       .def(py::init<>())

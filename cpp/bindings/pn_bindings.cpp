@@ -9,19 +9,10 @@
 namespace hybridreg::bindings {
 
 void RegisterPn(py::module_& m) {
-  py::enum_<PnWeighting>(m, "PnWeighting")
-      .value("fixed", PnWeighting::kFixed)
-      .value("auto", PnWeighting::kAuto);
-  py::enum_<PnLinearSolver>(m, "PnLinearSolver")
-      .value("dense_normal_cholesky", PnLinearSolver::kDenseNormalCholesky)
-      .value("dense_qr", PnLinearSolver::kDenseQr);
-  py::enum_<PnJacobian>(m, "PnJacobian")
-      .value("analytic", PnJacobian::kAnalytic)
-      .value("autodiff", PnJacobian::kAutodiff);
-  py::enum_<PnInit>(m, "PnInit")
-      .value("dk", PnInit::kDk)
-      .value("multistart", PnInit::kMultistart)
-      .value("given", PnInit::kGiven);
+  BindEnum<PnWeighting>(m, "PnWeighting");
+  BindEnum<PnLinearSolver>(m, "PnLinearSolver");
+  BindEnum<PnJacobian>(m, "PnJacobian");
+  BindEnum<PnInit>(m, "PnInit");
 
   m.attr("PN_DEFAULT_LOSS_SCALE") = kDefaultLossScale;
   m.attr("PN_OUTLIER_CHI_SQUARE") = kOutlierChiSquare;

@@ -130,10 +130,8 @@ void RegisterTesting(py::module_& m) {
         const std::vector<Lock> locks = fixed ? ParseLocks(*fixed, a.size()) : std::vector<Lock>{};
         py::list out;
         for (const Gauge& gauge : DetectGauges(a, b, c, locks)) {
-          const char* kind = gauge.kind == GaugeKind::kTool   ? "tool"
-                             : gauge.kind == GaugeKind::kBase ? "base"
-                                                              : "tracker";
-          out.append(py::make_tuple(kind, gauge.rotation_spread_deg, gauge.mean_rotation));
+          out.append(
+              py::make_tuple(Name(gauge.kind), gauge.rotation_spread_deg, gauge.mean_rotation));
         }
         return out;
       },

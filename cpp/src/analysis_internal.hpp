@@ -22,7 +22,6 @@ double AnalysisObjective(const Poses& A, const Poses& B, const Poses& C, const P
                          const Pose& Y, const Pose& Z, const AnalysisOptions& options);
 
 const Gauge* FindGauge(const std::vector<Gauge>& gauges, GaugeKind kind);
-std::string GaugeName(GaugeKind kind);
 
 // Jacobian (3 x 18, natural units) of the gauge rule's constraint c(x) = 0.
 Eigen::Matrix<double, 3, kTangentSize> RuleConstraint(const AnalysisOptions& options,

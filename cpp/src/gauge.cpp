@@ -113,18 +113,6 @@ Eigen::Matrix<double, 3, kTangentSize> RuleConstraint(const AnalysisOptions& opt
   return d;
 }
 
-std::string GaugeName(GaugeKind kind) {
-  switch (kind) {
-    case GaugeKind::kTool:
-      return "tool";
-    case GaugeKind::kBase:
-      return "base";
-    case GaugeKind::kTracker:
-      return "tracker";
-  }
-  return "unknown";
-}
-
 std::vector<Gauge> DetectGauges(const Poses& A, const Poses& B, const Poses& C,
                                 const std::vector<Lock>& locks) {
   std::vector<Gauge> gauges;

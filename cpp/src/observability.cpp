@@ -93,7 +93,7 @@ DeterminedSpace AnalyzeObservability(const Matrix18d& normal, const std::vector<
         analysis->column_scale.asDiagonal() * GaugeBasis(gauge, X, Y, Z);
     determined.gauge_bases.push_back(basis);
     UnobservableSubspace subspace;
-    subspace.kind = GaugeName(gauge.kind);
+    subspace.kind = Name(gauge.kind);
     subspace.rotation_spread_deg = gauge.rotation_spread_deg;
     subspace.fixed_by_rule = gauge.kind == GaugeKind::kTool && rule != GaugeRule::kKeep;
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr(basis);

@@ -18,20 +18,6 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-std::string RuleName(GaugeRule rule) {
-  switch (rule) {
-    case GaugeRule::kKeep:
-      return "keep";
-    case GaugeRule::kMinimumNorm:
-      return "min_norm";
-    case GaugeRule::kPriorX:
-      return "prior_t_X";
-    case GaugeRule::kPriorZ:
-      return "prior_t_Z";
-  }
-  return "";
-}
-
 // An answer the checks of a given pose would refuse.
 bool Diverged(const Pose& pose) {
   return !pose.allFinite() ||
@@ -98,7 +84,7 @@ void Finish(const Problem& problem, const PnPipelineOptions& options, PnOutcome*
   outcome->Z = fix.applied ? fix.Z : reg.Z;
   if (fix.applied) {
     outcome->objective = fix.objective;
-    outcome->message += "; tool gauge fixed by rule " + RuleName(options.gauge_rule) +
+    outcome->message += std::string("; tool gauge fixed by rule ") + Name(options.gauge_rule) +
                         ": X Trans(s), Z Trans(R_C0 s) with s = [" + FormatG(fix.shift(0), 4) +
                         " " + FormatG(fix.shift(1), 4) + " " + FormatG(fix.shift(2), 4) +
                         "] (tool frame, " + std::string(kInputLengthUnit) + ")";

@@ -17,8 +17,6 @@ void CheckData(const Poses& A, const Poses& B, const Poses& C);
 void CheckStart(const Pose& X0, const Pose& Y0, const Pose& Z0);
 void CheckOptions(const PnOptions& options, bool check_weights);
 
-std::string LossName(PnLoss loss);
-
 // SolvePn and PnObjective without the input checks, for RegisterPn, which
 // checks once.
 PnResult SolvePnUnchecked(const Poses& A, const Poses& B, const Poses& C, const Pose& X0,

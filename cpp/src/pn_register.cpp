@@ -134,7 +134,7 @@ PnRegistration RegisterPn(const Poses& A, const Poses& B, const Poses& C, const 
                      " after " + std::to_string(options.max_reweightings) + " reweightings";
     }
   }
-  if (robust) reg.message += "; loss " + LossName(options.solve.loss);
+  if (robust) reg.message.append("; loss ").append(Name(options.solve.loss));
   return reg;
 }
 

@@ -166,20 +166,6 @@ void CheckOptions(const PnOptions& options, bool check_weights) {
   }
 }
 
-std::string LossName(PnLoss loss) {
-  switch (loss) {
-    case PnLoss::kNone:
-      return "none";
-    case PnLoss::kHuber:
-      return "huber";
-    case PnLoss::kCauchy:
-      return "cauchy";
-    case PnLoss::kSoftL1:
-      return "soft_l1";
-  }
-  return "unknown";
-}
-
 PnResult SolvePnUnchecked(const Poses& A, const Poses& B, const Poses& C, const Pose& X0,
                           const Pose& Y0, const Pose& Z0, const PnOptions& options) {
   Parameters p = MakeParameters(X0, Y0, Z0);

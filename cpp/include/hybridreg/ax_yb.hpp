@@ -4,6 +4,7 @@
 
 #include <cstddef>
 
+#include "hybridreg/enum_names.hpp"
 #include "hybridreg/se3.hpp"
 
 namespace hybridreg {
@@ -12,10 +13,19 @@ namespace hybridreg {
 // holds the other constant), so their rotations say nothing about R_X and
 // R_Y; R_Y then comes from the translations (kAuto only).
 enum class AxYbMethod { kAuto, kLi, kShah, kTranslations };
+constexpr EnumNames<AxYbMethod, 4> Names(AxYbMethod) {
+  return {{{AxYbMethod::kAuto, "auto"},
+           {AxYbMethod::kLi, "li"},
+           {AxYbMethod::kShah, "shah"},
+           {AxYbMethod::kTranslations, "translations"}}};
+}
 enum class TranslationMode {
   kResolve,  // re-solve the translations after projecting the rotations
   kPaper,    // keep Li's least-squares translations (the paper's D-K)
 };
+constexpr EnumNames<TranslationMode, 2> Names(TranslationMode) {
+  return {{{TranslationMode::kResolve, "resolve"}, {TranslationMode::kPaper, "paper"}}};
+}
 
 struct AxYbOptions {
   AxYbMethod method = AxYbMethod::kAuto;

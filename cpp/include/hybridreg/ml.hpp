@@ -42,12 +42,19 @@
 
 #include <Eigen/Core>
 
+#include "hybridreg/enum_names.hpp"
 #include "hybridreg/se3.hpp"
 
 namespace hybridreg {
 
 enum class MlNoiseModel { kAbsolute, kRelative };
+constexpr EnumNames<MlNoiseModel, 2> Names(MlNoiseModel) {
+  return {{{MlNoiseModel::kAbsolute, "absolute"}, {MlNoiseModel::kRelative, "relative"}}};
+}
 enum class MlLoss { kAuto, kNone, kCauchy };
+constexpr EnumNames<MlLoss, 3> Names(MlLoss) {
+  return {{{MlLoss::kAuto, "auto"}, {MlLoss::kNone, "none"}, {MlLoss::kCauchy, "cauchy"}}};
+}
 
 // Noise of one stream. Absolute: std of the rotation about each axis
 // (degrees) and of each translation component (the input's length unit).

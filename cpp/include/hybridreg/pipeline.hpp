@@ -14,6 +14,7 @@
 #include "hybridreg/ax_yb.hpp"
 #include "hybridreg/consistency.hpp"
 #include "hybridreg/dk.hpp"
+#include "hybridreg/enum_names.hpp"
 #include "hybridreg/groups.hpp"
 #include "hybridreg/ml.hpp"
 #include "hybridreg/pn.hpp"
@@ -26,6 +27,9 @@ namespace hybridreg {
 // HybridregWarning: an answer the user must judge; GaugeWarning: parameters
 // the data leave undetermined, fixed by a rule.
 enum class WarningKind { kHybridreg, kGauge };
+constexpr EnumNames<WarningKind, 2> Names(WarningKind) {
+  return {{{WarningKind::kHybridreg, "hybridreg"}, {WarningKind::kGauge, "gauge"}}};
+}
 struct Warning {
   WarningKind kind = WarningKind::kHybridreg;
   std::string message;
@@ -117,6 +121,9 @@ AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayV
                             const AnalyzeOptions& options);
 
 enum class PnInit { kDk, kMultistart, kGiven };
+constexpr EnumNames<PnInit, 3> Names(PnInit) {
+  return {{{PnInit::kDk, "dk"}, {PnInit::kMultistart, "multistart"}, {PnInit::kGiven, "given"}}};
+}
 
 struct PnPipelineOptions {
   PnRegistrationOptions registration;

@@ -14,20 +14,37 @@
 
 #include <Eigen/Core>
 
+#include "hybridreg/enum_names.hpp"
 #include "hybridreg/se3.hpp"
 
 namespace hybridreg {
 
 enum class PnLoss { kNone, kHuber, kCauchy, kSoftL1 };
+constexpr EnumNames<PnLoss, 4> Names(PnLoss) {
+  return {{{PnLoss::kNone, "none"},
+           {PnLoss::kHuber, "huber"},
+           {PnLoss::kCauchy, "cauchy"},
+           {PnLoss::kSoftL1, "soft_l1"}}};
+}
 enum class PnLinearSolver { kDenseNormalCholesky, kDenseQr };
+constexpr EnumNames<PnLinearSolver, 2> Names(PnLinearSolver) {
+  return {{{PnLinearSolver::kDenseNormalCholesky, "dense_normal_cholesky"},
+           {PnLinearSolver::kDenseQr, "dense_qr"}}};
+}
 // The cost function Ceres differentiates: HybridResidualAnalytic (default) or
 // the autodiff HybridResidual; same residual, tests/test_pn_jacobian.py checks
 // that the Jacobians agree.
 enum class PnJacobian { kAnalytic, kAutodiff };
+constexpr EnumNames<PnJacobian, 2> Names(PnJacobian) {
+  return {{{PnJacobian::kAnalytic, "analytic"}, {PnJacobian::kAutodiff, "autodiff"}}};
+}
 enum class PnWeighting {
   kFixed,  // PnOptions::w_rot / w_trans as given ("paper" is 1, 1)
   kAuto,   // variance-component estimation, see RegisterPn
 };
+constexpr EnumNames<PnWeighting, 2> Names(PnWeighting) {
+  return {{{PnWeighting::kFixed, "fixed"}, {PnWeighting::kAuto, "auto"}}};
+}
 
 // A measurement is an outlier when its standardised squared residual (about
 // chi-square with 3 + 3 degrees of freedom, see noise.cpp) exceeds the 99.9 %

@@ -25,6 +25,7 @@
 
 #include <Eigen/Core>
 
+#include "hybridreg/enum_names.hpp"
 #include "hybridreg/pn.hpp"
 #include "hybridreg/se3.hpp"
 
@@ -80,6 +81,10 @@ Linearization LinearizeHybrid(const Poses& A, const Poses& B, const Poses& C, co
 //   kTracker every R_A equal (R_A0), the marker never turns in the tracker:
 //            X -> Trans(s) X, Y -> Trans(R_A0 s) Y; s in the marker frame.
 enum class GaugeKind { kTool, kBase, kTracker };
+constexpr EnumNames<GaugeKind, 3> Names(GaugeKind) {
+  return {
+      {{GaugeKind::kTool, "tool"}, {GaugeKind::kBase, "base"}, {GaugeKind::kTracker, "tracker"}}};
+}
 
 struct Gauge {
   GaugeKind kind = GaugeKind::kTool;
@@ -106,6 +111,12 @@ Eigen::Matrix<double, kTangentSize, 3> GaugeBasis(const Gauge& gauge, const Pose
 //   kPriorX       t_X equals a given value (marker frame)
 //   kPriorZ       t_Z equals a given value (flange frame)
 enum class GaugeRule { kKeep, kMinimumNorm, kPriorX, kPriorZ };
+constexpr EnumNames<GaugeRule, 4> Names(GaugeRule) {
+  return {{{GaugeRule::kKeep, "keep"},
+           {GaugeRule::kMinimumNorm, "min_norm"},
+           {GaugeRule::kPriorX, "prior_t_X"},
+           {GaugeRule::kPriorZ, "prior_t_Z"}}};
+}
 
 struct AnalysisOptions {
   double w_rot = 1.0;
