@@ -14,17 +14,6 @@ void RegisterAnalysis(py::module_& m) {
   m.attr("WEAK_TOLERANCE") = kWeakTolerance;
   m.attr("GAUGE_ROTATION_DEG") = kGaugeRotationDeg;
 
-  py::class_<AnalyzeOptions>(m, "AnalyzeOptions")
-      .def(py::init<>())
-      .def_readwrite("automatic_weights", &AnalyzeOptions::automatic_weights)
-      .def_readwrite("w_rot", &AnalyzeOptions::w_rot)
-      .def_readwrite("w_trans", &AnalyzeOptions::w_trans)
-      .def_readwrite("loss", &AnalyzeOptions::loss)
-      .def_readwrite("loss_scale", &AnalyzeOptions::loss_scale)
-      .def_readwrite("rule", &AnalyzeOptions::rule)
-      .def_readwrite("prior", &AnalyzeOptions::prior)
-      .def_readwrite("max_reweightings", &AnalyzeOptions::max_reweightings)
-      .def_readwrite("weight_tolerance", &AnalyzeOptions::weight_tolerance);
   py::class_<AnalysisOptions>(m, "AnalysisOptions")
       .def(py::init<>())
       .def_readwrite("w_rot", &AnalysisOptions::w_rot)
@@ -34,7 +23,10 @@ void RegisterAnalysis(py::module_& m) {
       .def_readwrite("sigma_rot", &AnalysisOptions::sigma_rot)
       .def_readwrite("sigma_trans", &AnalysisOptions::sigma_trans)
       .def_readwrite("rule", &AnalysisOptions::rule)
-      .def_readwrite("prior", &AnalysisOptions::prior);
+      .def_readwrite("prior", &AnalysisOptions::prior)
+      .def_readwrite("automatic_weights", &AnalysisOptions::automatic_weights)
+      .def_readwrite("max_reweightings", &AnalysisOptions::max_reweightings)
+      .def_readwrite("weight_tolerance", &AnalysisOptions::weight_tolerance);
 
   py::class_<GaugeFix>(m, "GaugeFix")
       .def_readonly("X", &GaugeFix::X)
@@ -94,7 +86,7 @@ void RegisterAnalysis(py::module_& m) {
   m.def(
       "analyze_solution",
       [](const Array& A, const Array& B, const Array& C, const Array& X, const Array& Y,
-         const Array& Z, const AnalyzeOptions& options) {
+         const Array& Z, const AnalysisOptions& options) {
         const ArrayView a = View(A), b = View(B), c = View(C);
         const ArrayView x = View(X), y = View(Y), z = View(Z);
         return Interruptible([&] { return RunAnalysis(a, b, c, x, y, z, options); });

@@ -156,20 +156,16 @@ AnalysisOutcome AnalyzeAt(const Poses& A, const Poses& B, const Poses& C, const 
 
 AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayView& C,
                             const ArrayView& X, const ArrayView& Y, const ArrayView& Z,
-                            const AnalyzeOptions& options) {
+                            const AnalysisOptions& options) {
   const Poses a = CheckPoses("A", A), b = CheckPoses("B", B), c = CheckPoses("C", C);
   ValidateSameLength(a, b, c);
   const Pose x = CheckPose("X", X), y = CheckPose("Y", Y), z = CheckPose("Z", Z);
-  AnalysisOptions analysis;
-  analysis.loss = options.loss;
-  analysis.loss_scale = options.loss_scale;
-  analysis.rule = options.rule;
-  analysis.prior = options.prior;
-  // Automatic weights start from the units' scale: rotation entries are
-  // dimensionless, translations in the length unit of the data.
-  analysis.w_rot = options.automatic_weights ? 1.0 : options.w_rot;
-  analysis.w_trans = options.automatic_weights ? 1.0 / LengthScale({&a, &b, &c}) : options.w_trans;
+  AnalysisOptions analysis = options;
   if (options.automatic_weights) {
+    // Automatic weights start from the units' scale: rotation entries are
+    // dimensionless, translations in the length unit of the data.
+    analysis.w_rot = 1.0;
+    analysis.w_trans = 1.0 / LengthScale({&a, &b, &c});
     // w = 1 / sigma, re-estimated until stable; the last weights are analysed below.
     Analysis result = AnalyzeSolution(a, b, c, x, y, z, analysis);
     for (int pass = 0; pass < options.max_reweightings; ++pass) {

@@ -7,7 +7,7 @@ import numpy
 import numpy.typing
 import typing
 from . import _testing
-__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupConsistency', 'GroupMotion', 'MAX_ANGLE_MISMATCH', 'MAX_FIT_NOISE_RATIO', 'MAX_LENGTH_RATIO', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MISLABEL_SCATTER', 'Mislabel', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_consistency', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'find_mislabels', 'format_indices', 'frobenius_to_deg', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_pn', 'solve_pn_batch']
+__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupConsistency', 'GroupMotion', 'MAX_ANGLE_MISMATCH', 'MAX_FIT_NOISE_RATIO', 'MAX_LENGTH_RATIO', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MISLABEL_SCATTER', 'Mislabel', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_consistency', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'find_mislabels', 'format_indices', 'frobenius_to_deg', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_pn', 'solve_pn_batch']
 class AxYbMethod:
     """
     Members:
@@ -475,7 +475,7 @@ class GaugeRule:
     @property
     def value(self) -> int:
         ...
-class AnalyzeOptions:
+class AnalysisOptions:
     automatic_weights: bool
     loss: PnLoss
     rule: GaugeRule
@@ -492,41 +492,6 @@ class AnalyzeOptions:
         ...
     @max_reweightings.setter
     def max_reweightings(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def prior(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
-        ...
-    @prior.setter
-    def prior(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
-        ...
-    @property
-    def w_rot(self) -> float:
-        ...
-    @w_rot.setter
-    def w_rot(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def w_trans(self) -> float:
-        ...
-    @w_trans.setter
-    def w_trans(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-    @property
-    def weight_tolerance(self) -> float:
-        ...
-    @weight_tolerance.setter
-    def weight_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
-        ...
-class AnalysisOptions:
-    loss: PnLoss
-    rule: GaugeRule
-    def __init__(self) -> None:
-        ...
-    @property
-    def loss_scale(self) -> float:
-        ...
-    @loss_scale.setter
-    def loss_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def prior(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
@@ -557,6 +522,12 @@ class AnalysisOptions:
         ...
     @w_trans.setter
     def w_trans(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def weight_tolerance(self) -> float:
+        ...
+    @weight_tolerance.setter
+    def weight_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class GaugeFix:
     @property
@@ -1392,7 +1363,7 @@ class PnOutcome:
     @property
     def warnings(self) -> list[Warning]:
         ...
-def analyze_solution(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Y: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], options: AnalyzeOptions) -> AnalysisOutcome:
+def analyze_solution(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Y: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], options: AnalysisOptions) -> AnalysisOutcome:
     """
     The analysis pipeline at X, Y, Z: checks, weights (estimated when automatic), observability, covariance and their words.
     """

@@ -283,7 +283,7 @@ def analyze_solution(
     Uncertainty
     """
     rule, prior = parse_gauge(gauge)
-    options = _core.AnalyzeOptions()
+    options = _core.AnalysisOptions()
     options.rule, options.prior = rule, prior
     if loss is None:
         if loss_scale is not None:

@@ -103,22 +103,11 @@ struct AnalysisOutcome {
   double w_trans = 1.0;
 };
 
-struct AnalyzeOptions {
-  bool automatic_weights = true;  // else w_rot, w_trans as given
-  double w_rot = 1.0;
-  double w_trans = 1.0;
-  PnLoss loss = PnLoss::kNone;
-  double loss_scale = 1.0;
-  GaugeRule rule = GaugeRule::kMinimumNorm;
-  Eigen::Vector3d prior = Eigen::Vector3d::Zero();
-  // Automatic weights: 1 / sigma re-estimated until they change by at most
-  // weight_tolerance, at most max_reweightings times.
-  int max_reweightings = 20;
-  double weight_tolerance = 1e-3;
-};
+// analyze_solution: the analysis at X, Y, Z, with options.automatic_weights
+// (see AnalysisOptions) or the weights given.
 AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayView& C,
                             const ArrayView& X, const ArrayView& Y, const ArrayView& Z,
-                            const AnalyzeOptions& options);
+                            const AnalysisOptions& options);
 
 enum class PnInit { kDk, kMultistart, kGiven };
 constexpr EnumNames<PnInit, 3> Names(PnInit) {

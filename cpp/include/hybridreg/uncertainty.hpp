@@ -134,6 +134,13 @@ struct AnalysisOptions {
   std::vector<Lock> locks;
   GaugeRule rule = GaugeRule::kMinimumNorm;
   Eigen::Vector3d prior = Eigen::Vector3d::Zero();  // for kPriorX / kPriorZ
+  // RunAnalysis only (pipeline.hpp; AnalyzeSolution analyses at the weights
+  // given): w_rot = 1, w_trans = 1 / LengthScale at first, then 1 / sigma
+  // re-estimated until the weights change by at most weight_tolerance, at
+  // most max_reweightings times.
+  bool automatic_weights = false;
+  int max_reweightings = 20;
+  double weight_tolerance = 1e-3;
 };
 
 // Fixes the tool gauge by options.rule with a pure shift along it,
