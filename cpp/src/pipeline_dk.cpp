@@ -60,15 +60,7 @@ AxYbOutcome RunAxYb(const ArrayView& A, const ArrayView& B, const AxYbOptions& o
   const auto start = std::chrono::steady_clock::now();
   const Poses a = CheckPoses("A", A);
   const Poses b = CheckPoses("B", B);
-  if (a.size() != b.size()) {
-    throw std::invalid_argument("A and B must have the same number of measurements, got " +
-                                std::to_string(a.size()) + ", " + std::to_string(b.size()));
-  }
-  if (a.size() < 3) {
-    throw std::invalid_argument("AX=YB needs at least 3 measurements, got " +
-                                std::to_string(a.size()));
-  }
-  AxYbOutcome outcome;
+  AxYbOutcome outcome;  // SolveAxYb checks the sizes
   outcome.report = Describe(SolveAxYb(a, b, options), "AX=YB", &outcome.warnings);
   outcome.solve_time_s = SecondsSince(start);
   return outcome;

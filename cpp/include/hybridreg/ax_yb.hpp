@@ -69,7 +69,8 @@ inline bool ClearlyBetter(double cost, double best, std::size_t n) {
   return cost < best - kCostTieTolerance * (best + static_cast<double>(n));
 }
 
-// Throws std::invalid_argument when kAuto finds neither method reliable.
+// Throws std::invalid_argument when A and B differ in length or hold fewer
+// than 3 measurements, or when kAuto finds neither method reliable.
 AxYbResult SolveAxYb(const Poses& A, const Poses& B, const AxYbOptions& options = {});
 
 // sum_i ||R_A R_X - R_Y R_B||_F^2 + ||R_A t_X + t_A - R_Y t_B - t_Y||^2 / L^2,
