@@ -7,6 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "hybridreg/interrupt.hpp"
 #include "hybridreg/validate.hpp"
@@ -121,85 +124,83 @@ int WarmStart(const Poses& A, const Poses& B, const Poses& C, const std::vector<
   return static_cast<int>(a.size());
 }
 
-}  // namespace
+// The screen's chi-square test of each measurement at the family-wise level
+// kMlFamilyLevel (Sidak: P(no clean measurement fails) = 1 - kMlFamilyLevel
+// for any n). Quantiles by dof (at most 12), computed when a dof first occurs.
+class OutlierTest {
+ public:
+  explicit OutlierTest(int n) : n_(n), family_tail_(-std::expm1(std::log1p(-kMlFamilyLevel) / n)) {}
 
-MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
-                                      const Pose& X, const Pose& Y, const Pose& Z,
-                                      const Pose& group, bool autodiff) {
-  const BlockLinearization block = autodiff
-                                       ? ml::LinearizeChainAutodiff(A, B, C, locked, X, Y, Z, group)
-                                       : ml::LinearizeChain(A, B, C, locked, X, Y, Z, group);
-  return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
-}
-
-MlChainLinearization LinearizeMlPrior(const Pose& reading, int stream, const Pose& group,
-                                      bool autodiff) {
-  if (stream < 0 || stream >= kStreams) throw std::invalid_argument("stream must be 0, 1 or 2");
-  const BlockLinearization block = autodiff ? ml::LinearizePriorAutodiff(reading, stream, group)
-                                            : ml::LinearizePrior(reading, stream, group);
-  return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
-}
-
-MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& locks,
-                 const Pose& X0, const Pose& Y0, const Pose& Z0, const MlOptions& options) {
-  Validate(A, B, C, locks, options);
-  ml::MlProblem problem(A, B, C, locks, options);
-  const int n = static_cast<int>(A.size());
-  const int groups = problem.GroupCount();
-  const bool estimate = !options.noise_given;
-  std::vector<double> theta;
-  if (!estimate) {
-    theta = ml::ThetaFromNoise(options.noise_model, options.noise);
-    ml::ApplyFloor(options.noise_model, &theta);
-  }
-  std::array<Pose, 3> start{X0, Y0, Z0};
-  const int warm_start =
-      n >= kWarmStartMinimum ? WarmStart(A, B, C, locks, X0, Y0, Z0, options, &start, &theta) : 0;
-  ml::Unknowns unknowns = problem.Start(start[0], start[1], start[2]);
-  MlResult result;
-  ml::FitReport fit = ml::Fit(&problem, estimate, false, options.max_iterations, &unknowns, &theta);
-  result.iterations = fit.iterations;
-  result.solves = 1;
-  result.noise_iterations = fit.noise_iterations;
-
-  // Sidak: P(no clean measurement fails) = 1 - kMlFamilyLevel for any n.
-  const double family_tail = -std::expm1(std::log1p(-kMlFamilyLevel) / n);
-  // Quantiles by dof (at most 12), computed when a dof first occurs.
-  std::vector<double> critical(13, -1.0), median(13, -1.0);
-  auto quantile = [](std::vector<double>* table, int dof, double tail) {
-    if ((*table)[dof] < 0.0) (*table)[dof] = ml::ChiSquareUpperQuantile(dof, tail);
-    return (*table)[dof];
-  };
-  auto fails = [&](const TestStatistics& test, double scale) {
+  // The measurements whose statistic / scale exceeds its critical value.
+  std::vector<int> Failing(const TestStatistics& test, double scale) {
     std::vector<int> failing;
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < n_; ++i) {
       if (test.dof(i) > 0 &&
-          test.statistic(i) / scale > quantile(&critical, test.dof(i), family_tail))
+          test.statistic(i) / scale > Quantile(&critical_, test.dof(i), family_tail_))
         failing.push_back(i);
     }
     return failing;
-  };
-  // A fit's system at its estimate: the one it ended with, or a pass.
-  auto system_of = [&](ml::FitReport* fit, const ml::BlockSource& blocks, double robust_scale) {
-    return fit->system ? std::move(*fit->system) : ml::Whiten(blocks, groups, theta, robust_scale);
-  };
-  // The plain fit's system, for its test and (without a re-solve) its covariance.
-  ml::WhitenedSystem system = system_of(&fit, problem.Blocks(unknowns), 0.0);
-  TestStatistics test = ml::Standardize(problem.Blocks(unknowns), system, n, theta);
-  std::vector<int> failing;
-  if (options.loss != MlLoss::kNone) {
-    // The first solve is dragged by any outliers and its noise inflated by
-    // them, so the screen standardises by the majority: the median of the
-    // statistics against chi-square's median, when that is below 1.
+  }
+
+  // The first solve is dragged by any outliers and its noise inflated by
+  // them, so the screen standardises by the majority: the median of the
+  // statistics against chi-square's median, when that is below 1.
+  double MajorityScale(const TestStatistics& test) {
     std::vector<double> ratios;
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < n_; ++i) {
       if (test.dof(i) > 0) {
-        ratios.push_back(test.statistic(i) / quantile(&median, test.dof(i), 0.5));
+        ratios.push_back(test.statistic(i) / Quantile(&median_, test.dof(i), 0.5));
       }
     }
     std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
-    const double scale = ratios.empty() ? 1.0 : std::min(1.0, ratios[ratios.size() / 2]);
-    failing = fails(test, scale);
+    return ratios.empty() ? 1.0 : std::min(1.0, ratios[ratios.size() / 2]);
+  }
+
+ private:
+  static double Quantile(std::vector<double>* table, int dof, double tail) {
+    if ((*table)[dof] < 0.0) (*table)[dof] = ml::ChiSquareUpperQuantile(dof, tail);
+    return (*table)[dof];
+  }
+
+  int n_;
+  double family_tail_;
+  std::vector<double> critical_ = std::vector<double>(13, -1.0);
+  std::vector<double> median_ = std::vector<double>(13, -1.0);
+};
+
+// A fit's system at its estimate: the one it ended with, or a pass.
+ml::WhitenedSystem SystemOf(ml::FitReport* fit, const ml::BlockSource& blocks, int groups,
+                            const std::vector<double>& theta, double robust_scale) {
+  return fit->system ? std::move(*fit->system) : ml::Whiten(blocks, groups, theta, robust_scale);
+}
+
+// A fit without a loss (the noise estimated unless given) of the problem's
+// active measurements from `unknowns`, counted in result.
+ml::FitReport PlainFit(const MlOptions& options, ml::MlProblem* problem, ml::Unknowns* unknowns,
+                       std::vector<double>* theta, MlResult* result) {
+  ml::FitReport fit =
+      ml::Fit(problem, !options.noise_given, false, options.max_iterations, unknowns, theta);
+  result->iterations += fit.iterations;
+  ++result->solves;
+  result->noise_iterations += fit.noise_iterations;
+  return fit;
+}
+
+// The outlier screen of the fit `fit` ended and, when it fails (or for
+// MlLoss::kCauchy), the robust re-solve: result's outliers, test, robust flag
+// and counts. `fit` becomes the last fit. Returns the plain fit's system,
+// for its covariance when there is no re-solve.
+ml::WhitenedSystem Screen(const MlOptions& options, ml::MlProblem* problem, ml::Unknowns* unknowns,
+                          std::vector<double>* theta, ml::FitReport* fit, MlResult* result) {
+  const int n = problem->MeasurementCount();
+  const int groups = problem->GroupCount();
+  OutlierTest outlier_test(n);
+  // The plain fit's system, for its test and (without a re-solve) its covariance.
+  ml::WhitenedSystem system = SystemOf(fit, problem->Blocks(*unknowns), groups, *theta, 0.0);
+  TestStatistics test = ml::Standardize(problem->Blocks(*unknowns), system, n, *theta);
+  std::vector<int> failing;
+  if (options.loss != MlLoss::kNone) {
+    failing = outlier_test.Failing(test, outlier_test.MajorityScale(test));
   }
   if (options.loss == MlLoss::kCauchy || (options.loss == MlLoss::kAuto && !failing.empty())) {
     // A start the outliers cannot drag: fit without the failing measurements
@@ -216,56 +217,68 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
       std::vector<bool> next(n, true);
       for (int i : failing) next[i] = false;
       active = next;
-      problem.SetActive(active);
+      problem->SetActive(active);
       // X, Y, Z stay where the last fit left them.
-      unknowns = problem.Start(unknowns[0], unknowns[1], unknowns[2]);
+      *unknowns = problem->Start((*unknowns)[0], (*unknowns)[1], (*unknowns)[2]);
       // The noise from where the last fit left it (inflated by the outliers it fitted:
       // the fit re-estimates it from there).
-      fit = ml::Fit(&problem, estimate, false, options.max_iterations, &unknowns, &theta);
-      result.iterations += fit.iterations;
-      ++result.solves;
-      result.noise_iterations += fit.noise_iterations;
-      const ml::WhitenedSystem kept = system_of(&fit, problem.Blocks(unknowns), 0.0);
-      problem.SetActive(std::vector<bool>(n, true));
-      test = ml::Standardize(problem.Blocks(unknowns), kept, n, theta, &active);
-      failing = fails(test, 1.0);
+      *fit = PlainFit(options, problem, unknowns, theta, result);
+      const ml::WhitenedSystem kept =
+          SystemOf(fit, problem->Blocks(*unknowns), groups, *theta, 0.0);
+      problem->SetActive(std::vector<bool>(n, true));
+      test = ml::Standardize(problem->Blocks(*unknowns), kept, n, *theta, &active);
+      failing = outlier_test.Failing(test, 1.0);
     }
-    problem.SetActive(std::vector<bool>(n, true));
-    fit = ml::Fit(&problem, false, true, options.max_iterations, &unknowns, &theta);
-    result.iterations += fit.iterations;
-    ++result.solves;
-    result.robust = true;
+    problem->SetActive(std::vector<bool>(n, true));
+    *fit = ml::Fit(problem, false, true, options.max_iterations, unknowns, theta);
+    result->iterations += fit->iterations;
+    ++result->solves;
+    result->robust = true;
   }
   // The measurements that fail against the fit without them (or, without a
   // re-solve, against the plain fit).
-  result.outliers = fails(test, 1.0);
-  result.test_statistic = test.statistic;
-  result.test_dof = test.dof;
-  result.converged = fit.converged;
+  result->outliers = outlier_test.Failing(test, 1.0);
+  result->test_statistic = test.statistic;
+  result->test_dof = test.dof;
+  return system;
+}
 
+// The answer at the last fit: X, Y, Z, the group poses, the noise and the
+// covariance (with the noise estimated, including that estimate's
+// uncertainty). system: the plain fit's, used unless the answer is robust.
+void Estimate(const MlOptions& options, const ml::MlProblem& problem, const ml::Unknowns& unknowns,
+              const std::vector<double>& theta, ml::FitReport* fit, ml::WhitenedSystem system,
+              MlResult* result) {
+  const int groups = problem.GroupCount();
+  const bool estimate = !options.noise_given;
+  result->converged = fit->converged;
   const ml::BlockSource blocks = problem.Blocks(unknowns);
-  const double robust_scale = result.robust ? options.loss_scale : 0.0;
-  if (result.robust) system = system_of(&fit, blocks, robust_scale);
-  result.objective = system.objective;
-  // With the noise estimated, the covariance includes that estimate's uncertainty.
-  result.covariance =
+  const double robust_scale = result->robust ? options.loss_scale : 0.0;
+  if (result->robust) system = SystemOf(fit, blocks, groups, theta, robust_scale);
+  result->objective = system.objective;
+  result->covariance =
       (estimate ? ml::NoiseAwareCovariance(
                       blocks, system, theta, robust_scale,
                       ml::VarianceComponentCovariance(options.noise_model, blocks, system, theta))
                 : system.normal_inverse)
           .topLeftCorner<kMlTangentSize, kMlTangentSize>();
-  result.X = unknowns[0];
-  result.Y = unknowns[1];
-  result.Z = unknowns[2];
+  result->X = unknowns[0];
+  result->Y = unknowns[1];
+  result->Z = unknowns[2];
   for (int g = 0; g < groups; ++g) {
     const ml::Group& group = problem.groups()[g];
-    result.group_labels += static_cast<char>(group.lock);
-    result.group_poses.push_back(unknowns[3 + g]);
-    if (group.repeated) result.repeated[group.stream] = true;
+    result->group_labels += static_cast<char>(group.lock);
+    result->group_poses.push_back(unknowns[3 + g]);
+    if (group.repeated) result->repeated[group.stream] = true;
   }
-  result.noise = ml::NoiseFromTheta(options.noise_model, theta);
-  if (estimate) result.noise_floored = ml::AtFloor(options.noise_model, theta);
+  result->noise = ml::NoiseFromTheta(options.noise_model, theta);
+  if (estimate) result->noise_floored = ml::AtFloor(options.noise_model, theta);
+}
 
+// What the solve did, in one line: the noise, the start, the solves, the
+// streams whose noise the data barely show, the screen and convergence.
+std::string Message(const MlOptions& options, const MlResult& result, int warm_start) {
+  const bool estimate = !options.noise_given;
   std::string message = "ML (lock structure";
   message +=
       options.noise_model == MlNoiseModel::kAbsolute ? ", absolute noise" : ", relative noise";
@@ -300,7 +313,47 @@ MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vect
     for (int i : result.outliers) message += " " + std::to_string(i);
   }
   if (!result.converged) message += "; the last solve did not converge";
-  result.message = message;
+  return message;
+}
+
+}  // namespace
+
+MlChainLinearization LinearizeMlChain(const Pose& A, const Pose& B, const Pose& C, Lock locked,
+                                      const Pose& X, const Pose& Y, const Pose& Z,
+                                      const Pose& group, bool autodiff) {
+  const BlockLinearization block = autodiff
+                                       ? ml::LinearizeChainAutodiff(A, B, C, locked, X, Y, Z, group)
+                                       : ml::LinearizeChain(A, B, C, locked, X, Y, Z, group);
+  return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
+}
+
+MlChainLinearization LinearizeMlPrior(const Pose& reading, int stream, const Pose& group,
+                                      bool autodiff) {
+  if (stream < 0 || stream >= kStreams) throw std::invalid_argument("stream must be 0, 1 or 2");
+  const BlockLinearization block = autodiff ? ml::LinearizePriorAutodiff(reading, stream, group)
+                                            : ml::LinearizePrior(reading, stream, group);
+  return {block.residual, block.jacobian_xyz, block.jacobian_group, block.reading};
+}
+
+MlResult SolveMl(const Poses& A, const Poses& B, const Poses& C, const std::vector<Lock>& locks,
+                 const Pose& X0, const Pose& Y0, const Pose& Z0, const MlOptions& options) {
+  Validate(A, B, C, locks, options);
+  ml::MlProblem problem(A, B, C, locks, options);
+  std::vector<double> theta;  // empty: estimated from the start
+  if (options.noise_given) {
+    theta = ml::ThetaFromNoise(options.noise_model, options.noise);
+    ml::ApplyFloor(options.noise_model, &theta);
+  }
+  std::array<Pose, 3> start{X0, Y0, Z0};
+  const int warm_start = static_cast<int>(A.size()) >= kWarmStartMinimum
+                             ? WarmStart(A, B, C, locks, X0, Y0, Z0, options, &start, &theta)
+                             : 0;
+  ml::Unknowns unknowns = problem.Start(start[0], start[1], start[2]);
+  MlResult result;
+  ml::FitReport fit = PlainFit(options, &problem, &unknowns, &theta, &result);
+  ml::WhitenedSystem system = Screen(options, &problem, &unknowns, &theta, &fit, &result);
+  Estimate(options, problem, unknowns, theta, &fit, std::move(system), &result);
+  result.message = Message(options, result, warm_start);
   return result;
 }
 
