@@ -10,13 +10,9 @@ from hybridreg.findings import dk_verdict
 from hybridreg.registration import AxYbSolution, Registration, ax_yb_solution, dk_registration, emit
 from hybridreg.verdict import warn
 
-# The core's name tables (pybind11's __members__ builds a new dict on every access).
-_METHODS = dict(_core.AxYbMethod.__members__)
-_TRANSLATIONS = dict(_core.TranslationMode.__members__)
-
 # "translations" is a result, not a choice: kAuto's answer when both streams only translate.
-AX_YB_METHODS = tuple(m for m in _METHODS if m != "translations")
-TRANSLATION_MODES = tuple(_TRANSLATIONS)
+AX_YB_METHODS = tuple(m for m in _core.AxYbMethod.__members__ if m != "translations")
+TRANSLATION_MODES = tuple(_core.TranslationMode.__members__)
 _OPTIONS: dict = {}  # (method, translation) -> DkOptions
 
 
@@ -31,8 +27,8 @@ def dk_options(method: str, translation: str):
         check_choice("method", method, AX_YB_METHODS)
         check_choice("translation", translation, TRANSLATION_MODES)
         options = _core.DkOptions()
-        options.ax_yb.method = _METHODS[method]
-        options.ax_yb.translation = _TRANSLATIONS[translation]
+        options.ax_yb.method = getattr(_core.AxYbMethod, method)
+        options.ax_yb.translation = getattr(_core.TranslationMode, translation)
         _OPTIONS[key] = options
     return options
 

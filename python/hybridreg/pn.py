@@ -22,7 +22,6 @@ from hybridreg.registration import (
 from hybridreg.solve_options import (
     DEFAULT_MULTISTART,
     DEFAULT_SEED,
-    INIT_MODES,
     OUTLIER_CHI_SQUARE,
     STREAMS,
     Weighting,
@@ -31,9 +30,6 @@ from hybridreg.solve_options import (
     pn_options,
 )
 from hybridreg.verdict import warn
-
-_INIT_NAMES = {value: name for name, value in _core.PnInit.__members__.items()}
-_RULE_NAMES = {value: name for name, value in _core.GaugeRule.__members__.items()}
 
 
 def _noise_dict(ml, noise_model) -> dict:
@@ -51,7 +47,7 @@ def pn_details(outcome, weighting, loss, options, verdict) -> dict:
         "weighting": weighting if isinstance(weighting, str) else "fixed",
         "loss": loss,
         "loss_scale": options.registration.solve.loss_scale,
-        "init": _INIT_NAMES[outcome.init],
+        "init": outcome.init.name,
         "init_time_s": outcome.init_time_s,
     }
     if outcome.init_reason:
@@ -91,7 +87,7 @@ def pn_details(outcome, weighting, loss, options, verdict) -> dict:
     )
     fix = outcome.gauge
     if fix.applied:
-        rule = _RULE_NAMES[options.gauge_rule]
+        rule = options.gauge_rule.name
         details["gauge"] = {
             "rule": rule,
             "prior": np.array(options.gauge_prior) if rule.startswith("prior") else None,
@@ -142,9 +138,9 @@ def pn_registration(
     """The Registration of a core PN outcome; data: (A, B, C, the labels given)."""
     result = outcome.registration
     error_bars = _uncertainty.make_uncertainty(
-        outcome.analysis, _RULE_NAMES[options.gauge_rule], np.array(options.gauge_prior)
+        outcome.analysis, options.gauge_rule.name, np.array(options.gauge_prior)
     )
-    multistart_asked = options.init == INIT_MODES["multistart"]
+    multistart_asked = options.init == _core.PnInit.multistart
     verdict = pn_verdict(outcome, error_bars.observability, *data, multistart_asked)
     details = pn_details(outcome, weighting, loss, options, verdict)
     return Registration(

@@ -30,11 +30,6 @@ DEFAULT_MULTISTART = 50
 # The multistart's default seed: a fixed one, so that the same input gives the
 # same answer (also where D-K cannot start and the multistart takes over).
 DEFAULT_SEED = 0
-# Enum value -> name (pybind11's .name is a slow lookup).
-# The core's name tables (pybind11's __members__ builds a new dict on every access).
-_WEIGHTING_MODES = dict(_core.PnWeighting.__members__)
-_LOSSES = dict(_core.PnLoss.__members__)
-INIT_MODES = dict(_core.PnInit.__members__)
 
 
 Weighting = Union[str, float, Tuple[float, float]]
@@ -197,15 +192,15 @@ def pn_options(
         raise ValueError("noise and noise_model are for hybridreg.solve")
     loss_name, scale = _parse_loss(loss, loss_scale)
     registration = options.registration
-    registration.weighting = _WEIGHTING_MODES[mode]
+    registration.weighting = getattr(_core.PnWeighting, mode)
     solve = registration.solve
     solve.w_rot, solve.w_trans = w_rot, w_trans
-    solve.loss = _LOSSES[loss_name]
+    solve.loss = getattr(_core.PnLoss, loss_name)
     solve.loss_scale = scale
     solve.max_iterations = parse_count("max_iterations", max_iterations)
     registration.multistart.max_starts = parse_count("multistart", multistart)
     options.draw_seed = seed is None
     registration.multistart.seed = 0 if seed is None else seed
-    options.init = INIT_MODES["given" if not isinstance(init, str) else init]
+    options.init = getattr(_core.PnInit, "given" if not isinstance(init, str) else init)
     options.gauge_rule, options.gauge_prior = _uncertainty.parse_gauge(gauge)
     return options

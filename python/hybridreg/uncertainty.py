@@ -42,9 +42,6 @@ GAUGE_RULES = ("min_norm", "keep")
 LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 
 Gauge = Union[str, Tuple[str, Sequence[float]]]
-# The core's name tables (pybind11's __members__ builds a new dict on every access).
-_RULES = dict(_core.GaugeRule.__members__)
-_LOSSES = dict(_core.PnLoss.__members__)
 
 
 @dataclass(frozen=True)
@@ -171,7 +168,7 @@ def parse_gauge(gauge):
     """The core's GaugeRule and the prior (3,) from the gauge argument."""
     if isinstance(gauge, str):
         if gauge in GAUGE_RULES:
-            return _RULES[gauge], np.zeros(3)
+            return getattr(_core.GaugeRule, gauge), np.zeros(3)
     elif isinstance(gauge, (tuple, list)) and len(gauge) == 2 and gauge[0] in ("t_X", "t_Z"):
         try:
             prior = np.array(gauge[1], dtype=np.float64)
@@ -183,7 +180,7 @@ def parse_gauge(gauge):
                 f"input's length unit), got {gauge[1]!r}"
             )
             raise ValueError(message)
-        return _RULES[f"prior_{gauge[0]}"], prior
+        return getattr(_core.GaugeRule, f"prior_{gauge[0]}"), prior
     message = (
         f"gauge must be 'min_norm', 'keep', ('t_X', [x, y, z]) or ('t_Z', [x, y, z]), got {gauge!r}"
     )
@@ -295,7 +292,7 @@ def analyze_solution(
         scale = float(_core.PN_DEFAULT_LOSS_SCALE) if loss_scale is None else loss_scale
         if not is_positive(scale):
             raise ValueError(f"loss_scale must be a positive finite number, got {loss_scale!r}")
-        options.loss = _LOSSES[loss]
+        options.loss = getattr(_core.PnLoss, loss)
         options.loss_scale = float(scale)
     if isinstance(weights, str) and weights == "auto":
         options.automatic_weights = True
