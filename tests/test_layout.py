@@ -1,4 +1,5 @@
-"""The package's layout: no module imports another in a circle, and none is over 500 lines.
+"""The package's layout: no module imports another in a circle, and none is over 500 lines;
+no C++ source is over 600 lines, and each binding file is named after its area.
 
 Imports are read from the source with ast, those inside functions included (they run too,
 only later); imports under ``if TYPE_CHECKING:`` are left out (they never run).
@@ -15,6 +16,8 @@ import hybridreg
 PACKAGE = pathlib.Path(hybridreg.__file__).parent
 MAX_LINES = 500
 GENERATED = {"_core.pyi"}  # tools/stubgen.sh writes it
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+MAX_CPP_LINES = 600
 
 
 def _modules() -> Dict[str, pathlib.Path]:
@@ -137,6 +140,32 @@ def test_no_module_is_over_500_lines():
             if n > MAX_LINES:
                 long[str(path.relative_to(PACKAGE))] = n
     assert long == {}
+
+
+def _cpp_sources() -> List[pathlib.Path]:
+    return [
+        path
+        for folder in ("cpp", "bench", "examples")
+        for path in sorted((ROOT / folder).rglob("*"))
+        if path.suffix in (".cpp", ".hpp", ".h")
+    ]
+
+
+def test_no_cpp_source_is_over_600_lines():
+    sources = _cpp_sources()
+    assert any(path.name == "pipeline.hpp" for path in sources)  # the search finds them
+    long = {}
+    for path in sources:
+        n = len(path.read_text().splitlines())
+        if n > MAX_CPP_LINES:
+            long[str(path.relative_to(ROOT))] = n
+    assert long == {}
+
+
+def test_each_binding_file_is_named_after_its_area():
+    # module.cpp calls each area's Register* (common.hpp declares them).
+    named = {p.name for p in (ROOT / "cpp" / "bindings").glob("*.cpp")} - {"module.cpp"}
+    assert named and all(name.endswith("_bindings.cpp") for name in named), sorted(named)
 
 
 def _room(module: str) -> str:
