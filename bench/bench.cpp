@@ -233,7 +233,7 @@ std::vector<std::string> SplitFields(const std::string& line) {
   return fields;
 }
 
-// hybridreg's CSV format (README, "File formats"): a header naming the columns in any
+// hybridreg's CSV format (docs/cli.md, "File formats"): a header naming the columns in any
 // order, one measurement per line, positions then unit quaternions scalar first.
 Data ReadCsv(const std::string& path) {
   std::ifstream file(path);

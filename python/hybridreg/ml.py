@@ -30,7 +30,7 @@ def solve(
 ) -> Registration:
     """Maximum-likelihood X, Y, Z of ``A_i X = Y B_i Z C_i``, with error bars and a verdict.
 
-    The lock-structure estimator (README, "Maximum-likelihood PN"): the locked
+    The lock-structure estimator (docs/ml.md): the locked
     poses C0, B0, A0 are unknowns, each locked reading an observation of its
     group's pose, and each chain residual is whitened by the covariance
     propagated from the noise of the streams that moved; the noise of A, B

@@ -12,7 +12,7 @@ translation, in the transform's *target* frame (X: marker, Y: tracker, Z:
 flange) and the input's length unit. (Ceres' ``EigenQuaternionManifold``
 perturbs on the left by half a rotation vector ``delta``; ``phi = 2 R^T delta``.)
 
-See the README section "Diagnostics and uncertainty" for how to read the
+See docs/uncertainty.md for how to read the
 results.
 """
 

@@ -64,7 +64,7 @@ struct PnOptions {
   // LM's tolerances when no polish follows (a robust loss, or
   // max_polish_steps = 0). Tight on purpose: with the paper's weights LM
   // converges only linearly and Ceres' defaults stop short of the minimum
-  // (README, "Performance"). So the cost test is nearly off and the step test
+  // (docs/performance.md). So the cost test is nearly off and the step test
   // (relative to |x|, which the translations dominate) decides.
   double function_tolerance = 1e-15;
   double gradient_tolerance = 1e-20;

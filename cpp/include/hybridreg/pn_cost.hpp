@@ -63,7 +63,7 @@ class HybridResidual {
 };
 
 // The same residual as HybridResidual with a hand-derived Jacobian, for
-// speed (README, "Performance"); tests/test_pn_jacobian.py
+// speed (docs/performance.md); tests/test_pn_jacobian.py
 // checks it against the autodiff one. HybridTangentResidual is the math (no
 // Ceres, also used by PN's Newton polish, the noise estimates and the
 // analysis), HybridResidualAnalytic the Ceres cost function around it.

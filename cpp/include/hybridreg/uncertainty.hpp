@@ -132,7 +132,7 @@ struct AnalysisOptions {
 // objective is not exactly flat along the gauge (the solver fits s to the
 // lever arms of the rotation noise), so the objective rises a little; a
 // re-minimisation with the rule held would drag the rotations after the
-// rule's lever arm instead (README, "Diagnostics and uncertainty"). No tool gauge in C, or kKeep:
+// rule's lever arm instead (docs/uncertainty.md). No tool gauge in C, or kKeep:
 // X, Y, Z unchanged (applied = false).
 struct GaugeFix {
   Pose X = Pose::Identity();

@@ -1,6 +1,6 @@
 """Measurement files: CSV, NPZ and JSON, and the simulator's ground-truth file.
 
-Formats (the README, "File formats", has examples):
+Formats (docs/cli.md, "File formats", has examples):
 
 - **CSV**: a header line, then one line per measurement::
 
