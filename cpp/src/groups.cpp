@@ -270,7 +270,7 @@ std::vector<GroupMotion> CheckGroupsForDk(const std::vector<Lock>& fixed, const 
     // Rotations within kPureTranslationDeg (noise on a translating stream's
     // readings) leave the group to its translations (ax_yb.hpp), whatever
     // their axes.
-    if (!motion.pure_translation() && motion.max_rotation_deg >= kPureTranslationDeg &&
+    if (motion.max_rotation_deg >= kPureTranslationDeg &&
         motion.axis_spread_deg < kMinAxisSpreadDeg) {
       throw std::invalid_argument(where() +
                                   ": all relative rotations share one axis (axes within " +
