@@ -13,6 +13,7 @@ from hybridreg import _core
 from hybridreg.cli.args import EXIT_STRICT
 from hybridreg.diagnosis import correct, diagnose, invert, reorder_quaternions, scale_lengths
 from hybridreg.verdict import CautionWarning, UnusableWarning
+from scipy.spatial.transform import Rotation
 
 NOISES = [
     dict(noise_deg=0.05, noise_mm=0.2),
@@ -261,7 +262,40 @@ def test_a_translating_group_is_not_called_a_misfit():
         reg = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
         assert reg.verdict.usable and "misfit" not in reg.verdict.codes
         (translating,) = [g for g in reg.verdict.consistency if g.group == "B"]
-        assert np.isnan(translating.fit_noise_ratio)
+        assert np.isnan(translating.fit_noise_deg) and translating.fit_agrees
+
+
+def test_an_inverted_translating_stream_mirrors_its_translations():
+    # Inverting a translating C keeps every distance and angle: only the handedness of its
+    # translations (t -> -R0^T t) shows it.
+    for seed in range(5):
+        sim = hybridreg.simulate(
+            10, 10, seed=seed, parallel="translational", noise_deg=0.1, noise_mm=0.5, noise_on="ABC"
+        )
+        reg = _quiet(hybridreg.solve, sim.A, sim.B, invert(sim.C), fixed=sim.fixed)
+        (finding,) = [f for f in reg.verdict.findings if f.code == "misfit"]
+        assert "translations are mirrored" in finding.message
+        assert "The parallel stream (C) fits when inverted" in finding.message
+        clean = _quiet(hybridreg.solve, sim.A, sim.B, sim.C, fixed=sim.fixed)
+        assert clean.verdict.usable
+
+
+def test_a_small_rotation_stream_in_another_unit_is_seen_in_its_translations():
+    # C turns by 2-3 deg (a hexapod's tilt): too little for screw axes, so the scale
+    # comes from the translations of the group that only translates.
+    sim = hybridreg.simulate(10, 10, seed=3, parallel="translational")
+    rng = np.random.default_rng(0)
+    C = sim.C.copy()
+    for i in np.flatnonzero(sim.fixed == "B"):
+        axis = rng.normal(size=3)
+        turn = np.radians(rng.uniform(2.0, 3.0)) * axis / np.linalg.norm(axis)
+        C[i, :3, :3] = C[i, :3, :3] @ Rotation.from_rotvec(turn).as_matrix()
+    A = sim.Y @ sim.B @ sim.Z @ C @ np.linalg.inv(sim.X)
+    clean = _quiet(hybridreg.solve, A, sim.B, C, fixed=sim.fixed)
+    assert clean.verdict.usable
+    reg = _quiet(hybridreg.solve, A, sim.B, scale_lengths(C, 0.001), fixed=sim.fixed)
+    (finding,) = [f for f in reg.verdict.findings if f.code == "misfit"]
+    assert "differ in scale" in finding.message and "(C)" in finding.message
 
 
 def test_dk_takes_noisy_translation_only_groups_from_their_translations():

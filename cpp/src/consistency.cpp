@@ -2,6 +2,7 @@
 
 #include "hybridreg/consistency.hpp"
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -143,6 +144,58 @@ double FitNoiseDeg(const Streams& s, const AxYbResult* given, double allowed_deg
   return best;
 }
 
+// A translating group's translations map onto each other by a rotation,
+// t_P,i = R t_Q,i + c (P U = V Q with constant rotations; Kabsch on the
+// centred translations, cross-covariance singular values s1 >= s2 >= s3).
+//   mirror_ratio: the squared residuals of the best rotation over those of
+//     the best orthogonal map. 1 for consistent data. An inverted stream
+//     mirrors its translations (t -> -R0^T t): the best orthogonal map is a
+//     reflection, the rotation's residuals are larger by 4 s3, and the ratio
+//     is 1 + 4/3 (e3 / sigma)^2 (e3 the third principal extent, sigma the
+//     per-axis noise): a planar motion's mirror is a rotation, and passes.
+//   scale: the best similarity's scale (Umeyama), (s1 + s2 +- s3) / |t_Q|^2,
+//     where it explains at least kMinExplained of P's spread (a stream in
+//     another length unit); NaN otherwise (small translations against the
+//     lever arms of the remaining rotations).
+struct TranslationMap {
+  double mirror_ratio = 1.0;
+  double scale = kNaN;
+};
+
+TranslationMap FitTranslations(const Streams& s) {
+  const std::size_t m = s.p.size();
+  Eigen::Vector3d mean_p = Eigen::Vector3d::Zero(), mean_q = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < m; ++i) {
+    mean_p += s.p[i].topRightCorner<3, 1>();
+    mean_q += s.q[i].topRightCorner<3, 1>();
+  }
+  mean_p /= static_cast<double>(m);
+  mean_q /= static_cast<double>(m);
+  Eigen::Matrix3d cross = Eigen::Matrix3d::Zero();
+  double p2 = 0.0, q2 = 0.0;
+  for (std::size_t i = 0; i < m; ++i) {
+    const Eigen::Vector3d p = s.p[i].topRightCorner<3, 1>() - mean_p;
+    const Eigen::Vector3d q = s.q[i].topRightCorner<3, 1>() - mean_q;
+    cross.noalias() += p * q.transpose();
+    p2 += p.squaredNorm();
+    q2 += q.squaredNorm();
+  }
+  TranslationMap out;
+  if (!(p2 > 0.0 && q2 > 0.0)) return out;
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cross, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Vector3d sv = svd.singularValues();
+  const bool mirrored = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0;
+  const double trace = sv(0) + sv(1) + (mirrored ? -sv(2) : sv(2));  // the best rotation's
+  if (mirrored) {
+    const double orthogonal = std::max(p2 + q2 - 2.0 * sv.sum(), 0.0);
+    // Exact data: the floor keeps the ratio finite (and far above the limit).
+    out.mirror_ratio = (orthogonal + 4.0 * sv(2)) / std::max(orthogonal, 1e-24 * (p2 + q2));
+  }
+  const double unexplained = p2 - trace * trace / q2;
+  if (trace > 0.0 && unexplained <= (1.0 - kMinExplained) * p2) out.scale = trace / q2;
+  return out;
+}
+
 GroupConsistency CheckGroup(const Streams& s, Lock lock, const AxYbResult* fit) {
   const int n = static_cast<int>(s.p.size());
   GroupConsistency out;
@@ -202,10 +255,18 @@ GroupConsistency CheckGroup(const Streams& s, Lock lock, const AxYbResult* fit) 
 
   // A group that only translates has its rotations fitted to its
   // translations (ax_yb.hpp): their residuals show the translations' noise,
-  // not the rotations', and no rotation fault is visible in it.
+  // not the rotations'. Its test is the translations' handedness instead.
   if (OnlyTranslates(s.p) && OnlyTranslates(s.q)) {
+    const TranslationMap map = FitTranslations(s);
     out.fit_noise_deg = kNaN;
-    out.fit_noise_ratio = kNaN;
+    out.fit_noise_ratio = map.mirror_ratio;
+    out.fit_agrees = !(out.fit_noise_ratio > kMaxFitNoiseRatio);
+    // Few screw pairs where rotations are this small: the translations' scale.
+    if (std::isnan(out.length_ratio)) {
+      out.length_ratio = map.scale;
+      out.lengths_agree =
+          !(out.length_ratio < 1.0 / kMaxLengthRatio || out.length_ratio > kMaxLengthRatio);
+    }
     return out;
   }
   // A residual below kFitFloorFraction of the motion is no fault (a weakly

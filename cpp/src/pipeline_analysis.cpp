@@ -54,7 +54,9 @@ std::string GaugeText(const std::string& kind, double spread) {
            "rotation of C is within " +
            s +
            " deg of one rotation R_C0: the parallel "
-           "manipulator only translates, or it was locked in every measurement)";
+           "manipulator only translates, or it was locked in every measurement); R_C0 itself "
+           "is taken as read: the data cannot show a fault in it (another quaternion order, a "
+           "turned frame), which turns R_X with it";
   }
   if (kind == "base") {
     return "t_Y and t_Z shift together: Y -> Y Trans(s), Z -> Trans(-R_B0^T s) Z fit every "

@@ -7,6 +7,7 @@ and whether it makes the answer unusable (``hybridreg solve --strict`` exits
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Optional, Tuple
@@ -73,13 +74,17 @@ class GroupConsistency:
         differences, degrees.
     fit_noise_deg : float
         The same implied by the residuals of the group's own A X = Y B fit
-        (NaN when it was not solved).
+        (NaN when it was not solved, or the group only translates).
     fit_noise_ratio : float
         ``(fit_noise_deg / invariant_noise_deg)**2``: about 1 when the model
-        fits; large when no transforms explain the data.
+        fits; large when no transforms explain the data. For a group whose
+        streams only translate: the squared misfit of the best rotation
+        between their translations over that of the best reflection (1, or
+        large when a stream is inverted and mirrors them).
     length_ratio : float
         Median ratio of the streams' translations along the screw axes (1
-        when both use one length unit).
+        when both use one length unit); for a translating group with too few
+        screws, the scale of the best similarity between its translations.
     motions_agree, fit_agrees, lengths_agree : bool
         Each check against its threshold (``MAX_ANGLE_MISMATCH``,
         ``MAX_FIT_NOISE_RATIO``, ``MAX_LENGTH_RATIO`` in ``hybridreg._core``).
@@ -119,7 +124,12 @@ class GroupConsistency:
                 f"the two moving streams' rotations between measurements differ by "
                 f"{100 * self.angle_mismatch:.0f} % of their size"
             )
-        if not self.fit_agrees:
+        if not self.fit_agrees and math.isnan(self.fit_noise_deg):  # a translating group
+            out.append(
+                f"its streams' translations are mirrored: the best rotation between them "
+                f"leaves {self.fit_noise_ratio:.3g}x the squared misfit of a reflection"
+            )
+        elif not self.fit_agrees:
             out.append(
                 f"its own A X = Y B fit leaves {self.fit_noise_deg:.3g} deg of rotation "
                 f"misfit where the data's noise is {self.invariant_noise_deg:.3g} deg"

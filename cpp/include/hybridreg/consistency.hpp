@@ -34,6 +34,10 @@ namespace hybridreg {
 inline constexpr double kMaxFitNoiseRatio = 12.0;  // (fit / invariant noise)^2
 inline constexpr double kMaxAngleMismatch = 0.15;  // median |dtheta| / median theta
 inline constexpr double kMaxLengthRatio = 2.0;     // and its inverse
+// A translating group's translations give its length ratio where its
+// rotations are too small for screws, when one scaled rotation explains at
+// least this share of the tracker-side spread (consistency.cpp).
+inline constexpr double kMinExplained = 0.75;
 // The angle test needs motions well above the noise: with 0.5 deg per axis on
 // both streams the mismatch of clean data is 0.067 at 10 deg.
 inline constexpr double kMinTestedMotionDeg = 10.0;
@@ -54,9 +58,11 @@ struct GroupConsistency {
   double angle_mismatch = 0.0;  // median |theta_P - theta_Q| / motion_deg (NaN: too little motion)
   double invariant_noise_deg =
       0.0;  // per-axis rotation noise of P and Q from the angle differences
-  // The same from the group's own fit, and (fit / invariant)^2; NaN when
-  // nothing solves or the group only translates (its rotations are fitted to
-  // its translations).
+  // The same from the group's own fit (NaN when nothing solves, or the group
+  // only translates: its rotations are fitted to its translations), and
+  // (fit / invariant)^2; for a group that only translates, the squared
+  // residuals of the best rotation between its translations over the best
+  // orthogonal map's (above 1: they are mirrored; consistency.cpp).
   double fit_noise_deg = 0.0;
   double fit_noise_ratio = 0.0;
   double length_ratio = 1.0;  // median screw translation of P over Q's (NaN: too few)
