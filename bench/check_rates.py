@@ -77,7 +77,7 @@ def clean_rates(trials: int) -> None:
                     worst = np.max(np.array(stats), axis=0) if stats else (0, 0, 0)
                     print(
                         f"| {parallel} | {size} | {noise_name} | "
-                        f"{'pn' if solve is hybridreg.solve_pn else 'dk'} | "
+                        f"{'ml' if solve is hybridreg.solve else 'dk'} | "
                         f"{unusable / trials:.0%} | {fired or '-'} | {worst[0]:.3g} | "
                         f"{worst[1]:.3g} | {np.exp(worst[2]):.3g}x |"
                     )
@@ -88,6 +88,7 @@ def fault_minima(trials: int) -> None:
         "a stream inverted": lambda S, k: {**S, k: invert(S[k])},
         "a stream's quaternions xyzw": lambda S, k: {**S, k: reorder_quaternions(S[k], "xyzw")},
         "a stream in metres": lambda S, k: {**S, k: _scaled(S[k], 0.001)},
+        "a stream's translation axes x, y swapped": lambda S, k: {**S, k: _swapped_xy(S[k])},
         "B paired off by one": lambda S, k: {"A": S["A"][:-1], "B": S["B"][1:], "C": S["C"][:-1]},
     }
     print("\nThe same statistics on faults (general parallel manipulator, all sizes and noises):")
@@ -117,6 +118,12 @@ def fault_minima(trials: int) -> None:
             f"| {name} | {least[0]:.3g} | {least[1]:.3g} | {np.exp(least[2]):.3g}x | "
             f"{caught} of {total} |"
         )
+
+
+def _swapped_xy(T):
+    out = T.copy()
+    out[:, [0, 1], 3] = T[:, [1, 0], 3]
+    return out
 
 
 def _scaled(T, factor):

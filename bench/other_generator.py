@@ -9,7 +9,7 @@ isotropic translation noise on every reading of A, B and C (or A only). For each
 how many clean data sets get an unusable finding, which findings fire, and the largest of
 the 18 |error| / standard deviation per set (median and worst; t_X and t_Z left out under
 the tool gauge). Then each of A, B, C inverted, in the other quaternion order, or with
-lengths x1000, solved by hybridreg.solve: flagged (an unusable finding), harmless (within
+lengths x1000, or its translations' x and y swapped, solved by hybridreg.solve: flagged (an unusable finding), harmless (within
 0.5 deg of the truth anyway) or SILENT (a wrong answer, no unusable finding).
 """
 
@@ -85,10 +85,19 @@ SETTINGS = {
         scale=1000.0, c_tilt_deg=30, sd_deg=0.02, sd_len=0.1, noise_on="A"
     ),
 }
+
+
+def swapped_xy(T):
+    out = T.copy()
+    out[:, [0, 1], 3] = T[:, [1, 0], 3]
+    return out
+
+
 FAULTS = {
     "inverted": invert,
     "xyzw": lambda T: reorder_quaternions(T, "xyzw"),
     "lengths x1000": lambda T: scale_lengths(T, 1000.0),
+    "translation x, y swapped": swapped_xy,
 }
 
 
