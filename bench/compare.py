@@ -182,7 +182,7 @@ def run(sizes, budget):
                     label,
                     n,
                     median_times(
-                        lambda: solve_with(A, B, C, fixed, weighting).details["core_time_s"],
+                        lambda: solve_with(A, B, C, fixed, weighting).fit.core_time_s,
                         budget,
                         max_repeats=repeats,
                     ),
@@ -194,9 +194,11 @@ def run(sizes, budget):
                 ML_ABSOLUTE,
                 n,
                 median_times(
-                    lambda: hybridreg.solve(
-                        absolute.A, absolute.B, absolute.C, fixed=absolute.fixed
-                    ).details["core_time_s"],
+                    lambda: (
+                        hybridreg.solve(
+                            absolute.A, absolute.B, absolute.C, fixed=absolute.fixed
+                        ).fit.core_time_s
+                    ),
                     budget,
                     max_repeats=repeats,
                 ),
@@ -337,7 +339,7 @@ def main(argv=None) -> int:
 
     print(
         "\nRatios (same run; the core's own time is the pipeline's solve_time_s for D-K and "
-        "details['core_time_s'] for PN, both measured in C++):\n"
+        "fit.core_time_s for PN and ML, both measured in C++):\n"
     )
     print("| ratio | target | " + " | ".join(f"n = {n}" for n in sizes) + " |")
     print("|---|---|" + "---|" * len(sizes))

@@ -83,7 +83,7 @@ def trial(seed: int, noise_model: str, args) -> dict:
     # With the prior, t_Z has zero variance (it is the given value): nees()
     # leaves those directions out and says so in the dof.
     values = nees(reg.covariance, reg.X, reg.Y, reg.Z, X_true, sim.Y, Z_true)
-    nu = min(reg.details["uncertainty"]["redundancy"])
+    nu = min(reg.fit.residual_noise.redundancy)
     return {"nees": values, "nu": nu, "converged": reg.converged}
 
 

@@ -50,10 +50,11 @@ def check_noise(trials: int, seed: int) -> None:
     for trial in range(trials):
         sim = hybridreg.simulate(seed=seed + trial, **ABSOLUTE)
         result = efficiency.solve_ml(sim)
-        absolute.append([[result.noise[s][0] / 0.1, result.noise[s][1] / 0.5] for s in "ABC"])
+        noise = result.ml.noise
+        absolute.append([[noise[s].rotation_deg / 0.1, noise[s].translation / 0.5] for s in "ABC"])
         sim = hybridreg.simulate(seed=seed + trial, **RELATIVE)
         result = efficiency.solve_ml(sim, "relative")
-        relative.append([result.noise[s] / 0.005 for s in "ABC"])
+        relative.append([result.ml.noise[s].proportion / 0.005 for s in "ABC"])
     med_abs, med_rel = np.median(absolute, axis=0), np.median(relative, axis=0)
     print(f"\nnoise: estimate / truth, median over {trials} trials (target 0.8-1.25)")
     print("| stream | absolute rotation | absolute translation | relative proportion |")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import hybridreg
@@ -23,14 +24,22 @@ def sims():
     return [hybridreg.simulate(10, 10, noise_percent=1.0, seed=s) for s in SEEDS]
 
 
+def untimed(value):
+    """The result with every wall time (fields named *time_s) set to 0, at every depth."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        changes = {
+            f.name: 0.0 if f.name.endswith("time_s") else untimed(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+        }
+        return dataclasses.replace(value, **changes)
+    if isinstance(value, dict):
+        return {k: untimed(v) for k, v in value.items()}
+    return value
+
+
 def assert_same(batch, single):
-    for name in ("X", "Y", "Z", "rotation_residuals", "translation_residuals"):
-        np.testing.assert_array_equal(getattr(batch, name), getattr(single, name))
-    assert batch.cost == single.cost
-    assert batch.message == single.message
-    assert batch.iterations == single.iterations
-    assert batch.converged == single.converged
-    assert batch.weights == single.weights
+    """Equal in every field but the timings (a result compares by value)."""
+    assert untimed(batch) == untimed(single)
 
 
 @pytest.mark.parametrize("num_threads", [1, 2, 3])
@@ -40,7 +49,6 @@ def test_dk_batch_equals_single_solves(sims, num_threads):
     assert len(batch) == len(sims)
     for reg, sim in zip(batch, sims):
         assert_same(reg, hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed))
-        assert reg.details["choice"] == reg.details["choice"]
 
 
 @pytest.mark.parametrize("weighting", ["auto", "paper"])
@@ -51,9 +59,7 @@ def test_pn_batch_equals_single_solves(sims, weighting, num_threads):
     for reg, sim in zip(batch, sims):
         single = hybridreg.solve_pn(sim.A, sim.B, sim.C, weighting=weighting)
         assert_same(reg, single)
-        assert reg.details["init"] == "dk"
-        assert reg.details["polish_steps"] == single.details["polish_steps"]
-        np.testing.assert_array_equal(reg.details["dk"].X, single.details["dk"].X)
+        assert reg.pn.start.kind == "dk"
 
 
 def test_pn_batch_with_loss_and_detected_groups(sims):

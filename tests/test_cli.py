@@ -194,7 +194,7 @@ def test_solve_prints_poses_residuals_and_diagnostics(capsys, tmp_path):
         "rotation (deg)",
         "translation (mm)",
         "Outliers: not assessed by D-K",
-        f"D-K candidate {report['details']['choice']}",
+        f"D-K candidate {report['dk']['choice']}",
     ):
         assert header in out
     # The printed matrix is the JSON one; the quaternion encodes its rotation.
@@ -211,9 +211,10 @@ def test_solve_prints_poses_residuals_and_diagnostics(capsys, tmp_path):
     )
     assert summary["rotation_deg"]["max"] == pytest.approx(max(report["residuals"]["rotation_deg"]))
     assert f"{summary['rotation_deg']['median']:.4g}" in out
-    # Dataclasses in details became plain objects.
-    assert report["details"]["groups"]["C"]["method"] in ("li", "shah")
-    assert report["details"]["motion"]["B"]["kind"] == "B"
+    # The D-K record's dataclasses became plain objects.
+    assert report["dk"]["groups"]["C"]["method"] in ("li", "shah")
+    assert report["dk"]["motion"]["B"]["kind"] == "B"
+    assert "pn" not in report and "ml" not in report
     assert report["fixed"] == ["C"] * 10 + ["B"] * 10 and report["fixed_from"] == "file"
 
 

@@ -48,7 +48,7 @@ def test_run_after_run(sim, options):
 def test_seeded_multistart(sim):
     runs = [hybridreg.solve(sim.A, sim.B, sim.C, init="multistart", seed=5) for _ in range(2)]
     assert_identical(*runs)
-    assert runs[0].details["multistart"]["seed"] == 5
+    assert runs[0].fit.start.multistart.seed == 5
 
 
 def test_batch_threads():

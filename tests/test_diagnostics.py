@@ -199,9 +199,7 @@ def test_triglide_gauge_detected_and_fixed_by_min_norm(noise):
     # At PN auto's minimum the shift cannot lower its objective (the default ML
     # minimises another one).
     auto, _ = solve_quietly(sim, weighting="auto")
-    assert auto.details["gauge"]["objective"] >= auto.details["gauge"]["objective_before"] * (
-        1.0 - 1e-12
-    )
+    assert auto.pn.gauge.objective >= auto.pn.gauge.objective_before * (1.0 - 1e-12)
 
 
 def test_triglide_prior_recovers_the_truth_exactly():
@@ -254,7 +252,7 @@ def test_gauge_is_ignored_when_c_rotates(general):
     a = hybridreg.solve(general.A, general.B, general.C, fixed=general.fixed)
     b = hybridreg.solve(general.A, general.B, general.C, fixed=general.fixed, gauge="keep")
     np.testing.assert_array_equal(a.X, b.X)
-    assert "gauge" not in a.details
+    assert a.ml.gauge is None
 
 
 def test_serial_robot_that_only_translates_has_a_base_gauge():
@@ -381,7 +379,7 @@ def _with_serial_motion(sim, rotvecs):
 
 def test_group_diversity_is_reported(general):
     reg = hybridreg.solve_dk(general.A, general.B, general.C, fixed=general.fixed)
-    motion = reg.details["motion"]
+    motion = reg.dk.motion
     for kind in ("C", "B"):
         m = motion[kind]
         assert isinstance(m, GroupDiversity) and m.assessment == "ok" and m.notes == ()
@@ -403,7 +401,7 @@ def test_small_rotations_are_weak():
         r"\(largest relative rotation",
     ):
         reg = hybridreg.solve_dk(A, B, sim.C, fixed=sim.fixed)
-    assert reg.details["motion"]["C"].assessment == "weak"
+    assert reg.dk.motion["C"].assessment == "weak"
 
 
 def test_nearly_one_axis_is_weak():
@@ -417,7 +415,7 @@ def test_nearly_one_axis_is_weak():
     A, B = _with_serial_motion(sim, rotvecs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        motions = hybridreg.solve_dk(A, B, sim.C, fixed=sim.fixed).details["motion"]
+        motions = hybridreg.solve_dk(A, B, sim.C, fixed=sim.fixed).dk.motion
     assert motions["C"].axis_spread_deg > WEAK_AXIS_SPREAD_DEG
     e1, e2, _ = motions["C"].rotation_extent_deg
     assert e2 < WEAK_SECOND_AXIS_FRACTION * e1
@@ -452,7 +450,7 @@ def test_translations_on_a_line_are_refused():
             r"\(translations nearly in a plane or on a line",
         ):
             reg = hybridreg.solve_dk(A, sim.B, C, fixed=sim.fixed)
-    assert reg.details["groups"]["B"].method == "translations"
+    assert reg.dk.groups["B"].method == "translations"
     assert pose_errors(reg.Y, sim.Y)[0] < 1e-6
 
 

@@ -68,17 +68,17 @@ def test_cpp_matches_numpy_reference_on_noisy_data(seed, pairing, method, transl
         sim.A, sim.B, sim.C, fixed=sim.fixed, method=method, translation=translation
     )
     X, Y, Z, info = reference.solve_dk(sim.A, sim.B, sim.C, sim.fixed, method, translation)
-    assert reg.details["choice"] == info["choice"]
+    assert reg.dk.choice == info["choice"]
     for got, want in ((reg.X, X), (reg.Y, Y), (reg.Z, Z)):
         deg, mm = pose_errors(got, want)
         assert deg < PARITY and mm < PARITY
     for kind, sub in info["subproblems"].items():
-        ours = reg.details["groups"][kind]
+        ours = reg.dk.groups[kind]
         assert ours.method == sub.method
         assert ours.rank_deficiency == sub.rank_deficiency
         np.testing.assert_allclose(ours.li_singular_values, sub.li_singular_values, atol=1e-9)
         assert ours.shah_gap == pytest.approx(sub.shah_gap, abs=1e-12)
-    assert reg.details["selection_cost"] == pytest.approx(info["cost"], rel=1e-9)
+    assert reg.dk.selection_cost == pytest.approx(info["cost"], rel=1e-9)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -126,7 +126,7 @@ def test_results_are_read_only_and_outlive_the_solve():
         "rotation_residuals_deg": reg.rotation_residuals_deg,
         "translation_residuals": reg.translation_residuals,
     }
-    for group, solution in reg.details["groups"].items():
+    for group, solution in reg.dk.groups.items():
         arrays.update({f"{group}.X": solution.X, f"{group}.Y": solution.Y})
         arrays[f"{group}.li_singular_values"] = solution.li_singular_values
     for name, array in arrays.items():
@@ -142,12 +142,12 @@ def test_results_are_read_only_and_outlive_the_solve():
 
 
 def test_result_objects_hold_exactly_their_fields():
-    # The core gives every field of the per-group solutions and motions (they are built
-    # without defaults) and the Registration's own; no field may be missing or extra.
+    # The D-K results are built from the core's field dicts without their __init__
+    # (hybridreg._values.build): no field may be missing or extra.
     sim = simulate("A+B+C", seed=0, noise_deg=0.1, noise_mm=0.5)
     reg = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
-    objects = [reg, *reg.details["groups"].values(), *reg.details["motion"].values()]
-    assert len(objects) == 7
+    objects = [reg, reg.dk, *reg.dk.groups.values(), *reg.dk.motion.values()]
+    assert len(objects) == 8
     for obj in objects:
         names = {f.name for f in dataclasses.fields(obj)}
         assert set(vars(obj)) == names, type(obj).__name__
@@ -161,7 +161,7 @@ def test_detected_groups_match_the_simulation(sizes):
     else:
         sim = hybridreg.simulate(*sizes, seed=4, noise_deg=0.05, noise_mm=0.2, noise_on="ABC")
     reg = hybridreg.solve_dk(sim.A, sim.B, sim.C)
-    assert list(reg.details["fixed"]) == list(sim.fixed)
+    assert list(reg.fixed) == list(sim.fixed)
 
 
 def test_resolved_translations_beat_the_paper_variant():

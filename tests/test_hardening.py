@@ -147,14 +147,11 @@ def pn_or_value_error(A, B, C, fixed=BASE.fixed, **options):
         for std in (reg.rotation_std_deg, reg.translation_std):
             assert not np.isnan(std).any() and (std >= 0.0).all()
         # A converged PN auto answer is a minimum of its weighted objective.
-        if reg.converged and "gauge" not in reg.details and reg.details["weighting"] != "ml":
+        if reg.converged and reg.pn is not None and reg.pn.gauge is None:
             again = hybridreg.solve_pn(
                 A, B, C, init=reg, weighting=reg.weights, loss=options.get("loss")
             )
-            assert (
-                again.details["objective"]
-                >= reg.details["objective"] * (1.0 - RESTART_SLACK) - 1e-300
-            )
+            assert again.pn.objective >= reg.pn.objective * (1.0 - RESTART_SLACK) - 1e-300
     return reg
 
 

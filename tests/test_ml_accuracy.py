@@ -103,8 +103,8 @@ def test_a_repeated_stream_with_real_noise_keeps_it():
     moving = np.flatnonzero(sim.fixed == "B")
     C[moving, :3, 3] += rng.normal(scale=2.0, size=(len(moving), 3))
     reg = hybridreg.solve(sim.A, sim.B, C, fixed=sim.fixed, loss=None)
-    assert reg.details["ml"]["repeated"] == (False, False, True)
-    assert reg.noise["C"][1] == pytest.approx(2.0, rel=0.4)
+    assert [reg.ml.noise[s].repeated for s in "ABC"] == [False, False, True]
+    assert reg.ml.noise["C"].translation == pytest.approx(2.0, rel=0.4)
 
 
 def test_a_large_problem_starts_from_a_subsample_and_reaches_the_same_fixed_point():

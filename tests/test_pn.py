@@ -107,18 +107,18 @@ def test_noise_free_recovery(parallel, init, weighting):
     assert trans < RECOVERY_LENGTH
     assert reg.converged
     assert reg.method == "pn"
-    assert reg.details["init"] == init
+    assert reg.pn.start.kind == init
     assert reg.outliers == ()
     # The purely translational manipulator leaves a common shift of t_X, t_Z.
-    assert reg.details["rank_deficiency"] == (3 if parallel == "translational" else 0)
+    assert reg.pn.rank_deficiency == (3 if parallel == "translational" else 0)
     assert bool(caught) == (parallel == "translational")
 
 
 def test_dk_init_falls_back_to_multistart_without_lock_groups():
     sim = hybridreg.simulate(10, 10, seed=12)
     reg = solve_pn(sim.A, sim.B, sim.C, fixed=[""] * 20, seed=3)
-    assert reg.details["init"] == "multistart"
-    assert "D-K not possible" in reg.details["init_reason"]
+    assert reg.pn.start.kind == "multistart"
+    assert "D-K not possible" in reg.pn.start.reason
     rot, trans = max_errors(xyz(reg), sim.X, sim.Y, sim.Z)
     assert rot < RECOVERY_DEG and trans < RECOVERY_LENGTH
 
@@ -149,9 +149,9 @@ def test_never_ends_above_start(weighting, max_iterations, seed):
     reg = solve_pn(
         sim.A, sim.B, sim.C, init=tuple(start), weighting=weighting, max_iterations=max_iterations
     )
-    d = reg.details
-    assert d["objective"] <= d["initial_objective"] * (1.0 + COST_SLACK)
-    assert d["objective"] < d["initial_objective"]
+    d = reg.pn
+    assert d.objective <= d.initial_objective * (1.0 + COST_SLACK)
+    assert d.objective < d.initial_objective
     if weighting == "paper":
         assert reg.cost <= reg.initial_cost * (1.0 + COST_SLACK)
     # Stopping at the iteration cap is reported as not converged (one
@@ -165,7 +165,7 @@ def test_never_ends_above_start(weighting, max_iterations, seed):
 def test_auto_objective_below_start(loss):
     sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=4)
     reg = solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, loss=loss)
-    assert reg.details["objective"] < reg.details["initial_objective"]
+    assert reg.pn.objective < reg.pn.initial_objective
 
 
 # --- C++ and SciPy parity ----------------------------------------------------
@@ -186,7 +186,7 @@ def test_cpp_scipy_parity(weights, parallel, seed):
     rot, trans = max_errors(xyz(reg), X, Y, Z, parallel == "translational")
     assert rot < PARITY_DEG
     assert trans < PARITY_LENGTH
-    assert reg.details["objective"] == pytest.approx(info["cost"], rel=1e-9)
+    assert reg.pn.objective == pytest.approx(info["cost"], rel=1e-9)
 
 
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 0.5, np.pi - 1e-9, np.pi])
@@ -261,20 +261,20 @@ def test_auto_same_minimum_from_dk_and_multistart(weighting_study):
 def test_auto_weights_reported_and_standardised():
     sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, noise_on="ABC", seed=3)
     reg = solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed)
-    d = reg.details
-    assert reg.weights == pytest.approx((1.0 / d["sigma_rot"], 1.0 / d["sigma_trans"]), rel=2e-3)
-    assert d["weights_converged"] and reg.converged
+    d = reg.pn
+    assert reg.weights == pytest.approx((1.0 / d.sigma_rot, 1.0 / d.sigma_trans), rel=2e-3)
+    assert d.weights_converged and reg.converged
     # At the variance-component fixed point the weighted objective equals the
     # total redundancy (6n minus the 18 parameters).
-    assert d["objective"] == pytest.approx(sum(d["redundancy"]), rel=5e-3)
-    assert sum(d["redundancy"]) == pytest.approx(6 * 20 - 18, abs=1e-6)
+    assert d.objective == pytest.approx(sum(d.redundancy), rel=5e-3)
+    assert sum(d.redundancy) == pytest.approx(6 * 20 - 18, abs=1e-6)
 
 
 def test_paper_weighting_is_unit_weights():
     sim = hybridreg.simulate(10, 10, noise_deg=0.1, noise_mm=0.5, seed=3)
     reg = solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="paper")
     assert reg.weights == (1.0, 1.0)
-    assert reg.cost == pytest.approx(reg.details["objective"], rel=1e-12)
+    assert reg.cost == pytest.approx(reg.pn.objective, rel=1e-12)
 
 
 # --- robust losses -----------------------------------------------------------
@@ -347,10 +347,10 @@ def test_clean_data_has_no_outliers_and_standardised_residuals():
     assert s.shape == (20,)
     assert reg.outliers == tuple(int(i) for i in np.flatnonzero(s**2 > OUTLIER_CHI_SQUARE))
     assert reg.outliers == ()
-    assert reg.details["loss_scale"] == DEFAULT_LOSS_SCALE
+    assert reg.pn.loss_scale == DEFAULT_LOSS_SCALE
     # Standardised: rotation and translation parts combine to the total.
-    d = reg.details
-    assert np.allclose(np.hypot(d["standardized_rotation"], d["standardized_translation"]), s)
+    d = reg.pn
+    assert np.allclose(np.hypot(d.standardized_rotation, d.standardized_translation), s)
 
 
 # --- seeding -----------------------------------------------------------------
@@ -361,17 +361,13 @@ def test_multistart_is_seeded():
     a = solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=42)
     b = solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=42)
     assert np.array_equal(a.X, b.X) and np.array_equal(a.Z, b.Z)
-    assert np.array_equal(
-        a.details["multistart"]["objectives"], b.details["multistart"]["objectives"]
-    )
+    assert np.array_equal(a.pn.start.multistart.objectives, b.pn.start.multistart.objectives)
     drawn = solve_pn(sim.A, sim.B, sim.C, init="multistart")
-    again = solve_pn(
-        sim.A, sim.B, sim.C, init="multistart", seed=drawn.details["multistart"]["seed"]
-    )
+    again = solve_pn(sim.A, sim.B, sim.C, init="multistart", seed=drawn.pn.start.multistart.seed)
     assert np.array_equal(drawn.X, again.X)
-    ms = a.details["multistart"]
-    assert ms["agreeing"] >= 2 and ms["starts"] <= 50
-    assert ms["translation_range"] == pytest.approx(
+    ms = a.pn.start.multistart
+    assert ms.agreeing >= 2 and ms.starts <= 50
+    assert ms.translation_range == pytest.approx(
         reference.length_scale(sim.A, sim.B, sim.C), rel=1e-12
     )
 
@@ -382,8 +378,8 @@ def test_init_accepts_registration_and_tuple():
     a = solve_pn(sim.A, sim.B, sim.C, init=dk, weighting="paper")
     b = solve_pn(sim.A, sim.B, sim.C, init=[dk.X.tolist(), dk.Y, dk.Z], weighting="paper")
     c = solve_pn(sim.A, sim.B, sim.C, fixed=sim.fixed, weighting="paper")
-    assert a.details["init"] == b.details["init"] == "given"
-    assert c.details["init"] == "dk"
+    assert a.pn.start.kind == b.pn.start.kind == "given"
+    assert c.pn.start.kind == "dk"
     assert np.array_equal(a.X, b.X) and np.array_equal(a.X, c.X)
     assert a.initial_cost == pytest.approx(dk.cost, rel=1e-12)
 

@@ -34,9 +34,9 @@ def test_exact_data_give_the_truth_and_a_noise_estimate(seed):
     for T, truth in ((reg.X, sim.X), (reg.Y, sim.Y), (reg.Z, sim.Z)):
         assert rotation_error_deg(T, truth) < EXACT_DEG
         assert np.linalg.norm(T[:3, 3] - truth[:3, 3]) < EXACT_LENGTH
-    assert set(reg.noise) == {"A", "B", "C"}
-    assert reg.details["weighting"] == "ml"
-    assert reg.details["ml"]["group_labels"] == "CB"
+    assert set(reg.ml.noise) == {"A", "B", "C"}
+    assert reg.method == "ml" and reg.pn is None and reg.dk is None
+    assert reg.ml.group_labels == "CB"
 
 
 def test_ml_beats_auto_weighting_under_the_papers_relative_noise():
@@ -52,9 +52,8 @@ def test_noise_is_estimated_in_the_simulators_units():
     sim = hybridreg.simulate(60, 60, seed=5, noise_deg=0.1, noise_mm=0.5, noise_on="ABC")
     reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
     for stream in "ABC":
-        rotation_deg, translation = reg.noise[stream]
-        assert rotation_deg == pytest.approx(0.1, rel=0.25)
-        assert translation == pytest.approx(0.5, rel=0.25)
+        assert reg.ml.noise[stream].rotation_deg == pytest.approx(0.1, rel=0.25)
+        assert reg.ml.noise[stream].translation == pytest.approx(0.5, rel=0.25)
     assert reg.rotation_std_deg.shape == (3, 3) and np.all(np.isfinite(reg.rotation_std_deg))
 
 
@@ -63,7 +62,7 @@ def test_given_noise_is_used_and_reported():
     noise = {"A": (0.1, 0.5), "B": (0.1, 0.5), "C": (0.1, 0.5)}
     reg = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed, noise=noise)
     for stream, value in noise.items():
-        assert reg.noise[stream] == pytest.approx(value)
+        assert reg.ml.noise_argument()[stream] == pytest.approx(value)
 
 
 @pytest.mark.parametrize(

@@ -350,7 +350,7 @@ def test_the_3d_view_draws_a_few_hundred_frames_and_the_worst_ones(big_logs):
 
     sim, _ = big_logs
     reg = hybridreg.solve(sim.A, sim.B, sim.C)
-    labels = np.asarray(reg.details["fixed"], dtype=object)
+    labels = np.asarray(reg.fixed, dtype=object)
     fig = chain_figure(reg, sim.A, sim.B, sim.C, labels, "mm")
     assert _frames_drawn(fig) <= MAX_FRAMES
     drawn, what = drawn_measurements(reg, labels)
@@ -416,7 +416,7 @@ def _labels_apart(page) -> None:
 
 
 def test_the_noise_shown_is_the_one_the_cli_prints(tmp_path, sim):
-    """ML: Registration.noise per stream; auto: the residuals' sigmas, as the CLI's text."""
+    """ML: the noise per stream (ml.noise); auto: the residuals' sigmas, as the CLI's text."""
     from hybridreg.report.page import describe_noise
 
     ml = hybridreg.solve(sim.A, sim.B, sim.C, fixed=sim.fixed)
@@ -427,10 +427,10 @@ def test_the_noise_shown_is_the_one_the_cli_prints(tmp_path, sim):
         path = tmp_path / f"{name}.html"
         hybridreg.write_report(reg, sim.A, sim.B, sim.C, path, length_unit="mm")
         text = path.read_text(encoding="utf-8")
-        if reg.noise is not None:
-            for line in describe_noise(reg.noise, "mm"):
+        if reg.ml is not None:
+            for line in describe_noise(reg.ml.noise_argument(), "mm"):
                 assert f"<li>{html.escape(line)}</li>" in text
         else:
-            sigma = reg.details["uncertainty"]["sigma_trans"]
+            sigma = reg.pn.residual_noise.sigma_trans
             assert f"{sigma:.3g} mm per translation component" in text
-    assert ml.noise is not None and auto.noise is None
+    assert ml.ml is not None and auto.ml is None

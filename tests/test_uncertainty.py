@@ -138,21 +138,19 @@ def test_covariance_is_the_inverse_normal_matrix_with_auto_weights():
             w_trans,
         )
         J[:, k] = (up - down).ravel() / (2.0 * step)
-    u = reg.details["uncertainty"]
+    u = reg.pn.residual_noise
     # The sigmas are re-estimated at the solution, the weights are PN's last:
     # equal to PN's reweighting tolerance (1e-3).
     scale = np.diag(
-        np.tile(
-            np.r_[np.full(9, w_rot * u["sigma_rot"]), np.full(3, w_trans * u["sigma_trans"])], 20
-        )
+        np.tile(np.r_[np.full(9, w_rot * u.sigma_rot), np.full(3, w_trans * u.sigma_trans)], 20)
     )
     N_inv = np.linalg.inv(J.T @ J)
     expected = N_inv @ (J.T @ scale**2 @ J) @ N_inv
     np.testing.assert_allclose(
         reg.covariance, expected, rtol=1e-5, atol=1e-7 * np.abs(expected).max()
     )
-    assert w_rot * u["sigma_rot"] == pytest.approx(1.0, abs=2e-3)
-    assert w_trans * u["sigma_trans"] == pytest.approx(1.0, abs=2e-3)
+    assert w_rot * u.sigma_rot == pytest.approx(1.0, abs=2e-3)
+    assert w_trans * u.sigma_trans == pytest.approx(1.0, abs=2e-3)
     np.testing.assert_allclose(
         reg.rotation_std_deg,
         np.degrees(np.sqrt(np.diag(expected)).reshape(3, 2, 3)[:, 0]),

@@ -163,7 +163,7 @@ def test_input_is_not_modified(sim):
 def test_detection_labels_lock_groups():
     sim = hybridreg.simulate(6, 7, 5, seed=3)
     reg = hybridreg.solve_dk(sim.A, sim.B, sim.C)
-    assert list(reg.details["fixed"]) == list(sim.fixed)
+    assert list(reg.fixed) == list(sim.fixed)
 
 
 def test_format_indices():

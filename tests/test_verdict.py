@@ -234,7 +234,7 @@ def test_dk_solves_every_translation_only_data_set():
     for seed in range(40):
         sim = hybridreg.simulate(10, 10, seed=seed, parallel="translational")
         reg = _quiet(hybridreg.solve_dk, sim.A, sim.B, sim.C, fixed=sim.fixed)
-        methods.add(reg.details["groups"]["B"].method)
+        methods.add(reg.dk.groups["B"].method)
         assert np.median(reg.rotation_residuals_deg) < 1e-6
         rot, _ = pose_errors(reg.Y, sim.Y)
         assert rot < 1e-6

@@ -22,10 +22,11 @@ py::array_t<int> IntArray(const std::vector<int>& values) {
   return py::array_t<int>(static_cast<py::ssize_t>(values.size()), values.data());
 }
 
-// A dict key, made once per name: a fresh Python str per key and call (decoded,
-// then hashed on insertion) was ~15 % of building a D-K result's dicts under
-// perf. Keyed by the literal's address; never freed, as a static Python object
-// must not outlive the interpreter.
+// A dict key, made once per name (keyed by the literal's address; never freed,
+// as a static Python object must not outlive the interpreter). With the
+// "<U1" dtype below made once too, a public D-K call at n = 20 took 97-99 us
+// against 103 us with a fresh str per key and call (bench/compare.py --sizes 20
+// --budget 0.3, two builds each way, at load 4-6).
 py::handle Key(const char* name) {
   static auto* keys = new std::unordered_map<const char*, PyObject*>();
   PyObject*& key = (*keys)[name];
@@ -42,7 +43,7 @@ py::object View(const Matrix& matrix, py::handle owner) {
 }
 
 // A report as a dict, keys as hybridreg.AxYbSolution's fields (method as the
-// enum's int value: hashing the enum is slow).
+// enum's int value: Python's name table takes it faster than the enum).
 py::dict ReportFields(const AxYbReport& report, py::handle owner) {
   const AxYbResult& s = report.solution;
   py::dict fields;
@@ -77,8 +78,8 @@ py::dict MotionFields(const GroupMotion& motion) {
 
 // The labels as a '<U1' array, '' for none (hybridreg.registration.labels_array).
 py::array LabelArray(const std::vector<Lock>& locks) {
-  // py::dtype("<U1") would parse a buffer format; from_args asks NumPy. Never
-  // freed, as a static Python object must outlive the interpreter otherwise.
+  // py::dtype("<U1") would parse a buffer format; from_args asks NumPy. Made
+  // once and never freed (see Key).
   static const py::dtype* unicode = new py::dtype(py::dtype::from_args(py::str("<U1")));
   py::array labels(*unicode, py::array::ShapeContainer{static_cast<py::ssize_t>(locks.size())});
   auto* out = static_cast<std::uint32_t*>(labels.mutable_data());
@@ -90,7 +91,8 @@ py::array LabelArray(const std::vector<Lock>& locks) {
 
 // Everything hybridreg.Registration takes from a D-K outcome, in one crossing
 // (the public call built it from ~40 attribute reads before): every array a
-// read-only view, details with the groups' and motions' field dicts.
+// read-only view; "dk" holds hybridreg.solve_info.DkInfo's fields, its groups
+// and motions as field dicts.
 py::dict OutcomeFields(const py::object& self) {
   const DkOutcome& outcome = self.cast<const DkOutcome&>();
   const DkResult& result = outcome.result;
@@ -104,14 +106,11 @@ py::dict OutcomeFields(const py::object& self) {
     py::dict fields = MotionFields(motion);
     motions[fields[Key("kind")]] = fields;
   }
-  py::dict details;
-  details[Key("choice")] = result.choice;
-  details[Key("selection_cost")] = result.selection_cost;
-  details[Key("groups")] = groups;
-  details[Key("fixed")] = LabelArray(outcome.fixed);
-  details[Key("motion")] = motions;
-  details[Key("consistency")] = py::cast(outcome.consistency);
-  details[Key("mislabels")] = py::cast(outcome.mislabels);
+  py::dict dk;
+  dk[Key("choice")] = result.choice;
+  dk[Key("selection_cost")] = result.selection_cost;
+  dk[Key("groups")] = groups;
+  dk[Key("motion")] = motions;
   py::dict fields;
   fields[Key("X")] = View(result.X, self);
   fields[Key("Y")] = View(result.Y, self);
@@ -123,8 +122,9 @@ py::dict OutcomeFields(const py::object& self) {
   fields[Key("method")] = "dk";
   fields[Key("message")] = outcome.message;
   fields[Key("solve_time_s")] = outcome.solve_time_s;
+  fields[Key("fixed")] = LabelArray(outcome.fixed);
   fields[Key("initial_cost")] = outcome.residuals.cost;
-  fields[Key("details")] = details;
+  fields[Key("dk")] = dk;
   return fields;
 }
 
@@ -217,6 +217,35 @@ void RegisterAxYbAndDk(py::module_& m) {
                              [](const GroupMotion& g) { return Triple(g.translation_extent); })
       .def_property_readonly("notes",
                              [](const GroupMotion& g) { return py::tuple(py::cast(g.notes)); });
+  // Before DkOutcome, whose consistency and mislabels hold them.
+  m.attr("MAX_FIT_NOISE_RATIO") = kMaxFitNoiseRatio;
+  m.attr("MAX_ANGLE_MISMATCH") = kMaxAngleMismatch;
+  m.attr("MAX_LENGTH_RATIO") = kMaxLengthRatio;
+  py::class_<GroupConsistency>(m, "GroupConsistency")
+      .def_property_readonly(
+          "group",
+          [](const GroupConsistency& g) { return std::string(1, static_cast<char>(g.group)); })
+      .def_readonly("size", &GroupConsistency::size)
+      .def_readonly("pairs", &GroupConsistency::pairs)
+      .def_readonly("motion_deg", &GroupConsistency::motion_deg)
+      .def_readonly("angle_mismatch", &GroupConsistency::angle_mismatch)
+      .def_readonly("invariant_noise_deg", &GroupConsistency::invariant_noise_deg)
+      .def_readonly("fit_noise_deg", &GroupConsistency::fit_noise_deg)
+      .def_readonly("fit_noise_ratio", &GroupConsistency::fit_noise_ratio)
+      .def_readonly("length_ratio", &GroupConsistency::length_ratio)
+      .def_readonly("motions_agree", &GroupConsistency::motions_agree)
+      .def_readonly("fit_agrees", &GroupConsistency::fit_agrees)
+      .def_readonly("lengths_agree", &GroupConsistency::lengths_agree)
+      .def_readonly("answer_noise_deg", &GroupConsistency::answer_noise_deg)
+      .def_readonly("answer_noise_ratio", &GroupConsistency::answer_noise_ratio)
+      .def_readonly("answer_agrees", &GroupConsistency::answer_agrees);
+  m.attr("MISLABEL_SCATTER") = kMislabelScatter;
+  py::class_<Mislabel>(m, "Mislabel")
+      .def_readonly("index", &Mislabel::index)
+      .def_property_readonly(
+          "label", [](const Mislabel& m) { return std::string(1, static_cast<char>(m.label)); })
+      .def_readonly("rotation_deg", &Mislabel::rotation_deg)
+      .def_readonly("translation", &Mislabel::translation);
   py::class_<DkOutcome>(m, "DkOutcome")
       .def_readonly("result", &DkOutcome::result)
       .def_property_readonly(
@@ -224,13 +253,16 @@ void RegisterAxYbAndDk(py::module_& m) {
           "One character per measurement: 'A', 'B', 'C' or ' '.")
       .def_readonly("motions", &DkOutcome::motions)
       .def_readonly("groups", &DkOutcome::groups)
+      .def_readonly("consistency", &DkOutcome::consistency)
+      .def_readonly("mislabels", &DkOutcome::mislabels)
       .def_readonly("residuals", &DkOutcome::residuals)
       .def_readonly("message", &DkOutcome::message)
       .def_readonly("warnings", &DkOutcome::warnings)
       .def_readonly("solve_time_s", &DkOutcome::solve_time_s)
       .def_property_readonly("fields", &OutcomeFields,
-                             "hybridreg.Registration's fields as a dict; details' groups and "
-                             "motion hold field dicts (AxYbReport.fields, GroupMotion's).");
+                             "hybridreg.Registration's fields as a dict; dk: DkInfo's, its "
+                             "groups and motion as field dicts (AxYbReport.fields, "
+                             "GroupMotion's).");
 
   m.def(
       "solve_ax_yb",
@@ -263,27 +295,6 @@ void RegisterAxYbAndDk(py::module_& m) {
       "solve_dk for each problem of (k, n, 4, 4) stacks (fixed: empty, or one label list per "
       "problem) on num_threads std::threads (0: hardware concurrency).");
 
-  m.attr("MAX_FIT_NOISE_RATIO") = kMaxFitNoiseRatio;
-  m.attr("MAX_ANGLE_MISMATCH") = kMaxAngleMismatch;
-  m.attr("MAX_LENGTH_RATIO") = kMaxLengthRatio;
-  py::class_<GroupConsistency>(m, "GroupConsistency")
-      .def_property_readonly(
-          "group",
-          [](const GroupConsistency& g) { return std::string(1, static_cast<char>(g.group)); })
-      .def_readonly("size", &GroupConsistency::size)
-      .def_readonly("pairs", &GroupConsistency::pairs)
-      .def_readonly("motion_deg", &GroupConsistency::motion_deg)
-      .def_readonly("angle_mismatch", &GroupConsistency::angle_mismatch)
-      .def_readonly("invariant_noise_deg", &GroupConsistency::invariant_noise_deg)
-      .def_readonly("fit_noise_deg", &GroupConsistency::fit_noise_deg)
-      .def_readonly("fit_noise_ratio", &GroupConsistency::fit_noise_ratio)
-      .def_readonly("length_ratio", &GroupConsistency::length_ratio)
-      .def_readonly("motions_agree", &GroupConsistency::motions_agree)
-      .def_readonly("fit_agrees", &GroupConsistency::fit_agrees)
-      .def_readonly("lengths_agree", &GroupConsistency::lengths_agree)
-      .def_readonly("answer_noise_deg", &GroupConsistency::answer_noise_deg)
-      .def_readonly("answer_noise_ratio", &GroupConsistency::answer_noise_ratio)
-      .def_readonly("answer_agrees", &GroupConsistency::answer_agrees);
   m.def(
       "check_consistency",
       [](const Array& A, const Array& B, const Array& C,
@@ -299,13 +310,6 @@ void RegisterAxYbAndDk(py::module_& m) {
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"),
       "The model-free consistency checks of each lock group (consistency.hpp), each group's "
       "A X = Y B fit solved here, and the labels used (detected when fixed is None).");
-  m.attr("MISLABEL_SCATTER") = kMislabelScatter;
-  py::class_<Mislabel>(m, "Mislabel")
-      .def_readonly("index", &Mislabel::index)
-      .def_property_readonly(
-          "label", [](const Mislabel& m) { return std::string(1, static_cast<char>(m.label)); })
-      .def_readonly("rotation_deg", &Mislabel::rotation_deg)
-      .def_readonly("translation", &Mislabel::translation);
   m.def(
       "find_mislabels",
       [](const Array& A, const Array& B, const Array& C, const std::vector<std::string>& fixed) {

@@ -10,8 +10,7 @@ from hybridreg import dk as _dk
 from hybridreg import pn as _pn
 from hybridreg import uncertainty as _uncertainty
 from hybridreg._validate import as_array, as_labels, parse_threads
-from hybridreg.findings import dk_verdict
-from hybridreg.registration import Registration, dk_registration, emit
+from hybridreg.registration import Registration, emit
 from hybridreg.solve_options import Weighting, pn_options
 from hybridreg.verdict import warn
 
@@ -86,12 +85,7 @@ def solve_dk_batch(
     """
     options = _dk.dk_options(method, translation)
     runs = _run(_core.solve_dk_batch, A, B, C, fixed, options, num_threads)
-    return _warned(
-        [
-            dk_registration(o, lambda details, o=o, d=d: dk_verdict(details, o.warnings, *d))
-            for o, d in runs
-        ]
-    )
+    return _warned([_dk.dk_registration(o, _dk.outcome_verdict(o, *d)) for o, d in runs])
 
 
 def solve_pn_batch(

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Dict, Optional, Sequence, Tuple
 
 from hybridreg import _core
 from hybridreg._validate import as_array, as_labels, check_choice
+from hybridreg._values import build
 from hybridreg.findings import dk_verdict
-from hybridreg.registration import AxYbSolution, Registration, ax_yb_solution, dk_registration, emit
-from hybridreg.verdict import warn
+from hybridreg.registration import AxYbSolution, GroupDiversity, Registration, emit
+from hybridreg.solve_info import DkInfo
+from hybridreg.verdict import Verdict, warn
 
 # The core's name tables (pybind11's __members__ builds a new dict on every access).
 _METHODS = dict(_core.AxYbMethod.__members__)
@@ -17,24 +19,54 @@ _TRANSLATIONS = dict(_core.TranslationMode.__members__)
 # "translations" is a result, not a choice: kAuto's answer when both streams only translate.
 AX_YB_METHODS = tuple(m for m in _METHODS if m != "translations")
 TRANSLATION_MODES = tuple(_TRANSLATIONS)
-_OPTIONS: dict = {}  # (method, translation) -> DkOptions
 
 
-def dk_options(method: str, translation: str):
-    """The core's D-K options from the method and translation arguments (shared: the core
-    only reads them)."""
+# The core's options per (method, translation), shared by every call (the core only reads
+# them): building them took 3 of the 22 us of a public AX=YB call and 6 of D-K's 113 us
+# (bench/compare.py --sizes 20 --budget 0.3 at load 4.4, two runs each way).
+_OPTIONS: Dict[Tuple[str, str], _core.DkOptions] = {}
+
+
+def dk_options(method: str, translation: str) -> _core.DkOptions:
+    """The core's D-K options from the method and translation arguments."""
     key = (method, translation)
-    options = (
-        _OPTIONS.get(key) if isinstance(method, str) and isinstance(translation, str) else None
-    )
-    if options is None:
-        check_choice("method", method, AX_YB_METHODS)
-        check_choice("translation", translation, TRANSLATION_MODES)
-        options = _core.DkOptions()
-        options.ax_yb.method = _METHODS[method]
-        options.ax_yb.translation = _TRANSLATIONS[translation]
-        _OPTIONS[key] = options
+    if isinstance(method, str) and isinstance(translation, str) and key in _OPTIONS:
+        return _OPTIONS[key]
+    check_choice("method", method, AX_YB_METHODS)
+    check_choice("translation", translation, TRANSLATION_MODES)
+    options = _core.DkOptions()
+    options.ax_yb.method = _METHODS[method]
+    options.ax_yb.translation = _TRANSLATIONS[translation]
+    _OPTIONS[key] = options
     return options
+
+
+# The method's int value -> name (AxYbReport.fields gives the int).
+_METHOD_NAMES = {int(value): name for name, value in _METHODS.items()}
+
+
+def ax_yb_solution(fields: dict) -> AxYbSolution:
+    """The AxYbSolution of the core's field dict (AxYbReport.fields)."""
+    fields["method"] = _METHOD_NAMES[fields["method"]]
+    return build(AxYbSolution, fields)
+
+
+def dk_registration(outcome: _core.DkOutcome, verdict: Verdict) -> Registration:
+    """The Registration of a core D-K outcome, with its verdict."""
+    fields = outcome.fields
+    info = fields["dk"]
+    info["groups"] = {k: ax_yb_solution(v) for k, v in info["groups"].items()}
+    info["motion"] = {k: build(GroupDiversity, v) for k, v in info["motion"].items()}
+    fields["dk"] = build(DkInfo, info)
+    fields["verdict"] = verdict
+    return build(Registration, fields)
+
+
+def outcome_verdict(outcome: _core.DkOutcome, A, B, C, given_fixed) -> Verdict:
+    """The verdict of a core D-K outcome on its data (given_fixed: the labels given)."""
+    return dk_verdict(
+        outcome.consistency, outcome.mislabels, outcome.warnings, A, B, C, given_fixed
+    )
 
 
 def solve_ax_yb(A, B, *, method: str = "auto", translation: str = "resolve") -> AxYbSolution:
@@ -63,7 +95,7 @@ def solve_ax_yb(A, B, *, method: str = "auto", translation: str = "resolve") -> 
     options = dk_options(method, translation).ax_yb
     outcome = _core.solve_ax_yb(as_array("A", A), as_array("B", B), options)
     emit(outcome.warnings, stacklevel=2)
-    return ax_yb_solution(outcome.report)
+    return ax_yb_solution(outcome.report.fields)
 
 
 def solve_dk(
@@ -98,8 +130,9 @@ def solve_dk(
     Returns
     -------
     Registration
-        With ``method="dk"``; ``details`` holds the candidate that won, the
-        per-group AX=YB solutions and the groups' motion.
+        With ``method="dk"``; ``dk`` (:class:`hybridreg.solve_info.DkInfo`)
+        holds the candidate that won, the per-group AX=YB solutions and the
+        groups' motion.
 
     Warns
     -----
@@ -114,8 +147,6 @@ def solve_dk(
     labels = as_labels(fixed)
     outcome = _core.solve_dk(A, B, C, labels, options)
     emit(outcome.warnings, stacklevel=2)
-    reg = dk_registration(
-        outcome, lambda details: dk_verdict(details, outcome.warnings, A, B, C, labels)
-    )
+    reg = dk_registration(outcome, outcome_verdict(outcome, A, B, C, labels))
     warn(reg.verdict, stacklevel=2)
     return reg

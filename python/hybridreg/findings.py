@@ -241,8 +241,8 @@ def _warnings_of(core_warnings):
     return weak, gauge
 
 
-def dk_verdict(details, core_warnings, A, B, C, given_fixed) -> Verdict:
-    """The verdict of a D-K answer (details: the core's D-K details dict)."""
+def dk_verdict(consistency, mislabels, core_warnings, A, B, C, given_fixed) -> Verdict:
+    """The verdict of a D-K answer from the core's checks of its data."""
     weak, gauge = _warnings_of(core_warnings)
     undetermined = (
         Finding("undetermined", "; ".join(gauge), "see docs/uncertainty.md") if gauge else None
@@ -252,8 +252,8 @@ def dk_verdict(details, core_warnings, A, B, C, given_fixed) -> Verdict:
         B,
         C,
         given_fixed=given_fixed,
-        consistency=details.pop("consistency"),
-        mislabels=details.pop("mislabels"),
+        consistency=consistency,
+        mislabels=mislabels,
         undetermined=undetermined,
         weak=weak,
     )
@@ -291,8 +291,7 @@ def solve_findings(registration, A, B, C, observability=None) -> list:
     found = list(registration.verdict.findings)
     if registration.method == "dk" and observability is not None:
         found = [f for f in found if f.code != "undetermined"]
-        labels = registration.details.get("fixed")
-        extra = undetermined_finding(observability, A, B, C, labels)
+        extra = undetermined_finding(observability, A, B, C, registration.fixed)
         if extra is not None:
             found.append(extra)
     return found

@@ -75,12 +75,14 @@ def solve(
     Returns
     -------
     Registration
-        ``method="ml"``; ``noise`` the noise per stream behind the fit,
-        ``standardized_residuals`` per measurement and ``outliers`` those the
-        test flagged; ``covariance``, ``rotation_std_deg`` and
-        ``translation_std`` the error bars, ``observability`` what the data
-        determine, ``verdict`` whether the answer can be trusted, and
-        ``details["ml"]`` the fit's record (groups, solves, test statistic).
+        ``method="ml"``; ``standardized_residuals`` per measurement and
+        ``outliers`` those the test flagged; ``covariance``,
+        ``rotation_std_deg`` and ``translation_std`` the error bars,
+        ``observability`` what the data determine, ``verdict`` whether the
+        answer can be trusted, and ``ml``
+        (:class:`hybridreg.solve_info.MlInfo`) the fit's record: the noise
+        per stream behind it (``ml.noise``), the start, the fits, the outlier
+        screen and the group poses.
 
     Raises
     ------

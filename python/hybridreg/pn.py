@@ -10,14 +10,18 @@ import numpy as np
 from hybridreg import _core
 from hybridreg import uncertainty as _uncertainty
 from hybridreg._validate import as_array, as_labels
+from hybridreg.dk import dk_registration
 from hybridreg.findings import pn_verdict
-from hybridreg.registration import (
-    Registration,
-    chain_fields,
-    dk_registration,
-    emit,
-    labels_array,
-    warning_texts,
+from hybridreg.registration import Registration, chain_fields, emit, labels_array, warning_texts
+from hybridreg.solve_info import (
+    GaugeFix,
+    MlInfo,
+    Multistart,
+    OutlierScreen,
+    PnInfo,
+    ResidualNoise,
+    Start,
+    StreamNoise,
 )
 from hybridreg.solve_options import (
     DEFAULT_MULTISTART,
@@ -30,110 +34,117 @@ from hybridreg.solve_options import (
     parse_seed,
     pn_options,
 )
-from hybridreg.verdict import warn
+from hybridreg.verdict import Verdict, warn
 
 _INIT_NAMES = {value: name for name, value in _core.PnInit.__members__.items()}
 _RULE_NAMES = {value: name for name, value in _core.GaugeRule.__members__.items()}
 
 
-def _noise_dict(ml, noise_model) -> dict:
-    """Registration.noise: per stream (deg, length), or the proportion (relative)."""
-    if noise_model == "relative":
-        return {s: n.proportion for s, n in zip(STREAMS, ml.noise)}
-    return {s: (n.rotation_deg, n.translation) for s, n in zip(STREAMS, ml.noise)}
+def _start(outcome, verdict: Verdict) -> Start:
+    """Where the fit started; a D-K start carries the solve's verdict (they share the data's
+    checks)."""
+    result = outcome.registration
+    multistart = None
+    if result.starts:
+        multistart = Multistart(
+            seed=int(outcome.seed),
+            starts=result.starts,
+            agreeing=result.agreeing,
+            objectives=np.array(result.start_objectives),
+            translation_range=result.translation_range,
+            iterations=result.multistart_iterations,
+        )
+    return Start(
+        kind=_INIT_NAMES[outcome.init],
+        reason=outcome.init_reason,
+        dk=dk_registration(outcome.dk, verdict) if outcome.has_dk else None,
+        dk_warnings=warning_texts(outcome.dk.warnings) if outcome.has_dk else (),
+        multistart=multistart,
+        time_s=outcome.init_time_s,
+    )
 
 
-def pn_details(outcome, weighting, loss, options, verdict) -> dict:
-    """details of a PN Registration (the README lists the keys)."""
+def _gauge_fix(outcome, options) -> Optional[GaugeFix]:
+    fix = outcome.gauge
+    if not fix.applied:
+        return None
+    rule = _RULE_NAMES[options.gauge_rule]
+    return GaugeFix(
+        rule=rule,
+        prior=np.array(options.gauge_prior) if rule.startswith("prior") else None,
+        shift=np.array(fix.shift),
+        mean_rotation_c=np.array(fix.mean_rotation_c),
+        objective_before=fix.initial_objective,
+        objective=fix.objective,
+    )
+
+
+def _fit_fields(outcome, options, verdict: Verdict) -> dict:
+    """FitInfo's fields: what PN and ML share."""
+    analysis = outcome.analysis
+    noise = analysis.analysis
+    return {
+        "start": _start(outcome, verdict),
+        "objective": outcome.objective,
+        "solves": outcome.registration.solves,
+        "gauge": _gauge_fix(outcome, options),
+        "residual_noise": ResidualNoise(
+            sigma_rot=noise.sigma_rot,
+            sigma_trans=noise.sigma_trans,
+            redundancy=(noise.redundancy_rot, noise.redundancy_trans),
+            weights=(analysis.w_rot, analysis.w_trans),
+            objective=noise.objective,
+        ),
+        "analysis_time_s": outcome.analysis_time_s,
+        "core_time_s": outcome.pipeline_time_s,
+    }
+
+
+def _pn_info(outcome, weighting, loss, options, verdict: Verdict) -> PnInfo:
     result = outcome.registration
     sigmas = result.sigmas
-    details = {
-        "weighting": weighting if isinstance(weighting, str) else "fixed",
-        "loss": loss,
-        "loss_scale": options.registration.solve.loss_scale,
-        "init": _INIT_NAMES[outcome.init],
-        "init_time_s": outcome.init_time_s,
-    }
-    if outcome.init_reason:
-        details["init_reason"] = outcome.init_reason
-    if outcome.has_dk:
-        details["dk"] = dk_registration(outcome.dk, _verdict_too(verdict))
-        details["init_warnings"] = warning_texts(outcome.dk.warnings)
-    details["fixed"] = (
-        details["dk"].details["fixed"] if outcome.has_dk else labels_array(outcome.fixed)
+    return PnInfo(
+        **_fit_fields(outcome, options, verdict),
+        initial_objective=result.initial_objective,
+        weighting=weighting if isinstance(weighting, str) else "fixed",
+        loss=loss,
+        loss_scale=options.registration.solve.loss_scale,
+        loss_scale_weighted=result.loss_scale,
+        polish_steps=result.polish_steps,
+        reweightings=result.reweightings,
+        weights_converged=result.weights_converged,
+        sigma_rot=sigmas.sigma_rot,
+        sigma_trans=sigmas.sigma_trans,
+        redundancy=(sigmas.redundancy_rot, sigmas.redundancy_trans),
+        rank_deficiency=sigmas.rank_deficiency,
+        standardized_rotation=result.standardized_rotation,
+        standardized_translation=result.standardized_translation,
+        outlier_chi_square=OUTLIER_CHI_SQUARE,
     )
-    if result.starts:
-        details["multistart"] = {
-            "seed": outcome.seed,
-            "starts": result.starts,
-            "agreeing": result.agreeing,
-            "objectives": np.array(result.start_objectives),
-            "translation_range": result.translation_range,
-            "iterations": result.multistart_iterations,
-        }
-    details.update(
-        {
-            "objective": outcome.objective,
-            "initial_objective": result.initial_objective,
-            "solves": result.solves,
-            "polish_steps": result.polish_steps,
-            "reweightings": result.reweightings,
-            "weights_converged": result.weights_converged,
-            "sigma_rot": sigmas.sigma_rot,
-            "sigma_trans": sigmas.sigma_trans,
-            "redundancy": (sigmas.redundancy_rot, sigmas.redundancy_trans),
-            "rank_deficiency": sigmas.rank_deficiency,
-            "loss_scale_weighted": result.loss_scale,
-            "standardized_rotation": result.standardized_rotation,
-            "standardized_translation": result.standardized_translation,
-            "outlier_chi_square": OUTLIER_CHI_SQUARE,
-        }
-    )
-    fix = outcome.gauge
-    if fix.applied:
-        rule = _RULE_NAMES[options.gauge_rule]
-        details["gauge"] = {
-            "rule": rule,
-            "prior": np.array(options.gauge_prior) if rule.startswith("prior") else None,
-            "shift": fix.shift,
-            "mean_rotation_c": fix.mean_rotation_c,
-            "objective_before": fix.initial_objective,
-            "objective": fix.objective,
-        }
-    uncertainty = outcome.analysis.analysis
-    details["uncertainty"] = {
-        "sigma_rot": uncertainty.sigma_rot,
-        "sigma_trans": uncertainty.sigma_trans,
-        "redundancy": (uncertainty.redundancy_rot, uncertainty.redundancy_trans),
-        "weights": (outcome.analysis.w_rot, outcome.analysis.w_trans),
-        "objective": uncertainty.objective,
+
+
+def _ml_info(outcome, loss, options, noise_model: str, verdict: Verdict) -> MlInfo:
+    ml = outcome.ml
+    noise = {
+        stream: StreamNoise(
+            rotation_deg=n.rotation_deg,
+            translation=n.translation,
+            proportion=n.proportion,
+            floored=floored,
+            repeated=repeated,
+        )
+        for stream, n, floored, repeated in zip(STREAMS, ml.noise, ml.noise_floored, ml.repeated)
     }
-    if outcome.has_ml:
-        ml = outcome.ml
-        details["ml"] = {
-            "group_labels": ml.group_labels,
-            "group_poses": np.array(ml.group_poses),
-            "noise_floored": tuple(ml.noise_floored),
-            "repeated": tuple(ml.repeated),
-            "test_statistic": ml.test_statistic,
-            "test_dof": ml.test_dof,
-            "robust": ml.robust,
-            "solves": ml.solves,
-            "noise_iterations": ml.noise_iterations,
-        }
-    details["analysis_time_s"] = outcome.analysis_time_s
-    details["core_time_s"] = outcome.pipeline_time_s
-    return details
-
-
-def _verdict_too(verdict):
-    """The D-K start's verdict: the solve's (they share the data's checks)."""
-
-    def verdict_of(details):
-        del details["consistency"], details["mislabels"]
-        return verdict
-
-    return verdict_of
+    return MlInfo(
+        **_fit_fields(outcome, options, verdict),
+        noise_model=noise_model,
+        noise=noise,
+        noise_iterations=ml.noise_iterations,
+        loss=loss,
+        screen=OutlierScreen(statistic=ml.test_statistic, dof=ml.test_dof, robust=ml.robust),
+        group_labels=ml.group_labels,
+        group_poses=np.array(ml.group_poses),
+    )
 
 
 def pn_registration(
@@ -146,25 +157,29 @@ def pn_registration(
     )
     multistart_asked = options.init == INIT_MODES["multistart"]
     verdict = pn_verdict(outcome, error_bars.observability, *data, multistart_asked)
-    details = pn_details(outcome, weighting, loss, options, verdict)
+    if options.ml:
+        method, pn, ml = "ml", None, _ml_info(outcome, loss, options, noise_model, verdict)
+    else:
+        method, pn, ml = "pn", _pn_info(outcome, weighting, loss, options, verdict), None
     return Registration(
         **chain_fields(outcome, outcome.residuals),
-        method="ml" if options.ml else "pn",
+        method=method,
         message=outcome.message,
         solve_time_s=outcome.solve_time_s,
+        fixed=labels_array(outcome.fixed),
         converged=result.converged,
         iterations=result.iterations,
         initial_cost=result.initial_cost,
         weights=(result.w_rot, result.w_trans),
         standardized_residuals=result.standardized,
         outliers=tuple(result.outliers),
-        details=details,
         covariance=error_bars.covariance,
         rotation_std_deg=error_bars.rotation_std_deg,
         translation_std=error_bars.translation_std,
         observability=error_bars.observability,
-        noise=_noise_dict(outcome.ml, noise_model) if outcome.has_ml else None,
         verdict=verdict,
+        pn=pn,
+        ml=ml,
     )
 
 
@@ -246,7 +261,7 @@ def solve_pn(
         Seed of the multistart, default ``DEFAULT_SEED`` (0): the same input
         gives the same answer, also when D-K cannot start and the multistart
         takes over (the verdict's ``multistart`` finding names the seed).
-        None draws one, reported in ``details["multistart"]["seed"]``.
+        None draws one, reported in ``pn.start.multistart.seed``.
     gauge : "min_norm", "keep", ("t_X", xyz) or ("t_Z", xyz)
         The rule that fixes the tool gauge: when every rotation of C is the
         same (within ``GAUGE_ROTATION_DEG`` = 1 deg of their mean R_C0, e.g. a
@@ -273,11 +288,11 @@ def solve_pn(
         ``OUTLIER_CHI_SQUARE`` (chi-square(6), 99.9 %). ``covariance``
         (18 x 18, tangent order of ``hybridreg.uncertainty.TANGENT_LABELS``),
         ``rotation_std_deg`` and ``translation_std`` (rows X, Y, Z) are the
-        error bars, ``observability`` what the data determine. ``details``
-        holds the minimised objective at the start and the end, the sigmas,
-        the reweightings, the start used, the multistart record, the gauge
-        fix (``details["gauge"]``) and the noise behind the error bars
-        (``details["uncertainty"]``).
+        error bars, ``observability`` what the data determine. ``pn``
+        (:class:`hybridreg.solve_info.PnInfo`) holds the minimised objective
+        at the start and the end, the sigmas, the reweightings, the start
+        used with its multistart record, the gauge fix (``pn.gauge``) and the
+        noise behind the error bars (``pn.residual_noise``).
 
     Raises
     ------

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
-from dataclasses import dataclass, field
-from typing import Any, Dict, Optional, Tuple
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Optional, Tuple
 
 import numpy as np
 
 from hybridreg import _core
+from hybridreg._values import Value
 from hybridreg.errors import GaugeWarning, HybridregWarning
 from hybridreg.verdict import Verdict
+
+if TYPE_CHECKING:
+    from hybridreg.solve_info import DkInfo, FitInfo, MlInfo, PnInfo
+    from hybridreg.uncertainty import Observability
 
 # Lock groups and their motion (the core's thresholds, see cpp/include/hybridreg/groups.hpp).
 DETECT_ROTATION_DEG = float(_core.DETECT_ROTATION_DEG)
@@ -29,12 +33,10 @@ _WARNING_CLASSES = {
     _core.WarningKind.hybridreg: HybridregWarning,
     _core.WarningKind.gauge: GaugeWarning,
 }
-# Enum int value -> name (pybind11's .name and enum hashing are slow lookups).
-_AX_YB_METHOD_NAMES = {int(value): name for name, value in _core.AxYbMethod.__members__.items()}
 
 
-@dataclass(frozen=True)
-class Registration:
+@dataclass(frozen=True, eq=False)
+class Registration(Value):
     """A registration of a hybrid robot, ``A_i X = Y B_i Z C_i``.
 
     Frames: ``A_i`` maps the tool marker to the tracker, ``B_i`` the serial
@@ -46,6 +48,12 @@ class Registration:
     - ``Z``: parallel-manipulator base frame -> serial-robot flange frame,
 
     each a 4x4 rigid transform with translations in the input's length unit.
+
+    A Registration is a value: its arrays are read-only, ``==`` compares
+    every field by value (arrays element by element, NaN equal to NaN, so a
+    copy equals the original), and it is not hashable (``__hash__`` is None:
+    it holds arrays). ``repr`` gives the method, the verdict, X, Y, Z in
+    short and the cost.
 
     Attributes
     ----------
@@ -61,48 +69,67 @@ class Registration:
         The paper's eq. (10): sum of the squared 12 entries over all
         measurements, unweighted.
     method : str
-        ``"ml"`` (:func:`hybridreg.solve`), ``"pn"`` or ``"dk"``.
+        ``"ml"`` (:func:`hybridreg.solve`), ``"pn"`` (:func:`hybridreg.solve_pn`)
+        or ``"dk"`` (:func:`hybridreg.solve_dk`).
     message : str
         What the solver did and anything the user must know (for D-K: which
         AX=YB method solved each group, which candidate won, dropped
         directions).
     solve_time_s : float
         Wall time of the solve in the core, seconds.
+    fixed : ndarray of str, shape (n,)
+        The lock label of each measurement that the solve used ('C', 'B',
+        'A' or '' for none): the given ``fixed``, or the detected groups.
     converged : bool
         False when an iterative solver stopped without converging; always
         True for the closed-form D-K.
     iterations : int
-        Solver iterations (0 for D-K).
+        Solver iterations: PN's Levenberg-Marquardt iterations, ML's
+        Gauss-Newton steps, over every fit after the start (0 for D-K).
     initial_cost : float
         Cost (eq. 10) at the starting point (equal to ``cost`` for D-K).
     weights : tuple of float
-        ``(w_rot, w_trans)`` multiplying the rotation and translation rows.
-    details : dict
-        Method-specific diagnostics (see the README).
+        ``(w_rot, w_trans)`` multiplying the rotation and translation rows of
+        PN's residual: PN's final weights; for ML the inverse of the residuals'
+        sigmas (the weights of the error-bar analysis); (1, 1) for D-K.
+    standardized_residuals : ndarray, shape (n,), optional
+        PN and ML: each measurement's residual in units of its noise. PN:
+        ``sqrt(|r_rot|^2 / sigma_rot^2 + |r_trans|^2 / sigma_trans^2)``; ML:
+        the square root of its outlier-test statistic. None for D-K.
+    outliers : tuple of int
+        The measurements flagged as outliers (and down-weighted by a robust
+        loss, if any): PN, those whose squared standardised residual exceeds
+        ``pn.outlier_chi_square`` (chi-square(6), 99.9 %); ML, those its
+        test rejected at a family-wise 5 %; D-K assesses none.
     covariance : ndarray, shape (18, 18), optional
-        PN only: covariance of the estimate in the tangent space
+        PN and ML: covariance of the estimate in the tangent space
         ``[phi_X, rho_X, phi_Y, rho_Y, phi_Z, rho_Z]`` (see
         ``hybridreg.uncertainty``): rotation vectors in radians,
         right-multiplied (source frames: tool, serial base, parallel base),
         translations added (target frames: marker, tracker, flange), input
-        length unit. Scaled by the noise estimated from the residuals.
+        length unit. None for D-K.
     rotation_std_deg : ndarray, shape (3, 3), optional
-        PN only: rows X, Y, Z; standard deviation of the rotation about each
+        PN and ML: rows X, Y, Z; standard deviation of the rotation about each
         axis of the source frame, degrees. inf where the data do not
         determine it.
     translation_std : ndarray, shape (3, 3), optional
-        PN only: rows X, Y, Z; standard deviation of each translation
+        PN and ML: rows X, Y, Z; standard deviation of each translation
         component, input length unit. inf where the data do not determine it.
     observability : hybridreg.uncertainty.Observability, optional
-        ML and PN only: singular values, condition number, undetermined directions
+        PN and ML: singular values, condition number, undetermined directions
         in words and the gauge rule that was applied.
-    noise : dict, optional
-        :func:`hybridreg.solve` only: the sensor noise per stream 'A',
-        'B', 'C', as (rotation deg, translation in the length unit), or the
-        proportion of the nominal values for ``noise_model="relative"``.
     verdict : hybridreg.verdict.Verdict
         Whether the answer can be trusted: ``verdict.ok``, or its findings
         (docs/faults.md), each also given as a warning.
+    dk : hybridreg.solve_info.DkInfo, optional
+        D-K only: the lock groups' AX=YB solutions and motion, and the
+        candidate that won.
+    pn : hybridreg.solve_info.PnInfo, optional
+        PN only: the start, the objective, the reweightings, the polish, the
+        sigmas, the gauge rule, the timings.
+    ml : hybridreg.solve_info.MlInfo, optional
+        ML only: the start, the noise per stream, the fits, the outlier
+        screen, the group poses, the gauge rule, the timings.
     """
 
     X: np.ndarray
@@ -115,40 +142,52 @@ class Registration:
     method: str
     message: str
     solve_time_s: float
+    fixed: np.ndarray
     converged: bool = True
     iterations: int = 0
     initial_cost: float = float("nan")
     weights: Tuple[float, float] = (1.0, 1.0)
     standardized_residuals: Optional[np.ndarray] = None
     outliers: Tuple[int, ...] = ()
-    details: Dict[str, Any] = field(default_factory=dict)
     covariance: Optional[np.ndarray] = None
     rotation_std_deg: Optional[np.ndarray] = None
     translation_std: Optional[np.ndarray] = None
-    observability: Optional[Any] = None  # hybridreg.uncertainty.Observability
-    noise: Optional[Dict[str, Any]] = None
+    observability: Optional[Observability] = None
     verdict: Verdict = Verdict()
+    dk: Optional[DkInfo] = None
+    pn: Optional[PnInfo] = None
+    ml: Optional[MlInfo] = None
 
-    def __post_init__(self) -> None:
-        # Results are values: freeze the arrays too.
-        for value in (
-            self.X,
-            self.Y,
-            self.Z,
-            self.rotation_residuals,
-            self.rotation_residuals_deg,
-            self.translation_residuals,
-            self.standardized_residuals,
-            self.covariance,
-            self.rotation_std_deg,
-            self.translation_std,
-        ):
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
+    @property
+    def fit(self) -> Optional[FitInfo]:
+        """What PN and ML share (``pn`` or ``ml``), None for D-K."""
+        return self.pn if self.pn is not None else self.ml
+
+    def __repr__(self) -> str:
+        lines = [
+            f"Registration(method={self.method!r}, n={len(self.rotation_residuals)}, "
+            f"verdict: {self.verdict}, cost={self.cost:.6g}"
+        ]
+        for name, T, row in zip("XYZ", (self.X, self.Y, self.Z), range(3)):
+            angle = _angle_deg(T[:3, :3])
+            t = ", ".join(f"{v:.6g}" for v in T[:3, 3])
+            bars = ""
+            if self.rotation_std_deg is not None and self.translation_std is not None:
+                bars = (
+                    f" (std <= {np.max(self.rotation_std_deg[row]):.2g} deg, "
+                    f"{np.max(self.translation_std[row]):.2g})"
+                )
+            lines.append(f"  {name}: rotation {angle:.6g} deg, translation [{t}]{bars}")
+        return "\n".join(lines) + ")"
 
 
-@dataclass(frozen=True)
-class AxYbSolution:
+def _angle_deg(R: np.ndarray) -> float:
+    """The rotation angle of R, degrees (for repr only)."""
+    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
+
+
+@dataclass(frozen=True, eq=False)
+class AxYbSolution(Value):
     """Solution of ``A_i X = Y B_i`` (one lock group of the hybrid problem).
 
     Attributes
@@ -245,65 +284,11 @@ def emit(core_warnings, stacklevel: int) -> None:
         warnings.warn(warning.message, _WARNING_CLASSES[warning.kind], stacklevel=stacklevel + 1)
 
 
-def warning_texts(core_warnings) -> list:
-    return [warning.message for warning in core_warnings]
-
-
-def _builder(cls, arrays_read_only: bool = False, complete: bool = False):
-    """cls(**values) for values from the core, missing fields at their defaults. It fills the
-    instance's dict at once, where a frozen dataclass's __init__ sets each field by
-    object.__setattr__ (measured by timeit: AxYbSolution 2.8 us against 0.4 us; a public D-K
-    call builds five such objects). arrays_read_only: the values' arrays are the core's
-    read-only views, so __post_init__, which only freezes arrays, is skipped (1.5 us of a
-    public D-K call). complete: the core gives every field, so no defaults are set first."""
-    defaults = {}
-    factories = {}
-    for f in dataclasses.fields(cls) if not complete else ():
-        if f.default is not dataclasses.MISSING:
-            defaults[f.name] = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            factories[f.name] = f.default_factory
-    post_init = None if arrays_read_only else getattr(cls, "__post_init__", None)
-
-    def build(values: dict):
-        instance = object.__new__(cls)
-        state = instance.__dict__
-        state.update(defaults)
-        for name, factory in factories.items():
-            state[name] = factory()
-        state.update(values)
-        if post_init is not None:
-            post_init(instance)
-        return instance
-
-    return build
-
-
-_new_ax_yb_solution = _builder(AxYbSolution, complete=True)
-_new_group_diversity = _builder(GroupDiversity, complete=True)
-_new_dk_registration = _builder(Registration, arrays_read_only=True)
-
-
-def _ax_yb_from_fields(fields: dict) -> AxYbSolution:
-    fields["method"] = _AX_YB_METHOD_NAMES[fields["method"]]
-    return _new_ax_yb_solution(fields)
-
-
-def ax_yb_solution(report) -> AxYbSolution:
-    return _ax_yb_from_fields(report.fields)
+def warning_texts(core_warnings) -> Tuple[str, ...]:
+    return tuple(warning.message for warning in core_warnings)
 
 
 def labels_array(text: str) -> np.ndarray:
     """The core's label string (one character per measurement, ' ' for none) as '<U1'."""
     # UTF-32 code units are '<U1' items; NUL is numpy's empty string.
     return np.frombuffer(text.replace(" ", "\0").encode("utf-32-le"), dtype="<U1").copy()
-
-
-def dk_registration(outcome, verdict_of) -> Registration:
-    """The Registration of a core D-K outcome; verdict_of(details) gives its verdict."""
-    fields = outcome.fields
-    details = fields["details"]
-    fields["verdict"] = verdict_of(details)
-    details["groups"] = {k: _ax_yb_from_fields(v) for k, v in details["groups"].items()}
-    details["motion"] = {k: _new_group_diversity(v) for k, v in details["motion"].items()}
-    return _new_dk_registration(fields)

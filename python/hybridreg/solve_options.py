@@ -134,7 +134,7 @@ def _parse_loss(loss, loss_scale) -> Tuple[str, float]:
 
 
 def parse_seed(seed) -> Optional[int]:
-    """The seed, or None: the core draws one (reported in details["multistart"]["seed"])."""
+    """The seed, or None: the core draws one (reported in the start's multistart.seed)."""
     if seed is None:
         return None
     if (

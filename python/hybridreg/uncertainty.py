@@ -27,6 +27,7 @@ import numpy as np
 
 from hybridreg import _core
 from hybridreg._validate import as_array, is_positive
+from hybridreg._values import Value
 
 TANGENT_LABELS = tuple(
     f"{kind}_{T}.{axis}" for T in "XYZ" for kind in ("phi", "rho") for axis in "xyz"
@@ -47,8 +48,8 @@ _RULES = dict(_core.GaugeRule.__members__)
 _LOSSES = dict(_core.PnLoss.__members__)
 
 
-@dataclass(frozen=True)
-class UnobservableDirection:
+@dataclass(frozen=True, eq=False)
+class UnobservableDirection(Value):
     """A subspace of the tangent space that the data do not determine.
 
     Attributes
@@ -80,8 +81,8 @@ class UnobservableDirection:
     singular_values: np.ndarray
 
 
-@dataclass(frozen=True)
-class Observability:
+@dataclass(frozen=True, eq=False)
+class Observability(Value):
     """What the data determine at a solution.
 
     Attributes
@@ -123,8 +124,8 @@ class Observability:
     message: str
 
 
-@dataclass(frozen=True)
-class Uncertainty:
+@dataclass(frozen=True, eq=False)
+class Uncertainty(Value):
     """Observability and error bars at a solution (see :func:`analyze_solution`).
 
     Attributes
@@ -161,10 +162,6 @@ class Uncertainty:
     redundancy: Tuple[float, float]
     weights: Tuple[float, float]
     objective: float
-
-    def __post_init__(self) -> None:
-        for name in ("covariance", "rotation_std_deg", "translation_std"):
-            getattr(self, name).setflags(write=False)
 
 
 def parse_gauge(gauge):
@@ -382,8 +379,8 @@ def nees(covariance: np.ndarray, X, Y, Z, X_true, Y_true, Z_true) -> Dict[str, T
     return out
 
 
-@dataclass(frozen=True)
-class ErrorBars:
+@dataclass(frozen=True, eq=False)
+class ErrorBars(Value):
     """Rows of one-sigma error bars (degrees about each axis; the length unit per
     component) and, for X, Y, Z, what the data determine."""
 

@@ -126,13 +126,10 @@ def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[st
     """Everything ``solve`` prints, as a JSON-ready dict."""
     rot_deg = np.asarray(reg.rotation_residuals_deg)
     trans = np.asarray(reg.translation_residuals)
-    labels = reg.details.get("fixed")
-    if labels is None:
-        labels = data.fixed if data.fixed is not None else np.full(len(data), "")
     report: Dict[str, Any] = {
         "input": os.path.abspath(data.path),
         "n": len(data),
-        "fixed": labels,
+        "fixed": reg.fixed,
         "fixed_from": "file" if data.fixed is not None else "detected",
         "method": reg.method,
         "verdict": _verdict_summary(found),
@@ -162,10 +159,12 @@ def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[st
         "solve_time_s": reg.solve_time_s,
         "message": reg.message,
         "warnings": [str(f) for f in found],
-        "details": reg.details,
     }
-    if reg.noise is not None:
-        report["noise"] = reg.noise
+    for method in ("dk", "pn", "ml"):  # the solver's own record, under its name
+        if getattr(reg, method) is not None:
+            report[method] = getattr(reg, method)
+    if reg.ml is not None:
+        report["noise"] = reg.ml.noise_argument()
     if error_bars is not None:
         report["error_bars"] = {
             "from": "solve" if reg.method != "dk" else "analysis at the D-K answer (indicative)",

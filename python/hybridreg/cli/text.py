@@ -61,11 +61,11 @@ def _pose_with_error_bars(pose: Dict[str, Any], key: str, unit: str) -> List[str
 
 
 def _diagnostics(report: Dict[str, Any], unit: str) -> List[str]:
-    """The short facts behind the answer; every counter stays in the JSON's details."""
-    details = report["details"]
+    """The short facts behind the answer; every counter stays in the JSON's dk, pn or ml."""
+    fit = report.get("pn") or report.get("ml")
     lines = []
-    uncertainty = details.get("uncertainty")
-    if isinstance(uncertainty, dict):
+    if fit is not None:
+        uncertainty = fit["residual_noise"]
         lines.append(
             f"  noise estimated from the residuals: {uncertainty['sigma_rot']:.3g} per "
             f"rotation entry, {uncertainty['sigma_trans']:.3g} {unit} per translation "
@@ -177,7 +177,7 @@ def format_solve(report: Dict[str, Any]) -> str:
     lines.append(f"  largest translation residuals: {worst}")
     if report["method"] in ("pn", "ml"):
         flagged = report["outliers"]
-        threshold = report["details"].get("outlier_chi_square")
+        threshold = report["pn"]["outlier_chi_square"] if "pn" in report else None
         rule = (
             f"standardised squared residual > {threshold:.4g}, chi-square(6) 99.9 %"
             if isinstance(threshold, (int, float))
@@ -215,8 +215,9 @@ def format_solve(report: Dict[str, Any]) -> str:
     for part in str(report["message"]).split("; "):
         if part:
             lines.append(f"  {with_unit(part, declared)}")
-    start = report["details"].get("dk")
-    if isinstance(start, dict) and start.get("message"):
+    fit = report.get("pn") or report.get("ml")
+    start = fit["start"]["dk"] if fit is not None else None
+    if start is not None and start.get("message"):
         lines.append(f"  D-K start: {with_unit(str(start['message']).split('; ')[0], declared)}")
     cost = report["cost"]
     initial = report["initial_cost"]

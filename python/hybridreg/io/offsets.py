@@ -264,7 +264,7 @@ def _dk_misfit():
         reg = quiet(solve_dk, A, poses["serial"], poses["parallel"], fixed=first.get("groups"))
         r = np.c_[reg.rotation_residuals, reg.translation_residuals]
         if not first:
-            first["groups"] = reg.details["fixed"]
+            first["groups"] = reg.fixed
             first["scale"] = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
         return float(np.sum((r / first["scale"]) ** 2))
 

@@ -427,7 +427,7 @@ def residual_figure(reg, labels, unit: str) -> Dict:
                 }
             )
     layout["xaxis" + ("" if rows == 1 else str(rows))]["title"] = {"text": "measurement"}
-    chi_square = reg.details.get("outlier_chi_square")
+    chi_square = reg.pn.outlier_chi_square if reg.pn is not None else None
     if std is not None and chi_square is not None:
         # The core flags a measurement when its standardised residual squared exceeds
         # chi_square; on the plotted norm the threshold is its square root.

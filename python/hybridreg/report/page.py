@@ -64,7 +64,7 @@ def write_report(
         file).
     fixed : sequence of str, optional
         Lock labels ('C', 'B', 'A' or '') per measurement; default: the ones
-        the solver used (``details["fixed"]``), else none.
+        the solver used (``Registration.fixed``).
     warnings : sequence of str
         Warnings the caller caught during the solve, listed with the solver's
         messages.
@@ -124,9 +124,7 @@ def _poses(name: str, value, n: int) -> np.ndarray:
 
 def _labels(registration, fixed, n: int) -> np.ndarray:
     if fixed is None:
-        fixed = registration.details.get("fixed")
-    if fixed is None:
-        return np.full(n, "", dtype=object)
+        fixed = registration.fixed
     labels = np.array([str(f) for f in fixed], dtype=object)
     if labels.shape != (n,):
         raise ValueError(f"expected {n} lock labels in fixed, got {labels.size}")
@@ -237,7 +235,8 @@ def _answer(reg, warnings: Sequence[str], unit: str) -> str:
 
 
 def describe_noise(noise, unit: str) -> List[str]:
-    """``Registration.noise`` in words, one line per stream (the CLI prints the same)."""
+    """The ML fit's noise (``MlInfo.noise_argument()``) in words, one line per stream (the CLI
+    prints the same)."""
     return [
         f"{stream}: "
         + (
@@ -251,15 +250,16 @@ def describe_noise(noise, unit: str) -> List[str]:
 
 def _noise(reg, unit: str) -> str:
     """The noise the estimator used: per stream (ML), else the residuals' (as the CLI)."""
-    if reg.noise is not None:
-        items = "".join(f"<li>{esc(line)}</li>" for line in describe_noise(reg.noise, unit))
+    if reg.ml is not None:
+        lines = describe_noise(reg.ml.noise_argument(), unit)
+        items = "".join(f"<li>{esc(line)}</li>" for line in lines)
         return f"<p>Sensor noise (estimated unless given), per stream:</p><ul>{items}</ul>"
-    sigmas = reg.details.get("uncertainty")
-    if not isinstance(sigmas, dict):
+    if reg.fit is None:
         return "<p>Estimated sensor noise: not estimated by this method.</p>"
+    sigmas = reg.fit.residual_noise
     return (
-        f"<p>Noise estimated from the residuals: {esc(fmt(sigmas['sigma_rot'], 3))} per "
-        f"rotation-matrix entry (dimensionless), {esc(fmt(sigmas['sigma_trans'], 3))} "
+        f"<p>Noise estimated from the residuals: {esc(fmt(sigmas.sigma_rot, 3))} per "
+        f"rotation-matrix entry (dimensionless), {esc(fmt(sigmas.sigma_trans, 3))} "
         f"{esc(unit)} per translation component; weights w_rot {esc(fmt(reg.weights[0], 4))}, "
         f"w_trans {esc(fmt(reg.weights[1], 4))}.</p>"
     )
@@ -287,7 +287,8 @@ def _observability(reg) -> str:
 
 def _messages(reg, warnings: Sequence[str], unit: str) -> str:
     caught = [with_unit(str(w), unit) for w in warnings]
-    caught += [f"D-K start: {w}" for w in reg.details.get("init_warnings") or []]
+    start_warnings = reg.fit.start.dk_warnings if reg.fit is not None else ()
+    caught += [f"D-K start: {w}" for w in start_warnings]
     parts = [
         with_unit(p, unit)
         for p in str(reg.message).split("; ")
