@@ -9,7 +9,8 @@
 #   make bench       the C++ benchmark binary (BENCH_ARGS=... passed through)
 #   make wheel       dist/: the sdist and a self-contained manylinux wheel (auditwheel repair)
 #   make sanitize    pytest against an ASan+UBSan build, in .venv-sanitize
-#   make lint        check C++ (clang-format) and Python (ruff) style; changes no file
+#   make lint        check C++ (clang-format) and Python (ruff) style and the package's
+#                    types (mypy); changes no file
 #   make fuzz        deep fuzzing, not in CI: hypothesis (FUZZ_EXAMPLES per property) and
 #                    libFuzzer under ASan+UBSan (FUZZ_RUNS executions in FUZZ_JOBS processes,
 #                    logs in build/fuzz/fuzz-*.log); make -j2 fuzz runs the two at once
@@ -131,6 +132,7 @@ lint: setup
 	clang-format --dry-run -Werror $(LINT_CPP) || status=1; \
 	$(VENV)/bin/ruff check $(LINT_PYTHON) || status=1; \
 	$(VENV)/bin/ruff format --check $(LINT_PYTHON) || status=1; \
+	$(VENV)/bin/mypy || status=1; \
 	exit $$status
 
 # Deep fuzzing (tests/fuzz/, cpp/fuzz/). The hypothesis part runs the fuzz_*.py files, which

@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import List, Optional, Sequence
+from typing import List, Optional, Sequence, Union
 
 import numpy as np
+
+# Lock labels as the solvers take them: one 'C', 'B', 'A' or '' per measurement.
+Labels = Union[Sequence[str], np.ndarray]
 
 
 def as_array(name: str, value) -> np.ndarray:

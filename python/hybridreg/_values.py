@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Dict, Tuple, Type, TypeVar
+from typing import TYPE_CHECKING, Any, Dict, Tuple, Type, TypeVar
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 
 def same_value(a: Any, b: Any) -> bool:
@@ -53,7 +56,7 @@ def _array_fields(cls: type) -> Tuple[str, ...]:
 
 _DEFAULTS: Dict[type, Tuple[int, Dict[str, Any]]] = {}
 
-T = TypeVar("T")
+T = TypeVar("T", bound="DataclassInstance")
 
 
 def build(cls: Type[T], values: Dict[str, Any]) -> T:
@@ -64,7 +67,7 @@ def build(cls: Type[T], values: Dict[str, Any]) -> T:
     runs each, at load 4-7). The arrays are frozen as ``__post_init__`` does."""
     known = _DEFAULTS.get(cls)
     if known is None:
-        fields = dataclasses.fields(cls)  # type: ignore[arg-type]  # cls is a dataclass
+        fields = dataclasses.fields(cls)
         defaults = {f.name: f.default for f in fields if f.default is not dataclasses.MISSING}
         known = _DEFAULTS[cls] = (len(fields), defaults)
     count, defaults = known
@@ -73,7 +76,7 @@ def build(cls: Type[T], values: Dict[str, Any]) -> T:
     state.update(defaults)
     state.update(values)
     if len(state) != count:
-        names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+        names = {f.name for f in dataclasses.fields(cls)}
         missing, unknown = names - set(state), set(state) - names
         raise TypeError(f"{cls.__name__}: missing fields {missing}, unknown {unknown}")
     for name in _array_fields(cls):
@@ -99,4 +102,5 @@ class Value:
             return NotImplemented
         return same_value(self, other)
 
-    __hash__ = None  # type: ignore[assignment]  # mutable-looking arrays inside: no hash
+    # Defining __eq__ without __hash__ sets __hash__ to None: not hashable, and the
+    # subclasses' dataclass(eq=False) keeps it so.

@@ -23,7 +23,7 @@ from typing import Dict, Iterator, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg import _core
-from hybridreg._validate import as_array, as_labels
+from hybridreg._validate import Labels, as_array, as_labels
 from hybridreg.verdict import GroupConsistency, group_consistency
 
 STREAMS = ("A", "B", "C")
@@ -287,7 +287,7 @@ def diagnose(
     B,
     C,
     *,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     read_as: Optional[Mapping[str, str]] = None,
 ) -> Diagnosis:
     """Check the data against the model without solving it, and name the fault.

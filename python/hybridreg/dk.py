@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Dict, Optional, Tuple
 
 from hybridreg import _core
-from hybridreg._validate import as_array, as_labels, check_choice
+from hybridreg._validate import Labels, as_array, as_labels, check_choice
 from hybridreg._values import build
 from hybridreg.findings import dk_verdict
 from hybridreg.registration import AxYbSolution, GroupDiversity, Registration, emit
@@ -103,7 +103,7 @@ def solve_dk(
     B,
     C,
     *,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     method: str = "auto",
     translation: str = "resolve",
 ) -> Registration:

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Optional
 
 from hybridreg import uncertainty as _uncertainty
+from hybridreg._validate import Labels
 from hybridreg.pn import run_pipeline
 from hybridreg.registration import Registration, emit
 from hybridreg.solve_options import DEFAULT_MULTISTART, DEFAULT_SEED, parse_init, parse_seed
@@ -17,7 +18,7 @@ def solve(
     B,
     C,
     *,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     init="dk",
     loss: Optional[str] = "auto",
     loss_scale: Optional[float] = None,

@@ -19,6 +19,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from hybridreg._validate import Labels
 from hybridreg.ml import solve
 from hybridreg.uncertainty import analyze_solution
 
@@ -124,10 +125,10 @@ def plan_measurements(
     candidates_B,
     candidates_C,
     *,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     k: int = 5,
     criterion: str = DEFAULT_CRITERION,
-    candidate_lines: Optional[Sequence[int]] = None,
+    candidate_lines: Optional[Sequence[int] | np.ndarray] = None,
     length_unit: str = "",
 ) -> MeasurementPlan:
     """Pick ``k`` of the candidate (B, C) pairs greedily; see :func:`suggest_measurements`.
@@ -164,7 +165,7 @@ def plan_measurements(
     # Each candidate's tracker reading predicted from the estimate (the model, A X = Y B Z C).
     cand_A = reg.Y @ cand_B @ reg.Z @ cand_C @ np.linalg.inv(reg.X)
     data = [np.asarray(T, dtype=float) for T in (A, B, C)]
-    _, rot, trans = _analysis(*data, estimate, reg.weights, noise)
+    _, rot, trans = _analysis(data[0], data[1], data[2], estimate, reg.weights, noise)
     rot_steps, trans_steps = [rot], [trans]
     chosen: list = []
     for _ in range(int(k)):
@@ -173,22 +174,23 @@ def plan_measurements(
             if j in chosen:
                 continue
             picks = chosen + [j]
-            augmented = [
+            A_k, B_k, C_k = (
                 np.concatenate([T, cand[picks]]) for T, cand in zip(data, (cand_A, cand_B, cand_C))
-            ]
-            covariance, rot, trans = _analysis(*augmented, estimate, reg.weights, noise)
+            )
+            covariance, rot, trans = _analysis(A_k, B_k, C_k, estimate, reg.weights, noise)
             score = _score(covariance, criterion)
             if score < best_score or best_bars is None:
                 best, best_score, best_bars = j, score, (rot, trans)
         chosen.append(best)
+        assert best_bars is not None  # k <= the number of candidates: one was scored
         rot_steps.append(best_bars[0])
         trans_steps.append(best_bars[1])
-    picks = np.array(chosen)
+    order = np.array(chosen)
     return MeasurementPlan(
-        picks,
-        None if lines is None else lines[picks],
-        cand_B[picks],
-        cand_C[picks],
+        order,
+        None if lines is None else lines[order],
+        cand_B[order],
+        cand_C[order],
         criterion,
         np.stack(rot_steps),
         np.stack(trans_steps),
@@ -203,7 +205,7 @@ def suggest_measurements(
     candidates_B,
     candidates_C,
     *,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     k: int = 5,
     criterion: str = DEFAULT_CRITERION,
 ) -> np.ndarray:

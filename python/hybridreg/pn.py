@@ -3,13 +3,13 @@ shares with the maximum-likelihood solve."""
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Optional
 
 import numpy as np
 
 from hybridreg import _core
 from hybridreg import uncertainty as _uncertainty
-from hybridreg._validate import as_array, as_labels
+from hybridreg._validate import Labels, as_array, as_labels
 from hybridreg.dk import dk_registration
 from hybridreg.findings import pn_verdict
 from hybridreg.registration import Registration, chain_fields, emit, labels_array, warning_texts
@@ -156,7 +156,8 @@ def pn_registration(
         outcome.analysis, _RULE_NAMES[options.gauge_rule], np.array(options.gauge_prior)
     )
     multistart_asked = options.init == INIT_MODES["multistart"]
-    verdict = pn_verdict(outcome, error_bars.observability, *data, multistart_asked)
+    A, B, C, given = data
+    verdict = pn_verdict(outcome, error_bars.observability, A, B, C, given, multistart_asked)
     if options.ml:
         method, pn, ml = "ml", None, _ml_info(outcome, loss, options, noise_model, verdict)
     else:
@@ -199,7 +200,7 @@ def solve_pn(
     B,
     C,
     *,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     init="dk",
     weighting: Weighting = "paper",
     loss: Optional[str] = None,

@@ -12,7 +12,7 @@ import dataclasses
 import math
 import os
 import warnings
-from typing import Any, Dict, List, NamedTuple, Optional
+from typing import Any, Dict, List, NamedTuple, Optional, Tuple
 
 from hybridreg.cli.args import EXIT_STRICT, option_flag, positive_float
 
@@ -193,11 +193,13 @@ def add_check_arguments(solve) -> None:
     )
 
 
-def stream_fixes(args):
+def stream_fixes(
+    args: argparse.Namespace,
+) -> Tuple[Optional[str], Dict[str, str], List[str], Dict[str, float]]:
     """(the whole-file quaternion order or None, {stream: order}, [streams], {stream: factor})."""
     from hybridreg.diagnosis import stream_of
 
-    whole = None
+    whole: Optional[str] = None
     per_stream: Dict[str, str] = {}
     for item in args.quat_order:
         if "=" in item:

@@ -17,7 +17,7 @@ def _lock_groups(fixed) -> str:
 
     names = {"C": "C", "B": "B", "A": "A", "": "unlocked"}
     return ", ".join(
-        f"{names[kind]}: {_core.format_indices(np.flatnonzero(fixed == kind))}"
+        f"{names[kind]}: {_core.format_indices(np.flatnonzero(fixed == kind).tolist())}"
         for kind in names
         if np.any(fixed == kind)
     )
@@ -141,7 +141,7 @@ def format_solve(report: Dict[str, Any]) -> str:
         "Y": "Y: serial base -> tracker",
         "Z": "Z: parallel base -> serial flange",
     }
-    unit = unit_label(report.get("length_unit"))
+    unit = unit_label(report.get("length_unit") or "")
     if not report.get("length_unit"):
         lines.append(
             f"Length unit: not declared by the input; lengths below are in its {unit} "
@@ -255,7 +255,7 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.25 * rot.size + 2.0), 5.5), sharex=True)
     for ax, values, label in (
         (axes[0], rot, "rotation (deg)"),
-        (axes[1], trans, f"translation ({unit_label(report.get('length_unit'))})"),
+        (axes[1], trans, f"translation ({unit_label(report.get('length_unit') or '')})"),
     ):
         bars = ax.bar(idx, values, color=[colors.get(str(f), "#7f7f7f") for f in fixed])
         for i in report["outliers"]:

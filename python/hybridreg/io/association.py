@@ -277,6 +277,7 @@ def _choose_segments(
                 "use segments='auto' to pair single readings within max_dt"
             )
         return "readings", f"{why}: single readings paired within max_dt"
+    assert still is not None  # None only for sparse logs, handled above
     intervals = common_still({n: s.times for n, s in streams.items()}, still, max_gap)
     lead = streams["tracker"].times
     share = sum(hi - lo for lo, hi in intervals) / max(lead[-1] - lead[0], 1e-300)
@@ -380,6 +381,7 @@ def combine(
     elif mode == "all":
         poses, at, skipped, _ = _interpolated(shifted, max_gap)
     else:
+        assert still is not None  # "still" is never chosen for sparse logs
         poses, at, skipped, (moving, scatter, intervals) = _still(shifted, still, max_gap)
     units = {s.length_unit for s in streams.values()}
     sources = {n: s.path for n, s in streams.items()}

@@ -314,8 +314,8 @@ def format_output(
         raise ValueError(f"output format must be one of {', '.join(OUTPUT_FORMATS)}, got {kind!r}")
     unit = report.get("length_unit") or ""
     check_output(kind, unit)
-    poses = [np.array(report[key]["matrix"]) for key in "XYZ"]
-    transforms = robot_transforms(*poses, unit, frames, names)
+    X, Y, Z = (np.array(report[key]["matrix"]) for key in "XYZ")
+    transforms = robot_transforms(X, Y, Z, unit, frames, names)
     out_unit = "m" if unit else ""
     if kind == "tum":
         lines = _tum(transforms, out_unit or "the input's length unit (not declared)")

@@ -44,7 +44,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from hybridreg import _core
-from hybridreg._validate import as_array, as_labels
+from hybridreg._validate import Labels, as_array, as_labels
 from hybridreg.io.rotations import pose_to_translation_quaternion, quaternion_to_matrix
 from hybridreg.io.units import (
     check_length_unit,
@@ -196,8 +196,8 @@ def _load_csv(path: str):
         if line.strip() and not line.lstrip().startswith("#")
     ]
     if not lines:
-        header = ",".join(CSV_COLUMNS[:2]) + ",...," + CSV_COLUMNS[-1]
-        raise ValueError(f"{path}: file is empty (expected a header line {header})")
+        expected = ",".join(CSV_COLUMNS[:2]) + ",...," + CSV_COLUMNS[-1]
+        raise ValueError(f"{path}: file is empty (expected a header line {expected})")
     header_line, header_text = lines[0]
     header = [name.strip() for name in next(csv.reader([header_text]))]
     where = f"{path}: line {header_line} (header)"
@@ -431,7 +431,7 @@ def save(
     A,
     B,
     C,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     format: Optional[str] = None,
     length_unit: Optional[str] = None,
 ) -> None:

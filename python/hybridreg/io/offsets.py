@@ -20,11 +20,14 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Callable, Dict, List, Optional
+from typing import TYPE_CHECKING, Callable, Dict, List, Mapping, Optional
 
 import numpy as np
 
 from hybridreg.io.interpolation import angular_speed, interpolate
+
+if TYPE_CHECKING:
+    from hybridreg.io.streams import Stream
 
 MAX_OFFSET_S = 1.0  # the coarse search covers lags within +-1 s
 MIN_SPEED = math.radians(2.0)  # rad/s: a stream that turns slower gives no offset
@@ -148,7 +151,7 @@ def fine_offset(
     return ClockOffset(name, best, math.sqrt(2.0 * s_min / dof / curvature), "estimated")
 
 
-def measurements_at(others: Dict[str, object], offsets: Dict[str, float], at, max_gap: float):
+def measurements_at(others: Mapping[str, Stream], offsets: Dict[str, float], at, max_gap: float):
     """Each other stream's poses at the tracker times ``at`` with the given offsets, and
     where every one of them could be interpolated."""
     poses, valid = {}, np.ones(at.size, dtype=bool)
@@ -159,7 +162,7 @@ def measurements_at(others: Dict[str, object], offsets: Dict[str, float], at, ma
 
 
 def estimate_offsets(
-    tracker, others: Dict[str, object], max_gap: float, make_misfit
+    tracker: Stream, others: Mapping[str, Stream], max_gap: float, make_misfit
 ) -> Dict[str, ClockOffset]:
     """Coarse then fine offset of each stream of ``others`` relative to ``tracker``.
 
@@ -209,8 +212,9 @@ def estimate_offsets(
                 "estimated",
                 f"from the angular-speed correlation only (the fine step's solve failed: {exc})",
             )
-        if out[name].seconds is not None:
-            current[name] = out[name].seconds
+        seconds = out[name].seconds
+        if seconds is not None:
+            current[name] = seconds
     return out
 
 
@@ -282,7 +286,7 @@ def _ax_yb_misfit():
     return misfit
 
 
-def clock_offsets(choice, streams: Dict[str, object], max_gap: float, sparse: bool):
+def clock_offsets(choice, streams: Mapping[str, Stream], max_gap: float, sparse: bool):
     """Each non-tracker stream's ClockOffset for a parsed time_offset choice."""
     others = {n: s for n, s in streams.items() if n != "tracker"}
     if isinstance(choice, dict):

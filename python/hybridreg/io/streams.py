@@ -65,7 +65,10 @@ _QUATERNION_NAMES = {
     "q_z": "z",
 }
 _ROTVEC_NAMES = ("rx", "ry", "rz")
-_EULER_NAMES = {("e1", "e2", "e3"): 1.0, ("e1_deg", "e2_deg", "e3_deg"): math.pi / 180.0}
+_EULER_NAMES: Dict[Tuple[str, ...], float] = {
+    ("e1", "e2", "e3"): 1.0,
+    ("e1_deg", "e2_deg", "e3_deg"): math.pi / 180.0,
+}
 
 
 # --- reading ------------------------------------------------------------------
@@ -259,7 +262,7 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
             f"{where}: euler={euler!r} given but the file has no Euler angle "
             "columns (e1, e2, e3 or e1_deg, e2_deg, e3_deg)"
         )
-    orientation = [quat[k] for k in "wxyz"] if quat else rotvec or euler_cols
+    orientation: List[int] = [quat[k] for k in "wxyz"] if quat else (rotvec or euler_cols or [])
     numbers, times, values = [], [], []
     for number, fields in rows[1:]:
         if len(fields) != len(head):
@@ -282,6 +285,7 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
     elif rotvec:
         R = _rotation_vectors(path, numbers, values_array[:, 3:])
     else:
+        assert euler_cols and euler is not None  # the only orientation left, checked above
         scale = _EULER_NAMES[tuple(head[j].strip().lower() for j in euler_cols)]
         R = euler_to_matrix(values_array[:, 3:] * scale, check_euler(euler))
     return _stream(path, numbers, times, R, values_array[:, :3], "")

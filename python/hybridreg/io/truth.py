@@ -53,7 +53,9 @@ def load_truth(path, length_unit: str = "") -> Dict[str, Any]:
             raise ValueError(f"{path}: key {key!r}: {exc}") from None
         data[key] = pose
     settings = data.get("settings")
-    declared = settings.get("length_unit") if isinstance(settings, dict) else None
+    if not isinstance(settings, dict):
+        settings = {}
+    declared = settings.get("length_unit")
     if length_unit and declared and declared != length_unit:
         check_length_unit(f"{path}: settings.length_unit", declared)
         scale = LENGTH_UNITS[declared] / LENGTH_UNITS[check_length_unit("length_unit", length_unit)]

@@ -26,9 +26,8 @@ def atomic_write(path: str, write: Callable[[Any], None], binary: bool = False) 
     fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
     try:
         os.chmod(tmp, 0o666 & ~_current_umask())  # mkstemp creates 0600
-        mode = "wb" if binary else "w"
-        kwargs = {} if binary else {"encoding": "utf-8", "newline": ""}
-        with os.fdopen(fd, mode, **kwargs) as handle:
+        opened = os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="")
+        with opened as handle:
             write(handle)
             handle.flush()
             os.fsync(handle.fileno())

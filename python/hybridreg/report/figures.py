@@ -8,7 +8,7 @@ from the Registration; only the frames' poses are composed here, for drawing.
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -337,7 +337,7 @@ def _gap_trace(robot_tool, tracked_tool, drawn, rot, trans, unit, digits) -> Dic
 
 def _legend_only(name: str, line: Optional[str] = None, symbol: Optional[str] = None) -> Dict:
     """A legend entry explaining a line style or an origin symbol (no data)."""
-    trace = {
+    trace: Dict[str, Any] = {
         "type": "scatter3d",
         "name": name,
         "x": [None],
@@ -364,16 +364,15 @@ def residual_figure(reg, labels, unit: str) -> Dict:
     if std is not None:
         panels.append(("standardised residual (noise sigmas)", np.asarray(std)))
     rows = len(panels)
-    traces, layout = (
-        [],
-        {
-            "height": 240 * rows + 80,
-            "barmode": "overlay",
-            "bargap": 0.15,
-            "margin": {"t": 60, "l": 70, "r": 20, "b": 50},
-            "legend": {"orientation": "h", "y": 1.0, "yanchor": "bottom", "x": 0.0},
-        },
-    )
+    traces: List[Dict[str, Any]] = []
+    layout: Dict[str, Any] = {
+        "height": 240 * rows + 80,
+        "barmode": "overlay",
+        "bargap": 0.15,
+        "margin": {"t": 60, "l": 70, "r": 20, "b": 50},
+        "legend": {"orientation": "h", "y": 1.0, "yanchor": "bottom", "x": 0.0},
+    }
+
     measurements = np.arange(n)
     for r, (title, values) in enumerate(panels):
         axis = "" if r == 0 else str(r + 1)

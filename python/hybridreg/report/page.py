@@ -15,7 +15,7 @@ given poses.
 from __future__ import annotations
 
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -234,14 +234,14 @@ def _answer(reg, warnings: Sequence[str], unit: str) -> str:
     return "\n".join(out)
 
 
-def describe_noise(noise, unit: str) -> List[str]:
+def describe_noise(noise: Mapping[str, Any], unit: str) -> List[str]:
     """The ML fit's noise (``MlInfo.noise_argument()``) in words, one line per stream (the CLI
     prints the same)."""
     return [
         f"{stream}: "
         + (
             f"{100 * value:.3g} % of each nominal value"
-            if np.isscalar(value)
+            if isinstance(value, (int, float))
             else f"{value[0]:.3g} deg about each axis, {value[1]:.3g} {unit} per component"
         )
         for stream, value in noise.items()

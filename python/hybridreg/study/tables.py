@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import List, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -87,20 +87,22 @@ def format_report(study: Study) -> str:
     )
     lines.append("    the paper's: MATLAB on a 3.2 GHz Core i5-650 (2010)")
     lines.append(f"  {'':34}{head}")
-    rows = [
-        ("D-K", "dk", "dk", "D-K"),
-        ("PN (paper) from D-K", "pn_paper", None, None),
-        ("PN (paper) multistart", MULTISTART, "pn", "PN multistart"),
-        ("PN (auto) from D-K", "pn_auto", None, None),
-        ("ML from D-K", "pn_ml", None, None),
+    # (label, study key, the paper's key and label, or None where the paper has no row)
+    rows: List[Tuple[str, str, Optional[Tuple[str, str]]]] = [
+        ("D-K", "dk", ("dk", "D-K")),
+        ("PN (paper) from D-K", "pn_paper", None),
+        ("PN (paper) multistart", MULTISTART, ("pn", "PN multistart")),
+        ("PN (auto) from D-K", "pn_auto", None),
+        ("ML from D-K", "pn_ml", None),
     ]
-    for label, key, paper, paper_label in rows:
+    for label, key, paper_row in rows:
         ours = [
             np.mean(study.get(p, key).times_s) * 1e3 if study.get(p, key).times_s else np.nan
             for p in P
         ]
         lines.append(f"  {label + ', hybridreg':34}" + "".join(_fmt_ms(v) for v in ours))
-        if paper is not None:
+        if paper_row is not None:
+            paper, paper_label = paper_row
             theirs = [
                 PAPER_TIME_MS[paper][NOISE_PERCENTS.index(p)] if p in NOISE_PERCENTS else np.nan
                 for p in P
@@ -182,7 +184,7 @@ def format_report(study: Study) -> str:
 
 def study_to_json(study: Study) -> dict:
     """Summary numbers for programs (what the tables show, per noise level)."""
-    out = {
+    out: Dict[str, Any] = {
         "trials": study.trials,
         "seed": study.seed,
         "wall_time_s": study.wall_time_s,
@@ -191,7 +193,7 @@ def study_to_json(study: Study) -> dict:
     }
     for p in study.noise_percents:
         agree, total = _multistart_agreement(study, p)
-        level = {
+        level: Dict[str, Any] = {
             "noise_percent": p,
             "multistart_agrees": {"trials": total, "agree": agree},
             "solutions": {},
