@@ -130,6 +130,10 @@ class Registration(Value):
     ml : hybridreg.solve_info.MlInfo, optional
         ML only: the start, the noise per stream, the fits, the outlier
         screen, the group poses, the gauge rule, the timings.
+    fit : hybridreg.solve_info.FitInfo, optional
+        A property: ``pn`` or ``ml``, whichever is set (what they share: the
+        start, the objective, the gauge rule, the noise behind the error
+        bars, the timings); None for D-K.
     """
 
     X: np.ndarray
