@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Optional
 
 from hybridreg import uncertainty as _uncertainty
+from hybridreg._validate import Labels
 from hybridreg.pn import run_pipeline
 from hybridreg.registration import Registration, emit
 from hybridreg.solve_options import DEFAULT_MULTISTART, DEFAULT_SEED, parse_init, parse_seed
@@ -17,7 +18,7 @@ def solve(
     B,
     C,
     *,
-    fixed: Optional[Sequence[str]] = None,
+    fixed: Optional[Labels] = None,
     init="dk",
     loss: Optional[str] = "auto",
     loss_scale: Optional[float] = None,
@@ -75,12 +76,14 @@ def solve(
     Returns
     -------
     Registration
-        ``method="ml"``; ``noise`` the noise per stream behind the fit,
-        ``standardized_residuals`` per measurement and ``outliers`` those the
-        test flagged; ``covariance``, ``rotation_std_deg`` and
-        ``translation_std`` the error bars, ``observability`` what the data
-        determine, ``verdict`` whether the answer can be trusted, and
-        ``details["ml"]`` the fit's record (groups, solves, test statistic).
+        ``method="ml"``; ``standardized_residuals`` per measurement and
+        ``outliers`` those the test flagged; ``covariance``,
+        ``rotation_std_deg`` and ``translation_std`` the error bars,
+        ``observability`` what the data determine, ``verdict`` whether the
+        answer can be trusted, and ``ml``
+        (:class:`hybridreg.solve_info.MlInfo`) the fit's record: the noise
+        per stream behind it (``ml.noise``), the start, the fits, the outlier
+        screen and the group poses.
 
     Raises
     ------

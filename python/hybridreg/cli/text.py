@@ -17,7 +17,7 @@ def _lock_groups(fixed) -> str:
 
     names = {"C": "C", "B": "B", "A": "A", "": "unlocked"}
     return ", ".join(
-        f"{names[kind]}: {_core.format_indices(np.flatnonzero(fixed == kind))}"
+        f"{names[kind]}: {_core.format_indices(np.flatnonzero(fixed == kind).tolist())}"
         for kind in names
         if np.any(fixed == kind)
     )
@@ -61,11 +61,11 @@ def _pose_with_error_bars(pose: Dict[str, Any], key: str, unit: str) -> List[str
 
 
 def _diagnostics(report: Dict[str, Any], unit: str) -> List[str]:
-    """The short facts behind the answer; every counter stays in the JSON's details."""
-    details = report["details"]
+    """The short facts behind the answer; every counter stays in the JSON's dk, pn or ml."""
+    fit = report.get("pn") or report.get("ml")
     lines = []
-    uncertainty = details.get("uncertainty")
-    if isinstance(uncertainty, dict):
+    if fit is not None:
+        uncertainty = fit["residual_noise"]
         lines.append(
             f"  noise estimated from the residuals: {uncertainty['sigma_rot']:.3g} per "
             f"rotation entry, {uncertainty['sigma_trans']:.3g} {unit} per translation "
@@ -141,7 +141,7 @@ def format_solve(report: Dict[str, Any]) -> str:
         "Y": "Y: serial base -> tracker",
         "Z": "Z: parallel base -> serial flange",
     }
-    unit = unit_label(report.get("length_unit"))
+    unit = unit_label(report.get("length_unit") or "")
     if not report.get("length_unit"):
         lines.append(
             f"Length unit: not declared by the input; lengths below are in its {unit} "
@@ -177,7 +177,7 @@ def format_solve(report: Dict[str, Any]) -> str:
     lines.append(f"  largest translation residuals: {worst}")
     if report["method"] in ("pn", "ml"):
         flagged = report["outliers"]
-        threshold = report["details"].get("outlier_chi_square")
+        threshold = report["pn"]["outlier_chi_square"] if "pn" in report else None
         rule = (
             f"standardised squared residual > {threshold:.4g}, chi-square(6) 99.9 %"
             if isinstance(threshold, (int, float))
@@ -215,8 +215,9 @@ def format_solve(report: Dict[str, Any]) -> str:
     for part in str(report["message"]).split("; "):
         if part:
             lines.append(f"  {with_unit(part, declared)}")
-    start = report["details"].get("dk")
-    if isinstance(start, dict) and start.get("message"):
+    fit = report.get("pn") or report.get("ml")
+    start = fit["start"]["dk"] if fit is not None else None
+    if start is not None and start.get("message"):
         lines.append(f"  D-K start: {with_unit(str(start['message']).split('; ')[0], declared)}")
     cost = report["cost"]
     initial = report["initial_cost"]
@@ -254,7 +255,7 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.25 * rot.size + 2.0), 5.5), sharex=True)
     for ax, values, label in (
         (axes[0], rot, "rotation (deg)"),
-        (axes[1], trans, f"translation ({unit_label(report.get('length_unit'))})"),
+        (axes[1], trans, f"translation ({unit_label(report.get('length_unit') or '')})"),
     ):
         bars = ax.bar(idx, values, color=[colors.get(str(f), "#7f7f7f") for f in fixed])
         for i in report["outliers"]:
