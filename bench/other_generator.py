@@ -8,9 +8,10 @@ tilts) or only translates; metres or millimetres; rotation noise about random ax
 isotropic translation noise on every reading of A, B and C (or A only). For each setting:
 how many clean data sets get an unusable finding, which findings fire, and the largest of
 the 18 |error| / standard deviation per set (median and worst; t_X and t_Z left out under
-the tool gauge). Then each of A, B, C inverted, in the other quaternion order, or with
-lengths x1000, or its translations' x and y swapped, solved by hybridreg.solve: flagged (an unusable finding), harmless (within
-0.5 deg of the truth anyway) or SILENT (a wrong answer, no unusable finding).
+the tool gauge). Then each of A, B, C inverted, in the other quaternion order, with lengths
+x1000, or with its translations' x and y swapped, solved by hybridreg.solve: flagged (an
+unusable finding), harmless (within 0.5 deg of the truth anyway) or SILENT (a wrong answer,
+no unusable finding).
 """
 
 from __future__ import annotations
