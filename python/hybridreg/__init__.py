@@ -8,6 +8,7 @@ Frames, units and conventions are in the README. Public API:
 - :func:`solve_pn`: the paper's purely nonlinear method (Levenberg-Marquardt on Ceres).
 - :func:`solve_dk`: the paper's closed-form Degradation-Kronecker method.
 - :func:`solve_ax_yb`: the AX = YB sub-problem (Li and Shah Kronecker methods).
+- :func:`solve_hand_eye`: two devices (hand-eye, A X = Y B), with error bars and a verdict.
 - :func:`simulate`: seeded simulated data with ground truth.
 - :func:`solve_batch`, :func:`solve_pn_batch`, :func:`solve_dk_batch`: many problems
   on C++ threads.
@@ -29,6 +30,7 @@ from hybridreg.batch import solve_batch, solve_dk_batch, solve_pn_batch
 from hybridreg.diagnosis import Diagnosis, correct, diagnose
 from hybridreg.dk import solve_ax_yb, solve_dk
 from hybridreg.errors import GaugeWarning, HybridregWarning
+from hybridreg.hand_eye import HandEyeRegistration, solve_hand_eye
 from hybridreg.io.association import StreamDataset
 from hybridreg.io.files import Dataset, load, save
 from hybridreg.io.streams import load_streams
@@ -48,6 +50,7 @@ __all__ = [
     "Diagnosis",
     "Finding",
     "GaugeWarning",
+    "HandEyeRegistration",
     "HybridregWarning",
     "MeasurementPlan",
     "Observability",
@@ -70,6 +73,7 @@ __all__ = [
     "solve_batch",
     "solve_dk",
     "solve_dk_batch",
+    "solve_hand_eye",
     "solve_pn",
     "solve_pn_batch",
     "suggest_measurements",

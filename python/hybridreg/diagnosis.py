@@ -12,13 +12,16 @@ best, is named with the measured before and after. The suspects:
 - its readings paired with the next or the previous measurement's.
 
 Wrong lock labels are found by the core separately (finding ``lock_labels``).
+Two devices (hand-eye, ``A_i X = Y B_i``) are the hybrid model's lock group
+'C' with C the identity: :func:`diagnose_hand_eye` tries A's and B's suspects.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass
-from typing import Dict, Iterator, Mapping, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterator, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -129,7 +132,8 @@ class Suspect:
     Attributes
     ----------
     stream : str
-        'A' (tracker), 'B' (serial), 'C' (parallel), or 'ABC' (every stream).
+        'A' (tracker), 'B' (serial), 'C' (parallel), or 'ABC' ('AB' for two
+        devices): every stream.
     fault : str
         ``"inverted"``, ``"quaternion_order"``, ``"length_unit"`` or ``"pairing"``.
     detail : str
@@ -137,7 +141,8 @@ class Suspect:
         the shift (``"+1"``: reading i + 1 belongs to measurement i).
     before, after : tuple of float
         Median rotation (deg) and translation (length unit) residual of a D-K
-        fit without and with the fix (NaN where D-K could not solve).
+        fit (an AX = YB fit for two devices) without and with the fix (NaN
+        where it could not solve).
     fix : str
         The command-line option that applies it ('' for a pairing, which
         only the file's author can mend).
@@ -153,6 +158,10 @@ class Suspect:
     after: Tuple[float, float]
     fix: str
     still_failing: Tuple[str, ...] = ()
+    fit: str = "a D-K fit"  # whose residuals before and after are
+    # Another stream's length unit that explains the data as well (two streams
+    # alone cannot tell which one is in the other unit): its CLI fix.
+    or_instead: str = ""
 
     def advice(self) -> str:
         """What to do, on the command line and in Python."""
@@ -161,7 +170,7 @@ class Suspect:
                 f"pair each reading of {self.stream} with the measurement it belongs to "
                 "(in logs: check the devices' clocks)"
             )
-        streams = list(STREAMS) if self.stream == "ABC" else [self.stream]
+        streams = list(self.stream)
         if self.fault == "inverted":
             argument = f"invert_streams={streams!r}"
         elif self.fault == "quaternion_order":
@@ -173,7 +182,7 @@ class Suspect:
     def description(self) -> str:
         who = (
             "every stream"
-            if self.stream == "ABC"
+            if len(self.stream) > 1
             else f"the {STREAM_NAMES[self.stream]} stream ({self.stream})"
         )
         what = {
@@ -186,10 +195,15 @@ class Suspect:
             ),
         }[self.fault]
         text = (
-            f"{who[0].upper()}{who[1:]} {what}: the median residuals of a D-K fit go from "
+            f"{who[0].upper()}{who[1:]} {what}: the median residuals of {self.fit} go from "
             f"{self.before[0]:.3g} deg and {self.before[1]:.3g} input length unit to "
             f"{self.after[0]:.3g} deg and {self.after[1]:.3g} input length unit"
         )
+        if self.or_instead:
+            text += (
+                f" (or {self.or_instead}: the checks cannot tell which of the two streams is "
+                "in the other unit; the logs' declared units can)"
+            )
         if self.still_failing:
             groups = ", ".join(f"'{g}'" for g in self.still_failing)
             text += f"; lock group {groups} still fails with it (a second fault: fix this first)"
@@ -239,24 +253,25 @@ def _dk_medians(A, B, C, fixed) -> Tuple[float, float]:
 
 
 def _candidates(
-    poses: Dict[str, np.ndarray], groups, read_as: Mapping[str, str]
+    poses: Dict[str, np.ndarray], groups, read_as: Mapping[str, str], streams: Sequence[str]
 ) -> Iterator[Tuple[str, str, str, Dict[str, np.ndarray], slice, str]]:
-    """(stream, fault, detail, fixed poses, kept measurements, CLI fix) per suspect."""
+    """(stream, fault, detail, fixed poses, kept measurements, CLI fix) per suspect of the
+    measured streams."""
     keep_all = slice(None)
-    for s in STREAMS:
+    for s in streams:
         yield s, "inverted", "", {**poses, s: invert(poses[s])}, keep_all, f"--invert {s}"
-    orders = {s: [read_as[s]] if s in read_as else list(QUAT_ORDERS) for s in STREAMS}
-    for s in STREAMS:
+    orders = {s: [read_as[s]] if s in read_as else list(QUAT_ORDERS) for s in streams}
+    for s in streams:
         for was in orders[s]:
             other = QUAT_ORDERS[1 - QUAT_ORDERS.index(was)]
             fixed_poses = {**poses, s: reorder_quaternions(poses[s], was)}
             yield s, "quaternion_order", other, fixed_poses, keep_all, f"--quat-order {s}={other}"
     # Every stream at once: from their common reading order when it is known.
-    known = all(len(orders[s]) == 1 and orders[s] == orders["A"] for s in STREAMS)
+    known = all(len(orders[s]) == 1 and orders[s] == orders["A"] for s in streams)
     for was in orders["A"] if known else QUAT_ORDERS:
         other = QUAT_ORDERS[1 - QUAT_ORDERS.index(was)]
-        every = {s: reorder_quaternions(poses[s], was) for s in STREAMS}
-        yield "ABC", "quaternion_order", other, every, keep_all, f"--quat-order {other}"
+        every = {**poses, **{s: reorder_quaternions(poses[s], was) for s in streams}}
+        yield "".join(streams), "quaternion_order", other, every, keep_all, f"--quat-order {other}"
     moving = {"C": ("A", "B"), "B": ("A", "C"), "A": ("B", "C")}
     for g in groups:
         ratio = g.length_ratio
@@ -274,7 +289,7 @@ def _candidates(
                 (f"--length-scale {s}={text}"),
             )
     n = len(poses["A"])
-    for s in STREAMS:
+    for s in streams:
         for shift in (1, -1):
             kept = slice(0, n - 1) if shift == 1 else slice(1, n)
             shifted = {k: v[kept] for k, v in poses.items()}
@@ -312,15 +327,70 @@ def diagnose(
     core_groups, labels = _core.check_consistency(
         poses["A"], poses["B"], poses["C"], as_labels(fixed)
     )
+    label_list = [c.strip() for c in labels]
     groups = group_consistency(core_groups)
+    return _diagnose(poses, groups, label_list, read_as or {}, STREAMS, _dk_medians, "a D-K fit")
+
+
+def hand_eye_streams(A, B) -> Dict[str, np.ndarray]:
+    """A, B and C = I: two devices as the hybrid model's lock group 'C' (A X = Y B)."""
+    A, B = as_array("A", A), as_array("B", B)
+    return {"A": A, "B": B, "C": np.broadcast_to(np.eye(4), A.shape)}
+
+
+def diagnose_hand_eye(
+    A, B, *, consistency=None, read_as: Optional[Mapping[str, str]] = None
+) -> Diagnosis:
+    """:func:`diagnose` for two devices, ``A_i X = Y B_i``: A's and B's suspects.
+
+    consistency: the data's checks (hybridreg.verdict.GroupConsistency, one
+    group 'C'), when the solve has them; they are computed otherwise.
+    """
+    poses = hand_eye_streams(A, B)
+    labels = ["C"] * len(poses["A"])
+    if consistency is None:
+        consistency = _check(poses["A"], poses["B"], poses["C"], labels)
+    return _diagnose(
+        poses,
+        tuple(consistency),
+        labels,
+        read_as or {},
+        ("A", "B"),
+        _ax_yb_medians,
+        "an AX = YB fit",
+    )
+
+
+def _ax_yb_medians(A, B, C, fixed) -> Tuple[float, float]:
+    try:
+        outcome = _core.solve_ax_yb(A, B, _core.AxYbOptions())
+    except ValueError:
+        return (float("nan"), float("nan"))
+    X, Y = outcome.report.fields["X"], outcome.report.fields["Y"]
+    residuals = _core.compute_residuals(A, B, C, X, Y, np.eye(4))
+    return (float(np.median(residuals.rotation_deg)), float(np.median(residuals.translation)))
+
+
+def _diagnose(
+    poses: Dict[str, np.ndarray],
+    groups,
+    label_list,
+    read_as: Mapping[str, str],
+    streams: Sequence[str],
+    medians: Callable,
+    fit_name: str,
+) -> Diagnosis:
+    """The suspects of the streams tried, given the data's checks (groups); medians(A, B, C,
+    labels) gives the fit's median residuals (fit_name, e.g. "a D-K fit")."""
     if all(g.ok for g in groups):
         return Diagnosis(True, groups, None, 0, "every lock group passes the model-free checks")
-    label_list = [c.strip() for c in labels]
-    before = _dk_medians(poses["A"], poses["B"], poses["C"], label_list)
+    before = medians(poses["A"], poses["B"], poses["C"], label_list)
     failing = sum(not g.ok for g in groups)
-    best = None
+    explained = []  # (rank, suspect) of each suspect that mends a group
     tried = 0
-    for stream, fault, detail, fixed_poses, kept, fix in _candidates(poses, groups, read_as or {}):
+    for stream, fault, detail, fixed_poses, kept, fix in _candidates(
+        poses, groups, read_as, streams
+    ):
         tried += 1
         kept_labels = label_list[kept]
         try:
@@ -335,17 +405,25 @@ def diagnose(
         checks = sum(
             (not g.motions_agree) + (not g.fit_agrees) + (not g.lengths_agree) for g in after_groups
         )
-        after = _dk_medians(fixed_poses["A"], fixed_poses["B"], fixed_poses["C"], kept_labels)
+        after = medians(fixed_poses["A"], fixed_poses["B"], fixed_poses["C"], kept_labels)
         rank = (
             left,
             checks,
             np.nan_to_num(after[1], nan=np.inf),
             np.nan_to_num(after[0], nan=np.inf),
         )
-        if best is None or rank < best[0]:
-            still = tuple(g.group for g in after_groups if not g.ok)
-            best = (rank, Suspect(stream, fault, detail, before, after, fix, still))
-    suspect = None if best is None else best[1]
+        still = tuple(g.group for g in after_groups if not g.ok)
+        explained.append(
+            (rank, Suspect(stream, fault, detail, before, after, fix, still, fit_name))
+        )
+    explained.sort(key=lambda pair: pair[0])
+    suspect = explained[0][1] if explained else None
+    if suspect is not None and suspect.fault == "length_unit":
+        rank = explained[0][0][:2]
+        ties = [s for r, s in explained[1:] if r[:2] == rank and s.fault == "length_unit"]
+        others = [s.fix for s in ties if s.stream != suspect.stream]
+        if others:
+            suspect = dataclasses.replace(suspect, or_instead=others[0])
     if suspect is None:
         message = f"the data fail the model-free checks and none of {tried} suspects explains it"
     else:

@@ -7,7 +7,7 @@ rules that turn those facts into findings, and their words, are here.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -24,12 +24,16 @@ MIN_MEASUREMENTS_PER_GROUP = 8
 MAX_OUTLIER_FRACTION = 0.1
 
 
-def _misfit(consistency, diagnosis) -> Optional[Finding]:
+def _group_name(group, names: Mapping[str, str]) -> str:
+    return names.get(group, f"lock group '{group}'")
+
+
+def _misfit(consistency, diagnosis, names: Mapping[str, str]) -> Optional[Finding]:
     bad = [g for g in consistency if not g.ok]
     if not bad:
         return None
     where = "; ".join(
-        f"lock group '{g.group}' ({g.size} measurements): {g.problems()}" for g in bad
+        f"{_group_name(g.group, names)} ({g.size} measurements): {g.problems()}" for g in bad
     )
     message = f"the fit does not explain the data: {where}"
     if diagnosis is not None and diagnosis.suspect is not None:
@@ -44,14 +48,14 @@ def _misfit(consistency, diagnosis) -> Optional[Finding]:
     )
 
 
-def _answer_misfit(consistency) -> Optional[Finding]:
+def _answer_misfit(consistency, names: Mapping[str, str]) -> Optional[Finding]:
     if not all(g.ok for g in consistency):
         return None  # the data do not fit: misfit says so
     bad = [g for g in consistency if not g.answer_agrees]
     if not bad:
         return None
     where = "; ".join(
-        f"lock group '{g.group}': {g.answer_noise_deg:.3g} deg of rotation misfit where its "
+        f"{_group_name(g.group, names)}: {g.answer_noise_deg:.3g} deg of rotation misfit where its "
         f"data's noise is {g.invariant_noise_deg:.3g} deg"
         for g in bad
     )
@@ -124,17 +128,28 @@ def assess(
     multistart_seed: Optional[int] = None,
     multistart_reason: str = "",
     weak: Sequence[str] = (),
+    diagnose_groups: Optional[Callable] = None,
+    group_names: Optional[Mapping[str, str]] = None,
 ) -> Verdict:
-    """The verdict of an answer from its facts (the solvers call this)."""
+    """The verdict of an answer from its facts (the solvers call this).
+
+    diagnose_groups(groups) diagnoses data that fail their checks (default:
+    :func:`hybridreg.diagnose` of A, B, C); group_names name the lock groups
+    in the findings (default "lock group 'C'").
+    """
     groups = group_consistency(consistency)
     diagnosis = None
     if not all(g.ok for g in groups):
-        diagnosis = diagnose(A, B, C, fixed=given_fixed)
+        diagnosis = (
+            diagnose(A, B, C, fixed=given_fixed)
+            if diagnose_groups is None
+            else diagnose_groups(groups)
+        )
     n = len(A)
     found = [
-        _misfit(groups, diagnosis),
+        _misfit(groups, diagnosis, group_names or {}),
         # Wrong labels put readings in the wrong groups: the answer's misfit is theirs.
-        None if mislabels else _answer_misfit(groups),
+        None if mislabels else _answer_misfit(groups, group_names or {}),
         _mislabels(mislabels),
         None
         if converged

@@ -1,8 +1,8 @@
 """``hybridreg solve --tracker CAM --serial ROBOT``: two devices, hand-eye ``A_i X = Y B_i``.
 
 The logs go through the same association as three devices (still segments,
-interpolation, clock offsets); the closed form ``solve_ax_yb`` (Li / Shah)
-solves them; :func:`hybridreg.uncertainty.hand_eye_error_bars` gives its error bars.
+interpolation, clock offsets); :func:`hybridreg.solve_hand_eye` solves them,
+with error bars and the verdict, which is printed first (findings on stderr).
 """
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ from __future__ import annotations
 import os
 import sys
 import warnings
-from typing import Any, Dict, List
+from typing import Any, Dict
 
 import numpy as np
 
-from hybridreg.cli.args import EXIT_STRICT, PROG, one_line, option_flag
+from hybridreg.cli.args import EXIT_STRICT, PROG, option_flag
 
 # Options of the three-device solve that the closed-form AX = YB does not have.
 _NOT_HERE = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
@@ -41,20 +41,22 @@ def _check_options(args) -> None:
             )
 
 
-def _report(args, data, sol, residuals, bars, messages: List[str]) -> Dict[str, Any]:
-    from hybridreg.cli.solve import _pose_summary, association_report, to_jsonable
+def _report(data, reg, found) -> Dict[str, Any]:
+    from hybridreg.cli.solve import _pose_summary, _verdict_summary, association_report, to_jsonable
 
-    rot_deg = np.asarray(residuals.rotation_deg).ravel()
-    trans = np.asarray(residuals.translation).ravel()
+    rot_deg = reg.rotation_residuals_deg
+    trans = reg.translation_residuals
+    bars = reg if reg.rotation_std_deg is not None else None
     report = {
         "input": os.path.abspath(data.path),
         "n": len(data),
         "model": "A X = Y B (hand-eye)",
-        "method": "ax_yb",
-        "ax_yb_method": sol.method,
+        "method": reg.method,
+        "ax_yb_method": reg.closed_form.method,
+        "verdict": _verdict_summary(found),
         "length_unit": data.length_unit,
-        "X": _pose_summary(sol.X, bars, 0),
-        "Y": _pose_summary(sol.Y, bars, 1),
+        "X": _pose_summary(reg.X, bars, 0),
+        "Y": _pose_summary(reg.Y, bars, 1),
         "residuals": {
             "rotation_deg": rot_deg,
             "translation": trans,
@@ -63,9 +65,8 @@ def _report(args, data, sol, residuals, bars, messages: List[str]) -> Dict[str, 
                 "translation": {"median": float(np.median(trans)), "max": float(trans.max())},
             },
         },
-        "cost": sol.cost,
-        "message": sol.message,
-        "warnings": messages,
+        "message": reg.message,
+        "warnings": [str(f) for f in found],
         "association": association_report(data),
     }
     if bars is not None:
@@ -74,10 +75,11 @@ def _report(args, data, sol, residuals, bars, messages: List[str]) -> Dict[str, 
 
 
 def _format(report: Dict[str, Any]) -> str:
-    from hybridreg.cli.text import _offset_lines
+    from hybridreg.cli.text import _offset_lines, _verdict_line
 
     unit = report["length_unit"] or "length unit"
     lines = [
+        _verdict_line(report["verdict"]),
         f"{report['input']}: {report['n']} measurements; two devices, A X = Y B (hand-eye)",
         f"Method: AX = YB closed form ({report['ax_yb_method']})",
     ]
@@ -112,33 +114,31 @@ def _format(report: Dict[str, Any]) -> str:
 
 
 def run_hand_eye(args) -> int:
-    from hybridreg import _core
     from hybridreg.cli.inputs import load_input
     from hybridreg.cli.solve import _check_outputs
-    from hybridreg.dk import solve_ax_yb
+    from hybridreg.hand_eye import solve_hand_eye
+    from hybridreg.io.units import with_unit
     from hybridreg.io.writing import atomic_write, dumps_json
-    from hybridreg.uncertainty import hand_eye_error_bars
+    from hybridreg.verdict import Finding
 
     _check_options(args)
     _check_outputs(args)
     data = load_input(args).data
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        sol = solve_ax_yb(
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # every warning is in the verdict's findings
+        reg = solve_hand_eye(
             data.A, data.B, method=args.ax_yb or "auto", translation=args.translation or "resolve"
         )
-    identity = np.eye(4)
-    residuals = _core.compute_residuals(data.A, data.B, data.C, sol.X, sol.Y, identity)
-    bars = hand_eye_error_bars(data.A, data.B, sol.X, sol.Y)
-    messages = list(data.warnings) + [
-        f"{w.category.__name__}: {one_line(w.message)}" for w in caught
-    ]
-    tag = "strict" if args.strict else "warning"
-    for message in messages:
-        print(f"{PROG}: {tag}: {message}", file=sys.stderr)
-    if args.strict and messages:
+    found = [Finding("input", w, "", True) for w in getattr(data, "warnings", ())] + list(
+        reg.verdict.findings
+    )
+    unusable = any(f.unusable for f in found)
+    for finding in found:
+        tag = "strict" if args.strict and finding.unusable else "warning"
+        print(f"{PROG}: {tag}: {with_unit(str(finding), data.length_unit)}", file=sys.stderr)
+    if args.strict and unusable:
         return EXIT_STRICT
-    report = _report(args, data, sol, residuals, bars, messages)
+    report = _report(data, reg, found)
     if args.json:
         text = dumps_json(report)
         if args.json == "-":
