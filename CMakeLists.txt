@@ -13,6 +13,7 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/leading_eigenpair.cpp
   cpp/src/dk.cpp
   cpp/src/consistency.cpp
+  cpp/src/hand_eye.cpp
   cpp/src/normal_equations.cpp
   cpp/src/noise.cpp
   cpp/src/pn_solve.cpp
@@ -135,6 +136,7 @@ if(HYBRIDREG_PYTHON)
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
     cpp/bindings/dk_bindings.cpp
+    cpp/bindings/hand_eye_bindings.cpp
     cpp/bindings/pn_bindings.cpp
     cpp/bindings/analysis_bindings.cpp
     cpp/bindings/convert_bindings.cpp

@@ -56,6 +56,7 @@ auto Interruptible(Solve&& solve) -> decltype(solve()) {
 }
 
 void RegisterAxYbAndDk(py::module_& m);
+void RegisterHandEye(py::module_& m);
 void RegisterPn(py::module_& m);
 void RegisterAnalysis(py::module_& m);
 void RegisterConvert(py::module_& m);

@@ -33,6 +33,7 @@ PYBIND11_MODULE(_core, m) {
   });
   namespace b = hybridreg::bindings;
   b::RegisterAxYbAndDk(m);
+  b::RegisterHandEye(m);  // after AxYb: its outcome holds AxYbReport
   b::RegisterAnalysis(m);
   register_ml(m);  // before PN, whose pipeline options hold MlOptions
   b::RegisterPn(m);

@@ -7,7 +7,7 @@ import numpy
 import numpy.typing
 import typing
 from . import _testing
-__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupConsistency', 'GroupMotion', 'MAX_ANGLE_MISMATCH', 'MAX_FIT_NOISE_RATIO', 'MAX_LENGTH_RATIO', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MISLABEL_SCATTER', 'Mislabel', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_consistency', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'find_mislabels', 'format_indices', 'frobenius_to_deg', 'linearize_ml_chain', 'linearize_ml_prior', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_ml', 'solve_pn', 'solve_pn_batch']
+__all__: list[str] = ['Analysis', 'AnalysisOptions', 'AnalysisOutcome', 'AnalyzeOptions', 'AxYbMethod', 'AxYbOptions', 'AxYbOutcome', 'AxYbReport', 'AxYbResult', 'DETECT_ROTATION_DEG', 'DETECT_TRANSLATION_FRACTION', 'DkOptions', 'DkOutcome', 'DkResult', 'DkSubproblem', 'GAUGE_ROTATION_DEG', 'GaugeFix', 'GaugeRule', 'GroupConsistency', 'GroupMotion', 'HandEyeOptions', 'HandEyeOutcome', 'HandEyeResult', 'MAX_ANGLE_MISMATCH', 'MAX_FIT_NOISE_RATIO', 'MAX_LENGTH_RATIO', 'MIN_AXIS_SPREAD_DEG', 'MIN_GROUP_SIZE', 'MIN_PLANE_FRACTION', 'MIN_ROTATION_DEG', 'MISLABEL_SCATTER', 'Mislabel', 'MlLoss', 'MlNoiseModel', 'MlOptions', 'MlResult', 'ObservabilityReport', 'PN_DEFAULT_LOSS_SCALE', 'PN_OUTLIER_CHI_SQUARE', 'PnInit', 'PnJacobian', 'PnLinearSolver', 'PnLoss', 'PnMultistartOptions', 'PnOptions', 'PnOutcome', 'PnPipelineOptions', 'PnRegistration', 'PnRegistrationOptions', 'PnResult', 'PnWeighting', 'Residuals', 'StreamNoise', 'TranslationMode', 'UNOBSERVABLE_TOLERANCE', 'UnobservableSubspace', 'VarianceComponents', 'WEAK_AXIS_SPREAD_DEG', 'WEAK_PLANE_FRACTION', 'WEAK_ROTATION_DEG', 'WEAK_SECOND_AXIS_FRACTION', 'WEAK_TOLERANCE', 'Warning', 'WarningKind', 'analyze_solution', 'check_consistency', 'check_measurements', 'check_poses', 'compute_residuals', 'deg_to_frobenius', 'find_mislabels', 'format_indices', 'frobenius_to_deg', 'linearize_ml_chain', 'linearize_ml_prior', 'matrix_to_angle_axis', 'matrix_to_quaternion', 'quaternion_to_matrix', 'rotation_angles_deg', 'rotation_vector_to_matrix', 'solve_ax_yb', 'solve_dk', 'solve_dk_batch', 'solve_hand_eye', 'solve_ml', 'solve_pn', 'solve_pn_batch']
 class AxYbMethod:
     """
     Members:
@@ -372,6 +372,73 @@ class Mislabel:
         ...
     @property
     def translation(self) -> float:
+        ...
+class HandEyeOptions:
+    closed_form: AxYbOptions
+    refine: bool
+    def __init__(self) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        ...
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_weight_passes(self) -> int:
+        ...
+    @max_weight_passes.setter
+    def max_weight_passes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+class HandEyeResult:
+    @property
+    def X(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
+        ...
+    @property
+    def Y(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 4]"]:
+        ...
+    @property
+    def converged(self) -> bool:
+        ...
+    @property
+    def covariance(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[12, 12]"]:
+        ...
+    @property
+    def covariance_ok(self) -> bool:
+        ...
+    @property
+    def iterations(self) -> int:
+        ...
+    @property
+    def refined(self) -> bool:
+        ...
+    @property
+    def rotation_noise_deg(self) -> float:
+        ...
+    @property
+    def translation_noise(self) -> float:
+        ...
+class HandEyeOutcome:
+    @property
+    def closed_form(self) -> AxYbReport:
+        ...
+    @property
+    def consistency(self) -> list[GroupConsistency]:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def residuals(self) -> Residuals:
+        ...
+    @property
+    def result(self) -> HandEyeResult:
+        ...
+    @property
+    def solve_time_s(self) -> float:
+        ...
+    @property
+    def warnings(self) -> list[Warning]:
         ...
 class PnLoss:
     """
@@ -1467,6 +1534,10 @@ def solve_dk(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typi
 def solve_dk_batch(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: collections.abc.Sequence[collections.abc.Sequence[str]], options: DkOptions, num_threads: typing.SupportsInt | typing.SupportsIndex) -> list[DkOutcome]:
     """
     solve_dk for each problem of (k, n, 4, 4) stacks (fixed: empty, or one label list per problem) on num_threads std::threads (0: hardware concurrency).
+    """
+def solve_hand_eye(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], options: HandEyeOptions) -> HandEyeOutcome:
+    """
+    Hand-eye A X = Y B: checks, closed form, the data's consistency, the weighted fit, its covariance, residuals, message and warnings.
     """
 def solve_ml(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], fixed: str, X0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Y0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], Z0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 4]"], options: MlOptions = ...) -> MlResult:
     """
