@@ -69,6 +69,16 @@ def _fix(suspect):
     return {"length_scale": dict.fromkeys(streams, float(suspect.detail))}
 
 
+@pytest.mark.parametrize("fault", ["A inverted", "B inverted"])
+def test_an_inverted_stream_is_unusable_at_five_poses_too(fault):
+    """With 5 poses the data's own fit (trimmed to 3) can absorb an inversion; the refined
+    answer then misfits them, and that is unusable."""
+    for seed in range(10):
+        A, B = with_fault(hand_eye_data(5, 0.02, 0.1, seed), fault)
+        verdict = _solve_quietly(A, B).verdict
+        assert not verdict.usable and verdict.codes[0] in ("misfit", "answer_misfit"), seed
+
+
 def test_few_poses_are_a_caution():
     data = hand_eye_data(5, 0.05, 0.2, 3)
     reg = _solve_quietly(data.A, data.B)
@@ -96,3 +106,77 @@ def test_the_command_line_prints_the_verdict_and_strict_fails_an_inverted_log(ca
     assert code == 0 and out.startswith("Verdict: UNUSABLE (misfit")
     code, out, err = run(capsys, *argv, "--strict", "--invert", "serial")
     assert code == 0 and err == "" and out.startswith("Verdict: ok"), err
+
+
+# --- the refined fit (the default) --------------------------------------------
+
+EXACT_DEG, EXACT_MM = 1e-7, 1e-6
+SEEDS = 30
+
+
+def _errors(T, T_true):
+    return np.array(pose_errors(T, T_true))
+
+
+def test_the_refined_fit_is_closer_to_the_truth_than_the_closed_form_on_average():
+    closed, refined = [], []
+    for seed in range(SEEDS):
+        data = hand_eye_data(20, 0.5, 2.0, seed)
+        reg = _solve_quietly(data.A, data.B)
+        assert reg.method == "refined" and reg.converged
+        for key in "XY":
+            truth = getattr(data, key)
+            closed.append(_errors(getattr(reg.closed_form, key), truth))
+            refined.append(_errors(getattr(reg, key), truth))
+    closed, refined = np.mean(closed, axis=0), np.mean(refined, axis=0)
+    assert refined[0] < 0.9 * closed[0] and refined[1] < closed[1], (closed, refined)
+
+
+def test_noise_free_data_are_fitted_exactly():
+    data = hand_eye_data(10, 0.0, 0.0, 5)
+    reg = _solve_quietly(data.A, data.B)
+    for key in "XY":
+        rot, trans = pose_errors(getattr(reg, key), getattr(data, key))
+        assert rot < EXACT_DEG and trans < EXACT_MM, (key, rot, trans)
+
+
+def test_without_refinement_the_answer_is_the_closed_form():
+    data = hand_eye_data(12, 0.1, 0.5, 6)
+    reg = _solve_quietly(data.A, data.B, refine=False)
+    closed = hybridreg.solve_ax_yb(data.A, data.B)
+    assert reg.method == "ax_yb" and reg.iterations == 0
+    np.testing.assert_array_equal(reg.X, closed.X)
+    assert np.all(np.isfinite(reg.rotation_std_deg))
+
+
+def test_the_error_bars_cover_the_truth():
+    """The truth inside the 95 % ellipsoid of X and of Y in most data sets, and the
+    normalised errors of chi-square(6) size (error bars neither too small nor too wide)."""
+    from hybridreg.uncertainty import tangent_error
+    from scipy.stats import chi2
+
+    nees = []
+    for seed in range(3 * SEEDS):
+        data = hand_eye_data(20, 0.1, 0.5, 100 + seed)
+        reg = _solve_quietly(data.A, data.B)
+        for k, key in enumerate("XY"):
+            e = tangent_error(getattr(reg, key), getattr(data, key))
+            block = reg.covariance[6 * k : 6 * k + 6, 6 * k : 6 * k + 6]
+            nees.append(e @ np.linalg.solve(block, e))
+    nees = np.array(nees)
+    assert np.mean(nees <= chi2.ppf(0.95, 6)) > 0.85 and 4.0 < np.mean(nees) < 9.0, (
+        np.mean(nees <= chi2.ppf(0.95, 6)),
+        np.mean(nees),
+    )
+
+
+def test_rotations_about_one_axis_leave_the_answer_undetermined():
+    data = hand_eye_data(10, 0.0, 0.0, 7)
+    axis_z = np.tile(np.eye(4), (10, 1, 1))
+    angles = np.linspace(0.2, 2.0, 10)
+    axis_z[:, 0, 0] = axis_z[:, 1, 1] = np.cos(angles)
+    axis_z[:, 1, 0], axis_z[:, 0, 1] = np.sin(angles), -np.sin(angles)
+    axis_z[:, :3, 3] = np.random.default_rng(7).normal(size=(10, 3)) * 100.0
+    A = data.Y @ axis_z @ np.linalg.inv(data.X)
+    reg = _solve_quietly(A, axis_z)
+    assert "undetermined" in reg.verdict.codes and not reg.verdict.usable

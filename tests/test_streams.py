@@ -426,7 +426,7 @@ def test_a_camera_and_a_robot_log_solve_a_x_equals_y_b(capsys, tmp_path):
     code, out, err = run(capsys, *argv, "--json", out_json, "--strict")
     assert code == 0 and err == "", err
     report = json.loads(out_json.read_text())
-    assert report["method"] == "ax_yb" and "A X = Y B" in out
+    assert report["method"] == "refined" and "A X = Y B" in out
     assert abs(report["association"]["time_offset"]["serial"] - 0.04) < OFFSET_S
     for key in "XY":
         rot, trans = pose_errors(np.array(report[key]["matrix"]), logs.truth[key])

@@ -8,8 +8,9 @@ and B's suspects (:func:`hybridreg.diagnosis.diagnose_hand_eye`).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import Optional
+from typing import Tuple
 
 import numpy as np
 
@@ -17,11 +18,16 @@ from hybridreg import _core
 from hybridreg.diagnosis import diagnose_hand_eye, hand_eye_streams
 from hybridreg.dk import dk_options
 from hybridreg.findings import assess
-from hybridreg.registration import AxYbSolution, ax_yb_solution, emit, warning_texts
-from hybridreg.verdict import Verdict, warn
+from hybridreg.registration import AxYbSolution, ax_yb_solution, emit
+from hybridreg.verdict import Finding, Verdict, warn
 
 # The one lock group of two devices, by name in the findings.
 _GROUP_NAMES = {"C": "the A X = Y B data"}
+_ANSWER_MISFIT_FIX = (
+    "with few poses the data's own fit can absorb a fault: check each stream's frame "
+    "direction, quaternion order, length unit and pairing (docs/faults.md), and measure more "
+    "poses"
+)
 
 
 @dataclass(frozen=True)
@@ -40,13 +46,24 @@ class HandEyeRegistration:
         ``A_i X`` against ``Y B_i``: rotation angle (degrees) and translation
         norm (input length unit).
     method : str
-        ``"ax_yb"``: the closed form (``closed_form.method`` says Li's or Shah's).
+        ``"refined"``: the weighted fit (the default), or ``"ax_yb"``: the
+        closed form (``closed_form.method`` says Li's or Shah's).
     closed_form : AxYbSolution
-        The closed-form solve.
-    rotation_std_deg, translation_std : ndarray, shape (2, 3), optional
+        The closed-form solve, the fit's start.
+    rotation_std_deg, translation_std : ndarray, shape (2, 3)
         Rows X, Y: one standard deviation about each axis of the source frame
         (degrees) and of each translation component (input length unit);
-        None when the analysis failed.
+        NaN when the data do not determine every direction.
+    covariance : ndarray, shape (12, 12)
+        Of ``[phi_X, rho_X, phi_Y, rho_Y]`` in the project's tangent space
+        (rotation vectors right-multiplied, radians; translations added).
+    noise : tuple of float
+        The residuals' noise per component the weights came from: rotation
+        (degrees) and translation (input length unit).
+    converged : bool
+        The fit converged (True for the closed form).
+    iterations : int
+        The fit's steps.
     verdict : Verdict
         ``ok``, or the findings (docs/faults.md), each also a warning.
     message : str
@@ -59,40 +76,87 @@ class HandEyeRegistration:
     translation_residuals: np.ndarray
     method: str
     closed_form: AxYbSolution
-    rotation_std_deg: Optional[np.ndarray]
-    translation_std: Optional[np.ndarray]
+    rotation_std_deg: np.ndarray
+    translation_std: np.ndarray
+    covariance: np.ndarray
+    noise: Tuple[float, float]
+    converged: bool
+    iterations: int
     verdict: Verdict
     message: str
 
+    def __post_init__(self) -> None:
+        for value in vars(self).values():  # results are values: freeze the arrays too
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
 
-def hand_eye_verdict(A, B, consistency, weak=(), converged=True, iterations=0) -> Verdict:
-    """The verdict of a hand-eye answer from the core's checks of its data."""
-    return assess(
+
+def hand_eye_verdict(A, B, outcome) -> Verdict:
+    """The verdict of a hand-eye answer from the core's outcome (its checks of the data,
+    the fit's convergence and covariance, the closed form's warnings)."""
+    kinds = _core.WarningKind
+    weak = [w.message for w in outcome.warnings if w.kind == kinds.hybridreg]
+    gauge = [w.message for w in outcome.warnings if w.kind == kinds.gauge]
+    undetermined = None
+    if gauge or not outcome.result.covariance_ok:
+        undetermined = Finding(
+            "undetermined",
+            "undetermined: "
+            + ("; ".join(gauge) or "the data do not determine every direction of X and Y")
+            + " (no error bars)",
+            "rotate the robot about at least two different axes between poses",
+            True,
+        )
+    verdict = assess(
         A,
         B,
         None,
         given_fixed=None,
-        consistency=consistency,
-        converged=converged,
-        iterations=iterations,
-        weak=list(weak),
+        consistency=outcome.consistency,
+        converged=outcome.result.converged,
+        iterations=outcome.result.iterations,
+        undetermined=undetermined,
+        weak=weak,
         diagnose_groups=lambda groups: diagnose_hand_eye(A, B, consistency=groups),
         group_names=_GROUP_NAMES,
     )
+    # Two devices have no other groups and no outlier screen: an answer that misfits data
+    # which passed their checks means a fault the data's own fit absorbed (few poses).
+    findings = tuple(
+        dataclasses.replace(f, fix=_ANSWER_MISFIT_FIX) if f.code == "answer_misfit" else f
+        for f in verdict.findings
+    )
+    return dataclasses.replace(verdict, findings=findings)
+
+
+def _options(method: str, translation: str, refine: bool):
+    options = _core.HandEyeOptions()
+    options.closed_form = dk_options(method, translation).ax_yb
+    options.refine = bool(refine)
+    return options
 
 
 def solve_hand_eye(
-    A, B, *, method: str = "auto", translation: str = "resolve"
+    A, B, *, refine: bool = True, method: str = "auto", translation: str = "resolve"
 ) -> HandEyeRegistration:
-    """Solve the hand-eye problem ``A_i X = Y B_i``, with error bars and a verdict.
+    """Solve the hand-eye problem ``A_i X = Y B_i``: the closed form refined by a weighted
+    fit, with error bars and a verdict.
+
+    The fit (on Ceres, in the core) minimises the rotation-vector and translation
+    residuals of ``A_i X`` against ``Y B_i``, the rotation rows weighted by
+    1 / sigma_rot and the translation rows by 1 / sigma_trans, both estimated
+    from the residuals (re-estimated until they settle); the error bars are its
+    first-order covariance.
 
     Parameters
     ----------
     A, B : array_like, shape (n, 4, 4)
         Measured rigid transforms, n >= 3: ``A_i`` marker -> tracker (target
         -> camera), ``B_i`` flange -> robot base.
+    refine : bool
+        False: the closed form alone (its error bars from the same weights).
     method, translation
-        The closed form, see :func:`hybridreg.solve_ax_yb`.
+        The closed form that starts the fit, see :func:`hybridreg.solve_ax_yb`.
 
     Returns
     -------
@@ -106,28 +170,28 @@ def solve_hand_eye(
     ValueError
         For invalid input, or when the closed form finds neither method reliable.
     """
-    from hybridreg.uncertainty import hand_eye_error_bars
-
     poses = hand_eye_streams(A, B)
-    A, B, identities = poses["A"], poses["B"], poses["C"]
-    outcome = _core.solve_ax_yb(A, B, dk_options(method, translation).ax_yb)
+    A, B = poses["A"], poses["B"]
+    outcome = _core.solve_hand_eye(A, B, _options(method, translation, refine))
     emit(outcome.warnings, stacklevel=2)
-    closed_form = ax_yb_solution(outcome.report)
-    consistency, _ = _core.check_consistency(A, B, identities, ["C"] * len(A))
-    residuals = _core.compute_residuals(A, B, identities, closed_form.X, closed_form.Y, np.eye(4))
-    bars = hand_eye_error_bars(A, B, closed_form.X, closed_form.Y)
-    verdict = hand_eye_verdict(A, B, consistency, weak=warning_texts(outcome.warnings))
-    result = HandEyeRegistration(
-        X=np.array(closed_form.X),
-        Y=np.array(closed_form.Y),
-        rotation_residuals_deg=np.asarray(residuals.rotation_deg),
-        translation_residuals=np.asarray(residuals.translation),
-        method="ax_yb",
-        closed_form=closed_form,
-        rotation_std_deg=None if bars is None else bars.rotation_std_deg,
-        translation_std=None if bars is None else bars.translation_std,
+    result = outcome.result
+    verdict = hand_eye_verdict(A, B, outcome)
+    std = np.sqrt(np.diag(result.covariance)).reshape(2, 2, 3)  # X, Y; rotation, translation
+    registration = HandEyeRegistration(
+        X=np.array(result.X),
+        Y=np.array(result.Y),
+        rotation_residuals_deg=np.array(outcome.residuals.rotation_deg),
+        translation_residuals=np.array(outcome.residuals.translation),
+        method="refined" if result.refined else "ax_yb",
+        closed_form=ax_yb_solution(outcome.closed_form),
+        rotation_std_deg=np.degrees(std[:, 0]),
+        translation_std=std[:, 1],
+        covariance=np.array(result.covariance),
+        noise=(result.rotation_noise_deg, result.translation_noise),
+        converged=result.converged,
+        iterations=result.iterations,
         verdict=verdict,
-        message=closed_form.message,
+        message=outcome.message,
     )
     warn(verdict, stacklevel=2)
-    return result
+    return registration

@@ -408,24 +408,3 @@ def error_bars(registration, A, B, C) -> Optional[ErrorBars]:
     except ValueError:
         return None
     return ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)
-
-
-def hand_eye_error_bars(A, B, X, Y) -> Optional[ErrorBars]:
-    """Rows X, Y of the error bars of a hand-eye answer ``A_i X = Y B_i``, or None.
-
-    From the analysis of the hybrid model with the missing transforms the
-    identity, once per unknown: Y from ``A X = Y B Z`` (C = I), X from
-    ``A X = Y Z C`` (the robot as C, B = I); in each the other unknown shares
-    a gauge with Z and is not reported from it.
-    """
-    identities, identity = np.tile(np.eye(4), (len(A), 1, 1)), np.eye(4)
-    try:
-        with warnings.catch_warnings():  # the gauge it reports is the missing Z's
-            warnings.simplefilter("ignore")
-            of_y = analyze_solution(A, B, identities, X, Y, identity)  # A X = Y B Z, C = I
-            of_x = analyze_solution(A, identities, B, X, Y, identity)  # A X = Y Z C, B = I
-    except ValueError:
-        return None
-    rotation = np.vstack([of_x.rotation_std_deg[0], of_y.rotation_std_deg[1]])
-    translation = np.vstack([of_x.translation_std[0], of_y.translation_std[1]])
-    return ErrorBars(rotation, translation)

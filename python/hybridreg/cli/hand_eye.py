@@ -37,7 +37,7 @@ def _check_options(args) -> None:
         if getattr(args, name, None) is not None:
             raise ValueError(
                 f"{option_flag(name)} applies to three devices (--parallel); two logs are "
-                "solved by the closed-form AX = YB"
+                "solved by the hand-eye fit of A X = Y B"
             )
 
 
@@ -46,7 +46,6 @@ def _report(data, reg, found) -> Dict[str, Any]:
 
     rot_deg = reg.rotation_residuals_deg
     trans = reg.translation_residuals
-    bars = reg if reg.rotation_std_deg is not None else None
     report = {
         "input": os.path.abspath(data.path),
         "n": len(data),
@@ -55,8 +54,8 @@ def _report(data, reg, found) -> Dict[str, Any]:
         "ax_yb_method": reg.closed_form.method,
         "verdict": _verdict_summary(found),
         "length_unit": data.length_unit,
-        "X": _pose_summary(reg.X, bars, 0),
-        "Y": _pose_summary(reg.Y, bars, 1),
+        "X": _pose_summary(reg.X, reg, 0),  # reg's error bars: rows X, Y
+        "Y": _pose_summary(reg.Y, reg, 1),
         "residuals": {
             "rotation_deg": rot_deg,
             "translation": trans,
@@ -69,8 +68,10 @@ def _report(data, reg, found) -> Dict[str, Any]:
         "warnings": [str(f) for f in found],
         "association": association_report(data),
     }
-    if bars is not None:
-        report["error_bars"] = {"from": "analysis at the AX = YB answer (indicative)"}
+    report["error_bars"] = {"from": "the weighted fit's covariance"}
+    report["noise"] = {"rotation_deg": reg.noise[0], "translation": reg.noise[1]}
+    report["converged"] = reg.converged
+    report["iterations"] = reg.iterations
     return to_jsonable(report)
 
 
@@ -81,7 +82,14 @@ def _format(report: Dict[str, Any]) -> str:
     lines = [
         _verdict_line(report["verdict"]),
         f"{report['input']}: {report['n']} measurements; two devices, A X = Y B (hand-eye)",
-        f"Method: AX = YB closed form ({report['ax_yb_method']})",
+        f"Method: AX = YB closed form ({report['ax_yb_method']})"
+        + (
+            f", refined by the weighted fit ({report['iterations']} steps"
+            + ("" if report["converged"] else ", NOT converged")
+            + ")"
+            if report["method"] == "refined"
+            else ""
+        ),
     ]
     names = {"X": "X: flange -> marker (camera)", "Y": "Y: robot base -> tracker (world)"}
     for key, title in names.items():
@@ -89,12 +97,15 @@ def _format(report: Dict[str, Any]) -> str:
         lines.append(title)
         lines.extend("    " + "  ".join(f"{v:12.6f}" for v in row) for row in pose["matrix"])
         bars = pose.get("translation_std")
+        bars = bars if bars and None not in bars else None  # None: not determined
         shown = ", ".join(
             f"{axis} {value:.6f}" + (f" ± {bar:.2g}" if bars else "")
             for axis, value, bar in zip("xyz", pose["translation"], bars or [0, 0, 0])
         )
         lines.append(f"    translation ({unit})  {shown}")
-        if pose.get("rotation_std_deg"):
+        if bars is None:
+            lines.append("    no error bars: the data do not determine every direction")
+        elif None not in pose["rotation_std_deg"]:
             spread = ", ".join(f"{v:.2g}" for v in pose["rotation_std_deg"])
             lines.append(f"    rotation ± ({spread}) deg about the source frame's x, y, z")
     summary = report["residuals"]["summary"]

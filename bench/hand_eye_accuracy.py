@@ -1,0 +1,97 @@
+"""Hand-eye A X = Y B: the refined fit against the closed form, and its error bars' coverage.
+
+    .venv/bin/python bench/hand_eye_accuracy.py [--trials 200]
+
+Clean simulated hand-eye data (tests/hand_eye_data.py) with noise on both
+streams, 10, 20 and 40 poses. Per setting: the median rotation (deg) and
+translation (mm) errors of X and Y against the truth for the closed form
+(hybridreg.solve_ax_yb, the fit's start) and the refined fit
+(hybridreg.solve_hand_eye, the default), their ratio, and the share of data
+sets where the truth lies inside the refined answer's 95 % ellipsoid
+(NEES = e^T P^-1 e <= chi2(6).ppf(0.95) for X and for Y, e the tangent error),
+with the share expected when the sigmas are estimated from nu = 3 n - 6
+degrees of freedom (NEES ~ 6 F(6, nu)), as bench/covariance_check.py gives it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+
+import hybridreg
+import numpy as np
+from hybridreg.uncertainty import tangent_error
+from scipy.stats import chi2, f
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+from hand_eye_data import hand_eye_data  # noqa: E402
+
+NOISES = {"0.1deg/0.5mm": (0.1, 0.5), "0.5deg/2mm": (0.5, 2.0), "0.02deg/2mm": (0.02, 2.0)}
+SIZES = (10, 20, 40)
+LIMIT = chi2.ppf(0.95, 6)
+
+
+def errors(T, T_true):
+    e = tangent_error(T, T_true)
+    return np.degrees(np.linalg.norm(e[:3])), np.linalg.norm(e[3:])
+
+
+def expected(n: int) -> float:
+    return 100.0 * float(f.cdf(LIMIT / 6.0, 6, 3 * n - 6))
+
+
+def trial(n, deg, mm, seed):
+    data = hand_eye_data(n, deg, mm, seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        closed = hybridreg.solve_ax_yb(data.A, data.B)
+        refined = hybridreg.solve_hand_eye(data.A, data.B)
+    row = {}
+    for k, key in enumerate("XY"):
+        truth = getattr(data, key)
+        row[f"closed {key}"] = errors(getattr(closed, key), truth)
+        row[f"refined {key}"] = errors(getattr(refined, key), truth)
+        e = tangent_error(getattr(refined, key), truth)
+        block = refined.covariance[6 * k : 6 * k + 6, 6 * k : 6 * k + 6]
+        row[f"nees {key}"] = float(e @ np.linalg.solve(block, e))
+    row["converged"] = refined.converged
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=200)
+    args = parser.parse_args()
+    print(f"{args.trials} data sets per setting; median errors deg / mm; refined/closed ratios")
+    print(
+        f"{'noise':>13} {'n':>3} {'closed X':>15} {'refined X':>15} {'ratio':>11} "
+        f"{'closed Y':>15} {'refined Y':>15} {'ratio':>11} {'cover X':>8} {'cover Y':>8} "
+        f"{'expected':>8}"
+    )
+    for label, (deg, mm) in NOISES.items():
+        for n in SIZES:
+            rows = [trial(n, deg, mm, seed) for seed in range(args.trials)]
+            cells = []
+            for key in "XY":
+                closed = np.median([r[f"closed {key}"] for r in rows], axis=0)
+                refined = np.median([r[f"refined {key}"] for r in rows], axis=0)
+                ratio = refined / closed
+                cells += [
+                    f"{closed[0]:6.3f} / {closed[1]:6.3f}",
+                    f"{refined[0]:6.3f} / {refined[1]:6.3f}",
+                    f"{ratio[0]:4.2f} / {ratio[1]:4.2f}",
+                ]
+            cover = [100.0 * np.mean([r[f"nees {key}"] <= LIMIT for r in rows]) for key in "XY"]
+            converged = sum(r["converged"] for r in rows)
+            print(
+                f"{label:>13} {n:>3} "
+                + " ".join(f"{c:>15}" if i % 3 != 2 else f"{c:>11}" for i, c in enumerate(cells))
+                + f" {cover[0]:7.1f}% {cover[1]:7.1f}% {expected(n):7.1f}%"
+                + ("" if converged == len(rows) else f"  converged {converged}/{len(rows)}")
+            )
+
+
+if __name__ == "__main__":
+    main()
