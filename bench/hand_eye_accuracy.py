@@ -11,6 +11,7 @@ sets where the truth lies inside the refined answer's 95 % ellipsoid
 (NEES = e^T P^-1 e <= chi2(6).ppf(0.95) for X and for Y, e the tangent error),
 with the share expected when the sigmas are estimated from nu = 3 n - 6
 degrees of freedom (NEES ~ 6 F(6, nu)), as bench/covariance_check.py gives it.
+Last, the median time of one solve at 20 poses, each of the two, in one run.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 import warnings
 
 import hybridreg
@@ -91,6 +93,28 @@ def main() -> None:
                 + f" {cover[0]:7.1f}% {cover[1]:7.1f}% {expected(n):7.1f}%"
                 + ("" if converged == len(rows) else f"  converged {converged}/{len(rows)}")
             )
+    timing()
+
+
+def median_time(solve, repeats: int = 200) -> float:
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        solve()
+        times.append(time.perf_counter() - began)
+    return float(np.median(times))
+
+
+def timing() -> None:
+    data = hand_eye_data(20, 0.1, 0.5, 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        closed = median_time(lambda: hybridreg.solve_ax_yb(data.A, data.B))
+        refined = median_time(lambda: hybridreg.solve_hand_eye(data.A, data.B))
+    print(
+        f"20 poses, median of 200: solve_ax_yb {1e6 * closed:.0f} us, solve_hand_eye "
+        f"{1e6 * refined:.0f} us ({refined / closed:.1f}x)"
+    )
 
 
 if __name__ == "__main__":

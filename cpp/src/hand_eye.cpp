@@ -15,6 +15,8 @@
 #include <memory>
 #include <sstream>
 
+#include <Eigen/Eigenvalues>
+
 #include "hybridreg/groups.hpp"
 #include "hybridreg/interrupt.hpp"
 #include "hybridreg/model.hpp"
@@ -29,6 +31,9 @@ constexpr int kUnknownsPerPart = 6;  // rotations of X and Y; translations of X 
 // weights of noise-free data stay finite.
 constexpr double kMinRotationNoise = 1e-10;
 constexpr double kMinTranslationNoiseFraction = 1e-10;
+// Directions of the normal matrix weaker than this, relative to its strongest, are not
+// determined (ceres::Covariance's default min_reciprocal_condition_number).
+constexpr double kMinReciprocalCondition = 1e-14;
 
 // One measurement's residual: MinimalResidual6 of the chain A X = Y B (Z =
 // C = I), rotation rows times w_rot, translation rows times w_trans.
@@ -144,19 +149,27 @@ Fit FitWeighted(const Poses& A, const Poses& B, double w_rot, double w_trans, in
     fit.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
   }
   if (!with_covariance) return fit;
-  ceres::Covariance::Options covariance_options;
-  covariance_options.algorithm_type = ceres::DENSE_SVD;
-  ceres::Covariance covariance(covariance_options);
-  const std::vector<const double*> order = {blocks->q_x.data(), blocks->t_x.data(),
-                                            blocks->q_y.data(), blocks->t_y.data()};
-  std::vector<std::pair<const double*, const double*>> pairs;
-  for (const double* a : order) {
-    for (const double* b : order) pairs.emplace_back(a, b);
+  // (J^T J)^-1 of the whitened residuals from Problem::Evaluate's tangent-space Jacobian:
+  // ceres::Covariance gave the same matrix but took ~1.3 ms at 20 poses, 80x the closed form.
+  std::vector<double*> order = {blocks->q_x.data(), blocks->t_x.data(), blocks->q_y.data(),
+                                blocks->t_y.data()};
+  ceres::Problem::EvaluateOptions evaluate;
+  evaluate.parameter_blocks = order;
+  ceres::CRSMatrix crs;
+  problem.Evaluate(evaluate, nullptr, nullptr, nullptr, &crs);
+  Eigen::Matrix<double, Eigen::Dynamic, 12> jacobian =
+      Eigen::Matrix<double, Eigen::Dynamic, 12>::Zero(crs.num_rows, 12);
+  for (int row = 0; row < crs.num_rows; ++row) {
+    for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k)
+      jacobian(row, crs.cols[k]) = crs.values[k];
   }
-  if (covariance.Compute(pairs, &problem)) {
-    Eigen::Matrix<double, 12, 12, Eigen::RowMajor> matrix;
-    fit.covariance_ok = covariance.GetCovarianceMatrixInTangentSpace(order, matrix.data());
-    fit.covariance = matrix;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> normal(jacobian.transpose() *
+                                                                            jacobian);
+  const Eigen::Matrix<double, 12, 1> values = normal.eigenvalues();  // ascending
+  fit.covariance_ok = values(0) > kMinReciprocalCondition * values(11);
+  if (fit.covariance_ok) {
+    fit.covariance = normal.eigenvectors() * values.cwiseInverse().asDiagonal() *
+                     normal.eigenvectors().transpose();
   }
   return fit;
 }
