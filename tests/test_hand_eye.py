@@ -180,3 +180,46 @@ def test_rotations_about_one_axis_leave_the_answer_undetermined():
     A = data.Y @ axis_z @ np.linalg.inv(data.X)
     reg = _solve_quietly(A, axis_z)
     assert "undetermined" in reg.verdict.codes and not reg.verdict.usable
+
+
+def _residuals(A, B, X, Y):
+    """NumPy (SciPy) residuals of A X = Y B: rotation vectors, flange frame; translations."""
+    from scipy.spatial.transform import Rotation
+
+    lhs, rhs = A @ X, Y @ B
+    rotation = Rotation.from_matrix(np.swapaxes(rhs[:, :3, :3], 1, 2) @ lhs[:, :3, :3])
+    return rotation.as_rotvec(), lhs[:, :3, 3] - rhs[:, :3, 3]
+
+
+def _moved(T, step):
+    from scipy.spatial.transform import Rotation
+
+    out = T.copy()
+    out[:3, :3] = T[:3, :3] @ Rotation.from_rotvec(step[:3]).as_matrix()
+    out[:3, 3] += step[3:]
+    return out
+
+
+def test_the_fit_minimises_its_weighted_cost_with_the_noise_it_reports():
+    """Against a NumPy cost: the reported noise is the residuals' RMS over 3 n - 6, and one
+    standard deviation along any tangent direction of X or Y raises the weighted cost."""
+    n = 15
+    data = hand_eye_data(n, 0.3, 1.0, 8)
+    reg = _solve_quietly(data.A, data.B)
+    rotation, translation = _residuals(data.A, data.B, reg.X, reg.Y)
+    dof = 3 * n - 6
+    np.testing.assert_allclose(np.degrees(np.sqrt(np.sum(rotation**2) / dof)), reg.noise[0])
+    np.testing.assert_allclose(np.sqrt(np.sum(translation**2) / dof), reg.noise[1])
+    sigma_rot, sigma_trans = np.radians(reg.noise[0]), reg.noise[1]
+
+    def cost(X, Y):
+        r, t = _residuals(data.A, data.B, X, Y)
+        return np.sum(r**2) / sigma_rot**2 + np.sum(t**2) / sigma_trans**2
+
+    best = cost(reg.X, reg.Y)
+    for k in range(12):
+        for sign in (1.0, -1.0):
+            step = np.zeros(12)
+            step[k] = sign * np.sqrt(reg.covariance[k, k])
+            X, Y = _moved(reg.X, step[:6]), _moved(reg.Y, step[6:])
+            assert cost(X, Y) > best, (k, sign)
