@@ -198,6 +198,26 @@ def _log_cases(folder: str):
         moving.truth,
         ["misfit"],
     )
+    # Two devices (hand-eye, A X = Y B): a camera and a robot arm, the robot's clock 40 ms off.
+    camera = make_continuous_logs(23, offsets=(0.04,), hand_eye=True)
+    truth = {k: camera.truth[k] for k in "XY"}
+    for name, stream, fault, words in (
+        ("clean control", None, None, []),
+        ("robot log inverted", "serial", invert, ["serial", "inverted"]),
+        ("camera written w, x, y, z", "tracker", "order", ["tracker", "quaternions read as"]),
+        ("camera in mm", "tracker", "mm", ["tracker", "lengths multiplied by 0.001"]),
+    ):
+        poses = dict(camera.poses)
+        if fault == "order":
+            poses[stream] = reorder_quaternions(poses[stream], "wxyz")
+        elif fault == "mm":
+            poses[stream] = scale_lengths(poses[stream], 1000.0)
+        elif fault is not None:
+            poses[stream] = fault(poses[stream])
+        faulty = type(camera)(camera.times, poses, camera.truth, camera.offsets, 0)
+        folder_of = base / f"hand_eye_{len(name)}_{stream}"
+        folder_of.mkdir()
+        yield f"hand-eye logs: {name}", write_continuous(folder_of, faulty), [], truth, words
 
 
 def log_suite(folder: str) -> int:
@@ -207,8 +227,15 @@ def log_suite(folder: str) -> int:
         if os.path.exists(out_json):
             os.remove(out_json)
         options = ["--tracker", paths["tracker"], "--serial", paths["serial"]]
-        options += ["--parallel", paths["parallel"], "--method", "dk", *extra]
+        if "parallel" in paths:
+            options += ["--parallel", paths["parallel"], "--method", "dk"]
+        options += extra
         code, _, err = run_cli("solve", *options, "--strict", "--json", out_json)
+        fix = fix_of(err) if code != 0 and "parallel" not in paths else None
+        if fix is not None:  # two devices: the fix they name must give the truth
+            named = bool(words) and all(w.lower() in err.lower() for w in words)
+            code, _, err = run_cli("solve", *options, *fix, "--strict", "--json", out_json)
+            words = [] if named else ["(the fault was not named)"]
         if code == 0:
             report = json.load(open(out_json))
             worst = [
@@ -230,11 +257,15 @@ def log_suite(folder: str) -> int:
                     ),
                     1000 * np.linalg.norm(np.array(report[k]["matrix"])[:3, 3] - truth[k][:3, 3]),
                 )
-                for k in "XYZ"
+                for k in truth
             ]
             deg, mm = max(w[0] for w in worst), max(w[1] for w in worst)
             good = not words and deg < MAX_DEG and mm < MAX_MM
             outcome = f"answered: {deg:.3f} deg, {mm:.3f} mm"
+            if fix is not None:
+                outcome = (
+                    f"flagged, naming the stream and the fault; with {' '.join(fix)}, {outcome}"
+                )
         else:
             good = bool(words) and all(w.lower() in err.lower() for w in words)
             outcome = "flagged, naming " + ("the stream and the fault" if good else "NOT it")

@@ -27,14 +27,15 @@ KINDS = {"inverted": "inverted", "xyzw": "quaternion_order", "metres": "length_u
 
 
 def named(fault: str, suspect) -> bool:
-    """The diagnosis names the stream and the fault (for a length unit either stream: two
-    streams alone cannot tell which one is in the other unit)."""
+    """The diagnosis names the fault and the stream, first or as the other stream's same
+    fault (two streams alone cannot tell which one is in the other unit or inverted)."""
     if suspect is None:
         return False
     if fault == "paired +1":
         return suspect.fault == "pairing"
     stream, kind = fault.split()
-    return suspect.fault == KINDS[kind] and (kind == "metres" or suspect.stream == stream)
+    streams = {suspect.stream, suspect.or_instead.split(" ")[-1].split("=")[0]}
+    return suspect.fault == KINDS[kind] and stream in streams
 
 
 def solve(A, B):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import hybridreg
@@ -9,13 +10,16 @@ import numpy as np
 import pytest
 from conftest import pose_errors, run
 from hand_eye_data import FAULTS, hand_eye_data, with_fault
+from hybridreg.diagnosis import invert
 from stream_data import tum_lines
 
+# Continuous logs: the clock offset within 2 ms (issue 23), X and Y within 0.02 deg / 0.2 mm.
+OFFSET_S, LOG_ERROR_DEG, LOG_ERROR_M = 0.002, 0.02, 0.0002
 # Worst errors of X and Y at 20 poses with 0.1 deg / 0.5 mm on both streams.
 MAX_ERROR_DEG, MAX_ERROR_MM = 0.5, 5.0
 EXPECTED = {  # fault -> (stream named, fault named)
-    "A inverted": ("A", "inverted"),
-    "B inverted": ("B", "inverted"),
+    "A inverted": ("AB", "inverted"),  # A^-1 Y = X B: either stream, X and Y swapped
+    "B inverted": ("AB", "inverted"),
     "A xyzw": ("A", "quaternion_order"),
     "B xyzw": ("B", "quaternion_order"),
     "A metres": ("AB", "length_unit"),  # either stream can be in the other unit
@@ -49,8 +53,9 @@ def test_each_fault_is_unusable_and_names_the_stream(fault):
     suspect = reg.verdict.diagnosis.suspect
     streams, kind = EXPECTED[fault]
     assert suspect.fault == kind and suspect.stream in streams, suspect
-    if kind == "length_unit":  # both explanations are named
-        assert suspect.or_instead.startswith("--length-scale ")
+    if kind in ("length_unit", "inverted"):  # both explanations are named
+        assert suspect.or_instead.startswith(suspect.fix.split()[0])
+        assert fault[0] in suspect.fix + suspect.or_instead
     # The fix it names makes the data fit again (a pairing only its author can mend).
     if kind != "pairing":
         fixed = hybridreg.correct(A, B, np.tile(np.eye(4), (len(A), 1, 1)), **_fix(suspect))
@@ -106,6 +111,29 @@ def test_the_command_line_prints_the_verdict_and_strict_fails_an_inverted_log(ca
     assert code == 0 and out.startswith("Verdict: UNUSABLE (misfit")
     code, out, err = run(capsys, *argv, "--strict", "--invert", "serial")
     assert code == 0 and err == "" and out.startswith("Verdict: ok"), err
+
+
+def test_a_fault_in_a_continuous_log_is_named_and_its_fix_applies_before_the_offset(
+    capsys, tmp_path
+):
+    """The clock offset estimated on an inverted robot log is off; the diagnosis reads the
+    logs again with each suspect applied, and --invert fixes the log before pairing, so the
+    offset and the answer come out right."""
+    from stream_data import make_continuous_logs, write_continuous
+
+    logs = make_continuous_logs(23, offsets=(0.04,), hand_eye=True, duration_s=12.0)
+    poses = {**logs.poses, "serial": invert(logs.poses["serial"])}
+    paths = write_continuous(tmp_path, type(logs)(logs.times, poses, logs.truth, logs.offsets, 0))
+    argv = ["solve", "--tracker", paths["tracker"], "--serial", paths["serial"], "--strict"]
+    code, out, err = run(capsys, *argv)
+    assert code == 3 and "fits when inverted" in err and "--invert B" in err, err
+    code, out, err = run(capsys, *argv, "--invert", "serial", "--json", tmp_path / "out.json")
+    assert code == 0, err
+    report = json.loads((tmp_path / "out.json").read_text())
+    assert abs(report["association"]["time_offset"]["serial"] - 0.04) < OFFSET_S
+    for key in "XY":
+        rot, trans = pose_errors(np.array(report[key]["matrix"]), logs.truth[key])
+        assert rot < LOG_ERROR_DEG and trans < LOG_ERROR_M, (key, rot, trans)
 
 
 # --- the refined fit (the default) --------------------------------------------

@@ -92,26 +92,47 @@ def correct(
     read_as to the order they were read in (default wxyz). Lengths are
     multiplied by length_scale's factor, then streams are inverted.
     """
-    poses = {s: as_array(s, T).copy() for s, T in zip(STREAMS, (A, B, C))}
-    read = dict(read_as or {})
+    fix = stream_corrections(invert_streams, quat_order, read_as, length_scale)
+    A, B, C = (fix(s, as_array(s, T)) for s, T in zip(STREAMS, (A, B, C)))
+    return A, B, C
+
+
+def stream_corrections(
+    invert_streams: Sequence[str] = (),
+    quat_order: Optional[Mapping[str, str]] = None,
+    read_as: Optional[Mapping[str, str]] = None,
+    length_scale: Optional[Mapping[str, float]] = None,
+) -> Callable[[str, np.ndarray], np.ndarray]:
+    """:func:`correct`'s fixes as a function (stream 'A', 'B' or 'C', poses) -> fixed poses,
+    for one stream at a time (``load_streams(fix_poses=...)`` applies it to each log before
+    its readings are paired). The arguments are checked here."""
+    read = {stream_of(k): v for k, v in (read_as or {}).items()}
+    orders = {}
     for name, order in (quat_order or {}).items():
         stream = stream_of(name)
         if order not in QUAT_ORDERS:
             raise ValueError(f"quaternion order of {stream}: expected wxyz or xyzw, got {order!r}")
-        was = read.get(stream, "wxyz")
-        if order != was:
-            poses[stream] = reorder_quaternions(poses[stream], was)
+        orders[stream] = order
+    scales = {}
     for name, factor in (length_scale or {}).items():
         stream = stream_of(name)
         if not (np.isfinite(factor) and factor > 0):
             raise ValueError(
                 f"length scale of {stream}: expected a positive factor, got {factor!r}"
             )
-        poses[stream] = scale_lengths(poses[stream], float(factor))
-    for name in invert_streams:
-        stream = stream_of(name)
-        poses[stream] = invert(poses[stream])
-    return poses["A"], poses["B"], poses["C"]
+        scales[stream] = float(factor)
+    inverted = {stream_of(name) for name in invert_streams}
+
+    def fix(stream: str, T: np.ndarray) -> np.ndarray:
+        T = T.copy()
+        was = read.get(stream, "wxyz")
+        if orders.get(stream, was) != was:
+            T = reorder_quaternions(T, was)
+        if stream in scales:
+            T = scale_lengths(T, scales[stream])
+        return invert(T) if stream in inverted else T
+
+    return fix
 
 
 def _snap(factor: float) -> float:
@@ -159,8 +180,9 @@ class Suspect:
     fix: str
     still_failing: Tuple[str, ...] = ()
     fit: str = "a D-K fit"  # whose residuals before and after are
-    # Another stream's length unit that explains the data as well (two streams
-    # alone cannot tell which one is in the other unit): its CLI fix.
+    # The same fault of another stream that explains the data as well: its CLI
+    # fix. Two streams alone cannot tell which one is in the other unit, nor
+    # which one is inverted (A^-1 Y = X B: X and Y swap roles).
     or_instead: str = ""
 
     def advice(self) -> str:
@@ -200,9 +222,12 @@ class Suspect:
             f"{self.after[0]:.3g} deg and {self.after[1]:.3g} input length unit"
         )
         if self.or_instead:
+            which = {
+                "length_unit": "is in the other unit; the logs' declared units can",
+                "inverted": "is inverted; with the other one inverted X and Y swap roles",
+            }[self.fault]
             text += (
-                f" (or {self.or_instead}: the checks cannot tell which of the two streams is "
-                "in the other unit; the logs' declared units can)"
+                f" (or {self.or_instead}: the checks cannot tell which of the two streams {which})"
             )
         if self.still_failing:
             groups = ", ".join(f"'{g}'" for g in self.still_failing)
@@ -356,12 +381,14 @@ def diagnose_hand_eye(
         labels,
         read_as or {},
         ("A", "B"),
-        _ax_yb_medians,
+        ax_yb_medians,
         "an AX = YB fit",
     )
 
 
-def _ax_yb_medians(A, B, C, fixed) -> Tuple[float, float]:
+def ax_yb_medians(A, B, C, fixed) -> Tuple[float, float]:
+    """Median rotation (deg) and translation residual of the closed-form AX = YB fit (C, fixed:
+    unused, as D-K's medians take them)."""
     try:
         outcome = _core.solve_ax_yb(A, B, _core.AxYbOptions())
     except ValueError:
@@ -418,9 +445,9 @@ def _diagnose(
         )
     explained.sort(key=lambda pair: pair[0])
     suspect = explained[0][1] if explained else None
-    if suspect is not None and suspect.fault == "length_unit":
+    if suspect is not None and suspect.fault in ("length_unit", "inverted"):
         rank = explained[0][0][:2]
-        ties = [s for r, s in explained[1:] if r[:2] == rank and s.fault == "length_unit"]
+        ties = [s for r, s in explained[1:] if r[:2] == rank and s.fault == suspect.fault]
         others = [s.fix for s in ties if s.stream != suspect.stream]
         if others:
             suspect = dataclasses.replace(suspect, or_instead=others[0])

@@ -10,16 +10,23 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 
 from hybridreg import _core
-from hybridreg.diagnosis import diagnose_hand_eye, hand_eye_streams
+from hybridreg.diagnosis import (
+    QUAT_ORDERS,
+    Suspect,
+    ax_yb_medians,
+    diagnose_hand_eye,
+    hand_eye_streams,
+    stream_corrections,
+)
 from hybridreg.dk import dk_options
 from hybridreg.findings import assess
 from hybridreg.registration import AxYbSolution, ax_yb_solution, emit
-from hybridreg.verdict import Finding, Verdict, warn
+from hybridreg.verdict import Finding, Verdict, group_consistency, warn
 
 # The one lock group of two devices, by name in the findings.
 _GROUP_NAMES = {"C": "the A X = Y B data"}
@@ -195,3 +202,57 @@ def solve_hand_eye(
     )
     warn(verdict, stacklevel=2)
     return registration
+
+
+def diagnose_hand_eye_logs(load, data, read_as) -> Optional[Suspect]:
+    """The fault of a camera or robot log that explains data whose clock offset was estimated.
+
+    The offset's fine step minimises the AX = YB misfit, so on a faulty log it
+    lands off the true offset, and the fixed data, still paired at that
+    offset, fail the checks too. Here each stream's suspect (inverted, the
+    other quaternion order) is applied to its log before pairing:
+    ``load(fix_poses)`` reads the logs again with ``fix_poses`` (see
+    :func:`hybridreg.load_streams`), so the offset is estimated from the
+    fixed logs. ``data``: the dataset as loaded; ``read_as``: per stream, the
+    quaternion order its log is read in. Of the suspects after which the
+    checks pass, the one with the smallest residuals is returned (naming the
+    other stream's inversion too when that passes as well), None when none does.
+    """
+    before = _medians(data.A, data.B)
+    explained = []
+    for stream in ("A", "B"):
+        was = read_as.get(stream, "wxyz")
+        other = QUAT_ORDERS[1 - QUAT_ORDERS.index(was)]
+        for fault, detail, fix, option in (
+            ("inverted", "", stream_corrections([stream]), f"--invert {stream}"),
+            (
+                "quaternion_order",
+                other,
+                stream_corrections(quat_order={stream: other}, read_as=read_as),
+                f"--quat-order {stream}={other}",
+            ),
+        ):
+            try:
+                fixed = load(fix)
+            except ValueError:
+                continue
+            poses = hand_eye_streams(fixed.A, fixed.B)
+            groups, _ = _core.check_consistency(
+                poses["A"], poses["B"], poses["C"], ["C"] * len(fixed.A)
+            )
+            if all(g.ok for g in group_consistency(groups)):
+                after = _medians(fixed.A, fixed.B)
+                fit = "an AX = YB fit, the clock offset re-estimated,"
+                suspect = Suspect(stream, fault, detail, before, after, option, (), fit)
+                explained.append(((after[1], after[0]), suspect))
+    if not explained:
+        return None
+    explained.sort(key=lambda pair: pair[0])
+    suspect = explained[0][1]
+    others = [s.fix for _, s in explained[1:] if s.fault == suspect.fault == "inverted"]
+    return dataclasses.replace(suspect, or_instead=others[0]) if others else suspect
+
+
+def _medians(A, B) -> Tuple[float, float]:
+    poses = hand_eye_streams(A, B)
+    return ax_yb_medians(poses["A"], poses["B"], poses["C"], None)

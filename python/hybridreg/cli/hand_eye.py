@@ -124,6 +124,30 @@ def _format(report: Dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _with_log_diagnosis(args, loaded, reg, found):
+    """A misfit that no suspect explains, on logs whose clock offset was estimated: the
+    suspects tried on the logs before pairing (hybridreg.hand_eye.diagnose_hand_eye_logs)."""
+    from hybridreg.cli.inputs import reload_logs
+    from hybridreg.hand_eye import diagnose_hand_eye_logs
+    from hybridreg.verdict import Finding
+
+    diagnosis = reg.verdict.diagnosis
+    estimated = "estimated" in getattr(loaded.data, "time_offset_how", {}).values()
+    if diagnosis is None or diagnosis.suspect is not None or not estimated:
+        return found
+    suspect = diagnose_hand_eye_logs(
+        lambda fix: reload_logs(args, fix), loaded.data, loaded.read_as
+    )
+    if suspect is None:
+        return found
+    return [
+        Finding("misfit", f"{f.message}. {suspect.description()}", suspect.advice(), True)
+        if f.code == "misfit"
+        else f
+        for f in found
+    ]
+
+
 def run_hand_eye(args) -> int:
     from hybridreg.cli.inputs import load_input
     from hybridreg.cli.solve import _check_outputs
@@ -134,7 +158,8 @@ def run_hand_eye(args) -> int:
 
     _check_options(args)
     _check_outputs(args)
-    data = load_input(args).data
+    loaded = load_input(args)
+    data = loaded.data
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # every warning is in the verdict's findings
         reg = solve_hand_eye(
@@ -143,6 +168,7 @@ def run_hand_eye(args) -> int:
     found = [Finding("input", w, "", True) for w in getattr(data, "warnings", ())] + list(
         reg.verdict.findings
     )
+    found = _with_log_diagnosis(args, loaded, reg, found)
     unusable = any(f.unusable for f in found)
     for finding in found:
         tag = "strict" if args.strict and finding.unusable else "warning"

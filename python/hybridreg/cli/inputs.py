@@ -252,9 +252,10 @@ def _native_orders(args) -> Dict[str, str]:
     return {}
 
 
-def _apply_fixes(args, data, native: Dict[str, str], fixes):
-    """The data with the --quat-order, --invert and --length-scale fixes applied."""
-    from hybridreg.diagnosis import correct
+def _corrections(args, native: Dict[str, str], fixes):
+    """The --quat-order, --invert and --length-scale fixes as a function (stream, poses) ->
+    poses (hybridreg.diagnosis.stream_corrections), or None when there are none."""
+    from hybridreg.diagnosis import stream_corrections
 
     whole, orders, inverted, scales = fixes
     if (whole is not None or orders) and not native:
@@ -265,26 +266,24 @@ def _apply_fixes(args, data, native: Dict[str, str], fixes):
     if whole is not None:
         orders = {**dict.fromkeys("ABC", whole), **orders}
     if not (orders or inverted or scales):
+        return None
+    return stream_corrections(inverted, orders, native, scales)
+
+
+def _apply_fixes(data, fix):
+    """The data with the fixes applied (after reading a combined file or a bag)."""
+    if fix is None:
         return data
-    A, B, C = correct(
-        data.A,
-        data.B,
-        data.C,
-        invert_streams=inverted,
-        quat_order=orders,
-        read_as=native,
-        length_scale=scales,
-    )
-    return dataclasses.replace(data, A=A, B=B, C=C)
+    return dataclasses.replace(data, A=fix("A", data.A), B=fix("B", data.B), C=fix("C", data.C))
 
 
 def load_input(args) -> _Input:
     from hybridreg.io import files as io
-    from hybridreg.io.streams import DEFAULT_MAX_DT, load_streams
+    from hybridreg.io.streams import DEFAULT_MAX_DT
 
     _check_input_choice(args)
-    fixes = stream_fixes(args)
     native = _native_orders(args)
+    fix = _corrections(args, native, stream_fixes(args))
     max_dt = DEFAULT_MAX_DT if args.max_dt is None else args.max_dt
     frames = None
     if args.bag is not None:
@@ -295,24 +294,38 @@ def load_input(args) -> _Input:
         )
         frames = _bag_frames(args)
     elif args.file is None:
-        logs = [getattr(args, n) for n in _LOGS]
-        missing = [f"--{n}" for n, p in zip(_LOGS[:2], logs) if not p]
-        if missing:
-            raise ValueError(
-                f"missing {', '.join(missing)}: give --tracker and --serial logs (and "
-                "--parallel for a hybrid robot)"
-            )
-        data = _quiet_load(
-            load_streams,
-            *logs,
-            format=args.format or "tum",
-            max_dt=max_dt,
-            euler=args.euler,
-            **continuous_options(args),
-        )
+        return _Input(_load_logs(args, fix), native, frames)
     else:
         data = io.load(args.file)
-    return _Input(_apply_fixes(args, data, native, fixes), native, frames)
+    return _Input(_apply_fixes(data, fix), native, frames)
+
+
+def _load_logs(args, fix):
+    from hybridreg.io.streams import DEFAULT_MAX_DT, load_streams
+
+    logs = [getattr(args, n) for n in _LOGS]
+    missing = [f"--{n}" for n, p in zip(_LOGS[:2], logs) if not p]
+    if missing:
+        raise ValueError(
+            f"missing {', '.join(missing)}: give --tracker and --serial logs (and "
+            "--parallel for a hybrid robot)"
+        )
+    # The logs are fixed before they are paired: their clock offsets come from the fixed logs.
+    return _quiet_load(
+        load_streams,
+        *logs,
+        format=args.format or "tum",
+        max_dt=DEFAULT_MAX_DT if args.max_dt is None else args.max_dt,
+        euler=args.euler,
+        fix_poses=fix,
+        **continuous_options(args),
+    )
+
+
+def reload_logs(args, extra):
+    """The logs read again with extra(stream, poses) applied after the command line's fixes."""
+    user = _corrections(args, _native_orders(args), stream_fixes(args))
+    return _load_logs(args, extra if user is None else lambda s, T: extra(s, user(s, T)))
 
 
 def _quiet_load(load, *args, **kwargs):

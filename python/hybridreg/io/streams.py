@@ -28,9 +28,10 @@ The readings are then paired into measurements by time
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import os
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -311,6 +312,7 @@ def load_streams(
     segments: str = "auto",
     time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
+    fix_poses: Optional[Callable[[str, np.ndarray], np.ndarray]] = None,
 ) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
 
@@ -350,6 +352,12 @@ def load_streams(
     max_gap : float
         Continuous logs: longest interval between two readings that
         interpolation bridges, seconds (default 0.1).
+    fix_poses : callable, optional
+        ``fix_poses(stream, poses)`` -> poses, stream 'A', 'B' or 'C': applied
+        to each log's poses before they are paired, so that the clock offsets
+        are estimated from the fixed logs
+        (:func:`hybridreg.diagnosis.stream_corrections` makes one from
+        :func:`hybridreg.correct`'s fixes).
 
     Returns
     -------
@@ -375,4 +383,9 @@ def load_streams(
     if parallel is None:
         del paths["parallel"]
     streams = {name: read_stream(os.fspath(p), format, euler) for name, p in paths.items()}
+    if fix_poses is not None:
+        streams = {
+            name: dataclasses.replace(s, poses=fix_poses("ABC"[STREAM_NAMES.index(name)], s.poses))
+            for name, s in streams.items()
+        }
     return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)
