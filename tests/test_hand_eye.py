@@ -111,6 +111,8 @@ def test_the_command_line_prints_the_verdict_and_strict_fails_an_inverted_log(ca
     assert code == 0 and out.startswith("Verdict: UNUSABLE (misfit")
     code, out, err = run(capsys, *argv, "--strict", "--invert", "serial")
     assert code == 0 and err == "" and out.startswith("Verdict: ok"), err
+    code, out, err = run(capsys, *argv, "--invert", "parallel")
+    assert code == 2 and "name C (parallel), but two logs have only A" in err, err
 
 
 def test_a_fault_in_a_continuous_log_is_named_and_its_fix_applies_before_the_offset(

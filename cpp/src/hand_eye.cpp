@@ -150,7 +150,8 @@ Fit FitWeighted(const Poses& A, const Poses& B, double w_rot, double w_trans, in
   }
   if (!with_covariance) return fit;
   // (J^T J)^-1 of the whitened residuals from Problem::Evaluate's tangent-space Jacobian:
-  // ceres::Covariance gave the same matrix but took ~1.3 ms at 20 poses, 80x the closed form.
+  // ceres::Covariance gave the same matrices, but with it solve_hand_eye took 906 us at 20
+  // poses and 516 us without (bench/hand_eye_accuracy.py's timing, the closed form 17 us).
   std::vector<double*> order = {blocks->q_x.data(), blocks->t_x.data(), blocks->q_y.data(),
                                 blocks->t_y.data()};
   ceres::Problem::EvaluateOptions evaluate;

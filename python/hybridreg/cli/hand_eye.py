@@ -33,6 +33,14 @@ def hand_eye_requested(args) -> bool:
 
 
 def _check_options(args) -> None:
+    from hybridreg.cli.inputs import stream_fixes
+
+    _, orders, inverted, scales = stream_fixes(args)
+    if "C" in set(orders) | set(inverted) | set(scales):
+        raise ValueError(
+            "--invert, --quat-order and --length-scale name C (parallel), but two logs have "
+            "only A (tracker) and B (serial)"
+        )
     for name in _NOT_HERE + _NOT_HERE_OUTPUTS:
         if getattr(args, name, None) is not None:
             raise ValueError(
@@ -79,17 +87,14 @@ def _format(report: Dict[str, Any]) -> str:
     from hybridreg.cli.text import _offset_lines, _verdict_line
 
     unit = report["length_unit"] or "length unit"
+    method = f"Method: AX = YB closed form ({report['ax_yb_method']})"
+    if report["method"] == "refined":
+        state = "" if report["converged"] else ", NOT converged"
+        method += f", refined by the weighted fit ({report['iterations']} steps{state})"
     lines = [
         _verdict_line(report["verdict"]),
         f"{report['input']}: {report['n']} measurements; two devices, A X = Y B (hand-eye)",
-        f"Method: AX = YB closed form ({report['ax_yb_method']})"
-        + (
-            f", refined by the weighted fit ({report['iterations']} steps"
-            + ("" if report["converged"] else ", NOT converged")
-            + ")"
-            if report["method"] == "refined"
-            else ""
-        ),
+        method,
     ]
     names = {"X": "X: flange -> marker (camera)", "Y": "Y: robot base -> tracker (world)"}
     for key, title in names.items():
