@@ -69,6 +69,8 @@ def test_one_call_per_pn_start(sim, init):
 def test_one_call_per_ax_yb_and_analysis(sim):
     c = sim.fixed == "C"
     assert core_calls(lambda: hybridreg.solve_ax_yb(sim.A[c], sim.B[c])) == ["solve_ax_yb"]
+    hand_eye = core_calls(lambda: hybridreg.solve_hand_eye(sim.A[c], sim.B[c]))
+    assert hand_eye == ["solve_hand_eye"]
     assert core_calls(
         lambda: hybridreg.analyze_solution(sim.A, sim.B, sim.C, sim.X, sim.Y, sim.Z)
     ) == ["analyze_solution"]
