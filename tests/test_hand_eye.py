@@ -58,8 +58,9 @@ def test_each_fault_is_unusable_and_names_the_stream(fault):
         assert fault[0] in suspect.fix + suspect.or_instead
     # The fix it names makes the data fit again (a pairing only its author can mend).
     if kind != "pairing":
-        fixed = hybridreg.correct(A, B, np.tile(np.eye(4), (len(A), 1, 1)), **_fix(suspect))
-        assert _solve_quietly(fixed[0], fixed[1]).verdict.ok
+        assert "hybridreg.correct(A, B, None, " in suspect.advice()
+        fixed_a, fixed_b, none = hybridreg.correct(A, B, None, **_fix(suspect))
+        assert none is None and _solve_quietly(fixed_a, fixed_b).verdict.ok
 
 
 def _fix(suspect):

@@ -36,6 +36,7 @@ QUAT_ORDERS = ("wxyz", "xyzw")
 # Length-unit factors a stream's lengths are snapped to (within 5 %).
 UNIT_FACTORS = (1000.0, 0.001, 25.4, 1 / 25.4, 10.0, 0.1, 100.0, 0.01, 304.8, 1 / 304.8)
 _SNAP = 0.05
+DK_FIT, AX_YB_FIT = "a D-K fit", "an AX = YB fit"
 
 
 def stream_of(name: str) -> str:
@@ -84,16 +85,17 @@ def correct(
     quat_order: Optional[Mapping[str, str]] = None,
     read_as: Optional[Mapping[str, str]] = None,
     length_scale: Optional[Mapping[str, float]] = None,
-) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
     """A, B, C with the named fixes applied (the API side of ``--invert``,
     ``--quat-order STREAM=ORDER`` and ``--length-scale STREAM=FACTOR``).
 
     quat_order maps a stream to the order its quaternions really are in;
     read_as to the order they were read in (default wxyz). Lengths are
-    multiplied by length_scale's factor, then streams are inverted.
+    multiplied by length_scale's factor, then streams are inverted. C may be
+    None (two devices, hand-eye), and is then returned as None.
     """
     fix = stream_corrections(invert_streams, quat_order, read_as, length_scale)
-    A, B, C = (fix(s, as_array(s, T)) for s, T in zip(STREAMS, (A, B, C)))
+    A, B, C = (None if T is None else fix(s, as_array(s, T)) for s, T in zip(STREAMS, (A, B, C)))
     return A, B, C
 
 
@@ -179,7 +181,7 @@ class Suspect:
     after: Tuple[float, float]
     fix: str
     still_failing: Tuple[str, ...] = ()
-    fit: str = "a D-K fit"  # whose residuals before and after are
+    fit: str = DK_FIT  # whose residuals before and after are (two devices: AX_YB_FIT)
     # The same fault of another stream that explains the data as well: its CLI
     # fix. Two streams alone cannot tell which one is in the other unit, nor
     # which one is inverted (A^-1 Y = X B: X and Y swap roles).
@@ -199,7 +201,8 @@ class Suspect:
             argument = f"quat_order={dict.fromkeys(streams, self.detail)!r}"
         else:
             argument = f"length_scale={dict.fromkeys(streams, float(self.detail))!r}"
-        return f"rerun with {self.fix} (in Python: hybridreg.correct(A, B, C, {argument}))"
+        streams_given = "A, B, C" if self.fit == DK_FIT else "A, B, None"  # no C: two devices
+        return f"rerun with {self.fix} (in Python: hybridreg.correct({streams_given}, {argument}))"
 
     def description(self) -> str:
         who = (
@@ -354,7 +357,7 @@ def diagnose(
     )
     label_list = [c.strip() for c in labels]
     groups = group_consistency(core_groups)
-    return _diagnose(poses, groups, label_list, read_as or {}, STREAMS, _dk_medians, "a D-K fit")
+    return _diagnose(poses, groups, label_list, read_as or {}, STREAMS, _dk_medians, DK_FIT)
 
 
 def hand_eye_streams(A, B) -> Dict[str, np.ndarray]:
@@ -382,7 +385,7 @@ def diagnose_hand_eye(
         read_as or {},
         ("A", "B"),
         ax_yb_medians,
-        "an AX = YB fit",
+        AX_YB_FIT,
     )
 
 

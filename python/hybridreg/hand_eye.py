@@ -16,6 +16,7 @@ import numpy as np
 
 from hybridreg import _core
 from hybridreg.diagnosis import (
+    AX_YB_FIT,
     QUAT_ORDERS,
     Suspect,
     ax_yb_medians,
@@ -242,7 +243,7 @@ def diagnose_hand_eye_logs(load, data, read_as) -> Optional[Suspect]:
             )
             if all(g.ok for g in group_consistency(groups)):
                 after = _medians(fixed.A, fixed.B)
-                fit = "an AX = YB fit, the clock offset re-estimated,"
+                fit = f"{AX_YB_FIT}, the clock offset re-estimated,"
                 suspect = Suspect(stream, fault, detail, before, after, option, (), fit)
                 explained.append(((after[1], after[0]), suspect))
     if not explained:
