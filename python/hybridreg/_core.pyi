@@ -282,38 +282,6 @@ class GroupMotion:
     @property
     def translation_spread(self) -> float:
         ...
-class DkOutcome:
-    @property
-    def fields(self) -> dict:
-        """
-        hybridreg.Registration's fields as a dict; details' groups and motion hold field dicts (AxYbReport.fields, GroupMotion's).
-        """
-    @property
-    def fixed(self) -> str:
-        """
-        One character per measurement: 'A', 'B', 'C' or ' '.
-        """
-    @property
-    def groups(self) -> list[AxYbReport]:
-        ...
-    @property
-    def message(self) -> str:
-        ...
-    @property
-    def motions(self) -> list[GroupMotion]:
-        ...
-    @property
-    def residuals(self) -> Residuals:
-        ...
-    @property
-    def result(self) -> DkResult:
-        ...
-    @property
-    def solve_time_s(self) -> float:
-        ...
-    @property
-    def warnings(self) -> list[Warning]:
-        ...
 class GroupConsistency:
     @property
     def angle_mismatch(self) -> float:
@@ -372,6 +340,44 @@ class Mislabel:
         ...
     @property
     def translation(self) -> float:
+        ...
+class DkOutcome:
+    @property
+    def consistency(self) -> list[GroupConsistency]:
+        ...
+    @property
+    def fields(self) -> dict:
+        """
+        hybridreg.Registration's fields as a dict; dk: DkInfo's, its groups and motion as field dicts (AxYbReport.fields, GroupMotion's).
+        """
+    @property
+    def fixed(self) -> str:
+        """
+        One character per measurement: 'A', 'B', 'C' or ' '.
+        """
+    @property
+    def groups(self) -> list[AxYbReport]:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def mislabels(self) -> list[Mislabel]:
+        ...
+    @property
+    def motions(self) -> list[GroupMotion]:
+        ...
+    @property
+    def residuals(self) -> Residuals:
+        ...
+    @property
+    def result(self) -> DkResult:
+        ...
+    @property
+    def solve_time_s(self) -> float:
+        ...
+    @property
+    def warnings(self) -> list[Warning]:
         ...
 class HandEyeOptions:
     closed_form: AxYbOptions

@@ -449,8 +449,8 @@ def _diagnose(
     explained.sort(key=lambda pair: pair[0])
     suspect = explained[0][1] if explained else None
     if suspect is not None and suspect.fault in ("length_unit", "inverted"):
-        rank = explained[0][0][:2]
-        ties = [s for r, s in explained[1:] if r[:2] == rank and s.fault == suspect.fault]
+        best = explained[0][0][:2]
+        ties = [s for r, s in explained[1:] if r[:2] == best and s.fault == suspect.fault]
         others = [s.fix for s in ties if s.stream != suspect.stream]
         if others:
             suspect = dataclasses.replace(suspect, or_instead=others[0])

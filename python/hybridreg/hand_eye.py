@@ -24,9 +24,9 @@ from hybridreg.diagnosis import (
     hand_eye_streams,
     stream_corrections,
 )
-from hybridreg.dk import dk_options
+from hybridreg.dk import ax_yb_solution, dk_options
 from hybridreg.findings import assess
-from hybridreg.registration import AxYbSolution, ax_yb_solution, emit
+from hybridreg.registration import AxYbSolution, emit
 from hybridreg.verdict import Finding, Verdict, group_consistency, warn
 
 # The one lock group of two devices, by name in the findings.
@@ -191,7 +191,7 @@ def solve_hand_eye(
         rotation_residuals_deg=np.array(outcome.residuals.rotation_deg),
         translation_residuals=np.array(outcome.residuals.translation),
         method="refined" if result.refined else "ax_yb",
-        closed_form=ax_yb_solution(outcome.closed_form),
+        closed_form=ax_yb_solution(outcome.closed_form.fields),
         rotation_std_deg=np.degrees(std[:, 0]),
         translation_std=std[:, 1],
         covariance=np.array(result.covariance),
