@@ -65,6 +65,7 @@ auto Interruptible(Solve&& solve) -> decltype(solve()) {
 }
 
 void RegisterAxYbAndDk(py::module_& m);
+void RegisterHandEye(py::module_& m);
 void RegisterPn(py::module_& m);
 void RegisterAnalysis(py::module_& m);
 void RegisterMl(py::module_& m);

@@ -30,6 +30,7 @@ PYBIND11_MODULE(_core, m) {
   });
   namespace b = hybridreg::bindings;
   b::RegisterAxYbAndDk(m);
+  b::RegisterHandEye(m);  // after AxYb: its outcome holds AxYbReport
   b::RegisterAnalysis(m);
   b::RegisterMl(m);  // before PN, whose pipeline options hold MlOptions
   b::RegisterPn(m);

@@ -7,7 +7,7 @@ rules that turn those facts into findings, and their words, are here.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -24,12 +24,16 @@ MIN_MEASUREMENTS_PER_GROUP = 8
 MAX_OUTLIER_FRACTION = 0.1
 
 
-def _misfit(consistency, diagnosis) -> Optional[Finding]:
+def _group_name(group, names: Mapping[str, str]) -> str:
+    return names.get(group, f"lock group '{group}'")
+
+
+def _misfit(consistency, diagnosis, names: Mapping[str, str]) -> Optional[Finding]:
     bad = [g for g in consistency if not g.ok]
     if not bad:
         return None
     where = "; ".join(
-        f"lock group '{g.group}' ({g.size} measurements): {g.problems()}" for g in bad
+        f"{_group_name(g.group, names)} ({g.size} measurements): {g.problems()}" for g in bad
     )
     message = f"the fit does not explain the data: {where}"
     if diagnosis is not None and diagnosis.suspect is not None:
@@ -44,14 +48,14 @@ def _misfit(consistency, diagnosis) -> Optional[Finding]:
     )
 
 
-def _answer_misfit(consistency) -> Optional[Finding]:
+def _answer_misfit(consistency, names: Mapping[str, str]) -> Optional[Finding]:
     if not all(g.ok for g in consistency):
         return None  # the data do not fit: misfit says so
     bad = [g for g in consistency if not g.answer_agrees]
     if not bad:
         return None
     where = "; ".join(
-        f"lock group '{g.group}': {g.answer_noise_deg:.3g} deg of rotation misfit where its "
+        f"{_group_name(g.group, names)}: {g.answer_noise_deg:.3g} deg of rotation misfit where its "
         f"data's noise is {g.invariant_noise_deg:.3g} deg"
         for g in bad
     )
@@ -124,17 +128,28 @@ def assess(
     multistart_seed: Optional[int] = None,
     multistart_reason: str = "",
     weak: Sequence[str] = (),
+    diagnose_groups: Optional[Callable] = None,
+    group_names: Optional[Mapping[str, str]] = None,
 ) -> Verdict:
-    """The verdict of an answer from its facts (the solvers call this)."""
+    """The verdict of an answer from its facts (the solvers call this).
+
+    diagnose_groups(groups) diagnoses data that fail their checks (default:
+    :func:`hybridreg.diagnose` of A, B, C); group_names name the lock groups
+    in the findings (default "lock group 'C'").
+    """
     groups = group_consistency(consistency)
     diagnosis = None
     if not all(g.ok for g in groups):
-        diagnosis = diagnose(A, B, C, fixed=given_fixed)
+        diagnosis = (
+            diagnose(A, B, C, fixed=given_fixed)
+            if diagnose_groups is None
+            else diagnose_groups(groups)
+        )
     n = len(A)
     found = [
-        _misfit(groups, diagnosis),
+        _misfit(groups, diagnosis, group_names or {}),
         # Wrong labels put readings in the wrong groups: the answer's misfit is theirs.
-        None if mislabels else _answer_misfit(groups),
+        None if mislabels else _answer_misfit(groups, group_names or {}),
         _mislabels(mislabels),
         None
         if converged
@@ -241,8 +256,8 @@ def _warnings_of(core_warnings):
     return weak, gauge
 
 
-def dk_verdict(details, core_warnings, A, B, C, given_fixed) -> Verdict:
-    """The verdict of a D-K answer (details: the core's D-K details dict)."""
+def dk_verdict(consistency, mislabels, core_warnings, A, B, C, given_fixed) -> Verdict:
+    """The verdict of a D-K answer from the core's checks of its data."""
     weak, gauge = _warnings_of(core_warnings)
     undetermined = (
         Finding("undetermined", "; ".join(gauge), "see docs/uncertainty.md") if gauge else None
@@ -252,8 +267,8 @@ def dk_verdict(details, core_warnings, A, B, C, given_fixed) -> Verdict:
         B,
         C,
         given_fixed=given_fixed,
-        consistency=details.pop("consistency"),
-        mislabels=details.pop("mislabels"),
+        consistency=consistency,
+        mislabels=mislabels,
         undetermined=undetermined,
         weak=weak,
     )
@@ -291,8 +306,7 @@ def solve_findings(registration, A, B, C, observability=None) -> list:
     found = list(registration.verdict.findings)
     if registration.method == "dk" and observability is not None:
         found = [f for f in found if f.code != "undetermined"]
-        labels = registration.details.get("fixed")
-        extra = undetermined_finding(observability, A, B, C, labels)
+        extra = undetermined_finding(observability, A, B, C, registration.fixed)
         if extra is not None:
             found.append(extra)
     return found

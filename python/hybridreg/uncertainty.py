@@ -27,6 +27,7 @@ import numpy as np
 
 from hybridreg import _core
 from hybridreg._validate import as_array, is_positive
+from hybridreg._values import Value
 
 TANGENT_LABELS = tuple(
     f"{kind}_{T}.{axis}" for T in "XYZ" for kind in ("phi", "rho") for axis in "xyz"
@@ -44,8 +45,8 @@ LOSSES = tuple(name for name in _core.PnLoss.__members__ if name != "none")
 Gauge = Union[str, Tuple[str, Sequence[float]]]
 
 
-@dataclass(frozen=True)
-class UnobservableDirection:
+@dataclass(frozen=True, eq=False)
+class UnobservableDirection(Value):
     """A subspace of the tangent space that the data do not determine.
 
     Attributes
@@ -77,8 +78,8 @@ class UnobservableDirection:
     singular_values: np.ndarray
 
 
-@dataclass(frozen=True)
-class Observability:
+@dataclass(frozen=True, eq=False)
+class Observability(Value):
     """What the data determine at a solution.
 
     Attributes
@@ -120,8 +121,8 @@ class Observability:
     message: str
 
 
-@dataclass(frozen=True)
-class Uncertainty:
+@dataclass(frozen=True, eq=False)
+class Uncertainty(Value):
     """Observability and error bars at a solution (see :func:`analyze_solution`).
 
     Attributes
@@ -158,10 +159,6 @@ class Uncertainty:
     redundancy: Tuple[float, float]
     weights: Tuple[float, float]
     objective: float
-
-    def __post_init__(self) -> None:
-        for name in ("covariance", "rotation_std_deg", "translation_std"):
-            getattr(self, name).setflags(write=False)
 
 
 def parse_gauge(gauge):
@@ -379,8 +376,8 @@ def nees(covariance: np.ndarray, X, Y, Z, X_true, Y_true, Z_true) -> Dict[str, T
     return out
 
 
-@dataclass(frozen=True)
-class ErrorBars:
+@dataclass(frozen=True, eq=False)
+class ErrorBars(Value):
     """Rows of one-sigma error bars (degrees about each axis; the length unit per
     component) and, for X, Y, Z, what the data determine."""
 
@@ -405,24 +402,3 @@ def error_bars(registration, A, B, C) -> Optional[ErrorBars]:
     except ValueError:
         return None
     return ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)
-
-
-def hand_eye_error_bars(A, B, X, Y) -> Optional[ErrorBars]:
-    """Rows X, Y of the error bars of a hand-eye answer ``A_i X = Y B_i``, or None.
-
-    From the analysis of the hybrid model with the missing transforms the
-    identity, once per unknown: Y from ``A X = Y B Z`` (C = I), X from
-    ``A X = Y Z C`` (the robot as C, B = I); in each the other unknown shares
-    a gauge with Z and is not reported from it.
-    """
-    identities, identity = np.tile(np.eye(4), (len(A), 1, 1)), np.eye(4)
-    try:
-        with warnings.catch_warnings():  # the gauge it reports is the missing Z's
-            warnings.simplefilter("ignore")
-            of_y = analyze_solution(A, B, identities, X, Y, identity)  # A X = Y B Z, C = I
-            of_x = analyze_solution(A, identities, B, X, Y, identity)  # A X = Y Z C, B = I
-    except ValueError:
-        return None
-    rotation = np.vstack([of_x.rotation_std_deg[0], of_y.rotation_std_deg[1]])
-    translation = np.vstack([of_x.translation_std[0], of_y.translation_std[1]])
-    return ErrorBars(rotation, translation)

@@ -28,9 +28,10 @@ The readings are then paired into measurements by time
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import os
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -65,7 +66,10 @@ _QUATERNION_NAMES = {
     "q_z": "z",
 }
 _ROTVEC_NAMES = ("rx", "ry", "rz")
-_EULER_NAMES = {("e1", "e2", "e3"): 1.0, ("e1_deg", "e2_deg", "e3_deg"): math.pi / 180.0}
+_EULER_NAMES: Dict[Tuple[str, ...], float] = {
+    ("e1", "e2", "e3"): 1.0,
+    ("e1_deg", "e2_deg", "e3_deg"): math.pi / 180.0,
+}
 
 
 # --- reading ------------------------------------------------------------------
@@ -259,7 +263,7 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
             f"{where}: euler={euler!r} given but the file has no Euler angle "
             "columns (e1, e2, e3 or e1_deg, e2_deg, e3_deg)"
         )
-    orientation = [quat[k] for k in "wxyz"] if quat else rotvec or euler_cols
+    orientation: List[int] = [quat[k] for k in "wxyz"] if quat else (rotvec or euler_cols or [])
     numbers, times, values = [], [], []
     for number, fields in rows[1:]:
         if len(fields) != len(head):
@@ -282,6 +286,7 @@ def read_columns(path, euler: Optional[str] = None) -> Stream:
     elif rotvec:
         R = _rotation_vectors(path, numbers, values_array[:, 3:])
     else:
+        assert euler_cols and euler is not None  # the only orientation left, checked above
         scale = _EULER_NAMES[tuple(head[j].strip().lower() for j in euler_cols)]
         R = euler_to_matrix(values_array[:, 3:] * scale, check_euler(euler))
     return _stream(path, numbers, times, R, values_array[:, :3], "")
@@ -311,6 +316,7 @@ def load_streams(
     segments: str = "auto",
     time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
+    fix_poses: Optional[Callable[[str, np.ndarray], np.ndarray]] = None,
 ) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
 
@@ -350,6 +356,12 @@ def load_streams(
     max_gap : float
         Continuous logs: longest interval between two readings that
         interpolation bridges, seconds (default 0.1).
+    fix_poses : callable, optional
+        ``fix_poses(stream, poses)`` -> poses, stream 'A', 'B' or 'C': applied
+        to each log's poses before they are paired, so that the clock offsets
+        are estimated from the fixed logs
+        (:func:`hybridreg.diagnosis.stream_corrections` makes one from
+        :func:`hybridreg.correct`'s fixes).
 
     Returns
     -------
@@ -375,4 +387,9 @@ def load_streams(
     if parallel is None:
         del paths["parallel"]
     streams = {name: read_stream(os.fspath(p), format, euler) for name, p in paths.items()}
+    if fix_poses is not None:
+        streams = {
+            name: dataclasses.replace(s, poses=fix_poses("ABC"[STREAM_NAMES.index(name)], s.poses))
+            for name, s in streams.items()
+        }
     return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)
