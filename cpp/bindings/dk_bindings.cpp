@@ -42,14 +42,14 @@ py::object View(const Matrix& matrix, py::handle owner) {
   return py::cast(matrix, py::return_value_policy::reference_internal, owner);
 }
 
-// A report as a dict, keys as hybridreg.AxYbSolution's fields (method as the
-// enum's int value: Python's name table takes it faster than the enum).
+// A report as a dict, keys as hybridreg.AxYbSolution's fields (the method by
+// its name in the core's table).
 py::dict ReportFields(const AxYbReport& report, py::handle owner) {
   const AxYbResult& s = report.solution;
   py::dict fields;
   fields[Key("X")] = View(s.X, owner);
   fields[Key("Y")] = View(s.Y, owner);
-  fields[Key("method")] = static_cast<int>(s.method);
+  fields[Key("method")] = Name(s.method);
   fields[Key("li_singular_values")] = View(s.li_singular_values, owner);
   fields[Key("shah_gap")] = s.shah_gap;
   fields[Key("rank_deficiency")] = s.rank_deficiency;
@@ -177,7 +177,7 @@ void RegisterAxYbAndDk(py::module_& m) {
           "fields",
           [](const py::object& self) { return ReportFields(self.cast<const AxYbReport&>(), self); },
           "The solution and message as a dict, keys as hybridreg.AxYbSolution's fields "
-          "(method as the enum's int value).");
+          "(the method by name).");
   py::class_<AxYbOutcome>(m, "AxYbOutcome")
       .def_readonly("report", &AxYbOutcome::report)
       .def_readonly("warnings", &AxYbOutcome::warnings)

@@ -210,7 +210,7 @@ class AxYbReport:
     @property
     def fields(self) -> dict:
         """
-        The solution and message as a dict, keys as hybridreg.AxYbSolution's fields (method as the enum's int value).
+        The solution and message as a dict, keys as hybridreg.AxYbSolution's fields (the method by name).
         """
     @property
     def message(self) -> str:

@@ -37,13 +37,8 @@ def dk_options(method: str, translation: str) -> _core.DkOptions:
     return options
 
 
-# The method's int value -> name (AxYbReport.fields gives the int).
-_METHOD_NAMES = {int(value): name for name, value in _core.AxYbMethod.__members__.items()}
-
-
 def ax_yb_solution(fields: dict) -> AxYbSolution:
     """The AxYbSolution of the core's field dict (AxYbReport.fields)."""
-    fields["method"] = _METHOD_NAMES[fields["method"]]
     return build(AxYbSolution, fields)
 
 
