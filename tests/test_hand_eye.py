@@ -116,6 +116,36 @@ def test_the_command_line_prints_the_verdict_and_strict_fails_an_inverted_log(ca
     assert code == 2 and "name C (parallel), but two logs have only A" in err, err
 
 
+def test_two_devices_publish_y_and_the_marker_on_the_flange_in_metres(capsys, tmp_path):
+    # tracker -Y-> serial_base -B-> flange -X^-1-> marker, as the three-device tree.
+    from hybridreg.io.rotations import quaternion_to_matrix
+
+    data = hand_eye_data(20, 0.05, 0.2, 4)
+    argv = _write_logs(tmp_path, data.A, data.B)
+    code, out, err = run(capsys, *argv, "--output-format", "tf2")
+    assert code == 0, err
+    lines = out.strip().splitlines()
+    assert len(lines) == 2
+    published = {}
+    for line in lines:
+        words = line.split()
+        value = {words[k][2:]: float(words[k + 1]) for k in range(4, 18, 2)}
+        pose = np.eye(4)
+        pose[:3, :3] = quaternion_to_matrix(
+            np.array([[value["qw"], value["qx"], value["qy"], value["qz"]]])
+        )[0]
+        pose[:3, 3] = [value["x"], value["y"], value["z"]]
+        published[(words[-3], words[-1])] = pose
+    truth = {("tracker", "serial_base"): data.Y, ("flange", "marker"): np.linalg.inv(data.X)}
+    for frames, want in truth.items():
+        want = want.copy()
+        want[:3, 3] /= 1000.0  # the logs' millimetres, published in metres
+        rot, trans = pose_errors(published[frames], want)
+        assert rot < 0.1 and trans < 1e-3, frames
+    code, out, err = run(capsys, *argv, "--output-format", "tf2", "--frames", "Z=a:b")
+    assert code == 2 and "'Z' is not one of X, Y, A, B" in err, err
+
+
 def test_a_fault_in_a_continuous_log_is_named_and_its_fix_applies_before_the_offset(
     capsys, tmp_path
 ):

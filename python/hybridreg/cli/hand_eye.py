@@ -18,7 +18,7 @@ from hybridreg.cli.args import EXIT_STRICT, PROG, option_flag
 
 # Options of the three-device solve that the closed-form AX = YB does not have.
 _NOT_HERE = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
-_NOT_HERE_OUTPUTS = ("plot", "report", "output_format", "truth")
+_NOT_HERE_OUTPUTS = ("plot", "report", "truth")
 
 
 def hand_eye_requested(args) -> bool:
@@ -165,6 +165,10 @@ def run_hand_eye(args) -> int:
     _check_outputs(args)
     loaded = load_input(args)
     data = loaded.data
+    if args.output_format:
+        from hybridreg.io.export import HAND_EYE, check_output, format_output
+
+        chosen = check_output(args.output_format, data.length_unit, args.frames, None, HAND_EYE)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # every warning is in the verdict's findings
         reg = solve_hand_eye(
@@ -187,6 +191,9 @@ def run_hand_eye(args) -> int:
             sys.stdout.write(text)
             return 0
         atomic_write(args.json, lambda f: f.write(text))
+    if args.output_format:
+        print(format_output(report, args.output_format, chosen))
+        return 0
     print(_format(report))
     if args.json:
         print(f"Wrote the JSON to {args.json}")

@@ -57,6 +57,31 @@ URDF_JOINTS = ("Z", "X")
 
 
 @dataclass(frozen=True)
+class Model:
+    """The transforms one kind of solve publishes: their frames as solved
+    (``natural``, with the measured streams' too), their default directions,
+    and the URDF joints among them."""
+
+    natural: Mapping[str, Tuple[str, str]]
+    directions: Mapping[str, Tuple[str, str]]
+    urdf_joints: Tuple[str, ...]
+
+    @property
+    def unknowns(self) -> Tuple[str, ...]:
+        return tuple(self.directions)
+
+
+HYBRID = Model(NATURAL, DEFAULT_DIRECTIONS, URDF_JOINTS)
+# Two devices, A X = Y B: X is marker <- flange, Y tracker <- serial base; published as
+# tracker -Y-> serial_base -B-> flange -X^-1-> marker.
+HAND_EYE = Model(
+    {"X": ("marker", "flange"), "Y": NATURAL["Y"], "A": NATURAL["A"], "B": NATURAL["B"]},
+    {"X": ("flange", "marker"), "Y": NATURAL["Y"]},
+    ("X",),
+)
+
+
+@dataclass(frozen=True)
 class RobotTransform:
     """One of X, Y, Z as robot software takes it.
 
@@ -92,12 +117,14 @@ class RobotTransform:
         return [float(x), float(y), float(z), float(w)]
 
 
-def parse_frames(text: str) -> Dict[str, Tuple[str, str]]:
+def parse_frames(text: str, model: Model = HYBRID) -> Dict[str, Tuple[str, str]]:
     """``"X=tool0:marker,Y=a:b"`` -> ``{"X": ("tool0", "marker"), "Y": ("a", "b")}``.
 
     Keys are X, Y, Z (direction and names of a transform to publish) and A,
-    B, C (the names of a measured stream's frames, parent first).
+    B, C (the names of a measured stream's frames, parent first); for two
+    devices (``HAND_EYE``) X, Y, A, B.
     """
+    keys = ", ".join(model.natural)
     out: Dict[str, Tuple[str, str]] = {}
     for item in (part.strip() for part in text.split(",")):
         key, eq, pair = item.partition("=")
@@ -106,10 +133,10 @@ def parse_frames(text: str) -> Dict[str, Tuple[str, str]]:
         if not (eq and colon and parent and child) or any(c.isspace() for c in parent + child):
             raise ValueError(
                 f"--frames: expected KEY=PARENT:CHILD items separated by commas "
-                f"(KEY one of X, Y, Z, A, B, C), got {item!r}"
+                f"(KEY one of {keys}), got {item!r}"
             )
-        if key not in NATURAL:
-            raise ValueError(f"--frames: {key!r} is not one of X, Y, Z, A, B, C (in {item!r})")
+        if key not in model.natural:
+            raise ValueError(f"--frames: {key!r} is not one of {keys} (in {item!r})")
         if key in out:
             raise ValueError(f"--frames: {key} given twice")
         out[key] = (parent, child)
@@ -117,32 +144,34 @@ def parse_frames(text: str) -> Dict[str, Tuple[str, str]]:
 
 
 def _role_names(
-    frames: Mapping[str, Tuple[str, str]], names: Optional[Mapping[str, str]]
+    frames: Mapping[str, Tuple[str, str]], names: Optional[Mapping[str, str]], model: Model
 ) -> Dict[str, str]:
     """Role -> frame name: the defaults, then ``names`` (e.g. a bag's), then A, B, C."""
     out = dict(DEFAULT_FRAMES, **(names or {}))
     for key in "ABC":
         if key in frames:
-            out[NATURAL[key][0]], out[NATURAL[key][1]] = frames[key]
+            out[model.natural[key][0]], out[model.natural[key][1]] = frames[key]
     return out
 
 
-def _direction(key: str, pair: Tuple[str, str], roles: Dict[str, str]) -> bool:
-    """True when ``pair`` (parent, child) names the transform ``key`` against NATURAL."""
+def _direction(key: str, pair: Tuple[str, str], roles: Dict[str, str], model: Model) -> bool:
+    """True when ``pair`` (parent, child) names the transform ``key`` against its natural
+    direction (``model.natural``)."""
     parent, child = pair
     if parent == child:
         raise ValueError(f"--frames: {key}={parent}:{child} names one frame twice")
-    first, second = (roles[r] for r in NATURAL[key])
+    natural_roles = model.natural[key]
+    first, second = (roles[r] for r in natural_roles)
     natural = parent == first or child == second
     reverse = parent == second or child == first
     if natural and reverse:
         raise ValueError(
             f"--frames: {key}={parent}:{child} is ambiguous: {first} and {second} are "
-            f"{key}'s {NATURAL[key][0]} and {NATURAL[key][1]} frames"
+            f"{key}'s {natural_roles[0]} and {natural_roles[1]} frames"
         )
     if natural or reverse:
         return reverse
-    return DEFAULT_DIRECTIONS[key] != NATURAL[key]  # new names: the default direction
+    return model.directions[key] != natural_roles  # new names: the default direction
 
 
 def robot_transforms(
@@ -159,7 +188,8 @@ def robot_transforms(
     ----------
     X, Y, Z : array_like, shape (4, 4)
         The solve's answer (marker <- tool, tracker <- serial base, flange <-
-        parallel base), translations in ``length_unit``.
+        parallel base), translations in ``length_unit``. Z None: two devices
+        (``HAND_EYE``), X marker <- flange.
     length_unit : str
         "mm", "m" or "in"; "" (unknown) leaves the translations as they are.
     frames : mapping, optional
@@ -170,17 +200,18 @@ def robot_transforms(
     names : mapping, optional
         Role (``DEFAULT_FRAMES``'s keys) -> frame name, e.g. a bag's frames.
     """
+    model = HAND_EYE if Z is None else HYBRID
     frames = dict(frames or {})
     scale = metres_per_unit(length_unit) if length_unit else 1.0
-    roles = _role_names(frames, names)
+    roles = _role_names(frames, names, model)
     out = {}
-    for key, T in zip("XYZ", (X, Y, Z)):
+    for key, T in zip(model.unknowns, (X, Y, Z)):
         if key in frames:
-            inverted = _direction(key, frames[key], roles)
+            inverted = _direction(key, frames[key], roles, model)
             parent, child = frames[key]
         else:
-            parent, child = (roles[r] for r in DEFAULT_DIRECTIONS[key])
-            inverted = DEFAULT_DIRECTIONS[key] != NATURAL[key]
+            parent, child = (roles[r] for r in model.directions[key])
+            inverted = model.directions[key] != model.natural[key]
         M = np.array(T, dtype=float)
         M[:3, 3] *= scale
         if inverted:
@@ -268,11 +299,11 @@ def _urdf_joint(t: RobotTransform) -> List[str]:
     ]
 
 
-def _urdf(transforms: Dict[str, RobotTransform]) -> List[str]:
+def _urdf(transforms: Dict[str, RobotTransform], model: Model) -> List[str]:
     lines = ["<!-- hybridreg: fixed joints of the robot, metres and radians -->"]
-    for key in URDF_JOINTS:
+    for key in model.urdf_joints:
         lines += _urdf_joint(transforms[key])
-    others = [key for key in transforms if key not in URDF_JOINTS]
+    others = [key for key in transforms if key not in model.urdf_joints]
     for key in others:
         lines.append(f"<!-- {key} places the tracker in the cell, not on the robot; for a cell")
         lines.append("     description:")
@@ -286,6 +317,7 @@ def check_output(
     length_unit: str,
     frames_text: Optional[str] = None,
     names: Optional[Mapping[str, str]] = None,
+    model: Model = HYBRID,
 ) -> Optional[Dict[str, Tuple[str, str]]]:
     """``--frames`` parsed and checked, before solving; refuses an output that needs a
     length unit the input does not give (tf2 and urdf write metres)."""
@@ -293,8 +325,9 @@ def check_output(
         metres_per_unit(length_unit, f" and --output-format {kind} writes metres")
     if frames_text is None:
         return None
-    frames = parse_frames(frames_text)
-    robot_transforms(np.eye(4), np.eye(4), np.eye(4), "", frames, names)  # names and directions
+    frames = parse_frames(frames_text, model)
+    Z = np.eye(4) if model is HYBRID else None
+    robot_transforms(np.eye(4), np.eye(4), Z, "", frames, names)  # names and directions
     return frames
 
 
@@ -304,7 +337,8 @@ def format_output(
     frames: Optional[Mapping[str, Tuple[str, str]]] = None,
     names: Optional[Mapping[str, str]] = None,
 ) -> str:
-    """The solve report's X, Y, Z in ``kind`` (``OUTPUT_FORMATS``), in metres.
+    """The solve report's X, Y, Z (two devices: X, Y) in ``kind`` (``OUTPUT_FORMATS``), in
+    metres.
 
     ``frames`` and ``names`` as for :func:`robot_transforms`. tf2 and urdf
     refuse an input whose length unit is not known (``ValueError`` naming
@@ -314,7 +348,8 @@ def format_output(
         raise ValueError(f"output format must be one of {', '.join(OUTPUT_FORMATS)}, got {kind!r}")
     unit = report.get("length_unit") or ""
     check_output(kind, unit)
-    X, Y, Z = (np.array(report[key]["matrix"]) for key in "XYZ")
+    X, Y = (np.array(report[key]["matrix"]) for key in "XY")
+    Z = np.array(report["Z"]["matrix"]) if "Z" in report else None  # None: two devices
     transforms = robot_transforms(X, Y, Z, unit, frames, names)
     out_unit = "m" if unit else ""
     if kind == "tum":
@@ -324,5 +359,5 @@ def format_output(
     elif kind == "yaml":
         lines = _yaml(transforms, report, out_unit)
     else:
-        lines = _urdf(transforms)
+        lines = _urdf(transforms, HAND_EYE if Z is None else HYBRID)
     return "\n".join(lines)
