@@ -150,7 +150,7 @@ def test_bad_options_are_refused(options, words):
 
 def test_bad_labels_are_refused():
     sim = hybridreg.simulate(seed=12)
-    with pytest.raises(ValueError, match=r"fixed\[2\]: expected 'A', 'B', 'C' or ' ', got 'x'"):
+    with pytest.raises(ValueError, match=r"fixed\[2\]: expected 'A', 'B', 'C' or '', got 'x'"):
         _testing.solve_ml(
             sim.A, sim.B, sim.C, "CCx" + "C" * 17, sim.X, sim.Y, sim.Z, _core.MlOptions()
         )

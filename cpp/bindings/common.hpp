@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <string>
 #include <vector>
 
 #include "hybridreg/enum_names.hpp"
@@ -26,6 +27,14 @@ inline ArrayView View(const Array& array) {
   view.data = array.data();
   view.shape.assign(array.shape(), array.shape() + array.ndim());
   return view;
+}
+
+// The lock labels as text, one character per measurement ('A', 'B', 'C' or
+// ' '), as the bindings return them.
+inline std::string LockText(const std::vector<Lock>& locks) {
+  std::string text(locks.size(), ' ');
+  for (std::size_t i = 0; i < locks.size(); ++i) text[i] = static_cast<char>(locks[i]);
+  return text;
 }
 
 // The Python enum `name` of Enum, with the names of the core's table

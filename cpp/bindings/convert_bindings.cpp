@@ -86,11 +86,8 @@ void RegisterConvert(py::module_& m) {
           checked.fixed.assign(checked.A.size(), Lock::kNone);
           return checked;
         });
-        std::string labels(problem.fixed.size(), ' ');
-        for (std::size_t i = 0; i < labels.size(); ++i)
-          labels[i] = static_cast<char>(problem.fixed[i]);
         return py::make_tuple(FromPoses(problem.A), FromPoses(problem.B), FromPoses(problem.C),
-                              labels);
+                              LockText(problem.fixed));
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("fixed"), py::arg("detect"),
       "The checks of every solve: checked (n, 4, 4) copies of A, B, C and the labels (one "

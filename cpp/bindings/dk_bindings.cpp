@@ -12,12 +12,6 @@
 namespace hybridreg::bindings {
 namespace {
 
-std::string LockText(const std::vector<Lock>& locks) {
-  std::string text(locks.size(), ' ');
-  for (std::size_t i = 0; i < locks.size(); ++i) text[i] = static_cast<char>(locks[i]);
-  return text;
-}
-
 py::array_t<int> IntArray(const std::vector<int>& values) {
   return py::array_t<int>(static_cast<py::ssize_t>(values.size()), values.data());
 }

@@ -104,14 +104,7 @@ void RegisterPn(py::module_& m) {
       .def_readonly("start_objectives", &PnRegistration::start_objectives);
   py::class_<PnOutcome>(m, "PnOutcome")
       .def_readonly("registration", &PnOutcome::registration)
-      .def_property_readonly("fixed",
-                             [](const PnOutcome& o) {
-                               std::string text(o.fixed.size(), ' ');
-                               for (std::size_t i = 0; i < o.fixed.size(); ++i) {
-                                 text[i] = static_cast<char>(o.fixed[i]);
-                               }
-                               return text;
-                             })
+      .def_property_readonly("fixed", [](const PnOutcome& o) { return LockText(o.fixed); })
       .def_readonly("init", &PnOutcome::init)
       .def_readonly("init_reason", &PnOutcome::init_reason)
       .def_readonly("has_dk", &PnOutcome::has_dk)

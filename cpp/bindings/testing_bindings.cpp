@@ -30,30 +30,12 @@ Poses ToPoses(const Array& array, const char* name) {
   return poses;
 }
 
-// One character per measurement: 'A', 'B', 'C' or ' ' (nothing locked).
+// One character per measurement: 'A', 'B', 'C' or ' ' (nothing locked), by
+// the core's parser of the lock labels.
 std::vector<Lock> ToLocks(const std::string& fixed) {
-  std::vector<Lock> locks;
-  for (size_t i = 0; i < fixed.size(); ++i) {
-    switch (fixed[i]) {
-      case 'A':
-        locks.push_back(Lock::kA);
-        break;
-      case 'B':
-        locks.push_back(Lock::kB);
-        break;
-      case 'C':
-        locks.push_back(Lock::kC);
-        break;
-      case ' ':
-        locks.push_back(Lock::kNone);
-        break;
-      default:
-        throw std::invalid_argument("fixed[" + std::to_string(i) +
-                                    "]: expected 'A', 'B', 'C' or ' ', got '" +
-                                    std::string(1, fixed[i]) + "'");
-    }
-  }
-  return locks;
+  std::vector<std::string> labels;
+  for (char c : fixed) labels.emplace_back(1, c);
+  return ParseLocks(labels, fixed.size());
 }
 
 // Binds name(A, B, C, X, Y, Z, options) (the poses named by `poses`, e.g.
