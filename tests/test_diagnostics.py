@@ -169,6 +169,23 @@ def test_a_translating_stream_is_told_from_its_noise_by_its_locked_readings():
     assert "tool" not in [kind for kind, _, _ in _testing.detect_gauges(C, C, C, list(sim.fixed))]
 
 
+def test_analyze_solution_with_the_labels_finds_the_gauge_the_solve_found():
+    sim = hybridreg.simulate(
+        10, 10, parallel="translational", noise_deg=0.5, noise_mm=2.0, noise_on="ABC", seed=3
+    )
+    reg, _ = solve_quietly(sim)
+    kinds = [u.kind for u in reg.observability.unobservable]
+    assert kinds == ["tool gauge"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        labelled = analyze_solution(sim.A, sim.B, sim.C, reg.X, reg.Y, reg.Z, fixed=sim.fixed)
+        unlabelled = analyze_solution(sim.A, sim.B, sim.C, reg.X, reg.Y, reg.Z)
+    assert [u.kind for u in labelled.observability.unobservable] == kinds
+    assert unlabelled.observability.unobservable == ()  # C spreads beyond the 1 deg rule
+    with pytest.raises(ValueError, match=r"fixed: expected 20 labels"):
+        analyze_solution(sim.A, sim.B, sim.C, reg.X, reg.Y, reg.Z, fixed=sim.fixed[:5])
+
+
 @pytest.mark.parametrize("noise", [0.0, 0.1])
 def test_triglide_gauge_detected_and_fixed_by_min_norm(noise):
     sim = hybridreg.simulate(

@@ -1,5 +1,9 @@
 // The analysis pipeline (observability, gauge, covariance) and its results.
 
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "common.hpp"
 #include "hybridreg/pipeline.hpp"
 
@@ -86,13 +90,15 @@ void RegisterAnalysis(py::module_& m) {
   m.def(
       "analyze_solution",
       [](const Array& A, const Array& B, const Array& C, const Array& X, const Array& Y,
-         const Array& Z, const AnalysisOptions& options) {
+         const Array& Z, const AnalysisOptions& options,
+         const std::optional<std::vector<std::string>>& fixed) {
         const ArrayView a = View(A), b = View(B), c = View(C);
         const ArrayView x = View(X), y = View(Y), z = View(Z);
-        return Interruptible([&] { return RunAnalysis(a, b, c, x, y, z, options); });
+        return Interruptible(
+            [&] { return RunAnalysis(a, b, c, fixed ? &*fixed : nullptr, x, y, z, options); });
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("X"), py::arg("Y"), py::arg("Z"),
-      py::arg("options"),
+      py::arg("options"), py::arg("fixed") = py::none(),
       "The analysis pipeline at X, Y, Z: checks, weights (estimated when automatic), "
       "observability, covariance and their words.");
 }

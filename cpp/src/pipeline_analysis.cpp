@@ -157,12 +157,14 @@ AnalysisOutcome AnalyzeAt(const Poses& A, const Poses& B, const Poses& C, const 
 }
 
 AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayView& C,
-                            const ArrayView& X, const ArrayView& Y, const ArrayView& Z,
+                            const std::vector<std::string>* labels, const ArrayView& X,
+                            const ArrayView& Y, const ArrayView& Z,
                             const AnalysisOptions& options) {
   const Poses a = CheckPoses("A", A), b = CheckPoses("B", B), c = CheckPoses("C", C);
   ValidateSameLength(a, b, c);
   const Pose x = CheckPose("X", X), y = CheckPose("Y", Y), z = CheckPose("Z", Z);
   AnalysisOptions analysis = options;
+  if (labels != nullptr) analysis.locks = ParseLocks(*labels, a.size());
   if (options.automatic_weights) {
     // Automatic weights start from the units' scale: rotation entries are
     // dimensionless, translations in the length unit of the data.

@@ -1436,7 +1436,7 @@ class PnOutcome:
     @property
     def warnings(self) -> list[Warning]:
         ...
-def analyze_solution(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Y: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], options: AnalysisOptions) -> AnalysisOutcome:
+def analyze_solution(A: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], B: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], C: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], X: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Y: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], Z: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], options: AnalysisOptions, fixed: collections.abc.Sequence[str] | None = None) -> AnalysisOutcome:
     """
     The analysis pipeline at X, Y, Z: checks, weights (estimated when automatic), observability, covariance and their words.
     """

@@ -26,7 +26,7 @@ from typing import Dict, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from hybridreg import _core
-from hybridreg._validate import as_array, is_positive
+from hybridreg._validate import Labels, as_array, as_labels, is_positive
 from hybridreg._values import Value
 
 TANGENT_LABELS = tuple(
@@ -243,6 +243,7 @@ def analyze_solution(
     loss: Optional[str] = None,
     loss_scale: Optional[float] = None,
     gauge: Gauge = "min_norm",
+    fixed: Optional[Labels] = None,
 ) -> Uncertainty:
     """Observability and covariance of a registration at any X, Y, Z.
 
@@ -271,6 +272,11 @@ def analyze_solution(
         Which rule the covariance assumes for the tool gauge (every rotation
         of C equal): ``"min_norm"`` R_X^T t_X + (R_Z R_C0)^T t_Z = 0, a prior
         on t_X or t_Z, or ``"keep"`` (t_X, t_Z undetermined, inf std).
+    fixed : sequence of str, optional
+        The lock labels, as for :func:`hybridreg.solve`. With them a stream
+        whose rotations vary no more than its locked readings' scatter counts
+        as translating, as in the solves (docs/uncertainty.md, "Gauges");
+        without them only the 1 deg rule applies.
 
     Returns
     -------
@@ -313,6 +319,7 @@ def analyze_solution(
         as_array("Y", Y),
         as_array("Z", Z),
         options,
+        as_labels(fixed),
     )
     return make_uncertainty(outcome, rule.name, prior)
 
@@ -398,7 +405,9 @@ def error_bars(registration, A, B, C) -> Optional[ErrorBars]:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            u = analyze_solution(A, B, C, registration.X, registration.Y, registration.Z)
+            u = analyze_solution(
+                A, B, C, registration.X, registration.Y, registration.Z, fixed=registration.fixed
+            )
     except ValueError:
         return None
     return ErrorBars(u.rotation_std_deg, u.translation_std, u.observability)

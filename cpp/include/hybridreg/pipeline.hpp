@@ -104,10 +104,11 @@ struct AnalysisOutcome {
 };
 
 // analyze_solution: the analysis at X, Y, Z, with options.automatic_weights
-// (see AnalysisOptions) or the weights given.
+// (see AnalysisOptions) or the weights given; labels (one per measurement,
+// may be null) are the lock labels for the gauge test (options.locks).
 AnalysisOutcome RunAnalysis(const ArrayView& A, const ArrayView& B, const ArrayView& C,
-                            const ArrayView& X, const ArrayView& Y, const ArrayView& Z,
-                            const AnalysisOptions& options);
+                            const std::vector<std::string>* labels, const ArrayView& X,
+                            const ArrayView& Y, const ArrayView& Z, const AnalysisOptions& options);
 
 enum class PnInit { kDk, kMultistart, kGiven };
 constexpr EnumNames<PnInit, 3> Names(PnInit) {
