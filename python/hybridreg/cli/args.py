@@ -117,3 +117,16 @@ def one_line(exc: BaseException | str) -> str:
 
 def option_flag(name: str) -> str:
     return "--" + name.replace("_", "-")
+
+
+def print_findings(found, strict: bool, length_unit: str) -> bool:
+    """Each finding on stderr, one line ('strict:' when --strict makes it fatal), with the
+    declared length unit; True when one makes the answer unusable."""
+    import sys
+
+    from hybridreg.io.units import with_unit
+
+    for finding in found:
+        tag = "strict" if strict and finding.unusable else "warning"
+        print(f"{PROG}: {tag}: {with_unit(str(finding), length_unit)}", file=sys.stderr)
+    return any(f.unusable for f in found)

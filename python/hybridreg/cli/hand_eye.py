@@ -14,7 +14,7 @@ from typing import Any, Dict
 
 import numpy as np
 
-from hybridreg.cli.args import EXIT_STRICT, PROG, option_flag
+from hybridreg.cli.args import EXIT_STRICT, option_flag, print_findings
 
 # Options of the three-device solve that the closed-form AX = YB does not have.
 _NOT_HERE = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
@@ -157,7 +157,6 @@ def run_hand_eye(args) -> int:
     from hybridreg.cli.inputs import load_input
     from hybridreg.cli.solve import _check_outputs
     from hybridreg.hand_eye import solve_hand_eye
-    from hybridreg.io.units import with_unit
     from hybridreg.io.writing import atomic_write, dumps_json
     from hybridreg.verdict import Finding
 
@@ -178,10 +177,7 @@ def run_hand_eye(args) -> int:
         reg.verdict.findings
     )
     found = _with_log_diagnosis(args, loaded, reg, found)
-    unusable = any(f.unusable for f in found)
-    for finding in found:
-        tag = "strict" if args.strict and finding.unusable else "warning"
-        print(f"{PROG}: {tag}: {with_unit(str(finding), data.length_unit)}", file=sys.stderr)
+    unusable = print_findings(found, args.strict, data.length_unit)
     if args.strict and unusable:
         return EXIT_STRICT
     report = _report(data, reg, found)

@@ -11,7 +11,7 @@ from typing import Any, Dict
 
 import numpy as np
 
-from hybridreg.cli.args import EXIT_STRICT, PROG, option_flag, parse_weighting
+from hybridreg.cli.args import EXIT_STRICT, option_flag, parse_weighting, print_findings
 from hybridreg.cli.text import format_solve, plot_residuals
 
 # Which of the method options each --method takes.
@@ -239,10 +239,7 @@ def run_solve(args) -> int:
         reg = _solve(args, data)
     bars = error_bars(reg, data.A, data.B, data.C)
     found = findings(data, reg, bars)
-    unusable = any(f.unusable for f in found)
-    for finding in found:
-        tag = "strict" if args.strict and finding.unusable else "warning"
-        print(f"{PROG}: {tag}: {with_unit(str(finding), data.length_unit)}", file=sys.stderr)
+    unusable = print_findings(found, args.strict, data.length_unit)
     if args.strict and unusable:
         return EXIT_STRICT
     messages = [with_unit(str(f), data.length_unit) for f in found]
