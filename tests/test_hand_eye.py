@@ -284,3 +284,19 @@ def test_the_fit_minimises_its_weighted_cost_with_the_noise_it_reports():
             step[k] = sign * np.sqrt(reg.covariance[k, k])
             X, Y = _moved(reg.X, step[:6]), _moved(reg.Y, step[6:])
             assert cost(X, Y) > best, (k, sign)
+
+
+def test_a_hand_eye_result_is_a_value_with_a_short_repr():
+    import copy
+    import dataclasses
+
+    data = hand_eye_data(20, 0.05, 0.2, 1)
+    reg = _solve_quietly(data.A, data.B)
+    assert reg == copy.deepcopy(reg)
+    other = dataclasses.replace(reg, iterations=reg.iterations + 1)
+    assert reg != other
+    with pytest.raises(TypeError):
+        hash(reg)
+    with pytest.raises(ValueError):
+        reg.X[0, 0] = 1.0  # read-only
+    assert len(repr(reg)) <= 600 and repr(reg).startswith("HandEyeRegistration(method=")

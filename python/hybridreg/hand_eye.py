@@ -15,6 +15,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from hybridreg import _core
+from hybridreg._values import Value
 from hybridreg.diagnosis import (
     AX_YB_FIT,
     QUAT_ORDERS,
@@ -26,7 +27,7 @@ from hybridreg.diagnosis import (
 )
 from hybridreg.dk import ax_yb_solution, dk_options
 from hybridreg.findings import assess
-from hybridreg.registration import AxYbSolution, emit
+from hybridreg.registration import AxYbSolution, _angle_deg, emit
 from hybridreg.verdict import Finding, Verdict, group_consistency, warn
 
 # The one lock group of two devices, by name in the findings.
@@ -38,9 +39,10 @@ _ANSWER_MISFIT_FIX = (
 )
 
 
-@dataclass(frozen=True)
-class HandEyeRegistration:
-    """A hand-eye registration ``A_i X = Y B_i``.
+@dataclass(frozen=True, eq=False)
+class HandEyeRegistration(Value):
+    """A hand-eye registration ``A_i X = Y B_i``: a value (compares by value, not
+    hashable, arrays read-only; registration.py's ``Value``).
 
     For ``A_i`` = tracker_from_marker (camera_from_target) and ``B_i`` =
     base_from_flange: ``X`` = marker_from_flange, ``Y`` = tracker_from_base
@@ -93,10 +95,19 @@ class HandEyeRegistration:
     verdict: Verdict
     message: str
 
-    def __post_init__(self) -> None:
-        for value in vars(self).values():  # results are values: freeze the arrays too
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
+    def __repr__(self) -> str:
+        lines = [
+            f"HandEyeRegistration(method={self.method!r}, n={len(self.rotation_residuals_deg)}, "
+            f"verdict: {self.verdict}"
+        ]
+        for row, (name, T) in enumerate((("X", self.X), ("Y", self.Y))):
+            t = ", ".join(f"{v:.6g}" for v in T[:3, 3])
+            lines.append(
+                f"  {name}: rotation {_angle_deg(T[:3, :3]):.6g} deg, translation [{t}] "
+                f"(std <= {np.nanmax(self.rotation_std_deg[row]):.2g} deg, "
+                f"{np.nanmax(self.translation_std[row]):.2g})"
+            )
+        return "\n".join(lines) + ")"
 
 
 def hand_eye_verdict(A, B, outcome) -> Verdict:
