@@ -189,6 +189,33 @@ def test_bad_stream_files_give_one_line_naming_file_line_and_fault(
     assert re.search(pattern, err), err
 
 
+def test_a_reading_written_twice_is_dropped_and_counted(tmp_path):
+    # ethz-asl's Tango logs repeat some lines exactly: the copy is no new reading.
+    from hybridreg.io.streams import read_stream
+
+    logs = make_logs(6, extra_tracker=0)
+    paths = write_tum(tmp_path, logs)
+    lines = paths["serial"].read_text().splitlines()
+    paths["serial"].write_text("\n".join(lines[:5] + [lines[4]] + lines[5:]) + "\n")
+    stream = read_stream(paths["serial"])
+    (tmp_path / "once").mkdir()
+    once = read_stream(write_tum(tmp_path / "once", logs)["serial"])
+    assert stream.duplicates == 1 and np.array_equal(stream.poses, once.poses)
+    data = hybridreg.load_streams(**paths)
+    (tmp_path / "again").mkdir()
+    again = hybridreg.load_streams(**write_tum(tmp_path / "again", logs))
+    assert data.skipped["serial"] == again.skipped["serial"] + 1
+    np.testing.assert_array_equal(data.B, again.B)
+    # The same time with another pose is no copy: refused as before.
+    fields = lines[4].split()
+    fields[1] = str(float(fields[1]) + 0.01)
+    paths["serial"].write_text("\n".join(lines[:5] + [" ".join(fields)] + lines[5:]) + "\n")
+    with pytest.raises(
+        ValueError, match=r"line 6: timestamp [0-9.]+ does not increase \(line 5 has"
+    ):
+        read_stream(paths["serial"])
+
+
 @pytest.mark.parametrize(
     "argv, pattern",
     [

@@ -67,6 +67,9 @@ class Stream:
         Line of the file of each reading (0 when there is none, e.g. a bag).
     length_unit : str
         "m" when the format fixes it, "" when it is the file's own.
+    duplicates : int
+        Readings dropped as exact copies of the one before (the same time and
+        pose: a logger writing one message twice); counted as skipped.
     """
 
     path: str
@@ -74,6 +77,7 @@ class Stream:
     poses: np.ndarray
     lines: np.ndarray
     length_unit: str = ""
+    duplicates: int = 0
 
 
 TIMELINE_POINTS = 4000  # per stream: enough to see the motion, small enough for a report
@@ -126,7 +130,7 @@ class StreamDataset(Dataset):
         Tracker time of each measurement, seconds (a still segment's middle).
     skipped : dict
         Readings of each stream ("tracker", "serial", "parallel") that joined
-        no measurement.
+        no measurement, exact duplicates included (``Stream.duplicates``).
     sources : dict
         The file of each stream.
     max_dt : float
@@ -396,7 +400,7 @@ def combine(
         path=sources["tracker"],
         length_unit=units.pop() if len(units) == 1 else "",
         times=at,
-        skipped=skipped,
+        skipped={n: k + streams[n].duplicates for n, k in skipped.items()},
         sources=sources,
         max_dt=max_dt,
         segments=mode,

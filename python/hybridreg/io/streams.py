@@ -129,21 +129,27 @@ def _refuse_first(path: str, numbers: List[int], bad: np.ndarray, fault) -> None
 def _stream(
     path: str, numbers: List[int], times: List[float], R: np.ndarray, t: np.ndarray, unit: str
 ) -> Stream:
-    times_array = np.array(times)
-    # Entry k of the difference belongs to line k + 1.
-    _refuse_first(
-        path,
-        numbers[1:],
-        np.diff(times_array) <= 0.0,
-        lambda k: (
-            f"timestamp {times[k + 1]!r} does not increase (line {numbers[k]} has {times[k]!r})"
-        ),
-    )
     poses = np.zeros((len(times), 4, 4))
     poses[:, :3, :3] = R
     poses[:, :3, 3] = t
     poses[:, 3, 3] = 1.0
-    return Stream(path, times_array, poses, np.array(numbers), unit)
+    times_array = np.array(times)
+    # A reading equal to the one before in time and pose is a copy (loggers write some
+    # messages twice, e.g. ethz-asl's Tango logs): dropped and counted.
+    copy = np.r_[False, (np.diff(times_array) == 0.0) & (poses[1:] == poses[:-1]).all(axis=(1, 2))]
+    kept = np.flatnonzero(~copy)
+    times_array, poses, lines = times_array[kept], poses[kept], [numbers[k] for k in kept]
+    # Entry k of the difference belongs to line k + 1.
+    _refuse_first(
+        path,
+        lines[1:],
+        np.diff(times_array) <= 0.0,
+        lambda k: (
+            f"timestamp {float(times_array[k + 1])!r} does not increase (line {lines[k]} has "
+            f"{float(times_array[k])!r})"
+        ),
+    )
+    return Stream(path, times_array, poses, np.array(lines), unit, int(copy.sum()))
 
 
 def _quaternions(path: str, numbers: List[int], q_wxyz: np.ndarray) -> np.ndarray:
