@@ -282,25 +282,39 @@ std::optional<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> RotationsFromTranslat
     const Poses& A, const Poses& B) {
   if (!OnlyTranslates(A) && !OnlyTranslates(B)) return std::nullopt;
   const Pose mean_a = ChordalMean(A), mean_b = ChordalMean(B);
-  Eigen::Matrix3d cross = Eigen::Matrix3d::Zero(), spread_b = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < A.size(); ++i) {
-    const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>() - mean_b.topRightCorner<3, 1>();
-    const Eigen::Vector3d ta = A[i].topRightCorner<3, 1>() - mean_a.topRightCorner<3, 1>();
-    cross.noalias() += ta * tb.transpose();
-    spread_b.noalias() += tb * tb.transpose();
-  }
-  const Eigen::Vector3d extents = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(spread_b)
+  const CentredTranslations sums = CentreTranslations(A, B);
+  const Eigen::Vector3d extents = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(sums.spread_b)
                                       .eigenvalues()
                                       .cwiseMax(0.0)
                                       .cwiseSqrt();
   if (!(extents(1) >= kMinTranslationPlane * extents(2)) || extents(2) <= 0.0) return std::nullopt;
-  const Eigen::Matrix3d ry = ProjectToRotation(cross);
+  const Eigen::Matrix3d ry = ProjectToRotation(sums.cross);
   return std::make_pair(
       Eigen::Matrix3d(mean_a.topLeftCorner<3, 3>().transpose() * ry * mean_b.topLeftCorner<3, 3>()),
       ry);
 }
 
 }  // namespace
+
+CentredTranslations CentreTranslations(const Poses& A, const Poses& B) {
+  Eigen::Vector3d mean_a = Eigen::Vector3d::Zero(), mean_b = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < A.size(); ++i) {
+    mean_a += A[i].topRightCorner<3, 1>();
+    mean_b += B[i].topRightCorner<3, 1>();
+  }
+  mean_a /= static_cast<double>(A.size());
+  mean_b /= static_cast<double>(B.size());
+  CentredTranslations sums;
+  for (std::size_t i = 0; i < A.size(); ++i) {
+    const Eigen::Vector3d ta = A[i].topRightCorner<3, 1>() - mean_a;
+    const Eigen::Vector3d tb = B[i].topRightCorner<3, 1>() - mean_b;
+    sums.cross.noalias() += ta * tb.transpose();
+    sums.spread_b.noalias() += tb * tb.transpose();
+    sums.squares_a += ta.squaredNorm();
+    sums.squares_b += tb.squaredNorm();
+  }
+  return sums;
+}
 
 bool OnlyTranslates(const Poses& poses) {
   const Eigen::Matrix3d mean = ChordalMean(poses).topLeftCorner<3, 3>();

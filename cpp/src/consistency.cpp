@@ -163,26 +163,12 @@ struct TranslationMap {
 };
 
 TranslationMap FitTranslations(const Streams& s) {
-  const std::size_t m = s.p.size();
-  Eigen::Vector3d mean_p = Eigen::Vector3d::Zero(), mean_q = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < m; ++i) {
-    mean_p += s.p[i].topRightCorner<3, 1>();
-    mean_q += s.q[i].topRightCorner<3, 1>();
-  }
-  mean_p /= static_cast<double>(m);
-  mean_q /= static_cast<double>(m);
-  Eigen::Matrix3d cross = Eigen::Matrix3d::Zero();
-  double p2 = 0.0, q2 = 0.0;
-  for (std::size_t i = 0; i < m; ++i) {
-    const Eigen::Vector3d p = s.p[i].topRightCorner<3, 1>() - mean_p;
-    const Eigen::Vector3d q = s.q[i].topRightCorner<3, 1>() - mean_q;
-    cross.noalias() += p * q.transpose();
-    p2 += p.squaredNorm();
-    q2 += q.squaredNorm();
-  }
+  const CentredTranslations sums = CentreTranslations(s.p, s.q);
+  const double p2 = sums.squares_a, q2 = sums.squares_b;
   TranslationMap out;
   if (!(p2 > 0.0 && q2 > 0.0)) return out;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cross, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sums.cross,
+                                              Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d sv = svd.singularValues();
   const bool mirrored = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0;
   const double trace = sv(0) + sv(1) + (mirrored ? -sv(2) : sv(2));  // the best rotation's

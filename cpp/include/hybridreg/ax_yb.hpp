@@ -60,6 +60,17 @@ inline constexpr double kMinTranslationPlane = 0.05;
 // Whether every rotation of poses lies within kPureTranslationDeg of their
 // chordal mean.
 bool OnlyTranslates(const Poses& poses);
+// Sums over the translations of A and B, each centred on its mean (as
+// ChordalMean's): cross = sum t_A t_B^T, spread_b = sum t_B t_B^T, and the
+// squared norms. What a rotation between two translating streams (Kabsch) is
+// fitted from.
+struct CentredTranslations {
+  Eigen::Matrix3d cross = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d spread_b = Eigen::Matrix3d::Zero();
+  double squares_a = 0.0;
+  double squares_b = 0.0;
+};
+CentredTranslations CentreTranslations(const Poses& A, const Poses& B);
 // Candidate costs closer than kCostTieTolerance * (cost + n) are a tie, which
 // the first candidate wins: noise-free costs differ only by rounding.
 inline constexpr double kCostTieTolerance = 1e-12;
