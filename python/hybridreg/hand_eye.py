@@ -27,7 +27,7 @@ from hybridreg.diagnosis import (
 )
 from hybridreg.dk import ax_yb_solution, dk_options
 from hybridreg.findings import assess
-from hybridreg.registration import AxYbSolution, _angle_deg, emit
+from hybridreg.registration import AxYbSolution, emit, repr_angle_deg
 from hybridreg.verdict import Finding, Verdict, group_consistency, warn
 
 # The one lock group of two devices, by name in the findings.
@@ -103,7 +103,7 @@ class HandEyeRegistration(Value):
         for row, (name, T) in enumerate((("X", self.X), ("Y", self.Y))):
             t = ", ".join(f"{v:.6g}" for v in T[:3, 3])
             lines.append(
-                f"  {name}: rotation {_angle_deg(T[:3, :3]):.6g} deg, translation [{t}] "
+                f"  {name}: rotation {repr_angle_deg(T[:3, :3]):.6g} deg, translation [{t}] "
                 f"(std <= {np.nanmax(self.rotation_std_deg[row]):.2g} deg, "
                 f"{np.nanmax(self.translation_std[row]):.2g})"
             )

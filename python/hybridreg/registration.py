@@ -173,7 +173,7 @@ class Registration(Value):
             f"verdict: {self.verdict}, cost={self.cost:.6g}"
         ]
         for name, T, row in zip("XYZ", (self.X, self.Y, self.Z), range(3)):
-            angle = _angle_deg(T[:3, :3])
+            angle = repr_angle_deg(T[:3, :3])
             t = ", ".join(f"{v:.6g}" for v in T[:3, 3])
             bars = ""
             if self.rotation_std_deg is not None and self.translation_std is not None:
@@ -185,8 +185,8 @@ class Registration(Value):
         return "\n".join(lines) + ")"
 
 
-def _angle_deg(R: np.ndarray) -> float:
-    """The rotation angle of R, degrees (for repr only)."""
+def repr_angle_deg(R: np.ndarray) -> float:
+    """The rotation angle of R, degrees (for the results' reprs only)."""
     return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))))
 
 
