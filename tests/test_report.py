@@ -13,7 +13,9 @@ import sys
 import hybridreg
 import numpy as np
 import pytest
+from hand_eye_data import hand_eye_data
 from hybridreg.cli import app as cli
+from hybridreg.diagnosis import invert
 from hybridreg.report.figures import chain_figure
 from hybridreg.report.page import RESIDUALS_ID, SCENE_ID
 from hybridreg.study import demo
@@ -82,13 +84,17 @@ def sim():
 
 @pytest.fixture(scope="module")
 def reports(tmp_path_factory, sim):
-    """The report of a good solve and of the same data with B given inverted."""
+    """The report of a good solve, of the same data with B given inverted, and of two devices."""
     folder = tmp_path_factory.mktemp("reports")
     out = {}
-    for name, invert in (("good", False), ("inverted", True)):
-        reg, B = _solved(sim, invert)
+    for name, inverted in (("good", False), ("inverted", True)):
+        reg, B = _solved(sim, inverted)
         out[name] = folder / f"{name}.html"
         hybridreg.write_report(reg, sim.A, B, sim.C, out[name], length_unit="mm")
+    data = hand_eye_data(20, 0.05, 0.2, 5)
+    out["hand-eye"] = folder / "hand-eye.html"
+    reg = hybridreg.solve_hand_eye(data.A, data.B)
+    hybridreg.write_report(reg, data.A, data.B, None, out["hand-eye"], length_unit="mm")
     return out
 
 
@@ -125,7 +131,7 @@ def test_swapped_stream_pulls_the_two_sides_of_the_chain_apart(sim):
 
 
 def test_chain_figure_names_every_frame_and_colours_the_groups(sim):
-    from hybridreg.report.figures import AXIS_COLORS, FRAME_SYMBOLS, GROUP_COLORS
+    from hybridreg.report.figures import AXIS_COLORS, GROUP_COLORS, HYBRID
 
     labels = np.asarray(sim.fixed, dtype=object)
     reg, B = _solved(sim)
@@ -133,7 +139,7 @@ def test_chain_figure_names_every_frame_and_colours_the_groups(sim):
     axes = [t for t in fig["data"] if t["name"] in ("x axis", "y axis", "z axis")]
     assert [t["line"]["color"] for t in axes] == list(AXIS_COLORS)
     # 2 big frames + 5 per measurement, each axis a segment of 3 points (start, end, gap).
-    assert all(len(t["x"]) == 3 * (2 + len(FRAME_SYMBOLS) * len(labels)) for t in axes)
+    assert all(len(t["x"]) == 3 * (2 + len(HYBRID.frames()) * len(labels)) for t in axes)
     origins = {
         t["legendgroup"]: t
         for t in fig["data"]
@@ -146,9 +152,49 @@ def test_chain_figure_names_every_frame_and_colours_the_groups(sim):
     }
     assert not set(AXIS_COLORS) & {GROUP_COLORS[k] for k in origins}
     hover = origins["C"]["hovertext"]
-    for frame in FRAME_SYMBOLS:
+    for frame in HYBRID.frames():
         for i in np.flatnonzero(labels == "C"):
             assert f"{frame} frame, measurement {i}<br>" in "".join(hover)
+
+
+def _gap_lengths(reg, A, B):
+    from hybridreg.report.figures import chain_figure
+    from hybridreg.report.models import HAND_EYE
+
+    labels = np.full(len(A), "", dtype=object)
+    fig = chain_figure(reg, A, B, None, labels, "mm", model=HAND_EYE)
+    gap = next(t for t in fig["data"] if t["name"].startswith("flange frame: A_i X vs Y B_i"))
+    xyz = np.array([gap[c] for c in "xyz"], dtype=float).T.reshape(-1, 3, 3)
+    points = np.concatenate([np.array([t[c] for c in "xyz"], dtype=float).T for t in fig["data"]])
+    size = np.max(np.ptp(points[np.all(np.isfinite(points), axis=1)], axis=0))
+    return np.linalg.norm(xyz[:, 1] - xyz[:, 0], axis=1), size
+
+
+def test_the_3d_view_of_two_devices_joins_the_flange_frames_of_both_sides():
+    data = hand_eye_data(20, 0.05, 0.2, 6)
+    reg = hybridreg.solve_hand_eye(data.A, data.B)
+    gaps, size = _gap_lengths(reg, data.A, data.B)
+    # A_i X and Y B_i: the segments are the translation residuals (drawn rounded).
+    np.testing.assert_allclose(gaps, reg.translation_residuals, rtol=0, atol=1e-3 * size)
+    assert np.all(gaps < GOOD_SHARE * size)
+    with pytest.warns(hybridreg.UnusableWarning):
+        inverted = hybridreg.solve_hand_eye(data.A, invert(data.B))
+    gaps, size = _gap_lengths(inverted, data.A, invert(data.B))
+    assert np.median(gaps) > SWAPPED_SHARE * size
+
+
+def test_write_report_tells_two_devices_from_three(tmp_path):
+    pytest.importorskip("plotly")
+    data = hand_eye_data(10, 0.05, 0.2, 7)
+    reg = hybridreg.solve_hand_eye(data.A, data.B)
+    path = tmp_path / "r.html"
+    with pytest.raises(ValueError, match="C: a hand-eye registration .* pass C=None"):
+        hybridreg.write_report(reg, data.A, data.B, np.tile(np.eye(4), (10, 1, 1)), path)
+    sim = hybridreg.simulate(seed=1)
+    three = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
+    with pytest.raises(ValueError, match="C is None, but the registration is of three devices"):
+        hybridreg.write_report(three, sim.A, sim.B, None, path)
+    assert not path.exists()
 
 
 def test_report_is_one_file_with_plotly_once(reports):
@@ -286,7 +332,7 @@ def test_browser_checks_catch_errors_and_outside_references(browser, tmp_path):
 
 # Slow: a real browser renders WebGL; 10-21 s each on 2 shared cores (pytest --durations).
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["good", "inverted"])
+@pytest.mark.parametrize("name", ["good", "inverted", "hand-eye"])
 def test_report_renders_in_chromium(browser, reports, name):
     page = browser.open(str(reports[name]), elements=(f"#{SCENE_ID}",))
     assert page.errors == [] and page.requests == []
@@ -301,7 +347,7 @@ def test_report_renders_in_chromium(browser, reports, name):
     assert rgb.std() > MIN_PIXEL_STD
     for color in AXIS_RGB:  # WebGL drew the frames' axes
         assert _count_color(rgb, color) >= AXIS_PIXELS
-    _labels_apart(page)
+    _labels_apart(page, "robot base" if name == "hand-eye" else "serial base")
 
 
 # Slow: 6-11 s on 2 shared cores (pytest --durations).
@@ -403,10 +449,10 @@ def _overlap(a, b) -> bool:
     )
 
 
-def _labels_apart(page) -> None:
-    """The tracker's and the serial base's names: both shown, apart, inside the scene."""
+def _labels_apart(page, base: str = "serial base") -> None:
+    """The tracker's and the robot base's names: both shown, apart, inside the scene."""
     labels = [a for a in page.info["annotations"] if a["plot"] == SCENE_ID]
-    assert sorted(a["text"] for a in labels) == ["serial base (Y)", "tracker"]
+    assert sorted(a["text"] for a in labels) == [f"{base} (Y)", "tracker"]
     assert not _overlap(labels[0]["rect"], labels[1]["rect"])
     scene = next(p for p in page.info["plots"] if p["id"] == SCENE_ID)["rect"]
     for label in labels:

@@ -1,26 +1,21 @@
 """The plotly figures of the registration report (as plain dicts).
 
-:func:`chain_figure` draws both sides of ``A_i X = Y B_i Z C_i`` in the tracker
-frame, :func:`residual_figure` the residuals per measurement. Statistics come
+:func:`chain_figure` draws both sides of ``A_i X = Y B_i Z C_i`` (``HYBRID``) or of
+the hand-eye ``A_i X = Y B_i`` (``HAND_EYE``, two devices) in the tracker frame,
+:func:`residual_figure` the residuals per measurement. Statistics come
 from the Registration; only the frames' poses are composed here, for drawing.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
 from hybridreg.report.html import decimals_for, rounded
+from hybridreg.report.models import HYBRID, LOCK_KINDS, ChainModel
 
-LOCK_KINDS = ("C", "B", "A", "")
-LOCK_NAMES = {
-    "C": "parallel manipulator locked (C)",
-    "B": "serial robot locked (B)",
-    "A": "tool held still in the tracker (A)",
-    "": "nothing locked",
-}
 # Lock groups: colours far from the axes' red, green and blue.
 GROUP_COLORS = {"C": "#8e44ad", "B": "#e67e22", "A": "#8c564b", "": "#555555"}
 AXIS_COLORS = ("#e8000b", "#00a050", "#0040ff")
@@ -29,21 +24,6 @@ GAP_COLOR = "#000000"
 # tracker and the serial base get BIG_AXES times that.
 AXIS_SHARE = 0.035
 BIG_AXES = 3.0
-# The frames drawn per measurement: the symbol of their origin and their legend text.
-FRAME_SYMBOLS = {
-    "flange": "square",
-    "parallel base": "diamond",
-    "tool": "circle",
-    "marker": "cross",
-    "tool (tracker side)": "circle-open",
-}
-FRAME_FORMULA = {
-    "flange": "Y B_i",
-    "parallel base": "Y B_i Z",
-    "tool": "Y B_i Z C_i",
-    "marker": "A_i",
-    "tool (tracker side)": "A_i X",
-}
 # The 3D view draws at most DRAWN_MEASUREMENTS measurements (5 frames each, so about 300
 # frames with the tracker and the serial base): beyond that the axes merge into slabs of
 # colour and the file grows by ~2 kB per measurement. The WORST_DRAWN worst-fitting come
@@ -59,11 +39,18 @@ CAMERA_EYE = {"x": 1.7, "y": 1.7, "z": 1.0}
 LOG_SCALE_RATIO = 30.0
 
 
+def screened(reg) -> Tuple[Optional[np.ndarray], Tuple[int, ...]]:
+    """The outlier screen's standardised residuals (None without a screen: D-K) and the
+    measurements it flags; the hand-eye fit has no screen."""
+    return getattr(reg, "standardized_residuals", None), tuple(getattr(reg, "outliers", ()))
+
+
 def misfit_score(reg) -> np.ndarray:
-    """How badly each measurement fits: its standardised residual, else (D-K) the sum of its
-    rotation and translation residuals, each over its median."""
-    if reg.standardized_residuals is not None:
-        return np.asarray(reg.standardized_residuals, dtype=float)
+    """How badly each measurement fits: its standardised residual, else (D-K, hand-eye) the
+    sum of its rotation and translation residuals, each over its median."""
+    standardized, _ = screened(reg)
+    if standardized is not None:
+        return np.asarray(standardized, dtype=float)
     rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
     return rot / (np.median(rot) or 1.0) + trans / (np.median(trans) or 1.0)
 
@@ -84,31 +71,45 @@ def drawn_measurements(
         share = max(1, left * g.size // n)
         chosen.update(g[np.linspace(0, g.size - 1, min(share, g.size)).round().astype(int)])
     idx = np.array(sorted(chosen))
+    by = (
+        "largest standardised residual"
+        if screened(reg)[0] is not None
+        else "largest residuals over their medians"
+    )
+    sample = "each lock group" if len(groups) > 1 else "the rest"
     return idx, (
         f"{idx.size} of the {n} measurements are drawn: the {worst} worst-fitting "
-        "(largest standardised residual) and an evenly spaced sample of each lock group; "
+        f"({by}) and an evenly spaced sample of {sample}; "
         "the residual plots below show every measurement"
     )
 
 
-def chain_figure(reg, A, B, C, labels, unit: str, drawn: Optional[np.ndarray] = None) -> Dict:
+def side_frames(model: ChainModel, factors: Mapping[str, np.ndarray], side: str):
+    """Frame name -> (k, 4, 4) poses in the tracker frame along one side of the chain;
+    ``factors`` holds the streams (k, 4, 4) and the unknowns (4, 4) by letter."""
+    pose = np.asarray(factors["Y"]) if side == "robot" else np.eye(4)
+    frames = {}
+    for factor, name, _ in model.robot_side if side == "robot" else model.tracker_side:
+        pose = pose @ factors[factor]
+        frames[name] = pose
+    return frames
+
+
+def chain_figure(
+    reg, A, B, C, labels, unit: str, drawn: Optional[np.ndarray] = None, model=HYBRID
+) -> Dict:
     """The plotly figure (a dict) of both sides of the chain for the ``drawn`` measurements
-    (default: :func:`drawn_measurements`)."""
+    (default: :func:`drawn_measurements`); ``C`` is None for two devices (``HAND_EYE``)."""
     if drawn is None:
         drawn = drawn_measurements(reg, labels)[0]
-    X, Y, Z = (np.asarray(T) for T in (reg.X, reg.Y, reg.Z))
-    A, B, C, labels = A[drawn], B[drawn], C[drawn], labels[drawn]
-    flange = Y @ B
-    parallel_base = flange @ Z
-    tool = parallel_base @ C
-    tool_tracked = A @ X
-    frames = {
-        "flange": flange,
-        "parallel base": parallel_base,
-        "tool": tool,
-        "marker": A,
-        "tool (tracker side)": tool_tracked,
-    }
+    factors = {name: np.asarray(getattr(reg, name)) for name, _, _ in model.unknowns}
+    for name, T in (("A", A), ("B", B), ("C", C)):
+        if T is not None:
+            factors[name] = T[drawn]
+    Y, labels = factors["Y"], labels[drawn]
+    robot = side_frames(model, factors, "robot")
+    tracker = side_frames(model, factors, "tracker")
+    frames = {**robot, **tracker}
     origins = np.concatenate(
         [np.zeros((1, 3)), Y[None, :3, 3]] + [F[:, :3, 3] for F in frames.values()]
     )
@@ -116,35 +117,40 @@ def chain_figure(reg, A, B, C, labels, unit: str, drawn: Optional[np.ndarray] = 
     digits = decimals_for(size, 5)
     length = AXIS_SHARE * size
     traces = _axes_traces([np.eye(4), Y], BIG_AXES * length, list(frames.values()), length, digits)
+    robot_end = model.formula("robot", len(model.robot_side) - 1)
+    tracker_end = model.formula("tracker", len(model.tracker_side) - 1)
     traces += [
-        _legend_only("robot side Y B_i Z C_i (solid)", line="solid"),
-        _legend_only("tracker side A_i X (dotted)", line="dot"),
+        _legend_only(f"robot side {robot_end} (solid)", line="solid"),
+        _legend_only(f"tracker side {tracker_end} (dotted)", line="dot"),
     ]
     traces += [
-        _legend_only(f"{name.split(' (')[0]} {FRAME_FORMULA[name]}", symbol=symbol)
-        for name, symbol in FRAME_SYMBOLS.items()
+        _legend_only(f"{name.split(' (')[0]} {formula}", symbol=symbol)
+        for name, (formula, symbol) in model.frames().items()
     ]
     rot = np.asarray(reg.rotation_residuals_deg)[drawn]
     trans = np.asarray(reg.translation_residuals)[drawn]
     for kind in LOCK_KINDS:
         idx = np.flatnonzero(labels == kind)
         if idx.size:
-            traces += _group_traces(kind, idx, drawn, Y, frames, rot, trans, unit, digits)
-    traces.append(
-        _gap_trace(tool[:, :3, 3], tool_tracked[:, :3, 3], drawn, rot, trans, unit, digits)
-    )
+            traces += _group_traces(
+                model, kind, idx, drawn, Y, (robot, tracker), (rot, trans), unit, digits
+            )
+    meeting = model.meeting_frame
+    ends = robot[meeting][:, :3, 3], list(tracker.values())[-1][:, :3, 3]
+    gap_name = f"{meeting} frame: {tracker_end} vs {robot_end} (the misfit)"
+    traces.append(_gap_trace(gap_name, meeting, *ends, drawn, rot, trans, unit, digits))
     traces.append(
         {
             "type": "scatter3d",
             "mode": "markers",
-            "name": "tracker, serial base",
+            "name": f"tracker, {model.base}",
             "x": rounded([0.0, Y[0, 3]], digits),
             "y": rounded([0.0, Y[1, 3]], digits),
             "z": rounded([0.0, Y[2, 3]], digits),
             "hoverinfo": "text",
             "hovertext": [
                 "tracker frame (origin of the picture)",
-                "serial base: Y (serial base -> tracker)",
+                f"{model.base}: Y ({model.base} -> tracker)",
             ],
             "marker": {"size": 6, "color": "#000000", "symbol": "square"},
             "showlegend": False,
@@ -153,7 +159,7 @@ def chain_figure(reg, A, B, C, labels, unit: str, drawn: Optional[np.ndarray] = 
     axis = {"showbackground": True, "backgroundcolor": "#f6f6f6"}
     every_rot, every_trans = reg.rotation_residuals_deg, reg.translation_residuals
     misfit = (
-        f"median misfit of the tool frame {np.median(every_rot):.3g} deg, "
+        f"median misfit of the {meeting} frame {np.median(every_rot):.3g} deg, "
         f"{np.median(every_trans):.3g} {unit}; largest {np.max(every_rot):.3g} deg, "
         f"{np.max(every_trans):.3g} {unit}"
     )
@@ -167,17 +173,23 @@ def chain_figure(reg, A, B, C, labels, unit: str, drawn: Optional[np.ndarray] = 
             "xaxis": dict(axis, title={"text": f"x ({unit})"}),
             "yaxis": dict(axis, title={"text": f"y ({unit})"}),
             "zaxis": dict(axis, title={"text": f"z ({unit})"}),
-            "annotations": _big_frame_labels(Y, origins, digits),
+            "annotations": _big_frame_labels(Y, origins, digits, model.base),
         },
         "title": {
-            "text": "Tool frame from the tracker (A<sub>i</sub>X, dotted lines) "
-            "and from the robots (YB<sub>i</sub>ZC<sub>i</sub>, solid); "
+            "text": f"{meeting.capitalize()} frame from the tracker ({_html(tracker_end)}, "
+            f"dotted lines) and from the robot{'s' if C is not None else ''} "
+            f"({_html(robot_end)}, solid); "
             f"black: their misfit<br><sup>{misfit}</sup>",
             "x": 0.01,
             "xanchor": "left",
         },
     }
     return {"data": traces, "layout": layout}
+
+
+def _html(formula: str) -> str:
+    """'Y B_i Z' -> 'YB<sub>i</sub>Z' for plotly's titles."""
+    return formula.replace("_i", "<sub>i</sub>").replace(" ", "")
 
 
 def _screen_direction(v: np.ndarray) -> np.ndarray:
@@ -191,13 +203,13 @@ def _screen_direction(v: np.ndarray) -> np.ndarray:
     return s / norm if norm > 1e-9 else np.array([-0.8, -0.6])
 
 
-def _big_frame_labels(Y: np.ndarray, cloud: np.ndarray, digits: int) -> List[Dict]:
-    """The tracker's and the serial base's names, drawn over the scene at LABEL_PIXELS from
+def _big_frame_labels(Y: np.ndarray, cloud: np.ndarray, digits: int, base: str) -> List[Dict]:
+    """The tracker's and the robot base's names, drawn over the scene at LABEL_PIXELS from
     their origin, pointing away from the middle of the frames drawn: so that they cover
     neither the frames nor each other."""
     middle = np.mean(cloud, axis=0)
     labels = []
-    for text, point in (("tracker", np.zeros(3)), ("serial base (Y)", Y[:3, 3])):
+    for text, point in (("tracker", np.zeros(3)), (f"{base} (Y)", Y[:3, 3])):
         ax, ay = LABEL_PIXELS * _screen_direction(point - middle)
         x, y, z = rounded(point, digits)
         labels.append(
@@ -255,24 +267,37 @@ def _axes_traces(
     return traces
 
 
-def _group_traces(kind, idx, drawn, Y, frames, rot, trans, unit, digits) -> List[Dict]:
-    """Lines and origins of the measurements ``drawn[idx]`` (rows ``idx`` of the frames)."""
-    color, group = GROUP_COLORS[kind], LOCK_NAMES[kind]
-    o = {name: F[idx, :3, 3] for name, F in frames.items()}
+def _group_traces(model, kind, idx, drawn, Y, sides, residuals, unit, digits) -> List[Dict]:
+    """Lines and origins of the measurements ``drawn[idx]`` (rows ``idx`` of the frames of
+    ``sides``: the robot's and the tracker's, each frame name -> poses)."""
+    color, group = GROUP_COLORS[kind], model.groups[kind]
+    robot, tracker = ({name: F[idx, :3, 3] for name, F in side.items()} for side in sides)
     base = np.repeat(Y[None, :3, 3], idx.size, axis=0)
-    robot = np.stack([base, o["flange"], o["parallel base"], o["tool"]], axis=1)
-    tracker = np.stack([np.zeros_like(base), o["marker"], o["tool (tracker side)"]], axis=1)
     legend = f"{group}: {idx.size} measurement(s)"
     traces = [
-        _polyline(robot, color, "solid", legend, kind, digits, True),
-        _polyline(tracker, color, "dot", legend, kind, digits, False),
+        _polyline(
+            np.stack([base, *robot.values()], axis=1), color, "solid", legend, kind, digits, True
+        ),
+        _polyline(
+            np.stack([np.zeros_like(base), *tracker.values()], axis=1),
+            color,
+            "dot",
+            legend,
+            kind,
+            digits,
+            False,
+        ),
     ]
-    names = list(frames)
+    o = {**robot, **tracker}
+    described = model.frames()
+    names = list(o)
     points = np.concatenate([o[name] for name in names])
+    rot, trans = residuals
     hover = [
         f"{name} frame, measurement {drawn[i]}<br>"
-        f"{FRAME_FORMULA[name].replace('_i', f'_{drawn[i]}')}"
-        f"<br>{group}<br>residual {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
+        f"{described[name][0].replace('_i', f'_{drawn[i]}')}"
+        + (f"<br>{group}" if len(model.groups) > 1 else "")
+        + f"<br>residual {rot[i]:.3g} deg, {trans[i]:.3g} {unit}"
         for name in names
         for i in idx
     ]
@@ -292,7 +317,7 @@ def _group_traces(kind, idx, drawn, Y, frames, rot, trans, unit, digits) -> List
                 "size": 4,
                 "color": color,
                 "line": {"color": color, "width": 2},
-                "symbol": [FRAME_SYMBOLS[name] for name in names for _ in idx],
+                "symbol": [described[name][1] for name in names for _ in idx],
             },
         }
     )
@@ -318,10 +343,10 @@ def _polyline(points: np.ndarray, color, dash, name, group, digits, legend) -> D
     }
 
 
-def _gap_trace(robot_tool, tracked_tool, drawn, rot, trans, unit, digits) -> Dict:
-    segments = _segments(robot_tool, tracked_tool, digits)
+def _gap_trace(name, frame, robot_end, tracker_end, drawn, rot, trans, unit, digits) -> Dict:
+    segments = _segments(robot_end, tracker_end, digits)
     hover = [
-        f"measurement {m}: the two tool frames differ by {r:.3g} deg, {t:.3g} {unit}"
+        f"measurement {m}: the two {frame} frames differ by {r:.3g} deg, {t:.3g} {unit}"
         for m, r, t in zip(drawn, rot, trans)
     ]
     return {
@@ -329,7 +354,7 @@ def _gap_trace(robot_tool, tracked_tool, drawn, rot, trans, unit, digits) -> Dic
         "mode": "lines",
         "hoverinfo": "text",
         "hovertext": [h for h in hover for _ in range(3)],
-        "name": "tool frame: A_i X vs Y B_i Z C_i (the misfit)",
+        "name": name,
         "line": {"color": GAP_COLOR, "width": 9},
         **segments,
     }
@@ -355,12 +380,12 @@ def _legend_only(name: str, line: Optional[str] = None, symbol: Optional[str] = 
 # --- residuals ---------------------------------------------------------------------
 
 
-def residual_figure(reg, labels, unit: str) -> Dict:
+def residual_figure(reg, labels, unit: str, model: ChainModel = HYBRID) -> Dict:
     """Bars per measurement: rotation (deg), translation, and the outlier statistic."""
     n = len(labels)
     rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
     panels = [("rotation residual (deg)", rot), (f"translation residual ({unit})", trans)]
-    std = reg.standardized_residuals
+    std, outliers = screened(reg)
     if std is not None:
         panels.append(("standardised residual (noise sigmas)", np.asarray(std)))
     rows = len(panels)
@@ -399,17 +424,17 @@ def residual_figure(reg, labels, unit: str) -> Dict:
                         "x": idx.tolist(),
                         "y": rounded(values[idx], digits),
                         "marker": {"color": GROUP_COLORS[kind]},
-                        "name": LOCK_NAMES[kind],
+                        "name": model.groups[kind],
                         "legendgroup": kind,
                         "showlegend": r == 0,
                         "xaxis": f"x{axis}",
                         "yaxis": f"y{axis}",
                         "hovertemplate": f"measurement %{{x}}<br>{title}: %{{y}}"
-                        f"<extra>{LOCK_NAMES[kind]}</extra>",
+                        f"<extra>{model.groups[kind]}</extra>",
                     }
                 )
-        if reg.outliers:
-            out = list(reg.outliers)
+        if outliers:
+            out = list(outliers)
             traces.append(
                 {
                     "type": "scatter",
@@ -426,7 +451,8 @@ def residual_figure(reg, labels, unit: str) -> Dict:
                 }
             )
     layout["xaxis" + ("" if rows == 1 else str(rows))]["title"] = {"text": "measurement"}
-    chi_square = reg.pn.outlier_chi_square if reg.pn is not None else None
+    pn = getattr(reg, "pn", None)
+    chi_square = pn.outlier_chi_square if pn is not None else None
     if std is not None and chi_square is not None:
         # The core flags a measurement when its standardised residual squared exceeds
         # chi_square; on the plotted norm the threshold is its square root.

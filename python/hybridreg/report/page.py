@@ -19,17 +19,18 @@ from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from hybridreg.hand_eye import HandEyeRegistration
 from hybridreg.io.rotations import pose_to_translation_quaternion
 from hybridreg.io.units import check_length_unit, unit_label, with_unit
 from hybridreg.report.figures import (
     AXIS_COLORS,
-    LOCK_KINDS,
-    LOCK_NAMES,
     chain_figure,
     drawn_measurements,
     residual_figure,
+    screened,
 )
 from hybridreg.report.html import Page, decimals_for, esc, fmt, table
+from hybridreg.report.models import HAND_EYE, HYBRID, LOCK_KINDS, ChainModel
 
 SCENE_ID = "chain3d"
 RESIDUALS_ID = "residuals"
@@ -53,18 +54,20 @@ def write_report(
 
     Parameters
     ----------
-    registration : hybridreg.Registration
+    registration : hybridreg.Registration or hybridreg.HandEyeRegistration
         The result of :func:`hybridreg.solve`, :func:`hybridreg.solve_pn` or
-        :func:`hybridreg.solve_dk` on these data.
+        :func:`hybridreg.solve_dk` on these data, or of
+        :func:`hybridreg.solve_hand_eye` (two devices, ``A_i X = Y B_i``).
     A, B, C : array_like, shape (n, 4, 4)
         The measurements the registration was solved from (A: marker ->
-        tracker, B: flange -> serial base, C: tool -> parallel base).
+        tracker, B: flange -> serial base, C: tool -> parallel base); C is
+        None for a hand-eye registration.
     path : str or os.PathLike
         The HTML file to write (atomically: an interrupted write leaves the old
         file).
     fixed : sequence of str, optional
         Lock labels ('C', 'B', 'A' or '') per measurement; default: the ones
-        the solver used (``Registration.fixed``).
+        the solver used (``Registration.fixed``). Two devices have none.
     warnings : sequence of str
         Warnings the caller caught during the solve, listed with the solver's
         messages.
@@ -82,10 +85,27 @@ def write_report(
     ValueError
         If the arrays do not match the registration, or plotly is missing.
     """
-    n = len(registration.rotation_residuals)
-    A, B, C = (_poses(name, value, n) for name, value in (("A", A), ("B", B), ("C", C)))
-    labels = _labels(registration, fixed, n)
-    page = Page(title or f"hybridreg: {_method_name(registration)} registration, {n} measurements")
+    model = HAND_EYE if isinstance(registration, HandEyeRegistration) else HYBRID
+    n = len(registration.rotation_residuals_deg)
+    A, B = _poses("A", A, n), _poses("B", B, n)
+    if model is HAND_EYE:
+        if C is not None or fixed is not None:
+            raise ValueError(
+                f"{'C' if C is not None else 'fixed'}: a hand-eye registration (two devices, "
+                "A X = Y B) has no parallel stream and no lock labels; pass C=None"
+            )
+        labels = np.full(n, "", dtype=object)
+    else:
+        if C is None:
+            raise ValueError(
+                "C is None, but the registration is of three devices (A X = Y B Z C): "
+                "pass the parallel stream"
+            )
+        C = _poses("C", C, n)
+        labels = _labels(registration, fixed, n)
+    page = Page(
+        title or f"hybridreg: {method_name(registration.method)} registration, {n} measurements"
+    )
     page.add(f"<h1>{esc(page.title)}</h1>")
     if length_unit:
         check_length_unit("length_unit", length_unit)
@@ -97,14 +117,15 @@ def write_report(
         )
     length_unit = unit_label(length_unit)
     page.add(_verdict(registration, length_unit, warnings))
-    page.add(_answer(registration, warnings, length_unit))
+    page.add(_answer(registration, warnings, length_unit, model))
     page.add('<h2 id="chain">The chain in 3D (tracker frame)</h2>')
     drawn, what = drawn_measurements(registration, labels)
-    page.add(_chain_caption(length_unit, what))
-    page.add(page.figure(chain_figure(registration, A, B, C, labels, length_unit, drawn), SCENE_ID))
+    page.add(_chain_caption(length_unit, what, model))
+    chain = chain_figure(registration, A, B, C, labels, length_unit, drawn, model)
+    page.add(page.figure(chain, SCENE_ID))
     page.add('<h2 id="residuals-section">Residuals per measurement</h2>')
-    page.add(page.figure(residual_figure(registration, labels, length_unit), RESIDUALS_ID))
-    page.add(_input_summary(A, B, C, labels, length_unit))
+    page.add(page.figure(residual_figure(registration, labels, length_unit, model), RESIDUALS_ID))
+    page.add(_input_summary({"A": A, "B": B, "C": C}, labels, length_unit, model))
     if getattr(streams, "timeline", None) is not None:
         from hybridreg.report.streams import timeline_section
 
@@ -136,36 +157,46 @@ def _labels(registration, fixed, n: int) -> np.ndarray:
     return labels
 
 
-def _method_name(registration) -> str:
-    return {"dk": "D-K", "pn": "PN", "ml": "ML"}.get(registration.method, registration.method)
+_METHOD_NAMES = {
+    "dk": "D-K",
+    "pn": "PN",
+    "ml": "ML",
+    "refined": "hand-eye (A X = Y B)",
+    "ax_yb": "hand-eye closed-form (A X = Y B)",
+}
+_CLOSED_FORMS = ("dk", "ax_yb")
+
+
+def method_name(method: str) -> str:
+    """A registration's method as the report and the residual plot name it."""
+    return _METHOD_NAMES.get(method, method)
 
 
 # --- the answer ------------------------------------------------------------------
-
-_UNKNOWNS = (
-    ("X", "tool", "marker"),
-    ("Y", "serial base", "tracker"),
-    ("Z", "parallel base", "flange"),
-)
 
 
 def _verdict(reg, unit: str, warnings: Sequence[str] = ()) -> str:
     rot, trans = np.asarray(reg.rotation_residuals_deg), np.asarray(reg.translation_residuals)
     parts = [
-        f"{_method_name(reg)} "
+        f"{method_name(reg.method)} "
         + ("converged" if reg.converged else "did NOT converge")
-        + (f" in {reg.iterations} iterations" if reg.method != "dk" else " (closed form)"),
+        + (
+            f" in {reg.iterations} iterations"
+            if reg.method not in _CLOSED_FORMS
+            else " (closed form)"
+        ),
         f"median residual {fmt(float(np.median(rot)), 3)} deg and "
         f"{fmt(float(np.median(trans)), 3)} {unit}, largest {fmt(float(rot.max()), 3)} deg "
         f"and {fmt(float(trans.max()), 3)} {unit}",
     ]
-    if reg.standardized_residuals is not None:
+    standardized, outliers = screened(reg)
+    if standardized is not None:
         parts.append(
-            f"{len(reg.outliers)} measurement(s) flagged as outliers"
-            if reg.outliers
+            f"{len(outliers)} measurement(s) flagged as outliers"
+            if outliers
             else "no outliers flagged"
         )
-    obs = reg.observability
+    obs = getattr(reg, "observability", None)
     if obs is not None:
         parts.append(
             f"{obs.rank_deficiency} parameter direction(s) undetermined"
@@ -192,9 +223,9 @@ def _pm(values, stds) -> str:
     return ", ".join(out)
 
 
-def _answer(reg, warnings: Sequence[str], unit: str) -> str:
+def _answer(reg, warnings: Sequence[str], unit: str, model: ChainModel) -> str:
     rows = []
-    for k, (name, source, target) in enumerate(_UNKNOWNS):
+    for k, (name, source, target) in enumerate(model.unknowns):
         T = np.asarray(getattr(reg, name))
         t, q = pose_to_translation_quaternion(T)
         angle = math.degrees(2.0 * math.acos(min(1.0, abs(float(q[0])))))
@@ -229,7 +260,8 @@ def _answer(reg, warnings: Sequence[str], unit: str) -> str:
             "(solve with PN).</p>"
         )
     out.append(_noise(reg, unit))
-    out.append(_observability(reg))
+    if model is HYBRID:  # the hand-eye verdict says what is undetermined
+        out.append(_observability(reg))
     out.append(_messages(reg, warnings, unit))
     return "\n".join(out)
 
@@ -250,6 +282,13 @@ def describe_noise(noise: Mapping[str, Any], unit: str) -> List[str]:
 
 def _noise(reg, unit: str) -> str:
     """The noise the estimator used: per stream (ML), else the residuals' (as the CLI)."""
+    if isinstance(reg, HandEyeRegistration):
+        deg, length = reg.noise
+        return (
+            f"<p>Noise estimated from the residuals (the fit's weights): {esc(fmt(deg, 3))} "
+            f"deg per rotation component, {esc(fmt(length, 3))} {esc(unit)} per translation "
+            "component.</p>"
+        )
     if reg.ml is not None:
         lines = describe_noise(reg.ml.noise_argument(), unit)
         items = "".join(f"<li>{esc(line)}</li>" for line in lines)
@@ -287,7 +326,8 @@ def _observability(reg) -> str:
 
 def _messages(reg, warnings: Sequence[str], unit: str) -> str:
     caught = [with_unit(str(w), unit) for w in warnings]
-    start_warnings = reg.fit.start.dk_warnings if reg.fit is not None else ()
+    fit = getattr(reg, "fit", None)
+    start_warnings = fit.start.dk_warnings if fit is not None else ()
     caught += [f"D-K start: {w}" for w in start_warnings]
     parts = [
         with_unit(p, unit)
@@ -303,22 +343,47 @@ def _messages(reg, warnings: Sequence[str], unit: str) -> str:
 # --- the chain in 3D -------------------------------------------------------------
 
 
-def _chain_caption(unit: str, what: str) -> str:
+_SYMBOL_GLYPHS = {
+    "square": "■",
+    "diamond": "◆",
+    "circle": "●",
+    "cross": "✚",
+    "circle-open": "○",
+    "square-open": "□",
+}
+
+
+def _side_words(model: ChainModel, side: str) -> str:
+    """'flange Y·B<sub>i</sub> ■ → ...': the frames along one side of the chain."""
+    steps = model.robot_side if side == "robot" else model.tracker_side
+    words = []
+    for k, (_, name, symbol) in enumerate(steps):
+        formula = model.formula(side, k).replace("_i", "<sub>i</sub>").replace(" ", "·")
+        words.append(f"{esc(name.split(' (')[0])} {formula} {_SYMBOL_GLYPHS[symbol]}")
+    return " → ".join(words)
+
+
+def _chain_caption(unit: str, what: str, model: ChainModel) -> str:
     swatches = " ".join(
         f'<span class="swatch" style="background:{c}"></span>{esc(n)}'
         for n, c in zip(("x", "y", "z"), AXIS_COLORS)
     )
+    meeting = esc(model.meeting_frame)
+    groups = (
+        " The colour of the origins and chain lines is the lock group."
+        if len(model.groups) > 1
+        else ""
+    )
     return (
         "<p>Every frame is drawn with its axes " + swatches + " in the tracker frame "
-        f"({esc(unit)}). Per measurement i the robot side (solid lines: serial base "
-        "Y → flange Y·B<sub>i</sub> ■ → parallel base Y·B<sub>i</sub>·Z ◆ → tool "
-        "Y·B<sub>i</sub>·Z·C<sub>i</sub> ●) and the tracker side (dotted lines: tracker → "
-        "marker A<sub>i</sub> ✚ → tool A<sub>i</sub>·X ○) must meet at the same tool frame. "
-        "A black line joins the two tool frames where they do not: a long black line, or "
-        "two tool frames turned against each other, is where to look (a bad measurement, "
-        "or for all of them a stream given inverted or in the wrong frame). The colour of "
-        "the origins and chain lines is the lock group. Hover a frame for its name and "
-        "measurement; drag to turn, scroll to zoom, click a legend entry to hide it.</p>"
+        f"({esc(unit)}). Per measurement i the robot side (solid lines: {esc(model.base)} "
+        f"Y → {_side_words(model, 'robot')}) and the tracker side (dotted lines: tracker → "
+        f"{_side_words(model, 'tracker')}) must meet at the same {meeting} frame. "
+        f"A black line joins the two {meeting} frames where they do not: a long black line, or "
+        f"two {meeting} frames turned against each other, is where to look (a bad measurement, "
+        f"or for all of them a stream given inverted or in the wrong frame).{groups} Hover a "
+        "frame for its name and measurement; drag to turn, scroll to zoom, click a legend "
+        "entry to hide it.</p>"
         f'<p class="drawn">{esc(what[0].upper() + what[1:])}.</p>'
     )
 
@@ -342,27 +407,24 @@ def motion_ranges(T: np.ndarray) -> Tuple[float, np.ndarray]:
     return angle, np.ptp(T[:, :3, 3], axis=0)
 
 
-def _input_summary(A, B, C, labels, unit: str) -> str:
-    groups = [k for k in LOCK_KINDS if np.any(labels == k)]
-    streams = (
-        ("A", "marker in the tracker", A),
-        ("B", "serial flange in its base", B),
-        ("C", "tool in the parallel base", C),
-    )
-    head = ["stream"] + [f"{LOCK_NAMES[k]}" for k in groups] + ["all measurements"]
+def _input_summary(poses, labels, unit: str, model: ChainModel) -> str:
+    # Per lock group and for all; one group (two devices) is all of them.
+    groups = [k for k in LOCK_KINDS if np.any(labels == k)] if len(model.groups) > 1 else []
+    head = ["stream"] + [f"{model.groups[k]}" for k in groups] + ["all measurements"]
     rows = []
-    for name, what, T in streams:
+    for name, what in model.streams:
+        T = poses[name]
         cells = [f"{name}: {what}"]
         for idx in [np.flatnonzero(labels == k) for k in groups] + [np.arange(len(T))]:
             angle, extent = motion_ranges(T[idx])
             cells.append(f"{angle:.3g} deg; " + " x ".join(f"{e:.4g}" for e in extent))
         rows.append(cells)
-    members = "; ".join(f"{LOCK_NAMES[k]}: {int(np.sum(labels == k))}" for k in groups)
+    members = "; ".join(f"{model.groups[k]}: {int(np.sum(labels == k))}" for k in groups)
     return (
         '<h2 id="input">The input</h2>'
-        f"<p>{len(labels)} measurements; lock groups: {esc(members)}; lengths in "
-        f"{esc(unit)}.</p><p>Motion of each stream: the largest rotation between any two "
-        f"of its readings, and the extent of its translations along x, y and z "
-        f"({esc(unit)}). A lock group needs both moving streams to rotate about varied "
-        f"axes; the locked stream should barely move.</p>" + table(head, rows)
+        f"<p>{len(labels)} measurements"
+        + (f"; lock groups: {esc(members)}" if groups else "")
+        + f"; lengths in {esc(unit)}.</p><p>Motion of each stream: the largest rotation "
+        "between any two of its readings, and the extent of its translations along x, y and "
+        f"z ({esc(unit)}). {esc(model.motion_advice)}</p>" + table(head, rows)
     )

@@ -8,7 +8,7 @@ stays is a clock offset the association did not remove.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 
@@ -16,6 +16,27 @@ from hybridreg.report.html import esc
 
 TIMELINE_ID = "stream-timeline"
 _COLOURS = {"tracker": "#444444", "serial": "#1f77b4", "parallel": "#d62728"}
+
+
+def describe_offsets(
+    seconds: Mapping[str, Optional[float]],
+    std: Mapping[str, Optional[float]],
+    how: Mapping[str, str],
+) -> List[str]:
+    """Each stream's clock offset to the tracker's in words, in ms with its error bar
+    (``StreamDataset.time_offset``, ``time_offset_std``, ``time_offset_how``); the command
+    line prints the same."""
+    shown = []
+    for name, offset in seconds.items():
+        if offset is None:
+            shown.append(f"{name} undetermined (not applied)")
+        elif how[name] == "none":
+            shown.append(f"{name} none")
+        else:
+            spread = std[name]
+            bar = f" +- {spread * 1e3:.2g}" if spread is not None else ""
+            shown.append(f"{name} {offset * 1e3:+.2f}{bar} ms ({how[name]})")
+    return shown
 
 
 def timeline_figure(data) -> Dict[str, Any]:
@@ -94,5 +115,19 @@ def timeline_section(page, data) -> None:
         f"<p>{esc(data.segments_reason)}. Each stream's angular speed on the tracker's clock: "
         "dotted as logged, solid after its clock offset; shaded: the still segments, each "
         "one measurement; ticks at the bottom: the measurements' times.</p>"
+    )
+    offsets = describe_offsets(data.time_offset, data.time_offset_std, data.time_offset_how)
+    skipped = ", ".join(f"{name} {count}" for name, count in data.skipped.items())
+    moving = (
+        " (taken while a device moved: "
+        + ", ".join(f"{name} {count}" for name, count in data.moving.items())
+        + ")"
+        if data.moving
+        else ""
+    )
+    page.add(
+        f"<p>{len(data)} measurements. Clock offset to the tracker: "
+        f"{esc(', '.join(offsets) or 'none')}. Readings in no measurement: "
+        f"{esc(skipped)}{esc(moving)}.</p>"
     )
     page.add(page.figure(timeline_figure(data), TIMELINE_ID))
