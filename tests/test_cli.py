@@ -24,6 +24,7 @@ from hybridreg.io.truth import load_truth
 # largest X/Y/Z error was 8.8x the rotation and 9.9x the translation noise).
 NOISE_DEG, NOISE_MM = 0.01, 0.05
 ERROR_FACTOR = 15.0
+MAX_PLOT_PIXELS = 2400  # the --plot PNG's width at any number of measurements
 # Noise-free data: recovered to round-off (CSV goes through quaternions).
 EXACT_DEG, EXACT_MM = 1e-6, 1e-6
 
@@ -231,6 +232,23 @@ def test_solve_plot_writes_a_png(capsys, tmp_path):
     assert code == 0, err
     assert (tmp_path / "r.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert f"Wrote the plot to {tmp_path / 'r.png'}" in out
+
+
+def png_width(path) -> int:
+    header = path.read_bytes()[:24]
+    assert header[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(header[16:20], "big")  # IHDR: width, then height, in pixels
+
+
+def test_the_plot_of_thousands_of_measurements_stays_readable(tmp_path):
+    from hybridreg.cli.text import plot_residuals
+
+    n = 3000  # a continuous log's measurements
+    rng = np.random.default_rng(3)
+    residuals = {"rotation_deg": rng.uniform(0.01, 0.1, n), "translation": rng.uniform(0.1, 1, n)}
+    report = {"residuals": residuals, "fixed": ["C"] * n, "outliers": [7], "method": "ml"}
+    plot_residuals(str(tmp_path / "r.png"), {**report, "input": "d.csv", "length_unit": "mm"})
+    assert png_width(tmp_path / "r.png") <= MAX_PLOT_PIXELS
 
 
 def test_solve_a_hand_written_csv_with_detected_groups(capsys, tmp_path):

@@ -10,6 +10,9 @@ import numpy as np
 
 # --plot: log scale when the largest residual exceeds this multiple of the median.
 LOG_SCALE_RATIO = 30.0
+# The residual plot widens by a quarter inch per measurement up to this (2200 pixels at
+# its 110 dpi): the thousands of measurements of a continuous log made it 80,000 wide.
+PLOT_MAX_WIDTH_IN = 20.0
 
 
 def _lock_groups(fixed) -> str:
@@ -252,7 +255,8 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
         "A": "tool still (A)",
         "": "unlocked",
     }
-    fig, axes = plt.subplots(2, 1, figsize=(max(6.0, 0.25 * rot.size + 2.0), 5.5), sharex=True)
+    width = min(PLOT_MAX_WIDTH_IN, max(6.0, 0.25 * rot.size + 2.0))
+    fig, axes = plt.subplots(2, 1, figsize=(width, 5.5), sharex=True)
     for ax, values, label in (
         (axes[0], rot, "rotation (deg)"),
         (axes[1], trans, f"translation ({unit_label(report.get('length_unit') or '')})"),
