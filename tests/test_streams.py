@@ -464,8 +464,6 @@ def test_a_camera_and_a_robot_log_solve_a_x_equals_y_b(capsys, tmp_path):
             np.max(report[key]["translation_std"]),
         )
         assert rot < 10 * bar_deg < 100 * HAND_EYE_DEG and trans < 10 * bar_m, (key, bar_deg, bar_m)
-    code, out, err = run(capsys, *argv, "--report", tmp_path / "r.html")
-    assert code == 2 and "--report applies to three devices (--parallel)" in err
 
 
 def test_load_streams_of_two_devices_gives_identity_c(tmp_path):

@@ -329,21 +329,29 @@ def simulate(
 def ground_truth_errors(
     X, Y, Z, X_true, Y_true, Z_true, translational: bool = False
 ) -> Dict[str, Tuple[float, float]]:
-    """Rotation (deg) and translation (length unit) error of X, Y and Z.
+    """Rotation (deg) and translation (length unit) error of X, Y and Z; of X and Y only
+    when ``Z`` and ``Z_true`` are None (two devices, hand-eye ``A X = Y B``).
 
     With a purely translational parallel manipulator ``X Trans(g)``,
     ``Z Trans(g)`` fit the data for any ``g``: the ``g`` that maps X's
     translation onto the truth is applied to X and Z first, so the
     translation errors measure only what the data determine.
     """
-    X, Z = np.asarray(X, dtype=float), np.asarray(Z, dtype=float)
+    if (Z is None) != (Z_true is None):
+        raise ValueError("Z and Z_true: give both (three devices) or neither (two devices)")
+    if translational and Z is None:
+        raise ValueError("translational applies to three devices (Z and Z_true given)")
+    X = np.asarray(X, dtype=float)
     if translational:
+        Z = np.asarray(Z, dtype=float)
         g = X[:3, :3].T @ (X_true[:3, 3] - X[:3, 3])
         shift = np.eye(4)
         shift[:3, 3] = g
         X, Z = X @ shift, Z @ shift
     out = {}
-    for name, T, T0 in (("X", X, X_true), ("Y", Y, Y_true), ("Z", Z, Z_true)):
-        rot = float(rotation_angles_deg(T0[:3, :3], np.asarray(T)[:3, :3]))
-        out[name] = (rot, float(np.linalg.norm(np.asarray(T)[:3, 3] - T0[:3, 3])))
+    pairs = [("X", X, X_true), ("Y", Y, Y_true)] + ([("Z", Z, Z_true)] if Z is not None else [])
+    for name, T, T0 in pairs:
+        T, T0 = np.asarray(T, dtype=float), np.asarray(T0, dtype=float)
+        rot = float(rotation_angles_deg(T0[:3, :3], T[:3, :3]))
+        out[name] = (rot, float(np.linalg.norm(T[:3, 3] - T0[:3, 3])))
     return out

@@ -246,7 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument(
         "--truth",
         metavar="FILE",
-        help="ground-truth JSON (from hybridreg simulate): report the errors",
+        help="ground-truth JSON with X, Y, Z (from hybridreg simulate; two devices: X, Y): "
+        "report the errors",
     )
     from hybridreg.cli.inputs import add_check_arguments, add_stream_arguments
 

@@ -3,6 +3,8 @@
 The logs go through the same association as three devices (still segments,
 interpolation, clock offsets); :func:`hybridreg.solve_hand_eye` solves them,
 with error bars and the verdict, which is printed first (findings on stderr).
+The outputs are the three devices' (--json, --plot, --report, --truth,
+--output-format) for X and Y.
 """
 
 from __future__ import annotations
@@ -18,7 +20,6 @@ from hybridreg.cli.args import EXIT_STRICT, option_flag, print_findings
 
 # Options of the three-device solve that the closed-form AX = YB does not have.
 _NOT_HERE = ("weighting", "loss", "loss_scale", "init", "seed", "noise_model")
-_NOT_HERE_OUTPUTS = ("plot", "report", "truth")
 
 
 def hand_eye_requested(args) -> bool:
@@ -41,7 +42,7 @@ def _check_options(args) -> None:
             "--invert, --quat-order and --length-scale name C (parallel), but two logs have "
             "only A (tracker) and B (serial)"
         )
-    for name in _NOT_HERE + _NOT_HERE_OUTPUTS:
+    for name in _NOT_HERE:
         if getattr(args, name, None) is not None:
             raise ValueError(
                 f"{option_flag(name)} applies to three devices (--parallel); two logs are "
@@ -49,8 +50,14 @@ def _check_options(args) -> None:
             )
 
 
-def _report(data, reg, found) -> Dict[str, Any]:
-    from hybridreg.cli.solve import _pose_summary, _verdict_summary, association_report, to_jsonable
+def _report(args, data, reg, found, truth) -> Dict[str, Any]:
+    from hybridreg.cli.solve import (
+        _pose_summary,
+        _verdict_summary,
+        association_report,
+        to_jsonable,
+        truth_report,
+    )
 
     rot_deg = reg.rotation_residuals_deg
     trans = reg.translation_residuals
@@ -80,11 +87,13 @@ def _report(data, reg, found) -> Dict[str, Any]:
     report["noise"] = {"rotation_deg": reg.noise[0], "translation": reg.noise[1]}
     report["converged"] = reg.converged
     report["iterations"] = reg.iterations
+    if truth is not None:
+        report["truth"] = truth_report(args.truth, truth, reg)
     return to_jsonable(report)
 
 
 def _format(report: Dict[str, Any]) -> str:
-    from hybridreg.cli.text import _offset_lines, _verdict_line
+    from hybridreg.cli.text import _offset_lines, _verdict_line, truth_line
 
     unit = report["length_unit"] or "length unit"
     method = f"Method: AX = YB closed form ({report['ax_yb_method']})"
@@ -119,6 +128,8 @@ def _format(report: Dict[str, Any]) -> str:
         f"{summary['rotation_deg']['max']:.4g}; translation median "
         f"{summary['translation']['median']:.4g}, max {summary['translation']['max']:.4g} ({unit})"
     )
+    if "truth" in report:
+        lines.append(truth_line(report["truth"], unit))
     association = report["association"]
     skipped = ", ".join(f"{k} {v}" for k, v in association["skipped"].items())
     lines.append(
@@ -155,8 +166,10 @@ def _with_log_diagnosis(args, loaded, reg, found):
 
 def run_hand_eye(args) -> int:
     from hybridreg.cli.inputs import load_input
-    from hybridreg.cli.solve import _check_outputs
+    from hybridreg.cli.solve import _check_outputs, print_written, write_figures
     from hybridreg.hand_eye import solve_hand_eye
+    from hybridreg.io.truth import TWO_DEVICES, load_truth
+    from hybridreg.io.units import with_unit
     from hybridreg.io.writing import atomic_write, dumps_json
     from hybridreg.verdict import Finding
 
@@ -168,6 +181,7 @@ def run_hand_eye(args) -> int:
         from hybridreg.io.export import HAND_EYE, check_output, format_output
 
         chosen = check_output(args.output_format, data.length_unit, args.frames, None, HAND_EYE)
+    truth = load_truth(args.truth, data.length_unit, TWO_DEVICES) if args.truth else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # every warning is in the verdict's findings
         reg = solve_hand_eye(
@@ -180,17 +194,18 @@ def run_hand_eye(args) -> int:
     unusable = print_findings(found, args.strict, data.length_unit)
     if args.strict and unusable:
         return EXIT_STRICT
-    report = _report(data, reg, found)
+    report = _report(args, data, reg, found, truth)
     if args.json:
         text = dumps_json(report)
         if args.json == "-":
             sys.stdout.write(text)
-            return 0
-        atomic_write(args.json, lambda f: f.write(text))
+        else:
+            atomic_write(args.json, lambda f: f.write(text))
+    messages = [with_unit(str(f), data.length_unit) for f in found]
+    write_figures(args, data, reg, report, messages)
     if args.output_format:
         print(format_output(report, args.output_format, chosen))
-        return 0
-    print(_format(report))
-    if args.json:
-        print(f"Wrote the JSON to {args.json}")
+    elif args.json != "-":
+        print(_format(report))
+        print_written(args)
     return 0

@@ -173,18 +173,24 @@ def solve_report(args, data, reg, found, truth=None, error_bars=None) -> Dict[st
     if hasattr(data, "skipped"):
         report["association"] = association_report(data)
     if truth is not None:
-        from hybridreg.simulation import ground_truth_errors
-
-        translational = truth.get("settings", {}).get("parallel") == "translational"
-        errors = ground_truth_errors(
-            reg.X, reg.Y, reg.Z, truth["X"], truth["Y"], truth["Z"], translational=translational
-        )
-        report["truth"] = {
-            "file": os.path.abspath(args.truth),
-            "gauge_removed": translational,
-            "errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in errors.items()},
-        }
+        report["truth"] = truth_report(args.truth, truth, reg)
     return to_jsonable(report)
+
+
+def truth_report(path: str, truth: Dict[str, Any], reg) -> Dict[str, Any]:
+    """The errors of X, Y (and Z, three devices) against a ground truth (io.truth.load_truth)."""
+    from hybridreg.simulation import ground_truth_errors
+
+    Z = getattr(reg, "Z", None)
+    translational = Z is not None and truth.get("settings", {}).get("parallel") == "translational"
+    errors = ground_truth_errors(
+        reg.X, reg.Y, Z, truth["X"], truth["Y"], truth.get("Z"), translational=translational
+    )
+    return {
+        "file": os.path.abspath(path),
+        "gauge_removed": translational,
+        "errors": {k: {"rotation_deg": r, "translation": t} for k, (r, t) in errors.items()},
+    }
 
 
 def _check_outputs(args) -> None:
@@ -205,6 +211,46 @@ def _check_outputs(args) -> None:
         raise ValueError("--json - and --output-format both write to stdout; choose one")
     if args.frames is not None and not args.output_format:
         raise ValueError("--frames applies to --output-format only")
+    if args.plot:
+        from hybridreg.study.plots import pyplot
+
+        pyplot()  # fail before solving, not after it
+    if args.report:
+        from hybridreg.report.html import plotly_io
+
+        plotly_io()  # fail before solving, not after it
+
+
+def write_figures(args, data, reg, report, messages, C=None) -> None:
+    """--plot and --report; ``C`` None for two devices (hand-eye)."""
+    if args.plot:
+        plot_residuals(args.plot, report)
+    if args.report:
+        from hybridreg.report import write_report
+
+        sources = (
+            [args.file or args.bag]
+            if args.file or args.bag
+            else [p for p in (args.tracker, args.serial, args.parallel) if p]
+        )
+        write_report(
+            reg,
+            data.A,
+            data.B,
+            C,
+            args.report,
+            fixed=None if C is None else data.fixed,
+            warnings=messages,
+            title="hybridreg solve " + ", ".join(os.path.basename(p) for p in sources),
+            length_unit=data.length_unit,
+            streams=data,
+        )
+
+
+def print_written(args) -> None:
+    for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):
+        if path and path != "-":
+            print(f"Wrote the {option} to {path}")
 
 
 def run_solve(args) -> int:
@@ -219,14 +265,6 @@ def run_solve(args) -> int:
     if args.weighting is not None:
         parse_weighting(args.weighting)
     _check_outputs(args)
-    if args.plot:
-        from hybridreg.study.plots import pyplot
-
-        pyplot()  # fail before solving, not after it
-    if args.report:
-        from hybridreg.report.html import plotly_io
-
-        plotly_io()  # fail before solving, not after it
     data, read_as, frames = load_input(args)
     data = io.with_length_unit(data, args.length_unit)
     if args.output_format:
@@ -250,35 +288,12 @@ def run_solve(args) -> int:
             sys.stdout.write(text)
         else:
             atomic_write(args.json, lambda f: f.write(text))
-    if args.plot:
-        plot_residuals(args.plot, report)
-    if args.report:
-        from hybridreg.report import write_report
-
-        sources = (
-            [args.file or args.bag]
-            if args.file or args.bag
-            else [args.tracker, args.serial, args.parallel]
-        )
-        write_report(
-            reg,
-            data.A,
-            data.B,
-            data.C,
-            args.report,
-            fixed=data.fixed,
-            warnings=messages,
-            title="hybridreg solve " + ", ".join(os.path.basename(p) for p in sources),
-            length_unit=data.length_unit,
-            streams=data,
-        )
+    write_figures(args, data, reg, report, messages, data.C)
     if args.output_format:
         from hybridreg.io.export import format_output
 
         print(format_output(report, args.output_format, chosen, frames))
     elif args.json != "-":
         print(format_solve(report))
-        for option, path in (("JSON", args.json), ("plot", args.plot), ("report", args.report)):
-            if path:
-                print(f"Wrote the {option} to {path}")
+        print_written(args)
     return 0

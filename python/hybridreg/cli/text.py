@@ -103,17 +103,31 @@ def _verdict_line(verdict: Dict[str, Any]) -> str:
 
 def _offset_lines(association: Dict[str, Any]) -> List[str]:
     """Each stream's clock offset to the tracker's, in ms with its error bar."""
-    shown = []
-    for name, seconds in association["time_offset"].items():
-        how, std = association["time_offset_how"][name], association["time_offset_std"][name]
-        if seconds is None:
-            shown.append(f"{name} undetermined (not applied)")
-        elif how == "none":
-            shown.append(f"{name} none")
-        else:
-            bar = f" +- {std * 1e3:.2g}" if std is not None else ""
-            shown.append(f"{name} {seconds * 1e3:+.2f}{bar} ms ({how})")
+    from hybridreg.report.streams import describe_offsets
+
+    shown = describe_offsets(
+        association["time_offset"], association["time_offset_std"], association["time_offset_how"]
+    )
     return [f"  clock offset to the tracker: {', '.join(shown)}"] if shown else []
+
+
+def truth_line(truth: Dict[str, Any], unit: str) -> str:
+    """The errors of X, Y (and Z) against the ground truth (cli.solve.truth_report)."""
+    errs = truth["errors"]
+    note = (
+        " (translational gauge removed: X's translation matched to the truth, Z shifted alike)"
+        if truth["gauge_removed"]
+        else ""
+    )
+    return (
+        "Errors against the ground truth"
+        + note
+        + ": "
+        + "; ".join(
+            f"{k} {e['rotation_deg']:.4g} deg, {e['translation']:.4g} {unit}"
+            for k, e in errs.items()
+        )
+    )
 
 
 def format_solve(report: Dict[str, Any]) -> str:
@@ -197,21 +211,7 @@ def format_solve(report: Dict[str, Any]) -> str:
             "Outliers: not assessed by D-K (use --method pn, optionally with --loss huber)"
         )
     if "truth" in report:
-        errs = report["truth"]["errors"]
-        note = (
-            " (translational gauge removed: X's translation matched to the truth, Z shifted alike)"
-            if report["truth"]["gauge_removed"]
-            else ""
-        )
-        lines.append(
-            "Errors against the ground truth"
-            + note
-            + ": "
-            + "; ".join(
-                f"{k} {errs[k]['rotation_deg']:.4g} deg, {errs[k]['translation']:.4g} {unit}"
-                for k in "XYZ"
-            )
-        )
+        lines.append(truth_line(report["truth"], unit))
     lines.append("")
     lines.append("Diagnostics")
     declared = report.get("length_unit") or ""
@@ -240,13 +240,17 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     """Per-measurement residual bars, coloured by lock group, outliers marked."""
     from hybridreg.io.units import unit_label
     from hybridreg.io.writing import atomic_write
+    from hybridreg.report.page import method_name
     from hybridreg.study.plots import pyplot
 
     plt = pyplot()
 
     res = report["residuals"]
     rot, trans = np.asarray(res["rotation_deg"]), np.asarray(res["translation"])
-    fixed = np.asarray(report["fixed"])
+    # Two devices (hand-eye) have no lock groups and no outlier screen.
+    grouped = "fixed" in report
+    fixed = np.asarray(report["fixed"]) if grouped else np.full(rot.size, "")
+    outliers = report.get("outliers", [])
     idx = np.arange(rot.size)
     colors = {"C": "#1f77b4", "B": "#ff7f0e", "A": "#2ca02c", "": "#7f7f7f"}
     names = {
@@ -262,7 +266,7 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
         (axes[1], trans, f"translation ({unit_label(report.get('length_unit') or '')})"),
     ):
         bars = ax.bar(idx, values, color=[colors.get(str(f), "#7f7f7f") for f in fixed])
-        for i in report["outliers"]:
+        for i in outliers:
             bars[i].set_hatch("//")
             bars[i].set_edgecolor("red")
         median = float(np.median(values))
@@ -274,18 +278,20 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
             )
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
-    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[k]) for k in colors if np.any(fixed == k)]
-    labels = [names[k] for k in colors if np.any(fixed == k)]
-    if report["outliers"]:
+    shown = [k for k in colors if grouped and np.any(fixed == k)]
+    handles = [plt.Rectangle((0, 0), 1, 1, color=colors[k]) for k in shown]
+    labels = [names[k] for k in shown]
+    if outliers:
         handles.append(plt.Rectangle((0, 0), 1, 1, facecolor="white", edgecolor="red", hatch="//"))
         labels.append("flagged outlier")
     handles.append(plt.Line2D([], [], color="black", lw=0.8, ls="--"))
     labels.append("median")
     axes[1].set_xlabel("measurement")
     axes[1].set_xticks(idx if rot.size <= 60 else idx[:: max(1, rot.size // 30)])
-    method = {"dk": "D-K", "pn": "PN", "ml": "ML"}.get(report["method"], report["method"])
     fig.suptitle(
-        f"{os.path.basename(report['input'])}: {method} residuals per measurement", fontsize=11
+        f"{os.path.basename(report['input'])}: {method_name(report['method'])} residuals per "
+        "measurement",
+        fontsize=11,
     )
     fig.legend(
         handles,

@@ -1,9 +1,10 @@
-"""The simulator's ground-truth file (JSON): X, Y, Z, the outliers and the settings."""
+"""The ground-truth file (JSON): X, Y, Z (three devices) or X, Y (two devices, hand-eye),
+the outliers and the settings."""
 
 from __future__ import annotations
 
 import os
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Sequence
 
 from hybridreg import _core
 from hybridreg._validate import as_array
@@ -33,25 +34,47 @@ def save_truth(path, simulation, data_path: Optional[str] = None) -> None:
     atomic_write(os.fspath(path), lambda f: f.write(text))
 
 
-def load_truth(path, length_unit: str = "") -> Dict[str, Any]:
-    """Read a ground-truth file: X, Y, Z as (4, 4) arrays, plus what else it holds.
+THREE_DEVICES = ("X", "Y", "Z")
+TWO_DEVICES = ("X", "Y")  # hand-eye A X = Y B: X flange -> marker, Y robot base -> tracker
+_MODELS = {
+    THREE_DEVICES: "three devices (A X = Y B Z C)",
+    TWO_DEVICES: "two devices (hand-eye, A X = Y B)",
+}
 
+
+def load_truth(
+    path, length_unit: str = "", unknowns: Sequence[str] = THREE_DEVICES
+) -> Dict[str, Any]:
+    """Read a ground-truth file: the ``unknowns`` as (4, 4) arrays, plus what else it holds.
+
+    ``unknowns``: ``THREE_DEVICES`` (X, Y, Z) or ``TWO_DEVICES`` (X, Y; a Z is
+    refused: the hand-eye X maps the flange, not the tool, to the marker).
     ``length_unit`` (the data's, when known): translations of a truth declared in another
     unit (``settings.length_unit``) are converted to it.
     """
     path = os.fspath(path)
+    unknowns = tuple(unknowns)
+    if unknowns not in _MODELS:
+        raise ValueError(f"unknowns: expected ('X', 'Y', 'Z') or ('X', 'Y'), got {unknowns}")
     text = read_text(path)
     data = parse_json(path, text)
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a JSON object with keys X, Y, Z")
-    for key in ("X", "Y", "Z"):
-        if key not in data:
-            raise ValueError(f"{path}: missing key {key!r}")
-        try:
-            pose = _core.check_poses(key, as_array(key, [data[key]]))[0]
-        except ValueError as exc:
-            raise ValueError(f"{path}: key {key!r}: {exc}") from None
-        data[key] = pose
+        raise ValueError(f"{path}: expected a JSON object with keys {', '.join(unknowns)}")
+    for key in THREE_DEVICES:
+        if key in data:
+            try:
+                data[key] = _core.check_poses(key, as_array(key, [data[key]]))[0]
+            except ValueError as exc:
+                raise ValueError(f"{path}: key {key!r}: {exc}") from None
+    holds = THREE_DEVICES if "Z" in data else TWO_DEVICES
+    if holds != unknowns and set(holds) <= set(data):
+        raise ValueError(
+            f"{path}: a ground truth of {_MODELS[holds]} (keys {', '.join(holds)}), but the "
+            f"data are of {_MODELS[unknowns]}, which need {', '.join(unknowns)}"
+        )
+    missing = [key for key in unknowns if key not in data]
+    if missing:
+        raise ValueError(f"{path}: missing key {missing[0]!r}")
     settings = data.get("settings")
     if not isinstance(settings, dict):
         settings = {}
@@ -59,7 +82,7 @@ def load_truth(path, length_unit: str = "") -> Dict[str, Any]:
     if length_unit and declared and declared != length_unit:
         check_length_unit(f"{path}: settings.length_unit", declared)
         scale = LENGTH_UNITS[declared] / LENGTH_UNITS[check_length_unit("length_unit", length_unit)]
-        for key in ("X", "Y", "Z"):
+        for key in unknowns:
             data[key] = data[key].copy()
             data[key][:3, 3] *= scale
         settings["length_unit"] = length_unit
