@@ -8,7 +8,8 @@ import re
 import numpy as np
 import pytest
 from conftest import pose_errors, run
-from stream_data import make_continuous_logs, write_continuous
+from hand_eye_data import hand_eye_data, with_fault
+from stream_data import make_continuous_logs, tum_lines, write_continuous
 
 OFFSET_S = 0.002  # the bound on a recovered clock offset
 LOG_ERROR_DEG, LOG_ERROR_M = 0.02, 0.0002
@@ -56,6 +57,27 @@ def test_a_two_device_report_holds_the_answer_and_the_clock_offset(capsys, logs)
     assert f"serial {found * 1e3:+.2f} +- {std * 1e3:.2g} ms (estimated)" in text
     assert 'id="stream-timeline"' in page.read_text(encoding="utf-8")
     assert "Verdict: ok" in text and "hand-eye (A X = Y B) converged" in text
+
+
+def test_the_report_of_an_inverted_log_gives_the_finding_and_its_fix(capsys, tmp_path):
+    pytest.importorskip("plotly")
+    A, B = with_fault(hand_eye_data(20, 0.1, 0.5, 2), "B inverted")
+    times = 1.7e9 + 2.0 * np.arange(len(A))  # sparse logs: a pose every 2 s
+    argv = ["solve"]
+    for name, poses in (("tracker", A), ("serial", B)):
+        metres = poses.copy()
+        metres[:, :3, 3] /= 1000.0
+        (tmp_path / f"{name}.txt").write_text("\n".join(tum_lines(times, metres)) + "\n")
+        argv += [f"--{name}", tmp_path / f"{name}.txt"]
+    page = tmp_path / "r.html"
+    code, out, err = run(capsys, *argv, "--report", page)
+    assert code == 0 and "misfit" in err, err
+    text = _without_scripts(page)
+    assert '<p class="verdict bad">Verdict: UNUSABLE: misfit;' in text
+    finding = re.search(r'<li class="warn">warning: misfit: (.*?)</li>', text)
+    assert finding and "The serial stream (B) fits when inverted" in finding.group(1)
+    assert "rerun with --invert B" in finding.group(1)
+    assert 'id="stream-timeline"' not in text  # sparse logs: no time plot
 
 
 def test_a_two_device_plot_is_written_at_a_readable_size(capsys, logs):
