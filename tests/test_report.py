@@ -190,6 +190,8 @@ def test_write_report_tells_two_devices_from_three(tmp_path):
     path = tmp_path / "r.html"
     with pytest.raises(ValueError, match="C: a hand-eye registration .* pass C=None"):
         hybridreg.write_report(reg, data.A, data.B, np.tile(np.eye(4), (10, 1, 1)), path)
+    with pytest.raises(ValueError, match="fixed: a hand-eye registration .* no lock labels"):
+        hybridreg.write_report(reg, data.A, data.B, None, path, fixed=["C"] * 10)
     sim = hybridreg.simulate(seed=1)
     three = hybridreg.solve_dk(sim.A, sim.B, sim.C, fixed=sim.fixed)
     with pytest.raises(ValueError, match="C is None, but the registration is of three devices"):

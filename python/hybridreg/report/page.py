@@ -89,11 +89,13 @@ def write_report(
     n = len(registration.rotation_residuals_deg)
     A, B = _poses("A", A, n), _poses("B", B, n)
     if model is HAND_EYE:
-        if C is not None or fixed is not None:
+        if C is not None:
             raise ValueError(
-                f"{'C' if C is not None else 'fixed'}: a hand-eye registration (two devices, "
-                "A X = Y B) has no parallel stream and no lock labels; pass C=None"
+                "C: a hand-eye registration (two devices, A X = Y B) has no parallel "
+                "stream; pass C=None"
             )
+        if fixed is not None:
+            raise ValueError("fixed: a hand-eye registration (two devices) has no lock labels")
         labels = np.full(n, "", dtype=object)
     else:
         if C is None:
