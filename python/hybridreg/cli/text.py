@@ -13,6 +13,10 @@ LOG_SCALE_RATIO = 30.0
 # The residual plot widens by a quarter inch per measurement up to this (2200 pixels at
 # its 110 dpi): the thousands of measurements of a continuous log made it 80,000 wide.
 PLOT_MAX_WIDTH_IN = 20.0
+# Beyond this many measurements a bar is a few pixels wide at that width: one vertical line
+# per measurement (one LineCollection) looks the same and is drawn far faster than the bars'
+# patches, and outliers are marked with a cross instead of a hatch.
+BAR_LIMIT = 400
 
 
 def _lock_groups(fixed) -> str:
@@ -236,6 +240,20 @@ def format_solve(report: Dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _residual_bars(ax, values: np.ndarray, colours: List[str], outliers: List[int]) -> None:
+    """One bar per measurement, flagged outliers hatched; one line each beyond BAR_LIMIT."""
+    idx = np.arange(values.size)
+    if values.size <= BAR_LIMIT:
+        bars = ax.bar(idx, values, color=colours)
+        for i in outliers:
+            bars[i].set_hatch("//")
+            bars[i].set_edgecolor("red")
+        return
+    ax.vlines(idx, 0.0, values, colors=colours, lw=0.6)
+    if outliers:
+        ax.plot(outliers, values[outliers], ls="", marker="x", color="red", ms=5)
+
+
 def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     """Per-measurement residual bars, coloured by lock group, outliers marked."""
     from hybridreg.io.units import unit_label
@@ -265,10 +283,7 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
         (axes[0], rot, "rotation (deg)"),
         (axes[1], trans, f"translation ({unit_label(report.get('length_unit') or '')})"),
     ):
-        bars = ax.bar(idx, values, color=[colors.get(str(f), "#7f7f7f") for f in fixed])
-        for i in outliers:
-            bars[i].set_hatch("//")
-            bars[i].set_edgecolor("red")
+        _residual_bars(ax, values, [colors.get(str(f), "#7f7f7f") for f in fixed], outliers)
         median = float(np.median(values))
         ax.axhline(median, color="black", lw=0.8, ls="--")
         if median > 0.0 and values.min() > 0.0 and values.max() > LOG_SCALE_RATIO * median:
@@ -282,7 +297,11 @@ def plot_residuals(path: str, report: Dict[str, Any]) -> None:
     handles = [plt.Rectangle((0, 0), 1, 1, color=colors[k]) for k in shown]
     labels = [names[k] for k in shown]
     if outliers:
-        handles.append(plt.Rectangle((0, 0), 1, 1, facecolor="white", edgecolor="red", hatch="//"))
+        handles.append(
+            plt.Rectangle((0, 0), 1, 1, facecolor="white", edgecolor="red", hatch="//")
+            if rot.size <= BAR_LIMIT
+            else plt.Line2D([], [], color="red", marker="x", ls="")
+        )
         labels.append("flagged outlier")
     handles.append(plt.Line2D([], [], color="black", lw=0.8, ls="--"))
     labels.append("median")
