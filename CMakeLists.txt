@@ -11,6 +11,7 @@ set(HYBRIDREG_CORE_SOURCES
   cpp/src/residuals.cpp
   cpp/src/ax_yb.cpp
   cpp/src/leading_eigenpair.cpp
+  cpp/src/linalg.cpp
   cpp/src/dk.cpp
   cpp/src/consistency.cpp
   cpp/src/hand_eye.cpp

@@ -31,6 +31,7 @@
 #include "hybridreg/model.hpp"
 #include "hybridreg/validate.hpp"
 #include "leading_eigenpair.hpp"
+#include "linalg.hpp"
 #include "min_norm.hpp"
 
 namespace hybridreg {
@@ -185,7 +186,7 @@ ShahRotations ShahFromKronecker(const Matrix9d& kron_ab) {
   Vector9d vx;
   if (!LeadingEigenpair(gram, &largest, &second, &vx)) {
     // Dynamic size: a rare path, not worth a fixed-size solver's compile time.
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Eigen::MatrixXd{gram});
+    const SymmetricEigen eigen = EigenDecompose(Eigen::MatrixXd{gram});
     largest = eigen.eigenvalues()(8);
     second = eigen.eigenvalues()(7);
     vx = eigen.eigenvectors().col(8);

@@ -3,8 +3,8 @@
 // solvers (ax_yb.cpp) and PN's Gauss-Newton polish (pn.cpp). Internal header.
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <cmath>
+#include "linalg.hpp"
 
 #include "hybridreg/config.hpp"
 
@@ -114,7 +114,7 @@ int SolveMinNorm(const Eigen::Matrix<double, N, N>& normal, const Eigen::Matrix<
 
   // Dynamic size: this path is rare (a gauge freedom), and a fixed-size
   // solver per N took a third of the compile time of ax_yb.cpp.
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Eigen::MatrixXd{scaled});
+  const SymmetricEigen eigen = EigenDecompose(Eigen::MatrixXd{scaled});
   const Eigen::VectorXd& values = eigen.eigenvalues();  // ascending
   const Eigen::MatrixXd& vectors = eigen.eigenvectors();
   const double threshold = tolerance * values(N - 1);

@@ -4,9 +4,9 @@
 #include <array>
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include "hybridreg/interrupt.hpp"
+#include "linalg.hpp"
 #include "ml_noise_internal.hpp"
 
 namespace hybridreg::ml {
@@ -114,7 +114,7 @@ Eigen::MatrixXd VarianceComponentCovariance(MlNoiseModel model, const BlockSourc
   for (int i = 0; i < m; ++i) {
     for (int j = 0; j < m; ++j) sub(i, j) = 0.5 * fisher(used[i], used[j]);
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(sub);
+  const SymmetricEigen eigen = EigenDecompose(sub);
   if (eigen.info() != Eigen::Success ||
       !(eigen.eigenvalues()(0) > kNormalTolerance * eigen.eigenvalues()(m - 1)))
     return covariance;  // components not separable: no second-order term

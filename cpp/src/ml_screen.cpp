@@ -5,9 +5,9 @@
 #include <array>
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include "hybridreg/interrupt.hpp"
+#include "linalg.hpp"
 #include "min_norm.hpp"
 
 namespace hybridreg::ml {
@@ -58,7 +58,7 @@ void StandardizeUnit(const BlockLinearization* units, const WhitenedSystem& syst
     }
   }
   // Dynamic size: a rare path (rows fitted almost exactly).
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(Eigen::MatrixXd{projector});
+  const SymmetricEigen eigen = EigenDecompose(Eigen::MatrixXd{projector});
   for (int k = 0; k < kSize; ++k) {
     const double value = eigen.eigenvalues()(k);
     if (value < kMinTestEigenvalue) continue;

@@ -5,9 +5,9 @@
 #include <limits>
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include "hybridreg/interrupt.hpp"
+#include "linalg.hpp"
 #include "min_norm.hpp"
 #include "ml_noise_internal.hpp"
 
@@ -192,7 +192,7 @@ WhitenedSystem Accumulate(const BlockSource& source, int groups, const std::vect
       return system;
     }
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(scaled);
+  const SymmetricEigen eigen = EigenDecompose(scaled);
   const Eigen::VectorXd& values = eigen.eigenvalues();
   Eigen::VectorXd inverse_values = Eigen::VectorXd::Zero(columns);
   for (int k = 0; k < columns; ++k) {

@@ -2,13 +2,13 @@
 // column-scaled Jacobian, the declared gauges and the directions the singular
 // values find undetermined; conventions in uncertainty.hpp.
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <Eigen/SVD>
 #include <cmath>
 #include <limits>
 
 #include "analysis_internal.hpp"
+#include "linalg.hpp"
 
 namespace hybridreg {
 namespace {
@@ -20,7 +20,7 @@ namespace {
 // kUnobservableTolerance.
 void SingularFromNormal(const Eigen::MatrixXd& projected_normal, Eigen::VectorXd* values,
                         Eigen::MatrixXd* vectors) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(projected_normal);
+  const SymmetricEigen eigen = EigenDecompose(projected_normal);
   const Eigen::Index size = projected_normal.cols();
   values->resize(size);
   vectors->resize(size, size);
