@@ -15,12 +15,11 @@
 #include <memory>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
-
 #include "hybridreg/groups.hpp"
 #include "hybridreg/interrupt.hpp"
 #include "hybridreg/model.hpp"
 #include "interrupt_callback.hpp"
+#include "linalg.hpp"
 
 namespace hybridreg {
 namespace {
@@ -164,8 +163,7 @@ Fit FitWeighted(const Poses& A, const Poses& B, double w_rot, double w_trans, in
     for (int k = crs.rows[row]; k < crs.rows[row + 1]; ++k)
       jacobian(row, crs.cols[k]) = crs.values[k];
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> normal(jacobian.transpose() *
-                                                                            jacobian);
+  const SymmetricEigen normal = EigenDecompose(jacobian.transpose() * jacobian);
   const Eigen::Matrix<double, 12, 1> values = normal.eigenvalues();  // ascending
   fit.covariance_ok = values(0) > kMinReciprocalCondition * values(11);
   if (fit.covariance_ok) {

@@ -1,13 +1,13 @@
 #include "noise.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 
 #include "hybridreg/config.hpp"
 #include "hybridreg/interrupt.hpp"
 #include "hybridreg/model.hpp"
+#include "linalg.hpp"
 #include "pn_internal.hpp"
 #include "stats.hpp"
 
@@ -51,8 +51,8 @@ HatTraces ComputeHatTraces(const Matrix18d& normal_rot, const Matrix18d& normal_
   if (shifted.info() == Eigen::Success && cholesky.info() == Eigen::Success) {
     scaled_inverse = cholesky.solve(Matrix18d::Identity());
   } else {
-    const Eigen::SelfAdjointEigenSolver<Matrix18d> eigen(scaled);
-    const Vector18d& values = eigen.eigenvalues();
+    const SymmetricEigen eigen = EigenDecompose(scaled);
+    const Eigen::VectorXd& values = eigen.eigenvalues();
     const double threshold = kHatRankTolerance * values.maxCoeff();
     Vector18d inverse_values = Vector18d::Zero();
     for (int k = 0; k < 18; ++k) {
