@@ -65,6 +65,14 @@ if(HYBRIDREG_CCACHE AND NOT DEFINED CMAKE_CXX_COMPILER_LAUNCHER)
                                   "${HYBRIDREG_CCACHE}")
 endif()
 
+# GCC collects its garbage each time its heap has grown by 30 % or so, and Eigen's templates
+# grow it fast. Letting it grow to 4 GB first (our largest unit peaks at 1.2 GB) took the
+# compile of ax_yb.cpp from 25.8 to 21.8 s of CPU and pn_bindings.cpp from 26.5 to 24.9 s
+# (two compiles each way; peak memory 0.97 -> 1.18 GB and 0.96 -> 1.24 GB).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(--param=ggc-min-expand=1000 --param=ggc-min-heapsize=4000000)
+endif()
+
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -134,6 +142,9 @@ if(HYBRIDREG_PYTHON)
   # is not LTO-compiled, so it gained nothing there).
   set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 
+  # No OPT_SIZE: -Os compiled the bindings in 114 instead of 135 s of CPU
+  # (bench/compile_times.py), but made public D-K at n = 20 take 2.6x the core's own time
+  # instead of 2.4x (bench/compare.py).
   pybind11_add_module(_core MODULE
     cpp/bindings/module.cpp
     cpp/bindings/dk_bindings.cpp
