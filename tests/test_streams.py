@@ -468,6 +468,23 @@ def test_a_camera_and_a_robot_log_solve_a_x_equals_y_b(capsys, tmp_path):
     assert code == 2 and "--report applies to three devices (--parallel)" in err
 
 
+def test_clocks_minutes_apart_are_refused_by_default_and_found_when_searched_that_far(tmp_path):
+    # Unsynchronised devices (phones, VIO devices, separate computers): the camera's log
+    # ends 70 s before the robot's clock says its log starts.
+    logs = make_continuous_logs(13, offsets=(100.0,), hand_eye=True)
+    paths = write_continuous(tmp_path, logs)
+    two = dict(tracker=paths["tracker"], serial=paths["serial"])
+    refused = r"they are 70.02 s apart; the serial stream's clock offset could not be determined "
+    with pytest.raises(ValueError, match=refused + r"\(no lag within \+-1 s .*--max-offset S"):
+        hybridreg.load_streams(**two)
+    data = hybridreg.load_streams(**two, max_offset=300.0)
+    assert abs(data.time_offset["serial"] - 100.0) < OFFSET_S
+    reg = hybridreg.solve_hand_eye(data.A, data.B)
+    for key in "XY":
+        rot, trans = pose_errors(getattr(reg, key), logs.truth[key])
+        assert rot < HAND_EYE_DEG and trans < HAND_EYE_M, (key, rot, trans)
+
+
 def test_load_streams_of_two_devices_gives_identity_c(tmp_path):
     logs = make_continuous_logs(12, hand_eye=True, duration_s=6.0)
     paths = write_continuous(tmp_path, logs)

@@ -121,6 +121,7 @@ def _time_offset(text: str):
 def add_continuous_arguments(logs) -> None:
     from hybridreg.io.association import SEGMENT_MODES
     from hybridreg.io.interpolation import DEFAULT_MAX_GAP
+    from hybridreg.io.offsets import MAX_OFFSET_S
 
     logs.add_argument(
         "--segments",
@@ -138,6 +139,14 @@ def add_continuous_arguments(logs) -> None:
         "(auto; the default for moving logs), given, or none (default for still segments)",
     )
     logs.add_argument(
+        "--max-offset",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="--time-offset auto: the largest clock offset searched, seconds "
+        f"(default {MAX_OFFSET_S:g}; devices on unsynchronised clocks can be minutes apart)",
+    )
+    logs.add_argument(
         "--max-gap",
         type=positive_float,
         default=None,
@@ -150,11 +159,13 @@ def add_continuous_arguments(logs) -> None:
 def continuous_options(args) -> Dict[str, Any]:
     """load_streams' and load_bag's keyword arguments for continuous logs."""
     from hybridreg.io.interpolation import DEFAULT_MAX_GAP
+    from hybridreg.io.offsets import MAX_OFFSET_S
 
     return {
         "segments": args.segments or "auto",
         "time_offset": args.time_offset,
         "max_gap": DEFAULT_MAX_GAP if args.max_gap is None else args.max_gap,
+        "max_offset": MAX_OFFSET_S if args.max_offset is None else args.max_offset,
     }
 
 
@@ -235,7 +246,7 @@ def _check_input_choice(args) -> None:
     if sum([args.file is not None, any(logs), args.bag is not None]) != 1:
         raise ValueError("give one input: FILE, --tracker/--serial/--parallel logs, or --bag")
     if not any(logs):
-        continuous = ("max_dt", "segments", "time_offset", "max_gap")
+        continuous = ("max_dt", "segments", "time_offset", "max_gap", "max_offset")
         for name in ("format", "euler") + (() if args.bag else continuous):
             if getattr(args, name) is not None:
                 raise ValueError(

@@ -29,6 +29,7 @@ from hybridreg.errors import HybridregWarning
 from hybridreg.io.files import Dataset
 from hybridreg.io.interpolation import DEFAULT_MAX_GAP, angular_speed, interpolate
 from hybridreg.io.offsets import (
+    MAX_OFFSET_S,
     ClockOffset,
     check_seconds,
     clock_offsets,
@@ -195,10 +196,19 @@ def _check_overlap(streams: Dict[str, Stream], offsets: Dict[str, ClockOffset]) 
                 for n in (a, b)
                 if n in offsets and offsets[n].seconds
             ]
+            unknown = [
+                f"the {n} stream's clock offset could not be determined ({offsets[n].reason})"
+                for n in (a, b)
+                if n in offsets and offsets[n].seconds is None
+            ]
+            gap = max(sb.times[0] - sa.times[-1], sa.times[0] - sb.times[-1])
             clocks = (
                 f"once shifted ({', '.join(shifts)}); is the offset right?"
                 if shifts
-                else "are both clocks the same?"
+                else f"they are {gap:.4g} s apart; "
+                + "; ".join(unknown + ["are both clocks the same?"])
+                + " If they differ, give the offset (time_offset, --time-offset SECONDS) "
+                "or search lags that far (max_offset, --max-offset S)"
             )
             raise ValueError(
                 f"{sa.path}: the {a} stream ({_span(sa)}) does not overlap the "
@@ -356,6 +366,7 @@ def combine(
     segments: str = "auto",
     time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
+    max_offset: float = MAX_OFFSET_S,
 ) -> StreamDataset:
     """Associate the streams into a StreamDataset (A tracker, B serial, C parallel or, for
     two devices, the identity).
@@ -364,6 +375,7 @@ def combine(
     """
     max_dt = check_seconds("max_dt", max_dt)
     max_gap = check_seconds("max_gap", max_gap)
+    max_offset = check_seconds("max_offset", max_offset)
     check_choice("segments", segments, SEGMENT_MODES)
     choice = parse_time_offset(time_offset, [n for n in streams if n != "tracker"])
     sparse = _sparse_stream(streams, max_gap) is not None
@@ -371,7 +383,7 @@ def combine(
     mode, reason = _choose_segments(segments, streams, still, max_gap)
     if choice is None:
         choice = "auto" if mode == "all" else "none"
-    offsets = clock_offsets(choice, streams, max_gap, sparse)
+    offsets = clock_offsets(choice, streams, max_gap, sparse, max_offset)
     shifted = {
         n: s if n == "tracker" else replace(s, times=s.times + (offsets[n].seconds or 0.0))
         for n, s in streams.items()

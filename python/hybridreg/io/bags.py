@@ -18,6 +18,7 @@ import numpy as np
 from hybridreg.io.association import (
     DEFAULT_MAX_DT,
     DEFAULT_MAX_GAP,
+    MAX_OFFSET_S,
     STREAM_NAMES,
     Stream,
     StreamDataset,
@@ -137,6 +138,7 @@ def load_bag(
     segments: str = "auto",
     time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
+    max_offset: float = MAX_OFFSET_S,
 ) -> StreamDataset:
     """Read the tracker, serial and parallel streams from a bag and pair them by time.
 
@@ -147,7 +149,7 @@ def load_bag(
     sources : dict
         For each of "tracker", "serial", "parallel": ``("tf", parent, child)``
         or ``("topic", name)`` of a PoseStamped topic.
-    max_dt, segments, time_offset, max_gap
+    max_dt, segments, time_offset, max_gap, max_offset
         As for :func:`hybridreg.load_streams`.
     """
     path = os.fspath(path)
@@ -173,4 +175,11 @@ def load_bag(
                     f"{label}: header stamp {times[repeated[0] + 1]:.9f} s does not increase"
                 )
         streams[name] = Stream(label, times, poses, np.zeros(times.size, dtype=int), "m")
-    return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)
+    return combine(
+        streams,
+        max_dt,
+        segments=segments,
+        time_offset=time_offset,
+        max_gap=max_gap,
+        max_offset=max_offset,
+    )

@@ -29,7 +29,7 @@ from hybridreg.io.interpolation import angular_speed, interpolate
 if TYPE_CHECKING:
     from hybridreg.io.streams import Stream
 
-MAX_OFFSET_S = 1.0  # the coarse search covers lags within +-1 s
+MAX_OFFSET_S = 1.0  # default: the coarse search covers lags within +-1 s
 MIN_SPEED = math.radians(2.0)  # rad/s: a stream that turns slower gives no offset
 MIN_CORRELATION = 0.5  # a weaker match of angular speeds is no evidence of a lag
 FINE_READINGS = 2000  # tracker readings the fine step solves on (evenly spaced)
@@ -63,12 +63,18 @@ def _speed_on_grid(times, poses, grid) -> np.ndarray:
     return np.convolve(on_grid, np.ones(width) / width, mode="same")
 
 
-def coarse_offset(name: str, tracker, stream) -> ClockOffset:
-    """The lag (within MAX_OFFSET_S) that maximises the correlation of angular speeds."""
+def coarse_offset(name: str, tracker, stream, max_offset: float = MAX_OFFSET_S) -> ClockOffset:
+    """The lag (within +-max_offset) that maximises the correlation of angular speeds."""
+    gap = max(stream.times[0] - tracker.times[-1], tracker.times[0] - stream.times[-1])
+    if gap >= max_offset:
+        reason = f"no lag within +-{max_offset:g} s brings its log to the tracker's"
+        return ClockOffset(name, None, None, "estimated", reason)
     step = float(np.median(np.diff(tracker.times)))
-    start = min(tracker.times[0], stream.times[0]) - MAX_OFFSET_S
-    stop = max(tracker.times[-1], stream.times[-1]) + MAX_OFFSET_S
-    grid = np.arange(start, stop, step)
+    start = min(tracker.times[0], stream.times[0])
+    stop = max(tracker.times[-1], stream.times[-1])
+    # Lags beyond the logs' joint span leave no overlap: the grid need not reach them.
+    reach = min(max_offset, stop - start)
+    grid = np.arange(start - reach, stop + reach, step)
     lead = _speed_on_grid(tracker.times, tracker.poses, grid)
     other = _speed_on_grid(stream.times, stream.poses, grid)
     fast = float(np.percentile(other[other > 0], 95)) if np.any(other > 0) else 0.0
@@ -87,13 +93,14 @@ def coarse_offset(name: str, tracker, stream) -> ClockOffset:
     a = lead - lead.mean()
     size = 1 << int(math.ceil(math.log2(2 * grid.size)))
     full = np.fft.irfft(np.fft.rfft(a, size) * np.conj(np.fft.rfft(b, size)), size)
-    lags = int(MAX_OFFSET_S / step)
+    lags = int(reach / step)
     window = np.r_[full[-lags:], full[: lags + 1]]  # lag -lags .. +lags samples
     k = int(np.argmax(window))
     shift = k - lags
     n = np.flatnonzero(moving)
     n = n[(n + shift >= 0) & (n + shift < grid.size)]
-    corr = float(np.corrcoef(lead[n + shift], other[n])[0, 1]) if n.size > 2 else 0.0
+    x, y = lead[n + shift], other[n]
+    corr = float(np.corrcoef(x, y)[0, 1]) if x.std() > 0.0 and y.std() > 0.0 else 0.0
     if not corr >= MIN_CORRELATION:
         return ClockOffset(
             name,
@@ -101,7 +108,7 @@ def coarse_offset(name: str, tracker, stream) -> ClockOffset:
             None,
             "estimated",
             f"its angular speed does not match the tracker's at any lag within "
-            f"+-{MAX_OFFSET_S:g} s (best correlation {corr:.2f})",
+            f"+-{max_offset:g} s (best correlation {corr:.2f})",
         )
     frac = 0.0
     if 0 < k < window.size - 1:  # parabola through the peak and its neighbours
@@ -162,7 +169,11 @@ def measurements_at(others: Mapping[str, Stream], offsets: Dict[str, float], at,
 
 
 def estimate_offsets(
-    tracker: Stream, others: Mapping[str, Stream], max_gap: float, make_misfit
+    tracker: Stream,
+    others: Mapping[str, Stream],
+    max_gap: float,
+    make_misfit,
+    max_offset: float = MAX_OFFSET_S,
 ) -> Dict[str, ClockOffset]:
     """Coarse then fine offset of each stream of ``others`` relative to ``tracker``.
 
@@ -177,7 +188,7 @@ def estimate_offsets(
     coarse = {
         name: ClockOffset(name, 0.0, None, "none")
         if name in constant
-        else coarse_offset(name, tracker, s)
+        else coarse_offset(name, tracker, s, max_offset)
         for name, s in others.items()
     }
     current = {name: c.seconds or 0.0 for name, c in coarse.items()}
@@ -286,8 +297,15 @@ def _ax_yb_misfit():
     return misfit
 
 
-def clock_offsets(choice, streams: Mapping[str, Stream], max_gap: float, sparse: bool):
-    """Each non-tracker stream's ClockOffset for a parsed time_offset choice."""
+def clock_offsets(
+    choice,
+    streams: Mapping[str, Stream],
+    max_gap: float,
+    sparse: bool,
+    max_offset: float = MAX_OFFSET_S,
+):
+    """Each non-tracker stream's ClockOffset for a parsed time_offset choice; "auto"
+    searches lags within +-max_offset seconds."""
     others = {n: s for n, s in streams.items() if n != "tracker"}
     if isinstance(choice, dict):
         return {n: ClockOffset(n, v, None, "given") for n, v in choice.items()}
@@ -297,7 +315,7 @@ def clock_offsets(choice, streams: Mapping[str, Stream], max_gap: float, sparse:
         why = "the logs are sparse (single readings, no motion logged)"
         return {n: ClockOffset(n, None, None, "estimated", why) for n in others}
     make_misfit = _dk_misfit if "parallel" in streams else _ax_yb_misfit
-    return estimate_offsets(streams["tracker"], others, max_gap, make_misfit)
+    return estimate_offsets(streams["tracker"], others, max_gap, make_misfit, max_offset)
 
 
 def offset_warnings(offsets: Dict[str, ClockOffset]) -> List[str]:

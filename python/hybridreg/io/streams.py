@@ -38,6 +38,7 @@ import numpy as np
 from hybridreg.io.association import (
     DEFAULT_MAX_DT,
     DEFAULT_MAX_GAP,
+    MAX_OFFSET_S,
     STREAM_NAMES,
     Stream,
     StreamDataset,
@@ -322,6 +323,7 @@ def load_streams(
     segments: str = "auto",
     time_offset=None,
     max_gap: float = DEFAULT_MAX_GAP,
+    max_offset: float = MAX_OFFSET_S,
     fix_poses: Optional[Callable[[str, np.ndarray], np.ndarray]] = None,
 ) -> StreamDataset:
     """Read a tracker, a serial-robot and a parallel-manipulator log and pair them by time.
@@ -362,6 +364,10 @@ def load_streams(
     max_gap : float
         Continuous logs: longest interval between two readings that
         interpolation bridges, seconds (default 0.1).
+    max_offset : float
+        ``time_offset="auto"``: the largest clock offset searched, seconds
+        (default 1). Devices whose clocks are not synchronised (phones, VIO
+        devices, separate computers) can be minutes apart.
     fix_poses : callable, optional
         ``fix_poses(stream, poses)`` -> poses, stream 'A', 'B' or 'C': applied
         to each log's poses before they are paired, so that the clock offsets
@@ -398,4 +404,11 @@ def load_streams(
             name: dataclasses.replace(s, poses=fix_poses("ABC"[STREAM_NAMES.index(name)], s.poses))
             for name, s in streams.items()
         }
-    return combine(streams, max_dt, segments=segments, time_offset=time_offset, max_gap=max_gap)
+    return combine(
+        streams,
+        max_dt,
+        segments=segments,
+        time_offset=time_offset,
+        max_gap=max_gap,
+        max_offset=max_offset,
+    )
