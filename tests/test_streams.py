@@ -485,6 +485,21 @@ def test_clocks_minutes_apart_are_refused_by_default_and_found_when_searched_tha
         assert rot < HAND_EYE_DEG and trans < HAND_EYE_M, (key, rot, trans)
 
 
+def test_the_hand_eye_offset_weighs_rotations_and_translations_by_their_noise(tmp_path):
+    # Precise rotations (0.01 deg) and noisy positions (10 mm): the fine step must lean on
+    # the rotations. Weighing the translations by the motion's extent instead (the AX = YB
+    # solve's own cost) gave errors of 0.2-0.6 ms on these logs.
+    errors = []
+    for seed in range(20, 26):
+        logs = make_continuous_logs(
+            seed, offsets=(0.03,), hand_eye=True, noise_deg=0.01, noise_mm=10.0, duration_s=20.0
+        )
+        paths = write_continuous(tmp_path, logs)
+        data = hybridreg.load_streams(paths["tracker"], paths["serial"])
+        errors.append(data.time_offset["serial"] - 0.03)
+    assert np.max(np.abs(errors)) < 0.0002, errors
+
+
 def test_load_streams_of_two_devices_gives_identity_c(tmp_path):
     logs = make_continuous_logs(12, hand_eye=True, duration_s=6.0)
     paths = write_continuous(tmp_path, logs)

@@ -287,12 +287,23 @@ def _dk_misfit():
 
 
 def _ax_yb_misfit():
-    """The fine step's cost for two devices: the AX = YB solve's own (a sum over readings)."""
+    """The fine step's cost for two devices: the AX = YB solve's residuals, each kind in
+    units of its RMS at the coarse offset, as for three devices (the solve's own cost
+    divides lengths by the motion's extent, so noisy positions outweighed precise
+    rotations)."""
+    first = {}
 
     def misfit(A: np.ndarray, poses: Dict[str, np.ndarray]) -> float:
+        from hybridreg import _core
         from hybridreg.dk import solve_ax_yb
 
-        return float(quiet(solve_ax_yb, A, poses["serial"]).cost)
+        B, eye = poses["serial"], np.eye(4)
+        fit = quiet(solve_ax_yb, A, B)
+        res = _core.compute_residuals(A, B, np.broadcast_to(eye, B.shape), fit.X, fit.Y, eye)
+        r = np.c_[res.rotation, res.translation]
+        if not first:
+            first["scale"] = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
+        return float(np.sum((r / first["scale"]) ** 2))
 
     return misfit
 
