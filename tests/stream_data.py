@@ -207,6 +207,15 @@ def _stop_and_go(rng, t: np.ndarray, stations: int, still_s: float, move_s: floa
     return path(B_at), path(C_at)
 
 
+def _smoothed(white: np.ndarray, window: float) -> np.ndarray:
+    """(n, 3) unit-variance noise averaged over ``window`` readings (none below 2)."""
+    width = int(round(window))
+    if width < 2:
+        return white
+    kernel = np.ones(width) / np.sqrt(width)  # a sum of width unit normals over sqrt(width)
+    return np.stack([np.convolve(w, kernel, mode="same") for w in white.T], axis=1)
+
+
 def make_continuous_logs(
     seed: int = 0,
     *,
@@ -220,6 +229,7 @@ def make_continuous_logs(
     still_s: float = 2.0,
     move_s: float = 1.0,
     hand_eye: bool = False,
+    noise_smoothing_s: float = 0.0,
 ) -> ContinuousLogs:
     """Tracker, serial and parallel logs streaming at ``rates_hz`` (stamps jittered).
 
@@ -229,7 +239,9 @@ def make_continuous_logs(
     ``move_s`` moving); otherwise continuous motion for ``duration_s``.
     Tracker noise: ``noise_deg`` per axis, ``noise_mm`` per coordinate; the
     robots' readings are exact. ``hand_eye``: a camera and a robot arm only
-    (A X = Y B: no parallel stream, Z = I).
+    (A X = Y B: no parallel stream, Z = I). ``noise_smoothing_s`` > 0: the tracker's
+    noise is a moving average over that many seconds (as a filtering tracker's or a
+    visual-inertial device's), rescaled to the same per-reading size.
     """
     rng = np.random.default_rng(seed)
     X, Y, Z = (_random_pose(rng, 0.1) for _ in range(3))
@@ -254,10 +266,11 @@ def make_continuous_logs(
             B, C = _continuous_motion(motion_rng, true_t, duration_s)
         if name == "tracker":
             A = Y @ B @ Z @ C @ np.linalg.inv(X)
-            noise = _rigid(
-                _rodrigues(rng.normal(size=(true_t.size, 3)) * noise_deg * DEG),
-                rng.normal(size=(true_t.size, 3)) * noise_mm / MM_PER_M,
+            turn, shift = (
+                _smoothed(rng.normal(size=(true_t.size, 3)), rate * noise_smoothing_s)
+                for _ in range(2)
             )
+            noise = _rigid(_rodrigues(turn * noise_deg * DEG), shift * noise_mm / MM_PER_M)
             motion = A @ noise
         else:
             motion = B if name == "serial" else C

@@ -300,3 +300,35 @@ def test_a_hand_eye_result_is_a_value_with_a_short_repr():
     with pytest.raises(ValueError):
         reg.X[0, 0] = 1.0  # read-only
     assert len(repr(reg)) <= 600 and repr(reg).startswith("HandEyeRegistration(method=")
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_a_suspect_that_makes_the_fit_worse_explains_nothing(tmp_path, seed):
+    """A camera whose error drifts slowly (filtered, as a visual-inertial device's: 0.3 deg
+    and 5 mm averaged over 6 s, 7 readings a second) makes neighbouring readings agree
+    better than the fit does. Pairing each reading with the next measurement's passes the
+    model-free checks there only by adding noise: its fit's rotation residuals grow 7-11
+    fold. Such a suspect is not named (the real Tango logs, subsampled to 7 Hz, showed it)."""
+    from hybridreg.diagnosis import diagnose_hand_eye
+    from stream_data import make_continuous_logs, write_continuous
+
+    logs = make_continuous_logs(
+        seed,
+        duration_s=40,
+        rates_hz=(7.0, 7.0, 7.0),
+        noise_deg=0.3,
+        noise_mm=5,
+        hand_eye=True,
+        noise_smoothing_s=6.0,
+    )
+    paths = write_continuous(tmp_path, logs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        data = hybridreg.load_streams(
+            tracker=paths["tracker"], serial=paths["serial"], segments="all", max_gap=0.5
+        )
+    diagnosis = diagnose_hand_eye(data.A, data.B)
+    assert not diagnosis.consistent
+    suspect = diagnosis.suspect
+    assert suspect is None or any(a < b for a, b in zip(suspect.after, suspect.before))
+    assert "none of" in diagnosis.message

@@ -3,7 +3,9 @@
 When the data fail the model-free checks (hybridreg.verdict.GroupConsistency),
 each suspect is applied to one stream and the checks are run again: the
 suspect after which every lock group passes, and whose D-K fit is then the
-best, is named with the measured before and after. The suspects:
+best, is named with the measured before and after; a suspect whose fit is worse
+in both rotation and translation explains nothing (in a smooth log a shifted
+pairing passes the checks only by adding noise). The suspects:
 
 - the stream inverted (frame direction: base <- flange given as flange <- base);
 - its quaternions read in the other order (scalar first / scalar last), or
@@ -401,6 +403,16 @@ def ax_yb_medians(A, B, C, fixed) -> Tuple[float, float]:
     return (float(np.median(residuals.rotation_deg)), float(np.median(residuals.translation)))
 
 
+def _worse(after: Tuple[float, float], before: Tuple[float, float]) -> bool:
+    """The fit's median rotation and translation residuals both grow with the fix."""
+    return bool(
+        np.all(np.isfinite(before))
+        and np.all(np.isfinite(after))
+        and after[0] > before[0]
+        and after[1] > before[1]
+    )
+
+
 def _diagnose(
     poses: Dict[str, np.ndarray],
     groups,
@@ -436,6 +448,10 @@ def _diagnose(
             (not g.motions_agree) + (not g.fit_agrees) + (not g.lengths_agree) for g in after_groups
         )
         after = medians(fixed_poses["A"], fixed_poses["B"], fixed_poses["C"], kept_labels)
+        if _worse(after, before):
+            # The checks pass only because the fix made the data noisier (a reading shifted
+            # in a smooth log inflates the noise the checks measure): it explains nothing.
+            continue
         rank = (
             left,
             checks,
