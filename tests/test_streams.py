@@ -485,6 +485,21 @@ def test_clocks_minutes_apart_are_refused_by_default_and_found_when_searched_tha
         assert rot < HAND_EYE_DEG and trans < HAND_EYE_M, (key, rot, trans)
 
 
+def test_logs_apart_whose_offset_is_not_searched_are_not_told_to_search_further(tmp_path):
+    # Sparse logs (5 readings a second, above max_gap) are paired reading by reading, with no
+    # offset estimated: a wider search (--max-offset) would change nothing, giving the
+    # offset would. (The public Tango logs read at 7 Hz were told to search further.)
+    logs = make_continuous_logs(13, offsets=(100.0,), hand_eye=True, rates_hz=(5.0, 5.0, 5.0))
+    paths = write_continuous(tmp_path, logs)
+    two = dict(tracker=paths["tracker"], serial=paths["serial"])
+    for kwargs in ({}, dict(max_offset=300.0)):
+        with pytest.raises(ValueError, match=r"s apart; .*--time-offset SECONDS\)$") as refused:
+            hybridreg.load_streams(**two, **kwargs)
+        assert "--max-offset" not in str(refused.value)
+    data = hybridreg.load_streams(**two, time_offset=100.0)
+    assert data.A.shape[0] > 100
+
+
 def test_the_hand_eye_offset_weighs_rotations_and_translations_by_their_noise(tmp_path):
     # Precise rotations (0.01 deg) and noisy positions (10 mm): the fine step must lean on
     # the rotations. Weighing the translations by the motion's extent instead (the AX = YB

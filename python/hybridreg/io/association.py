@@ -202,13 +202,20 @@ def _check_overlap(streams: Dict[str, Stream], offsets: Dict[str, ClockOffset]) 
                 if n in offsets and offsets[n].seconds is None
             ]
             gap = max(sb.times[0] - sa.times[-1], sa.times[0] - sb.times[-1])
+            # A wider search helps only where the search stopped short of the other log
+            # (not where no offset is estimated: sparse or stop-and-go pairing).
+            short = any(
+                offsets[n].seconds is None and offsets[n].reason.startswith("no lag")
+                for n in (a, b)
+                if n in offsets
+            )
             clocks = (
                 f"once shifted ({', '.join(shifts)}); is the offset right?"
                 if shifts
                 else f"they are {gap:.4g} s apart; "
                 + "; ".join(unknown + ["are both clocks the same?"])
-                + " If they differ, give the offset (time_offset, --time-offset SECONDS) "
-                "or search lags that far (max_offset, --max-offset S)"
+                + " If they differ, give the offset (time_offset, --time-offset SECONDS)"
+                + (" or search lags that far (max_offset, --max-offset S)" if short else "")
             )
             raise ValueError(
                 f"{sa.path}: the {a} stream ({_span(sa)}) does not overlap the "
