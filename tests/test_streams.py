@@ -466,6 +466,53 @@ def test_a_camera_and_a_robot_log_solve_a_x_equals_y_b(capsys, tmp_path):
         assert rot < 10 * bar_deg < 100 * HAND_EYE_DEG and trans < 10 * bar_m, (key, bar_deg, bar_m)
 
 
+def test_clocks_minutes_apart_are_refused_by_default_and_found_when_searched_that_far(tmp_path):
+    # Unsynchronised devices (phones, VIO devices, separate computers): the camera's log
+    # ends 70 s before the robot's clock says its log starts.
+    logs = make_continuous_logs(13, offsets=(100.0,), hand_eye=True)
+    paths = write_continuous(tmp_path, logs)
+    two = dict(tracker=paths["tracker"], serial=paths["serial"])
+    refused = r"they are 70.02 s apart; the serial stream's clock offset could not be determined "
+    with pytest.raises(ValueError, match=refused + r"\(no lag within \+-1 s .*--max-offset S"):
+        hybridreg.load_streams(**two)
+    data = hybridreg.load_streams(**two, max_offset=300.0)
+    assert abs(data.time_offset["serial"] - 100.0) < OFFSET_S
+    reg = hybridreg.solve_hand_eye(data.A, data.B)
+    for key in "XY":
+        rot, trans = pose_errors(getattr(reg, key), logs.truth[key])
+        assert rot < HAND_EYE_DEG and trans < HAND_EYE_M, (key, rot, trans)
+
+
+def test_logs_apart_whose_offset_is_not_searched_are_not_told_to_search_further(tmp_path):
+    # Sparse logs (5 readings a second, above max_gap) are paired reading by reading, with no
+    # offset estimated: a wider search (--max-offset) would change nothing, giving the
+    # offset would. (The public Tango logs read at 7 Hz were told to search further.)
+    logs = make_continuous_logs(13, offsets=(100.0,), hand_eye=True, rates_hz=(5.0, 5.0, 5.0))
+    paths = write_continuous(tmp_path, logs)
+    two = dict(tracker=paths["tracker"], serial=paths["serial"])
+    for kwargs in ({}, dict(max_offset=300.0)):
+        with pytest.raises(ValueError, match=r"s apart; .*--time-offset SECONDS\)$") as refused:
+            hybridreg.load_streams(**two, **kwargs)
+        assert "--max-offset" not in str(refused.value)
+    data = hybridreg.load_streams(**two, time_offset=100.0)
+    assert data.A.shape[0] > 100
+
+
+def test_the_hand_eye_offset_weighs_rotations_and_translations_by_their_noise(tmp_path):
+    # Precise rotations (0.01 deg) and noisy positions (10 mm): the fine step must lean on
+    # the rotations. Weighing the translations by the motion's extent instead (the AX = YB
+    # solve's own cost) gave errors of 0.2-0.6 ms on these logs.
+    errors = []
+    for seed in range(20, 26):
+        logs = make_continuous_logs(
+            seed, offsets=(0.03,), hand_eye=True, noise_deg=0.01, noise_mm=10.0, duration_s=20.0
+        )
+        paths = write_continuous(tmp_path, logs)
+        data = hybridreg.load_streams(paths["tracker"], paths["serial"])
+        errors.append(data.time_offset["serial"] - 0.03)
+    assert np.max(np.abs(errors)) < 0.0002, errors
+
+
 def test_load_streams_of_two_devices_gives_identity_c(tmp_path):
     logs = make_continuous_logs(12, hand_eye=True, duration_s=6.0)
     paths = write_continuous(tmp_path, logs)
