@@ -1,7 +1,8 @@
 #pragma once
 // Eigen's dynamic-size symmetric eigen-decomposition, compiled once for the
-// whole core (linalg.cpp). Every unit that instantiated it paid about 5 s of
-// compile time for it (6 units did; bench/compile_times.py). Internal header.
+// whole core (linalg.cpp). Every unit that instantiated it (or a fixed-size
+// one) paid about 5 s of compile time for it; eight did (docs/performance.md,
+// "Build time"). Internal header.
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>

@@ -4,9 +4,9 @@
 
 #include <Eigen/Core>
 #include <cmath>
-#include "linalg.hpp"
 
 #include "hybridreg/config.hpp"
+#include "linalg.hpp"
 
 namespace hybridreg {
 
