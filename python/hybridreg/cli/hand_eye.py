@@ -10,7 +10,6 @@ The outputs are the three devices' (--json, --plot, --report, --truth,
 from __future__ import annotations
 
 import os
-import sys
 import warnings
 from typing import Any, Dict
 
@@ -166,11 +165,10 @@ def _with_log_diagnosis(args, loaded, reg, found):
 
 def run_hand_eye(args) -> int:
     from hybridreg.cli.inputs import load_input
-    from hybridreg.cli.solve import _check_outputs, print_written, write_figures
+    from hybridreg.cli.solve import _check_outputs, print_written, write_outputs
     from hybridreg.hand_eye import solve_hand_eye
     from hybridreg.io.truth import TWO_DEVICES, load_truth
     from hybridreg.io.units import with_unit
-    from hybridreg.io.writing import atomic_write, dumps_json
     from hybridreg.verdict import Finding
 
     _check_options(args)
@@ -195,14 +193,8 @@ def run_hand_eye(args) -> int:
     if args.strict and unusable:
         return EXIT_STRICT
     report = _report(args, data, reg, found, truth)
-    if args.json:
-        text = dumps_json(report)
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            atomic_write(args.json, lambda f: f.write(text))
     messages = [with_unit(str(f), data.length_unit) for f in found]
-    write_figures(args, data, reg, report, messages)
+    write_outputs(args, data, reg, report, messages)
     if args.output_format:
         print(format_output(report, args.output_format, chosen))
     elif args.json != "-":

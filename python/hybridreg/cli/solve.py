@@ -221,8 +221,16 @@ def _check_outputs(args) -> None:
         plotly_io()  # fail before solving, not after it
 
 
-def write_figures(args, data, reg, report, messages, C=None) -> None:
-    """--plot and --report; ``C`` None for two devices (hand-eye)."""
+def write_outputs(args, data, reg, report, messages, C=None) -> None:
+    """--json (to stdout for -), --plot and --report; ``C`` None for two devices (hand-eye)."""
+    from hybridreg.io.writing import atomic_write, dumps_json
+
+    if args.json:
+        text = dumps_json(report)
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            atomic_write(args.json, lambda f: f.write(text))
     if args.plot:
         plot_residuals(args.plot, report)
     if args.report:
@@ -258,7 +266,6 @@ def run_solve(args) -> int:
     from hybridreg.io import files as io
     from hybridreg.io.truth import load_truth
     from hybridreg.io.units import with_unit
-    from hybridreg.io.writing import atomic_write, dumps_json
     from hybridreg.uncertainty import error_bars
 
     _check_method_options(args)
@@ -282,13 +289,7 @@ def run_solve(args) -> int:
         return EXIT_STRICT
     messages = [with_unit(str(f), data.length_unit) for f in found]
     report = solve_report(args, data, reg, found, truth, bars)
-    if args.json:
-        text = dumps_json(report)
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            atomic_write(args.json, lambda f: f.write(text))
-    write_figures(args, data, reg, report, messages, data.C)
+    write_outputs(args, data, reg, report, messages, data.C)
     if args.output_format:
         from hybridreg.io.export import format_output
 
