@@ -268,6 +268,14 @@ def parse_time_offset(time_offset, others):
     return {name: seconds for name in others}
 
 
+def _in_first_units(first: dict, residuals: np.ndarray) -> float:
+    """The sum of squares of the (n, 2) rotation and translation residuals, each column in
+    units of its RMS at the first call (the coarse offset), which ``first`` keeps."""
+    if "scale" not in first:
+        first["scale"] = np.sqrt(np.mean(residuals**2, axis=0)) + 1e-300
+    return float(np.sum((residuals / first["scale"]) ** 2))
+
+
 def _dk_misfit():
     """The fine step's cost for three devices: D-K's residuals, each kind in units of its
     RMS at the coarse offset, with the lock groups found there."""
@@ -277,11 +285,8 @@ def _dk_misfit():
         from hybridreg.dk import solve_dk
 
         reg = quiet(solve_dk, A, poses["serial"], poses["parallel"], fixed=first.get("groups"))
-        r = np.c_[reg.rotation_residuals, reg.translation_residuals]
-        if not first:
-            first["groups"] = reg.fixed
-            first["scale"] = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
-        return float(np.sum((r / first["scale"]) ** 2))
+        first.setdefault("groups", reg.fixed)
+        return _in_first_units(first, np.c_[reg.rotation_residuals, reg.translation_residuals])
 
     return misfit
 
@@ -300,10 +305,7 @@ def _ax_yb_misfit():
         B, eye = poses["serial"], np.eye(4)
         fit = quiet(solve_ax_yb, A, B)
         res = _core.compute_residuals(A, B, np.broadcast_to(eye, B.shape), fit.X, fit.Y, eye)
-        r = np.c_[res.rotation, res.translation]
-        if not first:
-            first["scale"] = np.sqrt(np.mean(r**2, axis=0)) + 1e-300
-        return float(np.sum((r / first["scale"]) ** 2))
+        return _in_first_units(first, np.c_[res.rotation, res.translation])
 
     return misfit
 
