@@ -47,7 +47,7 @@ def _best(repeats, run):
 
 def _calibration(seeds: int) -> None:
     for hand_eye, offsets in ((False, (0.04, -0.08)), (True, (0.04,))):
-        z = {}
+        z, ms = {}, {}
         for seed in range(seeds):
             logs = make_continuous_logs(seed, offsets=offsets, hand_eye=hand_eye)
             streams = {
@@ -60,8 +60,13 @@ def _calibration(seeds: int) -> None:
             for n, true in logs.offsets.items():
                 error = data.time_offset[n] - true
                 z.setdefault(n, []).append(error / data.time_offset_std[n])
+                ms.setdefault(n, []).append(1e3 * error)
         kind = "camera and robot" if hand_eye else "three devices"
-        shown = ", ".join(f"{n} {np.sqrt(np.mean(np.square(v))):.2f}" for n, v in z.items())
+        rms = {
+            n: (np.sqrt(np.mean(np.square(v))), np.sqrt(np.mean(np.square(ms[n]))))
+            for n, v in z.items()
+        }
+        shown = ", ".join(f"{n} {r:.2f} (RMS error {e:.3f} ms)" for n, (r, e) in rms.items())
         print(f"{kind}: RMS of error / std over {seeds} logs: {shown}")
 
 

@@ -347,6 +347,24 @@ def _worst_rotation_error(data, truth) -> float:
     return max(pose_errors(getattr(reg, k), truth[k])[0] for k in "XYZ")
 
 
+@pytest.mark.parametrize("hand_eye", [False, True])
+def test_offsets_are_found_under_a_noisy_tracker(tmp_path, hand_eye):
+    # 0.2 deg per reading at 100 Hz: between consecutive readings the noise alone turns the
+    # marker at about 50 deg/s, which hid the motion from the coarse correlation.
+    logs = make_continuous_logs(
+        7201,
+        offsets=(0.137, -0.084),
+        duration_s=10.0,
+        noise_deg=0.2,
+        noise_mm=1.0,
+        hand_eye=hand_eye,
+    )
+    data = hybridreg.load_streams(*write_continuous(tmp_path, logs).values())
+    for name, true in logs.offsets.items():
+        assert data.time_offset_how[name] == "estimated"
+        assert abs(data.time_offset[name] - true) < OFFSET_S, (name, data.time_offset[name], true)
+
+
 def test_a_given_offset_is_applied_as_given(tmp_path):
     logs = make_continuous_logs(2, offsets=(0.05, 0.05))
     paths = write_continuous(tmp_path, logs)

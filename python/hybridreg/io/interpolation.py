@@ -80,9 +80,11 @@ def interpolate(
     return out, valid
 
 
-def angular_speed(times: np.ndarray, poses: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Mid-times of consecutive readings and the rotation speed between them, rad/s."""
-    relative = np.einsum("nji,njk->nik", poses[:-1, :3, :3], poses[1:, :3, :3])
+def angular_speed(
+    times: np.ndarray, poses: np.ndarray, stride: int = 1
+) -> Tuple[np.ndarray, np.ndarray]:
+    """Mid-times of readings ``stride`` apart and the rotation speed between them, rad/s."""
+    relative = np.einsum("nji,njk->nik", poses[:-stride, :3, :3], poses[stride:, :3, :3])
     cos = ((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0).clip(-1.0, 1.0)
-    dt = np.diff(times)
-    return 0.5 * (times[:-1] + times[1:]), np.arccos(cos) / dt
+    dt = times[stride:] - times[:-stride]
+    return 0.5 * (times[:-stride] + times[stride:]), np.arccos(cos) / dt

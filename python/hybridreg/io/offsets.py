@@ -57,7 +57,12 @@ class ClockOffset:
 
 
 def _speed_on_grid(times, poses, grid) -> np.ndarray:
-    mid, speed = angular_speed(times, poses)
+    # The speed over readings SMOOTHING_S apart, not over consecutive ones: a reading's noise
+    # adds about noise / period to the speed, which at 100 Hz and 0.2 deg per reading
+    # swamped the motion's (the serial stream's correlation fell to 0.24-0.42).
+    period = float(np.median(np.diff(times)))
+    stride = int(np.clip(round(SMOOTHING_S / period), 1, max(1, times.size - 1)))
+    mid, speed = angular_speed(times, poses, stride)
     on_grid = np.interp(grid, mid, speed, left=0.0, right=0.0)
     width = max(1, int(round(SMOOTHING_S / (grid[1] - grid[0]))))
     return np.convolve(on_grid, np.ones(width) / width, mode="same")
